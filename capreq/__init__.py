@@ -1,0 +1,31 @@
+"""capreq: learn agent capabilities and task requirements from trials, then allocate with them."""
+
+from __future__ import annotations
+
+from importlib import import_module
+from typing import Any
+
+__version__ = "0.1.0"
+
+# Public names resolved lazily: `import capreq` stays cheap, and the solver stacks (cvxpy, pulp)
+# load only when used, in the safe order (see capreq._imports).
+_EXPORTS = {
+    "CapabilityModel": "capreq.model",
+    "TeamSpace": "capreq.space",
+    "CapabilityLearner": "capreq.learn",
+    "AllocationProblem": "capreq.allocate",
+    "AllocationResult": "capreq.allocate",
+    "solve_allocation": "capreq.allocate",
+    "ExperimentConfig": "capreq.config",
+    "load_config": "capreq.config",
+}
+
+__all__ = ["__version__", *sorted(_EXPORTS)]
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name on first use."""
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'capreq' has no attribute {name!r}")
+    return getattr(import_module(module), name)

@@ -1,0 +1,180 @@
+"""Experiment configuration: pydantic models of a YAML config, with errors naming file and field."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from capreq.errors import ConfigError
+from capreq.sim.config import AgentTypeConfig, SimConfig, TaskKind
+
+
+class TaskConfig(BaseModel):
+    """One task: its kind, completion-time threshold and which teams it admits."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str
+    kind: TaskKind
+    threshold_s: float = Field(gt=0)
+    allowed_types: list[str] | None = None  # None: every agent type
+    required_any: list[list[str]] = Field(default_factory=list)
+    n_samples: int | None = Field(default=None, ge=1)  # None: the whole space
+
+
+class SamplingConfig(BaseModel):
+    """How team configurations are drawn."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    max_per_type: int = Field(default=4, ge=1)
+    max_team_size: int | None = Field(default=4, ge=1)
+
+
+class LabelConfig(BaseModel):
+    """The validity rule: P(completion <= threshold) >= min_probability."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    rule: Literal["k_of_n", "wilson", "clopper_pearson"] = "k_of_n"
+    min_probability: float = Field(default=0.8, gt=0, le=1)
+    confidence: float = Field(default=0.9, gt=0, lt=1)
+
+
+class LearnConfig(BaseModel):
+    """Capabilities, their sparsity prior and the learner's weights."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    capabilities: list[str]
+    capability_mask: dict[str, list[str]]  # capability -> agent types that hold it
+    requirement_mask: dict[str, list[str]]  # task -> capabilities it requires
+    alpha_b: float = Field(default=1.0, gt=0)
+    alpha_a: float = Field(default=0.25, ge=0)
+    backend: Literal["highs", "cvxpy"] = "highs"
+    use_negatives: bool = False
+
+
+class RunnerConfig(BaseModel):
+    """Which Prefect task runner executes the trials."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    kind: Literal["threads", "processes", "dask"] = "threads"
+    workers: int = Field(default=2, ge=1)
+    address: str | None = None  # an existing Dask scheduler; None starts a local cluster
+
+
+class ExperimentConfig(BaseModel):
+    """A whole experiment: agents, tasks, sampling, simulation, labels, learning, allocation."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    experiment: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
+    seed: int = 0
+    data_dir: Path = Path("data")
+    agent_types: list[AgentTypeConfig]
+    tasks: list[TaskConfig]
+    sampling: SamplingConfig = Field(default_factory=SamplingConfig)
+    sim: SimConfig = Field(default_factory=SimConfig)
+    labeling: LabelConfig = Field(default_factory=LabelConfig)
+    learning: LearnConfig
+    allocation: dict[str, Any] | None = None  # validated by capreq.scenario.ScenarioConfig
+    runner: RunnerConfig = Field(default_factory=RunnerConfig)
+
+    @model_validator(mode="after")
+    def _names_agree(self) -> ExperimentConfig:
+        """Every name a task or mask uses must be defined."""
+        types = [a.name for a in self.agent_types]
+        tasks = [t.name for t in self.tasks]
+        caps = self.learning.capabilities
+        for label, names in (("agent_types", types), ("tasks", tasks),
+                             ("learning.capabilities", caps)):
+            dupes = sorted({n for n in names if names.count(n) > 1})
+            if dupes:
+                raise ValueError(f"{label}: duplicate name(s) {dupes}")
+        for task in self.tasks:
+            for name in [*(task.allowed_types or []), *(n for group in task.required_any for n in group)]:
+                if name not in types:
+                    raise ValueError(f"tasks[{task.name}]: unknown agent type {name!r}")
+        for cap, holders in self.learning.capability_mask.items():
+            if cap not in caps:
+                raise ValueError(f"learning.capability_mask: unknown capability {cap!r}")
+            for name in holders:
+                if name not in types:
+                    raise ValueError(f"learning.capability_mask[{cap}]: unknown agent type {name!r}")
+        for task, needs in self.learning.requirement_mask.items():
+            if task not in tasks:
+                raise ValueError(f"learning.requirement_mask: unknown task {task!r}")
+            for cap in needs:
+                if cap not in caps:
+                    raise ValueError(f"learning.requirement_mask[{task}]: unknown capability {cap!r}")
+        return self
+
+    @property
+    def agent_type_names(self) -> list[str]:
+        """Agent-type names in config order (the column order of every team vector)."""
+        return [a.name for a in self.agent_types]
+
+    @property
+    def task_names(self) -> list[str]:
+        """Task names in config order."""
+        return [t.name for t in self.tasks]
+
+    def task(self, name: str) -> TaskConfig:
+        """The task called `name`."""
+        for task in self.tasks:
+            if task.name == name:
+                return task
+        raise ConfigError(f"unknown task {name!r}; known: {self.task_names}")
+
+    def experiment_dir(self) -> Path:
+        """data_dir / experiment: where this experiment's artifacts live."""
+        return Path(self.data_dir) / self.experiment
+
+    def section_dump(self, *names: str) -> dict[str, Any]:
+        """JSON-ready dump of some top-level sections (cache keys hash only what a stage reads)."""
+        dump = self.model_dump(mode="json")
+        return {name: dump[name] for name in names}
+
+
+def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> ExperimentConfig:
+    """Load and validate a YAML config; errors name the file and the field at fault."""
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"{path}: config file not found")
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: top level must be a mapping")
+    for dotted, value in (overrides or {}).items():
+        _set_dotted(raw, dotted, value)
+    return parse_config(raw, source=str(path))
+
+
+def parse_config(raw: dict[str, Any], source: str = "<config>") -> ExperimentConfig:
+    """Validate a config mapping, turning pydantic's report into a ConfigError naming the field."""
+    try:
+        return ExperimentConfig.model_validate(raw)
+    except ValidationError as exc:
+        lines = []
+        for err in exc.errors():
+            field = ".".join(str(p) for p in err["loc"]) or "<root>"
+            lines.append(f"{source}: {field}: {err['msg']}")
+        raise ConfigError("\n".join(lines)) from None
+
+
+def _set_dotted(raw: dict[str, Any], dotted: str, value: Any) -> None:
+    """Set raw['a']['b'] = value for dotted = 'a.b' (CLI --set overrides)."""
+    *parents, leaf = dotted.split(".")
+    node = raw
+    for key in parents:
+        node = node.setdefault(key, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"--set {dotted}: {key} is not a section")
+    node[leaf] = value

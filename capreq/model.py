@@ -1,0 +1,167 @@
+"""The capability model: agent capabilities A (C x K), task requirements b (C x M), and predict()."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from capreq.errors import DataError
+
+DEFAULT_TOL = 1e-7
+
+
+@dataclass(frozen=True)
+class CapabilityModel:
+    """Named capability matrix and requirement matrix; a team is valid iff A @ y >= b - tol."""
+
+    agent_types: tuple[str, ...]
+    capabilities: tuple[str, ...]
+    tasks: tuple[str, ...]
+    capability_matrix: np.ndarray  # (C, K)
+    requirement_matrix: np.ndarray  # (C, M)
+    tol: float = DEFAULT_TOL
+    meta: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        """Coerce to tuples/float arrays and check shapes against the names."""
+        object.__setattr__(self, "agent_types", tuple(self.agent_types))
+        object.__setattr__(self, "capabilities", tuple(self.capabilities))
+        object.__setattr__(self, "tasks", tuple(self.tasks))
+        cap = np.asarray(self.capability_matrix, dtype=float)
+        req = np.asarray(self.requirement_matrix, dtype=float)
+        shape_a = (len(self.capabilities), len(self.agent_types))
+        shape_b = (len(self.capabilities), len(self.tasks))
+        if cap.shape != shape_a:
+            raise DataError(f"capability_matrix has shape {cap.shape}, names give {shape_a}")
+        if req.shape != shape_b:
+            raise DataError(f"requirement_matrix has shape {req.shape}, names give {shape_b}")
+        for label, names in (("agent type", self.agent_types), ("capability", self.capabilities),
+                             ("task", self.tasks)):
+            dupes = sorted({n for n in names if names.count(n) > 1})
+            if dupes:
+                raise DataError(f"duplicate {label} name(s): {dupes}")
+        object.__setattr__(self, "capability_matrix", cap)
+        object.__setattr__(self, "requirement_matrix", req)
+
+    @property
+    def A(self) -> np.ndarray:
+        """The capability matrix A (C x K)."""
+        return self.capability_matrix
+
+    @property
+    def b(self) -> np.ndarray:
+        """The requirement matrix b (C x M), one column per task."""
+        return self.requirement_matrix
+
+    def task_index(self, tasks: Sequence[str | int] | np.ndarray) -> np.ndarray:
+        """Map task names (or indices) to integer indices, naming any unknown task."""
+        lookup = {name: i for i, name in enumerate(self.tasks)}
+        out = np.empty(len(tasks), dtype=np.int64)
+        for row, task in enumerate(tasks):
+            if isinstance(task, (int, np.integer)):
+                if not 0 <= int(task) < len(self.tasks):
+                    raise DataError(f"row {row}: task index {task} out of range")
+                out[row] = int(task)
+            elif task in lookup:
+                out[row] = lookup[task]
+            else:
+                raise DataError(f"row {row}: unknown task {task!r}; known: {list(self.tasks)}")
+        return out
+
+    def predict(self, teams: np.ndarray, tasks: Sequence[str | int] | np.ndarray) -> np.ndarray:
+        """(n,) bool: is each team (n, K counts) valid for its task, A @ y >= b - tol on every row."""
+        teams = np.asarray(teams, dtype=float)
+        if teams.ndim != 2 or teams.shape[1] != len(self.agent_types):
+            raise DataError(f"teams must be (n, {len(self.agent_types)}), got {teams.shape}")
+        task_idx = self.task_index(tasks)
+        if len(task_idx) != len(teams):
+            raise DataError(f"{len(teams)} teams but {len(task_idx)} tasks")
+        return predict_valid(self.capability_matrix, self.requirement_matrix, teams, task_idx,
+                             self.tol)
+
+    def team_capability(self, teams: np.ndarray) -> np.ndarray:
+        """(n, C) total capability A @ y of each team."""
+        return np.asarray(teams, dtype=float) @ self.capability_matrix.T
+
+    def capability_table(self) -> pd.DataFrame:
+        """Long form (capability, agent_type, value)."""
+        cap_names, agent_names = np.meshgrid(self.capabilities, self.agent_types, indexing="ij")
+        return pd.DataFrame({"capability": cap_names.ravel(), "agent_type": agent_names.ravel(),
+                             "value": self.capability_matrix.ravel()})
+
+    def requirement_table(self) -> pd.DataFrame:
+        """Long form (task, capability, value)."""
+        task_names, cap_names = np.meshgrid(self.tasks, self.capabilities, indexing="ij")
+        return pd.DataFrame({"task": task_names.ravel(), "capability": cap_names.ravel(),
+                             "value": self.requirement_matrix.T.ravel()})
+
+    @classmethod
+    def from_tables(cls, capability_table: pd.DataFrame, requirement_table: pd.DataFrame,
+                    agent_types: Sequence[str] | None = None,
+                    capabilities: Sequence[str] | None = None,
+                    tasks: Sequence[str] | None = None) -> CapabilityModel:
+        """Rebuild from the long-form tables; name order is taken from first appearance."""
+        for name, df, cols in (("capability table", capability_table,
+                                ["capability", "agent_type", "value"]),
+                               ("requirement table", requirement_table,
+                                ["task", "capability", "value"])):
+            missing = [c for c in cols if c not in df.columns]
+            if missing:
+                raise DataError(f"{name}: missing column(s) {missing}")
+        agent_types = list(agent_types or pd.unique(capability_table["agent_type"]))
+        capabilities = list(capabilities or pd.unique(capability_table["capability"]))
+        tasks = list(tasks or pd.unique(requirement_table["task"]))
+        cap = (capability_table.pivot_table(index="capability", columns="agent_type",
+                                            values="value", aggfunc="first")
+               .reindex(index=capabilities, columns=agent_types).fillna(0.0))
+        req = (requirement_table.pivot_table(index="capability", columns="task", values="value",
+                                             aggfunc="first")
+               .reindex(index=capabilities, columns=tasks).fillna(0.0))
+        return cls(tuple(agent_types), tuple(capabilities), tuple(tasks), cap.to_numpy(),
+                   req.to_numpy())
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict."""
+        return {"agent_types": list(self.agent_types), "capabilities": list(self.capabilities),
+                "tasks": list(self.tasks), "A": self.capability_matrix.tolist(),
+                "b": self.requirement_matrix.tolist(), "tol": self.tol, "meta": self.meta}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> CapabilityModel:
+        """Inverse of to_dict."""
+        try:
+            return cls(tuple(data["agent_types"]), tuple(data["capabilities"]),
+                       tuple(data["tasks"]), np.array(data["A"], dtype=float),
+                       np.array(data["b"], dtype=float), float(data.get("tol", DEFAULT_TOL)),
+                       dict(data.get("meta", {})))
+        except KeyError as exc:
+            raise DataError(f"capability model JSON: missing field {exc.args[0]!r}") from exc
+
+    def to_json(self, path: str | Path | None = None) -> str:
+        """Serialise to JSON (and write it atomically when a path is given)."""
+        text = json.dumps(self.to_dict(), indent=2, default=float)
+        if path is not None:
+            from capreq.io import write_bytes_atomic
+
+            write_bytes_atomic(path, text.encode())
+        return text
+
+    @classmethod
+    def from_json(cls, text_or_path: str | Path) -> CapabilityModel:
+        """Load from a JSON string or file path."""
+        path = Path(text_or_path) if not str(text_or_path).lstrip().startswith("{") else None
+        text = path.read_text() if path is not None else str(text_or_path)
+        return cls.from_dict(json.loads(text))
+
+
+def predict_valid(capability_matrix: np.ndarray, requirement_matrix: np.ndarray,
+                  teams: np.ndarray, task_idx: np.ndarray, tol: float = DEFAULT_TOL) -> np.ndarray:
+    """(n,) bool, team n valid for task task_idx[n] iff A @ y >= b[:, task] - tol on every row."""
+    totals = np.asarray(teams, dtype=float) @ np.asarray(capability_matrix, dtype=float).T
+    needed = np.asarray(requirement_matrix, dtype=float)[:, np.asarray(task_idx)].T
+    return np.all(totals >= needed - tol, axis=1)

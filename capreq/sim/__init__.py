@@ -1,0 +1,1 @@
+"""The stochastic 2-D multi-robot trial simulator."""
