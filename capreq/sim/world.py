@@ -1,0 +1,81 @@
+"""The task region: coverage grid, block placement and start poses (all draws from the trial's rng)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from capreq.sim.config import SimConfig, TaskKind
+
+# Blocks of each pick task, in the order they are placed.
+BLOCK_KINDS: dict[str, tuple[str, ...]] = {
+    "explore": (),
+    "pick_light": ("light",) * 4,
+    "pick_mixed": ("light", "light", "heavy", "heavy"),
+    "pick_heavy": ("heavy",) * 4,
+    "find_and_pick": ("light",),
+}
+START_SPACING_M = 0.8  # robots enter side by side along the bottom edge
+START_Y_M = 0.3
+
+
+def block_kinds(kind: TaskKind, n_blocks: int) -> tuple[str, ...]:
+    """Block kinds of a task; pick tasks scale the paper's four-block mix to `n_blocks`."""
+    base = BLOCK_KINDS[kind]
+    if kind == "explore" or kind == "find_and_pick":
+        return base
+    return tuple(base[i * len(base) // n_blocks] for i in range(n_blocks))
+
+
+@dataclass
+class CoverageGrid:
+    """Square cells over the region; a cell is seen once its centre is within a robot's range."""
+
+    centres: np.ndarray  # (N, 2)
+    seen: np.ndarray  # (N,) bool
+
+    @classmethod
+    def over(cls, region_m: float, cell_m: float) -> CoverageGrid:
+        """A grid of ceil(region / cell)^2 cells."""
+        n = max(1, int(np.ceil(region_m / cell_m - 1e-9)))
+        edge = region_m / n
+        axis = (np.arange(n) + 0.5) * edge
+        xs, ys = np.meshgrid(axis, axis, indexing="xy")
+        centres = np.column_stack([xs.ravel(), ys.ravel()])
+        return cls(centres=centres, seen=np.zeros(len(centres), dtype=bool))
+
+    def observe(self, positions: np.ndarray, ranges: np.ndarray) -> None:
+        """Mark every cell within range of any robot as seen (one vectorised pass)."""
+        diff = self.centres[None, :, :] - positions[:, None, :]
+        d2 = np.einsum("rnk,rnk->rn", diff, diff)
+        self.seen |= (d2 <= (ranges * ranges)[:, None]).any(axis=0)
+
+    @property
+    def share(self) -> float:
+        """Share of the region's cells seen so far."""
+        return float(self.seen.mean())
+
+
+def start_poses(n_robots: int, region_m: float) -> np.ndarray:
+    """(R, 3) poses side by side, centred on the bottom edge, facing into the region."""
+    offsets = (np.arange(n_robots) - (n_robots - 1) / 2) * START_SPACING_M
+    xs = np.clip(region_m / 2 + offsets, 0.1, region_m - 0.1)
+    return np.column_stack([xs, np.full(n_robots, START_Y_M), np.full(n_robots, np.pi / 2)])
+
+
+def place_blocks(kinds: tuple[str, ...], sim: SimConfig, rng: np.random.Generator,
+                 avoid: np.ndarray | None = None, min_sep_m: float = 0.8,
+                 avoid_m: float = 0.0) -> np.ndarray:
+    """(B, 2) block positions: uniform in the region's inner part, apart from each other and `avoid`."""
+    low, high = sim.block_margin_m, sim.region_m - sim.block_margin_m
+    placed: list[np.ndarray] = []
+    for _ in kinds:
+        for _attempt in range(1000):
+            point = rng.uniform(low, high, size=2)
+            far_from_blocks = all(np.hypot(*(point - q)) >= min_sep_m for q in placed)
+            far_from_start = avoid is None or np.hypot(*(avoid - point).T).min() >= avoid_m
+            if far_from_blocks and far_from_start:
+                break
+        placed.append(point)  # after 1000 misses keep the last draw: the region is too small to fuss
+    return np.array(placed, dtype=float).reshape(len(kinds), 2)
