@@ -1,0 +1,337 @@
+"""The per-capability LP learner of the paper (eq. 6-12): fit A and b to labelled teams.
+
+One LP per capability c over its agent-type support S_c (A1) and its required tasks T_c (B1):
+
+    max  alpha_b / |M| * sum_i b_ci + alpha_a * t
+    s.t. y . a_c >= b_ci   for every positive team y of every task i in T_c
+         t <= a_ck for k in S_c,  sum_k a_ck = 1,  a_c >= 0,  b_c >= 0,  zero off the patterns.
+
+The default backend ("highs") keeps only the distinct Pareto-minimal positives of each (c, i) on S_c
+(exact, see capreq.learn_reduce) and solves with scipy's HiGHS; "cvxpy" is the naive formulation
+with every positive sample, kept as the reference and the benchmark baseline.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from capreq.errors import CapreqError, DataError, InfeasibleError, NotFittedError, UnboundedError
+from capreq.learn_reduce import pareto_minimal
+from capreq.model import DEFAULT_TOL, CapabilityModel, predict_valid
+
+BACKENDS = ("highs", "cvxpy")
+STATUS_OPTIMAL, STATUS_INFEASIBLE, STATUS_UNBOUNDED = "optimal", "infeasible", "unbounded"
+_LINPROG_STATUS = {0: STATUS_OPTIMAL, 1: "iteration limit", 2: STATUS_INFEASIBLE,
+                   3: STATUS_UNBOUNDED, 4: "numerical difficulties"}
+
+
+class NoCapableTypeError(InfeasibleError, DataError):
+    """A capability is held by no agent type: sum_k a_ck = 1 cannot hold (the LP is infeasible)."""
+
+
+class NoPositiveTeamError(UnboundedError, DataError):
+    """A task requires a capability but has no valid team in the data: b_ci is unbounded."""
+
+
+_SOLVER_ERRORS: dict[str, type[CapreqError]] = {STATUS_INFEASIBLE: InfeasibleError,
+                                                 STATUS_UNBOUNDED: UnboundedError}
+
+
+class CapabilityLearner:
+    """Learn capabilities A (C x K) and requirements b (C x M) from labelled teams, sklearn-style."""
+
+    def __init__(self, capability_mask: np.ndarray, requirement_mask: np.ndarray,
+                 alpha_b: float = 1.0, alpha_a: float = 0.25, backend: str = "highs",
+                 use_negatives: bool = False, negative_options: dict | None = None,
+                 tol: float = DEFAULT_TOL, on_degenerate: str = "raise",
+                 cvxpy_solver: str | None = None) -> None:
+        """Store the sparsity patterns and options; `on_degenerate` is "raise" or "report"."""
+        self.capability_mask = capability_mask
+        self.requirement_mask = requirement_mask
+        self.alpha_b = alpha_b
+        self.alpha_a = alpha_a
+        self.backend = backend
+        self.use_negatives = use_negatives
+        self.negative_options = negative_options
+        self.tol = tol
+        self.on_degenerate = on_degenerate
+        self.cvxpy_solver = cvxpy_solver
+
+    # ------------------------------------------------------------------ fitting
+    def fit(self, teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray) -> CapabilityLearner:
+        """Solve one LP per capability on the labelled teams; returns self."""
+        start = time.perf_counter()
+        cap_mask, req_mask = self._checked_masks()
+        self._check_options()
+        teams, tasks, valid = check_samples(teams, tasks, valid, cap_mask.shape[1],
+                                            req_mask.shape[1])
+        self.info_: dict[str, Any] = {"backend": self.backend, "n_samples": len(teams),
+                                      "n_positives": int(valid.sum())}
+        if self.use_negatives:
+            self._fit_with_negatives(teams, tasks, valid, cap_mask, req_mask)
+        else:
+            self._fit_paper(teams, tasks, valid, cap_mask, req_mask)
+        negatives = ~valid
+        self.negatives_accepted_ = int(np.sum(predict_valid(
+            self.capabilities_, self.requirements_, teams[negatives], tasks[negatives], self.tol)))
+        self.fit_seconds_ = time.perf_counter() - start
+        return self
+
+    def _fit_paper(self, teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
+                   cap_mask: np.ndarray, req_mask: np.ndarray) -> None:
+        """The paper's LP, capability by capability."""
+        n_caps, n_types = cap_mask.shape
+        n_tasks = req_mask.shape[1]
+        positives = group_positives(teams, tasks, valid, n_tasks)
+        pos_teams, pos_tasks = teams[valid], tasks[valid]
+        self.capabilities_ = np.zeros((n_caps, n_types))
+        self.requirements_ = np.zeros((n_caps, n_tasks))
+        self.objective_ = np.zeros(n_caps)
+        self.status_: list[str] = []
+        self.info_.update(rows=[], forced_zero=[], lp_seconds=[])
+        for cap in range(n_caps):
+            support, required = cap_mask[cap], req_mask[cap].copy()
+            status = self._degenerate_status(cap, support, required, positives)
+            if status == STATUS_INFEASIBLE:
+                self._record(cap, np.zeros(n_types), np.zeros(n_tasks), float("nan"), status, 0, 0.0)
+                continue
+            unbounded = required & np.array([len(p) == 0 for p in positives])
+            if self.alpha_b > 0:
+                required &= ~unbounded  # solve the rest; b of these tasks is set to +inf below
+            lp_start = time.perf_counter()
+            if self.backend == "highs":
+                a, n_rows, status = self._solve_reduced(support, required, positives, n_tasks)
+            else:
+                from capreq.learn_cvxpy import solve_capability_naive
+
+                a, _, _, status = solve_capability_naive(pos_teams, pos_tasks, support, required,
+                                                         self.alpha_b, self.alpha_a,
+                                                         self.cvxpy_solver)
+                n_rows = int(np.sum(required[pos_tasks]))
+            lp_seconds = time.perf_counter() - lp_start
+            if status != STATUS_OPTIMAL:
+                self._raise_or_report(_SOLVER_ERRORS.get(status, CapreqError),
+                                      f"capability {cap}: the LP solver reports {status}")
+                self._record(cap, np.zeros(n_types), np.zeros(n_tasks), float("nan"), status, n_rows,
+                             lp_seconds)
+                continue
+            a, b = self._tighten(cap, a, support, required, positives)
+            objective = self._objective(a, b, support)
+            if self.alpha_b > 0 and unbounded.any():
+                b[unbounded] = np.inf
+                objective, status = float("inf"), STATUS_UNBOUNDED
+            self._record(cap, a, b, objective, status, n_rows, lp_seconds)
+
+    def _fit_with_negatives(self, teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
+                            cap_mask: np.ndarray, req_mask: np.ndarray) -> None:
+        """Delegate to capreq.negatives and copy its result onto the learner."""
+        from capreq.negatives import fit_with_negatives
+
+        for cap in range(cap_mask.shape[0]):
+            if not cap_mask[cap].any():
+                self._raise_or_report(NoCapableTypeError, _no_type_message(cap))
+        result = fit_with_negatives(teams, tasks, valid, cap_mask, req_mask, alpha_b=self.alpha_b,
+                                    alpha_a=self.alpha_a, **(self.negative_options or {}))
+        self.capabilities_ = np.asarray(result.capabilities, dtype=float)
+        self.requirements_ = np.asarray(result.requirements, dtype=float)
+        self.objective_ = np.asarray(result.objective, dtype=float)
+        self.status_ = list(result.status)
+        self.info_["negatives"] = dict(result.info)
+        self.info_["negatives_accepted_reported"] = int(result.negatives_accepted)
+
+    def _degenerate_status(self, cap: int, support: np.ndarray, required: np.ndarray,
+                           positives: list[np.ndarray]) -> str:
+        """Named error (or the status to report) for the two inputs that break the LP."""
+        if not support.any():
+            self._raise_or_report(NoCapableTypeError, _no_type_message(cap))
+            return STATUS_INFEASIBLE
+        empty = [int(i) for i in np.flatnonzero(required) if len(positives[i]) == 0]
+        if empty and self.alpha_b > 0:
+            self._raise_or_report(
+                NoPositiveTeamError,
+                f"capability {cap}: task(s) {empty[:10]} require it (requirement_mask is True) but "
+                "have no valid team in the data, so b is unbounded; add valid teams for these tasks "
+                "or set their requirement_mask entries to False")
+            return STATUS_UNBOUNDED
+        return STATUS_OPTIMAL
+
+    def _raise_or_report(self, error: type[CapreqError], message: str) -> None:
+        """Raise `error(message)` unless on_degenerate == "report" (then the status is kept)."""
+        if self.on_degenerate != "report":
+            raise error(message)
+
+    def _solve_reduced(self, support: np.ndarray, required: np.ndarray,
+                       positives: list[np.ndarray], n_tasks: int) -> tuple[np.ndarray, int, str]:
+        """The reduced LP of one capability with HiGHS; (a (K,), LP sample rows, status)."""
+        from scipy.optimize import linprog
+
+        cols = np.flatnonzero(support)
+        tasks_on = np.flatnonzero(required)
+        blocks = [pareto_minimal(positives[i][:, cols]) for i in tasks_on]
+        rows = np.concatenate(blocks) if blocks else np.zeros((0, len(cols)))
+        row_task = np.repeat(np.arange(len(tasks_on)), [len(blk) for blk in blocks])
+        n_a, n_b = len(cols), len(tasks_on)
+        use_floor = self.alpha_a > 0
+        n_var = n_a + n_b + int(use_floor)
+        cost = np.zeros(n_var)
+        cost[n_a:n_a + n_b] = -self.alpha_b / n_tasks
+        a_ub = np.zeros((len(rows) + (n_a if use_floor else 0), n_var))
+        a_ub[:len(rows), :n_a] = -rows
+        a_ub[np.arange(len(rows)), n_a + row_task] = 1.0
+        if use_floor:  # t <= a_k linearises alpha_a * min_k a_ck
+            cost[-1] = -self.alpha_a
+            a_ub[len(rows) + np.arange(n_a), np.arange(n_a)] = -1.0
+            a_ub[len(rows):, -1] = 1.0
+        a_eq = np.zeros((1, n_var))
+        a_eq[0, :n_a] = 1.0
+        bounds = [(0, None)] * (n_a + n_b) + [(None, None)] * int(use_floor)
+        result = linprog(cost, A_ub=a_ub if len(a_ub) else None,
+                         b_ub=np.zeros(len(a_ub)) if len(a_ub) else None, A_eq=a_eq, b_eq=[1.0],
+                         bounds=bounds, method="highs")
+        status = _LINPROG_STATUS.get(result.status, f"status {result.status}")
+        a = np.zeros(len(support))
+        if status == STATUS_OPTIMAL:
+            a[cols] = result.x[:n_a]
+        return a, len(rows), status
+
+    def _tighten(self, cap: int, a: np.ndarray, support: np.ndarray, required: np.ndarray,
+                 positives: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Clean the solver's a (clip, zero off support, renormalise); b_ci = min over positives y.a.
+
+        b_ci = min y.a is the LP's optimal b for the given a, so this only removes solver round-off and
+        guarantees that every training positive satisfies the learned constraint exactly.
+        """
+        a = np.where(support, np.clip(a, 0.0, None), 0.0)
+        a = a / a.sum()
+        b = np.zeros(len(required))
+        for task in np.flatnonzero(required):
+            if len(positives[task]):
+                b[task] = max(0.0, float(np.min(positives[task] @ a)))
+                if b[task] == 0.0:
+                    self.info_["forced_zero"].append((cap, int(task)))
+        return a, b
+
+    def _objective(self, a: np.ndarray, b: np.ndarray, support: np.ndarray) -> float:
+        """The LP objective of (a, b)."""
+        return float(self.alpha_b / len(b) * b.sum() + self.alpha_a * a[support].min())
+
+    def _record(self, cap: int, a: np.ndarray, b: np.ndarray, objective: float, status: str,
+                n_rows: int, lp_seconds: float) -> None:
+        """Store one capability's solution."""
+        self.capabilities_[cap] = a
+        self.requirements_[cap] = b
+        self.objective_[cap] = objective
+        self.status_.append(status)
+        self.info_["rows"].append(int(n_rows))
+        self.info_["lp_seconds"].append(float(lp_seconds))
+
+    def _checked_masks(self) -> tuple[np.ndarray, np.ndarray]:
+        """The two sparsity patterns as bool arrays with matching capability counts."""
+        cap_mask = _bool_matrix(self.capability_mask, "capability_mask")
+        req_mask = _bool_matrix(self.requirement_mask, "requirement_mask")
+        if cap_mask.shape[0] != req_mask.shape[0]:
+            raise DataError(f"capability_mask has {cap_mask.shape[0]} capabilities (rows), "
+                            f"requirement_mask {req_mask.shape[0]}")
+        if req_mask.shape[1] == 0:
+            raise DataError("requirement_mask has no task columns")
+        return cap_mask, req_mask
+
+    def _check_options(self) -> None:
+        """Reject option values the LP cannot use."""
+        if self.backend not in BACKENDS:
+            raise DataError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
+        if self.on_degenerate not in ("raise", "report"):
+            raise DataError(f"on_degenerate must be 'raise' or 'report', got {self.on_degenerate!r}")
+        if not (np.isfinite(self.alpha_b) and self.alpha_b > 0):
+            raise DataError(f"alpha_b must be a positive number, got {self.alpha_b!r}")
+        if not (np.isfinite(self.alpha_a) and self.alpha_a >= 0):
+            raise DataError(f"alpha_a must be a non-negative number, got {self.alpha_a!r}")
+
+    # ------------------------------------------------------------------ using the fit
+    def _check_fitted(self) -> None:
+        """Raise NotFittedError before fit."""
+        if not hasattr(self, "capabilities_"):
+            raise NotFittedError("CapabilityLearner is not fitted yet: call fit(teams, tasks, valid)")
+
+    def predict(self, teams: np.ndarray, tasks: np.ndarray) -> np.ndarray:
+        """(n,) bool: A y >= b_task - tol on every capability row."""
+        self._check_fitted()
+        n_types = self.capabilities_.shape[1]
+        teams, tasks, _ = check_samples(teams, tasks, None, n_types, self.requirements_.shape[1])
+        return predict_valid(self.capabilities_, self.requirements_, teams, tasks, self.tol)
+
+    def to_model(self, agent_types: list[str], capabilities: list[str],
+                 tasks: list[str]) -> CapabilityModel:
+        """The fitted A and b as a named CapabilityModel (fit settings and statuses in meta)."""
+        self._check_fitted()
+        meta = {"alpha_b": self.alpha_b, "alpha_a": self.alpha_a, "backend": self.backend,
+                "use_negatives": self.use_negatives, "status": list(self.status_),
+                "objective": [float(v) for v in self.objective_],
+                "negatives_accepted": self.negatives_accepted_}
+        return CapabilityModel(tuple(agent_types), tuple(capabilities), tuple(tasks),
+                               self.capabilities_.copy(), self.requirements_.copy(), self.tol, meta)
+
+
+def check_samples(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray | None, n_types: int,
+                  n_tasks: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Validate and convert (teams (n, K) counts, tasks (n,) indices, valid (n,) bool)."""
+    teams = np.asarray(teams)
+    if teams.ndim != 2 or teams.shape[1] != n_types:
+        raise DataError(f"teams must have shape (n, {n_types}) (one column per agent type), "
+                        f"got {teams.shape}")
+    if teams.dtype == bool or not np.issubdtype(teams.dtype, np.number):
+        raise DataError(f"teams must hold numeric counts, got dtype {teams.dtype}")
+    if not np.all(np.isfinite(teams)):
+        raise DataError("teams hold non-finite counts")
+    negative = np.flatnonzero((teams < 0).any(axis=1))
+    if len(negative):
+        raise DataError(f"teams hold negative counts (first rows: {negative[:5].tolist()})")
+    tasks = np.asarray(tasks)
+    if tasks.shape != (len(teams),):
+        raise DataError(f"tasks must have shape ({len(teams)},), got {tasks.shape}")
+    if len(tasks) and (not np.issubdtype(tasks.dtype, np.number) or np.any(tasks != np.round(tasks))):
+        raise DataError("tasks must be integer task indices")
+    tasks = tasks.astype(np.int64)
+    bad = np.flatnonzero((tasks < 0) | (tasks >= n_tasks))
+    if len(bad):
+        raise DataError(f"task index out of range [0, {n_tasks}) at rows {bad[:5].tolist()}")
+    if valid is not None:
+        valid = np.asarray(valid)
+        if valid.shape != (len(teams),):
+            raise DataError(f"valid must have shape ({len(teams)},), got {valid.shape}")
+        if valid.dtype != bool:
+            if not np.all(np.isin(valid, (0, 1))):
+                raise DataError("valid must be boolean (or 0/1)")
+            valid = valid.astype(bool)
+    return teams, tasks, valid
+
+
+def group_positives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
+                    n_tasks: int) -> list[np.ndarray]:
+    """The positive teams of every task, one (n_i, K) array per task index."""
+    pos_teams, pos_tasks = teams[valid], tasks[valid]
+    order = np.argsort(pos_tasks, kind="stable")
+    bounds = np.searchsorted(pos_tasks[order], np.arange(n_tasks + 1))
+    sorted_teams = pos_teams[order]
+    return [sorted_teams[bounds[i]:bounds[i + 1]] for i in range(n_tasks)]
+
+
+def _bool_matrix(mask: np.ndarray, name: str) -> np.ndarray:
+    """A 2-D bool pattern (0/1 accepted)."""
+    arr = np.asarray(mask)
+    if arr.ndim != 2:
+        raise DataError(f"{name} must be 2-D (capabilities x ...), got shape {arr.shape}")
+    if arr.dtype != bool:
+        if not np.all(np.isin(arr, (0, 1))):
+            raise DataError(f"{name} must be boolean (or 0/1)")
+        arr = arr.astype(bool)
+    return arr
+
+
+def _no_type_message(cap: int) -> str:
+    """Message of NoCapableTypeError."""
+    return (f"capability {cap} is held by no agent type (its capability_mask row is all False), so "
+            "sum_k a_ck = 1 is infeasible; give it at least one agent type or drop the capability")
