@@ -75,7 +75,7 @@ class CapabilityLearner:
         else:
             self._fit_paper(teams, tasks, valid, cap_mask, req_mask)
         negatives = ~valid
-        self.negatives_accepted_ = int(np.sum(predict_valid(
+        self.negatives_accepted_ = int(np.sum(predict_sparse(
             self.capabilities_, self.requirements_, teams[negatives], tasks[negatives], self.tol)))
         self.fit_seconds_ = time.perf_counter() - start
         return self
@@ -261,7 +261,7 @@ class CapabilityLearner:
         self._check_fitted()
         n_types = self.capabilities_.shape[1]
         teams, tasks, _ = check_samples(teams, tasks, None, n_types, self.requirements_.shape[1])
-        return predict_valid(self.capabilities_, self.requirements_, teams, tasks, self.tol)
+        return predict_sparse(self.capabilities_, self.requirements_, teams, tasks, self.tol)
 
     def to_model(self, agent_types: list[str], capabilities: list[str],
                  tasks: list[str]) -> CapabilityModel:
@@ -307,6 +307,31 @@ def check_samples(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray | None
                 raise DataError("valid must be boolean (or 0/1)")
             valid = valid.astype(bool)
     return teams, tasks, valid
+
+
+def predict_sparse(capability_matrix: np.ndarray, requirement_matrix: np.ndarray,
+                   teams: np.ndarray, task_idx: np.ndarray, tol: float = DEFAULT_TOL) -> np.ndarray:
+    """Same answer as capreq.model.predict_valid for counts >= 0, checking only rows with b_ci != 0.
+
+    A row with b_ci = 0 holds for every team since A >= 0 and y >= 0, so task by task only the
+    required rows are multiplied out (about C / 3 times less work on the synthetic cases).
+    """
+    capability_matrix = np.asarray(capability_matrix, dtype=float)
+    if np.any(capability_matrix < 0):
+        return predict_valid(capability_matrix, requirement_matrix, teams, task_idx, tol)
+    teams = np.asarray(teams, dtype=float)
+    task_idx = np.asarray(task_idx)
+    accepted = np.ones(len(teams), dtype=bool)
+    order = np.argsort(task_idx, kind="stable")
+    bounds = np.searchsorted(task_idx[order], np.arange(requirement_matrix.shape[1] + 1))
+    for task in range(requirement_matrix.shape[1]):
+        rows = order[bounds[task]:bounds[task + 1]]
+        needed = requirement_matrix[:, task]
+        caps = np.flatnonzero(needed != 0)
+        if len(rows) and len(caps):
+            totals = teams[rows] @ capability_matrix[caps].T
+            accepted[rows] = np.all(totals >= needed[caps] - tol, axis=1)
+    return accepted
 
 
 def group_positives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,

@@ -15,7 +15,7 @@ from capreq import CapabilityLearner
 from capreq.errors import DataError, InfeasibleError, NotFittedError, UnboundedError
 from capreq.learn import NoCapableTypeError, NoPositiveTeamError
 from capreq.learn_reduce import _minimal_by_sorting, pareto_minimal
-from capreq.model import CapabilityModel
+from capreq.model import CapabilityModel, predict_valid
 
 ONE_CAP = np.array([[True, True]])
 ONE_TASK = np.array([[True]])
@@ -232,3 +232,15 @@ def test_fitted_model_accepts_every_training_positive(seed: int) -> None:
     np.testing.assert_allclose(learner.capabilities_[solved].sum(axis=1), 1.0)
     assert np.all(learner.capabilities_[~cap_mask] == 0)
     assert np.all(learner.requirements_[~req_mask] == 0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 10_000))
+def test_predict_sparse_matches_model_predict(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    matrix_a = np.where(rng.random((4, 3)) < 0.5, rng.random((4, 3)), 0.0)
+    matrix_b = np.where(rng.random((4, 5)) < 0.5, rng.random((4, 5)) * 2, 0.0)
+    teams = rng.integers(0, 4, (50, 3))
+    tasks = rng.integers(0, 5, 50)
+    np.testing.assert_array_equal(learn_module.predict_sparse(matrix_a, matrix_b, teams, tasks),
+                                  predict_valid(matrix_a, matrix_b, teams, tasks))
