@@ -133,8 +133,9 @@ class CapabilityLearner:
         for cap in range(cap_mask.shape[0]):
             if not cap_mask[cap].any():
                 self._raise_or_report(NoCapableTypeError, _no_type_message(cap))
+        options = {"tol": self.tol, **(self.negative_options or {})}
         result = fit_with_negatives(teams, tasks, valid, cap_mask, req_mask, alpha_b=self.alpha_b,
-                                    alpha_a=self.alpha_a, **(self.negative_options or {}))
+                                    alpha_a=self.alpha_a, **options)
         self.capabilities_ = np.asarray(result.capabilities, dtype=float)
         self.requirements_ = np.asarray(result.requirements, dtype=float)
         self.objective_ = np.asarray(result.objective, dtype=float)

@@ -190,7 +190,7 @@ def test_use_negatives_delegates_and_copies(monkeypatch: pytest.MonkeyPatch) -> 
     learner = CapabilityLearner(ONE_CAP, ONE_TASK, use_negatives=True,
                                 negative_options={"margin": 0.1}).fit(TINY_TEAMS, TINY_TASKS,
                                                                       TINY_VALID)
-    assert calls == {"margin": 0.1, "alpha_b": 1.0, "alpha_a": 0.25}
+    assert calls == {"margin": 0.1, "alpha_b": 1.0, "alpha_a": 0.25, "tol": 1e-7}
     np.testing.assert_allclose(learner.requirements_, [[0.9]])
     assert learner.info_["negatives"] == {"k": 1} and learner.status_ == ["optimal"]
     assert learner.negatives_accepted_ == 0  # recomputed: (0,1) gives 0.5 < 0.9
