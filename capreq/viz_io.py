@@ -1,0 +1,208 @@
+"""Recording files and viewers: save .rrd atomically, read one back, open the desktop or web viewer."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import time
+import urllib.parse
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from capreq.errors import CapreqError, DataError
+from capreq.io import atomic_path
+
+APPLICATION_ID = "capreq"
+LOCALHOST = "127.0.0.1"  # never 0.0.0.0: a recording can hold an experiment's data
+
+Builder = Callable[[Any], Any]  # builder(rec) logs into rec and returns a blueprint (or None)
+
+
+class ViewerError(CapreqError):
+    """The rerun viewer could not be started or reached."""
+
+
+def analytics_off() -> None:
+    """Keep rerun from phoning home (and from its DNS look-ups) in this process and its children."""
+    os.environ.setdefault("RERUN_ANALYTICS", "0")
+
+
+def new_stream(recording_id: str, application_id: str = APPLICATION_ID) -> Any:
+    """A fresh rerun.RecordingStream that logs only our own timelines (no wall-clock log_time)."""
+    analytics_off()
+    import rerun as rr
+
+    rec = rr.RecordingStream(application_id, recording_id=recording_id)
+    # Wall-clock stamps would make the first look land on "log_time" instead of the trial's time.
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
+    return rec
+
+
+def save_recording(path: str | os.PathLike[str], builder: Builder, *,
+                   recording_id: str | None = None, application_id: str = APPLICATION_ID) -> Path:
+    """Run `builder(rec)` against a new stream saved to `path` (.rrd), atomically; send its blueprint."""
+    target = Path(path)
+    with atomic_path(target, ".rrd") as tmp:
+        rec = new_stream(recording_id or target.stem, application_id)
+        rec.save(tmp)
+        try:
+            blueprint = builder(rec)
+            if blueprint is not None:
+                rec.send_blueprint(blueprint)
+            rec.flush()
+        finally:
+            # Closing the file sink writes the footer (manifest); only then is the file complete.
+            rec.disconnect()
+    return target
+
+
+@dataclass(frozen=True)
+class LoggedRow:
+    """One logged row of one entity: its time points and its component values."""
+
+    times: dict[str, Any]
+    values: dict[str, Any]
+
+
+def read_recording(path: str | os.PathLike[str]) -> dict[str, list[LoggedRow]]:
+    """Everything an .rrd holds, per entity path: rows in time order, components by 'Archetype:field'."""
+    path = Path(path)
+    if not path.exists():
+        raise DataError(f"{path}: recording not found")
+    from rerun.chunk import RrdReader
+
+    rows: dict[str, list[LoggedRow]] = {}
+    for chunk in RrdReader(path).stream():
+        batch = chunk.to_record_batch()
+        timelines = set(chunk.timeline_names)
+        names = [n for n in batch.schema.names if not n.startswith("rerun.controls")]
+        for record in batch.to_pylist():
+            times = {n: record[n] for n in names if n in timelines}
+            values = {n: record[n] for n in names if n not in timelines and record[n] is not None}
+            rows.setdefault(chunk.entity_path, []).append(LoggedRow(times, values))
+    for entity_rows in rows.values():
+        entity_rows.sort(key=lambda row: tuple(str(v) for v in row.times.values()))
+    return rows
+
+
+def latest(rows: dict[str, list[LoggedRow]], entity: str, component: str) -> Any:
+    """The last logged value of `component` at `entity` (static or at the latest time)."""
+    for row in reversed(rows.get(entity, [])):
+        if component in row.values:
+            return row.values[component]
+    raise KeyError(f"{entity} has no {component}; it has {_components(rows.get(entity, []))}")
+
+
+def _components(entity_rows: Iterable[LoggedRow]) -> list[str]:
+    """Component names present in some rows."""
+    return sorted({name for row in entity_rows for name in row.values})
+
+
+def rerun_binary() -> Path:
+    """The rerun viewer/CLI executable shipped with rerun-sdk (called directly so we can stop it)."""
+    import rerun_cli
+
+    candidate = Path(rerun_cli.__file__).parent / ("rerun.exe" if os.name == "nt" else "rerun")
+    if candidate.exists():
+        return candidate
+    found = shutil.which("rerun")
+    if found is None:
+        raise ViewerError("the rerun executable is missing; reinstall rerun-sdk")
+    return Path(found)
+
+
+def _viewer_env(open_browser: bool) -> dict[str, str]:
+    """Environment for a viewer child: analytics off; BROWSER=true suppresses the browser launch."""
+    env = {**os.environ, "RERUN_ANALYTICS": "0"}
+    if not open_browser:
+        env["BROWSER"] = "true"
+    return env
+
+
+@dataclass
+class WebViewer:
+    """A running web viewer serving recordings on 127.0.0.1 (stop() ends it)."""
+
+    process: subprocess.Popen
+    url: str
+    grpc_port: int
+    web_port: int
+
+    def stop(self) -> None:
+        """End the viewer process we started."""
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+
+
+def web_viewer_url(web_port: int, grpc_port: int) -> str:
+    """The web viewer's address, told to load the recordings from our gRPC proxy."""
+    proxy = f"rerun+http://{LOCALHOST}:{grpc_port}/proxy"
+    return f"http://{LOCALHOST}:{web_port}/?url={urllib.parse.quote(proxy, safe='')}"
+
+
+def serve_web(paths: Iterable[str | os.PathLike[str]], *, web_port: int = 9090, grpc_port: int = 9876,
+              open_browser: bool = False, startup_s: float = 15.0) -> WebViewer:
+    """Serve .rrd files with rerun's web viewer on 127.0.0.1; returns once both ports answer."""
+    files = [str(Path(p)) for p in paths]
+    for name in files:
+        if not Path(name).exists():
+            raise DataError(f"{name}: recording not found")
+    command = [str(rerun_binary()), "--web-viewer", "--bind", LOCALHOST, "--port", str(grpc_port),
+               "--web-viewer-port", str(web_port), *files]
+    process = subprocess.Popen(command, env=_viewer_env(open_browser), stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE)
+    viewer = WebViewer(process, web_viewer_url(web_port, grpc_port), grpc_port, web_port)
+    deadline = time.monotonic() + startup_s
+    while not (_port_open(web_port) and _port_open(grpc_port)):
+        if process.poll() is not None:
+            err = process.stderr.read().decode(errors="replace") if process.stderr else ""
+            raise ViewerError(f"rerun web viewer exited ({process.returncode}): {err.strip()[-400:]}")
+        if time.monotonic() > deadline:
+            viewer.stop()
+            raise ViewerError(f"rerun web viewer did not listen on ports {web_port}/{grpc_port}")
+        time.sleep(0.1)
+    return viewer
+
+
+def _port_open(port: int) -> bool:
+    """Does something accept TCP connections on 127.0.0.1:port?"""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.settimeout(0.2)
+        return sock.connect_ex((LOCALHOST, port)) == 0
+
+
+def free_port() -> int:
+    """A TCP port that is free on 127.0.0.1 right now."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind((LOCALHOST, 0))
+        return int(sock.getsockname()[1])
+
+
+def spawn_viewer(paths: Iterable[str | os.PathLike[str]]) -> subprocess.Popen:
+    """Open the desktop viewer on .rrd (or .mcap) files, detached from this process."""
+    files = [str(Path(p)) for p in paths]
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY") and os.name == "posix" \
+            and not _is_macos():
+        raise ViewerError("no display for the desktop viewer (DISPLAY is unset); use --web instead")
+    return subprocess.Popen([str(rerun_binary()), *files], env=_viewer_env(True),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+
+
+def _is_macos() -> bool:
+    """True on macOS, where the viewer needs no DISPLAY."""
+    import sys
+
+    return sys.platform == "darwin"

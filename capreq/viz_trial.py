@@ -1,0 +1,222 @@
+"""Trials in rerun: region, blocks, robots coloured by agent type, paths, coverage and the event log."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from capreq.sim.record import TrialRecord
+from capreq.viz_style import (
+    BLOCK_RGB,
+    HIDDEN_BLOCK_RGB,
+    REGION_RGB,
+    RGB,
+    colors_for,
+    type_colors,
+)
+
+TRIAL_TIME = "trial_time"  # seconds since the trial started, a duration timeline
+ROBOT_RADIUS_M = 0.15
+HEADING_M = 0.35
+WARN_KINDS = frozenset({"pick_failed", "yielded", "not_completed", "lost", "crashed"})
+_BLOCK_REF = re.compile(r"block\s+(\d+)")
+
+
+def robot_names(record: TrialRecord) -> list[str]:
+    """Readable robot names, e.g. '0 smallbot_1' (index, then agent type)."""
+    return [f"{i} {name}" for i, name in enumerate(record.robot_types)]
+
+
+def team_text(record: TrialRecord) -> str:
+    """The team as counts joined by '-', the same id the sample stage uses."""
+    return "-".join(str(int(c)) for c in record.team_counts)
+
+
+def log_trial(rec: Any, record: TrialRecord, entity_prefix: str = "trial",
+              colors: Mapping[str, RGB] | None = None) -> str:
+    """Log one trial under `entity_prefix` on the `trial_time` timeline; returns the prefix used."""
+    import rerun as rr
+
+    prefix = entity_prefix.strip("/")
+    palette = dict(colors) if colors is not None else type_colors(record.robot_types)
+    # Flip y so the map reads like a map (rerun's 2-D views put y downwards, like an image).
+    rec.log(f"{prefix}/map", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
+    width, height = (float(v) for v in record.region_m)
+    rec.log(f"{prefix}/map/region", rr.Boxes2D(mins=[0.0, 0.0], sizes=[width, height],
+                                                colors=[REGION_RGB], labels=[record.task],
+                                                show_labels=False), static=True)
+    _log_robots(rec, record, prefix, palette)
+    _log_blocks(rec, record, prefix)
+    _log_coverage(rec, record, prefix)
+    _log_events(rec, record, prefix)
+    rec.log(f"{prefix}/summary", rr.TextDocument(trial_markdown(record), media_type="text/markdown"),
+            static=True)
+    return prefix
+
+
+def log_trials(rec: Any, records: Sequence[TrialRecord], entity_prefix: str = "team",
+               colors: Mapping[str, RGB] | None = None) -> list[str]:
+    """Log several trials (of one team) side by side, one sub-prefix `trial_<n>` each."""
+    palette = dict(colors) if colors is not None else type_colors(
+        name for record in records for name in record.robot_types)
+    return [log_trial(rec, record, f"{entity_prefix.strip('/')}/trial_{record.trial}", palette)
+            for record in records]
+
+
+def _log_robots(rec: Any, record: TrialRecord, prefix: str, palette: Mapping[str, RGB]) -> None:
+    """Robots as points moving along the time line, heading arrows, and each robot's whole path."""
+    import rerun as rr
+
+    poses = np.asarray(record.poses, dtype=float)
+    times = np.asarray(record.times, dtype=float)
+    n_steps = len(times)
+    n_robots = len(record.robot_types)
+    if poses.shape[:2] != (n_steps, n_robots) and n_steps:
+        raise ValueError(f"poses have shape {poses.shape}, expected ({n_steps}, {n_robots}, 3)")
+    colours = colors_for(record.robot_types, palette)
+    names = robot_names(record)
+    entity = f"{prefix}/map/robots"
+    # Static look (colour, label, size); only the positions move.
+    rec.log(entity, rr.Points2D.from_fields(colors=colours, labels=names, radii=ROBOT_RADIUS_M,
+                                            show_labels=True), static=True)
+    if n_steps == 0 or n_robots == 0:
+        return
+    time_column = rr.TimeColumn(TRIAL_TIME, duration=times)
+    rec.send_columns(entity, indexes=[time_column],
+                     columns=rr.Points2D.columns(positions=poses[:, :, :2].reshape(-1, 2))
+                     .partition([n_robots] * n_steps))
+    yaw = poses[:, :, 2]
+    vectors = np.stack([np.cos(yaw), np.sin(yaw)], axis=-1) * HEADING_M
+    heading = f"{prefix}/map/headings"
+    rec.log(heading, rr.Arrows2D.from_fields(colors=colours), static=True)
+    rec.send_columns(heading, indexes=[time_column],
+                     columns=rr.Arrows2D.columns(origins=poses[:, :, :2].reshape(-1, 2),
+                                                 vectors=vectors.reshape(-1, 2))
+                     .partition([n_robots] * n_steps))
+    strips = [poses[:, r, :2] for r in range(n_robots)]
+    rec.log(f"{prefix}/map/paths", rr.LineStrips2D(strips, colors=colours, radii=0.02,
+                                                    labels=names, show_labels=False), static=True)
+
+
+def block_states(record: TrialRecord) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """(time, still-present mask, revealed mask) at the start and after every found/picked event."""
+    n_blocks = len(record.blocks)
+    present = np.ones(n_blocks, dtype=bool)
+    revealed = np.array([not block.hidden for block in record.blocks], dtype=bool)
+    states = [(float(record.times[0]) if len(record.times) else 0.0, present.copy(), revealed.copy())]
+    for event in sorted(record.events, key=lambda e: e.time_s):
+        match = _BLOCK_REF.search(event.detail)
+        if event.kind not in ("found", "picked") or match is None or int(match.group(1)) >= n_blocks:
+            continue
+        index = int(match.group(1))
+        revealed[index] = True
+        if event.kind == "picked":
+            present[index] = False
+        states.append((float(event.time_s), present.copy(), revealed.copy()))
+    return states
+
+
+def _log_blocks(rec: Any, record: TrialRecord, prefix: str) -> None:
+    """Blocks where they lie; hidden ones dim until found, picked ones vanish at the pick."""
+    import rerun as rr
+
+    if not record.blocks:
+        return
+    xy = np.array([[block.x, block.y] for block in record.blocks], dtype=float)
+    kinds = [block.kind for block in record.blocks]
+    entity = f"{prefix}/map/blocks"
+    for time_s, present, revealed in block_states(record):
+        colours = [BLOCK_RGB.get(kind, HIDDEN_BLOCK_RGB) if shown else HIDDEN_BLOCK_RGB
+                   for kind, shown in zip(kinds, revealed, strict=True)]
+        labels = [f"{i} {kind}" + ("" if shown else " (hidden)")
+                  for i, (kind, shown) in enumerate(zip(kinds, revealed, strict=True))]
+        keep = np.flatnonzero(present)
+        rec.set_time(TRIAL_TIME, duration=time_s)
+        rec.log(entity, rr.Points2D(xy[keep], colors=[colours[i] for i in keep],
+                                    labels=[labels[i] for i in keep], radii=0.12))
+    rec.reset_time()
+
+
+def _log_coverage(rec: Any, record: TrialRecord, prefix: str) -> None:
+    """Share of the region seen, as a line over the trial's time."""
+    import rerun as rr
+
+    coverage = np.asarray(record.coverage, dtype=float)
+    entity = f"{prefix}/coverage"
+    rec.log(entity, rr.SeriesLines(names=f"coverage trial {record.trial}", widths=2.0), static=True)
+    if len(coverage) == 0:
+        return
+    if len(coverage) != len(record.times):
+        raise ValueError(f"coverage has {len(coverage)} values for {len(record.times)} time steps")
+    rec.send_columns(entity, indexes=[rr.TimeColumn(TRIAL_TIME, duration=record.times)],
+                     columns=rr.Scalars.columns(scalars=coverage))
+
+
+def _log_events(rec: Any, record: TrialRecord, prefix: str) -> None:
+    """The trial's events as a text log on its time line (warnings for failures and retries)."""
+    import rerun as rr
+
+    names = robot_names(record)
+    entity = f"{prefix}/events"
+    for event in sorted(record.events, key=lambda e: e.time_s):
+        who = names[event.robot] if 0 <= event.robot < len(names) else "team"
+        text = f"{who}: {event.kind}" + (f" ({event.detail})" if event.detail else "")
+        level = "WARN" if event.kind in WARN_KINDS else "INFO"
+        rec.set_time(TRIAL_TIME, duration=float(event.time_s))
+        rec.log(entity, rr.TextLog(text, level=level))
+    rec.reset_time()
+
+
+def trial_markdown(record: TrialRecord) -> str:
+    """A short markdown summary of the trial (what, who, outcome)."""
+    outcome = (f"completed in **{record.completion_s:.1f} s**" if record.completed
+               else f"**not completed** ({record.failure or 'no reason recorded'})")
+    counts: dict[str, int] = {}
+    for name in record.robot_types:
+        counts[name] = counts.get(name, 0) + 1
+    team = ", ".join(f"{n} x {name}" for name, n in counts.items()) or "nobody"
+    return "\n".join([
+        f"### {record.task} ({record.kind}), team {team_text(record)}, trial {record.trial}",
+        f"- team: {team}", f"- seed: {record.seed}", f"- outcome: {outcome}",
+        f"- region: {record.region_m[0]:g} x {record.region_m[1]:g} m, {len(record.blocks)} block(s),"
+        f" {len(record.events)} event(s)",
+    ])
+
+
+def log_trial_mcap(rec: Any, mcap_path: str | Path, entity_prefix: str) -> int:
+    """Import a trial's MCAP natively (rerun's Foxglove decoders) under `entity_prefix`; chunk count."""
+    from rerun.chunk import McapReader
+
+    prefix = "/" + entity_prefix.strip("/")
+    # duration_ns: the MCAP's log_time counts nanoseconds since the trial started, not wall time.
+    reader = McapReader(str(mcap_path), timeline_type="duration_ns")
+    chunks = [chunk.with_entity_path(prefix + _as_child(chunk.entity_path))
+              for chunk in reader.stream()]
+    rec.send_chunks(chunks)
+    return len(chunks)
+
+
+def _as_child(entity_path: str) -> str:
+    """'/robots/0' stays '/robots/0'; the root '/' becomes '' so it lands on the prefix itself."""
+    return "" if entity_path in ("", "/") else "/" + entity_path.strip("/")
+
+
+def trial_blueprint(prefixes: Sequence[str], title: str = "trials") -> Any:
+    """Views for trials side by side: one map per trial, coverage curves together, events and summary."""
+    import rerun.blueprint as rrb
+
+    maps = [rrb.Spatial2DView(origin=p, contents=[f"{p}/map/**", f"{p}/mcap/**"],
+                              name=p.rsplit("/", 1)[-1].replace("_", " ")) for p in prefixes]
+    coverage = rrb.TimeSeriesView(origin="/", contents=[f"{p}/coverage" for p in prefixes],
+                                  name="coverage")
+    events = rrb.TextLogView(origin="/", contents=[f"{p}/events" for p in prefixes], name="events")
+    summary = rrb.TextDocumentView(origin=prefixes[0] + "/summary", name="summary") if prefixes else None
+    side = [view for view in (summary, coverage, events) if view is not None]
+    layout = rrb.Horizontal(rrb.Grid(*maps, name=title), rrb.Vertical(*side), column_shares=[3, 2])
+    return rrb.Blueprint(layout, rrb.BlueprintPanel(state="collapsed"),
+                         rrb.SelectionPanel(state="collapsed"),
+                         rrb.TimePanel(timeline=TRIAL_TIME, play_state="playing", loop_mode="all"))
