@@ -71,6 +71,7 @@ def test_uses_foxglove_protobuf_schemas() -> None:
     assert by_topic["/robots/positions"].name == "foxglove.PointCloud"
     assert by_topic["/events"].name == "foxglove.Log"
     assert by_topic["/scene"].name == "foxglove.SceneUpdate"
+    assert by_topic["/tf"].name == "foxglove.FrameTransform"
     assert {s.encoding for s in by_topic.values()} == {"protobuf"}
     assert all(ch.message_encoding == "protobuf" for ch in summary.channels.values())
 
@@ -149,11 +150,16 @@ def test_rerun_converts_robots_to_real_entities(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     components: dict[str, set[str]] = {}
     rows: dict[str, int] = {}
+    frames: dict[str, set[str]] = {}
     for chunk in RrdReader(rrd).stream():
-        names = {field.name for field in chunk.to_record_batch().schema}
-        components.setdefault(chunk.entity_path, set()).update(names)
+        batch = chunk.to_record_batch()
+        components.setdefault(chunk.entity_path, set()).update(batch.schema.names)
         if not chunk.is_static:
             rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
+        for name in ("CoordinateFrame:frame", "Transform3D:parent_frame", "Transform3D:child_frame"):
+            if name in batch.schema.names:
+                values = batch.column(name).to_pylist()
+                frames.setdefault(name, set()).update(v for cell in values for v in (cell or []))
     for robot in ("0_smallbot2", "1_largebot2", "2_largebot2", "3_largebot3"):
         path = f"/robots/{robot}/pose"
         assert "InstancePoses3D:translations" in components[path], components[path]
@@ -163,4 +169,8 @@ def test_rerun_converts_robots_to_real_entities(tmp_path: Path) -> None:
     assert "Points3D:positions" in components["/blocks"]
     assert "TextLog:text" in components["/events"]
     assert "capreq" in components["/__mcap_metadata"]
+    # Everything is drawn in the region frame, which hangs off rerun's root frame.
+    assert frames["CoordinateFrame:frame"] == {"region"}
+    assert frames["Transform3D:parent_frame"] == {"tf#/"}
+    assert frames["Transform3D:child_frame"] == {"region"}
 
