@@ -59,13 +59,20 @@ class LearnConfig(BaseModel):
 
 
 class RunnerConfig(BaseModel):
-    """Which Prefect task runner executes the trials."""
+    """Which Prefect task runner executes the trials, and how they are batched.
+
+    threads (default): one simulate task whose sweep uses `sim.workers` processes of its own;
+    processes / dask: the team rows are split into coarse batches (never one Prefect task per trial),
+    each batch one Prefect task on a process pool, a local Dask cluster, or the Dask scheduler at
+    `address` (e.g. tcp://10.0.0.5:8786; the env var CAPREQ_DASK_ADDRESS overrides it).
+    """
 
     model_config = ConfigDict(extra="forbid")
 
     kind: Literal["threads", "processes", "dask"] = "threads"
-    workers: int = Field(default=2, ge=1)
+    workers: int = Field(default=2, ge=1)  # processes or local Dask workers
     address: str | None = None  # an existing Dask scheduler; None starts a local cluster
+    batches_per_worker: int = Field(default=2, ge=1)  # more batches balance load, each costs ~0.2 s
 
 
 class ExperimentConfig(BaseModel):

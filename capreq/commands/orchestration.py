@@ -1,9 +1,92 @@
-"""CLI commands of this area (registered by capreq.cli)."""
+"""`capreq run`, `capreq serve` and `capreq bench pipeline`: the Prefect pipeline from the command line.
+
+Prefect, the tasks/ and flows/ packages are imported inside the command functions only, after the
+offline environment is set (capreq itself never imports them; `capreq --help` stays fast).
+"""
 
 from __future__ import annotations
 
+import logging
+import os
+from pathlib import Path
+
 import typer
+
+from capreq.errors import CapreqError
+
+DEFAULT_CONFIG = Path("configs/paper_case_study.yaml")
+
+
+def prefect_environment(verbose: bool = False) -> None:
+    """Keep Prefect local, quiet and offline unless the user chose otherwise (call before importing it)."""
+    os.environ.setdefault("PREFECT_HOME", str(Path.cwd() / ".prefect"))
+    os.environ.setdefault("DO_NOT_TRACK", "1")
+    os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
+    os.environ.setdefault("PREFECT_SERVER_ALLOW_EPHEMERAL_MODE", "true")
+    os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "120")
+    os.environ.setdefault("PREFECT_LOGGING_LEVEL", "INFO" if verbose else "WARNING")
+    os.environ.setdefault("DASK_DISTRIBUTED__LOGGING__DISTRIBUTED", "info" if verbose else "warning")
+    os.environ.setdefault("RERUN_ANALYTICS", "0")
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    # Prefect warns at exit while it flushes its last events; that is not news for a user.
+    logging.getLogger("EventsWorker").setLevel(logging.ERROR)
 
 
 def register(app: typer.Typer, bench_app: typer.Typer) -> None:
-    """Add this area's commands to the CLI."""
+    """Add `run`, `serve` and `bench pipeline` to the CLI."""
+    app.command("run")(run_command)
+    app.command("serve")(serve_command)
+    bench_app.command("pipeline")(bench_pipeline_command)
+
+
+def run_command(
+    config: Path = typer.Argument(..., help="Experiment config (YAML), e.g. configs/paper_case_study.yaml."),
+    from_stage: str | None = typer.Option(None, "--from", help="Rerun this stage and every later one."),
+    only: str | None = typer.Option(None, "--only", help="Rerun only this stage (earlier ones from cache)."),
+    set_: list[str] = typer.Option([], "--set", help="Override a config value: key=value (repeatable)."),
+    verbose: bool = typer.Option(False, "--verbose", "-v", help="Show Prefect's and Dask's INFO logs."),
+    no_progress: bool = typer.Option(False, "--no-progress", help="No live progress bar."),
+) -> None:
+    """Run the pipeline (sample, simulate, label, learn, allocate, execute, visualize) through Prefect."""
+    prefect_environment(verbose)
+    from flows.console import print_summary, run_with_progress
+
+    try:
+        summary = run_with_progress(config, from_stage, only, list(set_), show_progress=not no_progress)
+    except CapreqError as exc:
+        typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
+        raise typer.Exit(2) from None
+    print_summary(summary)
+    if any(row["status"] == "failed" for row in summary["stages"]):
+        raise typer.Exit(1)
+
+
+def serve_command(
+    configs: Path = typer.Option(Path("configs"), help="Serve a pipeline deployment per YAML config here."),
+    data_root: Path = typer.Option(Path("."), help="Relative data_dir in configs resolve against this."),
+) -> None:
+    """Serve the deployments (pipeline per config, each stage, the evaluation) to a Prefect server."""
+    prefect_environment()
+    from flows.serve import serve_all
+
+    try:
+        serve_all(configs, data_root)
+    except CapreqError as exc:
+        typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
+        raise typer.Exit(2) from None
+
+
+def bench_pipeline_command(
+    config: Path = typer.Option(DEFAULT_CONFIG, help="Config to benchmark (the case study)."),
+    out: Path = typer.Option(Path("data/bench/pipeline.json"), help="Where to write the numbers."),
+    repeats: int = typer.Option(2, min=1, help="Warm reruns of each kind (median is reported)."),
+) -> None:
+    """Cold pipeline run, then warm reruns from cache (`--only learn`, all cached), each a fresh process."""
+    prefect_environment()
+    from flows.bench import run_pipeline_bench
+
+    try:
+        run_pipeline_bench(config, out, repeats)
+    except CapreqError as exc:
+        typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
+        raise typer.Exit(2) from None

@@ -1,0 +1,1 @@
+"""Prefect flows: the case-study pipeline, the computational evaluation, one flow per stage, deployments."""

@@ -1,0 +1,68 @@
+"""Running one stage inside a flow: decide cached vs forced, call its task, record what happened."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+from capreq.artifacts import (
+    StagePlan,
+    StageRecord,
+    artifact_path,
+    current_digests,
+    main_artifact,
+    missing_outputs,
+    producer,
+    required_inputs,
+    stage_spec,
+    stale_outputs,
+)
+from capreq.config import ExperimentConfig
+from capreq.errors import DataError
+from capreq.io import write_json
+from tasks import stage_task
+from tasks.common import configured, report_progress
+
+SUMMARY_FILE = "run_summary.json"
+
+
+def check_inputs(config: ExperimentConfig, exp_dir: Path, stage: str) -> None:
+    """Fail early, naming the stage to run, when an artifact this stage needs is not on disk."""
+    for name, digest in current_digests(exp_dir, required_inputs(config, stage)).items():
+        if digest is None:
+            raise DataError(f"stage {stage!r} needs {artifact_path(exp_dir, name)}: run "
+                            f"`capreq run CONFIG --from {producer(name)}` first")
+
+
+def run_stage(config: ExperimentConfig, exp_dir: Path, plan: StagePlan) -> tuple[StageRecord, dict]:
+    """Run (or fetch from cache) one stage; rerun it when an artifact it made is missing or changed."""
+    stage = plan.stage
+    missing = missing_outputs(exp_dir, stage)
+    force = plan.action == "force" or bool(missing)
+    note = plan.reason if plan.action == "force" else (f"missing {', '.join(missing)}" if missing else "")
+    report_progress(stage, 0, 0)
+    started = time.perf_counter()
+    state = _call(config, exp_dir, stage, force)
+    result = state.result()
+    if state.name == "Cached":
+        changed = stale_outputs(exp_dir, result["digests"])
+        if changed:  # someone edited or replaced an artifact: make it again from its inputs
+            note = f"changed {', '.join(changed)}"
+            state = _call(config, exp_dir, stage, True)
+            result = state.result()
+    status = "cached" if state.name == "Cached" else "ran"
+    record = StageRecord(stage, status, time.perf_counter() - started, main_artifact(exp_dir, stage), note)
+    return record, result
+
+
+def _call(config: ExperimentConfig, exp_dir: Path, stage: str, force: bool) -> Any:
+    """Call the stage's task with its input digests; returns its final Prefect state."""
+    inputs = current_digests(exp_dir, stage_spec(stage).reads)
+    task = configured(stage_task(stage), exp_dir, force)
+    return task(config, str(exp_dir), inputs, return_state=True)
+
+
+def write_summary(exp_dir: Path, rows: list[dict[str, Any]], total_s: float, **extra: Any) -> Path:
+    """Write the run summary (what the CLI prints and deployments leave behind) atomically."""
+    return write_json({"stages": rows, "total_s": total_s, **extra}, exp_dir / SUMMARY_FILE)

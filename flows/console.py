@@ -1,0 +1,133 @@
+"""What `capreq run` shows: a live rich progress bar while the pipeline runs, a one-screen summary after."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    SpinnerColumn,
+    TaskID,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+from rich.table import Table
+
+from capreq.artifacts import STAGES, absolute_data_dir, parse_assignments, plan_run
+from capreq.config import load_config
+from capreq.io import read_json
+
+STATUS_STYLE = {"ran": "green", "cached": "cyan", "skipped": "dim", "failed": "bold red"}
+
+
+class StageProgress:
+    """A rich display: one line for the pipeline (which stage runs), one bar per stage that counts items."""
+
+    def __init__(self, n_stages: int, enabled: bool = True, console: Console | None = None) -> None:
+        """Prepare the display; nothing shows until it is entered."""
+        self.enabled = enabled
+        self.progress = Progress(SpinnerColumn(), TextColumn("{task.description:<22}"), BarColumn(),
+                                 MofNCompleteColumn(), TimeElapsedColumn(), TextColumn("eta"),
+                                 TimeRemainingColumn(), console=console, transient=False)
+        self.n_stages = n_stages
+        self.pipeline: TaskID | None = None
+        self.bars: dict[str, TaskID] = {}
+        self.seen: list[str] = []
+
+    def __enter__(self) -> StageProgress:
+        """Start the live display."""
+        if self.enabled:
+            self.progress.start()
+            self.pipeline = self.progress.add_task("pipeline", total=self.n_stages)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Stop the live display, leaving the final bars on screen."""
+        if self.enabled:
+            if self.pipeline is not None:
+                self.progress.update(self.pipeline, description="pipeline done",
+                                     completed=len(self.seen))
+            self.progress.stop()
+
+    def update(self, stage: str, done: int, total: int) -> None:
+        """Progress hook: a new stage name moves the pipeline line on; totals draw that stage's bar."""
+        if not self.enabled:
+            return
+        if stage not in self.seen:
+            self.seen.append(stage)
+            if self.pipeline is not None:
+                self.progress.update(self.pipeline, description=f"stage {stage}",
+                                     completed=len(self.seen) - 1)
+        if total > 0:
+            if stage not in self.bars:
+                self.bars[stage] = self.progress.add_task(f"{stage} (trials)", total=total)
+            self.progress.update(self.bars[stage], total=total, completed=done)
+
+
+def run_with_progress(config_path: Path, from_stage: str | None, only: str | None,
+                      set_pairs: list[str], show_progress: bool = True) -> dict[str, Any]:
+    """Validate the config and stage names, run the pipeline flow with a live display; the run summary."""
+    config = absolute_data_dir(load_config(config_path, parse_assignments(set_pairs)), Path.cwd())
+    plans = plan_run(config, from_stage, only)  # bad stage names fail before Prefect starts
+    from flows.common import SUMMARY_FILE
+    from flows.pipeline import capreq_pipeline
+    from tasks.common import add_progress_hook, remove_progress_hook
+
+    summary_path = config.experiment_dir() / SUMMARY_FILE
+    summary_path.unlink(missing_ok=True)  # never show a previous run's summary for this one
+    n_active = sum(p.action != "skip" for p in plans)
+    display = StageProgress(n_active, enabled=show_progress and os.environ.get("TERM") != "dumb")
+    add_progress_hook(display.update)
+    error: BaseException | None = None
+    try:
+        with display:
+            capreq_pipeline(config, from_stage=from_stage, only=only)
+    except Exception as exc:  # the summary names the failed stage; the error is shown below it
+        error = exc
+    finally:
+        remove_progress_hook(display.update)
+    if not summary_path.exists():
+        raise error if error else RuntimeError("the pipeline wrote no run summary")
+    summary = read_json(summary_path)
+    summary["experiment_dir"] = str(config.experiment_dir())
+    if error is not None:
+        summary["error"] = f"{type(error).__name__}: {error}"
+    return summary
+
+
+def print_summary(summary: dict[str, Any], console: Console | None = None) -> None:
+    """One screen: per stage its status (ran / cached / skipped / failed), wall time and artifact."""
+    console = console or Console()
+    table = Table(title=f"capreq run: {summary.get('experiment', '')}", title_justify="left")
+    for column, justify in (("stage", "left"), ("status", "left"), ("time", "right"),
+                            ("artifact", "left"), ("note", "left")):
+        table.add_column(column, justify=justify)  # type: ignore[arg-type]
+    rows = sorted(summary["stages"], key=lambda r: STAGES.index(r["stage"]) if r["stage"] in STAGES else 99)
+    for row in rows:
+        style = STATUS_STYLE.get(row["status"], "")
+        seconds = f"{row['seconds']:.1f} s" if row["status"] in ("ran", "cached", "failed") else ""
+        table.add_row(row["stage"], f"[{style}]{row['status']}[/]", seconds, _short(row["artifact"]),
+                      row.get("note", ""))
+    console.print(table)
+    console.print(f"total {summary.get('total_s', 0.0):.1f} s in the flow; artifacts in "
+                  f"{_short(summary.get('experiment_dir', ''))}/ ; Prefect runs and UI artifacts in "
+                  f"{_short(os.environ.get('PREFECT_HOME', '~/.prefect'))}/ "
+                  "(browse: prefect server start --host 127.0.0.1)")
+    if "error" in summary:
+        console.print(f"[bold red]error:[/] {summary['error']}")
+
+
+def _short(path: str) -> str:
+    """A path relative to the working directory when it lies below it."""
+    if not path:
+        return ""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return path

@@ -1,0 +1,83 @@
+"""What every stage task shares: its cache policy, result storage, logging and the progress hook."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from prefect import Task
+from prefect.cache_policies import INPUTS, TASK_SOURCE, CachePolicy
+from prefect.context import TaskRunContext
+from prefect.utilities.hashing import hash_objects
+
+from capreq.artifacts import stage_key_parts
+from capreq.config import ExperimentConfig
+
+CACHE_DIRNAME = ".cache"  # Prefect result storage (the cache records) inside each experiment dir
+
+ProgressHook = Callable[[str, int, int], None]  # (stage, done, total)
+_progress_hooks: list[ProgressHook] = []
+
+
+@dataclass
+class StageConfigKey(CachePolicy):
+    """Cache-key part from the config sections a stage reads and its library code (not the whole config)."""
+
+    stage: str = ""
+
+    def compute_key(self, task_ctx: TaskRunContext, inputs: dict[str, Any],
+                    flow_parameters: dict[str, Any], **kwargs: Any) -> str | None:
+        """Hash the stage's config sections and capreq code digest."""
+        config = (inputs or {}).get("config")
+        if config is None:
+            return None
+        if not isinstance(config, ExperimentConfig):
+            config = ExperimentConfig.model_validate(config)
+        return hash_objects(stage_key_parts(config, self.stage), raise_on_failure=True)
+
+
+def stage_policy(stage: str) -> CachePolicy:
+    """The stage's cache policy: its config sections + input digests (task inputs) + task source.
+
+    The whole config is excluded from INPUTS, so changing the learning weights leaves the trials' key alone.
+    """
+    return StageConfigKey(stage=stage) + (INPUTS - "config") + TASK_SOURCE
+
+
+def configured(task: Task, exp_dir: str | Path, force: bool = False) -> Task:
+    """The task with its results stored under the experiment dir; `force` skips the cache lookup."""
+    return task.with_options(result_storage=Path(exp_dir) / CACHE_DIRNAME, persist_result=True,
+                             refresh_cache=force)
+
+
+def log(message: str) -> None:
+    """Log to the Prefect run logger inside a run, to the module logger outside one (task.fn tests)."""
+    try:
+        from prefect import get_run_logger
+
+        get_run_logger().info(message)
+    except Exception:  # outside a run context Prefect raises MissingContextError
+        logging.getLogger("capreq.tasks").info(message)
+
+
+def add_progress_hook(hook: ProgressHook) -> None:
+    """Register a progress callback (the CLI's rich bar)."""
+    _progress_hooks.append(hook)
+
+
+def remove_progress_hook(hook: ProgressHook) -> None:
+    """Unregister a progress callback."""
+    if hook in _progress_hooks:
+        _progress_hooks.remove(hook)
+
+
+def report_progress(stage: str, done: int, total: int) -> None:
+    """Tell every registered hook how far a long stage is; a failing hook never stops the stage."""
+    for hook in list(_progress_hooks):
+        try:
+            hook(stage, done, total)
+        except Exception:  # display problems must not break a run
+            logging.getLogger("capreq.tasks").debug("progress hook failed", exc_info=True)

@@ -1,0 +1,30 @@
+"""The learn stage as a Prefect task: A and b (tables and model.json), the report and the label table."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from prefect import task
+
+from capreq.artifacts import artifact_path, stage_outputs
+from capreq.config import ExperimentConfig
+from tasks.common import log, stage_policy
+
+
+@task(name="learn", cache_policy=stage_policy("learn"), persist_result=True)
+def learn(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> dict[str, Any]:
+    """Fit the capability model to the labels; write its tables, model.json, report and label table."""
+    from capreq.io import read_parquet, write_bytes_atomic, write_json, write_parquet
+    from capreq.label import label_table
+    from capreq.learn_stage import learn_from_labels
+
+    labels = read_parquet(artifact_path(exp_dir, "labels"))
+    trials = read_parquet(artifact_path(exp_dir, "trials"))
+    model, report = learn_from_labels(labels, config)
+    write_parquet(model.capability_table(), artifact_path(exp_dir, "capabilities"))
+    write_parquet(model.requirement_table(), artifact_path(exp_dir, "requirements"))
+    write_bytes_atomic(artifact_path(exp_dir, "model"), model.to_json().encode())
+    write_json(report, artifact_path(exp_dir, "learn_report"))
+    write_parquet(label_table(trials, labels, config, model), artifact_path(exp_dir, "label_table"))
+    log(f"learned A {model.A.shape} and b {model.b.shape}")
+    return stage_outputs(exp_dir, "learn")

@@ -1,0 +1,63 @@
+"""The simulate stage as a Prefect task: trials.parquet (+ traces/, trials.d/) from teams.parquet.
+
+With the threads runner the sweep runs in one task on its own process pool. With processes or Dask,
+the team rows are split into coarse batches and a nested flow runs one Prefect task per batch on that
+runner; every finished trial lands in trials.d/ at once, so the gathering sweep afterwards (and any
+rerun after a kill -9) only reads them back.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from prefect import flow, task
+from prefect.futures import as_completed
+
+from capreq.artifacts import artifact_path, stage_outputs, team_batches
+from capreq.config import ExperimentConfig
+from tasks.common import log, report_progress, stage_policy
+from tasks.runners import batch_count, make_task_runner
+
+
+@task(name="simulate-batch", retries=1)
+def simulate_batch(config: ExperimentConfig, exp_dir: str, teams: list[dict[str, Any]]) -> int:
+    """Run every trial of a batch of (task, team) rows into trials.d/; returns the trial count."""
+    import pandas as pd
+
+    from capreq.sim.sweep import run_sweep
+
+    run_sweep(config, pd.DataFrame(teams), Path(exp_dir), workers=1)
+    return len(teams) * config.sim.trials
+
+
+@flow(name="capreq-simulate-batches")
+def simulate_batches(config: ExperimentConfig, exp_dir: str, batches: list[list[dict[str, Any]]]) -> int:
+    """Fan the batches out on this flow's task runner; report trials done as batches finish."""
+    total = sum(len(b) for b in batches) * config.sim.trials
+    futures = [simulate_batch.submit(config, exp_dir, batch) for batch in batches]
+    done = 0
+    report_progress("simulate", 0, total)
+    for future in as_completed(futures):
+        done += future.result()
+        report_progress("simulate", done, total)
+    return done
+
+
+@task(name="simulate", cache_policy=stage_policy("simulate"), persist_result=True)
+def simulate(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> dict[str, Any]:
+    """Run config.sim.trials trials of every sampled team (resuming from trials.d/); write trials.parquet."""
+    from capreq.io import read_parquet, write_parquet
+    from capreq.sim.sweep import run_sweep
+
+    teams = read_parquet(artifact_path(exp_dir, "teams"), columns=["task", "team_id"])
+    if config.runner.kind != "threads":
+        batches = [b.to_dict(orient="records") for b in team_batches(teams, batch_count(config.runner))]
+        log(f"fanning {len(teams)} teams out in {len(batches)} batches on {config.runner.kind}")
+        runner = make_task_runner(config.runner)
+        simulate_batches.with_options(task_runner=runner)(config, exp_dir, batches)
+    trials = run_sweep(config, teams, Path(exp_dir), workers=config.sim.workers,
+                       progress=lambda done, total: report_progress("simulate", done, total))
+    write_parquet(trials, artifact_path(exp_dir, "trials"))
+    log(f"{len(trials)} trials, {int(trials['completed'].sum())} completed")
+    return stage_outputs(exp_dir, "simulate")
