@@ -7,8 +7,6 @@ Topics (all in the frame ``region``; log time = trial time in ns from 0):
   (rerun: Points3D, so ``rerun trial.mcap`` shows the robots moving);
 - ``/region`` and ``/blocks`` foxglove.PointCloud at t = 0 (region outline; blocks by kind);
 - ``/scene`` foxglove.SceneUpdate at t = 0 (region outline, one cube per block, for Foxglove's 3D panel);
-- ``/tf`` foxglove.FrameTransform at t = 0 tying ``region`` to rerun's root frame ``tf#/`` (without it
-  rerun finds no transform path from ``region`` to the 3D view and draws nothing);
 - ``/coverage`` capreq.Coverage {time_s, share} per step (a numeric, plottable protobuf);
 - ``/events`` foxglove.Log (claimed, picked, found, done, ...): name = robot, message = "kind: detail";
 - MCAP metadata record ``capreq``: task, team, trial, seed, outcome, capreq version + the caller's keys.

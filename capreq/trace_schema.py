@@ -8,10 +8,6 @@ import struct
 # The frame every pose, point cloud and scene entity is expressed in: the task region, origin at a
 # corner, x/y in metres, z up.
 REGION_FRAME = "region"
-# rerun 0.41 resolves every entity's CoordinateFrame against the view's target frame, by default
-# the implicit root frame "tf#/"; a region frame with no path to it would not be drawn at all.
-RERUN_ROOT_FRAME = "tf#/"
-TF_TOPIC = "/tf"
 METADATA_NAME = "capreq"
 ROBOT_TOPIC_RE = re.compile(r"^/robots/(\d+)_[^/]*/pose$")
 POSITIONS_TOPIC = "/robots/positions"

@@ -20,10 +20,8 @@ from capreq.trace_schema import (
     POSITIONS_TOPIC,
     REGION_FRAME,
     REGION_TOPIC,
-    RERUN_ROOT_FRAME,
     SCENE_TOPIC,
     TEAM_NAME,
-    TF_TOPIC,
     coverage_schema_data,
     encode_coverage,
     event_message,
@@ -72,7 +70,6 @@ class _Channels:
         self.region = fc.PointCloudChannel(REGION_TOPIC, context=context)
         self.blocks = fc.PointCloudChannel(BLOCKS_TOPIC, context=context)
         self.scene = fc.SceneUpdateChannel(SCENE_TOPIC, context=context)
-        self.tf = fc.FrameTransformChannel(TF_TOPIC, context=context)
         self.events = fc.LogChannel(EVENTS_TOPIC, context=context)
         schema = foxglove.Schema(name=COVERAGE_SCHEMA_NAME, encoding="protobuf",
                                  data=coverage_schema_data())
@@ -86,9 +83,6 @@ class _Channels:
     def log_static(self, record: TrialRecord) -> None:
         """Region outline and blocks at t = 0, as point clouds (rerun) and a SceneUpdate (Foxglove)."""
         fm = self.fm
-        self.tf.log(fm.FrameTransform(timestamp=_stamp(fm, 0), parent_frame_id=RERUN_ROOT_FRAME,
-                                      child_frame_id=REGION_FRAME, translation=fm.Vector3(),
-                                      rotation=fm.Quaternion(w=1.0)), log_time=0)
         width, height = (float(v) for v in record.region_m)
         outline = _outline(width, height)
         self.region.log(self._cloud(0, outline, [(90, 90, 90)] * len(outline), 255), log_time=0)

@@ -71,7 +71,6 @@ def test_uses_foxglove_protobuf_schemas() -> None:
     assert by_topic["/robots/positions"].name == "foxglove.PointCloud"
     assert by_topic["/events"].name == "foxglove.Log"
     assert by_topic["/scene"].name == "foxglove.SceneUpdate"
-    assert by_topic["/tf"].name == "foxglove.FrameTransform"
     assert {s.encoding for s in by_topic.values()} == {"protobuf"}
     assert all(ch.message_encoding == "protobuf" for ch in summary.channels.values())
 
@@ -156,10 +155,9 @@ def test_rerun_converts_robots_to_real_entities(tmp_path: Path) -> None:
         components.setdefault(chunk.entity_path, set()).update(batch.schema.names)
         if not chunk.is_static:
             rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
-        for name in ("CoordinateFrame:frame", "Transform3D:parent_frame", "Transform3D:child_frame"):
-            if name in batch.schema.names:
-                values = batch.column(name).to_pylist()
-                frames.setdefault(name, set()).update(v for cell in values for v in (cell or []))
+        if "CoordinateFrame:frame" in batch.schema.names:
+            values = batch.column("CoordinateFrame:frame").to_pylist()
+            frames.setdefault("CoordinateFrame:frame", set()).update(v for cell in values for v in cell or [])
     for robot in ("0_smallbot2", "1_largebot2", "2_largebot2", "3_largebot3"):
         path = f"/robots/{robot}/pose"
         assert "InstancePoses3D:translations" in components[path], components[path]
@@ -169,8 +167,6 @@ def test_rerun_converts_robots_to_real_entities(tmp_path: Path) -> None:
     assert "Points3D:positions" in components["/blocks"]
     assert "TextLog:text" in components["/events"]
     assert "capreq" in components["/__mcap_metadata"]
-    # Everything is drawn in the region frame, which hangs off rerun's root frame.
+    # Everything is drawn in the one named frame "region" (a single tree: rerun renders it).
     assert frames["CoordinateFrame:frame"] == {"region"}
-    assert frames["Transform3D:parent_frame"] == {"tf#/"}
-    assert frames["Transform3D:child_frame"] == {"region"}
 
