@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -136,3 +137,23 @@ def _finite(value: float) -> float | None:
     """A float for JSON; None for NaN/inf (an LP that was not solved or is unbounded)."""
     value = float(value)
     return value if math.isfinite(value) else None
+
+
+def label_and_learn(trials: pd.DataFrame, config: ExperimentConfig, exp_dir: str | Path
+                    ) -> tuple[pd.DataFrame, CapabilityModel, dict[str, Any], pd.DataFrame]:
+    """The label and learn stages without Prefect: write their artifacts under exp_dir (atomically)
+    and return (labels, model, report, label_table)."""
+    from capreq.artifacts import artifact_path
+    from capreq.io import write_bytes_atomic, write_json, write_parquet
+    from capreq.label import label_table, label_trials
+
+    labels = label_trials(trials, config)
+    write_parquet(labels, artifact_path(exp_dir, "labels"))
+    model, report = learn_from_labels(labels, config)
+    table = label_table(trials, labels, config, model)
+    write_parquet(model.capability_table(), artifact_path(exp_dir, "capabilities"))
+    write_parquet(model.requirement_table(), artifact_path(exp_dir, "requirements"))
+    write_bytes_atomic(artifact_path(exp_dir, "model"), model.to_json().encode())
+    write_json(report, artifact_path(exp_dir, "learn_report"))
+    write_parquet(table, artifact_path(exp_dir, "label_table"))
+    return labels, model, report, table

@@ -249,7 +249,7 @@ def _check_unique(table: pd.DataFrame, where: _Where) -> None:
 
 
 def register_import_command(app: typer.Typer) -> None:
-    """Add `capreq import-trials FILE CONFIG` to a typer app."""
+    """Add `capreq import-trials FILE CONFIG [--learn]` to a typer app."""
     import typer
 
     @app.command("import-trials")
@@ -259,8 +259,10 @@ def register_import_command(app: typer.Typer) -> None:
         out: Path | None = typer.Option(None, help="Output (default data/<experiment>/trials.parquet)."),
         keep: list[str] = typer.Option([], "--keep", help="Extra input column to carry (repeatable)."),
         force: bool = typer.Option(False, "--force", help="Overwrite an existing trials table."),
+        learn: bool = typer.Option(False, "--learn", help="Then label and learn: write labels, model "
+                                   "and label table beside the trials and print A and b."),
     ) -> None:
-        """Import real trial results as the experiment's trials table (then run the label stage)."""
+        """Import real trial results as the experiment's trials table (optionally label and learn)."""
         from capreq.config import load_config
         from capreq.errors import CapreqError
         from capreq.io import write_parquet
@@ -272,11 +274,28 @@ def register_import_command(app: typer.Typer) -> None:
             if target.exists() and not force:
                 raise DataError(f"{target}: already exists (pass --force to replace it)")
             write_parquet(table, target)
+            summary = table.groupby("task", sort=False).agg(
+                teams=("team_id", "nunique"), trials=("trial", "size"), completed=("completed", "sum"))
+            typer.echo(summary.to_string())
+            typer.echo(f"wrote {len(table)} trials to {target}")
+            if learn:
+                _learn_and_print(table, config, target.parent, typer.echo)
         except CapreqError as exc:
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(2) from None
-        summary = table.groupby("task", sort=False).agg(teams=("team_id", "nunique"),
-                                                        trials=("trial", "size"),
-                                                        completed=("completed", "sum"))
-        typer.echo(summary.to_string())
-        typer.echo(f"wrote {len(table)} trials to {target}")
+
+
+def _learn_and_print(trials: pd.DataFrame, config: ExperimentConfig, exp_dir: Path, echo) -> None:
+    """Label and learn from imported trials; print the label table, A and b."""
+    from capreq.learn_stage import label_and_learn
+
+    labels, model, report, table = label_and_learn(trials, config, exp_dir)
+    echo(f"\nlabels: {int(labels['valid'].sum())} of {len(labels)} teams valid "
+         f"({config.labeling.rule}, P >= {config.labeling.min_probability})")
+    echo(table.round(3).to_string(index=False))
+    echo("\nA (capability x agent type)")
+    echo(pd.DataFrame(model.A, index=model.capabilities, columns=model.agent_types).round(3).to_string())
+    echo("\nb (capability x task)")
+    echo(pd.DataFrame(model.b, index=model.capabilities, columns=model.tasks).round(3).to_string())
+    echo(f"\nwrote labels, model.json, learn_report.json and label_table.parquet to {exp_dir} "
+         f"(fit {report['fit_seconds']:.3f} s, backend {report['backend']})")

@@ -153,3 +153,34 @@ def test_import_command_writes_the_trials_artifact(tmp_path: Path, config: Exper
     bad = write(tmp_path, CSV_TEAM.replace("pick,0-1-1,0", "fly,0-1-1,0"), "bad.csv")
     failed = runner.invoke(app, ["import-trials", str(bad), str(config_path), "--force"])
     assert failed.exit_code == 2 and "unknown task 'fly'" in failed.output
+
+
+def test_import_command_learn_writes_model(tmp_path: Path) -> None:
+    import json
+
+    import yaml
+
+    from capreq.model import CapabilityModel
+
+    config_path = tmp_path / "config.yaml"
+    config_path.write_text(yaml.safe_dump({**config_dict(), "data_dir": str(tmp_path / "data")}))
+    rows = ["task,team,trial,completion_s"]
+    for team, time_s, task in (("2-0-0", 40, "explore"), ("1-0-0", 400, "explore"),
+                               ("0-1-1", 30, "pick"), ("0-0-1", 90, "pick")):
+        rows += [f"{task},{team},{trial},{time_s + trial}" for trial in range(5)]
+    source = write(tmp_path, "\n".join(rows) + "\n")
+    app = typer.Typer()
+    register_import_command(app)
+    app.command("noop")(lambda: None)
+    result = CliRunner().invoke(app, ["import-trials", str(source), str(config_path), "--learn"])
+    assert result.exit_code == 0, result.output
+    assert "2 of 4 teams valid" in result.output and "A (capability x agent type)" in result.output
+    exp_dir = tmp_path / "data" / "imported"
+    model = CapabilityModel.from_json(exp_dir / "model.json")
+    assert model.predict(np.array([[2, 0, 0], [1, 0, 0]]), ["explore", "explore"]).tolist() == [True, False]
+    assert model.predict(np.array([[0, 1, 1], [0, 0, 1]]), ["pick", "pick"]).tolist() == [True, False]
+    report = json.loads((exp_dir / "learn_report.json").read_text())
+    assert [row["error"] for row in report["tasks"]] == [0.0, 0.0]
+    table = pd.read_parquet(exp_dir / "label_table.parquet")
+    assert table["n_valid"].tolist() == [1, 1] and table["error"].tolist() == [0.0, 0.0]
+    assert pd.read_parquet(exp_dir / "labels.parquet")["valid"].tolist() == [True, False, True, False]
