@@ -64,13 +64,14 @@ def run_command(
 def serve_command(
     configs: Path = typer.Option(Path("configs"), help="Serve a pipeline deployment per YAML config here."),
     data_root: Path = typer.Option(Path("."), help="Relative data_dir in configs resolve against this."),
+    limit: int | None = typer.Option(None, help="At most this many flow runs at once."),
 ) -> None:
     """Serve the deployments (pipeline per config, each stage, the evaluation) to a Prefect server."""
     prefect_environment()
     from flows.serve import serve_all
 
     try:
-        serve_all(configs, data_root)
+        serve_all(configs, data_root, limit)
     except CapreqError as exc:
         typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
         raise typer.Exit(2) from None
