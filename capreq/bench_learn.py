@@ -13,6 +13,7 @@ import platform
 import subprocess
 import sys
 import time
+import tracemalloc
 from collections.abc import Callable
 from pathlib import Path
 
@@ -68,19 +69,37 @@ def peak_memory_mb(case: int = 7, seed: int = 0) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def _memory_probe(case: int, seed: int) -> None:
-    """Child side of peak_memory_mb: print {'peak_mb', 'baseline_mb', 'fit_s'} as JSON."""
+def _peak_rss_mb() -> float:
+    """This process's peak resident set (MB): VmHWM on Linux, else ru_maxrss.
+
+    ru_maxrss alone can report the parent's size right after fork+exec on Linux, so VmHWM (the high
+    water mark of this process's own address space) is preferred.
+    """
+    status = Path("/proc/self/status")
+    if status.exists():
+        for line in status.read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
     import resource
 
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _memory_probe(case: int, seed: int) -> None:
+    """Child side of peak_memory_mb: print {'peak_mb', 'baseline_mb', 'fit_s', ...} as JSON."""
     import scipy.optimize  # noqa: F401  (import cost belongs to the baseline, not the fit)
 
-    baseline = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    baseline = _peak_rss_mb()
     truth, sets = case_data(case, seed)
     teams, tasks, valid = sets["entire"]
+    data_mb = _peak_rss_mb()
+    tracemalloc.start()  # numpy reports its buffers to tracemalloc: the fit's own peak allocation
     learner = CapabilityLearner(truth.capability_mask, truth.requirement_mask).fit(teams, tasks, valid)
     learner.predict(teams, tasks)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(json.dumps({"case": case, "peak_mb": peak, "baseline_mb": baseline,
+    fit_peak = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    print(json.dumps({"case": case, "peak_mb": _peak_rss_mb(), "baseline_mb": baseline,
+                      "with_data_mb": data_mb, "fit_traced_peak_mb": fit_peak,
                       "fit_s": learner.fit_seconds_, "n_train": len(teams)}))
 
 
@@ -162,9 +181,11 @@ def format_table(result: dict) -> str:
             num(r["max_objective_diff"], ".1e")]) + " |")
     memory = result.get("memory")
     if memory:
-        lines.append(f"\nPeak RSS of a case-{memory['case']} entire-space fit ({memory['n_train']} "
+        lines.append(f"\nPeak RSS of a case-{memory['case']} entire-space run ({memory['n_train']} "
                      f"teams) in a fresh process: {memory['peak_mb']:.0f} MB (interpreter with "
-                     f"numpy/scipy loaded: {memory['baseline_mb']:.0f} MB).")
+                     f"numpy/scipy: {memory['baseline_mb']:.0f} MB; after drawing the ground truth "
+                     f"and labelling the space: {memory['with_data_mb']:.0f} MB; the fit + predict "
+                     f"alone allocate at most {memory['fit_traced_peak_mb']:.0f} MB).")
     for name, check in result["targets"].items():
         if check:
             lines.append(f"- target {name}: {check['value']:.3g} vs {check['target']:g} -> "

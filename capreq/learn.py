@@ -19,13 +19,11 @@ from typing import Any
 import numpy as np
 
 from capreq.errors import CapreqError, DataError, InfeasibleError, NotFittedError, UnboundedError
-from capreq.learn_reduce import pareto_minimal
+from capreq.learn_reduce import reduced_block, solve_blocks
 from capreq.model import DEFAULT_TOL, CapabilityModel, predict_valid
 
 BACKENDS = ("highs", "cvxpy")
 STATUS_OPTIMAL, STATUS_INFEASIBLE, STATUS_UNBOUNDED = "optimal", "infeasible", "unbounded"
-_LINPROG_STATUS = {0: STATUS_OPTIMAL, 1: "iteration limit", 2: STATUS_INFEASIBLE,
-                   3: STATUS_UNBOUNDED, 4: "numerical difficulties"}
 
 
 class NoCapableTypeError(InfeasibleError, DataError):
@@ -82,48 +80,68 @@ class CapabilityLearner:
 
     def _fit_paper(self, teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
                    cap_mask: np.ndarray, req_mask: np.ndarray) -> None:
-        """The paper's LP, capability by capability."""
+        """The paper's LP, one per capability (degenerate inputs checked before solving)."""
         n_caps, n_types = cap_mask.shape
         n_tasks = req_mask.shape[1]
         positives = group_positives(teams, tasks, valid, n_tasks)
-        pos_teams, pos_tasks = teams[valid], tasks[valid]
+        no_positive = np.array([len(p) == 0 for p in positives])
         self.capabilities_ = np.zeros((n_caps, n_types))
         self.requirements_ = np.zeros((n_caps, n_tasks))
-        self.objective_ = np.zeros(n_caps)
-        self.status_: list[str] = []
-        self.info_.update(rows=[], forced_zero=[], lp_seconds=[])
+        self.objective_ = np.full(n_caps, np.nan)
+        self.status_ = [STATUS_OPTIMAL] * n_caps
+        self.info_.update(rows=[0] * n_caps, forced_zero=[])
+        solvable, required_of = [], {}
         for cap in range(n_caps):
-            support, required = cap_mask[cap], req_mask[cap].copy()
-            status = self._degenerate_status(cap, support, required, positives)
-            if status == STATUS_INFEASIBLE:
-                self._record(cap, np.zeros(n_types), np.zeros(n_tasks), float("nan"), status, 0, 0.0)
+            required = req_mask[cap].copy()
+            if self._degenerate_status(cap, cap_mask[cap], required, positives) == STATUS_INFEASIBLE:
+                self.status_[cap] = STATUS_INFEASIBLE
                 continue
-            unbounded = required & np.array([len(p) == 0 for p in positives])
-            if self.alpha_b > 0:
-                required &= ~unbounded  # solve the rest; b of these tasks is set to +inf below
-            lp_start = time.perf_counter()
-            if self.backend == "highs":
-                a, n_rows, status = self._solve_reduced(support, required, positives, n_tasks)
-            else:
-                from capreq.learn_cvxpy import solve_capability_naive
+            required &= ~no_positive  # only reachable in "report" mode: those b become +inf below
+            required_of[cap] = required
+            solvable.append(cap)
+        lp_start = time.perf_counter()
+        solutions = self._solve(solvable, cap_mask, required_of, positives, teams[valid],
+                                tasks[valid])
+        self.info_["lp_seconds"] = time.perf_counter() - lp_start
+        for cap, (a, status, n_rows) in zip(solvable, solutions, strict=True):
+            self.info_["rows"][cap] = n_rows
+            self._finish(cap, a, status, cap_mask[cap], required_of[cap],
+                         req_mask[cap] & no_positive, positives)
 
-                a, _, _, status = solve_capability_naive(pos_teams, pos_tasks, support, required,
-                                                         self.alpha_b, self.alpha_a,
-                                                         self.cvxpy_solver)
-                n_rows = int(np.sum(required[pos_tasks]))
-            lp_seconds = time.perf_counter() - lp_start
-            if status != STATUS_OPTIMAL:
-                self._raise_or_report(_SOLVER_ERRORS.get(status, CapreqError),
-                                      f"capability {cap}: the LP solver reports {status}")
-                self._record(cap, np.zeros(n_types), np.zeros(n_tasks), float("nan"), status, n_rows,
-                             lp_seconds)
-                continue
-            a, b = self._tighten(cap, a, support, required, positives)
-            objective = self._objective(a, b, support)
-            if self.alpha_b > 0 and unbounded.any():
-                b[unbounded] = np.inf
-                objective, status = float("inf"), STATUS_UNBOUNDED
-            self._record(cap, a, b, objective, status, n_rows, lp_seconds)
+    def _solve(self, caps: list[int], cap_mask: np.ndarray, required_of: dict[int, np.ndarray],
+               positives: list[np.ndarray], pos_teams: np.ndarray,
+               pos_tasks: np.ndarray) -> list[tuple[np.ndarray, str, int]]:
+        """Solve the LPs of `caps` with the chosen backend; (a, status, sample rows) per capability."""
+        n_types, n_tasks = cap_mask.shape[1], len(positives)
+        if self.backend == "highs":
+            blocks = [reduced_block(cap_mask[c], required_of[c], positives, n_tasks, self.alpha_b,
+                                    self.alpha_a) for c in caps]
+            return [(a, status, blk.n_rows)
+                    for (a, status), blk in zip(solve_blocks(blocks, n_types), blocks, strict=True)]
+        from capreq.learn_cvxpy import solve_capability_naive
+
+        out = []
+        for cap in caps:
+            a, _, _, status = solve_capability_naive(pos_teams, pos_tasks, cap_mask[cap],
+                                                     required_of[cap], self.alpha_b, self.alpha_a,
+                                                     self.cvxpy_solver)
+            out.append((a, status, len(pos_tasks)))
+        return out
+
+    def _finish(self, cap: int, a: np.ndarray, status: str, support: np.ndarray,
+                required: np.ndarray, unbounded: np.ndarray, positives: list[np.ndarray]) -> None:
+        """Store one capability's cleaned solution, objective and status."""
+        if status != STATUS_OPTIMAL:
+            self._raise_or_report(_SOLVER_ERRORS.get(status, CapreqError),
+                                  f"capability {cap}: the LP solver reports {status}")
+            self.status_[cap] = status
+            return
+        a, b = self._tighten(cap, a, support, required, positives)
+        self.capabilities_[cap], self.requirements_[cap] = a, b
+        self.objective_[cap] = self._objective(a, b, support)
+        if unbounded.any():
+            self.requirements_[cap, unbounded] = np.inf
+            self.objective_[cap], self.status_[cap] = np.inf, STATUS_UNBOUNDED
 
     def _fit_with_negatives(self, teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
                             cap_mask: np.ndarray, req_mask: np.ndarray) -> None:
@@ -164,40 +182,6 @@ class CapabilityLearner:
         if self.on_degenerate != "report":
             raise error(message)
 
-    def _solve_reduced(self, support: np.ndarray, required: np.ndarray,
-                       positives: list[np.ndarray], n_tasks: int) -> tuple[np.ndarray, int, str]:
-        """The reduced LP of one capability with HiGHS; (a (K,), LP sample rows, status)."""
-        from scipy.optimize import linprog
-
-        cols = np.flatnonzero(support)
-        tasks_on = np.flatnonzero(required)
-        blocks = [pareto_minimal(positives[i][:, cols]) for i in tasks_on]
-        rows = np.concatenate(blocks) if blocks else np.zeros((0, len(cols)))
-        row_task = np.repeat(np.arange(len(tasks_on)), [len(blk) for blk in blocks])
-        n_a, n_b = len(cols), len(tasks_on)
-        use_floor = self.alpha_a > 0
-        n_var = n_a + n_b + int(use_floor)
-        cost = np.zeros(n_var)
-        cost[n_a:n_a + n_b] = -self.alpha_b / n_tasks
-        a_ub = np.zeros((len(rows) + (n_a if use_floor else 0), n_var))
-        a_ub[:len(rows), :n_a] = -rows
-        a_ub[np.arange(len(rows)), n_a + row_task] = 1.0
-        if use_floor:  # t <= a_k linearises alpha_a * min_k a_ck
-            cost[-1] = -self.alpha_a
-            a_ub[len(rows) + np.arange(n_a), np.arange(n_a)] = -1.0
-            a_ub[len(rows):, -1] = 1.0
-        a_eq = np.zeros((1, n_var))
-        a_eq[0, :n_a] = 1.0
-        bounds = [(0, None)] * (n_a + n_b) + [(None, None)] * int(use_floor)
-        result = linprog(cost, A_ub=a_ub if len(a_ub) else None,
-                         b_ub=np.zeros(len(a_ub)) if len(a_ub) else None, A_eq=a_eq, b_eq=[1.0],
-                         bounds=bounds, method="highs")
-        status = _LINPROG_STATUS.get(result.status, f"status {result.status}")
-        a = np.zeros(len(support))
-        if status == STATUS_OPTIMAL:
-            a[cols] = result.x[:n_a]
-        return a, len(rows), status
-
     def _tighten(self, cap: int, a: np.ndarray, support: np.ndarray, required: np.ndarray,
                  positives: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Clean the solver's a (clip, zero off support, renormalise); b_ci = min over positives y.a.
@@ -218,16 +202,6 @@ class CapabilityLearner:
     def _objective(self, a: np.ndarray, b: np.ndarray, support: np.ndarray) -> float:
         """The LP objective of (a, b)."""
         return float(self.alpha_b / len(b) * b.sum() + self.alpha_a * a[support].min())
-
-    def _record(self, cap: int, a: np.ndarray, b: np.ndarray, objective: float, status: str,
-                n_rows: int, lp_seconds: float) -> None:
-        """Store one capability's solution."""
-        self.capabilities_[cap] = a
-        self.requirements_[cap] = b
-        self.objective_[cap] = objective
-        self.status_.append(status)
-        self.info_["rows"].append(int(n_rows))
-        self.info_["lp_seconds"].append(float(lp_seconds))
 
     def _checked_masks(self) -> tuple[np.ndarray, np.ndarray]:
         """The two sparsity patterns as bool arrays with matching capability counts."""

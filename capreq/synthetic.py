@@ -26,7 +26,7 @@ from functools import cached_property
 import numpy as np
 
 from capreq.errors import DataError
-from capreq.model import predict_valid
+from capreq.learn import predict_sparse
 from capreq.space import TeamSpace
 
 N_PER_TYPE = 5
@@ -98,7 +98,7 @@ class GroundTruth:
 
     def labels(self, teams: np.ndarray, tasks: np.ndarray) -> np.ndarray:
         """True labels: A^g y >= b^g_task (paper eq. 13)."""
-        return predict_valid(self.A, self.b, teams, tasks)
+        return predict_sparse(self.A, self.b, teams, tasks)
 
     @cached_property
     def _entire(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

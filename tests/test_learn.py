@@ -11,6 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import capreq.learn as learn_module
+import capreq.learn_reduce as learn_reduce
 from capreq import CapabilityLearner
 from capreq.errors import DataError, InfeasibleError, NotFittedError, UnboundedError
 from capreq.learn import NoCapableTypeError, NoPositiveTeamError
@@ -96,7 +97,7 @@ def random_problem(rng: np.random.Generator, n_types: int = 4, n_tasks: int = 3,
 def test_reduced_lp_objective_equals_full_lp(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
     cap_mask, req_mask, teams, tasks, valid = random_problem(np.random.default_rng(seed))
     reduced = CapabilityLearner(cap_mask, req_mask).fit(teams, tasks, valid)
-    monkeypatch.setattr(learn_module, "pareto_minimal", lambda points: points)  # every positive
+    monkeypatch.setattr(learn_reduce, "pareto_minimal", lambda points: points)  # every positive
     full = CapabilityLearner(cap_mask, req_mask).fit(teams, tasks, valid)
     assert sum(full.info_["rows"]) > sum(reduced.info_["rows"])
     np.testing.assert_allclose(reduced.objective_, full.objective_, atol=1e-9)
@@ -244,3 +245,25 @@ def test_predict_sparse_matches_model_predict(seed: int) -> None:
     tasks = rng.integers(0, 5, 50)
     np.testing.assert_array_equal(learn_module.predict_sparse(matrix_a, matrix_b, teams, tasks),
                                   predict_valid(matrix_a, matrix_b, teams, tasks))
+
+
+def test_joint_solve_falls_back_to_blocks_and_names_the_failing_one() -> None:
+    positives = [np.array([[1, 0], [0, 2]])]
+    good = learn_reduce.reduced_block(np.array([True, True]), np.array([True]), positives, 1, 1.0,
+                                      0.25)
+    bad = learn_reduce.reduced_block(np.array([True, True]), np.array([True]), positives, 1, 1.0,
+                                     0.25)
+    bad.bounds = [(0.0, 0.0)] * 2 + bad.bounds[2:]  # a = 0 contradicts sum a = 1
+    (a_good, s_good), (_, s_bad) = learn_reduce.solve_blocks([good, bad], 2)
+    assert (s_good, s_bad) == ("optimal", "infeasible")
+    np.testing.assert_allclose(a_good, [2 / 3, 1 / 3], atol=1e-7)
+
+
+def test_solver_failure_is_a_named_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(learn_module, "solve_blocks",
+                        lambda blocks, n_types: [(np.zeros(n_types), "unbounded")] * len(blocks))
+    with pytest.raises(UnboundedError, match="capability 0: the LP solver reports unbounded"):
+        CapabilityLearner(ONE_CAP, ONE_TASK).fit(TINY_TEAMS, TINY_TASKS, TINY_VALID)
+    reported = CapabilityLearner(ONE_CAP, ONE_TASK, on_degenerate="report").fit(
+        TINY_TEAMS, TINY_TASKS, TINY_VALID)
+    assert reported.status_ == ["unbounded"] and np.isnan(reported.objective_[0])
