@@ -1,0 +1,165 @@
+"""solve_allocation: preprocess, heuristic plan, MILP (paper or strong), decode, check, fall back."""
+
+from __future__ import annotations
+
+import os
+import time
+from typing import Literal
+
+import numpy as np
+
+from capreq.allocate.decode import Route, Schedule, decompose_flow, schedule
+from capreq.allocate.heuristic import heuristic_plan
+from capreq.allocate.milp import Milp, build_paper, make_bounds, set_start
+from capreq.allocate.problem import TOL, AllocationProblem, AllocationResult, relative_gap
+from capreq.allocate.solvers import SOLVERS, SolveOutcome, run
+from capreq.allocate.strong_model import build_strong
+from capreq.allocate.teams import Preprocessed, preprocess
+
+Formulation = Literal["strong", "paper"]
+FORMULATIONS = ("strong", "paper")
+DEFAULT_FORMULATION: Formulation = "strong"
+
+
+def solve_allocation(problem: AllocationProblem, solver: str = "cbc", time_limit_s: float = 60.0,
+                     formulation: Formulation = DEFAULT_FORMULATION, threads: int | None = None,
+                     warm_start: bool | None = None, heuristic_seconds: float | None = None,
+                     seed: int = 0) -> AllocationResult:
+    """Teams, routes and schedule for `problem`; never raises on a time limit (heuristic fallback).
+
+    formulation "strong" (default) is capreq's tightened model started from the heuristic plan;
+    "paper" is the paper's model with only the corrections (the baseline; no MIP start unless
+    warm_start=True). Raises InfeasibleError before solving when a task has no valid team.
+    """
+    if solver not in SOLVERS:
+        raise ValueError(f"unknown solver {solver!r}; choose from {SOLVERS}")
+    if formulation not in FORMULATIONS:
+        raise ValueError(f"unknown formulation {formulation!r}; choose from {FORMULATIONS}")
+    began = time.perf_counter()
+    threads = threads or min(2, os.cpu_count() or 1)
+    warm = (formulation == "strong") if warm_start is None else warm_start
+    pre = preprocess(problem)
+    budget = heuristic_seconds if heuristic_seconds is not None else min(2.0, 0.05 * time_limit_s)
+    heur = heuristic_plan(problem, pre, seconds=budget, rng=np.random.default_rng(seed))
+    best = _admissible(problem, heur.routes, heur.plan) if heur is not None else None
+    info: dict = {"heuristic_objective": best[1].objective if best else None,
+                  "heuristic_seconds": time.perf_counter() - began, "threads": threads}
+    incumbent = best[1].objective if best else None
+    agent_layer = formulation == "paper" and problem.energy_model == "agent"
+    outcome, milp_plan = _solve_once(problem, pre, formulation, solver, incumbent, best, warm,
+                                     agent_layer, threads, _left(began, time_limit_s), info)
+    if (formulation == "strong" and problem.energy_model == "agent" and milp_plan is not None
+            and _over_energy(problem, milp_plan[1])):
+        info["agent_layer"] = True  # the relaxed per-agent energy was not enough: solve exactly
+        start = best or None
+        outcome, milp_plan = _solve_once(problem, pre, formulation, solver, incumbent, start, True, True,
+                                         threads, _left(began, time_limit_s), info)
+    return _result(problem, solver, formulation, outcome, milp_plan, best, began, info)
+
+
+def _left(began: float, limit: float) -> float:
+    """Seconds of the time limit still available (at least one)."""
+    return max(1.0, limit - (time.perf_counter() - began))
+
+
+def _admissible(problem: AllocationProblem, routes: list[Route],
+                plan: Schedule) -> tuple[list[Route], Schedule] | None:
+    """The plan if it keeps a user deadline, else None."""
+    if problem.horizon_s is not None and plan.makespan > problem.horizon_s * (1 + TOL) + TOL:
+        return None
+    return routes, plan
+
+
+def _solve_once(problem: AllocationProblem, pre: Preprocessed, formulation: str, solver: str,
+                incumbent: float | None, start: tuple[list[Route], Schedule] | None, warm: bool,
+                agent_layer: bool, threads: int, seconds: float,
+                info: dict) -> tuple[SolveOutcome, tuple[list[Route], Schedule] | None]:
+    """Build one model, run it, decode its flow into routes (None when the solver found nothing)."""
+    built = time.perf_counter()
+    if formulation == "paper":
+        m = build_paper(problem, agent_layer)
+    else:
+        m = build_strong(problem, pre, make_bounds(problem, pre, incumbent), agent_layer)
+    if warm and start is not None:
+        set_start(problem, pre, m, *start)
+    info["build_seconds"] = time.perf_counter() - built
+    info["variables"], info["constraints"] = len(m.lp.variables()), len(m.lp.constraints)
+    outcome = run(m.lp, solver, seconds - info["build_seconds"], threads, warm and start is not None)
+    info["milp_state"], info["milp_seconds"] = outcome.state, outcome.seconds
+    if outcome.state not in ("optimal", "feasible"):
+        return outcome, None
+    routes = _routes_from(problem, m)
+    try:
+        return outcome, (routes, schedule(problem, routes))
+    except ValueError as exc:  # a cyclic flow should be impossible; keep the heuristic plan then
+        info["decode_error"] = str(exc)
+        return outcome, None
+
+
+def _routes_from(problem: AllocationProblem, m: Milp) -> list[Route]:
+    """Routes from the agent layer when present, else from the aggregated flow."""
+    if m.z:
+        routes = []
+        for agent, k in enumerate(m.agent_type):
+            used = {(i, j) for (a, i, j), z in m.z.items() if a == agent and (z.varValue or 0) > 0.5}
+            if used:
+                routes.extend(decompose_flow(problem, _flow_array(problem, {(k, i, j) for i, j in used})))
+        return routes
+    flow = np.zeros((problem.n_types, problem.n_tasks + 2, problem.n_tasks + 2))
+    for (k, i, j), x in m.x.items():
+        flow[k, i, j] = round(x.varValue or 0.0)
+    return decompose_flow(problem, flow)
+
+
+def _flow_array(problem: AllocationProblem, used: set[tuple[int, int, int]]) -> np.ndarray:
+    """A 0/1 flow array of one agent's edges."""
+    flow = np.zeros((problem.n_types, problem.n_tasks + 2, problem.n_tasks + 2))
+    for k, i, j in used:
+        flow[k, i, j] = 1
+    return flow
+
+
+def _over_energy(problem: AllocationProblem, plan: Schedule) -> bool:
+    """Does some decoded agent exceed its own energy limit?"""
+    return any(e > problem.energy_limit[k] * (1 + TOL) + TOL
+               for e, k in zip(plan.agent_energy, plan.route_types, strict=True))
+
+
+def _result(problem: AllocationProblem, solver: str, formulation: str, outcome: SolveOutcome,
+            milp_plan: tuple[list[Route], Schedule] | None, heuristic: tuple | None, began: float,
+            info: dict) -> AllocationResult:
+    """Pick the better plan, name the status and the gap."""
+    base = {"formulation": formulation, "solver": solver, "info": info}
+    if milp_plan is not None and problem.energy_model == "agent" and _over_energy(problem, milp_plan[1]):
+        milp_plan = None  # cannot happen with the agent layer; never return an over-budget plan
+    candidates = [(p, "milp") for p in [milp_plan] if p is not None] + \
+                 [(p, "heuristic") for p in [heuristic] if p is not None]
+    if not candidates:
+        seconds = time.perf_counter() - began
+        if outcome.state == "infeasible":
+            from capreq.allocate.diagnose import binding_limit
+
+            return _empty(problem, "infeasible", outcome.bound, seconds,
+                          binding_limit(problem), **base)
+        return _empty(problem, "no_solution", outcome.bound, seconds,
+                      f"no plan found within the time limit (solver state {outcome.state})", **base)
+    (routes, plan), source = min(candidates, key=lambda c: c[0][1].objective)
+    bound = outcome.bound if np.isfinite(outcome.bound) else float("nan")
+    proved = outcome.state == "optimal" and plan.objective <= outcome.objective + 1e-6 * max(1, abs(
+        outcome.objective))
+    status = "optimal" if proved else "feasible"
+    if proved:
+        bound = min(outcome.objective, plan.objective) if not np.isfinite(bound) else bound
+    message = "" if source == "milp" else f"heuristic plan (solver state {outcome.state})"
+    return AllocationResult(status, plan.objective, bound, relative_gap(plan.objective, bound),
+                            time.perf_counter() - began, plan.teams, routes, plan.start_times,
+                            plan.makespan, plan.energy, source=source, message=message, **base)
+
+
+def _empty(problem: AllocationProblem, status: str, bound: float, seconds: float, message: str,
+           **base) -> AllocationResult:
+    """A result without a plan."""
+    return AllocationResult(status, float("nan"), bound, float("nan"), seconds,
+                            np.zeros((problem.n_types, problem.n_tasks), dtype=np.int64), [],
+                            np.full(problem.n_tasks, np.nan), float("nan"), message=message, **base)
+
