@@ -17,10 +17,10 @@ VALID_RGB: RGB = (46, 160, 67)  # a valid / accepted team
 INVALID_RGB: RGB = (207, 34, 46)  # an invalid / rejected team
 BOUNDARY_RGB: RGB = (40, 90, 230)
 REGION_RGB: RGB = (150, 150, 150)
-DEPOT_RGB: RGB = (250, 250, 250)
+DEPOT_RGB: RGB = (70, 70, 70)
 BLOCK_RGB: dict[str, RGB] = {"light": (240, 200, 40), "heavy": (150, 75, 20)}
 HIDDEN_BLOCK_RGB: RGB = (110, 110, 150)
-THRESHOLD_RGB: RGB = (250, 250, 250)
+THRESHOLD_RGB: RGB = (90, 90, 90)
 LATE_RGB: RGB = INVALID_RGB
 ON_TIME_RGB: RGB = VALID_RGB
 

@@ -13,6 +13,7 @@ from capreq.sim.record import TrialRecord
 from capreq.viz_style import (
     BLOCK_RGB,
     HIDDEN_BLOCK_RGB,
+    PALETTE,
     REGION_RGB,
     RGB,
     colors_for,
@@ -137,7 +138,7 @@ def _log_blocks(rec: Any, record: TrialRecord, prefix: str) -> None:
         keep = np.flatnonzero(present)
         rec.set_time(TRIAL_TIME, duration=time_s)
         rec.log(entity, rr.Points2D(xy[keep], colors=[colours[i] for i in keep],
-                                    labels=[labels[i] for i in keep], radii=0.12))
+                                    labels=[labels[i] for i in keep], radii=0.2))
     rec.reset_time()
 
 
@@ -147,7 +148,8 @@ def _log_coverage(rec: Any, record: TrialRecord, prefix: str) -> None:
 
     coverage = np.asarray(record.coverage, dtype=float)
     entity = f"{prefix}/coverage"
-    rec.log(entity, rr.SeriesLines(names=f"coverage trial {record.trial}", widths=2.0), static=True)
+    color = PALETTE[record.trial % len(PALETTE)]
+    rec.log(entity, rr.SeriesLines(names=f"trial {record.trial}", colors=[color], widths=2.0), static=True)
     if len(coverage) == 0:
         return
     if len(coverage) != len(record.times):
@@ -164,7 +166,7 @@ def _log_events(rec: Any, record: TrialRecord, prefix: str) -> None:
     entity = f"{prefix}/events"
     for event in sorted(record.events, key=lambda e: e.time_s):
         who = names[event.robot] if 0 <= event.robot < len(names) else "team"
-        text = f"{who}: {event.kind}" + (f" ({event.detail})" if event.detail else "")
+        text = f"trial {record.trial} · {who}: {event.kind}" + (f" ({event.detail})" if event.detail else "")
         level = "WARN" if event.kind in WARN_KINDS else "INFO"
         rec.set_time(TRIAL_TIME, duration=float(event.time_s))
         rec.log(entity, rr.TextLog(text, level=level))
@@ -187,17 +189,46 @@ def trial_markdown(record: TrialRecord) -> str:
     ])
 
 
+MCAP_TIMELINES = ("message_log_time", "message_publish_time", "timestamp")  # rerun's MCAP import
+
+
 def log_trial_mcap(rec: Any, mcap_path: str | Path, entity_prefix: str) -> int:
-    """Import a trial's MCAP natively (rerun's Foxglove decoders) under `entity_prefix`; chunk count."""
+    """Import a trial's MCAP natively (rerun's Foxglove decoders) under `entity_prefix`; chunk count.
+
+    The MCAP's log time (nanoseconds since the trial started) becomes our `trial_time`, so the
+    native 3-D entities and our 2-D overlay play on one time line.
+    """
     from rerun.chunk import McapReader
 
     prefix = "/" + entity_prefix.strip("/")
-    # duration_ns: the MCAP's log_time counts nanoseconds since the trial started, not wall time.
     reader = McapReader(str(mcap_path), timeline_type="duration_ns")
-    chunks = [chunk.with_entity_path(prefix + _as_child(chunk.entity_path))
-              for chunk in reader.stream()]
+    chunks = [_retimed(chunk, prefix + _as_child(chunk.entity_path)) for chunk in reader.stream()]
     rec.send_chunks(chunks)
     return len(chunks)
+
+
+def _retimed(chunk: Any, entity_path: str) -> Any:
+    """The chunk at `entity_path`, its MCAP log time renamed to trial_time (other MCAP clocks dropped)."""
+    import pyarrow as pa
+    from rerun.chunk import Chunk
+
+    if MCAP_TIMELINES[0] not in chunk.timeline_names:
+        return chunk.with_entity_path(entity_path)
+    batch = chunk.to_record_batch()
+    fields, arrays = [], []
+    for field, column in zip(batch.schema, batch.columns, strict=True):
+        if field.name in MCAP_TIMELINES[1:] or field.name.startswith("rerun.controls"):
+            continue
+        if field.name == MCAP_TIMELINES[0]:
+            meta = {**(field.metadata or {}), b"rerun:index_name": TRIAL_TIME.encode()}
+            field = pa.field(TRIAL_TIME, field.type, field.nullable, meta)
+        fields.append(field)
+        arrays.append(column)
+    meta = {k: v for k, v in (batch.schema.metadata or {}).items() if k != b"rerun:id"}
+    meta[b"rerun:entity_path"] = entity_path.encode()
+    renamed = pa.RecordBatch.from_arrays(arrays, schema=pa.schema(fields, metadata=meta))
+    (out,) = Chunk.from_record_batch(renamed, index=TRIAL_TIME)
+    return out
 
 
 def _as_child(entity_path: str) -> str:
@@ -205,18 +236,30 @@ def _as_child(entity_path: str) -> str:
     return "" if entity_path in ("", "/") else "/" + entity_path.strip("/")
 
 
-def trial_blueprint(prefixes: Sequence[str], title: str = "trials") -> Any:
-    """Views for trials side by side: one map per trial, coverage curves together, events and summary."""
+def trial_blueprint(prefixes: Sequence[str], title: str = "trials", with_mcap: bool = False,
+                    region_m: tuple[float, float] = (6.0, 6.0)) -> Any:
+    """Trials side by side: a map each, coverage curves together, events, summary (+ the MCAP in 3-D)."""
     import rerun.blueprint as rrb
 
-    maps = [rrb.Spatial2DView(origin=p, contents=[f"{p}/map/**", f"{p}/mcap/**"],
-                              name=p.rsplit("/", 1)[-1].replace("_", " ")) for p in prefixes]
+    width, height = region_m
+    bounds = rrb.VisualBounds2D(x_range=[-0.5, width + 0.5], y_range=[-height - 0.5, 0.5])
+    maps = [rrb.Spatial2DView(origin=p, contents=f"{p}/map/**", name=_trial_name(p),
+                              visual_bounds=bounds) for p in prefixes]
     coverage = rrb.TimeSeriesView(origin="/", contents=[f"{p}/coverage" for p in prefixes],
-                                  name="coverage")
+                                  name="coverage (share of the region seen)")
     events = rrb.TextLogView(origin="/", contents=[f"{p}/events" for p in prefixes], name="events")
-    summary = rrb.TextDocumentView(origin=prefixes[0] + "/summary", name="summary") if prefixes else None
-    side = [view for view in (summary, coverage, events) if view is not None]
-    layout = rrb.Horizontal(rrb.Grid(*maps, name=title), rrb.Vertical(*side), column_shares=[3, 2])
-    return rrb.Blueprint(layout, rrb.BlueprintPanel(state="collapsed"),
+    summaries = rrb.Tabs(*[rrb.TextDocumentView(origin=f"{p}/summary", name=_trial_name(p))
+                           for p in prefixes], name="summary")
+    tabs = [rrb.Horizontal(rrb.Grid(*maps), rrb.Vertical(summaries, coverage, events),
+                           column_shares=[3, 2], name=title)]
+    if with_mcap:
+        tabs.append(rrb.Grid(*[rrb.Spatial3DView(origin=f"{p}/mcap", name=f"{_trial_name(p)} (MCAP)")
+                               for p in prefixes], name="MCAP as imported (3-D)"))
+    return rrb.Blueprint(rrb.Tabs(*tabs), rrb.BlueprintPanel(state="collapsed"),
                          rrb.SelectionPanel(state="collapsed"),
                          rrb.TimePanel(timeline=TRIAL_TIME, play_state="playing", loop_mode="all"))
+
+
+def _trial_name(prefix: str) -> str:
+    """'task/team/trial_2' -> 'trial 2'."""
+    return prefix.rsplit("/", 1)[-1].replace("_", " ")

@@ -1,0 +1,365 @@
+"""The plan in rerun: scenario map, routes, agents moving on `mission_time`, teams, and the schedule."""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from capreq.errors import DataError
+from capreq.viz_style import (
+    DEPOT_RGB,
+    LATE_RGB,
+    ON_TIME_RGB,
+    REGION_RGB,
+    THRESHOLD_RGB,
+    colors_for,
+    markdown_table,
+    type_colors,
+)
+
+MISSION_TIME = "mission_time"
+DEFAULT_REGION_M = 6.0  # a task's region, as in the simulator
+ANIMATION_STEPS = 600
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One agent travelling from node `src` to node `dst` (indices; tasks 0..M-1, s = M, u = M+1)."""
+
+    src: int
+    dst: int
+    depart_s: float
+    arrive_s: float
+
+
+@dataclass(frozen=True)
+class AgentPlan:
+    """One agent's route with its timing."""
+
+    name: str
+    agent_type: str
+    legs: tuple[Leg, ...]
+
+    @property
+    def nodes(self) -> list[int]:
+        """The visited nodes in order, from s to u."""
+        return [self.legs[0].src, *(leg.dst for leg in self.legs)] if self.legs else []
+
+    def position(self, xy: np.ndarray, times: np.ndarray) -> np.ndarray:
+        """(len(times), 2) where the agent is: at a node while waiting/working, on the line between."""
+        if not self.legs:
+            return np.zeros((len(times), 2))
+        stops_t, stops_xy = [], []
+        for leg in self.legs:
+            stops_t += [leg.depart_s, leg.arrive_s]
+            stops_xy += [xy[leg.src], xy[leg.dst]]
+        knots = np.asarray(stops_t, dtype=float)
+        points = np.asarray(stops_xy, dtype=float)
+        return np.column_stack([np.interp(times, knots, points[:, d]) for d in range(2)])
+
+
+@dataclass(frozen=True)
+class PlanScene:
+    """Everything the plan recording shows, independent of where it came from (result or tables)."""
+
+    node_names: list[str]  # M tasks, then "s" and "u"
+    node_xy: np.ndarray  # (M+2, 2) m
+    region_m: float
+    agent_types: list[str]
+    teams: np.ndarray  # (K, M)
+    start_times: np.ndarray  # (M,) planned
+    agents: list[AgentPlan]
+    makespan: float
+    title: str = ""
+
+    @property
+    def tasks(self) -> list[str]:
+        """Task names (the first M nodes)."""
+        return self.node_names[:-2]
+
+
+def scenario_layout(scenario: Any, n_tasks: int) -> tuple[np.ndarray, float]:
+    """(M+2, 2) node positions (tasks, s, u) and the task region size, from a Scenario or a mapping."""
+    if isinstance(scenario, Mapping):
+        source: Any = scenario
+        get = source.get
+    else:
+        def get(key: str, default: Any = None) -> Any:
+            return getattr(scenario, key, default)
+    for key in ("node_xy", "locations", "positions", "node_positions"):
+        value = get(key)
+        if value is not None:
+            xy = np.asarray(list(value.values()) if isinstance(value, Mapping) else value, dtype=float)
+            break
+    else:
+        raise DataError("scenario has no node positions (node_xy / locations / positions)")
+    if xy.shape == (n_tasks + 1, 2):  # one depot for both s and u
+        xy = np.vstack([xy, xy[-1:]])
+    if xy.shape != (n_tasks + 2, 2):
+        raise DataError(f"scenario positions have shape {xy.shape}, expected ({n_tasks + 2}, 2)")
+    region = get("region_m", None) or get("task_region_m", None) or DEFAULT_REGION_M
+    return xy, float(np.atleast_1d(region)[0])
+
+
+def agents_from_result(problem: Any, result: Any, agent_types: Sequence[str]) -> list[AgentPlan]:
+    """Time each route of a result: leave s at 0, wait for the task's start, work, move on."""
+    n_tasks = problem.requirements.shape[1]
+    starts = np.asarray(result.start_times, dtype=float)
+    counters: dict[int, int] = {}
+    agents = []
+    for k, route in result.routes:
+        k = int(k)
+        counters[k] = counters.get(k, 0) + 1
+        clock, legs = 0.0, []
+        for src, dst in itertools.pairwise(route):
+            arrive = clock + float(problem.travel_time[k, src, dst])
+            legs.append(Leg(int(src), int(dst), clock, arrive))
+            if dst < n_tasks:  # wait for the whole team, then spend the task's time there
+                begin = max(arrive, starts[dst]) if np.isfinite(starts[dst]) else arrive
+                clock = begin + float(problem.task_time[k, dst])
+        agents.append(AgentPlan(f"{agent_types[k]} #{counters[k]}", agent_types[k], tuple(legs)))
+    return agents
+
+
+def agents_from_routes(routes: pd.DataFrame, node_names: Sequence[str]) -> list[AgentPlan]:
+    """Agents from a routes table (agent, agent_type, leg, from, to, depart_s, arrive_s)."""
+    needed = ["agent", "agent_type", "leg", "from", "to", "depart_s", "arrive_s"]
+    missing = [c for c in needed if c not in routes.columns]
+    if missing:
+        raise DataError(f"routes table: missing column(s) {missing}")
+    index = {name: i for i, name in enumerate(node_names)}
+    aliases = {"start": len(node_names) - 2, "depot": len(node_names) - 2, "end": len(node_names) - 1}
+    agents = []
+    for agent, group in routes.sort_values(["agent", "leg"]).groupby("agent", sort=False):
+        legs = tuple(Leg(_node(index, aliases, row["from"]), _node(index, aliases, row["to"]),
+                         float(row["depart_s"]), float(row["arrive_s"])) for _, row in group.iterrows())
+        agents.append(AgentPlan(str(agent), str(group["agent_type"].iloc[0]), legs))
+    return agents
+
+
+def _node(index: dict[str, int], aliases: dict[str, int], value: Any) -> int:
+    """A node index from a name (or an integer index)."""
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    name = str(value)
+    if name in index:
+        return index[name]
+    if name in aliases:
+        return aliases[name]
+    raise DataError(f"routes table: unknown node {name!r}; known: {list(index)}")
+
+
+def plan_scene(scenario: Any, problem: Any, result: Any, title: str = "") -> PlanScene:
+    """A PlanScene from a scenario, an AllocationProblem and its AllocationResult."""
+    if not getattr(result, "has_plan", True):
+        raise DataError(f"the allocation has no plan to show (status {result.status})")
+    n_types, n_tasks = np.asarray(result.teams).shape
+    agent_types = list(problem.agent_types or [f"type_{k}" for k in range(n_types)])
+    tasks = list(problem.task_names or [f"task_{i}" for i in range(n_tasks)])
+    xy, region = scenario_layout(scenario, n_tasks)
+    agents = agents_from_result(problem, result, agent_types)
+    return PlanScene([*tasks, "s", "u"], xy, region, agent_types, np.asarray(result.teams),
+                     np.asarray(result.start_times, dtype=float), agents, float(result.makespan), title)
+
+
+def team_labels(scene: PlanScene) -> list[str]:
+    """Per task 'name: 2 x largebot_2, 1 x smallbot_2' (the team the plan sends)."""
+    labels = []
+    for i, task in enumerate(scene.tasks):
+        members = [f"{int(n)} x {scene.agent_types[k]}" for k, n in enumerate(scene.teams[:, i]) if n > 0]
+        labels.append(f"{task}: {', '.join(members) or 'nobody'}")
+    return labels
+
+
+def log_plan_scene(rec: Any, scene: PlanScene, execution: pd.DataFrame | None = None,
+                   entity_prefix: str = "plan") -> str:
+    """Log a PlanScene (map, routes, moving agents, schedule, events); returns the prefix used."""
+    import rerun as rr
+
+    prefix = entity_prefix.strip("/")
+    palette = type_colors(scene.agent_types)
+    n_tasks = len(scene.tasks)
+    task_xy = scene.node_xy[:n_tasks]
+    rec.log(f"{prefix}/map", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
+    rec.log(f"{prefix}/map/tasks", rr.Boxes2D(centers=task_xy, sizes=[[scene.region_m] * 2] * n_tasks,
+                                              colors=[REGION_RGB] * n_tasks, labels=list(scene.tasks),
+                                              show_labels=False), static=True)
+    # Boxes place labels at a corner, where routes cross them; a point at the centre reads better.
+    rec.log(f"{prefix}/map/teams", rr.Points2D(task_xy, radii=0.0, labels=team_labels(scene),
+                                               show_labels=True), static=True)
+    depots = np.unique(scene.node_xy[n_tasks:], axis=0)
+    rec.log(f"{prefix}/map/depot", rr.Points2D(depots, colors=[DEPOT_RGB], radii=0.8,
+                                               labels=["depot"] * len(depots), show_labels=True),
+            static=True)
+    for j, agent in enumerate(scene.agents):
+        rec.log(f"{prefix}/map/routes/agent_{j}", rr.LineStrips2D(
+            [scene.node_xy[agent.nodes]], colors=[palette[agent.agent_type]], radii=0.15,
+            labels=[agent.name], show_labels=False), static=True)
+    _log_agents(rec, scene, f"{prefix}/map/agents", palette)
+    _log_schedule(rec, scene, execution, f"{prefix}/schedule")
+    _log_plan_events(rec, scene, execution, f"{prefix}/events")
+    rec.log(f"{prefix}/summary", rr.TextDocument(plan_markdown(scene, execution),
+                                                 media_type="text/markdown"), static=True)
+    return prefix
+
+
+def log_plan(rec: Any, scenario: Any, problem: Any, result: Any, execution: pd.DataFrame | None = None,
+             entity_prefix: str = "plan") -> PlanScene:
+    """Log an allocation plan (see log_plan_scene); returns the scene that was logged."""
+    scene = plan_scene(scenario, problem, result)
+    log_plan_scene(rec, scene, execution, entity_prefix)
+    return scene
+
+
+def animation_times(scene: PlanScene, steps: int = ANIMATION_STEPS) -> np.ndarray:
+    """Sample times over the mission: a regular grid plus every departure and arrival."""
+    end = max([scene.makespan, *(leg.arrive_s for a in scene.agents for leg in a.legs), 0.0])
+    knots = [t for a in scene.agents for leg in a.legs for t in (leg.depart_s, leg.arrive_s)]
+    return np.unique(np.concatenate([np.linspace(0.0, end, steps + 1), np.asarray(knots, dtype=float)]))
+
+
+def _log_agents(rec: Any, scene: PlanScene, entity: str, palette: Mapping) -> None:
+    """Every agent as a point moving along its route on the mission time line."""
+    import rerun as rr
+
+    if not scene.agents:
+        return
+    times = animation_times(scene)
+    positions = np.stack([agent.position(scene.node_xy, times) for agent in scene.agents], axis=1)
+    rec.log(entity, rr.Points2D.from_fields(
+        colors=colors_for([a.agent_type for a in scene.agents], palette), radii=0.45,
+        labels=[a.name for a in scene.agents], show_labels=False), static=True)
+    rec.send_columns(entity, indexes=[rr.TimeColumn(MISSION_TIME, duration=times)],
+                     columns=rr.Points2D.columns(positions=positions.reshape(-1, 2))
+                     .partition([len(scene.agents)] * len(times)))
+
+
+def schedule_row_height(scene: PlanScene) -> float:
+    """Seconds per task row, so the 1:1 chart of M rows over the mission is about 2:1 wide."""
+    end = max([scene.makespan, *(leg.arrive_s for a in scene.agents for leg in a.legs), 1.0])
+    return end / (2.0 * max(len(scene.tasks), 1))
+
+
+def _log_schedule(rec: Any, scene: PlanScene, execution: pd.DataFrame | None, entity: str) -> None:
+    """A Gantt chart (x = seconds, one row per task): planned, threshold and executed intervals."""
+    import rerun as rr
+
+    row_h = schedule_row_height(scene)
+    rows = np.arange(len(scene.tasks), dtype=float) * row_h
+    work = _planned_work(scene)
+    planned = np.isfinite(scene.start_times)
+    names = np.asarray(scene.tasks)
+    rec.log(f"{entity}/tasks", rr.Points2D(np.column_stack([np.zeros(len(rows)), rows]), radii=0.0,
+                                           labels=list(names), show_labels=True), static=True)
+    rec.log(f"{entity}/planned", rr.Boxes2D(
+        mins=np.column_stack([scene.start_times[planned], rows[planned] - 0.4 * row_h]),
+        sizes=np.column_stack([work[planned], np.full(planned.sum(), 0.25 * row_h)]),
+        colors=[REGION_RGB], labels=[f"{t} planned" for t in names[planned]], show_labels=False),
+        static=True)
+    if execution is None or not len(execution):
+        return
+    table = _execution_by_task(execution, scene.tasks)
+    met = table["met"].to_numpy(dtype=bool)
+    y = rows[table.index.to_numpy()]
+    duration = (table["finish_s"] - table["start_s"]).to_numpy(dtype=float)
+    rec.log(f"{entity}/threshold", rr.Boxes2D(
+        mins=np.column_stack([table["start_s"], y - 0.1 * row_h]), sizes=np.column_stack(
+            [table["threshold_s"], np.full(len(table), 0.45 * row_h)]), colors=[THRESHOLD_RGB],
+        labels=[f"{t} threshold" for t in table["task"]], show_labels=False), static=True)
+    rec.log(f"{entity}/executed", rr.Boxes2D(
+        mins=np.column_stack([table["start_s"], y - 0.05 * row_h]), sizes=np.column_stack(
+            [duration, np.full(len(table), 0.35 * row_h)]),
+        colors=[ON_TIME_RGB if ok else LATE_RGB for ok in met],
+        labels=[f"{d:.0f} of {th:.0f} s" for d, th in zip(duration, table["threshold_s"], strict=True)],
+        show_labels=True), static=True)
+
+
+def _planned_work(scene: PlanScene) -> np.ndarray:
+    """(M,) planned time at each task: from its start until its last agent leaves."""
+    work = np.zeros(len(scene.tasks))
+    for agent in scene.agents:
+        for before, after in zip(agent.legs[:-1], agent.legs[1:], strict=True):
+            task = before.dst
+            if task < len(work) and np.isfinite(scene.start_times[task]):
+                work[task] = max(work[task], after.depart_s - scene.start_times[task])
+    return work
+
+
+def _execution_by_task(execution: pd.DataFrame, tasks: Sequence[str]) -> pd.DataFrame:
+    """The execution table indexed by task position, with its columns checked."""
+    needed = ["task", "start_s", "finish_s", "threshold_s", "met"]
+    missing = [c for c in needed if c not in execution.columns]
+    if missing:
+        raise DataError(f"execution table: missing column(s) {missing}")
+    unknown = sorted(set(execution["task"]) - set(tasks))
+    if unknown:
+        raise DataError(f"execution table: unknown task(s) {unknown}")
+    order = {t: i for i, t in enumerate(tasks)}
+    return execution.set_index(execution["task"].map(order)).sort_index()
+
+
+def _log_plan_events(rec: Any, scene: PlanScene, execution: pd.DataFrame | None, entity: str) -> None:
+    """Arrivals, task starts and (executed) finishes as a text log on the mission time line."""
+    import rerun as rr
+
+    events: list[tuple[float, str, str]] = []
+    for agent in scene.agents:
+        for leg in agent.legs:
+            where = scene.node_names[leg.dst] if leg.dst < len(scene.tasks) else "the depot"
+            events.append((leg.arrive_s, "INFO", f"{agent.name} arrives at {where}"))
+    for i, task in enumerate(scene.tasks):
+        if np.isfinite(scene.start_times[i]):
+            events.append((float(scene.start_times[i]), "INFO", f"{task} starts (planned)"))
+    if execution is not None and len(execution):
+        for _, row in _execution_by_task(execution, scene.tasks).iterrows():
+            verdict = "within" if bool(row["met"]) else "OVER"
+            events.append((float(row["finish_s"]), "INFO" if bool(row["met"]) else "WARN",
+                           f"{row['task']} finished after {row['finish_s'] - row['start_s']:.1f} s, "
+                           f"{verdict} its {row['threshold_s']:.0f} s threshold"))
+    for time_s, level, text in sorted(events):
+        rec.set_time(MISSION_TIME, duration=time_s)
+        rec.log(entity, rr.TextLog(text, level=level))
+    rec.reset_time()
+
+
+def plan_markdown(scene: PlanScene, execution: pd.DataFrame | None = None) -> str:
+    """Teams, routes and (when executed) each task's duration against its threshold."""
+    parts = [f"### Plan{': ' + scene.title if scene.title else ''}",
+             f"- mission (planned makespan): **{scene.makespan:.1f} s**, {len(scene.agents)} agent(s)",
+             markdown_table(["task", "team", "planned start (s)"],
+                            [[t, label.split(": ", 1)[1], scene.start_times[i]]
+                             for i, (t, label) in enumerate(zip(scene.tasks, team_labels(scene),
+                                                                strict=True))]),
+             markdown_table(["agent", "route"], [[a.name, " → ".join(scene.node_names[n] for n in a.nodes)]
+                                                 for a in scene.agents])]
+    if execution is not None and len(execution):
+        table = _execution_by_task(execution, scene.tasks)
+        parts.append("### Executed")
+        parts.append(markdown_table(["task", "start (s)", "finish (s)", "duration (s)", "threshold (s)",
+                                     "met"],
+                                    [[r.task, r.start_s, r.finish_s, r.finish_s - r.start_s, r.threshold_s,
+                                      "yes" if r.met else "NO"] for r in table.itertuples()]))
+    return "\n\n".join(parts)
+
+
+def plan_blueprint(scene: PlanScene, entity_prefix: str = "plan") -> Any:
+    """Map with moving agents on the left; schedule, events and the summary on the right."""
+    import rerun.blueprint as rrb
+
+    prefix = entity_prefix.strip("/")
+    lo = scene.node_xy.min(axis=0) - scene.region_m
+    hi = scene.node_xy.max(axis=0) + scene.region_m
+    map_view = rrb.Spatial2DView(origin=prefix, contents=f"{prefix}/map/**", name="map",
+                                 visual_bounds=rrb.VisualBounds2D(x_range=[lo[0], hi[0]],
+                                                                  y_range=[-hi[1], -lo[1]]))
+    side = rrb.Vertical(rrb.Spatial2DView(origin=f"{prefix}/schedule", name="schedule (s; row = task)"),
+                        rrb.TextLogView(origin=f"{prefix}/events", name="events"),
+                        rrb.TextDocumentView(origin=f"{prefix}/summary", name="plan"))
+    return rrb.Blueprint(rrb.Horizontal(map_view, side, column_shares=[3, 2]),
+                         rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
+                         rrb.TimePanel(timeline=MISSION_TIME, play_state="playing", loop_mode="all"))
