@@ -170,3 +170,21 @@ def test_rerun_converts_robots_to_real_entities(tmp_path: Path) -> None:
     # Everything is drawn in the one named frame "region" (a single tree: rerun renders it).
     assert frames["CoordinateFrame:frame"] == {"region"}
 
+
+
+def test_concurrent_writers_do_not_mix_channels() -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    records = [make_record(30, seed) for seed in range(4)]
+
+    def write(record: TrialRecord) -> bytes:
+        buffer = io.BytesIO()
+        write_trial_mcap(record, buffer, {"config_digest": str(record.seed)})
+        return buffer.getvalue()
+
+    with ThreadPoolExecutor(4) as pool:
+        blobs = list(pool.map(write, records))
+    for record, blob in zip(records, blobs, strict=True):
+        back = read_trial_mcap(blob)
+        np.testing.assert_allclose(back.poses[..., :2], record.poses[..., :2], atol=1e-12, rtol=0)
+        assert back.events == record.events
