@@ -123,6 +123,8 @@ class _Channels:
         colours = type_colours(record.robot_types)
         names = [robot_entity(i, name) for i, name in enumerate(record.robot_types)]
         pending = list(record.events)
+        # One structured array for the whole trial: per step the cloud is a slice's bytes.
+        team_points = _points(poses[..., :2], colours, 255, ROBOT_HEIGHT_M) if self.poses else None
         for step, t_ns in enumerate(times_ns):
             # Interleave the events so the file's data section stays in log-time order.
             while pending and _ns(pending[0].time_s) <= t_ns:
@@ -130,9 +132,9 @@ class _Channels:
             for robot, channel in enumerate(self.poses):
                 x, y, yaw = poses[step, robot]
                 channel.log(self._pose(t_ns, x, y, yaw), log_time=t_ns)
-            if self.poses:
-                self.positions.log(self._cloud(t_ns, poses[step, :, :2], colours, 255,
-                                               z=ROBOT_HEIGHT_M), log_time=t_ns)
+            if team_points is not None:
+                self.positions.log(self._cloud_message(t_ns, team_points[step].tobytes()),
+                                   log_time=t_ns)
             if len(coverage):
                 self.coverage.log(encode_coverage(t_ns / NS, float(coverage[step])), log_time=t_ns)
         for event in pending:
@@ -150,15 +152,14 @@ class _Channels:
     def _cloud(self, t_ns: int, xy: Any, colours: list[tuple[int, int, int]], alpha: Any,
                z: float = 0.0) -> Any:
         """A PointCloud of points (x, y, z) with per-point RGBA."""
-        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        points = np.zeros(len(xy), dtype=POINT_DTYPE)
-        points["x"], points["y"], points["z"] = xy[:, 0], xy[:, 1], z
-        rgb = np.asarray(colours, dtype=np.uint8).reshape(-1, 3)
-        points["red"], points["green"], points["blue"] = rgb[:, 0], rgb[:, 1], rgb[:, 2]
-        points["alpha"] = alpha
+        points = _points(np.asarray(xy, dtype=float).reshape(-1, 2), colours, alpha, z)
+        return self._cloud_message(t_ns, points.tobytes())
+
+    def _cloud_message(self, t_ns: int, data: bytes) -> Any:
+        """A PointCloud message around packed POINT_DTYPE records."""
         return self.fm.PointCloud(timestamp=_stamp(self.fm, t_ns), frame_id=REGION_FRAME,
                                   pose=self.identity, point_stride=POINT_DTYPE.itemsize,
-                                  fields=self.fields, data=points.tobytes())
+                                  fields=self.fields, data=data)
 
     def _log_event(self, event: TrialEvent, names: list[str]) -> None:
         """One event as a foxglove.Log named after its robot (or 'team')."""
@@ -168,6 +169,16 @@ class _Channels:
         self.events.log(fm.Log(timestamp=_stamp(fm, t_ns), level=_level(fm, event.kind),
                                message=event_message(event.kind, event.detail), name=name),
                         log_time=t_ns)
+
+
+def _points(xy: np.ndarray, colours: list[tuple[int, int, int]], alpha: Any, z: float) -> np.ndarray:
+    """Packed points (..., N) of POINT_DTYPE from xy (..., N, 2) and one RGB colour per point."""
+    points = np.zeros(xy.shape[:-1], dtype=POINT_DTYPE)
+    points["x"], points["y"], points["z"] = xy[..., 0], xy[..., 1], z
+    rgb = np.asarray(colours, dtype=np.uint8).reshape(-1, 3)
+    points["red"], points["green"], points["blue"] = rgb[:, 0], rgb[:, 1], rgb[:, 2]
+    points["alpha"] = alpha
+    return points
 
 
 def _ns(seconds: float) -> int:
