@@ -43,11 +43,6 @@ from capreq.trace_schema import (
 Sink = str | os.PathLike[str] | BinaryIO | IO[bytes]
 Source = str | os.PathLike[str] | BinaryIO | IO[bytes] | bytes
 
-# Keys the writer derives from the record; the caller's metadata may repeat them only unchanged.
-RECORD_KEYS = ("task", "kind", "team", "team_counts", "robot_types", "trial", "seed", "completed",
-               "completion_s", "failure", "region_m", "n_steps", "n_events", "trial_meta",
-               "capreq_version")
-
 
 def write_trial_mcap(record: TrialRecord, sink: Sink, metadata: Mapping[str, Any] | None = None) -> None:
     """Write one trial as an MCAP file (a path, written atomically) or into a binary stream."""
