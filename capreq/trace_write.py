@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import IO, Any
 
@@ -31,6 +32,7 @@ from capreq.trace_schema import (
 )
 
 NS = 1_000_000_000
+BLOCK_DETAIL_RE = re.compile(r"^block (\d+)\b")  # the simulator's event detail, e.g. "block 2"
 ROBOT_HEIGHT_M = 0.15  # z of the robot markers, so they sit above the blocks
 BLOCK_SIZE_M = {"light": 0.2, "heavy": 0.3}
 POINT_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"),
@@ -86,11 +88,11 @@ class _Channels:
         width, height = (float(v) for v in record.region_m)
         outline = _outline(width, height)
         self.region.log(self._cloud(0, outline, [(90, 90, 90)] * len(outline), 255), log_time=0)
+        self.block_list = list(record.blocks)
+        self.block_present = [True] * len(record.blocks)
+        self.block_seen = [not b.hidden for b in record.blocks]
         if record.blocks:
-            xy = [(b.x, b.y) for b in record.blocks]
-            colours = [BLOCK_COLOURS.get(b.kind, OTHER_BLOCK_COLOUR) for b in record.blocks]
-            alpha = [90 if b.hidden else 255 for b in record.blocks]
-            self.blocks.log(self._cloud(0, xy, colours, alpha, z=0.1), log_time=0)
+            self._log_blocks(0)
         corners = [fm.Point3(x=x, y=y) for x, y in ((0, 0), (width, 0), (width, height), (0, height))]
         region = fm.SceneEntity(
             timestamp=_stamp(fm, 0), frame_id=REGION_FRAME, id="region",
@@ -99,6 +101,30 @@ class _Channels:
                                     color=fm.Color(r=0.4, g=0.4, b=0.4, a=1.0))])
         entities = [region, *(self._block_entity(j, block) for j, block in enumerate(record.blocks))]
         self.scene.log(fm.SceneUpdate(entities=entities), log_time=0)
+
+    def _log_blocks(self, t_ns: int) -> None:
+        """The blocks still in the region as a point cloud; hidden ones faint until found."""
+        keep = [j for j, present in enumerate(self.block_present) if present]
+        xy = [(self.block_list[j].x, self.block_list[j].y) for j in keep]
+        colours = [BLOCK_COLOURS.get(self.block_list[j].kind, OTHER_BLOCK_COLOUR) for j in keep]
+        alpha = [255 if self.block_seen[j] else 90 for j in keep]
+        self.blocks.log(self._cloud(t_ns, xy, colours, alpha, z=0.1), log_time=t_ns)
+
+    def _track_block(self, event: TrialEvent, t_ns: int) -> None:
+        """'picked'/'found' events on 'block <j>' update the block cloud and delete picked cubes."""
+        match = BLOCK_DETAIL_RE.match(event.detail)
+        if event.kind not in ("picked", "found") or not match:
+            return
+        index = int(match.group(1))
+        if not 0 <= index < len(self.block_list):
+            return
+        if event.kind == "found":
+            self.block_seen[index] = True
+        else:
+            self.block_present[index] = False
+            self.scene.log(self.fm.SceneUpdate(deletions=[self.fm.SceneEntityDeletion(
+                timestamp=_stamp(self.fm, t_ns), id=f"block_{index}")]), log_time=t_ns)
+        self._log_blocks(t_ns)
 
     def _block_entity(self, index: int, block: Block) -> Any:
         """One block as a SceneEntity cube; kind and hidden ride along as entity metadata."""
@@ -169,6 +195,7 @@ class _Channels:
         self.events.log(fm.Log(timestamp=_stamp(fm, t_ns), level=_level(fm, event.kind),
                                message=event_message(event.kind, event.detail), name=name),
                         log_time=t_ns)
+        self._track_block(event, t_ns)
 
 
 def _points(xy: np.ndarray, colours: list[tuple[int, int, int]], alpha: Any, z: float) -> np.ndarray:

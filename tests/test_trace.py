@@ -188,3 +188,22 @@ def test_concurrent_writers_do_not_mix_channels() -> None:
         back = read_trial_mcap(blob)
         np.testing.assert_allclose(back.poses[..., :2], record.poses[..., :2], atol=1e-12, rtol=0)
         assert back.events == record.events
+
+
+def test_picked_blocks_leave_the_block_cloud() -> None:
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    buffer = io.BytesIO()
+    write_trial_mcap(make_record(30), buffer, {})
+    reader = make_reader(io.BytesIO(buffer.getvalue()), decoder_factories=[DecoderFactory()])
+    clouds, deletions = [], []
+    for _, channel, message, decoded in reader.iter_decoded_messages(topics=["/blocks", "/scene"]):
+        if channel.topic == "/blocks":
+            clouds.append((message.log_time, len(decoded.data) // decoded.point_stride))
+        else:
+            deletions += [(message.log_time, d.id) for d in decoded.deletions]
+    # Two blocks at t = 0; "picked: block 1" at 7.125 s leaves one, and deletes its cube.
+    assert clouds == [(0, 2), (7_125_000_000, 1)]
+    assert deletions == [(7_125_000_000, "block_1")]
+    assert read_trial_mcap(buffer).blocks == make_record(30).blocks  # the reader keeps all blocks
