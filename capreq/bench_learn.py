@@ -29,13 +29,16 @@ TARGETS = {"case7_entire_s": 0.3, "case7_speedup": 100.0, "random_s": 0.2, "peak
 def time_fits(truth: GroundTruth, train: tuple[np.ndarray, ...], test: tuple[np.ndarray, ...],
               repeats: int, **options) -> dict:
     """Median fit time over `repeats` fits, the error on `test` and the objectives of the last fit."""
-    times = []
+    times, cpu = [], []
     learner = CapabilityLearner(truth.capability_mask, truth.requirement_mask, **options)
     for _ in range(repeats):
+        started = time.process_time()
         learner.fit(*train)
+        cpu.append(time.process_time() - started)
         times.append(learner.fit_seconds_)
     predicted = learner.predict(test[0], test[1])
     return {"median_s": float(np.median(times)), "times_s": [float(t) for t in times],
+            "median_cpu_s": float(np.median(cpu)),
             "error": float(np.mean(predicted != test[2])), "objective": learner.objective_.tolist(),
             "lp_rows": int(sum(learner.info_["rows"]))}
 
@@ -49,6 +52,7 @@ def bench_case(case: int, seed: int, repeats: int, naive: bool, naive_repeats: i
         fast = time_fits(truth, train, sets["entire"], repeats)
         row = {"case": case, "mode": mode, "n_train": len(train[0]),
                "n_positive": int(train[2].sum()), "learner_s": fast["median_s"],
+               "learner_cpu_s": fast["median_cpu_s"],
                "learner_times_s": fast["times_s"], "learner_error": fast["error"],
                "learner_rows": fast["lp_rows"], "naive_s": None, "naive_error": None,
                "naive_rows": None, "speedup": None, "max_objective_diff": None}
@@ -165,7 +169,8 @@ def check_targets(result: dict) -> dict:
 def format_table(result: dict) -> str:
     """The benchmark as a markdown table plus the targets and peak memory."""
     header = ["case", "mode", "train rows", "LP rows (reduced / naive)", "learner s (median)",
-              "naive s (median)", "speed-up", "error learner %", "error naive %", "max |d objective|"]
+              "learner CPU s", "naive s (median)", "speed-up", "error learner %", "error naive %",
+              "max |d objective|"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
 
     def num(value: float | None, fmt: str) -> str:
@@ -175,6 +180,7 @@ def format_table(result: dict) -> str:
         lines.append(" | ".join([
             f"| {r['case']}", r["mode"], str(r["n_train"]),
             f"{r['learner_rows']} / {num(r['naive_rows'], 'd')}", num(r["learner_s"], ".3f"),
+            num(r.get("learner_cpu_s"), ".3f"),
             num(r["naive_s"], ".2f"), num(r["speedup"], ".0f") + ("x" if r["speedup"] else ""),
             num(100 * r["learner_error"], ".2f"),
             num(None if r["naive_error"] is None else 100 * r["naive_error"], ".2f"),

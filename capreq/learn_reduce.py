@@ -31,21 +31,27 @@ def pareto_minimal(points: np.ndarray, grid_limit: int = GRID_LIMIT) -> np.ndarr
         return points.copy()
     if n_dims == 0:
         return points[:1].copy()
-    ranks, levels = _rank_columns(points)
+    ranks, levels = _rank_columns(points, compress=False)
     dims = tuple(len(level) for level in levels)
-    if int(np.prod(dims, dtype=np.float64)) > grid_limit:
+    if np.prod(dims, dtype=np.float64) > grid_limit:  # gaps in the values? rank them densely
+        ranks, levels = _rank_columns(points, compress=True)
+        dims = tuple(len(level) for level in levels)
+    if np.prod(dims, dtype=np.float64) > grid_limit:
         return _minimal_by_sorting(points)
     minimal_ranks = _minimal_on_grid(ranks, dims)
     return np.column_stack([levels[k][minimal_ranks[:, k]] for k in range(n_dims)]).astype(
         points.dtype, copy=False)
 
 
-def _rank_columns(points: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+def _rank_columns(points: np.ndarray, compress: bool) -> tuple[np.ndarray, list[np.ndarray]]:
     """Per column, the rank of each value among the column's values, and the value of each rank.
 
-    Small non-negative integers (team counts) are their own ranks, which skips np.unique.
+    Unless `compress`, small non-negative integers (team counts) are their own ranks, which skips
+    np.unique.
     """
-    if np.issubdtype(points.dtype, np.integer) and points.min() >= 0 and points.max() < 64:
+    small_counts = (np.issubdtype(points.dtype, np.integer) and points.min() >= 0
+                    and points.max() < 64)
+    if small_counts and not compress:
         ranks = points.astype(np.int64, copy=False)
         tops = ranks.max(axis=0)
         return ranks, [np.arange(top + 1, dtype=points.dtype) for top in tops]

@@ -267,3 +267,23 @@ def test_solver_failure_is_a_named_error(monkeypatch: pytest.MonkeyPatch) -> Non
     reported = CapabilityLearner(ONE_CAP, ONE_TASK, on_degenerate="report").fit(
         TINY_TEAMS, TINY_TASKS, TINY_VALID)
     assert reported.status_ == ["unbounded"] and np.isnan(reported.objective_[0])
+
+
+@pytest.mark.parametrize("mode", ["entire", "random"])
+def test_backends_agree_on_a_small_synthetic_case(mode: str) -> None:
+    from capreq.synthetic import CaseSpec, make_ground_truth
+
+    spec = CaseSpec(90, 4, 4, 4, 3, ((3, 2), (4, 2)), 100, 0, 0)
+    truth = make_ground_truth(spec, np.random.default_rng(5))
+    data = truth.dataset() if mode == "entire" else truth.random_subset(30, np.random.default_rng(6))
+    highs = CapabilityLearner(truth.capability_mask, truth.requirement_mask).fit(*data)
+    naive = CapabilityLearner(truth.capability_mask, truth.requirement_mask, backend="cvxpy",
+                              cvxpy_solver="CLARABEL").fit(*data)
+    np.testing.assert_allclose(highs.objective_, naive.objective_, atol=1e-6)
+    assert sum(highs.info_["rows"]) < sum(naive.info_["rows"])
+
+
+def test_pareto_minimal_compresses_sparse_values_before_sorting() -> None:
+    points = np.array([[0, 60, 10], [60, 0, 10], [60, 60, 0], [60, 60, 60]] * 3)
+    expected = brute_minimal(points)
+    assert np.array_equal(pareto_minimal(points, grid_limit=30), expected)
