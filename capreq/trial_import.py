@@ -158,14 +158,34 @@ def _tasks(raw: pd.DataFrame, config: ExperimentConfig, where: _Where) -> np.nda
 
 
 def _integers(column: pd.Series, where: _Where, name: str, allow_negative: bool = False) -> np.ndarray:
-    """A column of integers (counts, trial numbers), naming the first bad cell."""
-    values = pd.to_numeric(column.astype(str).str.strip() if column.dtype == object else column,
-                           errors="coerce").to_numpy(dtype=float)
-    for row, value in enumerate(values):
-        if not math.isfinite(value) or value != int(value) or (value < 0 and not allow_negative):
-            kind = "an integer" if allow_negative else "a non-negative integer"
-            raise DataError(f"{where.row(row, name)}: expected {kind}, got {column.iloc[row]!r}")
-    return values.astype(np.int64)
+    """A column of integers (counts, trial numbers, seeds), exact, naming the first bad cell."""
+    kind = "an integer" if allow_negative else "a non-negative integer"
+    values = np.empty(len(column), dtype=np.int64)
+    for row, cell in enumerate(column.to_numpy()):
+        value = _integer(cell)
+        if value is None or (value < 0 and not allow_negative):
+            raise DataError(f"{where.row(row, name)}: expected {kind}, got {cell!r}")
+        values[row] = value
+    return values
+
+
+def _integer(cell: object) -> int | None:
+    """An int from a cell ('3', 3, 3.0), None for anything else (bools, blanks, 2.5, 'x')."""
+    if isinstance(cell, (bool, np.bool_)):
+        return None
+    if isinstance(cell, (int, np.integer)):
+        return int(cell)
+    if isinstance(cell, (float, np.floating)):
+        return int(cell) if math.isfinite(cell) and cell == int(cell) else None
+    text = str(cell).strip()
+    try:
+        return int(text)
+    except ValueError:
+        try:
+            number = float(text)
+        except ValueError:
+            return None
+        return int(number) if math.isfinite(number) and number == int(number) else None
 
 
 def _outcomes(raw: pd.DataFrame, where: _Where) -> tuple[np.ndarray, np.ndarray]:

@@ -184,3 +184,14 @@ def test_import_command_learn_writes_model(tmp_path: Path) -> None:
     table = pd.read_parquet(exp_dir / "label_table.parquet")
     assert table["n_valid"].tolist() == [1, 1] and table["error"].tolist() == [0.0, 0.0]
     assert pd.read_parquet(exp_dir / "labels.parquet")["valid"].tolist() == [True, False, True, False]
+
+
+def test_seeds_are_kept_exactly(tmp_path: Path, config: ExperimentConfig) -> None:
+    text = CSV_TEAM.replace("failure\n", "failure,seed\n").replace(",\n", ",,6185393604102250761\n")
+    text = text.replace("battery died\n", "battery died,-3\n")
+    table = import_trials(write(tmp_path, text), config)
+    assert table["seed"].tolist() == [6185393604102250761, -3, 6185393604102250761, 6185393604102250761]
+    frame = pd.DataFrame({"task": ["explore"], "team": ["1-0-0"], "trial": [np.int64(2)],
+                          "completion_s": [1.5], "seed": [np.int64(2**62 + 1)]})
+    frame.to_parquet(tmp_path / "t.parquet")
+    assert import_trials(tmp_path / "t.parquet", config)["seed"].tolist() == [2**62 + 1]
