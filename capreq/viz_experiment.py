@@ -1,0 +1,203 @@
+"""Recordings of an experiment's artifacts under data/<experiment>/recordings/ (what `capreq view` writes)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from capreq.config import ExperimentConfig
+from capreq.errors import DataError
+from capreq.model import CapabilityModel
+from capreq.viz_style import type_colors
+
+RECORDINGS = "recordings"
+
+
+def recordings_dir(config: ExperimentConfig) -> Path:
+    """data/<experiment>/recordings."""
+    return config.experiment_dir() / RECORDINGS
+
+
+def trace_paths(config: ExperimentConfig, task: str, team_id: str, trial: int | None = None) -> list[Path]:
+    """The MCAP trace(s) of one team at one task (every trial when `trial` is None), in trial order."""
+    config.task(task)  # names an unknown task
+    folder = config.experiment_dir() / "traces" / task / team_id
+    if trial is not None:
+        paths = [folder / f"{trial}.mcap"]
+    else:
+        paths = sorted(folder.glob("*.mcap"), key=lambda p: int(p.stem) if p.stem.isdigit() else 1 << 30)
+    found = [p for p in paths if p.exists()]
+    if not found:
+        raise DataError(f"no trace for task {task!r}, team {team_id}"
+                        + (f", trial {trial}" if trial is not None else "") + f" under {folder.parent}; "
+                        f"teams with traces: {_teams_with_traces(folder.parent)}")
+    return found
+
+
+def _teams_with_traces(task_dir: Path, limit: int = 12) -> str:
+    """A short list of the team folders that hold traces (to name in an error)."""
+    teams = sorted(p.name for p in task_dir.glob("*") if p.is_dir() and any(p.glob("*.mcap")))
+    if not teams:
+        return "none (run the simulate stage first)"
+    return ", ".join(teams[:limit]) + (f", ... ({len(teams)} in all)" if len(teams) > limit else "")
+
+
+def record_trial(config: ExperimentConfig, task: str, team_id: str, trial: int | None = None,
+                 out: str | Path | None = None, with_mcap: bool = True) -> Path:
+    """One team's trial(s) from their MCAP traces: our 2-D overlay plus rerun's native MCAP import."""
+    from capreq.trace import read_trial_mcap
+    from capreq.viz_io import save_recording
+    from capreq.viz_trial import log_trial_mcap, log_trials, trial_blueprint
+
+    paths = trace_paths(config, task, team_id, trial)
+    records = [read_trial_mcap(path) for path in paths]
+    colors = type_colors(config.agent_type_names)
+    name = f"trial_{task}_{team_id}" + (f"_{trial}" if trial is not None else "")
+
+    def build(rec: Any) -> Any:
+        prefixes = log_trials(rec, records, f"{task}/{team_id}", colors)
+        if with_mcap:
+            for prefix, path in zip(prefixes, paths, strict=True):
+                log_trial_mcap(rec, path, f"{prefix}/mcap")
+        return trial_blueprint(prefixes, title=f"{task}, team {team_id}", with_mcap=with_mcap,
+                               region_m=records[0].region_m)
+
+    return save_recording(Path(out) if out else recordings_dir(config) / f"{name}.rrd", build)
+
+
+def load_model(exp_dir: Path) -> CapabilityModel:
+    """The learned model of an experiment: model.json, else the capability/requirement tables."""
+    if (exp_dir / "model.json").exists():
+        return CapabilityModel.from_json(exp_dir / "model.json")
+    caps, reqs = exp_dir / "capabilities.parquet", exp_dir / "requirements.parquet"
+    if caps.exists() and reqs.exists():
+        return CapabilityModel.from_tables(pd.read_parquet(caps), pd.read_parquet(reqs))
+    raise DataError(f"{exp_dir}: no learned model (model.json or capabilities/requirements.parquet); "
+                    "run the learn stage first")
+
+
+def _optional_parquet(path: Path) -> pd.DataFrame | None:
+    """A Parquet artifact if it exists."""
+    return pd.read_parquet(path) if path.exists() else None
+
+
+def record_model(config: ExperimentConfig, out: str | Path | None = None) -> Path:
+    """The learned model against the labels (teams per task, boundary, errors) and the label table."""
+    from capreq.viz_io import save_recording
+    from capreq.viz_model import log_model, model_blueprint
+
+    exp_dir = config.experiment_dir()
+    model = load_model(exp_dir)
+    labels = _optional_parquet(exp_dir / "labels.parquet")
+    table = _optional_parquet(exp_dir / "label_table.parquet")
+
+    def build(rec: Any) -> Any:
+        return model_blueprint(model, log_model(rec, model, labels, label_table=table))
+
+    return save_recording(Path(out) if out else recordings_dir(config) / "model.rrd", build)
+
+
+def result_from_report(report: dict) -> Any:
+    """An AllocationResult back from allocation_report.json (its to_dict(); None stands for NaN)."""
+    from capreq.allocate import AllocationResult
+
+    def num(value: Any) -> float:
+        return float("nan") if value is None else float(value)
+
+    try:
+        return AllocationResult(
+            status=report["status"], objective=num(report.get("objective")), bound=num(report.get("bound")),
+            gap=num(report.get("gap")), solve_seconds=float(report.get("solve_seconds", math.nan)),
+            teams=np.asarray(report["teams"], dtype=np.int64),
+            routes=[(int(k), [int(n) for n in nodes]) for k, nodes in report["routes"]],
+            start_times=np.array([num(t) for t in report["start_times"]], dtype=float),
+            makespan=num(report.get("makespan")), energy=num(report.get("energy", 0.0)),
+            formulation=report.get("formulation", ""), solver=report.get("solver", ""),
+            source=report.get("source", ""), message=report.get("message", ""), info=report.get("info", {}))
+    except KeyError as exc:
+        raise DataError(f"allocation report: missing field {exc.args[0]!r}") from None
+
+
+def plan_inputs(config: ExperimentConfig) -> tuple[Any, Any, Any, pd.DataFrame | None]:
+    """(scenario, problem, result, execution) of an experiment's allocate/execute artifacts."""
+    from capreq.io import read_json
+
+    if config.allocation is None:
+        raise DataError(f"config {config.experiment}: no `allocation` section, so there is no plan")
+    exp_dir = config.experiment_dir()
+    report_path = exp_dir / "allocation_report.json"
+    if not report_path.exists():
+        raise DataError(f"{report_path}: not found; run the allocate stage first")
+    from capreq.scenario import build_problem
+
+    problem, scenario = build_problem(config, load_model(exp_dir))
+    result = result_from_report(read_json(report_path))
+    return scenario, problem, result, _optional_parquet(exp_dir / "execution.parquet")
+
+
+def record_plan(config: ExperimentConfig, out: str | Path | None = None) -> Path:
+    """The plan on the scenario map, agents moving on mission_time, execution against thresholds."""
+    from capreq.viz_io import save_recording
+    from capreq.viz_plan import log_plan_scene, plan_blueprint, plan_scene
+
+    scenario, problem, result, execution = plan_inputs(config)
+    scene = plan_scene(scenario, problem, result, title=config.experiment)
+
+    def build(rec: Any) -> Any:
+        log_plan_scene(rec, scene, execution)
+        return plan_blueprint(scene)
+
+    return save_recording(Path(out) if out else recordings_dir(config) / "plan.rrd", build)
+
+
+def evaluation_table(path: str | Path) -> tuple[pd.DataFrame, Path]:
+    """An evaluation table and its folder, from evaluation.parquet or a folder holding it."""
+    path = Path(path)
+    table = path / "evaluation.parquet" if path.is_dir() else path
+    if not table.exists():
+        raise DataError(f"{table}: evaluation table not found (run `capreq evaluate` first)")
+    return pd.read_parquet(table), table.parent
+
+
+def record_evaluation(path: str | Path, out: str | Path | None = None) -> Path:
+    """Error and fit time per case from an evaluation table."""
+    from capreq.viz_eval import evaluation_blueprint, log_evaluation
+    from capreq.viz_io import save_recording
+
+    df, folder = evaluation_table(path)
+    return save_recording(Path(out) if out else folder / RECORDINGS / "evaluation.rrd",
+                          lambda rec: evaluation_blueprint(log_evaluation(rec, df)))
+
+
+def representative_teams(config: ExperimentConfig) -> list[tuple[str, str]]:
+    """Per task one team worth watching: the first valid labelled team with traces, else any with traces."""
+    exp_dir = config.experiment_dir()
+    labels = _optional_parquet(exp_dir / "labels.parquet")
+    picks = []
+    for task in config.task_names:
+        task_dir = exp_dir / "traces" / task
+        with_traces = sorted(p.name for p in task_dir.glob("*") if p.is_dir() and any(p.glob("*.mcap")))
+        if not with_traces:
+            continue
+        valid = [] if labels is None else [
+            str(t) for t in labels.loc[(labels["task"] == task) & labels["valid"], "team_id"]]
+        chosen = next((t for t in valid if t in with_traces), with_traces[0])
+        picks.append((task, chosen))
+    return picks
+
+
+def write_recordings(config: ExperimentConfig) -> dict[str, Path]:
+    """Every recording the artifacts allow: model, plan, and one watched team per task."""
+    exp_dir = config.experiment_dir()
+    written: dict[str, Path] = {}
+    if (exp_dir / "model.json").exists() or (exp_dir / "capabilities.parquet").exists():
+        written["model"] = record_model(config)
+    if config.allocation is not None and (exp_dir / "allocation_report.json").exists():
+        written["plan"] = record_plan(config)
+    for task, team in representative_teams(config):
+        written[f"trial_{task}"] = record_trial(config, task, team)
+    return written
