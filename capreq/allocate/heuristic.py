@@ -127,7 +127,7 @@ def heuristic_plan(problem: AllocationProblem, pre: Preprocessed, seconds: float
     for order in _seed_orders(problem, pre):
         consider(order)
     stall = 0
-    while time.perf_counter() < deadline and stall < 40 * max(1, problem.n_tasks):
+    while time.perf_counter() < deadline and stall < 10 * max(1, problem.n_tasks):
         base = best[1] if best is not None else list(rng.permutation(problem.n_tasks))
         improved = consider(_neighbour(base, rng))
         stall = 0 if improved else stall + 1

@@ -39,7 +39,7 @@ def solve_allocation(problem: AllocationProblem, solver: str = "cbc", time_limit
     threads = threads or min(2, os.cpu_count() or 1)
     warm = (formulation == "strong") if warm_start is None else warm_start
     pre = preprocess(problem)
-    budget = heuristic_seconds if heuristic_seconds is not None else min(2.0, 0.05 * time_limit_s)
+    budget = heuristic_seconds if heuristic_seconds is not None else min(1.0, 0.03 * time_limit_s)
     heur = heuristic_plan(problem, pre, seconds=budget, rng=np.random.default_rng(seed))
     best = _admissible(problem, heur.routes, heur.plan) if heur is not None else None
     info: dict = {"heuristic_objective": best[1].objective if best else None,
