@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -147,7 +148,7 @@ def plan_tables(result: AllocationResult, problem: AllocationProblem,
     for k, path in result.routes:
         per_type[k] = per_type.get(k, 0) + 1
         agent = f"{problem.type_name(k)}#{per_type[k]}"
-        for leg, (a, b) in enumerate(zip(path[:-1], path[1:], strict=False)):
+        for leg, (a, b) in enumerate(itertools.pairwise(path)):
             depart = 0.0 if a == problem.start else float(result.start_times[a] + problem.task_time[k, a])
             route_rows.append({"agent": agent, "agent_type": problem.type_name(k), "leg": leg,
                                "from": problem.node_name(a), "to": problem.node_name(b),

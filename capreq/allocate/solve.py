@@ -8,6 +8,7 @@ from typing import Literal
 
 import numpy as np
 
+from capreq._imports import import_pulp
 from capreq.allocate.decode import Route, Schedule, decompose_flow, schedule
 from capreq.allocate.heuristic import heuristic_plan
 from capreq.allocate.milp import Milp, build_paper, make_bounds, set_start
@@ -35,6 +36,7 @@ def solve_allocation(problem: AllocationProblem, solver: str = "cbc", time_limit
         raise ValueError(f"unknown solver {solver!r}; choose from {SOLVERS}")
     if formulation not in FORMULATIONS:
         raise ValueError(f"unknown formulation {formulation!r}; choose from {FORMULATIONS}")
+    import_pulp()  # a one-time import (cvxpy first, see capreq._imports), kept out of solve_seconds
     began = time.perf_counter()
     threads = threads or min(2, os.cpu_count() or 1)
     warm = (formulation == "strong") if warm_start is None else warm_start

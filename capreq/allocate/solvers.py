@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
+import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -15,6 +18,7 @@ SOLVERS = ("cbc", "highs")
 # HiGHS fixes its thread pool per process: a later solve asking for another `threads` value silently
 # returns nothing. The first value any solve used is remembered here and passed to every later one.
 _HIGHS_THREADS: int | None = None
+_BANNER_DONE = False
 
 
 @dataclass
@@ -94,6 +98,25 @@ def _cbc_outcome(pulp: Any, lp: Any, log: str, seconds: float) -> SolveOutcome:
     return SolveOutcome("no_solution", float("nan"), bound, seconds)
 
 
+@contextlib.contextmanager
+def _quiet_banner() -> Iterator[None]:
+    """Silence the copyright banner HiGHS prints on stdout when the first Highs() is built."""
+    global _BANNER_DONE
+    if _BANNER_DONE:
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        _BANNER_DONE = True
+
+
 class _HighsWithStart:
     """pulp.HiGHS plus a MIP start (setSolution) and the dual bound, which PuLP drops."""
 
@@ -107,7 +130,8 @@ class _HighsWithStart:
     def solve(self, lp: Any) -> tuple[Any, Any]:
         """Build, start, run and read back; returns (highspy model status, info)."""
         inner = self.inner
-        inner.createAndConfigureSolver(lp)
+        with _quiet_banner():
+            inner.createAndConfigureSolver(lp)
         inner.buildSolverModel(lp)
         if self.warm:
             self._set_start(lp)
