@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 NO_GOAL, CELL_GOAL, BLOCK_GOAL = 0, 1, 2
+SELF_BIAS_S = 2.0  # a robot leaves a block to a teammate only if that one is this much faster
 CLAIM_RADIUS_FACTOR = 1.5  # a claimed frontier cell reserves this many claimer ranges around it
 
 
@@ -23,6 +24,8 @@ class Message:
     goal_index: int = field(compare=False)
     goal_xy: tuple[float, float] = field(compare=False)
     stamp: float = field(compare=False)
+    sent_s: float = field(compare=False)
+    pos_xy: tuple[float, float] = field(compare=False)
     picked: np.ndarray = field(compare=False)
     found: np.ndarray = field(compare=False)
 
@@ -39,8 +42,8 @@ class Radio:
         self.lost = 0
 
     def broadcast(self, now_s: float, sender: int, goal_type: int, goal_index: int,
-                  goal_xy: tuple[float, float], stamp: float, picked: np.ndarray,
-                  found: np.ndarray) -> None:
+                  goal_xy: tuple[float, float], stamp: float, pos_xy: tuple[float, float],
+                  picked: np.ndarray, found: np.ndarray) -> None:
         """Send the sender's claim and block knowledge to every teammate."""
         if self.n_robots < 2:
             return
@@ -57,7 +60,8 @@ class Radio:
             delay = 0.0 if delays is None else float(delays[receiver])
             self.seq += 1
             heapq.heappush(self.queue, Message(now_s + delay, self.seq, receiver, sender, goal_type,
-                                               goal_index, goal_xy, stamp, picked, found))
+                                               goal_index, goal_xy, stamp, now_s, pos_xy, picked,
+                                               found))
 
     def due(self, now_s: float) -> list[Message]:
         """Pop every message delivered by `now_s`, oldest first."""
@@ -75,12 +79,15 @@ class Beliefs:
     goal_index: np.ndarray  # (R, R) int
     goal_xy: np.ndarray  # (R, R, 2)
     stamp: np.ndarray  # (R, R)
+    heard_s: np.ndarray  # (R, R) send time of the last message heard
+    pos_xy: np.ndarray  # (R, R, 2) claimer's position estimate when it sent that message
 
     @classmethod
-    def empty(cls, n_robots: int) -> Beliefs:
-        """Nobody has heard of any claim yet."""
-        return cls(np.zeros((n_robots, n_robots), dtype=int), np.full((n_robots, n_robots), -1),
-                   np.zeros((n_robots, n_robots, 2)), np.full((n_robots, n_robots), -np.inf))
+    def empty(cls, start_xy: np.ndarray) -> Beliefs:
+        """Nobody has heard of any claim yet; everyone knows where the team started."""
+        n = len(start_xy)
+        return cls(np.zeros((n, n), dtype=int), np.full((n, n), -1), np.zeros((n, n, 2)),
+                   np.full((n, n), -np.inf), np.zeros((n, n)), np.tile(start_xy[None], (n, 1, 1)))
 
     def hear(self, msg: Message) -> bool:
         """Record a claim unless a newer one from the same sender was already heard."""
@@ -90,6 +97,8 @@ class Beliefs:
         self.goal_type[i, j], self.goal_index[i, j] = msg.goal_type, msg.goal_index
         self.goal_xy[i, j] = msg.goal_xy
         self.stamp[i, j] = msg.stamp
+        if msg.sent_s >= self.heard_s[i, j]:
+            self.heard_s[i, j], self.pos_xy[i, j] = msg.sent_s, msg.pos_xy
         return True
 
     def others_blocks(self, i: int) -> set[int]:
@@ -126,12 +135,46 @@ def frontier_goal(position: np.ndarray, centres: np.ndarray, seen: np.ndarray,
     return int(unseen[np.argmin(d2)])
 
 
-def block_goal(position: np.ndarray, blocks_xy: np.ndarray, candidates: list[int],
-               scarcity: np.ndarray) -> int:
-    """Among liftable free blocks, the scarcest kind first (fewest teammates can lift it), then nearest."""
-    if not candidates:
-        return -1
-    idx = np.asarray(candidates)
-    d2 = ((blocks_xy[idx] - position) ** 2).sum(axis=1)
-    order = np.lexsort((d2, scarcity[idx]))
-    return int(idx[order[0]])
+@dataclass(frozen=True)
+class Worker:
+    """A robot as a block planner sees it: when and where it is next free, how fast it works."""
+
+    robot: int
+    free_s: float
+    xy: np.ndarray
+    speed: float
+    pick_s: np.ndarray  # (B,) pick time per block, inf where it cannot lift
+
+
+def plan_blocks(me: int, workers: list[Worker], blocks_xy: np.ndarray, free_blocks: list[int],
+                self_bias_s: float = SELF_BIAS_S) -> int:
+    """Greedy earliest-finish (min-min) schedule of the free blocks over the team; `me`'s first block.
+
+    Every robot runs this on its own, possibly stale, beliefs and follows its own part, so a robot
+    leaves a block to a teammate only when that teammate would clearly (by `self_bias_s`) finish it
+    sooner: near ties make both go (a duplicate the claims sort out), never both wait.
+    -1 when the plan gives `me` nothing.
+    """
+    free = list(free_blocks)
+    state = {w.robot: (w.free_s, w.xy) for w in workers}
+    by_robot = {w.robot: w for w in workers}
+    while free:
+        best: tuple[float, int, int] | None = None
+        for robot, (free_s, xy) in state.items():
+            w = by_robot[robot]
+            for b in free:
+                if not np.isfinite(w.pick_s[b]):
+                    continue
+                finish = free_s + float(np.hypot(*(blocks_xy[b] - xy))) / w.speed + float(w.pick_s[b])
+                if robot == me:
+                    finish -= self_bias_s
+                if best is None or (finish, robot, b) < best:
+                    best = (finish, robot, b)
+        if best is None:
+            return -1
+        finish, robot, b = best
+        if robot == me:
+            return b
+        state[robot] = (finish, blocks_xy[b])
+        free.remove(b)
+    return -1

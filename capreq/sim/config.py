@@ -21,6 +21,7 @@ class AgentTypeConfig(BaseModel):
     manipulation: Manipulation = "none"
     pick_time_s: dict[str, float] = Field(default_factory=dict)  # per block kind
     energy_per_m: float = Field(default=1.0, ge=0)
+    perception_dwell_s: float = Field(default=0.0, ge=0)  # time a thing must stay in range to be seen
     pick_success: float = Field(default=0.9, gt=0, le=1)  # chance one pick attempt works
     footprint_m: float = Field(default=0.2, gt=0)  # body radius: robots closer than 2x slow down
     speed_noise: float = Field(default=0.1, ge=0)  # relative std of the commanded speed per step

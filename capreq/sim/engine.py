@@ -10,11 +10,12 @@ import numpy as np
 from capreq.sim import behaviours as bh
 from capreq.sim.config import AgentTypeConfig, SimConfig
 from capreq.sim.record import Block, TrialEvent, TrialRecord
-from capreq.sim.world import CoverageGrid, block_kinds, place_blocks, start_poses
+from capreq.sim.world import CoverageGrid, block_kinds, in_view, place_blocks, start_poses
 
 if TYPE_CHECKING:
     from capreq.config import TaskConfig
 
+DEFAULT_PICK_S = 10.0  # pick time of a block kind the type's pick_time_s does not list
 REACH_M = 0.15  # a manipulator picks when its estimate is this close to the block
 LOCALIZATION_MEMORY = 0.9  # AR(1) coefficient of the pose-estimate error (drift, then correction)
 CROWD_GAP_M = 0.15  # bodies closer than their radii plus this gap slow down to pass each other
@@ -49,6 +50,8 @@ class _Trial:
         self.heading_noise = np.array([r.heading_noise_rad for r in robots])
         self.loc_noise = np.array([r.localization_noise_m for r in robots])
         self.energy_per_m = np.array([r.energy_per_m for r in robots])
+        dwell = np.array([r.perception_dwell_s for r in robots])
+        self.gain = np.where(dwell > 0, sim.dt_s / np.maximum(dwell, 1e-12), np.inf)
         poses = start_poses(n, sim.region_m)
         self.pos, self.yaw = poses[:, :2].copy(), poses[:, 2].copy()
         self.err = np.zeros((n, 2))
@@ -65,10 +68,13 @@ class _Trial:
         self.picked = np.zeros(nb, dtype=bool)
         self.picking_by = np.full(nb, -1)
         self.found = np.full(nb, not hidden)
+        self.block_evidence = np.zeros(nb)
         self.knows_picked = np.zeros((n, nb), dtype=bool)
         self.knows_found = np.tile(self.found, (n, 1))
         self.lifts = np.array([[r.can_lift(k) for k in kinds] for r in robots], dtype=bool).reshape(n, nb)
-        self.scarcity = self.lifts.sum(axis=0)
+        self.pick_s = np.array([[r.pick_time_s.get(k, r.pick_time_s.get("default", DEFAULT_PICK_S)) if lift
+                                 else np.inf for k, lift in zip(kinds, row, strict=True)]
+                                for r, row in zip(robots, self.lifts, strict=True)]).reshape(n, nb)
         self.mode = np.full(n, IDLE)
         self.goal_type = np.zeros(n, dtype=int)
         self.goal_index = np.full(n, -1)
@@ -77,7 +83,7 @@ class _Trial:
         self.pick_left = np.zeros(n)
         self.needs_plan = np.ones(n, dtype=bool)
         self.next_heartbeat = np.zeros(n)
-        self.beliefs = bh.Beliefs.empty(n)
+        self.beliefs = bh.Beliefs.empty(self.pos)
         self.radio = bh.Radio(n, sim.message_delay_s, sim.message_loss, self.rng)
         self.events: list[TrialEvent] = []
         self.attempts = 0
@@ -144,10 +150,12 @@ class _Trial:
 
     # ---- radio ---------------------------------------------------------------------------------
     def _broadcast(self, i: int) -> None:
-        """Robot i tells its teammates its claim and what it knows about the blocks."""
+        """Robot i tells its teammates its claim, its position and what it knows about the blocks."""
+        est = self.pos[i] + self.err[i]
         self.radio.broadcast(self.now, i, int(self.goal_type[i]), int(self.goal_index[i]),
                              (float(self.goal_xy[i, 0]), float(self.goal_xy[i, 1])),
-                             float(self.stamp[i]), self.knows_picked[i], self.knows_found[i])
+                             float(self.stamp[i]), (float(est[0]), float(est[1])), self.knows_picked[i],
+                             self.knows_found[i])
         self.next_heartbeat[i] = self.now + self.sim.heartbeat_s
 
     def _deliver(self) -> None:
@@ -210,12 +218,14 @@ class _Trial:
         return True
 
     def _greedy_goal(self, i: int) -> tuple[int, int, np.ndarray]:
-        """Blocks first (scarcest kind, then nearest); else the nearest free frontier cell; else idle."""
+        """A block if the team plan gives robot i one; else the nearest free frontier cell; else idle."""
         est = self.pos[i] + self.err[i]
-        known = self.knows_found[i] & ~self.knows_picked[i] & self.lifts[i]
+        known = self.knows_found[i] & ~self.knows_picked[i]
         taken = self.beliefs.others_blocks(i)
-        free = [b for b in np.flatnonzero(known).tolist() if b not in taken]
-        b = bh.block_goal(est, self.block_xy, free, self.scarcity)
+        free = [b for b in np.flatnonzero(known & self.lifts[i]).tolist() if b not in taken]
+        me = bh.Worker(i, self.now, est, float(self.speed[i]), self.pick_s[i])
+        workers = [me, *self._teammates(i, known)]
+        b = bh.plan_blocks(i, workers, self.block_xy, free) if free else -1
         if b >= 0:
             return bh.BLOCK_GOAL, b, self.block_xy[b]
         if self.explores and not (self.knows_found[i] & ~self.knows_picked[i]).any():
@@ -225,6 +235,21 @@ class _Trial:
             if c >= 0:
                 return bh.CELL_GOAL, c, self.grid.centres[c]
         return bh.NO_GOAL, -1, self.pos[i]
+
+    def _teammates(self, i: int, known: np.ndarray) -> list[bh.Worker]:
+        """Robot i's view of its manipulating teammates: when and where each will next be free."""
+        beliefs, out = self.beliefs, []
+        for j in range(self.n):
+            if j == i or not self.lifts[j].any():
+                continue
+            xy, free_s = beliefs.pos_xy[i, j], self.now
+            c = int(beliefs.goal_index[i, j])
+            if beliefs.goal_type[i, j] == bh.BLOCK_GOAL and known[c]:
+                travel = float(np.hypot(*(self.block_xy[c] - xy))) / self.speed[j]
+                free_s = max(self.now, beliefs.heard_s[i, j] + travel + float(self.pick_s[j, c]))
+                xy = self.block_xy[c]
+            out.append(bh.Worker(j, free_s, xy, float(self.speed[j]), self.pick_s[j]))
+        return out
 
     # ---- physics -------------------------------------------------------------------------------
     def _move(self) -> None:
@@ -257,11 +282,13 @@ class _Trial:
     def _observe(self) -> None:
         """Update coverage; robots find hidden blocks in range and notice goal blocks already taken."""
         if self.explores:
-            self.grid.observe(self.pos, self.range)
+            self.grid.observe(self.pos, self.range, np.where(np.isinf(self.gain), 2.0, self.gain))
         if self.hidden and not self.found.all():
-            for b in np.flatnonzero(~self.found):
+            view = in_view(self.block_xy, self.pos, self.range)  # (R, B)
+            self.block_evidence += (view * np.where(np.isinf(self.gain), 2.0, self.gain)[:, None]).sum(0)
+            for b in np.flatnonzero(~self.found & (self.block_evidence >= 1.0 - 1e-9)):
                 d = np.hypot(*(self.pos - self.block_xy[b]).T)
-                finders = np.flatnonzero(d <= self.range)
+                finders = np.flatnonzero(view[:, b])
                 if finders.size:
                     finder = int(finders[np.argmin(d[finders])])
                     self.found[b] = True
@@ -312,7 +339,7 @@ class _Trial:
     def _attempt_time(self, robot: AgentTypeConfig, kind: str) -> float:
         """Duration of one pick attempt: the type's pick time with log-normal noise."""
         self.attempts += 1
-        base = robot.pick_time_s.get(kind, robot.pick_time_s.get("default", 10.0))
+        base = robot.pick_time_s.get(kind, robot.pick_time_s.get("default", DEFAULT_PICK_S))
         return float(base * np.exp(robot.pick_time_noise * self.rng.standard_normal()))
 
     def _result(self, completion: float, failure: str | None, times: list, poses: list,

@@ -6,6 +6,7 @@ atomically; a restart reuses every row whose digest still matches, so only missi
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import pickle
@@ -22,11 +23,12 @@ import pandas as pd
 
 from capreq.config import ExperimentConfig, TaskConfig
 from capreq.errors import ConfigError, DataError
-from capreq.io import object_digest, read_json, write_json
+from capreq.io import file_digest, object_digest, read_json, write_json
 from capreq.sampling import team_id as make_team_id
 from capreq.sim.evaluators import Evaluator, check_time, load_evaluator
 
-SIM_VERSION = "1"  # bump when the physics change, so old trials.d rows are not reused
+SIM_VERSION = "1"  # bump when trial semantics change outside the physics modules
+PHYSICS_MODULES = ("engine.py", "behaviours.py", "world.py", "config.py")  # their code is in the digest
 TRIAL_COLUMNS = ("task", "team_id", "trial", "seed", "completion_s", "completed", "failure", "trace")
 CRASH_PREFIX = "crash: "
 Progress = Callable[[int, int], None]
@@ -45,10 +47,18 @@ def sim_digest(config: ExperimentConfig, evaluator: Any = None) -> str:
     sim = config.sim.model_dump(mode="json")
     for key in ("workers", "log_traces", "trials"):
         sim.pop(key)
-    return object_digest({"version": SIM_VERSION, "seed": config.seed, "sim": sim,
+    return object_digest({"version": SIM_VERSION, "code": physics_code_digest(), "seed": config.seed,
+                          "sim": sim,
                           "agent_types": [a.model_dump(mode="json") for a in config.agent_types],
                           "tasks": {t.name: t.kind for t in config.tasks},
                           "evaluator": _evaluator_name(evaluator)})
+
+
+@functools.cache
+def physics_code_digest() -> str:
+    """Digest of the simulator's source: editing the physics invalidates stored trials."""
+    here = Path(__file__).resolve().parent
+    return object_digest([file_digest(here / name) for name in PHYSICS_MODULES])
 
 
 def validate_teams(config: ExperimentConfig, teams: pd.DataFrame) -> None:

@@ -30,10 +30,15 @@ def block_kinds(kind: TaskKind, n_blocks: int) -> tuple[str, ...]:
 
 @dataclass
 class CoverageGrid:
-    """Square cells over the region; a cell is seen once its centre is within a robot's range."""
+    """Square cells over the region; a cell is seen once it has been in some robot's range long enough.
+
+    A sensor needs a cell in view for its dwell time to classify it (evidence accumulates at
+    dt / dwell per robot in range), so a faster pass or a cell at the edge of the range may miss it.
+    """
 
     centres: np.ndarray  # (N, 2)
     seen: np.ndarray  # (N,) bool
+    evidence: np.ndarray  # (N,) float, seen once >= 1
 
     @classmethod
     def over(cls, region_m: float, cell_m: float) -> CoverageGrid:
@@ -43,18 +48,26 @@ class CoverageGrid:
         axis = (np.arange(n) + 0.5) * edge
         xs, ys = np.meshgrid(axis, axis, indexing="xy")
         centres = np.column_stack([xs.ravel(), ys.ravel()])
-        return cls(centres=centres, seen=np.zeros(len(centres), dtype=bool))
+        return cls(centres=centres, seen=np.zeros(len(centres), dtype=bool),
+                   evidence=np.zeros(len(centres)))
 
-    def observe(self, positions: np.ndarray, ranges: np.ndarray) -> None:
-        """Mark every cell within range of any robot as seen (one vectorised pass)."""
-        diff = self.centres[None, :, :] - positions[:, None, :]
-        d2 = np.einsum("rnk,rnk->rn", diff, diff)
-        self.seen |= (d2 <= (ranges * ranges)[:, None]).any(axis=0)
+    def observe(self, positions: np.ndarray, ranges: np.ndarray, gains: np.ndarray) -> None:
+        """Add each in-range robot's evidence gain (dt / dwell, inf for instant) to the cells."""
+        in_range = in_view(self.centres, positions, ranges)
+        self.evidence += (in_range * gains[:, None]).sum(axis=0)
+        self.seen |= self.evidence >= 1.0 - 1e-9
 
     @property
     def share(self) -> float:
         """Share of the region's cells seen so far."""
         return float(self.seen.mean())
+
+
+def in_view(points: np.ndarray, positions: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+    """(R, N) bool: which points lie within each robot's perception range (one vectorised pass)."""
+    diff = points[None, :, :] - positions[:, None, :]
+    d2 = np.einsum("rnk,rnk->rn", diff, diff)
+    return d2 <= (ranges * ranges)[:, None]
 
 
 def start_poses(n_robots: int, region_m: float) -> np.ndarray:
