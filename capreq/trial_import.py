@@ -13,15 +13,16 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-import pandas as pd
-
-from capreq.config import ExperimentConfig
 from capreq.errors import DataError
-from capreq.sampling import parse_team, task_space, team_id
 
+# numpy, pandas and the config are imported inside the functions: the CLI registers import-trials at
+# start-up, and `capreq --help` must not pay ~1.5 s for pandas.
 if TYPE_CHECKING:
+    import numpy as np
+    import pandas as pd
     import typer
+
+    from capreq.config import ExperimentConfig
 
 REQUIRED = ("task", "trial", "completion_s")
 TEAM_COLUMNS = ("team", "team_id")
@@ -48,6 +49,8 @@ class _Where:
 
 def read_table(path: str | Path) -> pd.DataFrame:
     """Read a CSV/TSV or Parquet table, naming the file on any failure."""
+    import pandas as pd
+
     path = Path(path)
     if not path.exists():
         raise DataError(f"{path}: trial table not found")
@@ -67,6 +70,10 @@ def read_table(path: str | Path) -> pd.DataFrame:
 def import_trials(path: str | Path, config: ExperimentConfig,
                   extra_columns: Sequence[str] = ()) -> pd.DataFrame:
     """Read, check and convert a table of real trials to the simulator's trials table (seed -1)."""
+    import pandas as pd
+
+    from capreq.sampling import team_id
+
     path = Path(path)
     raw = read_table(path)
     where = _Where(path)
@@ -98,6 +105,8 @@ def import_trials(path: str | Path, config: ExperimentConfig,
 def _team_counts(raw: pd.DataFrame, config: ExperimentConfig, where: _Where,
                  extra_columns: Sequence[str]) -> np.ndarray:
     """(n, K) agent counts from the per-type columns or from a team column (they must agree)."""
+    import numpy as np
+
     types = config.agent_type_names
     team_column = next((c for c in TEAM_COLUMNS if c in raw.columns), None)
     present = [c for c in types if c in raw.columns]
@@ -129,6 +138,10 @@ def _team_counts(raw: pd.DataFrame, config: ExperimentConfig, where: _Where,
 def _parse_team_column(column: pd.Series, n_types: int, where: _Where, name: str,
                        types: list[str]) -> np.ndarray:
     """Counts from team ids like '0-1-0-2-1' (or '0,1,0,2,1')."""
+    import numpy as np
+
+    from capreq.sampling import parse_team
+
     counts = []
     for row, text in enumerate(column.astype(str)):
         try:
@@ -140,6 +153,8 @@ def _parse_team_column(column: pd.Series, n_types: int, where: _Where, name: str
 
 def _check_team_column(column: pd.Series, counts: np.ndarray, where: _Where, name: str) -> None:
     """A team column given beside the count columns must say the same."""
+    from capreq.sampling import team_id
+
     for row, text in enumerate(column.astype(str)):
         text = text.strip()
         if text and text.replace(",", "-") != team_id(counts[row]):
@@ -159,6 +174,8 @@ def _tasks(raw: pd.DataFrame, config: ExperimentConfig, where: _Where) -> np.nda
 
 def _integers(column: pd.Series, where: _Where, name: str, allow_negative: bool = False) -> np.ndarray:
     """A column of integers (counts, trial numbers, seeds), exact, naming the first bad cell."""
+    import numpy as np
+
     kind = "an integer" if allow_negative else "a non-negative integer"
     values = np.empty(len(column), dtype=np.int64)
     for row, cell in enumerate(column.to_numpy()):
@@ -171,6 +188,8 @@ def _integers(column: pd.Series, where: _Where, name: str, allow_negative: bool 
 
 def _integer(cell: object) -> int | None:
     """An int from a cell ('3', 3, 3.0), None for anything else (bools, blanks, 2.5, 'x')."""
+    import numpy as np
+
     if isinstance(cell, (bool, np.bool_)):
         return None
     if isinstance(cell, (int, np.integer)):
@@ -190,6 +209,9 @@ def _integer(cell: object) -> int | None:
 
 def _outcomes(raw: pd.DataFrame, where: _Where) -> tuple[np.ndarray, np.ndarray]:
     """completion_s (NaN when not completed) and completed, each checked."""
+    import numpy as np
+    import pandas as pd
+
     text = raw["completion_s"]
     blank = text.isna() | (text.astype(str).str.strip().isin(["", "nan", "NaN", "NA"]))
     times = pd.to_numeric(text.where(~blank), errors="coerce").to_numpy(dtype=float)
@@ -210,6 +232,8 @@ def _outcomes(raw: pd.DataFrame, where: _Where) -> tuple[np.ndarray, np.ndarray]
 
 def _boolean(value: object, where: _Where, row: int) -> bool:
     """Parse one 'completed' cell."""
+    import numpy as np
+
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
     if isinstance(value, (int, float, np.integer, np.floating)) and value in (0, 1):
@@ -225,6 +249,10 @@ def _boolean(value: object, where: _Where, row: int) -> bool:
 def _check_spaces(table: pd.DataFrame, counts: np.ndarray, config: ExperimentConfig,
                   where: _Where) -> None:
     """Every team lies in its task's configuration space; the error says which rule it breaks."""
+    import numpy as np
+
+    from capreq.sampling import task_space, team_id
+
     types = config.agent_type_names
     for task_name in config.task_names:
         rows = np.flatnonzero(table["task"].to_numpy() == task_name)
@@ -261,6 +289,8 @@ def _space_reason(team: np.ndarray, task, config: ExperimentConfig) -> str:
 
 def _check_unique(table: pd.DataFrame, where: _Where) -> None:
     """Each (task, team, trial) once: a repeated row would count that trial twice."""
+    import numpy as np
+
     dupes = table.duplicated(["task", "team_id", "trial"], keep="first").to_numpy()
     if dupes.any():
         row = int(np.flatnonzero(dupes)[0])
@@ -307,6 +337,8 @@ def register_import_command(app: typer.Typer) -> None:
 
 def _learn_and_print(trials: pd.DataFrame, config: ExperimentConfig, exp_dir: Path, echo) -> None:
     """Label and learn from imported trials; print the label table, A and b."""
+    import pandas as pd
+
     from capreq.learn_stage import label_and_learn
 
     labels, model, report, table = label_and_learn(trials, config, exp_dir)

@@ -195,3 +195,15 @@ def test_seeds_are_kept_exactly(tmp_path: Path, config: ExperimentConfig) -> Non
                           "completion_s": [1.5], "seed": [np.int64(2**62 + 1)]})
     frame.to_parquet(tmp_path / "t.parquet")
     assert import_trials(tmp_path / "t.parquet", config)["seed"].tolist() == [2**62 + 1]
+
+
+def test_registering_the_command_stays_light() -> None:
+    import subprocess
+    import sys
+
+    # The CLI imports this module at start-up; pandas/numpy must load only when the command runs.
+    code = ("import sys, capreq.trial_import as t, typer; t.register_import_command(typer.Typer()); "
+            "print(sorted(m for m in ('pandas', 'numpy') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
