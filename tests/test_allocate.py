@@ -1,0 +1,213 @@
+"""Allocation: tiny known-answer problems on every installed solver, infeasibility, checker, decoding."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from capreq.allocate import AllocationProblem, available_solvers, check_plan, solve_allocation
+from capreq.allocate.decode import decompose_flow, schedule
+from capreq.allocate.heuristic import heuristic_plan
+from capreq.allocate.teams import preprocess
+from capreq.errors import DataError, InfeasibleError
+
+SOLVERS = available_solvers()
+
+
+def line_problem(places: list, need: list[float], fleet: list[int], speed: list[float],
+                 per_m: list[float], stay: float = 5.0, limit: float = 1e3, cap: int | None = None,
+                 capability: np.ndarray | None = None, **kw) -> AllocationProblem:
+    """Tasks at `places` (m on a line, or (x, y)), the depot at 0; each agent holds 1 of one capability."""
+    nodes = np.array([*places, 0.0, 0.0], dtype=object)
+    nodes = np.array([np.broadcast_to(np.asarray(p, float), (2,)) if np.ndim(p) else (float(p), 0.0)
+                      for p in nodes])
+    dist = np.linalg.norm(nodes[:, None] - nodes[None, :], axis=-1)
+    n_types = len(fleet)
+    cap_row = np.ones((1, n_types)) if capability is None else capability
+    return AllocationProblem(
+        capabilities=cap_row, requirements=np.array([need], float), fleet=np.array(fleet),
+        travel_time=dist[None] / np.array(speed)[:, None, None], task_time=np.full((n_types, len(places)), stay),
+        travel_energy=dist[None] * np.array(per_m)[:, None, None], energy_limit=np.full(n_types, limit),
+        max_team_size=cap, **kw)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("formulation", ["strong", "paper"])
+def test_one_task_needs_two_agents(solver: str, formulation: str) -> None:
+    """Two agents ride 10 m out and back (energy 40), task 5 s: makespan 25, objective 65."""
+    problem = line_problem([10.0], [2.0], [3], [1.0], [1.0])
+    result = solve_allocation(problem, solver=solver, time_limit_s=20, formulation=formulation)
+    assert result.status == "optimal"
+    assert result.teams.tolist() == [[2]]
+    assert result.makespan == pytest.approx(25.0, abs=1e-3)
+    assert result.objective == pytest.approx(65.0, abs=1e-2)
+    assert sorted(r for _, r in result.routes) == [[1, 0, 2], [1, 0, 2]]
+    assert check_plan(problem, result) == []
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_one_agent_chains_two_tasks(solver: str) -> None:
+    """One agent: s -> 10 m -> 20 m -> u; energy 40, makespan 10+5+10+5+20 = 50, objective 90."""
+    problem = line_problem([10.0, 20.0], [1.0, 1.0], [1], [1.0], [1.0])
+    result = solve_allocation(problem, solver=solver, time_limit_s=20)
+    assert result.status == "optimal"
+    assert result.routes == [(0, [2, 0, 1, 3])]
+    assert result.start_times.tolist() == pytest.approx([10.0, 25.0], abs=1e-3)
+    assert result.objective == pytest.approx(90.0, abs=1e-2)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize(("time_weight", "expected"), [(0.01, 0), (100.0, 1)])
+def test_weights_pick_slow_cheap_or_fast_costly(solver: str, time_weight: float, expected: int) -> None:
+    """Type 0 is slow and frugal, type 1 fast and hungry: C_t decides which one goes."""
+    problem = line_problem([10.0], [1.0], [1, 1], [0.5, 2.0], [1.0, 3.0], time_weight=time_weight)
+    result = solve_allocation(problem, solver=solver, time_limit_s=20)
+    assert result.status == "optimal"
+    assert result.teams[:, 0].tolist() == [1 - expected, expected]
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_per_agent_energy_splits_the_work(solver: str) -> None:
+    """Chaining both tasks costs 34.1 but a battery holds 30: two agents go (energy 40)."""
+    problem = line_problem([(10.0, 0.0), (0.0, 10.0)], [1.0, 1.0], [2], [1.0], [1.0], limit=30.0,
+                           time_weight=0.0)
+    result = solve_allocation(problem, solver=solver, time_limit_s=20)
+    assert result.status == "optimal"
+    assert len(result.routes) == 2
+    assert result.energy == pytest.approx(40.0, abs=1e-3)
+    typed = dataclasses.replace(problem, energy_model="type", energy_limit=np.array([100.0]))
+    chained = solve_allocation(typed, solver=solver, time_limit_s=20)
+    assert chained.energy == pytest.approx(20.0 + 200**0.5, abs=1e-3)
+    assert check_plan(typed, chained) == [] and check_plan(problem, chained) != []
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_zero_cost_instance_has_no_phantom_cycles(solver: str) -> None:
+    """All times and energies zero: objective 0, and every task is still served from the depot."""
+    problem = line_problem([0.0, 0.0, 0.0], [1.0, 1.0, 2.0], [2], [1.0], [0.0], stay=0.0)
+    result = solve_allocation(problem, solver=solver, time_limit_s=20)
+    assert result.has_plan and result.objective == pytest.approx(0.0, abs=1e-2)
+    assert result.teams.tolist() == [[1, 1, 2]]
+    assert check_plan(problem, result) == []
+
+
+def test_unservable_task_is_named_with_its_capability() -> None:
+    """Needs 3 agents, fleet 2: named before any solve, with the capability it falls short on."""
+    problem = line_problem([10.0], [3.0], [2], [1.0], [1.0], capability_names=("lift",),
+                           task_names=("heavy",))
+    with pytest.raises(InfeasibleError, match=r"'heavy'.*lift \(needs 3, best team reaches 2\)"):
+        solve_allocation(problem)
+
+
+def test_size_cap_shortfall_is_named() -> None:
+    """Fleet 4 but cap 2: the cap is what binds."""
+    problem = line_problem([10.0], [3.0], [4], [1.0], [1.0], cap=2)
+    with pytest.raises(InfeasibleError, match="size cap 2"):
+        solve_allocation(problem)
+
+
+def test_joint_energy_infeasibility_names_the_energy_limit() -> None:
+    """One agent, two tasks each reachable alone but not both on one battery."""
+    problem = line_problem([10.0, -10.0], [1.0, 1.0], [1], [1.0], [1.0], limit=25.0, agent_types=("rover",))
+    result = solve_allocation(problem, solver="cbc", time_limit_s=10)
+    assert result.status == "infeasible"
+    assert "energy limit" in result.message and "rover" in result.message
+
+
+def test_deadline_infeasibility_names_the_horizon() -> None:
+    """A deadline shorter than any way to serve both tasks with one agent."""
+    problem = line_problem([10.0, -10.0], [1.0, 1.0], [1], [1.0], [1.0], horizon_s=30.0)
+    result = solve_allocation(problem, solver="cbc", time_limit_s=10)
+    assert result.status == "infeasible"
+    assert "horizon_s = 30" in result.message
+
+
+@pytest.mark.parametrize(("field", "value", "match"), [
+    ("travel_time", np.zeros((1, 4, 4)), "travel_time must have shape"),
+    ("task_time", -np.ones((1, 1)), "task_time must be non-negative"),
+    ("fleet", np.array([1.5]), "fleet must be non-negative integers"),
+    ("requirements", np.ones((2, 1)), "capability rows"),
+])
+def test_bad_input_is_named(field: str, value: np.ndarray, match: str) -> None:
+    """Shapes that disagree, negative times and fractional fleets raise DataError naming the field."""
+    base = line_problem([10.0], [1.0], [1], [1.0], [1.0])
+    with pytest.raises(DataError, match=match):
+        dataclasses.replace(base, **{field: value})
+
+
+def test_checker_catches_broken_plans() -> None:
+    """Each hand-made fault is reported: team, route end, timing, energy, objective, fleet."""
+    problem = line_problem([10.0, 20.0], [1.0, 1.0], [1], [1.0], [1.0], limit=45.0)
+    good = solve_allocation(problem, solver="cbc", time_limit_s=10)
+    assert check_plan(problem, good) == []
+    faults = {
+        "team": dataclasses.replace(good, teams=np.array([[0, 1]])),
+        "must run from s": dataclasses.replace(good, routes=[(0, [2, 0, 1])]),
+        "arrives at": dataclasses.replace(good, start_times=np.array([5.0, 25.0])),
+        "objective": dataclasses.replace(good, objective=good.objective + 1),
+        "fleet has 1": dataclasses.replace(good, routes=[(0, [2, 0, 3]), (0, [2, 1, 3])]),
+    }
+    for needle, broken in faults.items():
+        assert any(needle in issue for issue in check_plan(problem, broken)), needle
+    tight = dataclasses.replace(problem, energy_limit=np.array([35.0]))
+    assert any("energy" in issue for issue in check_plan(tight, good))
+
+
+def test_decode_round_trip() -> None:
+    """Routes -> integer flow -> decomposed routes carry the same flow, teams and energy."""
+    problem = line_problem([10.0, 20.0, 30.0], [1.0, 2.0, 1.0], [3], [1.0], [1.0])
+
+    def as_flow(routes: list) -> np.ndarray:
+        flow = np.zeros((1, 5, 5))
+        for k, path in routes:
+            for a, b in zip(path[:-1], path[1:], strict=False):
+                flow[k, a, b] += 1
+        return flow
+
+    routes = [(0, [3, 0, 1, 4]), (0, [3, 1, 2, 4])]
+    decoded = decompose_flow(problem, as_flow(routes))
+    assert len(decoded) == 2 and all(p[0] == 3 and p[-1] == 4 for _, p in decoded)
+    assert np.array_equal(as_flow(decoded), as_flow(routes))
+    before, after = schedule(problem, routes), schedule(problem, decoded)
+    assert np.array_equal(before.teams, after.teams) and after.energy == pytest.approx(before.energy)
+    single = [(0, [3, 2, 0, 4])]
+    assert decompose_flow(problem, as_flow(single)) == single
+
+
+def test_heuristic_plan_passes_the_checker() -> None:
+    """The greedy + local-search plan of a 12-task bench instance is sound."""
+    from capreq.allocate.problem import AllocationResult
+    from capreq.bench_allocate import random_instance
+
+    problem = random_instance(12, 0)
+    plan = heuristic_plan(problem, preprocess(problem), seconds=0.5)
+    assert plan is not None
+    result = AllocationResult("feasible", plan.plan.objective, np.nan, np.nan, 0.0, plan.plan.teams,
+                              plan.routes, plan.plan.start_times, plan.plan.makespan, plan.plan.energy)
+    assert check_plan(problem, result) == []
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("seed", [0])
+def test_paper_and_default_agree_on_small_instances(solver: str, seed: int) -> None:
+    """3-task bench instances: both formulations prove the same optimum, and both plans check."""
+    from capreq.bench_allocate import random_instance
+
+    problem = random_instance(3, seed)
+    strong = solve_allocation(problem, solver=solver, time_limit_s=30)
+    paper = solve_allocation(problem, solver=solver, time_limit_s=30, formulation="paper")
+    assert strong.status == paper.status == "optimal"
+    assert strong.objective == pytest.approx(paper.objective, rel=1e-4)
+    assert check_plan(problem, strong) == [] and check_plan(problem, paper) == []
+
+
+def test_time_limit_without_solution_returns_heuristic_plan() -> None:
+    """A 1 s limit on a 20-task instance still returns a checked plan with status feasible."""
+    from capreq.bench_allocate import random_instance
+
+    problem = random_instance(20, 0)
+    result = solve_allocation(problem, solver="cbc", time_limit_s=1.0, formulation="paper")
+    assert result.status in ("feasible", "optimal")
+    assert check_plan(problem, result) == []
