@@ -27,9 +27,11 @@ import numpy as np
 
 from capreq.errors import DataError, InfeasibleError, UnboundedError
 from capreq.negatives_lp import CapabilityLP
+from capreq.negatives_milp import solve_neighbourhood
 from capreq.negatives_reduce import dominates_any, maximal_points, minimal_points
 
 PLACEMENTS = ("tight", "midpoint")
+POLISHES = ("milp", "none")
 
 
 @dataclass
@@ -89,48 +91,73 @@ def _validate(teams, tasks, valid, capability_mask, requirement_mask):
     return team_arr, task_arr, valid_arr, cap_mask, req_mask
 
 
+def _by_task(tasks: np.ndarray, n_tasks: int) -> list[np.ndarray]:
+    """Row indices of every task (one stable sort instead of n_tasks full scans)."""
+    order = np.argsort(tasks, kind="stable")
+    bounds = np.searchsorted(tasks[order], np.arange(n_tasks + 1))
+    return [order[bounds[i]:bounds[i + 1]] for i in range(n_tasks)]
+
+
 def _prepare(teams, tasks, valid, cap_mask, req_mask) -> _Data:
     """Reduce positives/negatives and find which capabilities can cut which negative."""
     n_caps, n_tasks = req_mask.shape
     supports = [np.flatnonzero(cap_mask[c]) for c in range(n_caps)]
     cap_tasks = [np.flatnonzero(req_mask[c]) for c in range(n_caps)]
     min_pos: dict[tuple[int, int], np.ndarray] = {}
-    neg_points, neg_task = [], []
-    for i in range(n_tasks):
-        pos = teams[(tasks == i) & valid]
+    neg_points, neg_task, cand_blocks = [], [], []
+    for i, rows in enumerate(_by_task(tasks, n_tasks)):
+        pos = teams[rows[valid[rows]]]
         caps = np.flatnonzero(req_mask[:, i])
         if len(caps) and not len(pos):
             raise UnboundedError(f"task {i} requires capabilities {caps.tolist()} but has no valid team "
                                  f"in the data, so b[{caps[0]}, {i}] is unbounded")
+        neg = maximal_points(teams[rows[~valid[rows]]])
+        cand = np.zeros((len(neg), n_caps), dtype=bool)
         for c in caps:
             min_pos[(c, i)] = minimal_points(pos[:, supports[c]])
-        neg = maximal_points(teams[(tasks == i) & ~valid])
+            cand[:, c] = ~dominates_any(neg[:, supports[c]], min_pos[(c, i)])
         neg_points.append(neg)
         neg_task.append(np.full(len(neg), i, dtype=np.int64))
-    points = np.vstack(neg_points) if neg_points else np.zeros((0, teams.shape[1]), np.int64)
-    task_of = np.concatenate(neg_task) if neg_task else np.zeros(0, np.int64)
-    candidate = np.zeros((len(points), n_caps), dtype=bool)
-    for (c, i), mins in min_pos.items():
-        rows = np.flatnonzero(task_of == i)
-        candidate[rows, c] = ~dominates_any(points[rows][:, supports[c]], mins)
-    return _Data(teams, tasks, valid, cap_mask, req_mask, supports, cap_tasks, min_pos, points,
-                 task_of, candidate)
+        cand_blocks.append(cand)
+    return _Data(teams, tasks, valid, cap_mask, req_mask, supports, cap_tasks, min_pos,
+                 np.vstack(neg_points), np.concatenate(neg_task), np.vstack(cand_blocks))
 
 
 def _extract(data: _Data, lps: list[CapabilityLP]) -> tuple[np.ndarray, np.ndarray]:
-    """Current (A, b) from the LPs, cleaned: a >= 0 renormalised, b clipped to the smallest positive."""
+    """Current (A, b) from the LPs (b is the LP's u: the lowest positive total), cleaned."""
     n_caps, n_tasks = data.requirement_mask.shape
     cap = np.zeros((n_caps, data.capability_mask.shape[1]))
     req = np.zeros((n_caps, n_tasks))
     for c, lp in enumerate(lps):
-        a_s, b_t, _ = lp.solution()  # b is the LP's u: the lowest positive total
-        a_s = np.clip(a_s, 0.0, None)
-        a_s = a_s / a_s.sum() if a_s.sum() > 0 else np.full(len(a_s), 1.0 / len(a_s))
+        a_s, u_t, _ = lp.solution()
         cap[c, data.supports[c]] = a_s
-        for j, i in enumerate(data.cap_tasks[c]):
+        req[c, data.cap_tasks[c]] = u_t
+    return _clean(data, cap, req)
+
+
+def _clean(data: _Data, cap: np.ndarray, req: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Remove solver round-off: a >= 0 on the mask, rows sum to 1, b clipped to the lowest positive.
+
+    The clip makes every training positive satisfy its constraints exactly (hard positives).
+    """
+    cap = np.where(data.capability_mask, np.clip(cap, 0.0, None), 0.0)
+    sums = cap.sum(axis=1, keepdims=True)
+    uniform = data.capability_mask / data.capability_mask.sum(axis=1, keepdims=True)
+    cap = np.where(sums > 0, cap / np.where(sums > 0, sums, 1.0), uniform)
+    out = np.zeros_like(req)
+    for c in range(len(cap)):
+        a_s = cap[c, data.supports[c]]
+        for i in data.cap_tasks[c]:
             lowest = float((data.min_pos[(c, i)] @ a_s).min())
-            req[c, i] = max(0.0, min(float(b_t[j]), lowest))
-    return cap, req
+            out[c, i] = max(0.0, min(float(req[c, i]), lowest))
+    return cap, out
+
+
+def _unexcluded(data: _Data, cap: np.ndarray, req: np.ndarray, margin: float) -> int:
+    """Reduced negatives that some capability could cut but none excludes by margin/2."""
+    gaps = _margins(data, cap, req)
+    cuttable = data.candidate.any(axis=1)
+    return int((cuttable & (gaps.max(axis=1, initial=-np.inf) < margin / 2)).sum())
 
 
 def _margins(data: _Data, cap: np.ndarray, req: np.ndarray) -> np.ndarray:
@@ -149,10 +176,17 @@ def _paper_objective(cap: np.ndarray, req: np.ndarray, cap_mask: np.ndarray, alp
 def count_accepted(cap: np.ndarray, req: np.ndarray, teams: np.ndarray, tasks: np.ndarray,
                    tol: float = 1e-7) -> int:
     """How many of the given (negative) teams the model A y >= b - tol accepts."""
-    if len(teams) == 0:
-        return 0
-    totals = np.asarray(teams, dtype=float) @ cap.T
-    return int(np.all(totals >= req[:, tasks].T - tol, axis=1).sum())
+    accepted = 0
+    for i, rows in enumerate(_by_task(np.asarray(tasks), req.shape[1])):
+        caps = np.flatnonzero(req[:, i] != 0)  # rows with b_ci = 0 hold for every team (A, y >= 0)
+        if not len(rows):
+            continue
+        if not len(caps):
+            accepted += len(rows)
+            continue
+        totals = np.asarray(teams[rows], dtype=float) @ cap[caps].T
+        accepted += int(np.all(totals >= req[caps, i] - tol, axis=1).sum())
+    return accepted
 
 
 class _Assignment:
@@ -223,6 +257,41 @@ class _Assignment:
         return int((self.owner >= 0).sum())
 
 
+def _unexcluded_tasks(data: _Data, cap: np.ndarray, req: np.ndarray, margin: float) -> set[int]:
+    """Tasks holding a cuttable negative that no capability excludes by margin/2."""
+    gaps = _margins(data, cap, req)
+    open_rows = data.candidate.any(axis=1) & (gaps.max(axis=1, initial=-np.inf) < margin / 2)
+    return {int(i) for i in np.unique(data.neg_task[open_rows])}
+
+
+def _polish(data: _Data, cap: np.ndarray, req: np.ndarray, *, rounds: int, **milp_options
+            ) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+    """Large-neighbourhood MILP search on the tasks that still accept negatives (see negatives_milp)."""
+    margin = milp_options["margin"]
+    free_tasks = _unexcluded_tasks(data, cap, req, margin)
+    log: list[dict] = []
+    for _ in range(rounds):
+        before = _unexcluded(data, cap, req, margin)
+        if not before:
+            break
+        new_cap, new_req, info = solve_neighbourhood(data, cap, req, free_tasks, **milp_options)
+        after = before
+        if info["solved"]:
+            new_cap, new_req = _clean(data, new_cap, new_req)
+            after = _unexcluded(data, new_cap, new_req, margin)
+        log.append({**info, "unexcluded_before": before, "unexcluded_after": min(after, before)})
+        if after < before:
+            cap, req = new_cap, new_req
+            free_tasks = _unexcluded_tasks(data, cap, req, margin)
+            continue
+        free_caps = data.requirement_mask[:, sorted(free_tasks)].any(axis=1)
+        grown = {int(i) for i in np.flatnonzero(data.requirement_mask[free_caps].any(axis=0))}
+        if grown <= free_tasks:
+            break
+        free_tasks |= grown
+    return cap, req, log
+
+
 def _place_midpoint(data: _Data, cap: np.ndarray, req: np.ndarray, tol: float) -> np.ndarray:
     """Lower each b_ci to the middle of the gap between its positives and the negatives only it cuts."""
     req = req.copy()
@@ -244,7 +313,10 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
                        alpha_b: float = 1.0, alpha_a: float = 0.25, margin: float = 1e-3,
                        slack_penalty: float = 10.0, max_rounds: int = 50,
                        max_attempts: int | None = None, gap_weight: float = 0.0,
-                       placement: str = "tight", tol: float = 1e-7) -> NegativeFit:
+                       placement: str = "midpoint", polish: str = "milp",
+                       milp_node_limit: int = 500, milp_time_limit: float = 60.0,
+                       milp_gap: float = 1e-2, milp_rounds: int = 4,
+                       give_up_penalty: float | None = None, tol: float = 1e-7) -> NegativeFit:
     """Fit A, b accepting every valid team and excluding as many invalid ones as possible.
 
     margin: how far below b_ci an excluded team's a_c . z must fall (capability units; sum(a_c) = 1).
@@ -255,6 +327,8 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
         the gap to the negatives that only capability c excludes; tol: prediction tolerance used when
         counting accepted negatives.
     """
+    if polish not in POLISHES:
+        raise DataError(f"polish must be one of {POLISHES}, got {polish!r}")
     if placement not in PLACEMENTS:
         raise DataError(f"placement must be one of {PLACEMENTS}, got {placement!r}")
     if margin <= tol or max_rounds < 0 or not 0 <= gap_weight < slack_penalty:
@@ -295,6 +369,13 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
         solve(assignment.changed)
         assignment.changed.clear()
         cap, req = _extract(data, lps)
+    polish_info: list[dict] = []
+    if polish == "milp":
+        penalty = slack_penalty if give_up_penalty is None else give_up_penalty
+        cap, req, polish_info = _polish(data, cap, req, alpha_b=alpha_b, alpha_a=alpha_a,
+                                        margin=margin, give_up_penalty=penalty,
+                                        node_limit=milp_node_limit, rel_gap=milp_gap,
+                                        time_limit=milp_time_limit, rounds=milp_rounds)
     if placement == "midpoint":
         req = _place_midpoint(data, cap, req, tol)
     accepted = count_accepted(cap, req, negative_teams, negative_tasks, tol)
@@ -311,6 +392,7 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
         "given_up": int((assignment.owner == _Assignment.GIVEN_UP).sum()),
         "paper_negatives_accepted": paper_accepted, "paper_objective": paper_obj.tolist(),
         "penalised_objective": [lp.penalised_objective() for lp in lps], "history": history,
+        "milp": polish_info,
     }
     return NegativeFit(cap, req, _paper_objective(cap, req, cap_mask, alpha_b, alpha_a),
                        [lp.status for lp in lps], accepted, info)

@@ -70,18 +70,19 @@ def _pairwise_dominated(points: np.ndarray, refs: np.ndarray, strict: bool) -> n
 
 
 def minimal_points(points: np.ndarray) -> np.ndarray:
-    """Distinct Pareto-minimal rows: no other row is <= them componentwise."""
-    uniq = unique_rows(points)
-    if len(uniq) <= 1 or uniq.shape[1] == 0:
-        return uniq
-    lo = uniq.min(axis=0)
-    shape = _grid_shape(lo, uniq.max(axis=0))
+    """Distinct Pareto-minimal rows (no other row is <= them componentwise), lexicographically sorted."""
+    points = np.asarray(points, dtype=np.int64)
+    if len(points) <= 1 or points.shape[1] == 0:
+        return unique_rows(points)
+    lo = points.min(axis=0)
+    shape = _grid_shape(lo, points.max(axis=0))
     if shape is None:
+        uniq = unique_rows(points)
         return uniq[~_pairwise_dominated(uniq, uniq, strict=True)]
-    cells = tuple((uniq - lo).T)
+    # painting the grid also removes duplicates, so no (slow, row-wise) np.unique is needed
     grid = np.zeros(shape, dtype=bool)
-    grid[cells] = True
-    return uniq[~_strictly_above(_up_closure(grid))[cells]]
+    grid[tuple((points - lo).T)] = True
+    return np.argwhere(grid & ~_strictly_above(_up_closure(grid))) + lo
 
 
 def maximal_points(points: np.ndarray) -> np.ndarray:
