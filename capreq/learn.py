@@ -39,7 +39,15 @@ _SOLVER_ERRORS: dict[str, type[CapreqError]] = {STATUS_INFEASIBLE: InfeasibleErr
 
 
 class CapabilityLearner:
-    """Learn capabilities A (C x K) and requirements b (C x M) from labelled teams, sklearn-style."""
+    """Learn capabilities A (C x K) and requirements b (C x M) from labelled teams, sklearn-style.
+
+    Fitted attributes: capabilities_ (C, K), requirements_ (C, M), objective_ (C,), status_ (list of
+    "optimal" | "infeasible" | "unbounded" | solver word), negatives_accepted_ (training negatives the
+    model accepts), fit_seconds_, info_ (backend, LP sample rows per capability, LP seconds,
+    forced_zero: (capability, task) pairs whose b had to be 0 because a valid team holds none of it).
+    on_degenerate="raise" turns an infeasible/unbounded capability LP into a named error before
+    solving; "report" keeps going (A row and b row 0 for infeasible, b = +inf for unbounded tasks).
+    """
 
     def __init__(self, capability_mask: np.ndarray, requirement_mask: np.ndarray,
                  alpha_b: float = 1.0, alpha_a: float = 0.25, backend: str = "highs",
@@ -244,7 +252,7 @@ class CapabilityLearner:
         self._check_fitted()
         meta = {"alpha_b": self.alpha_b, "alpha_a": self.alpha_a, "backend": self.backend,
                 "use_negatives": self.use_negatives, "status": list(self.status_),
-                "objective": [float(v) for v in self.objective_],
+                "objective": [float(v) if np.isfinite(v) else None for v in self.objective_],
                 "negatives_accepted": self.negatives_accepted_}
         return CapabilityModel(tuple(agent_types), tuple(capabilities), tuple(tasks),
                                self.capabilities_.copy(), self.requirements_.copy(), self.tol, meta)
