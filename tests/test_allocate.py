@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 import pytest
@@ -28,7 +29,8 @@ def line_problem(places: list, need: list[float], fleet: list[int], speed: list[
     cap_row = np.ones((1, n_types)) if capability is None else capability
     return AllocationProblem(
         capabilities=cap_row, requirements=np.array([need], float), fleet=np.array(fleet),
-        travel_time=dist[None] / np.array(speed)[:, None, None], task_time=np.full((n_types, len(places)), stay),
+        travel_time=dist[None] / np.array(speed)[:, None, None],
+        task_time=np.full((n_types, len(places)), stay),
         travel_energy=dist[None] * np.array(per_m)[:, None, None], energy_limit=np.full(n_types, limit),
         max_team_size=cap, **kw)
 
@@ -162,7 +164,7 @@ def test_decode_round_trip() -> None:
     def as_flow(routes: list) -> np.ndarray:
         flow = np.zeros((1, 5, 5))
         for k, path in routes:
-            for a, b in zip(path[:-1], path[1:], strict=False):
+            for a, b in itertools.pairwise(path):
                 flow[k, a, b] += 1
         return flow
 
