@@ -274,6 +274,20 @@ def team_batches(teams: pd.DataFrame, n_batches: int) -> list[pd.DataFrame]:
     return [teams.iloc[i::n].reset_index(drop=True) for i in range(n) if len(teams.iloc[i::n])]
 
 
+def showcase_trials(trials: pd.DataFrame, teams_per_task: int = 1, max_trials: int = 3
+                    ) -> list[tuple[str, list[str]]]:
+    """Trials worth a recording: per task the first teams that have traces -> (entity prefix, traces)."""
+    if "trace" not in trials.columns:
+        return []
+    logged = trials[trials["trace"].astype(str) != ""]
+    picks = []
+    for task, rows in logged.groupby("task", sort=False):
+        for team, team_rows in list(rows.groupby("team_id", sort=False))[:teams_per_task]:
+            traces = team_rows["trace"].astype(str).tolist()[:max_trials]
+            picks.append((f"trials/{task}/{team}", traces))
+    return picks
+
+
 def table_rows(df: pd.DataFrame, max_rows: int = 500) -> list[dict[str, Any]]:
     """DataFrame rows as JSON-safe dicts (NaN -> None, numpy -> python) for a Prefect table artifact."""
     rows = []
