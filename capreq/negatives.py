@@ -3,19 +3,22 @@
 An invalid team z of task i must fall short, by at least `margin`, on one capability c that task i
 requires: a_c . z <= b_ci - margin. That is a disjunction over capabilities; once each negative is
 assigned to one capability the problem splits into one LP per capability again (capreq.negatives_lp).
-`fit_with_negatives` starts from the paper's solution (no negatives), then alternates:
+`fit_with_negatives` works on dominance-reduced rows (capreq.negatives_data) in three steps:
 
-1. every negative that the current model accepts (or excludes by less than margin/2) is assigned to the
-   candidate capability that comes closest to cutting it, as a soft row of that capability's LP;
-2. the changed LPs are re-solved (warm-started HiGHS);
-3. a negative whose row still needs slack moves to the next untried candidate (or to a capability that
-   already excludes it); after all candidates it is given up and stays accepted (noise robustness).
+1. alternate, starting from the paper's solution: every negative the model accepts (or excludes by less
+   than margin/2) is put, as a soft row, into the LP of the candidate capability that comes closest to
+   cutting it; the changed LPs are re-solved (warm-started HiGHS); a row that still needs slack moves to
+   the next untried candidate (or to a capability that already cuts it), and after all candidates its
+   negative is given up. Cheap, and it leaves only a handful of negatives accepted;
+2. polish those exactly: a MILP over the disjunction, restricted to the tasks that still accept
+   negatives (capreq.negatives_milp), warm-started from step 1, grown if it cannot improve;
+3. place each threshold mid-gap (placement="midpoint"): b_ci halfway between the lowest positive total
+   and the highest total of the negatives that only capability c excludes, instead of at the positives
+   (the paper's "tight" choice), so unseen teams in the gap are split instead of all rejected.
 
-Only rows that matter are built: positives are reduced to the Pareto-minimal ones per (capability,
-task) on the capability's support, negatives to the Pareto-maximal ones per task (a negative dominated
-by another is excluded whenever the dominating one is), and capability c is a candidate for z only
-when z's projection on supp(a_c) dominates no valid team of the task (otherwise a_c . z >= b_ci for
-every a_c >= 0). Positives stay hard: after each solve b is clipped to the smallest positive total.
+Positives are hard throughout: b is clipped to the smallest positive total after every solve. Noisy
+labels cannot force the model: negative rows are soft (slack_penalty), a negative that no candidate can
+cut is given up, and the MILP pays give_up_penalty per negative it leaves accepted.
 """
 
 from __future__ import annotations
@@ -25,10 +28,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from capreq.errors import DataError, InfeasibleError, UnboundedError
+from capreq.errors import DataError
+from capreq.negatives_data import (
+    NegativeData,
+    clean,
+    count_accepted,
+    margins,
+    prepare,
+    unexcluded,
+    unexcluded_tasks,
+    validate,
+)
 from capreq.negatives_lp import CapabilityLP
 from capreq.negatives_milp import solve_neighbourhood
-from capreq.negatives_reduce import dominates_any, maximal_points, minimal_points
 
 PLACEMENTS = ("tight", "midpoint")
 POLISHES = ("milp", "none")
@@ -46,84 +58,7 @@ class NegativeFit:
     info: dict = field(default_factory=dict)
 
 
-@dataclass
-class _Data:
-    """Validated training data and the reduced rows the LPs need."""
-
-    teams: np.ndarray
-    tasks: np.ndarray
-    valid: np.ndarray
-    capability_mask: np.ndarray
-    requirement_mask: np.ndarray
-    supports: list[np.ndarray]  # per capability: agent types on its mask
-    cap_tasks: list[np.ndarray]  # per capability: tasks whose b_ci is free
-    min_pos: dict[tuple[int, int], np.ndarray]  # (c, i) -> minimal positives projected on supports[c]
-    neg_points: np.ndarray  # (R, K) Pareto-maximal negatives of each task
-    neg_task: np.ndarray  # (R,)
-    candidate: np.ndarray  # (R, C) bool: capability c can cut negative r
-
-
-def _validate(teams, tasks, valid, capability_mask, requirement_mask):
-    """Coerce and check shapes and values; raise DataError naming what is wrong."""
-    cap_mask = np.asarray(capability_mask, dtype=bool)
-    req_mask = np.asarray(requirement_mask, dtype=bool)
-    if cap_mask.ndim != 2 or req_mask.ndim != 2 or cap_mask.shape[0] != req_mask.shape[0]:
-        raise DataError(f"capability_mask {cap_mask.shape} and requirement_mask {req_mask.shape} must be "
-                        "(C, K) and (C, M) with the same C")
-    raw = np.asarray(teams)
-    if raw.ndim != 2 or raw.shape[1] != cap_mask.shape[1]:
-        raise DataError(f"teams must be (n, {cap_mask.shape[1]}), got {raw.shape}")
-    team_arr = np.rint(raw).astype(np.int64) if raw.size else raw.astype(np.int64)
-    if raw.size and not np.allclose(raw, team_arr):
-        raise DataError("teams must hold integer agent counts")
-    if (team_arr < 0).any():
-        raise DataError(f"teams must be >= 0; row {int(np.argwhere(team_arr < 0)[0, 0])} is negative")
-    task_arr = np.asarray(tasks, dtype=np.int64).ravel()
-    valid_arr = np.asarray(valid, dtype=bool).ravel()
-    if not len(task_arr) == len(valid_arr) == len(team_arr):
-        raise DataError(f"{len(team_arr)} teams, {len(task_arr)} tasks, {len(valid_arr)} labels")
-    if len(task_arr) and (task_arr.min() < 0 or task_arr.max() >= req_mask.shape[1]):
-        raise DataError(f"task indices must lie in [0, {req_mask.shape[1]}), got "
-                        f"[{task_arr.min()}, {task_arr.max()}]")
-    for c in np.flatnonzero(~cap_mask.any(axis=1)):
-        raise InfeasibleError(f"capability {c} is held by no agent type (its capability_mask row is "
-                              "empty), so sum(a_c) = 1 is infeasible")
-    return team_arr, task_arr, valid_arr, cap_mask, req_mask
-
-
-def _by_task(tasks: np.ndarray, n_tasks: int) -> list[np.ndarray]:
-    """Row indices of every task (one stable sort instead of n_tasks full scans)."""
-    order = np.argsort(tasks, kind="stable")
-    bounds = np.searchsorted(tasks[order], np.arange(n_tasks + 1))
-    return [order[bounds[i]:bounds[i + 1]] for i in range(n_tasks)]
-
-
-def _prepare(teams, tasks, valid, cap_mask, req_mask) -> _Data:
-    """Reduce positives/negatives and find which capabilities can cut which negative."""
-    n_caps, n_tasks = req_mask.shape
-    supports = [np.flatnonzero(cap_mask[c]) for c in range(n_caps)]
-    cap_tasks = [np.flatnonzero(req_mask[c]) for c in range(n_caps)]
-    min_pos: dict[tuple[int, int], np.ndarray] = {}
-    neg_points, neg_task, cand_blocks = [], [], []
-    for i, rows in enumerate(_by_task(tasks, n_tasks)):
-        pos = teams[rows[valid[rows]]]
-        caps = np.flatnonzero(req_mask[:, i])
-        if len(caps) and not len(pos):
-            raise UnboundedError(f"task {i} requires capabilities {caps.tolist()} but has no valid team "
-                                 f"in the data, so b[{caps[0]}, {i}] is unbounded")
-        neg = maximal_points(teams[rows[~valid[rows]]])
-        cand = np.zeros((len(neg), n_caps), dtype=bool)
-        for c in caps:
-            min_pos[(c, i)] = minimal_points(pos[:, supports[c]])
-            cand[:, c] = ~dominates_any(neg[:, supports[c]], min_pos[(c, i)])
-        neg_points.append(neg)
-        neg_task.append(np.full(len(neg), i, dtype=np.int64))
-        cand_blocks.append(cand)
-    return _Data(teams, tasks, valid, cap_mask, req_mask, supports, cap_tasks, min_pos,
-                 np.vstack(neg_points), np.concatenate(neg_task), np.vstack(cand_blocks))
-
-
-def _extract(data: _Data, lps: list[CapabilityLP]) -> tuple[np.ndarray, np.ndarray]:
+def _extract(data: NegativeData, lps: list[CapabilityLP]) -> tuple[np.ndarray, np.ndarray]:
     """Current (A, b) from the LPs (b is the LP's u: the lowest positive total), cleaned."""
     n_caps, n_tasks = data.requirement_mask.shape
     cap = np.zeros((n_caps, data.capability_mask.shape[1]))
@@ -132,38 +67,7 @@ def _extract(data: _Data, lps: list[CapabilityLP]) -> tuple[np.ndarray, np.ndarr
         a_s, u_t, _ = lp.solution()
         cap[c, data.supports[c]] = a_s
         req[c, data.cap_tasks[c]] = u_t
-    return _clean(data, cap, req)
-
-
-def _clean(data: _Data, cap: np.ndarray, req: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Remove solver round-off: a >= 0 on the mask, rows sum to 1, b clipped to the lowest positive.
-
-    The clip makes every training positive satisfy its constraints exactly (hard positives).
-    """
-    cap = np.where(data.capability_mask, np.clip(cap, 0.0, None), 0.0)
-    sums = cap.sum(axis=1, keepdims=True)
-    uniform = data.capability_mask / data.capability_mask.sum(axis=1, keepdims=True)
-    cap = np.where(sums > 0, cap / np.where(sums > 0, sums, 1.0), uniform)
-    out = np.zeros_like(req)
-    for c in range(len(cap)):
-        a_s = cap[c, data.supports[c]]
-        for i in data.cap_tasks[c]:
-            lowest = float((data.min_pos[(c, i)] @ a_s).min())
-            out[c, i] = max(0.0, min(float(req[c, i]), lowest))
-    return cap, out
-
-
-def _unexcluded(data: _Data, cap: np.ndarray, req: np.ndarray, margin: float) -> int:
-    """Reduced negatives that some capability could cut but none excludes by margin/2."""
-    gaps = _margins(data, cap, req)
-    cuttable = data.candidate.any(axis=1)
-    return int((cuttable & (gaps.max(axis=1, initial=-np.inf) < margin / 2)).sum())
-
-
-def _margins(data: _Data, cap: np.ndarray, req: np.ndarray) -> np.ndarray:
-    """(R, C) b_ci - a_c . z for every reduced negative; -inf where c cannot cut it."""
-    gap = req[:, data.neg_task].T - data.neg_points @ cap.T
-    return np.where(data.candidate, gap, -np.inf)
+    return clean(data, cap, req)
 
 
 def _paper_objective(cap: np.ndarray, req: np.ndarray, cap_mask: np.ndarray, alpha_b: float,
@@ -173,28 +77,12 @@ def _paper_objective(cap: np.ndarray, req: np.ndarray, cap_mask: np.ndarray, alp
     return alpha_b / max(req.shape[1], 1) * req.sum(axis=1) + alpha_a * smallest
 
 
-def count_accepted(cap: np.ndarray, req: np.ndarray, teams: np.ndarray, tasks: np.ndarray,
-                   tol: float = 1e-7) -> int:
-    """How many of the given (negative) teams the model A y >= b - tol accepts."""
-    accepted = 0
-    for i, rows in enumerate(_by_task(np.asarray(tasks), req.shape[1])):
-        caps = np.flatnonzero(req[:, i] != 0)  # rows with b_ci = 0 hold for every team (A, y >= 0)
-        if not len(rows):
-            continue
-        if not len(caps):
-            accepted += len(rows)
-            continue
-        totals = np.asarray(teams[rows], dtype=float) @ cap[caps].T
-        accepted += int(np.all(totals >= req[caps, i] - tol, axis=1).sum())
-    return accepted
-
-
 class _Assignment:
     """Which capability LP holds each reduced negative, with the rows already built."""
 
     UNASSIGNED, GIVEN_UP = -1, -2
 
-    def __init__(self, data: _Data, lps: list[CapabilityLP], margin: float) -> None:
+    def __init__(self, data: NegativeData, lps: list[CapabilityLP], margin: float) -> None:
         """Start with every negative unassigned."""
         n_neg, n_caps = data.candidate.shape
         self.data, self.lps, self.margin = data, lps, margin
@@ -257,32 +145,25 @@ class _Assignment:
         return int((self.owner >= 0).sum())
 
 
-def _unexcluded_tasks(data: _Data, cap: np.ndarray, req: np.ndarray, margin: float) -> set[int]:
-    """Tasks holding a cuttable negative that no capability excludes by margin/2."""
-    gaps = _margins(data, cap, req)
-    open_rows = data.candidate.any(axis=1) & (gaps.max(axis=1, initial=-np.inf) < margin / 2)
-    return {int(i) for i in np.unique(data.neg_task[open_rows])}
-
-
-def _polish(data: _Data, cap: np.ndarray, req: np.ndarray, *, rounds: int, **milp_options
+def _polish(data: NegativeData, cap: np.ndarray, req: np.ndarray, *, rounds: int, **milp_options
             ) -> tuple[np.ndarray, np.ndarray, list[dict]]:
     """Large-neighbourhood MILP search on the tasks that still accept negatives (see negatives_milp)."""
     margin = milp_options["margin"]
-    free_tasks = _unexcluded_tasks(data, cap, req, margin)
+    free_tasks = unexcluded_tasks(data, cap, req, margin)
     log: list[dict] = []
     for _ in range(rounds):
-        before = _unexcluded(data, cap, req, margin)
+        before = unexcluded(data, cap, req, margin)
         if not before:
             break
         new_cap, new_req, info = solve_neighbourhood(data, cap, req, free_tasks, **milp_options)
         after = before
         if info["solved"]:
-            new_cap, new_req = _clean(data, new_cap, new_req)
-            after = _unexcluded(data, new_cap, new_req, margin)
+            new_cap, new_req = clean(data, new_cap, new_req)
+            after = unexcluded(data, new_cap, new_req, margin)
         log.append({**info, "unexcluded_before": before, "unexcluded_after": min(after, before)})
         if after < before:
             cap, req = new_cap, new_req
-            free_tasks = _unexcluded_tasks(data, cap, req, margin)
+            free_tasks = unexcluded_tasks(data, cap, req, margin)
             continue
         free_caps = data.requirement_mask[:, sorted(free_tasks)].any(axis=1)
         grown = {int(i) for i in np.flatnonzero(data.requirement_mask[free_caps].any(axis=0))}
@@ -292,7 +173,7 @@ def _polish(data: _Data, cap: np.ndarray, req: np.ndarray, *, rounds: int, **mil
     return cap, req, log
 
 
-def _place_midpoint(data: _Data, cap: np.ndarray, req: np.ndarray, tol: float) -> np.ndarray:
+def _place_midpoint(data: NegativeData, cap: np.ndarray, req: np.ndarray, tol: float) -> np.ndarray:
     """Lower each b_ci to the middle of the gap between its positives and the negatives only it cuts."""
     req = req.copy()
     for i in range(req.shape[1]):
@@ -319,13 +200,24 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
                        give_up_penalty: float | None = None, tol: float = 1e-7) -> NegativeFit:
     """Fit A, b accepting every valid team and excluding as many invalid ones as possible.
 
-    margin: how far below b_ci an excluded team's a_c . z must fall (capability units; sum(a_c) = 1).
-    slack_penalty: cost per unit by which a negative's row is violated (soft rows, so one mislabelled
-        team cannot force the model); max_attempts: capabilities tried per negative before it is given
-        up (None: all candidates); max_rounds: cap on assign/solve sweeps; placement: "tight" keeps b
-        as high as the positives allow (the paper's choice), "midpoint" lowers b_ci to the middle of
-        the gap to the negatives that only capability c excludes; tol: prediction tolerance used when
-        counting accepted negatives.
+    teams (n, K) int counts, tasks (n,) task indices, valid (n,) bool; the masks are the paper's A1, B1.
+    Options (all keyword):
+      margin: how far below b_ci an excluded team's a_c . z must fall, in capability units (each row
+          a_c sums to 1 and counts are integers, so totals step by >= min a_ck); default 1e-3.
+      slack_penalty: cost per unit of violation of a negative's soft LP row (default 10, against a
+          paper objective of order 1 per capability): high enough that cutting wins whenever it is
+          possible, finite so an uncuttable (e.g. mislabelled) team costs slack instead of forcing A.
+      max_rounds: cap on assign/solve sweeps (default 50; 2-6 are typical);
+      max_attempts: capabilities tried per negative before giving it up (None: all candidates).
+      gap_weight: weight of the gaps u_ci - l_ci in the LP objective (max-margin style; default 0).
+      polish: "milp" (default) or "none"; milp_node_limit, milp_gap (relative MIP gap), milp_rounds
+          (neighbourhoods tried) and milp_time_limit (s, a safety net: hitting it makes the result
+          depend on machine speed) bound it; give_up_penalty: the MILP's cost per negative left
+          accepted (default slack_penalty).
+      placement: "midpoint" (default) or "tight" (b_ci at the lowest positive total, the paper's).
+      tol: prediction tolerance (A y >= b - tol) used when counting accepted negatives.
+    Returns a NegativeFit; `info` holds the diagnostics (rounds, LP solves, active/given-up negatives,
+    reduced row counts, MILP neighbourhoods, timings).
     """
     if polish not in POLISHES:
         raise DataError(f"polish must be one of {POLISHES}, got {polish!r}")
@@ -334,9 +226,9 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
     if margin <= tol or max_rounds < 0 or not 0 <= gap_weight < slack_penalty:
         raise DataError("need margin > tol, max_rounds >= 0 and 0 <= gap_weight < slack_penalty")
     started = time.perf_counter()
-    teams, tasks, valid, cap_mask, req_mask = _validate(teams, tasks, valid, capability_mask,
+    teams, tasks, valid, cap_mask, req_mask = validate(teams, tasks, valid, capability_mask,
                                                         requirement_mask)
-    data = _prepare(teams, tasks, valid, cap_mask, req_mask)
+    data = prepare(teams, tasks, valid, cap_mask, req_mask)
     prepared = time.perf_counter()
     n_tasks = req_mask.shape[1]
     lps = [CapabilityLP(data.supports[c], data.cap_tasks[c], n_tasks,
@@ -362,7 +254,7 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
     assignment = _Assignment(data, lps, margin)
     history, rounds = [], 0
     for rounds in range(1, max_rounds + 1):  # noqa: B007 - rounds is reported
-        moved = assignment.update(_margins(data, cap, req), max_attempts)
+        moved = assignment.update(margins(data, cap, req), max_attempts)
         history.append({"moved": moved, "active": assignment.active_rows()})
         if not moved:
             break
@@ -380,7 +272,8 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
         req = _place_midpoint(data, cap, req, tol)
     accepted = count_accepted(cap, req, negative_teams, negative_tasks, tol)
     info = {
-        "method": "alternating-lp", "placement": placement, "margin": margin,
+        "method": "alternating-lp" + ("+milp" if polish_info else ""),
+        "placement": placement, "margin": margin,
         "slack_penalty": slack_penalty, "gap_weight": gap_weight, "rounds": rounds, "lp_solves": n_solves,
         "solve_seconds": solve_s, "prepare_seconds": prepared - started,
         "seconds": time.perf_counter() - started, "negatives_total": int((~valid).sum()),
