@@ -274,6 +274,26 @@ def team_batches(teams: pd.DataFrame, n_batches: int) -> list[pd.DataFrame]:
     return [teams.iloc[i::n].reset_index(drop=True) for i in range(n) if len(teams.iloc[i::n])]
 
 
+def result_from_report(report: Mapping[str, Any]) -> Any:
+    """The AllocationResult that allocation_report.json was written from (by AllocationResult.to_dict)."""
+    import dataclasses
+
+    import numpy as np
+
+    from capreq.allocate import AllocationResult
+
+    names = {f.name for f in dataclasses.fields(AllocationResult)}
+    data = {k: v for k, v in report.items() if k in names}
+    for key in ("objective", "bound", "gap", "makespan", "energy"):
+        if key in data:
+            data[key] = float("nan") if data[key] is None else float(data[key])
+    data["teams"] = np.asarray(data.get("teams", []), dtype=int)
+    data["routes"] = [(int(k), [int(n) for n in path]) for k, path in data.get("routes", [])]
+    data["start_times"] = np.array([np.nan if t is None else t for t in data.get("start_times", [])],
+                                   dtype=float)
+    return AllocationResult(**data)
+
+
 def showcase_trials(trials: pd.DataFrame, teams_per_task: int = 1, max_trials: int = 3
                     ) -> list[tuple[str, list[str]]]:
     """Trials worth a recording: per task the first teams that have traces -> (entity prefix, traces)."""

@@ -40,7 +40,7 @@ def run_stage(config: ExperimentConfig, exp_dir: Path, plan: StagePlan) -> tuple
     stage = plan.stage
     missing = missing_outputs(exp_dir, stage)
     force = plan.action == "force" or bool(missing)
-    note = plan.reason if plan.action == "force" else (f"missing {', '.join(missing)}" if missing else "")
+    note = plan.reason if plan.action == "force" else _missing_note(stage, missing)
     report_progress(stage, 0, 0)
     started = time.perf_counter()
     state = _call(config, exp_dir, stage, force)
@@ -54,6 +54,15 @@ def run_stage(config: ExperimentConfig, exp_dir: Path, plan: StagePlan) -> tuple
     status = "cached" if state.name == "Cached" else "ran"
     record = StageRecord(stage, status, time.perf_counter() - started, main_artifact(exp_dir, stage), note)
     return record, result
+
+
+def _missing_note(stage: str, missing: list[str]) -> str:
+    """Why a stage runs although not forced: some or all of its outputs are not on disk."""
+    if not missing:
+        return ""
+    if len(missing) == len(stage_spec(stage).writes):
+        return "not made yet"
+    return f"missing {', '.join(missing)}"
 
 
 def _call(config: ExperimentConfig, exp_dir: Path, stage: str, force: bool) -> Any:

@@ -47,12 +47,13 @@ class StageProgress:
             self.pipeline = self.progress.add_task("pipeline", total=self.n_stages)
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: object, *exc: object) -> None:
         """Stop the live display, leaving the final bars on screen."""
         if self.enabled:
             if self.pipeline is not None:
-                self.progress.update(self.pipeline, description="pipeline done",
-                                     completed=len(self.seen))
+                done = exc_type is None
+                self.progress.update(self.pipeline, description="pipeline " + ("done" if done else "stopped"),
+                                     completed=len(self.seen) if done else len(self.seen) - 1)
             self.progress.stop()
 
     def update(self, stage: str, done: int, total: int) -> None:
@@ -109,11 +110,14 @@ def print_summary(summary: dict[str, Any], console: Console | None = None) -> No
                             ("artifact", "left"), ("note", "left")):
         table.add_column(column, justify=justify)  # type: ignore[arg-type]
     rows = sorted(summary["stages"], key=lambda r: STAGES.index(r["stage"]) if r["stage"] in STAGES else 99)
+    if not rows:
+        console.print("no stage ran")
     for row in rows:
         style = STATUS_STYLE.get(row["status"], "")
         seconds = f"{row['seconds']:.1f} s" if row["status"] in ("ran", "cached", "failed") else ""
-        table.add_row(row["stage"], f"[{style}]{row['status']}[/]", seconds, _short(row["artifact"]),
-                      row.get("note", ""))
+        artifact = Path(row["artifact"]).name if row["artifact"] else ""
+        table.add_row(row["stage"], f"[{style}]{row['status']}[/]", seconds, artifact,
+                      _clip(row.get("note", ""), 48))
     console.print(table)
     console.print(f"total {summary.get('total_s', 0.0):.1f} s in the flow; artifacts in "
                   f"{_short(summary.get('experiment_dir', ''))}/ ; Prefect runs and UI artifacts in "
@@ -121,6 +125,11 @@ def print_summary(summary: dict[str, Any], console: Console | None = None) -> No
                   "(browse: prefect server start --host 127.0.0.1)")
     if "error" in summary:
         console.print(f"[bold red]error:[/] {summary['error']}")
+
+
+def _clip(text: str, width: int) -> str:
+    """The text cut to `width` characters (the full error is printed under the table)."""
+    return text if len(text) <= width else text[: width - 1] + "…"
 
 
 def _short(path: str) -> str:

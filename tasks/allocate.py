@@ -1,0 +1,48 @@
+"""The allocate stage as a Prefect task: plan.parquet, routes.parquet, allocation_report.json."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from prefect import task
+
+from capreq.artifacts import artifact_path, result_from_report, stage_outputs
+from capreq.config import ExperimentConfig
+from tasks.common import log, stage_policy
+
+
+@task(name="allocate", cache_policy=stage_policy("allocate"), persist_result=True)
+def allocate(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> dict[str, Any]:
+    """Plan teams, routes and a schedule with the learned model; write the plan, routes and report."""
+    from capreq.allocate import check_plan, solve_allocation
+    from capreq.io import write_json, write_parquet
+    from capreq.model import CapabilityModel
+    from capreq.scenario import build_problem, plan_tables, scenario_config
+
+    model = CapabilityModel.from_json(artifact_path(exp_dir, "model"))
+    problem, _ = build_problem(config, model)
+    scen = scenario_config(config)
+    result = solve_allocation(problem, solver=scen.solver, time_limit_s=scen.time_limit_s,
+                              formulation=scen.formulation, seed=config.seed)
+    plan, routes = plan_tables(result, problem, config)
+    violations = check_plan(problem, result) if result.has_plan else []
+    write_parquet(plan, artifact_path(exp_dir, "plan"))
+    write_parquet(routes, artifact_path(exp_dir, "routes"))
+    write_json({**result.to_dict(), "violations": violations},
+               artifact_path(exp_dir, "allocation_report"))
+    log(f"allocation {result.status}: objective {result.objective:.2f}, makespan {result.makespan:.1f} s, "
+        f"{len(result.routes)} agents, plan check {violations or 'ok'}")
+    return stage_outputs(exp_dir, "allocate")
+
+
+def load_plan(config: ExperimentConfig, exp_dir: str | Path) -> tuple[Any, Any, Any]:
+    """(scenario, problem, result) of the allocate stage's artifacts, for execute and visualize."""
+    from capreq.io import read_json
+    from capreq.model import CapabilityModel
+    from capreq.scenario import build_problem
+
+    model = CapabilityModel.from_json(artifact_path(exp_dir, "model"))
+    problem, scenario = build_problem(config, model)
+    result = result_from_report(read_json(artifact_path(exp_dir, "allocation_report")))
+    return scenario, problem, result
