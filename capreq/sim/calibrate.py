@@ -23,6 +23,8 @@ from capreq.config import ExperimentConfig
 from capreq.sampling import task_space, team_id
 from capreq.sim.sweep import Progress, run_sweep
 
+MAX_CANDIDATES = 30  # thresholds tried per task and pass (spread over its distinct critical times)
+
 
 @dataclass(frozen=True)
 class Calibration:
@@ -71,7 +73,7 @@ def masks(config: ExperimentConfig) -> tuple[np.ndarray, np.ndarray]:
 
 def calibrate(config: ExperimentConfig, out_dir: Path, workers: int | None = None,
               share_range: tuple[float, float] = (0.2, 0.9), target_error: float = 0.05,
-              n_draws: int = 8, passes: int = 2, progress: Progress | None = None) -> Calibration:
+              n_draws: int = 6, passes: int = 2, progress: Progress | None = None) -> Calibration:
     """Simulate every team (resumably, under out_dir) and suggest one threshold per task."""
     quiet = config.model_copy(update={"sim": config.sim.model_copy(update={"log_traces": False})})
     trials = run_sweep(quiet, space_teams(config), out_dir, workers=workers, progress=progress)
@@ -149,9 +151,10 @@ class _Fitter:
         here = self.critical[self.task_idx == self.config.task_names.index(task)]
         own = np.sort(np.unique(here[np.isfinite(here)]))
         best, best_key = thresholds[task], None
-        for pos, candidate in enumerate(own):
+        for pos in _spread(len(own) - 1, MAX_CANDIDATES):  # the slowest team stays invalid
+            candidate = own[pos]
             share = float((here <= candidate + 1e-9).mean())
-            upper = own[pos + 1] if pos + 1 < len(own) else 2.0 * candidate
+            upper = own[pos + 1]
             threshold = float(np.sqrt(candidate * upper))
             full, sampled = self.errors({**thresholds, task: threshold})
             worst = float(max(full.max(), sampled.max()))
@@ -176,6 +179,13 @@ class _Fitter:
                          "max_median_s": float(finite.max()) if finite.size else np.nan,
                          "threshold_s": thresholds[task]})
         return pd.DataFrame(rows)
+
+
+def _spread(n: int, k: int) -> list[int]:
+    """Up to k indices spread evenly over range(n) (all of them when n <= k)."""
+    if n <= k:
+        return list(range(n))
+    return sorted(set(np.linspace(0, n - 1, k).round().astype(int).tolist()))
 
 
 def _round_up(value: float, step: float = 0.5) -> float:
