@@ -127,7 +127,7 @@ def plan_map(scene: Any, path: str | Path, execution: pd.DataFrame | None = None
     from matplotlib.lines import Line2D
     from matplotlib.patches import Rectangle
 
-    from capreq.viz_plan import team_labels
+    from capreq.viz_plan import map_extent, team_labels
 
     palette = type_colors(scene.agent_types)
     n_tasks = len(scene.tasks)
@@ -157,8 +157,10 @@ def plan_map(scene: Any, path: str | Path, execution: pd.DataFrame | None = None
                       label=f"{t} ({sum(a.agent_type == t for a in scene.agents)})") for t in used]
     ax.legend(handles=handles, title="routes (agents)", fontsize=8, loc="best")
     ax.set_aspect("equal")
-    lo = scene.node_xy.min(axis=0) - scene.region_m
-    hi = scene.node_xy.max(axis=0) + scene.region_m
+    if scene.area_m:
+        ax.add_patch(Rectangle((0, 0), scene.area_m, scene.area_m, fill=False, edgecolor="0.6",
+                               linestyle="--", linewidth=1.0, zorder=0))
+    lo, hi = map_extent(scene)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_xlabel("x (m)")
@@ -217,7 +219,7 @@ def write_figures(exp_dir: str | Path, config: Any | None = None,
         from capreq.viz_plan import plan_scene
 
         scenario, problem, result, execution = plan_inputs(config)
-        scene = plan_scene(scenario, problem, result, title=config.experiment)
+        scene = plan_scene(scenario, problem, result, title=config.experiment, region_m=config.sim.region_m)
         written["plan_map"] = plan_map(scene, report / "plan_map.png", execution)
     if not written:
         raise DataError(f"{exp_dir}: nothing to draw (no evaluation.parquet, model or allocation report)")

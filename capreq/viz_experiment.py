@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
 from capreq.config import ExperimentConfig
@@ -51,7 +49,7 @@ def record_trial(config: ExperimentConfig, task: str, team_id: str, trial: int |
     """One team's trial(s) from their MCAP traces: our 2-D overlay plus rerun's native MCAP import."""
     from capreq.trace import read_trial_mcap
     from capreq.viz_io import save_recording
-    from capreq.viz_trial import log_trial_mcap, log_trials, trial_blueprint
+    from capreq.viz_trial import log_mcap_native, log_trials, trial_blueprint
 
     paths = trace_paths(config, task, team_id, trial)
     records = [read_trial_mcap(path) for path in paths]
@@ -62,7 +60,7 @@ def record_trial(config: ExperimentConfig, task: str, team_id: str, trial: int |
         prefixes = log_trials(rec, records, f"{task}/{team_id}", colors)
         if with_mcap:
             for prefix, path in zip(prefixes, paths, strict=True):
-                log_trial_mcap(rec, path, f"{prefix}/mcap")
+                log_mcap_native(rec, path, f"{prefix}/mcap")
         return trial_blueprint(prefixes, title=f"{task}, team {team_id}", with_mcap=with_mcap,
                                region_m=records[0].region_m)
 
@@ -101,29 +99,9 @@ def record_model(config: ExperimentConfig, out: str | Path | None = None) -> Pat
     return save_recording(Path(out) if out else recordings_dir(config) / "model.rrd", build)
 
 
-def result_from_report(report: dict) -> Any:
-    """An AllocationResult back from allocation_report.json (its to_dict(); None stands for NaN)."""
-    from capreq.allocate import AllocationResult
-
-    def num(value: Any) -> float:
-        return float("nan") if value is None else float(value)
-
-    try:
-        return AllocationResult(
-            status=report["status"], objective=num(report.get("objective")), bound=num(report.get("bound")),
-            gap=num(report.get("gap")), solve_seconds=float(report.get("solve_seconds", math.nan)),
-            teams=np.asarray(report["teams"], dtype=np.int64),
-            routes=[(int(k), [int(n) for n in nodes]) for k, nodes in report["routes"]],
-            start_times=np.array([num(t) for t in report["start_times"]], dtype=float),
-            makespan=num(report.get("makespan")), energy=num(report.get("energy", 0.0)),
-            formulation=report.get("formulation", ""), solver=report.get("solver", ""),
-            source=report.get("source", ""), message=report.get("message", ""), info=report.get("info", {}))
-    except KeyError as exc:
-        raise DataError(f"allocation report: missing field {exc.args[0]!r}") from None
-
-
 def plan_inputs(config: ExperimentConfig) -> tuple[Any, Any, Any, pd.DataFrame | None]:
     """(scenario, problem, result, execution) of an experiment's allocate/execute artifacts."""
+    from capreq.artifacts import result_from_report
     from capreq.io import read_json
 
     if config.allocation is None:
@@ -145,7 +123,7 @@ def record_plan(config: ExperimentConfig, out: str | Path | None = None) -> Path
     from capreq.viz_plan import log_plan_scene, plan_blueprint, plan_scene
 
     scenario, problem, result, execution = plan_inputs(config)
-    scene = plan_scene(scenario, problem, result, title=config.experiment)
+    scene = plan_scene(scenario, problem, result, title=config.experiment, region_m=config.sim.region_m)
 
     def build(rec: Any) -> Any:
         log_plan_scene(rec, scene, execution)

@@ -76,6 +76,7 @@ class PlanScene:
     agents: list[AgentPlan]
     makespan: float
     title: str = ""
+    area_m: float | None = None  # the square mission area, when the scenario names one
 
     @property
     def tasks(self) -> list[str]:
@@ -154,7 +155,8 @@ def _node(index: dict[str, int], aliases: dict[str, int], value: Any) -> int:
     raise DataError(f"routes table: unknown node {name!r}; known: {list(index)}")
 
 
-def plan_scene(scenario: Any, problem: Any, result: Any, title: str = "") -> PlanScene:
+def plan_scene(scenario: Any, problem: Any, result: Any, title: str = "",
+               region_m: float | None = None) -> PlanScene:
     """A PlanScene from a scenario, an AllocationProblem and its AllocationResult."""
     if not getattr(result, "has_plan", True):
         raise DataError(f"the allocation has no plan to show (status {result.status})")
@@ -162,9 +164,11 @@ def plan_scene(scenario: Any, problem: Any, result: Any, title: str = "") -> Pla
     agent_types = list(problem.agent_types or [f"type_{k}" for k in range(n_types)])
     tasks = list(problem.task_names or [f"task_{i}" for i in range(n_tasks)])
     xy, region = scenario_layout(scenario, n_tasks)
+    area = scenario.get("area_m") if isinstance(scenario, Mapping) else getattr(scenario, "area_m", None)
     agents = agents_from_result(problem, result, agent_types)
-    return PlanScene([*tasks, "s", "u"], xy, region, agent_types, np.asarray(result.teams),
-                     np.asarray(result.start_times, dtype=float), agents, float(result.makespan), title)
+    return PlanScene([*tasks, "s", "u"], xy, float(region_m or region), agent_types, np.asarray(result.teams),
+                     np.asarray(result.start_times, dtype=float), agents, float(result.makespan), title,
+                     None if area is None else float(area))
 
 
 def team_labels(scene: PlanScene) -> list[str]:
@@ -186,6 +190,10 @@ def log_plan_scene(rec: Any, scene: PlanScene, execution: pd.DataFrame | None = 
     n_tasks = len(scene.tasks)
     task_xy = scene.node_xy[:n_tasks]
     rec.log(f"{prefix}/map", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
+    if scene.area_m:
+        rec.log(f"{prefix}/map/area", rr.Boxes2D(mins=[0.0, 0.0], sizes=[scene.area_m, scene.area_m],
+                                                 colors=[(200, 200, 200)], labels=["mission area"],
+                                                 show_labels=False), static=True)
     rec.log(f"{prefix}/map/tasks", rr.Boxes2D(centers=task_xy, sizes=[[scene.region_m] * 2] * n_tasks,
                                               colors=[REGION_RGB] * n_tasks, labels=list(scene.tasks),
                                               show_labels=False), static=True)
@@ -347,13 +355,21 @@ def plan_markdown(scene: PlanScene, execution: pd.DataFrame | None = None) -> st
     return "\n\n".join(parts)
 
 
+def map_extent(scene: PlanScene) -> tuple[np.ndarray, np.ndarray]:
+    """(lower-left, upper-right) corners framing the nodes, their task regions and the area."""
+    lo = scene.node_xy.min(axis=0) - scene.region_m
+    hi = scene.node_xy.max(axis=0) + scene.region_m
+    if scene.area_m:
+        lo, hi = np.minimum(lo, -1.0), np.maximum(hi, scene.area_m + 1.0)
+    return lo, hi
+
+
 def plan_blueprint(scene: PlanScene, entity_prefix: str = "plan") -> Any:
     """Map with moving agents on the left; schedule, events and the summary on the right."""
     import rerun.blueprint as rrb
 
     prefix = entity_prefix.strip("/")
-    lo = scene.node_xy.min(axis=0) - scene.region_m
-    hi = scene.node_xy.max(axis=0) + scene.region_m
+    lo, hi = map_extent(scene)
     map_view = rrb.Spatial2DView(origin=prefix, contents=f"{prefix}/map/**", name="map",
                                  visual_bounds=rrb.VisualBounds2D(x_range=[lo[0], hi[0]],
                                                                   y_range=[-hi[1], -lo[1]]))

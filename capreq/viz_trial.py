@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import weakref
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -17,7 +18,6 @@ from capreq.viz_style import (
     REGION_RGB,
     RGB,
     colors_for,
-    type_colors,
 )
 
 TRIAL_TIME = "trial_time"  # seconds since the trial started, a duration timeline
@@ -25,6 +25,20 @@ ROBOT_RADIUS_M = 0.15
 HEADING_M = 0.35
 WARN_KINDS = frozenset({"pick_failed", "yielded", "not_completed", "lost", "crashed"})
 _BLOCK_REF = re.compile(r"block\s+(\d+)")
+
+
+_PALETTES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def recording_palette(rec: Any, agent_types: Sequence[str],
+                      colors: Mapping[str, RGB] | None = None) -> dict[str, RGB]:
+    """Colours per agent type, consistent within one recording: given ones first, then first seen."""
+    palette = _PALETTES.setdefault(rec, {})
+    for name, rgb in (colors or {}).items():
+        palette.setdefault(name, tuple(rgb))
+    for name in agent_types:
+        palette.setdefault(name, PALETTE[len(palette) % len(PALETTE)])
+    return palette
 
 
 def robot_names(record: TrialRecord) -> list[str]:
@@ -43,7 +57,7 @@ def log_trial(rec: Any, record: TrialRecord, entity_prefix: str = "trial",
     import rerun as rr
 
     prefix = entity_prefix.strip("/")
-    palette = dict(colors) if colors is not None else type_colors(record.robot_types)
+    palette = recording_palette(rec, record.robot_types, colors)
     # Flip y so the map reads like a map (rerun's 2-D views put y downwards, like an image).
     rec.log(f"{prefix}/map", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
     width, height = (float(v) for v in record.region_m)
@@ -62,9 +76,7 @@ def log_trial(rec: Any, record: TrialRecord, entity_prefix: str = "trial",
 def log_trials(rec: Any, records: Sequence[TrialRecord], entity_prefix: str = "team",
                colors: Mapping[str, RGB] | None = None) -> list[str]:
     """Log several trials (of one team) side by side, one sub-prefix `trial_<n>` each."""
-    palette = dict(colors) if colors is not None else type_colors(
-        name for record in records for name in record.robot_types)
-    return [log_trial(rec, record, f"{entity_prefix.strip('/')}/trial_{record.trial}", palette)
+    return [log_trial(rec, record, f"{entity_prefix.strip('/')}/trial_{record.trial}", colors)
             for record in records]
 
 
@@ -192,12 +204,26 @@ def trial_markdown(record: TrialRecord) -> str:
 MCAP_TIMELINES = ("message_log_time", "message_publish_time", "timestamp")  # rerun's MCAP import
 
 
-def log_trial_mcap(rec: Any, mcap_path: str | Path, entity_prefix: str) -> int:
-    """Import a trial's MCAP natively (rerun's Foxglove decoders) under `entity_prefix`; chunk count.
+def log_trial_mcap(rec: Any, mcap_path: str | Path, entity_prefix: str = "trial",
+                   colors: Mapping[str, RGB] | None = None, overlay: bool = True) -> TrialRecord | None:
+    """A trial from its MCAP: rerun's native import under `<prefix>/mcap`, and (overlay=True) the
+    trial read back with capreq.trace and logged by log_trial under `<prefix>` (2-D map, events...).
 
     The MCAP's log time (nanoseconds since the trial started) becomes our `trial_time`, so the
-    native 3-D entities and our 2-D overlay play on one time line.
+    native 3-D entities and the 2-D overlay play on one time line. Returns the record (overlay) or None.
     """
+    record = None
+    if overlay:
+        from capreq.trace import read_trial_mcap
+
+        record = read_trial_mcap(mcap_path)
+        log_trial(rec, record, entity_prefix, colors)
+    log_mcap_native(rec, mcap_path, f"{entity_prefix.strip('/')}/mcap")
+    return record
+
+
+def log_mcap_native(rec: Any, mcap_path: str | Path, entity_prefix: str) -> int:
+    """Only rerun's native import of an MCAP, under `entity_prefix`, on trial_time; chunk count."""
     from rerun.chunk import McapReader
 
     prefix = "/" + entity_prefix.strip("/")
@@ -236,7 +262,7 @@ def _as_child(entity_path: str) -> str:
     return "" if entity_path in ("", "/") else "/" + entity_path.strip("/")
 
 
-def trial_blueprint(prefixes: Sequence[str], title: str = "trials", with_mcap: bool = False,
+def trial_blueprint(prefixes: Sequence[str], title: str = "trials", with_mcap: bool = True,
                     region_m: tuple[float, float] = (6.0, 6.0)) -> Any:
     """Trials side by side: a map each, coverage curves together, events, summary (+ the MCAP in 3-D)."""
     import rerun.blueprint as rrb
@@ -261,5 +287,8 @@ def trial_blueprint(prefixes: Sequence[str], title: str = "trials", with_mcap: b
 
 
 def _trial_name(prefix: str) -> str:
-    """'task/team/trial_2' -> 'trial 2'."""
-    return prefix.rsplit("/", 1)[-1].replace("_", " ")
+    """'task/team/trial_2' -> 'trial 2'; 'trials/task/team/2' -> 'task team #2'."""
+    parts = prefix.strip("/").split("/")
+    if parts[-1].isdigit():
+        return " ".join(p for p in parts[-3:-1] if p != "trials") + f" #{parts[-1]}"
+    return parts[-1].replace("_", " ")

@@ -95,6 +95,21 @@ def test_trial_blocks_vanish_when_picked_and_show_when_found(tmp_path: Path) -> 
     assert states[3.0]["Points2D:labels"] == ["1 light"]  # block 1 found
 
 
+def test_type_colours_stay_the_same_across_trials_of_one_recording(tmp_path: Path) -> None:
+    first = make_record()
+    second = TrialRecord(**{**first.__dict__, "robot_types": ("lifter", "newcomer", "scout")})
+
+    def build(rec):
+        log_trial(rec, first, "a")
+        log_trial(rec, second, "b")
+
+    rows = read_recording(save_recording(tmp_path / "c.rrd", build))
+    a = [rgb(c) for c in latest(rows, "/a/map/robots", "Points2D:colors")]
+    b = [rgb(c) for c in latest(rows, "/b/map/robots", "Points2D:colors")]
+    assert b[0] == a[1] and b[2] == a[0]  # lifter and scout keep their colours
+    assert b[1] not in (a[0], a[1])
+
+
 def test_trials_side_by_side_get_their_own_prefix_and_a_blueprint(tmp_path: Path) -> None:
     records = [make_record(trial) for trial in range(3)]
 
@@ -119,14 +134,17 @@ def test_mcap_import_lands_on_the_trial_time_line(tmp_path: Path) -> None:
     record = make_record()
     trace.write_trial_mcap(record, tmp_path / "t.mcap", {"task": "pick"})
     path = save_recording(tmp_path / "m.rrd", lambda rec: log_trial_mcap(rec, tmp_path / "t.mcap",
-                                                                         "trial/mcap") and None)
+                                                                         "trial") and None)
     rows = read_recording(path)
+    # The overlay read back from the MCAP, and the native import below it, on one time line.
+    overlay = timed(rows, "/trial/map/robots", "Points2D:positions")
+    np.testing.assert_allclose(overlay[-1], record.poses[-1, :, :2], atol=1e-5)
     poses = [e for e in rows if e.startswith("/trial/mcap/robots/") and e.endswith("/pose")]
     assert len(poses) == 3
-    timed = [r for r in rows[sorted(poses)[1]] if "trial_time" in r.times]
-    assert len(timed) == len(record.times)
-    assert timed[-1].times["trial_time"] == pd.Timedelta(seconds=record.times[-1])
-    np.testing.assert_allclose(timed[-1].values["InstancePoses3D:translations"][0][:2],
+    native = [r for r in rows[sorted(poses)[1]] if "trial_time" in r.times]
+    assert len(native) == len(record.times)
+    assert native[-1].times["trial_time"] == pd.Timedelta(seconds=record.times[-1])
+    np.testing.assert_allclose(native[-1].values["InstancePoses3D:translations"][0][:2],
                                record.poses[-1, 1, :2], atol=1e-5)
 
 
