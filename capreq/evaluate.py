@@ -139,7 +139,7 @@ def _groups(df: pd.DataFrame) -> list[tuple[str, str, float]]:
     keys = df[["mode", "method", "pattern_error"]].drop_duplicates()
     order = {m: i for i, m in enumerate(MODES)}
     methods = {m: i for i, m in enumerate(pd.unique(df["method"]))}
-    return sorted(map(tuple, keys.to_numpy()), key=lambda k: (order.get(k[0], 9), methods[k[1]], k[2]))
+    return sorted(map(tuple, keys.to_numpy()), key=lambda k: (k[2], order.get(k[0], 9), methods[k[1]]))
 
 
 def _group_label(mode: str, method: str, share: float) -> str:
@@ -164,7 +164,8 @@ def error_figure(df: pd.DataFrame, path: str | Path) -> Path:
         data = [100 * sel.loc[sel["case"] == c, "error"].dropna().to_numpy() for c in cases]
         positions = np.arange(len(cases)) + (g_index - (len(groups) - 1) / 2) * width
         boxes = ax.boxplot(data, positions=positions, widths=width * 0.85, patch_artist=True,
-                           manage_ticks=False, showfliers=True)
+                           manage_ticks=False, showfliers=True,
+                           medianprops={"color": "black"})
         for patch in boxes["boxes"]:
             patch.set_facecolor(colors[g_index])
             patch.set_alpha(0.6)
