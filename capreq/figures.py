@@ -91,8 +91,7 @@ def _heatmap(ax: Any, values: np.ndarray, rows: Sequence[str], cols: Sequence[st
 
     free = np.ones_like(values, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
     shown = np.ma.masked_where(~free, values)
-    cmap = colormaps["viridis"].copy()
-    cmap.set_bad(ZERO_GREY)
+    cmap = colormaps["viridis"].with_extremes(bad=ZERO_GREY)
     image = ax.imshow(shown, cmap=cmap, vmin=0.0, vmax=max(float(values.max()), 1e-9), aspect="auto")
     ax.set_xticks(range(len(cols)), cols, rotation=30, ha="right")
     ax.set_yticks(range(len(rows)), rows)
