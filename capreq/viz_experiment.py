@@ -149,33 +149,3 @@ def record_evaluation(path: str | Path, out: str | Path | None = None) -> Path:
     df, folder = evaluation_table(path)
     return save_recording(Path(out) if out else folder / RECORDINGS / "evaluation.rrd",
                           lambda rec: evaluation_blueprint(log_evaluation(rec, df)))
-
-
-def representative_teams(config: ExperimentConfig) -> list[tuple[str, str]]:
-    """Per task one team worth watching: the first valid labelled team with traces, else any with traces."""
-    exp_dir = config.experiment_dir()
-    labels = _optional_parquet(exp_dir / "labels.parquet")
-    picks = []
-    for task in config.task_names:
-        task_dir = exp_dir / "traces" / task
-        with_traces = sorted(p.name for p in task_dir.glob("*") if p.is_dir() and any(p.glob("*.mcap")))
-        if not with_traces:
-            continue
-        valid = [] if labels is None else [
-            str(t) for t in labels.loc[(labels["task"] == task) & labels["valid"], "team_id"]]
-        chosen = next((t for t in valid if t in with_traces), with_traces[0])
-        picks.append((task, chosen))
-    return picks
-
-
-def write_recordings(config: ExperimentConfig) -> dict[str, Path]:
-    """Every recording the artifacts allow: model, plan, and one watched team per task."""
-    exp_dir = config.experiment_dir()
-    written: dict[str, Path] = {}
-    if (exp_dir / "model.json").exists() or (exp_dir / "capabilities.parquet").exists():
-        written["model"] = record_model(config)
-    if config.allocation is not None and (exp_dir / "allocation_report.json").exists():
-        written["plan"] = record_plan(config)
-    for task, team in representative_teams(config):
-        written[f"trial_{task}"] = record_trial(config, task, team)
-    return written
