@@ -34,7 +34,7 @@ agent_types:
     perception_range_m: 1.0
     perception_dwell_s: 6.0
     manipulation: light
-    pick_time_s: {light: 12.0}
+    pick_time_s: {light: 20.0}
     pick_success: 0.95
     pick_time_noise: 0.1
     footprint_m: 0.25
@@ -44,7 +44,7 @@ agent_types:
     perception_range_m: 1.5
     perception_dwell_s: 6.0
     manipulation: heavy
-    pick_time_s: {light: 30.0, heavy: 30.0}
+    pick_time_s: {light: 45.0, heavy: 45.0}
     pick_success: 0.95
     pick_time_noise: 0.1
     footprint_m: 0.25
@@ -53,27 +53,27 @@ agent_types:
 tasks:
   - name: explore
     kind: explore
-    threshold_s: 100
+    threshold_s: 45
     n_samples: 20
   - name: pick_light
     kind: pick_light
-    threshold_s: 60
+    threshold_s: 96.5
     allowed_types: [largebot_2, largebot_3]
     n_samples: 14
   - name: pick_mixed
     kind: pick_mixed
-    threshold_s: 60
+    threshold_s: 129.5
     allowed_types: [largebot_2, largebot_3]
     required_any: [[largebot_3]]
     n_samples: 10
   - name: pick_heavy
     kind: pick_heavy
-    threshold_s: 60
+    threshold_s: 92.5
     allowed_types: [largebot_3]
     n_samples: 4
   - name: find_and_pick
     kind: find_and_pick
-    threshold_s: 60
+    threshold_s: 127
     required_any: [[largebot_2, largebot_3]]
     n_samples: 25
 
