@@ -19,9 +19,10 @@ from rich.progress import (
 )
 from rich.table import Table
 
-from capreq.artifacts import STAGES, absolute_data_dir, parse_assignments, plan_run
-from capreq.config import load_config
+from capreq.artifacts import STAGES, StagePlan, absolute_data_dir, parse_assignments, plan_run
+from capreq.config import ExperimentConfig, load_config
 from capreq.io import read_json
+from flows.local_server import LocalServer
 
 STATUS_STYLE = {"ran": "green", "cached": "cyan", "skipped": "dim", "failed": "bold red"}
 
@@ -76,10 +77,18 @@ def run_with_progress(config_path: Path, from_stage: str | None, only: str | Non
     """Validate the config and stage names, run the pipeline flow with a live display; the run summary."""
     config = absolute_data_dir(load_config(config_path, parse_assignments(set_pairs)), Path.cwd())
     plans = plan_run(config, from_stage, only)  # bad stage names fail before Prefect starts
+    with LocalServer() as server:  # starts now; imports below overlap its start-up
+        return _run(config, plans, server, from_stage, only, show_progress)
+
+
+def _run(config: ExperimentConfig, plans: list[StagePlan], server: LocalServer, from_stage: str | None,
+         only: str | None, show_progress: bool) -> dict[str, Any]:
+    """Import Prefect and the flows, wait for the server, run the pipeline; the run summary."""
     from flows.common import SUMMARY_FILE
     from flows.pipeline import capreq_pipeline
     from tasks.common import add_progress_hook, remove_progress_hook
 
+    server.wait_ready()
     summary_path = config.experiment_dir() / SUMMARY_FILE
     summary_path.unlink(missing_ok=True)  # never show a previous run's summary for this one
     n_active = sum(p.action != "skip" for p in plans)

@@ -1,0 +1,102 @@
+"""Prefect's temporary local server, started the moment `capreq run` starts (not at the first API call).
+
+Prefect itself starts the same server (uvicorn on 127.0.0.1, `PREFECT__SERVER_EPHEMERAL=1`, the DB in
+PREFECT_HOME) lazily, so its 7-16 s start-up adds to the time it takes to import Prefect, capreq and the
+flows. Starting it first lets both happen at once on a 2-core machine. Nothing is started when
+PREFECT_API_URL already names a server.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from types import TracebackType
+
+HOST = "127.0.0.1"
+
+
+def free_port() -> int:
+    """A free TCP port on the loopback interface."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind((HOST, 0))
+        return int(sock.getsockname()[1])
+
+
+class LocalServer:
+    """Context manager: a temporary Prefect API on a free loopback port, stopped (by its PID) on exit."""
+
+    def __init__(self, timeout_s: float | None = None) -> None:
+        """Prepare; `timeout_s` defaults to PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS (else 120)."""
+        self.timeout_s = timeout_s or float(os.environ.get("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS",
+                                                           "120"))
+        self.process: subprocess.Popen[bytes] | None = None
+        self.api_url = ""
+
+    def __enter__(self) -> LocalServer:
+        """Start the server (unless PREFECT_API_URL is set) and point this process's Prefect at it."""
+        if os.environ.get("PREFECT_API_URL"):
+            return self
+        port = free_port()
+        self.api_url = f"http://{HOST}:{port}/api"
+        env = {**os.environ, "PREFECT_UI_ENABLED": "0", "PREFECT__SERVER_EPHEMERAL": "1",
+               "PREFECT__SERVER_FINAL": "1"}
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "uvicorn", "--factory", "prefect.server.api.server:create_app",
+             "--host", HOST, "--port", str(port), "--log-level", "error", "--lifespan", "on"],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        os.environ["PREFECT_API_URL"] = self.api_url  # read when Prefect is imported next
+        return self
+
+    def wait_ready(self) -> None:
+        """Block until the server answers /health; RuntimeError with its stderr if it dies or times out."""
+        if self.process is None:
+            return
+        deadline = time.monotonic() + self.timeout_s
+        while time.monotonic() < deadline:
+            if self.process.poll() is not None:
+                err = self.process.stderr.read().decode(errors="replace") if self.process.stderr else ""
+                raise RuntimeError(f"the temporary Prefect server exited ({self.process.returncode}): {err}")
+            try:
+                with urllib.request.urlopen(f"{self.api_url}/health", timeout=2) as reply:
+                    if reply.status == 200:
+                        return
+            except (urllib.error.URLError, ConnectionError, TimeoutError):
+                pass
+            time.sleep(0.1)
+        raise RuntimeError(f"the temporary Prefect server did not answer within {self.timeout_s:.0f} s "
+                           "(raise PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS)")
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        """Stop the server by its PID and forget its URL."""
+        if self.process is None:
+            return
+        _flush_prefect()  # logs and events still queued would otherwise go to a stopped server
+        if os.environ.get("PREFECT_API_URL") == self.api_url:
+            del os.environ["PREFECT_API_URL"]
+        self.process.terminate()
+        try:
+            self.process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
+        self.process = None
+
+
+def _flush_prefect() -> None:
+    """Send the run logs and events Prefect still queues in this process."""
+    if "prefect" not in sys.modules:
+        return
+    try:
+        from prefect.events.worker import EventsWorker
+        from prefect.logging.handlers import APILogWorker
+
+        APILogWorker.drain_all(timeout=5)
+        EventsWorker.drain_all(timeout=5)
+    except Exception:  # flushing is best effort; the run's result is already on disk
+        pass
