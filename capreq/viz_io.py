@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import tempfile
 import time
 import urllib.parse
 from collections.abc import Callable, Iterable
@@ -131,6 +132,7 @@ class WebViewer:
     url: str
     grpc_port: int
     web_port: int
+    log: Any = None  # the viewer's stderr (a temp file)
 
     def stop(self) -> None:
         """End the viewer process we started."""
@@ -141,6 +143,8 @@ class WebViewer:
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 self.process.wait()
+        if self.log is not None:
+            self.log.close()
 
 
 def web_viewer_url(web_port: int, grpc_port: int) -> str:
@@ -158,13 +162,18 @@ def serve_web(paths: Iterable[str | os.PathLike[str]], *, web_port: int = 9090, 
             raise DataError(f"{name}: recording not found")
     command = [str(rerun_binary()), "--web-viewer", "--bind", LOCALHOST, "--port", str(grpc_port),
                "--web-viewer-port", str(web_port), *files]
+    # A file, not a pipe, for the viewer's log: nobody drains a pipe while it serves, and a full pipe
+    # would block the viewer.
+    log = tempfile.TemporaryFile()  # noqa: SIM115 (lives as long as the viewer; stop() closes it)
     process = subprocess.Popen(command, env=_viewer_env(open_browser), stdout=subprocess.DEVNULL,
-                               stderr=subprocess.PIPE)
-    viewer = WebViewer(process, web_viewer_url(web_port, grpc_port), grpc_port, web_port)
+                               stderr=log)
+    viewer = WebViewer(process, web_viewer_url(web_port, grpc_port), grpc_port, web_port, log)
     deadline = time.monotonic() + startup_s
     while not (_port_open(web_port) and _port_open(grpc_port)):
         if process.poll() is not None:
-            err = process.stderr.read().decode(errors="replace") if process.stderr else ""
+            log.seek(0)
+            err = log.read().decode(errors="replace")
+            log.close()
             raise ViewerError(f"rerun web viewer exited ({process.returncode}): {err.strip()[-400:]}")
         if time.monotonic() > deadline:
             viewer.stop()

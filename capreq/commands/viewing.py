@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -58,14 +59,21 @@ def _open(path: Path, spawn: bool, web: bool, web_port: int, grpc_port: int) -> 
     elif web:
         viewer = serve_web([path], web_port=web_port, grpc_port=grpc_port)
         typer.echo(f"web viewer: {viewer.url}   (Ctrl-C stops it)")
+        previous = signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops the viewer as Ctrl-C does
         try:
             viewer.process.wait()
         except KeyboardInterrupt:
             pass
         finally:
             viewer.stop()
+            signal.signal(signal.SIGTERM, previous)
     else:
         typer.echo(f"open it with: rerun {path}   (or add --spawn / --web)")
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    """Turn SIGTERM into KeyboardInterrupt so the web viewer we started is stopped too."""
+    raise KeyboardInterrupt
 
 
 def _config(path: Path) -> Any:
