@@ -1,0 +1,92 @@
+"""Scale-out: the simulate stage on a real `dask scheduler` + two `dask worker`s on 127.0.0.1."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from test_flows import tiny_config
+
+from capreq.artifacts import apply_overrides, artifact_path
+
+pytestmark = pytest.mark.integration
+BIN = Path(sys.executable).parent
+
+
+def free_port() -> int:
+    """A free loopback port."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def stop(proc: subprocess.Popen) -> None:
+    """Stop a process (and its children) by its PID's process group."""
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+@pytest.fixture()
+def dask_cluster(tmp_path: Path) -> Iterator[str]:
+    """A scheduler and two single-threaded workers on 127.0.0.1, no dashboards; yields the address."""
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "DASK_DISTRIBUTED__LOGGING__DISTRIBUTED": "warning"}
+    logs = (tmp_path / "dask.log").open("wb")
+    procs = [subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], env=env, stdout=logs, stderr=logs, start_new_session=True)]
+    try:
+        for _ in range(2):
+            procs.append(subprocess.Popen(
+                [str(BIN / "dask"), "worker", address, "--nthreads", "1", "--nworkers", "1",
+                 "--host", "127.0.0.1", "--no-dashboard", "--local-directory", str(tmp_path / "dask")],
+                env=env, stdout=logs, stderr=logs, start_new_session=True))
+        from distributed import Client
+
+        with Client(address, timeout=60) as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address
+    finally:
+        for proc in reversed(procs):
+            stop(proc)
+        logs.close()
+
+
+def test_simulate_on_a_dask_cluster_matches_the_default_runner(
+        tmp_path: Path, prefect_harness: None, dask_cluster: str) -> None:
+    from flows.stages import simulate_flow
+    from tasks.sample import sample
+    from tasks.simulate import simulate
+
+    base = apply_overrides(tiny_config(tmp_path / "threads"), {"sim.trials": 3})
+    sample.fn(base, str(base.experiment_dir()), {})
+    simulate.fn(base, str(base.experiment_dir()), {})  # the default runner: threads, no Prefect
+    expected = pd.read_parquet(artifact_path(base.experiment_dir(), "trials"))
+
+    on_dask = apply_overrides(base, {"data_dir": str(tmp_path / "dask"),
+                                     "runner": {"kind": "dask", "address": dask_cluster, "workers": 2}})
+    sample.fn(on_dask, str(on_dask.experiment_dir()), {})
+    row = simulate_flow(on_dask)
+    assert row["status"] == "ran"
+    got = pd.read_parquet(artifact_path(on_dask.experiment_dir(), "trials"))
+    pd.testing.assert_frame_equal(got, expected)
+
+    from distributed import Client
+
+    with Client(dask_cluster, timeout=30) as client:
+        # The batches really ran on the cluster: each worker process ran at least one of them.
+        done = client.run(lambda dask_worker: len(dask_worker.data) + len(dask_worker.state.log),
+                          on_error="return")
+    assert len(done) == 2 and all(isinstance(v, int) and v > 0 for v in done.values())
