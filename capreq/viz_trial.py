@@ -28,6 +28,7 @@ _BLOCK_REF = re.compile(r"block\s+(\d+)")
 
 
 _PALETTES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_SERIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def recording_palette(rec: Any, agent_types: Sequence[str],
@@ -160,8 +161,11 @@ def _log_coverage(rec: Any, record: TrialRecord, prefix: str) -> None:
 
     coverage = np.asarray(record.coverage, dtype=float)
     entity = f"{prefix}/coverage"
-    color = PALETTE[record.trial % len(PALETTE)]
-    rec.log(entity, rr.SeriesLines(names=f"trial {record.trial}", colors=[color], widths=2.0), static=True)
+    # One colour per curve in the recording, so trials of different teams never share one.
+    counter = _SERIES.setdefault(rec, [0])
+    color = PALETTE[counter[0] % len(PALETTE)]
+    counter[0] += 1
+    rec.log(entity, rr.SeriesLines(names=_trial_name(prefix), colors=[color], widths=2.0), static=True)
     if len(coverage) == 0:
         return
     if len(coverage) != len(record.times):
@@ -178,7 +182,7 @@ def _log_events(rec: Any, record: TrialRecord, prefix: str) -> None:
     entity = f"{prefix}/events"
     for event in sorted(record.events, key=lambda e: e.time_s):
         who = names[event.robot] if 0 <= event.robot < len(names) else "team"
-        text = f"trial {record.trial} · {who}: {event.kind}" + (f" ({event.detail})" if event.detail else "")
+        text = f"{_trial_name(prefix)} · {who}: {event.kind}" + (f" ({event.detail})" if event.detail else "")
         level = "WARN" if event.kind in WARN_KINDS else "INFO"
         rec.set_time(TRIAL_TIME, duration=float(event.time_s))
         rec.log(entity, rr.TextLog(text, level=level))
