@@ -16,7 +16,7 @@ from capreq.scenario import PAPER_A_T, PAPER_B_T
 # The case study's agent physics (configs/paper_case_study.yaml): speed m/s and energy per metre.
 CASE_SPEED = np.array([0.25, 0.25, 0.25, 0.25, 0.25])
 CASE_ENERGY_PER_M = np.array([0.6, 0.7, 1.0, 1.2, 1.5])
-CASE_THRESHOLDS = np.array([100.0, 60.0, 60.0, 60.0, 60.0])
+CASE_THRESHOLDS = np.array([190.0, 110.0, 130.0, 140.0, 90.0])  # the paper's Table III
 CASE_LAYOUT = {"depot": (15.0, 0.0), "tasks": [(4.0, 24.0), (26.0, 22.0), (24.0, 8.0), (10.0, 10.0),
                                                (16.0, 27.0)]}
 ENERGY_LIMIT = 150.0

@@ -32,6 +32,7 @@ class Bounds:
     tail: np.ndarray  # (M,) least time from a task's start to u
     team_start: list[np.ndarray]  # per task, per candidate team: its earliest start
     team_tail: list[np.ndarray]  # per task, per candidate team: least start -> u time
+    makespan_floor: float = 0.0  # t_u lower bound from tasks that must share agents
 
 
 @dataclass
@@ -87,7 +88,10 @@ def make_bounds(problem: AllocationProblem, pre: Preprocessed, incumbent: float 
     earliest = np.array([a.min() if len(a) else 0.0 for a in team_start])
     tail = np.array([b.min() if len(b) else 0.0 for b in team_tail])
     latest = np.maximum(horizon - tail, earliest)
-    return Bounds(horizon, earliest, latest, tail, team_start, team_tail)
+    from capreq.allocate.floors import makespan_floor
+
+    floor = makespan_floor(problem, pre, earliest, tail)
+    return Bounds(horizon, earliest, latest, tail, team_start, team_tail, floor)
 
 
 def edges(problem: AllocationProblem, pre: Preprocessed | None, bounds: Bounds | None,

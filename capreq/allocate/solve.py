@@ -9,6 +9,7 @@ from typing import Literal
 import numpy as np
 
 from capreq._imports import import_pulp
+from capreq.allocate.cuts import add_subtour_cuts
 from capreq.allocate.decode import Route, Schedule, decompose_flow, schedule
 from capreq.allocate.heuristic import heuristic_plan
 from capreq.allocate.milp import Milp, build_paper, make_bounds, set_start
@@ -82,6 +83,7 @@ def _solve_once(problem: AllocationProblem, pre: Preprocessed, formulation: str,
         m = build_paper(problem, agent_layer)
     else:
         m = build_strong(problem, pre, make_bounds(problem, pre, incumbent), agent_layer)
+        info.update(add_subtour_cuts(problem, m, threads, min(0.15 * seconds, 10.0)))
     if warm and start is not None:
         set_start(problem, pre, m, *start)
     info["build_seconds"] = time.perf_counter() - built

@@ -57,7 +57,8 @@ def _time_bounds(problem: AllocationProblem, m: Milp, bounds: Bounds) -> None:
             m.t[i].lowBound = float(bounds.earliest[i])
             m.t[i].upBound = float(bounds.latest[i])
     served = bounds.earliest[needs] + bounds.tail[needs]
-    m.t[problem.terminal].lowBound = float(served.max()) if served.size else 0.0
+    floor = max(float(served.max()) if served.size else 0.0, bounds.makespan_floor)
+    m.t[problem.terminal].lowBound = min(floor, bounds.horizon)
 
 
 def _linking_and_time(problem: AllocationProblem, pre: Preprocessed, m: Milp, bounds: Bounds) -> None:
