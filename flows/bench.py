@@ -1,0 +1,123 @@
+"""`capreq bench pipeline`: cold pipeline run vs warm reruns from cache, each a fresh `capreq run` process.
+
+Wall times include everything a user waits for: Python and Prefect imports, Prefect's temporary server,
+the flow, shutdown. The cold run (empty data dir) is the baseline the warm reruns are compared with; a
+trivial one-task flow measures Prefect's fixed cost on this machine in the same run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+from capreq.config import load_config
+from capreq.errors import CapreqError
+from capreq.io import write_json
+from flows.local_server import LocalServer
+
+TARGET_WARM_ONLY_LEARN_S = 15.0
+PROBE = """
+import os, sys
+from capreq.commands.orchestration import prefect_environment
+prefect_environment()
+from flows.local_server import LocalServer
+with LocalServer() as server:
+    from prefect import flow, task
+    @task
+    def one() -> int:
+        return 1
+    @flow
+    def probe() -> int:
+        return one()
+    server.wait_ready()
+    assert probe() == 1
+"""
+
+
+def _timed(args: list[str], env: dict[str, str]) -> float:
+    """Wall seconds of one subprocess; CapreqError with its output when it fails."""
+    started = time.perf_counter()
+    proc = subprocess.run(args, env=env, capture_output=True, text=True)
+    seconds = time.perf_counter() - started
+    if proc.returncode != 0:
+        raise CapreqError(f"{' '.join(args[2:])} failed ({proc.returncode}):\n{proc.stdout[-1500:]}"
+                          f"\n{proc.stderr[-1500:]}")
+    return seconds
+
+
+def _run(config: Path, data_dir: Path, env: dict[str, str], *flags: str) -> dict[str, Any]:
+    """One `capreq run` in a fresh process: its wall time and the flow's own stage summary."""
+    args = [sys.executable, "-m", "capreq.cli", "run", str(config), "--no-progress",
+            "--set", f"data_dir={data_dir}", *flags]
+    wall = _timed(args, env)
+    experiment = load_config(config).experiment
+    summary = json.loads((data_dir / experiment / "run_summary.json").read_text())
+    return {"wall_s": wall, "flow_s": summary["total_s"],
+            "stages": {r["stage"]: [r["status"], round(r["seconds"], 3)] for r in summary["stages"]}}
+
+
+def run_pipeline_bench(config: Path, out: Path, repeats: int = 2) -> dict[str, Any]:
+    """Measure, print the table, write `out` (JSON)."""
+    data_dir = (out.parent / "pipeline_data").resolve()
+    shutil.rmtree(data_dir, ignore_errors=True)
+    env = {**os.environ, "PREFECT_LOGGING_LEVEL": "ERROR"}
+    console = Console()
+    console.print(f"cold run of {config} into {data_dir} ...")
+    runs: dict[str, list[dict[str, Any]]] = {"cold run": [_run(config, data_dir, env)]}
+    kinds = {"warm --only learn": ("--only", "learn"), "warm, all cached": (),
+             "warm --from learn": ("--from", "learn")}
+    for name, flags in kinds.items():
+        console.print(f"{name} x{repeats} ...")
+        runs[name] = [_run(config, data_dir, env, *flags) for _ in range(repeats)]
+    console.print(f"warm --only learn against a running server x{repeats} ...")
+    with LocalServer() as server:  # sets PREFECT_API_URL in os.environ for the runs below
+        server.wait_ready()
+        served = {**os.environ, "PREFECT_LOGGING_LEVEL": "ERROR"}
+        runs["warm --only learn, server running"] = [_run(config, data_dir, served, "--only", "learn")
+                                                     for _ in range(repeats)]
+    probe = [_timed([sys.executable, "-c", PROBE], env) for _ in range(repeats)]
+    result = _result(config, runs, probe)
+    write_json(result, out)
+    console.print(_table(result))
+    console.print(f"wrote {out}; machine: {result['machine']['cpus']} cores, load average at start "
+                  f"{result['machine']['load_average']} (shared: absolute times are noisy)")
+    return result
+
+
+def _result(config: Path, runs: dict[str, list[dict[str, Any]]], probe: list[float]) -> dict[str, Any]:
+    """The JSON document: median wall per kind, its ratio to the cold run, every raw run."""
+    cold = runs["cold run"][0]["wall_s"]
+    rows = [{"run": name, "wall_s": statistics.median(r["wall_s"] for r in rs),
+             "flow_s": statistics.median(r["flow_s"] for r in rs), "n": len(rs)} for name, rs in runs.items()]
+    rows.append({"run": "prefect floor (1-task flow)", "wall_s": statistics.median(probe), "flow_s": None,
+                 "n": len(probe)})
+    for row in rows:
+        row["vs_cold"] = row["wall_s"] / cold
+    warm = next(r for r in rows if r["run"] == "warm --only learn")["wall_s"]
+    return {"config": str(config), "rows": rows, "runs": runs, "probe_s": probe,
+            "target_warm_only_learn_s": TARGET_WARM_ONLY_LEARN_S,
+            "warm_only_learn_meets_target": warm <= TARGET_WARM_ONLY_LEARN_S,
+            "machine": {"cpus": os.cpu_count(), "load_average": [round(x, 2) for x in os.getloadavg()],
+                        "python": platform.python_version()}}
+
+
+def _table(result: dict[str, Any]) -> Table:
+    """The rows as a rich table."""
+    table = Table(title=f"capreq bench pipeline: {result['config']}", title_justify="left")
+    for column in ("run", "wall s (median)", "in flow s", "vs cold run", "n"):
+        table.add_column(column, justify="left" if column == "run" else "right")
+    for row in result["rows"]:
+        flow_s = "" if row["flow_s"] is None else f"{row['flow_s']:.1f}"
+        table.add_row(row["run"], f"{row['wall_s']:.1f}", flow_s, f"{row['vs_cold']:.2f}x", str(row["n"]))
+    return table
