@@ -40,7 +40,7 @@ from capreq.negatives_data import (
     validate,
 )
 from capreq.negatives_lp import CapabilityLP
-from capreq.negatives_milp import solve_neighbourhood
+from capreq.negatives_milp import cuttable_alone, solve_neighbourhood
 
 PLACEMENTS = ("tight", "midpoint")
 POLISHES = ("milp", "none")
@@ -145,17 +145,32 @@ class _Assignment:
         return int((self.owner >= 0).sum())
 
 
-def _polish(data: NegativeData, cap: np.ndarray, req: np.ndarray, *, rounds: int, **milp_options
-            ) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+def _drop_hopeless(data: NegativeData, cap: np.ndarray, req: np.ndarray, margin: float) -> int:
+    """Stop counting negatives that no candidate could cut even alone (in the positives' hull)."""
+    gaps = margins(data, cap, req)
+    open_rows = np.flatnonzero(data.candidate.any(axis=1) & (gaps.max(axis=1) < margin / 2))
+    dropped = 0
+    for r in open_rows:
+        for c in np.flatnonzero(data.candidate[r]):
+            if not cuttable_alone(data, int(r), int(c), margin):
+                data.candidate[r, c] = False
+        dropped += int(not data.candidate[r].any())
+    return dropped
+
+
+def _polish(data: NegativeData, cap: np.ndarray, req: np.ndarray, *, rounds: int,
+            max_binaries: int, **milp_options) -> tuple[np.ndarray, np.ndarray, dict]:
     """Large-neighbourhood MILP search on the tasks that still accept negatives (see negatives_milp)."""
     margin = milp_options["margin"]
-    free_tasks = unexcluded_tasks(data, cap, req, margin)
+    hopeless = _drop_hopeless(data, cap, req, margin)
     log: list[dict] = []
+    free_tasks = unexcluded_tasks(data, cap, req, margin)
     for _ in range(rounds):
         before = unexcluded(data, cap, req, margin)
         if not before:
             break
-        new_cap, new_req, info = solve_neighbourhood(data, cap, req, free_tasks, **milp_options)
+        new_cap, new_req, info = solve_neighbourhood(data, cap, req, free_tasks,
+                                                     max_binaries=max_binaries, **milp_options)
         after = before
         if info["solved"]:
             new_cap, new_req = clean(data, new_cap, new_req)
@@ -165,12 +180,14 @@ def _polish(data: NegativeData, cap: np.ndarray, req: np.ndarray, *, rounds: int
             cap, req = new_cap, new_req
             free_tasks = unexcluded_tasks(data, cap, req, margin)
             continue
+        if info.get("skipped"):
+            break
         free_caps = data.requirement_mask[:, sorted(free_tasks)].any(axis=1)
         grown = {int(i) for i in np.flatnonzero(data.requirement_mask[free_caps].any(axis=0))}
         if grown <= free_tasks:
             break
         free_tasks |= grown
-    return cap, req, log
+    return cap, req, {"hopeless_negatives": hopeless, "neighbourhoods": log}
 
 
 def _place_midpoint(data: NegativeData, cap: np.ndarray, req: np.ndarray, tol: float) -> np.ndarray:
@@ -196,7 +213,7 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
                        max_attempts: int | None = None, gap_weight: float = 0.0,
                        placement: str = "midpoint", polish: str = "milp",
                        milp_node_limit: int = 500, milp_time_limit: float = 60.0,
-                       milp_gap: float = 1e-2, milp_rounds: int = 4,
+                       milp_gap: float = 1e-2, milp_rounds: int = 3, milp_max_binaries: int = 400,
                        give_up_penalty: float | None = None, tol: float = 1e-7) -> NegativeFit:
     """Fit A, b accepting every valid team and excluding as many invalid ones as possible.
 
@@ -211,7 +228,8 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
       max_attempts: capabilities tried per negative before giving it up (None: all candidates).
       gap_weight: weight of the gaps u_ci - l_ci in the LP objective (max-margin style; default 0).
       polish: "milp" (default) or "none"; milp_node_limit, milp_gap (relative MIP gap), milp_rounds
-          (neighbourhoods tried) and milp_time_limit (s, a safety net: hitting it makes the result
+          (neighbourhoods tried), milp_max_binaries (larger neighbourhoods are skipped) and
+          milp_time_limit (s, a safety net: hitting it makes the result
           depend on machine speed) bound it; give_up_penalty: the MILP's cost per negative left
           accepted (default slack_penalty).
       placement: "midpoint" (default) or "tight" (b_ci at the lowest positive total, the paper's).
@@ -261,18 +279,19 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
         solve(assignment.changed)
         assignment.changed.clear()
         cap, req = _extract(data, lps)
-    polish_info: list[dict] = []
+    polish_info: dict = {"hopeless_negatives": 0, "neighbourhoods": []}
     if polish == "milp":
         penalty = slack_penalty if give_up_penalty is None else give_up_penalty
         cap, req, polish_info = _polish(data, cap, req, alpha_b=alpha_b, alpha_a=alpha_a,
                                         margin=margin, give_up_penalty=penalty,
                                         node_limit=milp_node_limit, rel_gap=milp_gap,
-                                        time_limit=milp_time_limit, rounds=milp_rounds)
+                                        time_limit=milp_time_limit, rounds=milp_rounds,
+                                        max_binaries=milp_max_binaries)
     if placement == "midpoint":
         req = _place_midpoint(data, cap, req, tol)
     accepted = count_accepted(cap, req, negative_teams, negative_tasks, tol)
     info = {
-        "method": "alternating-lp" + ("+milp" if polish_info else ""),
+        "method": "alternating-lp" + ("+milp" if polish_info["neighbourhoods"] else ""),
         "placement": placement, "margin": margin,
         "slack_penalty": slack_penalty, "gap_weight": gap_weight, "rounds": rounds, "lp_solves": n_solves,
         "solve_seconds": solve_s, "prepare_seconds": prepared - started,

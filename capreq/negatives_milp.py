@@ -159,13 +159,16 @@ def _solver(cols: _Columns, rows: _Rows, start: dict[int, float]):
 
 def solve_neighbourhood(data, cap: np.ndarray, req: np.ndarray, free_tasks: set[int], *,
                         alpha_b: float, alpha_a: float, margin: float, give_up_penalty: float,
-                        node_limit: int, rel_gap: float, time_limit: float
+                        node_limit: int, rel_gap: float, time_limit: float, max_binaries: int
                         ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Solve one neighbourhood's MILP from (cap, req); returns (A, b, info), A/b unchanged if no answer."""
     started = time.perf_counter()
     solver, a_col, u_col, n_binary = _build(data, cap, req, free_tasks, alpha_b=alpha_b,
                                             alpha_a=alpha_a, margin=margin,
                                             give_up_penalty=give_up_penalty)
+    if n_binary > max_binaries:  # too big to be quick; keep the current model
+        return cap, req, {"status": "skipped", "binaries": n_binary, "free_tasks": len(free_tasks),
+                          "seconds": time.perf_counter() - started, "solved": False, "skipped": True}
     solver.setOptionValue("mip_max_nodes", int(node_limit))
     solver.setOptionValue("time_limit", float(time_limit))
     solver.setOptionValue("mip_rel_gap", float(rel_gap))
@@ -181,3 +184,35 @@ def solve_neighbourhood(data, cap: np.ndarray, req: np.ndarray, free_tasks: set[
     for (c, i), j in u_col.items():
         new_req[c, i] = x[j]
     return new_cap, new_req, {**info, "solved": True}
+
+
+def cuttable_alone(data, r: int, c: int, margin: float) -> bool:
+    """Can capability c exclude negative r by `margin` if no other negative mattered?
+
+    max w  s.t.  a . (y - z) >= w  for every minimal positive y of r's task,  sum a = 1,  a >= 0.
+    A negative inside the convex hull of its task's positives (on supp(a_c)) fails this for every c:
+    no linear threshold can cut it, e.g. a valid team mislabelled as invalid.
+    """
+    import highspy
+
+    from capreq.negatives_lp import _new_highs
+
+    i = int(data.neg_task[r])
+    z = data.neg_points[r, data.supports[c]].astype(float)
+    diffs = data.min_pos[(c, i)].astype(float) - z
+    n_a = len(z)
+    solver = _new_highs()
+    solver.addVars(n_a + 1, np.array([0.0] * n_a + [-_INF]), np.array([1.0] * n_a + [_INF]))
+    solver.changeColCost(n_a, 1.0)
+    solver.changeObjectiveSense(highspy.ObjSense.kMaximize)
+    rows = _Rows()
+    rows.add(1.0, 1.0, list(range(n_a)), [1.0] * n_a)
+    for d in diffs:  # a . d - w >= 0
+        rows.add(0.0, _INF, [*range(n_a), n_a], [*d.tolist(), -1.0])
+    solver.addRows(len(rows.lower), np.array(rows.lower), np.array(rows.upper), len(rows.index),
+                   np.array(rows.starts, dtype=np.int32), np.array(rows.index, dtype=np.int32),
+                   np.array(rows.value))
+    solver.run()
+    if solver.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+        return False
+    return float(solver.getInfo().objective_function_value) >= margin * (1 - 1e-6)
