@@ -35,7 +35,7 @@ agent_types:
     perception_dwell_s: 6.0
     manipulation: light
     pick_time_s: {light: 20.0}
-    pick_success: 0.95
+    pick_success: 0.97
     pick_time_noise: 0.1
     footprint_m: 0.25
     energy_per_m: 1.2
@@ -45,7 +45,7 @@ agent_types:
     perception_dwell_s: 6.0
     manipulation: heavy
     pick_time_s: {light: 45.0, heavy: 45.0}
-    pick_success: 0.95
+    pick_success: 0.97
     pick_time_noise: 0.1
     footprint_m: 0.25
     energy_per_m: 1.5

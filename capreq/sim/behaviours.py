@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 NO_GOAL, CELL_GOAL, BLOCK_GOAL = 0, 1, 2
-SELF_BIAS_S = 2.0  # a robot leaves a block to a teammate only if that one is this much faster
+SELF_BIAS_S = 0.5  # a robot leaves a block to a teammate only if that one is this much faster
 CLAIM_RADIUS_FACTOR = 1.5  # a claimed frontier cell reserves this many claimer ranges around it
 
 
@@ -150,6 +150,9 @@ def plan_blocks(me: int, workers: list[Worker], blocks_xy: np.ndarray, free_bloc
                 self_bias_s: float = SELF_BIAS_S) -> int:
     """Greedy earliest-finish (min-min) schedule of the free blocks over the team; `me`'s first block.
 
+    Blocks fewer teammates can lift are scheduled first (heavy before light when only some robots lift
+    heavy ones), so a heavy lifter is not spent on a light block a light lifter could take.
+
     Every robot runs this on its own, possibly stale, beliefs and follows its own part, so a robot
     leaves a block to a teammate only when that teammate would clearly (by `self_bias_s`) finish it
     sooner: near ties make both go (a duplicate the claims sort out), never both wait.
@@ -158,11 +161,15 @@ def plan_blocks(me: int, workers: list[Worker], blocks_xy: np.ndarray, free_bloc
     free = list(free_blocks)
     state = {w.robot: (w.free_s, w.xy) for w in workers}
     by_robot = {w.robot: w for w in workers}
+    lifters = {b: sum(np.isfinite(w.pick_s[b]) for w in workers) for b in free}
     while free:
+        scarcest = min(lifters[b] for b in free)
         best: tuple[float, int, int] | None = None
         for robot, (free_s, xy) in state.items():
             w = by_robot[robot]
             for b in free:
+                if lifters[b] != scarcest:
+                    continue
                 if not np.isfinite(w.pick_s[b]):
                     continue
                 finish = free_s + float(np.hypot(*(blocks_xy[b] - xy))) / w.speed + float(w.pick_s[b])

@@ -1,6 +1,7 @@
 """Threshold calibration: run every team of every task, then pick thresholds the learned model can fit.
 
-For each task we simulate its whole configuration space (config.sim.trials trials per team). Under the
+For each task we simulate its whole configuration space (config.sim.trials trials per team, seeded
+independently of the experiment's own trials, see `calibration_seed`). Under the
 labeling rule a team is valid at threshold T iff its `need`-th fastest trial is <= T (its "critical
 time"), so the gaps between distinct critical times are the candidate thresholds (each placed in the
 middle of its gap). A candidate is scored by the learned model's error rate on that task, both when
@@ -33,6 +34,11 @@ class Calibration:
     thresholds: dict[str, float]
     table: pd.DataFrame  # task, teams, valid_share, error, min/median/max of per-team medians, threshold
     trials: pd.DataFrame  # every trial of every team
+
+
+def calibration_seed(seed: int) -> int:
+    """The base seed of the calibration trials: derived from, and independent of, the experiment's."""
+    return int(np.random.SeedSequence([int(seed) & 0xFFFFFFFF, 0xCA11B]).generate_state(1)[0])
 
 
 def space_teams(config: ExperimentConfig) -> pd.DataFrame:
@@ -75,7 +81,10 @@ def calibrate(config: ExperimentConfig, out_dir: Path, workers: int | None = Non
               share_range: tuple[float, float] = (0.2, 0.9), target_error: float = 0.05,
               n_draws: int = 6, passes: int = 2, progress: Progress | None = None) -> Calibration:
     """Simulate every team (resumably, under out_dir) and suggest one threshold per task."""
-    quiet = config.model_copy(update={"sim": config.sim.model_copy(update={"log_traces": False})})
+    # Independent trials: calibrating on the very trials the experiment later labels would tune the
+    # thresholds to that one realisation of the noise.
+    quiet = config.model_copy(update={"seed": calibration_seed(config.seed),
+                                      "sim": config.sim.model_copy(update={"log_traces": False})})
     trials = run_sweep(quiet, space_teams(config), out_dir, workers=workers, progress=progress)
     crit = critical_times(trials, config)
     fitter = _Fitter(config, crit, n_draws)

@@ -54,6 +54,7 @@ class SimConfig(BaseModel):
     heartbeat_s: float = Field(default=4.0, gt=0)  # robots re-broadcast their claim this often
     crowd_slowdown: float = Field(default=0.5, gt=0, le=1)  # speed factor when bodies are too close
     n_blocks: int = Field(default=4, ge=1)  # blocks in the pick tasks
+    block_layout: Literal["uniform", "cells"] = "cells"  # see capreq.sim.world.place_blocks
     block_margin_m: float = Field(default=0.4, ge=0)  # blocks keep this far from the region border
     hidden_min_dist_m: float = Field(default=2.0, ge=0)  # find-and-pick block: this far from the start
     pose_hz: float = Field(default=2.0, gt=0)  # poses are recorded at (at most) this rate

@@ -80,15 +80,33 @@ def start_poses(n_robots: int, region_m: float) -> np.ndarray:
 def place_blocks(kinds: tuple[str, ...], sim: SimConfig, rng: np.random.Generator,
                  avoid: np.ndarray | None = None, min_sep_m: float = 0.8,
                  avoid_m: float = 0.0) -> np.ndarray:
-    """(B, 2) block positions: uniform in the region's inner part, apart from each other and `avoid`."""
-    low, high = sim.block_margin_m, sim.region_m - sim.block_margin_m
+    """(B, 2) block positions, apart from each other and from `avoid`.
+
+    "uniform": anywhere in the region's inner part. "cells": the region is cut into a grid of about B
+    cells and each block lands uniformly in its own randomly chosen cell (four blocks: one per
+    quadrant), so placements vary but no trial has all blocks in one corner.
+    """
+    boxes = _placement_boxes(len(kinds), sim, rng)
     placed: list[np.ndarray] = []
-    for _ in kinds:
+    for (x0, y0, x1, y1) in boxes:
         for _attempt in range(1000):
-            point = rng.uniform(low, high, size=2)
+            point = rng.uniform((x0, y0), (x1, y1))
             far_from_blocks = all(np.hypot(*(point - q)) >= min_sep_m for q in placed)
             far_from_start = avoid is None or np.hypot(*(avoid - point).T).min() >= avoid_m
             if far_from_blocks and far_from_start:
                 break
         placed.append(point)  # after 1000 misses keep the last draw: the region is too small to fuss
     return np.array(placed, dtype=float).reshape(len(kinds), 2)
+
+
+def _placement_boxes(n: int, sim: SimConfig, rng: np.random.Generator) -> list[tuple[float, ...]]:
+    """One (x0, y0, x1, y1) box per block, inside the region's margin."""
+    low, high = sim.block_margin_m, sim.region_m - sim.block_margin_m
+    if sim.block_layout == "uniform" or n <= 1:
+        return [(low, low, high, high)] * n
+    cols = int(np.ceil(np.sqrt(n)))
+    rows = int(np.ceil(n / cols))
+    cells = rng.permutation(rows * cols)[:n]
+    width, height = (high - low) / cols, (high - low) / rows
+    return [(low + (c % cols) * width, low + (c // cols) * height,
+             low + (c % cols + 1) * width, low + (c // cols + 1) * height) for c in cells]
