@@ -113,11 +113,12 @@ def model_heatmaps(model: CapabilityModel, path: str | Path, capability_mask: np
     n_rows = max(len(model.agent_types), len(model.tasks))
     fig = _figure(4.0 + 1.6 * len(model.capabilities), 1.2 + 0.45 * n_rows)
     left, right = fig.subplots(1, 2)
-    _heatmap(left, model.A.T, model.agent_types, model.capabilities, "Learned agent capabilities $A^T$",
-             cap_mask.T)
-    image = _heatmap(right, model.b.T, model.tasks, model.capabilities, "Learned task requirements $b^T$",
-                     req_mask.T)
-    fig.colorbar(image, ax=[left, right], shrink=0.8, label="value (grey: fixed at 0 by the prior)")
+    for ax, values, rows, mask, title in (
+            (left, model.A.T, model.agent_types, cap_mask.T, "Learned agent capabilities $A^T$"),
+            (right, model.b.T, model.tasks, req_mask.T, "Learned task requirements $b^T$")):
+        image = _heatmap(ax, values, rows, model.capabilities, title, mask)
+        fig.colorbar(image, ax=ax, shrink=0.85)
+    fig.suptitle("grey: fixed at 0 by the sparsity prior", fontsize=9, color="0.35", y=0.02, va="bottom")
     return _save(fig, path)
 
 

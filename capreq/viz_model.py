@@ -143,39 +143,50 @@ def log_model(rec: Any, model: CapabilityModel, labels: pd.DataFrame | None = No
     return plots
 
 
+PLOT_SIZE = 10.0  # both axes of a task plot are stretched to this length, whatever their units
+
+
 def _log_task_plot(rec: Any, plot: TaskPlot, entity: str) -> None:
     """One task's plane: halo = prediction, dot = label, the boundary and two labelled axes."""
     import rerun as rr
 
-    radius = 0.03 * max(float(_extent(plot).max()), 1.0)
     plane = f"{entity}/plane"
-    rec.log(plane, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)  # y up, like a plot
+    # Values stay in capability units; the plane's transform stretches each axis to PLOT_SIZE (a
+    # capability total near 1 and a team size of 4 then read equally well) and puts y up.
+    scale_x, scale_y = plot_scale(plot)
+    rec.log(plane, rr.Transform3D(scale=[scale_x, -scale_y, 1.0]), static=True)
+    # Negative radii are screen points, so the dots keep their size under the stretch.
     rec.log(f"{plane}/by_prediction", rr.Points2D(
-        plot.xy, colors=[lighter(tuple(c)) for c in label_colors(plot.predicted)], radii=1.8 * radius,
+        plot.xy, colors=[lighter(tuple(c)) for c in label_colors(plot.predicted)], radii=-9.0,
         labels=plot.team_ids, show_labels=False, draw_order=10.0), static=True)
     rec.log(f"{plane}/by_label", rr.Points2D(
-        plot.xy, colors=label_colors(plot.valid), radii=radius, labels=plot.team_ids, show_labels=False,
+        plot.xy, colors=label_colors(plot.valid), radii=-5.0, labels=plot.team_ids, show_labels=False,
         draw_order=20.0), static=True)
-    rec.log(f"{plane}/boundary", rr.LineStrips2D([plot.boundary], colors=[BOUNDARY_RGB],
-                                                radii=0.25 * radius, labels=["learned boundary"],
-                                                show_labels=False, draw_order=30.0), static=True)
+    rec.log(f"{plane}/boundary", rr.LineStrips2D([plot.boundary], colors=[BOUNDARY_RGB], radii=-1.5,
+                                                labels=["learned boundary"], show_labels=False,
+                                                draw_order=30.0), static=True)
     x_hi, y_hi = (float(v) for v in _extent(plot))
     rec.log(f"{plane}/axes", rr.LineStrips2D(
         [[[0.0, 0.0], [x_hi, 0.0]], [[0.0, 0.0], [0.0, y_hi]]], colors=[(160, 160, 160)],
-        radii=0.15 * radius, labels=[f"{plot.x_name} →", f"{plot.y_name} ↑"]), static=True)
+        radii=-0.75, labels=[f"{plot.x_name} → {x_hi:.3g}", f"{plot.y_name} ↑ {y_hi:.3g}"]), static=True)
 
 
 def _extent(plot: TaskPlot) -> np.ndarray:
     """(x_max, y_max) over the teams and the boundary."""
     points = np.vstack([plot.boundary, plot.xy]) if len(plot.xy) else plot.boundary
-    return points.max(axis=0)
+    return np.maximum(points.max(axis=0), 1e-9)
+
+
+def plot_scale(plot: TaskPlot) -> tuple[float, float]:
+    """Display units per capability unit on x and y (each axis spans PLOT_SIZE)."""
+    x_hi, y_hi = (float(v) for v in _extent(plot))
+    return PLOT_SIZE / x_hi, PLOT_SIZE / y_hi
 
 
 def plot_bounds(plot: TaskPlot) -> tuple[list[float], list[float]]:
-    """The view's x and y ranges (in the view's y-down frame) that frame the axes and the boundary."""
-    x_hi, y_hi = (float(v) for v in _extent(plot))
-    pad = 0.08 * max(x_hi, y_hi, 1.0)
-    return [-pad, x_hi + pad], [-y_hi - pad, pad]
+    """The view's x and y ranges (display units, y down) that frame the axes and the boundary."""
+    pad = 0.08 * PLOT_SIZE
+    return [-pad, PLOT_SIZE + pad], [-PLOT_SIZE - pad, pad]
 
 
 def _safe(name: str) -> str:
