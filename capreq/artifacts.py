@@ -128,6 +128,9 @@ def stage_outputs(exp_dir: str | Path, stage: str) -> dict[str, Any]:
 def stage_config(config: ExperimentConfig, stage: str) -> dict[str, Any]:
     """The JSON-ready config sections a stage's result depends on (the config part of its cache key)."""
     dump = config.section_dump(*stage_spec(stage).sections)
+    if stage == "sample":  # which teams to try: not the task kinds or thresholds
+        dump["tasks"] = [{k: v for k, v in t.items() if k not in ("kind", "threshold_s")}
+                         for t in dump["tasks"]]
     if stage == "simulate":
         # Trials depend on each task's kind, not on its threshold or sampling rules (the teams digest
         # covers those), and not on how many worker processes ran them.

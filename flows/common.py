@@ -52,6 +52,8 @@ def run_stage(config: ExperimentConfig, exp_dir: Path, plan: StagePlan) -> tuple
             state = _call(config, exp_dir, stage, True)
             result = state.result()
     status = "cached" if state.name == "Cached" else "ran"
+    if status == "ran" and not note:
+        note = "config, inputs or code changed"
     record = StageRecord(stage, status, time.perf_counter() - started, main_artifact(exp_dir, stage), note)
     return record, result
 

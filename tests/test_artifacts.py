@@ -80,6 +80,7 @@ def test_thresholds_and_worker_count_leave_the_trials_key_alone_physics_do_not()
     raw = raw_config()
     raw["tasks"][0]["threshold_s"] = 99
     assert art.stage_config(parse_config(raw), "simulate") == key
+    assert art.stage_config(parse_config(raw), "sample") == art.stage_config(base, "sample")
     assert art.stage_config(more_workers, "simulate") == key
     assert art.stage_config(parse_config(raw), "label") != art.stage_config(base, "label")
     faster = art.apply_overrides(base, {"sim.dt_s": 0.25})
