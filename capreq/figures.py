@@ -127,7 +127,7 @@ def plan_map(scene: Any, path: str | Path, execution: pd.DataFrame | None = None
     from matplotlib.lines import Line2D
     from matplotlib.patches import Rectangle
 
-    from capreq.viz_plan import map_extent, team_labels
+    from capreq.viz_plan import lane_offsets, map_extent, team_labels
 
     palette = type_colors(scene.agent_types)
     n_tasks = len(scene.tasks)
@@ -144,7 +144,7 @@ def plan_map(scene: Any, path: str | Path, execution: pd.DataFrame | None = None
     depot = scene.node_xy[n_tasks]
     ax.plot(*depot, marker="s", markersize=11, color="black", zorder=6)
     ax.annotate("depot", depot, xytext=(0, -14), textcoords="offset points", ha="center", fontsize=8)
-    lanes = _lane_offsets(scene)
+    lanes = lane_offsets(scene)
     for j, agent in enumerate(scene.agents):
         points = scene.node_xy[agent.nodes] + lanes[j]
         color = mpl_color(palette[agent.agent_type])
@@ -171,19 +171,6 @@ def plan_map(scene: Any, path: str | Path, execution: pd.DataFrame | None = None
     ax.set_title(title)
     ax.grid(alpha=0.2)
     return _save(fig, path)
-
-
-def _lane_offsets(scene: Any) -> np.ndarray:
-    """Small perpendicular shifts so agents sharing a route stay visible side by side."""
-    offsets = np.zeros((len(scene.agents), 2))
-    seen: dict[tuple[int, ...], int] = {}
-    step = 0.06 * scene.region_m
-    for j, agent in enumerate(scene.agents):
-        key = tuple(agent.nodes)
-        k = seen.get(key, 0)
-        seen[key] = k + 1
-        offsets[j] = ((k + 1) // 2) * (1 if k % 2 else -1) * step
-    return offsets
 
 
 def _met_by_task(execution: pd.DataFrame | None, tasks: Sequence[str]) -> dict[str, bool]:

@@ -13,12 +13,8 @@ import pandas as pd
 from capreq.errors import DataError
 from capreq.viz_style import (
     DEPOT_RGB,
-    LATE_RGB,
-    ON_TIME_RGB,
     REGION_RGB,
-    THRESHOLD_RGB,
     colors_for,
-    markdown_table,
     type_colors,
 )
 
@@ -127,34 +123,6 @@ def agents_from_result(problem: Any, result: Any, agent_types: Sequence[str]) ->
     return agents
 
 
-def agents_from_routes(routes: pd.DataFrame, node_names: Sequence[str]) -> list[AgentPlan]:
-    """Agents from a routes table (agent, agent_type, leg, from, to, depart_s, arrive_s)."""
-    needed = ["agent", "agent_type", "leg", "from", "to", "depart_s", "arrive_s"]
-    missing = [c for c in needed if c not in routes.columns]
-    if missing:
-        raise DataError(f"routes table: missing column(s) {missing}")
-    index = {name: i for i, name in enumerate(node_names)}
-    aliases = {"start": len(node_names) - 2, "depot": len(node_names) - 2, "end": len(node_names) - 1}
-    agents = []
-    for agent, group in routes.sort_values(["agent", "leg"]).groupby("agent", sort=False):
-        legs = tuple(Leg(_node(index, aliases, row["from"]), _node(index, aliases, row["to"]),
-                         float(row["depart_s"]), float(row["arrive_s"])) for _, row in group.iterrows())
-        agents.append(AgentPlan(str(agent), str(group["agent_type"].iloc[0]), legs))
-    return agents
-
-
-def _node(index: dict[str, int], aliases: dict[str, int], value: Any) -> int:
-    """A node index from a name (or an integer index)."""
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    name = str(value)
-    if name in index:
-        return index[name]
-    if name in aliases:
-        return aliases[name]
-    raise DataError(f"routes table: unknown node {name!r}; known: {list(index)}")
-
-
 def plan_scene(scenario: Any, problem: Any, result: Any, title: str = "",
                region_m: float | None = None) -> PlanScene:
     """A PlanScene from a scenario, an AllocationProblem and its AllocationResult."""
@@ -169,6 +137,16 @@ def plan_scene(scenario: Any, problem: Any, result: Any, title: str = "",
     return PlanScene([*tasks, "s", "u"], xy, float(region_m or region), agent_types, np.asarray(result.teams),
                      np.asarray(result.start_times, dtype=float), agents, float(result.makespan), title,
                      None if area is None else float(area))
+
+
+def lane_offsets(scene: PlanScene) -> np.ndarray:
+    """(n_agents, 2) small shifts so agents on the same legs are drawn side by side, not on top."""
+    offsets = np.zeros((len(scene.agents), 2))
+    step = 0.06 * scene.region_m
+    for j in range(len(scene.agents)):
+        k = (j + 1) // 2 * (1 if j % 2 else -1)  # 0, +1, -1, +2, -2, ... lanes around the true line
+        offsets[j] = k * step * np.array([0.7071, -0.7071])
+    return offsets
 
 
 def team_labels(scene: PlanScene) -> list[str]:
@@ -204,13 +182,18 @@ def log_plan_scene(rec: Any, scene: PlanScene, execution: pd.DataFrame | None = 
     rec.log(f"{prefix}/map/depot", rr.Points2D(depots, colors=[DEPOT_RGB], radii=0.8,
                                                labels=["depot"] * len(depots), show_labels=True),
             static=True)
+    lanes = lane_offsets(scene)
     for j, agent in enumerate(scene.agents):
-        rec.log(f"{prefix}/map/routes/agent_{j}", rr.LineStrips2D(
-            [scene.node_xy[agent.nodes]], colors=[palette[agent.agent_type]], radii=0.15,
-            labels=[agent.name], show_labels=False), static=True)
+        entity = f"{prefix}/map/routes/agent_{j}"
+        # The strip holds the true node positions; a small shift per agent keeps shared legs visible.
+        rec.log(entity, rr.Transform3D(translation=[*lanes[j], 0.0]), static=True)
+        rec.log(entity, rr.LineStrips2D([scene.node_xy[agent.nodes]], colors=[palette[agent.agent_type]],
+                                        radii=0.15, labels=[agent.name], show_labels=False), static=True)
     _log_agents(rec, scene, f"{prefix}/map/agents", palette)
-    _log_schedule(rec, scene, execution, f"{prefix}/schedule")
-    _log_plan_events(rec, scene, execution, f"{prefix}/events")
+    from capreq.viz_schedule import log_plan_events, log_schedule, plan_markdown
+
+    log_schedule(rec, scene, execution, f"{prefix}/schedule")
+    log_plan_events(rec, scene, execution, f"{prefix}/events")
     rec.log(f"{prefix}/summary", rr.TextDocument(plan_markdown(scene, execution),
                                                  media_type="text/markdown"), static=True)
     return prefix
@@ -245,114 +228,6 @@ def _log_agents(rec: Any, scene: PlanScene, entity: str, palette: Mapping) -> No
     rec.send_columns(entity, indexes=[rr.TimeColumn(MISSION_TIME, duration=times)],
                      columns=rr.Points2D.columns(positions=positions.reshape(-1, 2))
                      .partition([len(scene.agents)] * len(times)))
-
-
-def schedule_row_height(scene: PlanScene) -> float:
-    """Seconds per task row, so the 1:1 chart of M rows over the mission is about 2:1 wide."""
-    end = max([scene.makespan, *(leg.arrive_s for a in scene.agents for leg in a.legs), 1.0])
-    return end / (2.0 * max(len(scene.tasks), 1))
-
-
-def _log_schedule(rec: Any, scene: PlanScene, execution: pd.DataFrame | None, entity: str) -> None:
-    """A Gantt chart (x = seconds, one row per task): planned, threshold and executed intervals."""
-    import rerun as rr
-
-    row_h = schedule_row_height(scene)
-    rows = np.arange(len(scene.tasks), dtype=float) * row_h
-    work = _planned_work(scene)
-    planned = np.isfinite(scene.start_times)
-    names = np.asarray(scene.tasks)
-    rec.log(f"{entity}/tasks", rr.Points2D(np.column_stack([np.zeros(len(rows)), rows]), radii=0.0,
-                                           labels=list(names), show_labels=True), static=True)
-    rec.log(f"{entity}/planned", rr.Boxes2D(
-        mins=np.column_stack([scene.start_times[planned], rows[planned] - 0.4 * row_h]),
-        sizes=np.column_stack([work[planned], np.full(planned.sum(), 0.25 * row_h)]),
-        colors=[REGION_RGB], labels=[f"{t} planned" for t in names[planned]], show_labels=False),
-        static=True)
-    if execution is None or not len(execution):
-        return
-    table = _execution_by_task(execution, scene.tasks)
-    met = table["met"].to_numpy(dtype=bool)
-    y = rows[table.index.to_numpy()]
-    duration = (table["finish_s"] - table["start_s"]).to_numpy(dtype=float)
-    rec.log(f"{entity}/threshold", rr.Boxes2D(
-        mins=np.column_stack([table["start_s"], y - 0.1 * row_h]), sizes=np.column_stack(
-            [table["threshold_s"], np.full(len(table), 0.45 * row_h)]), colors=[THRESHOLD_RGB],
-        labels=[f"{t} threshold" for t in table["task"]], show_labels=False), static=True)
-    rec.log(f"{entity}/executed", rr.Boxes2D(
-        mins=np.column_stack([table["start_s"], y - 0.05 * row_h]), sizes=np.column_stack(
-            [duration, np.full(len(table), 0.35 * row_h)]),
-        colors=[ON_TIME_RGB if ok else LATE_RGB for ok in met],
-        labels=[f"{d:.0f} of {th:.0f} s" for d, th in zip(duration, table["threshold_s"], strict=True)],
-        show_labels=True), static=True)
-
-
-def _planned_work(scene: PlanScene) -> np.ndarray:
-    """(M,) planned time at each task: from its start until its last agent leaves."""
-    work = np.zeros(len(scene.tasks))
-    for agent in scene.agents:
-        for before, after in zip(agent.legs[:-1], agent.legs[1:], strict=True):
-            task = before.dst
-            if task < len(work) and np.isfinite(scene.start_times[task]):
-                work[task] = max(work[task], after.depart_s - scene.start_times[task])
-    return work
-
-
-def _execution_by_task(execution: pd.DataFrame, tasks: Sequence[str]) -> pd.DataFrame:
-    """The execution table indexed by task position, with its columns checked."""
-    needed = ["task", "start_s", "finish_s", "threshold_s", "met"]
-    missing = [c for c in needed if c not in execution.columns]
-    if missing:
-        raise DataError(f"execution table: missing column(s) {missing}")
-    unknown = sorted(set(execution["task"]) - set(tasks))
-    if unknown:
-        raise DataError(f"execution table: unknown task(s) {unknown}")
-    order = {t: i for i, t in enumerate(tasks)}
-    return execution.set_index(execution["task"].map(order)).sort_index()
-
-
-def _log_plan_events(rec: Any, scene: PlanScene, execution: pd.DataFrame | None, entity: str) -> None:
-    """Arrivals, task starts and (executed) finishes as a text log on the mission time line."""
-    import rerun as rr
-
-    events: list[tuple[float, str, str]] = []
-    for agent in scene.agents:
-        for leg in agent.legs:
-            where = scene.node_names[leg.dst] if leg.dst < len(scene.tasks) else "the depot"
-            events.append((leg.arrive_s, "INFO", f"{agent.name} arrives at {where}"))
-    for i, task in enumerate(scene.tasks):
-        if np.isfinite(scene.start_times[i]):
-            events.append((float(scene.start_times[i]), "INFO", f"{task} starts (planned)"))
-    if execution is not None and len(execution):
-        for _, row in _execution_by_task(execution, scene.tasks).iterrows():
-            verdict = "within" if bool(row["met"]) else "OVER"
-            events.append((float(row["finish_s"]), "INFO" if bool(row["met"]) else "WARN",
-                           f"{row['task']} finished after {row['finish_s'] - row['start_s']:.1f} s, "
-                           f"{verdict} its {row['threshold_s']:.0f} s threshold"))
-    for time_s, level, text in sorted(events):
-        rec.set_time(MISSION_TIME, duration=time_s)
-        rec.log(entity, rr.TextLog(text, level=level))
-    rec.reset_time()
-
-
-def plan_markdown(scene: PlanScene, execution: pd.DataFrame | None = None) -> str:
-    """Teams, routes and (when executed) each task's duration against its threshold."""
-    parts = [f"### Plan{': ' + scene.title if scene.title else ''}",
-             f"- mission (planned makespan): **{scene.makespan:.1f} s**, {len(scene.agents)} agent(s)",
-             markdown_table(["task", "team", "planned start (s)"],
-                            [[t, label.split(": ", 1)[1], scene.start_times[i]]
-                             for i, (t, label) in enumerate(zip(scene.tasks, team_labels(scene),
-                                                                strict=True))]),
-             markdown_table(["agent", "route"], [[a.name, " → ".join(scene.node_names[n] for n in a.nodes)]
-                                                 for a in scene.agents])]
-    if execution is not None and len(execution):
-        table = _execution_by_task(execution, scene.tasks)
-        parts.append("### Executed")
-        parts.append(markdown_table(["task", "start (s)", "finish (s)", "duration (s)", "threshold (s)",
-                                     "met"],
-                                    [[r.task, r.start_s, r.finish_s, r.finish_s - r.start_s, r.threshold_s,
-                                      "yes" if r.met else "NO"] for r in table.itertuples()]))
-    return "\n\n".join(parts)
 
 
 def map_extent(scene: PlanScene) -> tuple[np.ndarray, np.ndarray]:
