@@ -163,6 +163,8 @@ def log_plan_scene(rec: Any, scene: PlanScene, execution: pd.DataFrame | None = 
     """Log a PlanScene (map, routes, moving agents, schedule, events); returns the prefix used."""
     import rerun as rr
 
+    from capreq.viz_schedule import log_plan_events, log_schedule, plan_markdown  # it imports us
+
     prefix = entity_prefix.strip("/")
     palette = type_colors(scene.agent_types)
     n_tasks = len(scene.tasks)
@@ -190,8 +192,6 @@ def log_plan_scene(rec: Any, scene: PlanScene, execution: pd.DataFrame | None = 
         rec.log(entity, rr.LineStrips2D([scene.node_xy[agent.nodes]], colors=[palette[agent.agent_type]],
                                         radii=0.15, labels=[agent.name], show_labels=False), static=True)
     _log_agents(rec, scene, f"{prefix}/map/agents", palette)
-    from capreq.viz_schedule import log_plan_events, log_schedule, plan_markdown
-
     log_schedule(rec, scene, execution, f"{prefix}/schedule")
     log_plan_events(rec, scene, execution, f"{prefix}/events")
     rec.log(f"{prefix}/summary", rr.TextDocument(plan_markdown(scene, execution),
