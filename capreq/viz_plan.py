@@ -140,12 +140,15 @@ def plan_scene(scenario: Any, problem: Any, result: Any, title: str = "",
 
 
 def lane_offsets(scene: PlanScene) -> np.ndarray:
-    """(n_agents, 2) small shifts so agents on the same legs are drawn side by side, not on top."""
+    """(n_agents, 2) small shifts so agents on the same route are drawn side by side, not on top."""
     offsets = np.zeros((len(scene.agents), 2))
     step = 0.06 * scene.region_m
-    for j in range(len(scene.agents)):
-        k = (j + 1) // 2 * (1 if j % 2 else -1)  # 0, +1, -1, +2, -2, ... lanes around the true line
-        offsets[j] = k * step * np.array([0.7071, -0.7071])
+    seen: dict[tuple[int, ...], int] = {}
+    for j, agent in enumerate(scene.agents):
+        n = seen.get(tuple(agent.nodes), 0)
+        seen[tuple(agent.nodes)] = n + 1
+        lane = (n + 1) // 2 * (1 if n % 2 else -1)  # 0, +1, -1, +2, ... around the true line
+        offsets[j] = lane * step * np.array([0.7071, -0.7071])
     return offsets
 
 
