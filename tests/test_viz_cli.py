@@ -156,3 +156,13 @@ def test_figures_command_draws_into_the_report_folder(experiment: Path) -> None:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     empty = runner.invoke(app, ["figures", str(experiment.parent)])
     assert empty.exit_code == 1 and "nothing to draw" in empty.output
+
+
+def test_spawn_without_a_display_points_to_web(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    pd.DataFrame({"case": [0], "seed": [0], "mode": ["entire"], "method": ["paper"], "error": [0.0],
+                  "fit_s": [0.1]}).to_parquet(tmp_path / "evaluation.parquet")
+    result = runner.invoke(app, ["view", "evaluation", str(tmp_path), "--spawn"])
+    assert result.exit_code == 1 and "use --web instead" in result.output
+    assert (tmp_path / "recordings" / "evaluation.rrd").exists()  # written before the viewer is tried
