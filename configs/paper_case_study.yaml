@@ -127,28 +127,7 @@ allocation:
     find_and_pick: [16.0, 27.0]
   fleet: 4                # agents per type (paper: four of each)
   max_team_size: 4
-  energy_weight: 1.0      # C_d
-  time_weight: 1.0        # C_t
-  energy_limit: 150.0     # one agent's battery
-  energy_model: agent     # exact per-agent energy; "type" is the paper's printed row
-  solver: highs
-  formulation: strong
-  time_limit_s: 60
-
-# Allocation (helper P's block): the paper's 30 x 30 m outdoor area. Travel time = distance / speed_mps,
-# energy = distance * energy_per_m, time at a task = its threshold_s. C_d = energy_weight, C_t = time_weight.
-allocation:
-  area_m: 30
-  depot: [15.0, 0.0]
-  task_locations:
-    explore: [4.0, 24.0]
-    pick_light: [26.0, 22.0]
-    pick_mixed: [24.0, 8.0]
-    pick_heavy: [10.0, 10.0]
-    find_and_pick: [16.0, 27.0]
-  fleet: 4                # agents per type (paper: four of each)
-  max_team_size: 4
-  energy_weight: 1.0      # C_d
+  energy_weight: 3.0      # C_d (3: the paper's agent set comes out, see README "allocation")
   time_weight: 1.0        # C_t
   energy_limit: 150.0     # one agent's battery
   energy_model: agent     # exact per-agent energy; "type" is the paper's printed row
