@@ -53,27 +53,27 @@ agent_types:
 tasks:
   - name: explore
     kind: explore
-    threshold_s: 45
+    threshold_s: 50
     n_samples: 20
   - name: pick_light
     kind: pick_light
-    threshold_s: 96.5
+    threshold_s: 90.5
     allowed_types: [largebot_2, largebot_3]
     n_samples: 14
   - name: pick_mixed
     kind: pick_mixed
-    threshold_s: 129.5
+    threshold_s: 90
     allowed_types: [largebot_2, largebot_3]
     required_any: [[largebot_3]]
     n_samples: 10
   - name: pick_heavy
     kind: pick_heavy
-    threshold_s: 92.5
+    threshold_s: 113
     allowed_types: [largebot_3]
     n_samples: 4
   - name: find_and_pick
     kind: find_and_pick
-    threshold_s: 127
+    threshold_s: 97
     required_any: [[largebot_2, largebot_3]]
     n_samples: 25
 
@@ -108,7 +108,10 @@ learning:
     pick_heavy: [MH]
     find_and_pick: [P2, ML2]
   alpha_b: 1.0
-  alpha_a: 0.25
+  # The paper suggests alpha_a = 0.25 alpha_b. With five tasks the b term weighs alpha_b / 5 per task,
+  # so 0.25 on min(a) pulls the ML row to uniform (lb2 = lb3) at the cost of 3 of 14 pick-light errors
+  # on this simulator's data; 0.1 keeps every positive capability positive and fits the labels.
+  alpha_a: 0.1
 
 runner:
   kind: processes

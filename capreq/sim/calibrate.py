@@ -8,8 +8,10 @@ middle of its gap). A candidate is scored by the learned model's error rate on t
 learning from the whole space and (averaged) when learning from random samples of the config's
 `n_samples` per task, the way the case study learns. Coordinate descent over the tasks (capability rows
 couple them) picks, per task, in this order of preference: error within `target_error`; a valid
-share inside `share_range` (an informative boundary, not "everything is valid"); the lowest error;
-the widest gap (labels that survive trial noise). `capreq calibrate CONFIG` prints the result.
+share inside `share_range` (an informative boundary, not "everything is valid"); a gap of at least
+MIN_GAP between the slowest valid and the fastest invalid team (labels that survive trial noise); the
+lowest error; the share closest to one half; the widest gap. `capreq calibrate CONFIG` prints the
+result.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from capreq.config import ExperimentConfig
 from capreq.sampling import task_space, team_id
 from capreq.sim.sweep import Progress, run_sweep
 
+MIN_GAP = 0.04  # log-ratio between the slowest valid and fastest invalid team that survives noise
 MAX_CANDIDATES = 30  # thresholds tried per task and pass (spread over its distinct critical times)
 
 
@@ -88,7 +91,7 @@ def calibrate(config: ExperimentConfig, out_dir: Path, workers: int | None = Non
     trials = run_sweep(quiet, space_teams(config), out_dir, workers=workers, progress=progress)
     crit = critical_times(trials, config)
     fitter = _Fitter(config, crit, n_draws)
-    thresholds = {task: fitter.median_threshold(task) for task in config.task_names}
+    thresholds = {task: fitter.neutral_threshold(task) for task in config.task_names}
     for _ in range(passes):
         changed = False
         for task in config.task_names:
@@ -148,11 +151,12 @@ class _Fitter:
             if self.draws else full
         return full, sampled
 
-    def median_threshold(self, task: str) -> float:
-        """Start value: the median finite critical time of the task's teams."""
+    def neutral_threshold(self, task: str) -> float:
+        """Start value: every team that ever finishes is valid, which constrains the shared
+        capability rows least, so the first pass is not steered by the other tasks' start values."""
         here = self.critical[self.task_idx == self.config.task_names.index(task)]
         finite = here[np.isfinite(here)]
-        return float(np.median(finite)) if finite.size else self.config.task(task).threshold_s
+        return float(finite.max()) * 1.01 if finite.size else self.config.task(task).threshold_s
 
     def best_threshold(self, task: str, thresholds: dict[str, float], share_range: tuple[float, float],
                        target_error: float) -> float:
@@ -167,8 +171,10 @@ class _Fitter:
             threshold = float(np.sqrt(candidate * upper))
             full, sampled = self.errors({**thresholds, task: threshold})
             worst = float(max(full.max(), sampled.max()))
+            gap = float(np.log(upper / candidate))
             key = (worst > target_error + 1e-9, not share_range[0] <= share <= share_range[1],
-                   round(float(full.sum() + sampled.sum()), 9), -float(np.log(upper / candidate)))
+                   gap < MIN_GAP, round(float(full.sum() + sampled.sum()), 9), round(abs(share - 0.5), 9),
+                   -gap)
             if best_key is None or key < best_key:
                 best, best_key = threshold, key
         return best

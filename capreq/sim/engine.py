@@ -81,6 +81,7 @@ class _Trial:
         self.goal_xy = self.pos.copy()
         self.stamp = np.zeros(n)
         self.pick_left = np.zeros(n)
+        self.attempt_ok = np.zeros(n, dtype=bool)
         self.needs_plan = np.ones(n, dtype=bool)
         self.next_heartbeat = np.zeros(n)
         self.beliefs = bh.Beliefs.empty(self.pos)
@@ -319,12 +320,12 @@ class _Trial:
                 est_dist = np.hypot(*(self.block_xy[b] - self.pos[i] - self.err[i]))
                 if est_dist <= REACH_M and not self.picked[b] and self.picking_by[b] in (-1, i):
                     self.mode[i], self.picking_by[b] = PICKING, i
-                    self.pick_left[i] = self._attempt_time(robot, self.block_kind[b])
+                    self.pick_left[i] = self._attempt_time(robot, self.block_kind[b], i)
             elif self.mode[i] == PICKING:
                 self.pick_left[i] -= dt
                 if self.pick_left[i] > 1e-9:
                     continue
-                if self.rng.random() < robot.pick_success:
+                if self.attempt_ok[i]:
                     self.picked[b] = True
                     self.knows_picked[i, b] = True
                     self.picking_by[b] = -1
@@ -334,13 +335,19 @@ class _Trial:
                     self._broadcast(i)
                 else:
                     self.events.append(TrialEvent(self.now + dt, i, "pick_failed", f"block {b}"))
-                    self.pick_left[i] = self._attempt_time(robot, self.block_kind[b])
+                    self.pick_left[i] = self._attempt_time(robot, self.block_kind[b], i)
 
-    def _attempt_time(self, robot: AgentTypeConfig, kind: str) -> float:
-        """Duration of one pick attempt: the type's pick time with log-normal noise."""
+    def _attempt_time(self, robot: AgentTypeConfig, kind: str, i: int) -> float:
+        """Start one pick attempt of robot i: whether it works, and how long until that is known.
+
+        The type's pick time with log-normal noise; a failing grasp is noticed after
+        `pick_fail_fraction` of it, then the robot tries again.
+        """
         self.attempts += 1
         base = robot.pick_time_s.get(kind, robot.pick_time_s.get("default", DEFAULT_PICK_S))
-        return float(base * np.exp(robot.pick_time_noise * self.rng.standard_normal()))
+        self.attempt_ok[i] = bool(self.rng.random() < robot.pick_success)
+        share = 1.0 if self.attempt_ok[i] else robot.pick_fail_fraction
+        return float(share * base * np.exp(robot.pick_time_noise * self.rng.standard_normal()))
 
     def _result(self, completion: float, failure: str | None, times: list, poses: list,
                 coverage: list) -> TrialRecord:
