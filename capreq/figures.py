@@ -122,6 +122,41 @@ def model_heatmaps(model: CapabilityModel, path: str | Path, capability_mask: np
     return _save(fig, path)
 
 
+def model_boundaries(model: CapabilityModel, labels: pd.DataFrame, path: str | Path) -> Path:
+    """Per task the labelled teams at their total capability and the learned boundary (the paper's Fig. 3)."""
+    from capreq.viz_model import TEAM_SIZE_AXIS, task_plot, teams_from_labels
+
+    plots = [task_plot(model, task, *data) for task, data in teams_from_labels(model, labels).items()]
+    if not plots:
+        raise DataError("labels: no labelled team to draw")
+    cols = min(len(plots), 3)
+    rows = -(-len(plots) // cols)
+    fig = _figure(4.2 * cols, 3.6 * rows)
+    axes = np.atleast_1d(fig.subplots(rows, cols)).ravel()
+    for ax, plot in zip(axes, plots, strict=False):
+        # Teams sharing a point are drawn once; the marker size says how many there are.
+        keys = pd.DataFrame({"x": plot.xy[:, 0], "y": plot.xy[:, 1], "valid": plot.valid,
+                             "predicted": plot.predicted})
+        groups = keys.groupby(["x", "y", "valid", "predicted"]).size().reset_index(name="n")
+        for valid, marker_color in ((True, "tab:green"), (False, "tab:red")):
+            sel = groups[groups["valid"] == valid]
+            ring = np.where(sel["predicted"], "tab:green", "tab:red")
+            ax.scatter(sel["x"], sel["y"], s=40 + 25 * (sel["n"] - 1), c=marker_color, edgecolors=ring,
+                       linewidths=2.2, zorder=3, label=f"labelled {'valid' if valid else 'invalid'}")
+        ax.plot(plot.boundary[:, 0], plot.boundary[:, 1], color="tab:blue", lw=1.8, zorder=2,
+                label="learned boundary")
+        errors = int(np.sum(plot.valid != plot.predicted))
+        ax.set_title(f"{plot.task}: {errors} of {len(plot.valid)} mispredicted", fontsize=10)
+        ax.set_xlabel(f"total {plot.x_name}")
+        ax.set_ylabel(plot.y_name if plot.y_name == TEAM_SIZE_AXIS else f"total {plot.y_name}")
+        ax.grid(alpha=0.3)
+    for ax in axes[len(plots):]:
+        ax.set_visible(False)
+    axes[0].legend(fontsize=7, loc="best")
+    fig.suptitle("Teams per task against the learned boundary (fill: label, ring: prediction)", fontsize=10)
+    return _save(fig, path)
+
+
 def plan_map(scene: Any, path: str | Path, execution: pd.DataFrame | None = None) -> Path:
     """The case-study map (the paper's Fig. 6): depot, task regions with their teams, every route."""
     from matplotlib.lines import Line2D
@@ -201,6 +236,9 @@ def write_figures(exp_dir: str | Path, config: Any | None = None,
         model = load_model(exp_dir)
         masks = _config_masks(config)
         written["model_heatmaps"] = model_heatmaps(model, report / "model_heatmaps.png", *masks)
+        if (exp_dir / "labels.parquet").exists():
+            written["model_boundaries"] = model_boundaries(model, pd.read_parquet(exp_dir / "labels.parquet"),
+                                                           report / "model_boundaries.png")
     if config is not None and model is not None and (exp_dir / "allocation_report.json").exists():
         from capreq.viz_experiment import plan_inputs
         from capreq.viz_plan import plan_scene

@@ -84,3 +84,18 @@ def test_plan_map_draws_each_agent_type_route_in_its_colour(tmp_path: Path) -> N
                              SimpleNamespace(**{**result.__dict__, "routes": [(0, [2, 0, 3])]}))
     image = pixels(plan_map(only_walker, tmp_path / "walker.png"))
     assert count_colour(image, palette["runner"], 30) < 20
+
+
+def test_model_boundaries_show_labels_and_the_learned_corner(tmp_path: Path) -> None:
+    from capreq.figures import model_boundaries
+
+    model = CapabilityModel(("a", "b"), ("P", "M"), ("both",), np.array([[1.0, 2.0], [0.0, 1.0]]),
+                            np.array([[2.0], [1.0]]))
+    labels = pd.DataFrame({"task": ["both"] * 3, "a": [2, 0, 1], "b": [0, 1, 0],
+                           "valid": [False, True, True]})
+    image = pixels(model_boundaries(model, labels, tmp_path / "b.png"))
+    green, red, blue = (44, 160, 44), (214, 39, 40), (31, 119, 180)  # tab: green, red, blue
+    assert count_colour(image, green, 10) > 100 and count_colour(image, red, 10) > 100
+    assert count_colour(image, blue, 10) > 200  # the boundary
+    with pytest.raises(DataError, match="no labelled team"):
+        model_boundaries(model, labels.iloc[:0], tmp_path / "none.png")

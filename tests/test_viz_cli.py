@@ -150,7 +150,7 @@ def test_figures_command_draws_into_the_report_folder(experiment: Path) -> None:
     exp = experiment.parent / "data" / "tiny"
     result = runner.invoke(app, ["figures", str(exp), "--config", str(experiment)])
     assert result.exit_code == 0, result.output
-    for name in ("model_heatmaps", "plan_map"):
+    for name in ("model_heatmaps", "model_boundaries", "plan_map"):
         path = exp / "report" / f"{name}.png"
         assert f"{name}: {path}" in result.output
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
