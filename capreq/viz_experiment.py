@@ -44,6 +44,21 @@ def _teams_with_traces(task_dir: Path, limit: int = 12) -> str:
     return ", ".join(teams[:limit]) + (f", ... ({len(teams)} in all)" if len(teams) > limit else "")
 
 
+def traced_teams(config: ExperimentConfig, task: str) -> pd.DataFrame:
+    """The teams of a task that have traces: team_id, traces, and (when labelled) n_success and valid."""
+    config.task(task)
+    task_dir = config.experiment_dir() / "traces" / task
+    rows = [{"team_id": p.name, "traces": len(list(p.glob("*.mcap")))}
+            for p in sorted(task_dir.glob("*")) if p.is_dir() and any(p.glob("*.mcap"))]
+    table = pd.DataFrame(rows, columns=["team_id", "traces"])
+    labels = _optional_parquet(config.experiment_dir() / "labels.parquet")
+    if labels is not None and len(table):
+        mine = labels.loc[labels["task"] == task, [c for c in ("team_id", "n_success", "valid")
+                                                    if c in labels.columns]]
+        table = table.merge(mine.astype({"team_id": str}), on="team_id", how="left")
+    return table
+
+
 def record_trial(config: ExperimentConfig, task: str, team_id: str, trial: int | None = None,
                  out: str | Path | None = None, with_mcap: bool = True) -> Path:
     """One team's trial(s) from their MCAP traces: our 2-D overlay plus rerun's native MCAP import."""

@@ -101,6 +101,8 @@ def test_view_trial_names_what_is_missing(experiment: Path) -> None:
     assert missing.exit_code == 1 and "teams with traces: 1-1" in missing.output
     unknown = runner.invoke(app, ["view", "trial", "swim", "1-1", "-c", str(experiment)])
     assert unknown.exit_code == 1 and "unknown task 'swim'" in unknown.output
+    listing = runner.invoke(app, ["view", "trial", "explore", "-c", str(experiment)])
+    assert listing.exit_code == 0 and "1-1" in listing.output and "traces" in listing.output
     bad_team = runner.invoke(app, ["view", "trial", "explore", "1-1-1", "-c", str(experiment)])
     assert bad_team.exit_code != 0 and "expected 2" in bad_team.output
 

@@ -89,7 +89,8 @@ def _config(path: Path) -> Any:
 @view_app.command("trial")
 def view_trial(
     task: str = typer.Argument(..., help="Task name, e.g. find_and_pick."),
-    team: str = typer.Argument(..., help="Team id: agents per type in config order, e.g. 0-1-0-1-1."),
+    team: str | None = typer.Argument(None, help="Team id: agents per type in config order, e.g. "
+                                                 "0-1-0-1-1 (leave out to list the teams with traces)."),
     trial: int | None = typer.Argument(None, help="Trial number (default: every trial, side by side)."),
     config: Path = CONFIG_OPTION, out: Path = OUT_OPTION,
     no_mcap: bool = typer.Option(False, "--no-mcap", help="Skip rerun's native import of the MCAP."),
@@ -101,12 +102,30 @@ def view_trial(
     from capreq.viz_experiment import record_trial
 
     cfg = _config(config)
+    if team is None:
+        _list_teams(cfg, task)
+        return
     try:
         team_key = team_id(parse_team(team, len(cfg.agent_type_names)))
     except ValueError as exc:
         raise typer.BadParameter(str(exc), param_hint="TEAM") from None
     _run(lambda: record_trial(cfg, task, team_key, trial, out, with_mcap=not no_mcap), spawn, web,
          web_port, grpc_port)
+
+
+def _list_teams(cfg: Any, task: str) -> None:
+    """Print the teams of a task that have traces (with their labels when there are some)."""
+    from capreq.viz_experiment import traced_teams
+
+    try:
+        table = traced_teams(cfg, task)
+    except CapreqError as exc:
+        _fail(exc)
+    if not len(table):
+        typer.echo(f"no traces for {task} under {cfg.experiment_dir() / 'traces'} (run the simulate stage)")
+        return
+    typer.echo(f"teams of {task} with traces (agents per type: {', '.join(cfg.agent_type_names)}):")
+    typer.echo(table.to_string(index=False))
 
 
 @view_app.command("model")
