@@ -86,8 +86,19 @@ def read_recording(path: str | os.PathLike[str]) -> dict[str, list[LoggedRow]]:
             values = {n: record[n] for n in names if n not in timelines and record[n] is not None}
             rows.setdefault(chunk.entity_path, []).append(LoggedRow(times, values))
     for entity_rows in rows.values():
-        entity_rows.sort(key=lambda row: tuple(str(v) for v in row.times.values()))
+        entity_rows.sort(key=_time_key)  # static rows first, then by time (stable within a time)
     return rows
+
+
+def _time_key(row: LoggedRow) -> tuple:
+    """Sort key of a row: static before temporal, then the time points as numbers."""
+    def number(value: Any) -> float:
+        for attribute in ("total_seconds", "timestamp"):  # Timedelta / Timestamp
+            if hasattr(value, attribute):
+                return float(getattr(value, attribute)())
+        return float(value)
+
+    return (bool(row.times), tuple(number(row.times[name]) for name in sorted(row.times)))
 
 
 def latest(rows: dict[str, list[LoggedRow]], entity: str, component: str) -> Any:

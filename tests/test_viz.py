@@ -272,3 +272,15 @@ def test_evaluation_recording_holds_error_and_time_per_case(tmp_path: Path) -> N
 def test_reading_a_missing_recording_is_a_named_error(tmp_path: Path) -> None:
     with pytest.raises(DataError, match=r"nothing\.rrd"):
         read_recording(tmp_path / "nothing.rrd")
+
+
+def test_read_recording_orders_rows_by_time_not_by_text(tmp_path: Path) -> None:
+    import rerun as rr
+
+    def build(rec):
+        for case in (10, 2, 0):
+            rec.set_time("case", sequence=case)
+            rec.log("x", rr.Scalars(float(case)))
+
+    rows = read_recording(save_recording(tmp_path / "o.rrd", build))
+    assert [r.times["case"] for r in rows["/x"]] == [0, 2, 10]
