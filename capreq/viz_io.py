@@ -171,8 +171,9 @@ def serve_web(paths: Iterable[str | os.PathLike[str]], *, web_port: int = 9090, 
     for name in files:
         if not Path(name).exists():
             raise DataError(f"{name}: recording not found")
+    # No welcome screen: it fetches the example list from rerun.io, which an offline machine lacks.
     command = [str(rerun_binary()), "--web-viewer", "--bind", LOCALHOST, "--port", str(grpc_port),
-               "--web-viewer-port", str(web_port), *files]
+               "--web-viewer-port", str(web_port), "--hide-welcome-screen", *files]
     # A file, not a pipe, for the viewer's log: nobody drains a pipe while it serves, and a full pipe
     # would block the viewer.
     log = tempfile.TemporaryFile()  # noqa: SIM115 (lives as long as the viewer; stop() closes it)
@@ -217,7 +218,7 @@ def spawn_viewer(paths: Iterable[str | os.PathLike[str]]) -> subprocess.Popen:
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY") and os.name == "posix" \
             and not _is_macos():
         raise ViewerError("no display for the desktop viewer (DISPLAY is unset); use --web instead")
-    return subprocess.Popen([str(rerun_binary()), *files], env=_viewer_env(True),
+    return subprocess.Popen([str(rerun_binary()), "--hide-welcome-screen", *files], env=_viewer_env(True),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
 
 
