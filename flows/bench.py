@@ -69,6 +69,7 @@ def _run(config: Path, data_dir: Path, env: dict[str, str], *flags: str) -> dict
 
 def run_pipeline_bench(config: Path, out: Path, repeats: int = 2) -> dict[str, Any]:
     """Measure, print the table, write `out` (JSON)."""
+    load_at_start = [round(x, 2) for x in os.getloadavg()]
     data_dir = (out.parent / "pipeline_data").resolve()
     shutil.rmtree(data_dir, ignore_errors=True)
     env = {**os.environ, "PREFECT_LOGGING_LEVEL": "ERROR"}
@@ -88,10 +89,12 @@ def run_pipeline_bench(config: Path, out: Path, repeats: int = 2) -> dict[str, A
                                                      for _ in range(repeats)]
     probe = [_timed([sys.executable, "-c", PROBE], env) for _ in range(repeats)]
     result = _result(config, runs, probe)
+    result["machine"]["load_average_at_start"] = load_at_start
     write_json(result, out)
     console.print(_table(result))
-    console.print(f"wrote {out}; machine: {result['machine']['cpus']} cores, load average at start "
-                  f"{result['machine']['load_average']} (shared: absolute times are noisy)")
+    machine = result["machine"]
+    console.print(f"wrote {out}; machine: {machine['cpus']} cores, load average {load_at_start} at start, "
+                  f"{machine['load_average_at_end']} at end (a busy machine makes absolute times noisy)")
     return result
 
 
@@ -108,7 +111,7 @@ def _result(config: Path, runs: dict[str, list[dict[str, Any]]], probe: list[flo
     return {"config": str(config), "rows": rows, "runs": runs, "probe_s": probe,
             "target_warm_only_learn_s": TARGET_WARM_ONLY_LEARN_S,
             "warm_only_learn_meets_target": warm <= TARGET_WARM_ONLY_LEARN_S,
-            "machine": {"cpus": os.cpu_count(), "load_average": [round(x, 2) for x in os.getloadavg()],
+            "machine": {"cpus": os.cpu_count(), "load_average_at_end": [round(x, 2) for x in os.getloadavg()],
                         "python": platform.python_version()}}
 
 
