@@ -36,7 +36,7 @@ class ScenarioConfig(BaseModel):
     energy_limit: dict[str, float] | float = 300.0  # one agent's budget (per type or one number)
     energy_model: Literal["agent", "type"] = "agent"
     horizon_s: float | None = Field(default=None, gt=0)  # mission deadline; None: derived
-    solver: Literal["cbc", "highs"] = "cbc"
+    solver: Literal["cbc", "highs"] = "highs"
     formulation: Literal["strong", "paper"] = "strong"
     time_limit_s: float = Field(default=60.0, gt=0)
 

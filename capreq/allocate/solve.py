@@ -23,7 +23,7 @@ FORMULATIONS = ("strong", "paper")
 DEFAULT_FORMULATION: Formulation = "strong"
 
 
-def solve_allocation(problem: AllocationProblem, solver: str = "cbc", time_limit_s: float = 60.0,
+def solve_allocation(problem: AllocationProblem, solver: str = "highs", time_limit_s: float = 60.0,
                      formulation: Formulation = DEFAULT_FORMULATION, threads: int | None = None,
                      warm_start: bool | None = None, heuristic_seconds: float | None = None,
                      seed: int = 0) -> AllocationResult:

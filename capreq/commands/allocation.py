@@ -15,7 +15,7 @@ def allocate_command(
     model: Path = typer.Option(None, "--model", help="A learned model.json (default: "
                                                      "<data_dir>/<experiment>/model.json)."),
     paper_tables: bool = typer.Option(False, "--paper-tables", help="Use the paper's Tables IV-V as A, b."),
-    solver: str = typer.Option(None, help="cbc | highs (default: the config's, else cbc)."),
+    solver: str = typer.Option(None, help="cbc | highs (default: the config's, else highs)."),
     time_limit: float = typer.Option(None, "--time-limit", help="Seconds (default: the config's, 60)."),
     formulation: str = typer.Option(None, help="strong (capreq's default) | paper (the baseline)."),
     execute: bool = typer.Option(False, "--execute", help="Also run the plan in the simulator."),
@@ -107,7 +107,7 @@ def _print_frame(console, title: str, frame) -> None:
 
 def bench_allocate_command(
     quick: bool = typer.Option(False, help="1 seed per size, 20 s limit, sizes 5 and 10 (a few minutes)."),
-    seeds: int = typer.Option(3, min=1, help="Random instances per size."),
+    seeds: int = typer.Option(2, min=1, help="Random instances per size (2: about 15 min)."),
     sizes: str = typer.Option("5,10,15,20", help="Task counts of the random instances."),
     time_limit: float = typer.Option(60.0, "--time-limit", help="Seconds per solve."),
     solvers: str = typer.Option("highs", help="Comma-separated: cbc, highs."),
