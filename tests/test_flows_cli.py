@@ -1,0 +1,63 @@
+"""What `capreq run` shows, and its early errors (no Prefect server is started for a bad command)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+from rich.console import Console
+from test_artifacts import raw_config
+from typer.testing import CliRunner
+
+from capreq.cli import app
+from flows.console import StageProgress, print_summary
+
+
+def test_summary_table_shows_status_time_artifact_and_error() -> None:
+    console = Console(record=True, width=120)
+    summary = {"experiment": "tiny", "total_s": 3.25, "experiment_dir": "/data/tiny",
+               "stages": [{"stage": "simulate", "status": "cached", "seconds": 0.12,
+                           "artifact": "/data/tiny/trials.parquet", "note": ""},
+                          {"stage": "sample", "status": "ran", "seconds": 1.5,
+                           "artifact": "/data/tiny/teams.parquet", "note": "not made yet"},
+                          {"stage": "learn", "status": "failed", "seconds": 0.0, "artifact": "",
+                           "note": "DataError: " + "x" * 80}],
+               "error": "DataError: task 'pick' has no valid team"}
+    print_summary(summary, console)
+    text = console.export_text()
+    lines = [line for line in text.splitlines() if "│" in line]
+    assert [line.split("│")[1].strip() for line in lines] == ["sample", "simulate", "learn"]
+    assert "ran" in lines[0] and "1.5 s" in lines[0] and "teams.parquet" in lines[0]
+    assert "cached" in lines[1] and "trials.parquet" in lines[1]
+    assert "…" in lines[2]  # long notes are cut; the full error follows the table
+    assert "error: DataError: task 'pick' has no valid team" in text and "total 3.2 s" in text
+
+
+def test_progress_hook_draws_a_bar_only_for_counted_stages() -> None:
+    console = Console(record=True, width=100, force_terminal=False)
+    display = StageProgress(3, console=console)
+    with display:
+        display.update("sample", 0, 0)
+        display.update("simulate", 0, 0)
+        display.update("simulate", 5, 20)
+        display.update("simulate", 20, 20)
+        display.update("label", 0, 0)
+    assert list(display.bars) == ["simulate"]
+    task = display.progress.tasks[display.bars["simulate"]]
+    assert (task.completed, task.total) == (20, 20)
+    assert display.seen == ["sample", "simulate", "label"]
+
+
+def test_run_rejects_bad_stage_and_missing_config_before_prefect(tmp_path: Path) -> None:
+    config = tmp_path / "tiny.yaml"
+    config.write_text(yaml.safe_dump(raw_config(data_dir=str(tmp_path / "data"))))
+    runner = CliRunner()
+    bad_stage = runner.invoke(app, ["run", str(config), "--from", "lern"])
+    assert bad_stage.exit_code == 2 and "unknown stage 'lern'" in bad_stage.output
+    both = runner.invoke(app, ["run", str(config), "--from", "learn", "--only", "label"])
+    assert both.exit_code == 2 and "exclude each other" in both.output
+    bad_set = runner.invoke(app, ["run", str(config), "--set", "learning.alpha_b=-1"])
+    assert bad_set.exit_code == 2 and "learning.alpha_b" in bad_set.output
+    missing = runner.invoke(app, ["run", str(tmp_path / "nope.yaml")])
+    assert missing.exit_code == 2 and "config file not found" in missing.output
+    assert not (tmp_path / "data").exists()  # nothing ran
