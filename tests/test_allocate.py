@@ -213,3 +213,18 @@ def test_time_limit_without_solution_returns_heuristic_plan() -> None:
     result = solve_allocation(problem, solver="cbc", time_limit_s=1.0, formulation="paper")
     assert result.status in ("feasible", "optimal")
     assert check_plan(problem, result) == []
+
+
+def test_agent_layer_when_the_relaxed_energy_row_is_not_enough() -> None:
+    """A fleet of 3 with tight batteries: the type-level flow has no per-agent split, so the agent
+    layer is added. 73.118 is the optimum the paper's agent-indexed model also proves (30 s)."""
+    pts = np.array([[-4.768, -4.03], [6.285, -8.162], [2.002, 4.571], [-6.242, -8.897]])
+    nodes = np.vstack([pts, [[0.0, 0.0]], [[0.0, 0.0]]])
+    dist = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1)[None]
+    problem = AllocationProblem(np.ones((1, 1)), np.array([[2.0, 1.0, 1.0, 2.0]]), np.array([3]), dist,
+                                np.ones((1, 4)), dist, np.array([29.07]), energy_weight=1.0, time_weight=0.0)
+    strong = solve_allocation(problem, time_limit_s=30)
+    assert strong.info.get("agent_layer") is True
+    assert strong.status == "optimal"
+    assert strong.objective == pytest.approx(73.118, abs=2e-2)
+    assert check_plan(problem, strong) == []
