@@ -244,7 +244,8 @@ def write_figures(exp_dir: str | Path, config: Any | None = None,
         from capreq.viz_plan import plan_scene
 
         scenario, problem, result, execution = plan_inputs(config)
-        scene = plan_scene(scenario, problem, result, title=config.experiment, region_m=config.sim.region_m)
+        scene = plan_scene(scenario, problem, result, title=config.experiment, region_m=config.sim.region_m,
+                       execution=execution)
         written["plan_map"] = plan_map(scene, report / "plan_map.png", execution)
     if not written:
         raise DataError(f"{exp_dir}: nothing to draw (no evaluation.parquet, model or allocation report)")

@@ -64,6 +64,7 @@ def record_trial(config: ExperimentConfig, task: str, team_id: str, trial: int |
     """One team's trial(s) from their MCAP traces: our 2-D overlay plus rerun's native MCAP import."""
     from capreq.trace import read_trial_mcap
     from capreq.viz_io import save_recording
+    from capreq.viz_plan import playback_speed
     from capreq.viz_trial import log_mcap_native, log_trials, trial_blueprint
 
     paths = trace_paths(config, task, team_id, trial)
@@ -76,8 +77,9 @@ def record_trial(config: ExperimentConfig, task: str, team_id: str, trial: int |
         if with_mcap:
             for prefix, path in zip(prefixes, paths, strict=True):
                 log_mcap_native(rec, path, f"{prefix}/mcap")
+        longest = max((float(r.times[-1]) for r in records if len(r.times)), default=0.0)
         return trial_blueprint(prefixes, title=f"{task}, team {team_id}", with_mcap=with_mcap,
-                               region_m=records[0].region_m)
+                               region_m=records[0].region_m, speed=playback_speed(longest, 20.0))
 
     return save_recording(Path(out) if out else recordings_dir(config) / f"{name}.rrd", build)
 
@@ -138,7 +140,8 @@ def record_plan(config: ExperimentConfig, out: str | Path | None = None) -> Path
     from capreq.viz_plan import log_plan_scene, plan_blueprint, plan_scene
 
     scenario, problem, result, execution = plan_inputs(config)
-    scene = plan_scene(scenario, problem, result, title=config.experiment, region_m=config.sim.region_m)
+    scene = plan_scene(scenario, problem, result, title=config.experiment, region_m=config.sim.region_m,
+                       execution=execution)
 
     def build(rec: Any) -> Any:
         log_plan_scene(rec, scene, execution)

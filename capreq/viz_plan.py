@@ -73,6 +73,7 @@ class PlanScene:
     makespan: float
     title: str = ""
     area_m: float | None = None  # the square mission area, when the scenario names one
+    executed_agents: list[AgentPlan] | None = None  # the same routes timed as the plan was executed
 
     @property
     def tasks(self) -> list[str]:
@@ -103,8 +104,14 @@ def scenario_layout(scenario: Any, n_tasks: int) -> tuple[np.ndarray, float]:
     return xy, float(np.atleast_1d(region)[0])
 
 
-def agents_from_result(problem: Any, result: Any, agent_types: Sequence[str]) -> list[AgentPlan]:
-    """Time each route of a result: leave s at 0, wait for the task's start, work, move on."""
+def agents_from_result(problem: Any, result: Any, agent_types: Sequence[str],
+                       executed: Mapping[int, tuple[float, float]] | None = None) -> list[AgentPlan]:
+    """Time each route: leave s at 0, wait for the task's start, work, move on.
+
+    Planned (executed=None): a task starts at result.start_times and each agent stays its task time.
+    Executed ({task index: (start_s, finish_s)}, as capreq.execute runs a plan): every agent of the
+    team waits for the actual start and leaves at the actual finish.
+    """
     n_tasks = problem.requirements.shape[1]
     starts = np.asarray(result.start_times, dtype=float)
     counters: dict[int, int] = {}
@@ -116,16 +123,30 @@ def agents_from_result(problem: Any, result: Any, agent_types: Sequence[str]) ->
         for src, dst in itertools.pairwise(route):
             arrive = clock + float(problem.travel_time[k, src, dst])
             legs.append(Leg(int(src), int(dst), clock, arrive))
-            if dst < n_tasks:  # wait for the whole team, then spend the task's time there
+            if dst < n_tasks and executed is not None and dst in executed:
+                clock = max(arrive, executed[dst][1])
+            elif dst < n_tasks:  # wait for the whole team, then spend the task's time there
                 begin = max(arrive, starts[dst]) if np.isfinite(starts[dst]) else arrive
                 clock = begin + float(problem.task_time[k, dst])
         agents.append(AgentPlan(f"{agent_types[k]} #{counters[k]}", agent_types[k], tuple(legs)))
     return agents
 
 
+def executed_times(execution: pd.DataFrame, tasks: Sequence[str]) -> dict[int, tuple[float, float]]:
+    """{task index: (start_s, finish_s)} from an execution table (task, start_s, finish_s, ...)."""
+    missing = [c for c in ("task", "start_s", "finish_s") if c not in execution.columns]
+    if missing:
+        raise DataError(f"execution table: missing column(s) {missing}")
+    index = {name: i for i, name in enumerate(tasks)}
+    unknown = sorted(set(execution["task"]) - set(index))
+    if unknown:
+        raise DataError(f"execution table: unknown task(s) {unknown}")
+    return {index[row.task]: (float(row.start_s), float(row.finish_s)) for row in execution.itertuples()}
+
+
 def plan_scene(scenario: Any, problem: Any, result: Any, title: str = "",
-               region_m: float | None = None) -> PlanScene:
-    """A PlanScene from a scenario, an AllocationProblem and its AllocationResult."""
+               region_m: float | None = None, execution: pd.DataFrame | None = None) -> PlanScene:
+    """A PlanScene from a scenario, an AllocationProblem, its AllocationResult (and its execution)."""
     if not getattr(result, "has_plan", True):
         raise DataError(f"the allocation has no plan to show (status {result.status})")
     n_types, n_tasks = np.asarray(result.teams).shape
@@ -134,9 +155,12 @@ def plan_scene(scenario: Any, problem: Any, result: Any, title: str = "",
     xy, region = scenario_layout(scenario, n_tasks)
     area = scenario.get("area_m") if isinstance(scenario, Mapping) else getattr(scenario, "area_m", None)
     agents = agents_from_result(problem, result, agent_types)
+    executed = None
+    if execution is not None and len(execution):
+        executed = agents_from_result(problem, result, agent_types, executed_times(execution, tasks))
     return PlanScene([*tasks, "s", "u"], xy, float(region_m or region), agent_types, np.asarray(result.teams),
                      np.asarray(result.start_times, dtype=float), agents, float(result.makespan), title,
-                     None if area is None else float(area))
+                     None if area is None else float(area), executed)
 
 
 def lane_offsets(scene: PlanScene) -> np.ndarray:
@@ -194,7 +218,9 @@ def log_plan_scene(rec: Any, scene: PlanScene, execution: pd.DataFrame | None = 
         rec.log(entity, rr.Transform3D(translation=[*lanes[j], 0.0]), static=True)
         rec.log(entity, rr.LineStrips2D([scene.node_xy[agent.nodes]], colors=[palette[agent.agent_type]],
                                         radii=0.15, labels=[agent.name], show_labels=False), static=True)
-    _log_agents(rec, scene, f"{prefix}/map/agents", palette)
+    _log_agents(rec, scene, scene.agents, f"{prefix}/map/agents", palette)
+    if scene.executed_agents:
+        _log_agents(rec, scene, scene.executed_agents, f"{prefix}/map/executed_agents", palette)
     log_schedule(rec, scene, execution, f"{prefix}/schedule")
     log_plan_events(rec, scene, execution, f"{prefix}/events")
     rec.log(f"{prefix}/summary", rr.TextDocument(plan_markdown(scene, execution),
@@ -205,32 +231,33 @@ def log_plan_scene(rec: Any, scene: PlanScene, execution: pd.DataFrame | None = 
 def log_plan(rec: Any, scenario: Any, problem: Any, result: Any, execution: pd.DataFrame | None = None,
              entity_prefix: str = "plan") -> PlanScene:
     """Log an allocation plan (see log_plan_scene); returns the scene that was logged."""
-    scene = plan_scene(scenario, problem, result)
+    scene = plan_scene(scenario, problem, result, execution=execution)
     log_plan_scene(rec, scene, execution, entity_prefix)
     return scene
 
 
 def animation_times(scene: PlanScene, steps: int = ANIMATION_STEPS) -> np.ndarray:
     """Sample times over the mission: a regular grid plus every departure and arrival."""
-    end = max([scene.makespan, *(leg.arrive_s for a in scene.agents for leg in a.legs), 0.0])
-    knots = [t for a in scene.agents for leg in a.legs for t in (leg.depart_s, leg.arrive_s)]
+    everyone = [*scene.agents, *(scene.executed_agents or [])]
+    end = max([scene.makespan, *(leg.arrive_s for a in everyone for leg in a.legs), 0.0])
+    knots = [t for a in everyone for leg in a.legs for t in (leg.depart_s, leg.arrive_s)]
     return np.unique(np.concatenate([np.linspace(0.0, end, steps + 1), np.asarray(knots, dtype=float)]))
 
 
-def _log_agents(rec: Any, scene: PlanScene, entity: str, palette: Mapping) -> None:
+def _log_agents(rec: Any, scene: PlanScene, agents: list[AgentPlan], entity: str, palette: Mapping) -> None:
     """Every agent as a point moving along its route on the mission time line."""
     import rerun as rr
 
-    if not scene.agents:
+    if not agents:
         return
     times = animation_times(scene)
-    positions = np.stack([agent.position(scene.node_xy, times) for agent in scene.agents], axis=1)
+    positions = np.stack([agent.position(scene.node_xy, times) for agent in agents], axis=1)
     rec.log(entity, rr.Points2D.from_fields(
-        colors=colors_for([a.agent_type for a in scene.agents], palette), radii=0.45,
-        labels=[a.name for a in scene.agents], show_labels=False), static=True)
+        colors=colors_for([a.agent_type for a in agents], palette), radii=0.45,
+        labels=[a.name for a in agents], show_labels=False), static=True)
     rec.send_columns(entity, indexes=[rr.TimeColumn(MISSION_TIME, duration=times)],
                      columns=rr.Points2D.columns(positions=positions.reshape(-1, 2))
-                     .partition([len(scene.agents)] * len(times)))
+                     .partition([len(agents)] * len(times)))
 
 
 def map_extent(scene: PlanScene) -> tuple[np.ndarray, np.ndarray]:
@@ -248,12 +275,24 @@ def plan_blueprint(scene: PlanScene, entity_prefix: str = "plan") -> Any:
 
     prefix = entity_prefix.strip("/")
     lo, hi = map_extent(scene)
-    map_view = rrb.Spatial2DView(origin=prefix, contents=f"{prefix}/map/**", name="map",
-                                 visual_bounds=rrb.VisualBounds2D(x_range=[lo[0], hi[0]],
-                                                                  y_range=[-hi[1], -lo[1]]))
+    bounds = rrb.VisualBounds2D(x_range=[lo[0], hi[0]], y_range=[-hi[1], -lo[1]])
+    everything = f"+ {prefix}/map/**"
+    maps = [rrb.Spatial2DView(origin=prefix, contents=[everything, f"- {prefix}/map/executed_agents"],
+                              name="as planned", visual_bounds=bounds)]
+    if scene.executed_agents:
+        maps.append(rrb.Spatial2DView(origin=prefix, contents=[everything, f"- {prefix}/map/agents"],
+                                      name="as executed (actual task starts and finishes)",
+                                      visual_bounds=bounds))
     side = rrb.Vertical(rrb.Spatial2DView(origin=f"{prefix}/schedule", name="schedule (s; row = task)"),
                         rrb.TextLogView(origin=f"{prefix}/events", name="events"),
                         rrb.TextDocumentView(origin=f"{prefix}/summary", name="plan"))
-    return rrb.Blueprint(rrb.Horizontal(map_view, side, column_shares=[3, 2]),
+    shares = [3, 2] if len(maps) == 1 else [2, 2, 2]
+    return rrb.Blueprint(rrb.Horizontal(*maps, side, column_shares=shares),
                          rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
-                         rrb.TimePanel(timeline=MISSION_TIME, play_state="playing", loop_mode="all"))
+                         rrb.TimePanel(timeline=MISSION_TIME, play_state="playing", loop_mode="all",
+                                       playback_speed=playback_speed(animation_times(scene)[-1])))
+
+
+def playback_speed(duration_s: float, watch_s: float = 30.0) -> float:
+    """Replay speed that shows `duration_s` of mission or trial in about `watch_s` seconds."""
+    return float(max(1.0, round(duration_s / watch_s)))

@@ -267,7 +267,7 @@ def _as_child(entity_path: str) -> str:
 
 
 def trial_blueprint(prefixes: Sequence[str], title: str = "trials", with_mcap: bool = True,
-                    region_m: tuple[float, float] = (6.0, 6.0)) -> Any:
+                    region_m: tuple[float, float] = (6.0, 6.0), speed: float = 4.0) -> Any:
     """Trials side by side: a map each, coverage curves together, events, summary (+ the MCAP in 3-D)."""
     import rerun.blueprint as rrb
 
@@ -287,7 +287,8 @@ def trial_blueprint(prefixes: Sequence[str], title: str = "trials", with_mcap: b
                                for p in prefixes], name="MCAP as imported (3-D)"))
     return rrb.Blueprint(rrb.Tabs(*tabs), rrb.BlueprintPanel(state="collapsed"),
                          rrb.SelectionPanel(state="collapsed"),
-                         rrb.TimePanel(timeline=TRIAL_TIME, play_state="playing", loop_mode="all"))
+                         rrb.TimePanel(timeline=TRIAL_TIME, play_state="playing", loop_mode="all",
+                                       playback_speed=speed))
 
 
 def _trial_name(prefix: str) -> str:

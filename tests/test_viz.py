@@ -241,6 +241,12 @@ def test_plan_recording_holds_routes_moving_agents_and_schedule(tmp_path: Path) 
     np.testing.assert_allclose(np.array(executed)[:, 0] * 2, [4.0, 8.0])
     colours = [rgb(c) for c in latest(rows, "/plan/schedule/executed", "Boxes2D:colors")]
     assert colours == [VALID_RGB, INVALID_RGB]
+    executed = {r.times["mission_time"].total_seconds(): np.array(r.values["Points2D:positions"])
+                for r in rows["/plan/map/executed_agents"] if "Points2D:positions" in r.values}
+    # As executed, "near" ran 10-14 s: the walker leaves at 14 s and reaches "far" at 24 s, not 25 s.
+    np.testing.assert_allclose(executed[14.0][0], [10, 0])
+    np.testing.assert_allclose(executed[24.0][0], [20, 0])
+    assert 24.0 not in agents or not np.allclose(agents[24.0][0], [20, 0])
     texts = [r.values["TextLog:text"][0] for r in rows["/plan/events"]]
     assert "far finished after 8.0 s, OVER its 6 s threshold" in texts
     assert "walker #1 arrives at near" in texts
