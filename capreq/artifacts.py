@@ -63,13 +63,14 @@ STAGE_SPECS: tuple[StageSpec, ...] = (
               ("capreq.learn", "capreq.learn_reduce", "capreq.learn_cvxpy", "capreq.learn_stage",
                "capreq.negatives", "capreq.model", "capreq.label")),
     StageSpec("allocate", ("model",), ("plan", "routes", "allocation_report"),
-              ("agent_types", "tasks", "allocation"),
+              ("agent_types", "tasks", "sampling", "allocation"),  # sampling: the default team-size cap
               ("capreq.allocate", "capreq.scenario", "capreq.model"), needs_allocation=True),
     StageSpec("execute", ("model", "plan", "routes", "allocation_report"), ("execution", "execution_report"),
-              ("seed", "agent_types", "tasks", "sim", "allocation"),
+              ("seed", "agent_types", "tasks", "sampling", "sim", "allocation"),
               ("capreq.execute", "capreq.scenario", "capreq.allocate", "capreq.sim"),
               needs_allocation=True),
-    StageSpec("visualize", ("trials", "labels", "model", "plan", "routes", "execution"), ("recordings",),
+    StageSpec("visualize", ("trials", "labels", "model", "label_table", "plan", "routes",
+                            "allocation_report", "execution"), ("recordings",),
               ("experiment", "agent_types", "tasks", "allocation"), ("capreq.viz", "capreq.figures")),
 )
 STAGES: tuple[str, ...] = tuple(spec.name for spec in STAGE_SPECS)

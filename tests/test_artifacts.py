@@ -126,7 +126,7 @@ def test_folder_digest_covers_every_file(tmp_path: Path) -> None:
 
 def test_required_inputs_drop_what_a_config_never_produces() -> None:
     without = parse_config(raw_config())
-    assert art.required_inputs(without, "visualize") == ["trials", "labels", "model"]
+    assert art.required_inputs(without, "visualize") == ["trials", "labels", "model", "label_table"]
     with_alloc = parse_config(raw_config(allocation={}))
     assert "plan" in art.required_inputs(with_alloc, "visualize")
     assert art.producer("model") == "learn"
