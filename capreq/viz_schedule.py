@@ -78,27 +78,35 @@ def execution_by_task(execution: pd.DataFrame, tasks: Sequence[str]) -> pd.DataF
 
 
 def log_plan_events(rec: Any, scene: PlanScene, execution: pd.DataFrame | None, entity: str) -> None:
-    """Arrivals, task starts and (executed) finishes as a text log on the mission time line."""
+    """Arrivals and task starts as planned ([plan]) and as executed ([run]), with each executed
+    task's duration against its threshold, as a text log on the mission time line."""
     import rerun as rr
 
-    events: list[tuple[float, str, str]] = []
-    for agent in scene.agents:
-        for leg in agent.legs:
-            where = scene.node_names[leg.dst] if leg.dst < len(scene.tasks) else "the depot"
-            events.append((leg.arrive_s, "INFO", f"{agent.name} arrives at {where}"))
-    for i, task in enumerate(scene.tasks):
-        if np.isfinite(scene.start_times[i]):
-            events.append((float(scene.start_times[i]), "INFO", f"{task} starts (planned)"))
+    events = _arrivals(scene, scene.agents, "[plan]")
+    events += [(float(scene.start_times[i]), "INFO", f"[plan] {task} starts")
+               for i, task in enumerate(scene.tasks) if np.isfinite(scene.start_times[i])]
     if execution is not None and len(execution):
+        events += _arrivals(scene, scene.executed_agents or [], "[run]")
         for _, row in execution_by_task(execution, scene.tasks).iterrows():
             verdict = "within" if bool(row["met"]) else "OVER"
+            events.append((float(row["start_s"]), "INFO", f"[run] {row['task']} starts"))
             events.append((float(row["finish_s"]), "INFO" if bool(row["met"]) else "WARN",
-                           f"{row['task']} finished after {row['finish_s'] - row['start_s']:.1f} s, "
+                           f"[run] {row['task']} finished after {row['finish_s'] - row['start_s']:.1f} s, "
                            f"{verdict} its {row['threshold_s']:.0f} s threshold"))
     for time_s, level, text in sorted(events):
         rec.set_time(MISSION_TIME, duration=time_s)
         rec.log(entity, rr.TextLog(text, level=level))
     rec.reset_time()
+
+
+def _arrivals(scene: PlanScene, agents: Sequence[Any], tag: str) -> list[tuple[float, str, str]]:
+    """(time, level, text) of every arrival of these agents at a task or back at the depot."""
+    events = []
+    for agent in agents:
+        for leg in agent.legs:
+            where = scene.node_names[leg.dst] if leg.dst < len(scene.tasks) else "the depot"
+            events.append((leg.arrive_s, "INFO", f"{tag} {agent.name} arrives at {where}"))
+    return events
 
 
 def plan_markdown(scene: PlanScene, execution: pd.DataFrame | None = None) -> str:

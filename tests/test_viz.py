@@ -248,8 +248,11 @@ def test_plan_recording_holds_routes_moving_agents_and_schedule(tmp_path: Path) 
     np.testing.assert_allclose(executed[24.0][0], [20, 0])
     assert 24.0 not in agents or not np.allclose(agents[24.0][0], [20, 0])
     texts = [r.values["TextLog:text"][0] for r in rows["/plan/events"]]
-    assert "far finished after 8.0 s, OVER its 6 s threshold" in texts
-    assert "walker #1 arrives at near" in texts
+    assert "[run] far finished after 8.0 s, OVER its 6 s threshold" in texts
+    assert "[plan] walker #1 arrives at near" in texts
+    assert "[run] walker #1 arrives at far" in texts
+    levels = {r.values["TextLog:text"][0]: r.values["TextLog:level"][0] for r in rows["/plan/events"]}
+    assert levels["[run] far finished after 8.0 s, OVER its 6 s threshold"] == "WARN"
 
 
 def test_plan_without_a_plan_is_refused(tmp_path: Path) -> None:
