@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from capreq.errors import DataError
 from capreq.sim.record import TrialRecord
 from capreq.viz_style import (
     BLOCK_RGB,
@@ -90,7 +91,8 @@ def _log_robots(rec: Any, record: TrialRecord, prefix: str, palette: Mapping[str
     n_steps = len(times)
     n_robots = len(record.robot_types)
     if poses.shape[:2] != (n_steps, n_robots) and n_steps:
-        raise ValueError(f"poses have shape {poses.shape}, expected ({n_steps}, {n_robots}, 3)")
+        raise DataError(f"trial {record.task}/{record.trial}: poses have shape {poses.shape}, "
+                        f"expected ({n_steps}, {n_robots}, 3)")
     colours = colors_for(record.robot_types, palette)
     names = robot_names(record)
     entity = f"{prefix}/map/robots"
@@ -169,7 +171,8 @@ def _log_coverage(rec: Any, record: TrialRecord, prefix: str) -> None:
     if len(coverage) == 0:
         return
     if len(coverage) != len(record.times):
-        raise ValueError(f"coverage has {len(coverage)} values for {len(record.times)} time steps")
+        raise DataError(f"trial {record.task}/{record.trial}: coverage has {len(coverage)} values for "
+                        f"{len(record.times)} time steps")
     rec.send_columns(entity, indexes=[rr.TimeColumn(TRIAL_TIME, duration=record.times)],
                      columns=rr.Scalars.columns(scalars=coverage))
 

@@ -293,3 +293,10 @@ def test_read_recording_orders_rows_by_time_not_by_text(tmp_path: Path) -> None:
 
     rows = read_recording(save_recording(tmp_path / "o.rrd", build))
     assert [r.times["case"] for r in rows["/x"]] == [0, 2, 10]
+
+
+def test_a_trial_whose_arrays_disagree_is_named(tmp_path: Path) -> None:
+    record = make_record()
+    broken = TrialRecord(**{**record.__dict__, "coverage": record.coverage[:-2]})
+    with pytest.raises(DataError, match="pick/0: coverage has 6 values for 8 time steps"):
+        save_recording(tmp_path / "x.rrd", lambda rec: log_trial(rec, broken))
