@@ -162,15 +162,18 @@ def _polish(data: NegativeData, cap: np.ndarray, req: np.ndarray, *, rounds: int
             max_binaries: int, **milp_options) -> tuple[np.ndarray, np.ndarray, dict]:
     """Large-neighbourhood MILP search on the tasks that still accept negatives (see negatives_milp)."""
     margin = milp_options["margin"]
+    budget_end = time.perf_counter() + milp_options.pop("time_limit")
     hopeless = _drop_hopeless(data, cap, req, margin)
     log: list[dict] = []
     free_tasks = unexcluded_tasks(data, cap, req, margin)
     for _ in range(rounds):
         before = unexcluded(data, cap, req, margin)
-        if not before:
+        remaining_s = budget_end - time.perf_counter()
+        if not before or remaining_s <= 0:
             break
         new_cap, new_req, info = solve_neighbourhood(data, cap, req, free_tasks,
-                                                     max_binaries=max_binaries, **milp_options)
+                                                     max_binaries=max_binaries,
+                                                     time_limit=remaining_s, **milp_options)
         after = before
         if info["solved"]:
             new_cap, new_req = clean(data, new_cap, new_req)
@@ -212,8 +215,8 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
                        slack_penalty: float = 10.0, max_rounds: int = 50,
                        max_attempts: int | None = None, gap_weight: float = 0.0,
                        placement: str = "midpoint", polish: str = "milp",
-                       milp_node_limit: int = 500, milp_time_limit: float = 60.0,
-                       milp_gap: float = 1e-2, milp_rounds: int = 3, milp_max_binaries: int = 400,
+                       milp_node_limit: int = 500, milp_time_limit: float = 5.0,
+                       milp_gap: float = 1e-2, milp_rounds: int = 3, milp_max_binaries: int = 250,
                        give_up_penalty: float | None = None, tol: float = 1e-7) -> NegativeFit:
     """Fit A, b accepting every valid team and excluding as many invalid ones as possible.
 
@@ -228,9 +231,10 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
       max_attempts: capabilities tried per negative before giving it up (None: all candidates).
       gap_weight: weight of the gaps u_ci - l_ci in the LP objective (max-margin style; default 0).
       polish: "milp" (default) or "none"; milp_node_limit, milp_gap (relative MIP gap), milp_rounds
-          (neighbourhoods tried), milp_max_binaries (larger neighbourhoods are skipped) and
-          milp_time_limit (s, a safety net: hitting it makes the result
-          depend on machine speed) bound it; give_up_penalty: the MILP's cost per negative left
+          (neighbourhoods tried), milp_max_binaries (larger neighbourhoods are skipped; clean
+          synthetic cases need <= 200) and milp_time_limit (s, total over all neighbourhoods; clean
+          data needs < 1 s, so it only bites on heavily noisy labels, where the result then depends
+          on machine speed) bound it; give_up_penalty: the MILP's cost per negative left
           accepted (default slack_penalty).
       placement: "midpoint" (default) or "tight" (b_ci at the lowest positive total, the paper's).
       tol: prediction tolerance (A y >= b - tol) used when counting accepted negatives.
