@@ -57,23 +57,23 @@ tasks:
     n_samples: 20
   - name: pick_light
     kind: pick_light
-    threshold_s: 90.5
+    threshold_s: 83
     allowed_types: [largebot_2, largebot_3]
     n_samples: 14
   - name: pick_mixed
     kind: pick_mixed
-    threshold_s: 90
+    threshold_s: 87.5
     allowed_types: [largebot_2, largebot_3]
     required_any: [[largebot_3]]
     n_samples: 10
   - name: pick_heavy
     kind: pick_heavy
-    threshold_s: 113
+    threshold_s: 157
     allowed_types: [largebot_3]
     n_samples: 4
   - name: find_and_pick
     kind: find_and_pick
-    threshold_s: 97
+    threshold_s: 134
     required_any: [[largebot_2, largebot_3]]
     n_samples: 25
 

@@ -7,11 +7,12 @@ time"), so the gaps between distinct critical times are the candidate thresholds
 middle of its gap). A candidate is scored by the learned model's error rate on that task, both when
 learning from the whole space and (averaged) when learning from random samples of the config's
 `n_samples` per task, the way the case study learns. Coordinate descent over the tasks (capability rows
-couple them) picks, per task, in this order of preference: error within `target_error`; a valid
-share inside `share_range` (an informative boundary, not "everything is valid"); a gap of at least
-MIN_GAP between the slowest valid and the fastest invalid team (labels that survive trial noise); the
-lowest error; the share closest to one half; the widest gap. `capreq calibrate CONFIG` prints the
-result.
+couple them) picks, per task, in this order of preference: error within `target_error`; labels that
+two independent halves of the calibration trials (2 x config.sim.trials per team) agree on for all but
+`target_error` of the teams (a threshold where trial noise decides would flip the experiment's own
+labels); a valid share inside `share_range` (an informative boundary, not "everything is valid"); the
+lowest error; the most stable labels; the share closest to one half; the widest gap.
+`capreq calibrate CONFIG` prints the result.
 """
 
 from __future__ import annotations
@@ -26,7 +27,6 @@ from capreq.config import ExperimentConfig
 from capreq.sampling import task_space, team_id
 from capreq.sim.sweep import Progress, run_sweep
 
-MIN_GAP = 0.04  # log-ratio between the slowest valid and fastest invalid team that survives noise
 MAX_CANDIDATES = 30  # thresholds tried per task and pass (spread over its distinct critical times)
 
 
@@ -86,11 +86,17 @@ def calibrate(config: ExperimentConfig, out_dir: Path, workers: int | None = Non
     """Simulate every team (resumably, under out_dir) and suggest one threshold per task."""
     # Independent trials: calibrating on the very trials the experiment later labels would tune the
     # thresholds to that one realisation of the noise.
+    # Twice the trials, split in halves: a threshold whose labels differ between two independent
+    # halves sits where trial noise decides, and the experiment's own trials would flip them.
+    n = config.sim.trials
     quiet = config.model_copy(update={"seed": calibration_seed(config.seed),
-                                      "sim": config.sim.model_copy(update={"log_traces": False})})
+                                      "sim": config.sim.model_copy(update={"log_traces": False,
+                                                                          "trials": 2 * n})})
     trials = run_sweep(quiet, space_teams(config), out_dir, workers=workers, progress=progress)
-    crit = critical_times(trials, config)
-    fitter = _Fitter(config, crit, n_draws)
+    crit = critical_times(trials[trials["trial"] < n], config)
+    other = critical_times(trials[trials["trial"] >= n], config)
+    other = crit[["task", "team_id"]].merge(other, on=["task", "team_id"], how="left")
+    fitter = _Fitter(config, crit, n_draws, other["critical_s"].to_numpy(dtype=float))
     thresholds = {task: fitter.neutral_threshold(task) for task in config.task_names}
     for _ in range(passes):
         changed = False
@@ -107,9 +113,11 @@ def calibrate(config: ExperimentConfig, out_dir: Path, workers: int | None = Non
 class _Fitter:
     """Fits the learner on the whole space (and on samples of it) and scores its errors per task."""
 
-    def __init__(self, config: ExperimentConfig, crit: pd.DataFrame, n_draws: int) -> None:
-        """Arrays of the whole space plus `n_draws` sample-stage draws of row indices."""
+    def __init__(self, config: ExperimentConfig, crit: pd.DataFrame, n_draws: int,
+                 critical_b: np.ndarray | None = None) -> None:
+        """Arrays of the whole space, the other half's critical times, and `n_draws` sample draws."""
         self.config, self.crit = config, crit
+        self.critical_b = critical_b
         self.teams = crit[config.agent_type_names].to_numpy(dtype=float)
         self.task_idx = crit["task"].map({t: i for i, t in enumerate(config.task_names)}).to_numpy()
         self.critical = crit["critical_s"].to_numpy(dtype=float)
@@ -126,10 +134,18 @@ class _Fitter:
             rows.append(rng.choice(here, size=n, replace=False))
         return np.concatenate(rows)
 
-    def labels(self, thresholds: dict[str, float]) -> np.ndarray:
-        """Validity of every team under per-task thresholds."""
+    def labels(self, thresholds: dict[str, float], half_b: bool = False) -> np.ndarray:
+        """Validity of every team under per-task thresholds (from the first or the second half)."""
         limits = np.array([thresholds[t] for t in self.config.task_names])[self.task_idx]
-        return self.critical <= limits + 1e-9
+        critical = self.critical_b if half_b and self.critical_b is not None else self.critical
+        return critical <= limits + 1e-9
+
+    def disagreement(self, thresholds: dict[str, float]) -> np.ndarray:
+        """(M,) share of each task's teams labelled differently by the two halves of the trials."""
+        if self.critical_b is None:
+            return np.zeros(len(self.config.task_names))
+        differ = self.labels(thresholds) != self.labels(thresholds, half_b=True)
+        return np.array([differ[self.task_idx == m].mean() for m in range(len(self.config.task_names))])
 
     def _errors_on(self, rows: np.ndarray, valid: np.ndarray) -> np.ndarray:
         """(M,) error share per task of the model learned from `rows` and judged on them."""
@@ -144,9 +160,11 @@ class _Fitter:
                          for m in range(len(self.config.task_names))])
 
     def errors(self, thresholds: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
-        """(whole-space error, mean sample error), each (M,)."""
+        """(whole-space error, mean sample error), each (M,); the whole space is judged on both halves."""
         valid = self.labels(thresholds)
         full = self._errors_on(np.arange(len(valid)), valid)
+        if self.critical_b is not None:
+            full = np.maximum(full, self._errors_on(np.arange(len(valid)), self.labels(thresholds, True)))
         sampled = np.mean([self._errors_on(rows, valid) for rows in self.draws], axis=0) \
             if self.draws else full
         return full, sampled
@@ -161,7 +179,8 @@ class _Fitter:
     def best_threshold(self, task: str, thresholds: dict[str, float], share_range: tuple[float, float],
                        target_error: float) -> float:
         """The preferred candidate for `task` with the other thresholds fixed (see module doc)."""
-        here = self.critical[self.task_idx == self.config.task_names.index(task)]
+        m = self.config.task_names.index(task)
+        here = self.critical[self.task_idx == m]
         own = np.sort(np.unique(here[np.isfinite(here)]))
         best, best_key = thresholds[task], None
         for pos in _spread(len(own) - 1, MAX_CANDIDATES):  # the slowest team stays invalid
@@ -169,12 +188,14 @@ class _Fitter:
             share = float((here <= candidate + 1e-9).mean())
             upper = own[pos + 1]
             threshold = float(np.sqrt(candidate * upper))
-            full, sampled = self.errors({**thresholds, task: threshold})
+            trial = {**thresholds, task: threshold}
+            full, sampled = self.errors(trial)
             worst = float(max(full.max(), sampled.max()))
+            unstable = float(self.disagreement(trial)[m])
             gap = float(np.log(upper / candidate))
-            key = (worst > target_error + 1e-9, not share_range[0] <= share <= share_range[1],
-                   gap < MIN_GAP, round(float(full.sum() + sampled.sum()), 9), round(abs(share - 0.5), 9),
-                   -gap)
+            key = (worst > target_error + 1e-9, unstable > target_error + 1e-9,
+                   not share_range[0] <= share <= share_range[1], round(float(full.sum() + sampled.sum()), 9),
+                   round(unstable, 9), round(abs(share - 0.5), 9), -gap)
             if best_key is None or key < best_key:
                 best, best_key = threshold, key
         return best
@@ -182,6 +203,7 @@ class _Fitter:
     def report(self, thresholds: dict[str, float]) -> pd.DataFrame:
         """Per task: space size, valid share, errors, spread of per-team median times, threshold."""
         (full, sampled), valid = self.errors(thresholds), self.labels(thresholds)
+        unstable = self.disagreement(thresholds)
         rows = []
         for m, task in enumerate(self.config.task_names):
             here = self.task_idx == m
@@ -189,6 +211,7 @@ class _Fitter:
             finite = medians[np.isfinite(medians)]
             rows.append({"task": task, "teams": int(here.sum()), "valid_share": float(valid[here].mean()),
                          "error_space": float(full[m]), "error_samples": float(sampled[m]),
+                         "halves_disagree": float(unstable[m]),
                          "min_median_s": float(finite.min()) if finite.size else np.nan,
                          "median_median_s": float(np.median(finite)) if finite.size else np.nan,
                          "max_median_s": float(finite.max()) if finite.size else np.nan,

@@ -28,7 +28,7 @@ class AgentTypeConfig(BaseModel):
     heading_noise_rad: float = Field(default=0.15, ge=0)  # std of the heading error per step
     localization_noise_m: float = Field(default=0.05, ge=0)  # std of the pose-estimate drift per step
     pick_time_noise: float = Field(default=0.15, ge=0)  # relative std (log-normal) of one attempt
-    pick_fail_fraction: float = Field(default=0.5, gt=0, le=1)  # share of an attempt before a slip shows
+    pick_fail_fraction: float = Field(default=0.25, gt=0, le=1)  # share of an attempt before a slip shows
 
     def can_lift(self, block_kind: str) -> bool:
         """Whether this type's manipulator lifts blocks of `block_kind`."""
