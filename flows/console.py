@@ -134,6 +134,50 @@ def print_summary(summary: dict[str, Any], console: Console | None = None) -> No
                   "(browse: prefect server start --host 127.0.0.1)")
     if "error" in summary:
         console.print(f"[bold red]error:[/] {summary['error']}")
+    elif summary.get("experiment_dir"):
+        done = {r["stage"] for r in summary["stages"] if r["status"] in ("ran", "cached")}
+        print_results(Path(summary["experiment_dir"]), console, done)
+
+
+def print_results(exp_dir: Path, console: Console, stages: set[str]) -> None:
+    """The learned A and b side by side, and the plan's outcome, for the stages this run went through."""
+    from rich.columns import Columns
+
+    from capreq.artifacts import artifact_path
+    from capreq.io import read_parquet
+
+    caps, reqs = artifact_path(exp_dir, "capabilities"), artifact_path(exp_dir, "requirements")
+    if "learn" in stages and caps.exists() and reqs.exists():
+        console.print(Columns([_matrix(read_parquet(caps), "agent_type", "A (capability x agent type)"),
+                               _matrix(read_parquet(reqs), "task", "b (capability x task)")]))
+    report = artifact_path(exp_dir, "allocation_report")
+    if "allocate" in stages and report.exists():
+        plan = read_json(report)
+        line = (f"plan: {plan.get('status')}, objective {_num(plan.get('objective'))}, planned makespan "
+                f"{_num(plan.get('makespan'))} s, {len(plan.get('routes', []))} agents")
+        executed = artifact_path(exp_dir, "execution_report")
+        if "execute" in stages and executed.exists():
+            run = read_json(executed)
+            line += (f"; executed: mission {run.get('mission_s', 0):.1f} s, "
+                     f"{run.get('n_met')}/{run.get('n_tasks')} thresholds met")
+        console.print(line)
+
+
+def _num(value: Any) -> str:
+    """A report number with one decimal ('-' when missing)."""
+    return "-" if value is None else f"{float(value):.1f}"
+
+
+def _matrix(long: Any, columns: str, title: str) -> Table:
+    """A long (capability, name, value) table as a small rich matrix."""
+    wide = long.pivot_table(index="capability", columns=columns, values="value", aggfunc="first", sort=False)
+    table = Table(title=title, title_justify="left")
+    table.add_column("")
+    for name in wide.columns:
+        table.add_column(str(name), justify="right")
+    for cap, row in wide.iterrows():
+        table.add_row(str(cap), *("" if v != v else f"{v:.2f}" for v in row))
+    return table
 
 
 def _clip(text: str, width: int) -> str:

@@ -61,3 +61,27 @@ def test_run_rejects_bad_stage_and_missing_config_before_prefect(tmp_path: Path)
     missing = runner.invoke(app, ["run", str(tmp_path / "nope.yaml")])
     assert missing.exit_code == 2 and "config file not found" in missing.output
     assert not (tmp_path / "data").exists()  # nothing ran
+
+
+def test_results_show_learned_matrices_and_the_executed_plan(tmp_path: Path) -> None:
+    import pandas as pd
+
+    from capreq.io import write_json
+    from flows.console import print_results
+
+    pd.DataFrame({"capability": ["P", "P"], "agent_type": ["scout", "lifter"], "value": [0.25, 0.75]}
+                 ).to_parquet(tmp_path / "capabilities.parquet")
+    pd.DataFrame({"task": ["explore"], "capability": ["P"], "value": [1.5]}).to_parquet(
+        tmp_path / "requirements.parquet")
+    write_json({"status": "optimal", "objective": 12.345, "makespan": 99.0, "routes": [[0, [1, 0, 2]]]},
+               tmp_path / "allocation_report.json")
+    write_json({"mission_s": 101.25, "n_met": 1, "n_tasks": 1}, tmp_path / "execution_report.json")
+    console = Console(record=True, width=140)
+    print_results(tmp_path, console, {"learn", "allocate", "execute"})
+    text = console.export_text()
+    assert "scout" in text and "0.25" in text and "0.75" in text and "1.50" in text
+    assert "plan: optimal, objective 12.3, planned makespan 99.0 s, 1 agents" in text
+    assert "mission 101.2 s, 1/1 thresholds met" in text or "mission 101.3 s" in text
+    quiet = Console(record=True, width=140)
+    print_results(tmp_path, quiet, {"label"})  # an --only label run shows no stale model
+    assert quiet.export_text().strip() == ""
