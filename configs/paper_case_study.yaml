@@ -1,8 +1,12 @@
 # The paper's case study (Fu et al., Sec. VI) on capreq's own 2-D simulator.
 # Agent types: Table I. Tasks: Table II. Teams of at most four; the relevant-type rules give
 # 125 / 14 / 10 / 4 / 91 teams, of which 20 / 14 / 10 / 4 / 25 are sampled and run five times.
-# Thresholds are calibrated for this simulator with `capreq calibrate configs/paper_case_study.yaml`
-# (see the README section "trials").
+# Thresholds are calibrated for this simulator by `capreq calibrate configs/paper_case_study.yaml`:
+# every team of every task run 2 x 5 times on seeds independent of the experiment's, thresholds picked
+# where the learned model fits the labels (whole space and random samples of 20/14/10/4/25) and both
+# halves of the calibration trials agree (see the README section "trials"). Physics below are data:
+# range 1.5 m sees a ~2x wider swath than 1 m (a 6 s sensor dwell at 0.25 m/s), largebot 2 picks a
+# light block in 20 s, largebot 3 in 45 s (and is the only one to lift heavy blocks).
 experiment: paper_case_study
 seed: 7
 data_dir: data

@@ -74,7 +74,8 @@ def test_no_suitable_manipulator_is_never_completed(kind: str, team: tuple, why:
 
 def test_bigger_perception_range_explores_and_finds_faster() -> None:
     seeds = range(8)
-    assert np.mean(times("explore", (0, 1, 0, 0), seeds)) < 0.8 * np.mean(times("explore", (1, 0, 0, 0), seeds))
+    wide_alone = np.mean(times("explore", (0, 1, 0, 0), seeds))
+    assert wide_alone < 0.8 * np.mean(times("explore", (1, 0, 0, 0), seeds))
     small = times("find_and_pick", (2, 0, 1, 0), seeds)
     wide = times("find_and_pick", (0, 2, 1, 0), seeds)
     assert np.mean(wide) < np.mean(small)

@@ -6,19 +6,19 @@ from pathlib import Path
 
 import numpy as np
 
-from capreq.config import parse_config
+from capreq.config import ExperimentConfig, TaskConfig, parse_config
 from capreq.model import CapabilityModel
 from capreq.sim.calibrate import calibrate, space_teams
 from capreq.sim.casestudy import story_checks
 
 
-def linear_eval(task, team, seed):  # noqa: ANN001, ANN201 - the evaluator signature under test
+def linear_eval(task: TaskConfig, team: dict[str, int], seed: int) -> float:
     """Completion time 120 / (a + 2 b) plus seeded jitter: validity is linear in the counts."""
     rng = np.random.default_rng(seed)
     return 120.0 / (team["a"] + 2 * team["b"]) * (1 + 0.02 * rng.standard_normal())
 
 
-def config(**task_extra):  # noqa: ANN003, ANN201
+def config(**task_extra: object) -> ExperimentConfig:
     """Two types, one explore task, a linear evaluator."""
     return parse_config({
         "experiment": "cal", "seed": 1,
@@ -42,9 +42,10 @@ def test_calibration_finds_a_separating_threshold(tmp_path: Path) -> None:
     threshold = result.thresholds["look"]
     assert row["threshold_s"] == threshold and threshold % 0.5 == 0
     # The threshold splits the "a + 2b" lattice between two of its levels.
-    levels = sorted({120.0 / (a + 2 * b) for a in range(4) for b in range(4) if 0 < a + b <= 4 and a <= 3 and b <= 3})
+    levels = sorted({120.0 / (a + 2 * b) for a in range(4) for b in range(4) if 0 < a + b <= 4})
     assert not any(abs(threshold - level) < 0.03 * level for level in levels)
-    assert len(result.trials) == 12 * 5
+    assert len(result.trials) == 12 * 10  # two independent halves of five trials
+    assert row["halves_disagree"] == 0
 
 
 def test_story_checks_follow_the_physics() -> None:

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from capreq.config import parse_config
+from capreq.config import TaskConfig, parse_config
 from capreq.errors import ConfigError, DataError
 from capreq.sampling import team_id
 from capreq.sim import sweep
@@ -20,14 +21,14 @@ from capreq.sim.sweep import run_sweep, trial_seed
 CALLS: list[tuple[str, str, int]] = []
 
 
-def constant_eval(task, team, seed):  # noqa: ANN001, ANN201 - the evaluator signature under test
+def constant_eval(task: TaskConfig, team: dict[str, int], seed: int) -> float | None:
     """A user evaluator: 10 s per robot fewer than 5, else not completed."""
     CALLS.append((task.name, team_id(team.values()), seed))
     n = sum(team.values())
     return 50.0 - 10.0 * n if n < 5 else None
 
 
-def crashing_eval(task, team, seed):  # noqa: ANN001, ANN201
+def crashing_eval(task: TaskConfig, team: dict[str, int], seed: int) -> float:
     """A user evaluator that crashes on teams with a second type."""
     if team["b"]:
         raise RuntimeError("boom")
@@ -177,7 +178,7 @@ def test_bad_teams_are_named_before_any_trial(tmp_path: Path, rows: pd.DataFrame
     (lambda r: r["tasks"][1].update(threshold_s=0), "tasks.1.threshold_s"),
     (lambda r: r["sim"].update(message_loss=1.5), "sim.message_loss"),
 ])
-def test_bad_config_is_named(edit, match: str) -> None:  # noqa: ANN001
+def test_bad_config_is_named(edit: Callable[[dict], None], match: str) -> None:
     raw = raw_config()
     edit(raw)
     with pytest.raises(ConfigError, match=match):
@@ -190,4 +191,5 @@ def test_torn_row_file_is_rerun(tmp_path: Path) -> None:
     (tmp_path / "trials.d/look/1-0/1.json").write_text("{ torn")
     pd.testing.assert_frame_equal(run_sweep(config, TEAMS, tmp_path), first)
     assert np.isfinite(first["completion_s"]).all()
-    assert sweep.sim_digest(config) == json.loads((tmp_path / "trials.d/look/1-0/1.json").read_text())["digest"]
+    stored = json.loads((tmp_path / "trials.d/look/1-0/1.json").read_text())
+    assert sweep.sim_digest(config) == stored["digest"]
