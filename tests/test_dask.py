@@ -90,3 +90,22 @@ def test_simulate_on_a_dask_cluster_matches_the_default_runner(
         done = client.run(lambda dask_worker: len(dask_worker.data) + len(dask_worker.state.log),
                           on_error="return")
     assert len(done) == 2 and all(isinstance(v, int) and v > 0 for v in done.values())
+
+
+def test_simulate_on_prefect_process_pool_matches_the_default_runner(tmp_path: Path,
+                                                                    prefect_harness: None) -> None:
+    from flows.stages import simulate_flow
+    from tasks.sample import sample
+    from tasks.simulate import simulate
+
+    base = apply_overrides(tiny_config(tmp_path / "threads"), {"sim.trials": 3})
+    sample.fn(base, str(base.experiment_dir()), {})
+    simulate.fn(base, str(base.experiment_dir()), {})
+    pooled = apply_overrides(base, {"data_dir": str(tmp_path / "pool"),
+                                    "runner": {"kind": "processes", "workers": 2, "batches_per_worker": 1}})
+    sample.fn(pooled, str(pooled.experiment_dir()), {})
+    assert simulate_flow(pooled)["status"] == "ran"
+    pd.testing.assert_frame_equal(pd.read_parquet(artifact_path(pooled.experiment_dir(), "trials")),
+                                  pd.read_parquet(artifact_path(base.experiment_dir(), "trials")))
+    threads_again = apply_overrides(pooled, {"runner": {"kind": "threads"}})
+    assert simulate_flow(threads_again)["status"] == "cached"  # the runner is no part of the cache key
