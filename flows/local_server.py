@@ -48,7 +48,7 @@ class LocalServer:
         self.process = subprocess.Popen(
             [sys.executable, "-m", "uvicorn", "--factory", "prefect.server.api.server:create_app",
              "--host", HOST, "--port", str(port), "--log-level", "error", "--lifespan", "on"],
-            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, preexec_fn=_die_with_parent)
         os.environ["PREFECT_API_URL"] = self.api_url  # read when Prefect is imported next
         return self
 
@@ -86,6 +86,16 @@ class LocalServer:
             self.process.kill()
             self.process.wait()
         self.process = None
+
+
+def _die_with_parent() -> None:
+    """In the server's child process: get SIGTERM when `capreq run` dies, even by kill -9 (Linux)."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(pr_set_pdeathsig, signal.SIGTERM)
 
 
 def _flush_prefect() -> None:
