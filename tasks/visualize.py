@@ -55,7 +55,10 @@ def _trials_recording(exp_dir: Path, path: Path) -> Path | None:
     from capreq.io import read_parquet
     from capreq.viz import log_trial_mcap, save_recording, trial_blueprint
 
-    picks = showcase_trials(read_parquet(artifact_path(exp_dir, "trials")))
+    trials = read_parquet(artifact_path(exp_dir, "trials"))
+    if "trace" in trials.columns:  # a trace deleted by hand is skipped, not an error
+        trials = trials[[bool(t) and (exp_dir / str(t)).is_file() for t in trials["trace"]]]
+    picks = showcase_trials(trials)
     if not picks:
         return None
 
