@@ -104,11 +104,18 @@ def _energy_ok(problem: AllocationProblem, agent: _Agent, task: int, type_energy
     return agent.energy + e[agent.node, task] + e[task, problem.terminal] <= limit
 
 
-def heuristic_plan(problem: AllocationProblem, pre: Preprocessed, seconds: float = 1.0,
-                   rng: np.random.Generator | None = None) -> HeuristicPlan | None:
-    """Greedy over several task orders, then swap/move local search on the order within `seconds`."""
+def heuristic_plan(problem: AllocationProblem, pre: Preprocessed, seconds: float = 10.0,
+                   rng: np.random.Generator | None = None,
+                   max_evaluations: int | None = None) -> HeuristicPlan | None:
+    """Greedy over several task orders, then swap/move local search on the order.
+
+    The search stops after 10 M evaluations without improvement or max_evaluations (default
+    30 M + 100) in all, so the same seed gives the same plan; `seconds` is only a guard for
+    overloaded machines (when it trips, the plan can depend on the machine's speed).
+    """
     rng = rng if rng is not None else np.random.default_rng(0)
     deadline = time.perf_counter() + seconds
+    cap = max_evaluations if max_evaluations is not None else 30 * problem.n_tasks + 100
     evaluations = 0
     best: tuple[float, list[int], list[Route], Schedule] | None = None
 
@@ -127,7 +134,7 @@ def heuristic_plan(problem: AllocationProblem, pre: Preprocessed, seconds: float
     for order in _seed_orders(problem, pre):
         consider(order)
     stall = 0
-    while time.perf_counter() < deadline and stall < 10 * max(1, problem.n_tasks):
+    while evaluations < cap and stall < 10 * max(1, problem.n_tasks) and time.perf_counter() < deadline:
         base = best[1] if best is not None else list(rng.permutation(problem.n_tasks))
         improved = consider(_neighbour(base, rng))
         stall = 0 if improved else stall + 1

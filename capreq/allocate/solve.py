@@ -42,7 +42,7 @@ def solve_allocation(problem: AllocationProblem, solver: str = "highs", time_lim
     threads = threads or min(2, os.cpu_count() or 1)
     warm = (formulation == "strong") if warm_start is None else warm_start
     pre = preprocess(problem)
-    budget = heuristic_seconds if heuristic_seconds is not None else min(1.0, 0.03 * time_limit_s)
+    budget = heuristic_seconds if heuristic_seconds is not None else 0.25 * time_limit_s
     heur = heuristic_plan(problem, pre, seconds=budget, rng=np.random.default_rng(seed))
     best = _admissible(problem, heur.routes, heur.plan) if heur is not None else None
     info: dict = {"heuristic_objective": best[1].objective if best else None,
@@ -54,8 +54,7 @@ def solve_allocation(problem: AllocationProblem, solver: str = "highs", time_lim
     if (formulation == "strong" and problem.energy_model == "agent" and milp_plan is not None
             and _over_energy(problem, milp_plan[1])):
         info["agent_layer"] = True  # the relaxed per-agent energy was not enough: solve exactly
-        start = best or None
-        outcome, milp_plan = _solve_once(problem, pre, formulation, solver, incumbent, start, True, True,
+        outcome, milp_plan = _solve_once(problem, pre, formulation, solver, incumbent, best, True, True,
                                          threads, _left(began, time_limit_s), info)
     return _result(problem, solver, formulation, outcome, milp_plan, best, began, info)
 

@@ -32,7 +32,7 @@ def build_strong(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds,
     all_edges = [edges(problem, pre, bounds, k) for k in range(problem.n_types)]
     core(problem, m, all_edges, ub_team=pre.team_ub, horizon=bounds.horizon)
     _time_bounds(problem, m, bounds)
-    _linking_and_time(problem, pre, m, bounds)
+    _linking_and_time(problem, m, bounds)
     if pre.team_set:
         _team_choice(problem, pre, m, bounds)
     else:
@@ -61,7 +61,7 @@ def _time_bounds(problem: AllocationProblem, m: Milp, bounds: Bounds) -> None:
     m.t[problem.terminal].lowBound = min(floor, bounds.horizon)
 
 
-def _linking_and_time(problem: AllocationProblem, pre: Preprocessed, m: Milp, bounds: Bounds) -> None:
+def _linking_and_time(problem: AllocationProblem, m: Milp, bounds: Bounds) -> None:
     """x <= U r with a per-edge U; per-edge big-M time rows plus their lifted forms."""
     s, u, n_tasks = problem.start, problem.terminal, problem.n_tasks
     latest_u = bounds.horizon
@@ -79,7 +79,6 @@ def _linking_and_time(problem: AllocationProblem, pre: Preprocessed, m: Milp, bo
             m.lp += (m.t[j] >= m.t[i] + gap - big * (1 - r)), f"time_{k}_{i}_{j}"
         if j != u:
             m.lp += (m.t[j] >= (early_i + gap) * r), f"time_lifted_{k}_{i}_{j}"
-    del pre  # bounds already carry what the team list implies
 
 
 def _team_choice(problem: AllocationProblem, pre: Preprocessed, m: Milp, bounds: Bounds) -> None:
