@@ -166,7 +166,8 @@ class AllocationResult:
                 "start_times": [_num(t) for t in np.asarray(self.start_times, dtype=float)],
                 "makespan": _num(self.makespan), "energy": _num(self.energy),
                 "formulation": self.formulation, "solver": self.solver, "source": self.source,
-                "message": self.message, "info": self.info}
+                "message": self.message,
+                "info": {k: _num(v) if isinstance(v, float) else v for k, v in self.info.items()}}
 
 
 def relative_gap(objective: float, bound: float) -> float:
