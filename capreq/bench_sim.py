@@ -68,11 +68,15 @@ def _sweeps(config: ExperimentConfig, teams: Any, workers: int | None) -> dict[s
         run_sweep(no_log, teams, Path(tmp) / "a", workers=1)
         base = time.perf_counter() - start
         start = time.perf_counter()
-        run_sweep(logs, teams, Path(tmp) / "b", workers=workers)
+        run_sweep(logs, teams, Path(tmp) / "b", workers=1)
+        serial_log = time.perf_counter() - start
+        start = time.perf_counter()
+        run_sweep(logs, teams, Path(tmp) / "c", workers=workers)
         full = time.perf_counter() - start
-        trace_bytes = sum(p.stat().st_size for p in (Path(tmp) / "b" / "traces").rglob("*.mcap"))
+        trace_bytes = sum(p.stat().st_size for p in (Path(tmp) / "c" / "traces").rglob("*.mcap"))
     return {"sweep_trials": n, "sweep_workers": workers, "sweep_s_1proc_no_log": base,
-            "sweep_s_parallel_log": full, "sweep_speedup_vs_1proc_no_log": base / full,
+            "sweep_s_1proc_log": serial_log, "sweep_s_parallel_log": full,
+            "sweep_speedup_vs_1proc_no_log": base / full, "sweep_parallel_speedup": serial_log / full,
             "sweep_trace_bytes": trace_bytes}
 
 
@@ -89,8 +93,9 @@ def format_table(result: dict[str, Any]) -> str:
     if "sweep_trials" in result:
         lines += [f"| case-study sweep, 1 process, no log (baseline) | "
                   f"{result['sweep_s_1proc_no_log']:.1f} s ({result['sweep_trials']} trials) |",
+                  f"| case-study sweep, 1 process, MCAP logs | {result['sweep_s_1proc_log']:.1f} s |",
                   f"| case-study sweep, {result['sweep_workers']} processes, MCAP logs | "
-                  f"{result['sweep_s_parallel_log']:.1f} s "
-                  f"({result['sweep_speedup_vs_1proc_no_log']:.2f}x the baseline's speed) |",
+                  f"{result['sweep_s_parallel_log']:.1f} s ({result['sweep_parallel_speedup']:.2f}x the "
+                  f"1-process logged sweep, {result['sweep_speedup_vs_1proc_no_log']:.2f}x the baseline) |",
                   f"| case-study traces on disk | {result['sweep_trace_bytes'] / 2**20:.1f} MiB |"]
     return "\n".join(lines)
