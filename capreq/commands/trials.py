@@ -96,11 +96,17 @@ def calibrate_command(
                                target_error=target_error, progress=progress)
     except CapreqError as exc:
         _fail(exc)
+    from capreq.io import write_json
+
+    write_json({"thresholds": result.thresholds, "table": result.table.to_dict(orient="records"),
+                "share_range": [share_min, share_max], "target_error": target_error},
+               out_dir / "calibration.json")
     typer.echo(result.table.round(3).to_string(index=False))
     typer.echo("\nsuggested thresholds (tasks[*].threshold_s):")
     for task, value in result.thresholds.items():
         typer.echo(f"  {task}: {value:g}")
-    typer.echo(f"(trials kept in {out_dir}/trials.d; a rerun reuses them)")
+    typer.echo(f"wrote {out_dir / 'calibration.json'} (trials kept in {out_dir}/trials.d; a rerun "
+               "reuses them)")
 
 
 def casestudy_command(
