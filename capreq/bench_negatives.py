@@ -1,6 +1,8 @@
 """Benchmark: the paper's LP vs learning from negatives too, on synthetic cases 0-7, clean and noisy.
 
     python -m capreq.bench_negatives --cases 0-7 --seeds 5 --noise-seeds 3
+    python -m capreq.bench_negatives --case-study configs/paper_case_study.yaml \
+        --labels data/paper_case_study/labels.parquet --plan
 
 For every case and seed the ground truth is drawn exactly as `capreq evaluate` draws it (same seed
 streams), both methods train through CapabilityLearner on the entire space and on 200 random teams per
@@ -115,6 +117,47 @@ def summary_markdown(table: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+def case_study(config_path: Path, labels_path: Path, plan: bool = False) -> dict:
+    """Learn the case study's model from its labels with and without negatives; print what changes."""
+    from capreq.config import load_config
+    from capreq.io import read_parquet
+    from capreq.learn_stage import learn_from_labels
+
+    config = load_config(config_path)
+    labels = read_parquet(labels_path)
+    out = {}
+    for use in (False, True):
+        settings = config.model_copy(update={"learning": config.learning.model_copy(
+            update={"use_negatives": use})})
+        model, report = learn_from_labels(labels, settings)
+        name = "negatives" if use else "paper"
+        out[name] = {"training_error": report["training_error"],
+                     "negatives_accepted": report["negatives_accepted"],
+                     "fit_seconds": report["fit_seconds"],
+                     "false_accepts": {t["task"]: t["false_accepts"] for t in report["tasks"]}}
+        print(f"\n## {name}: training error {report['training_error']:.3f}, "
+              f"{report['negatives_accepted']} of {report['n_negatives']} invalid teams accepted, "
+              f"fit {report['fit_seconds']:.2f} s")
+        print(pd.DataFrame(model.A, model.capabilities, model.agent_types).round(3).to_string())
+        print(pd.DataFrame(model.b, model.capabilities, model.tasks).round(3).to_string())
+        if plan:
+            out[name]["plan"] = _plan(settings, model)
+    return out
+
+
+def _plan(config, model) -> dict:
+    """Solve the config's allocation with `model`; print and return teams per task and objective."""
+    from capreq.allocate.solve import solve_allocation
+    from capreq.scenario import build_problem, plan_tables
+
+    problem, _ = build_problem(config, model)
+    result = solve_allocation(problem)
+    teams, _ = plan_tables(result, problem, config)
+    table = teams.pivot_table(index="task", columns="agent_type", values="count", fill_value=0)
+    print(f"plan (objective {result.objective:.1f}):\n{table.to_string()}")
+    return {"objective": float(result.objective), "teams": table.to_dict()}
+
+
 def _parse_cases(text: str) -> list[int]:
     """'0-7' or '0,3,7' -> list of case numbers."""
     if "-" in text:
@@ -126,10 +169,20 @@ def _parse_cases(text: str) -> list[int]:
 def main(cases: str = typer.Option("0-7", help="cases, e.g. 0-7 or 0,3,7"),
          seeds: int = typer.Option(5, help="seeds per case (clean labels)"),
          noise_seeds: int = typer.Option(3, help="seeds per case with noisy labels"),
-         out: Path = typer.Option(Path("data/bench/negatives"), help="output folder")) -> None:
+         out: Path = typer.Option(Path("data/bench/negatives"), help="output folder"),
+         case_study_config: Path | None = typer.Option(None, "--case-study",
+                                                       help="instead: compare on this config"),
+         labels: Path | None = typer.Option(None, help="labels.parquet for --case-study"),
+         plan: bool = typer.Option(False, help="--case-study: also solve the allocation")) -> None:
     """Run the benchmark, print the tables, write results.parquet and summary.json."""
     from capreq.io import write_bytes_atomic, write_parquet
 
+    if case_study_config is not None:
+        if labels is None:
+            raise typer.BadParameter("--case-study needs --labels (the label stage's labels.parquet)")
+        result = case_study(case_study_config, labels, plan)
+        write_bytes_atomic(out / "case_study.json", json.dumps(result, indent=2, default=str).encode())
+        return
     started = time.perf_counter()
     df = run(_parse_cases(cases), seeds, noise_seeds)
     for noise in NOISES:
