@@ -9,7 +9,7 @@
 
 u_i is the paper's threshold b_ci (the lowest positive total), l_i the highest assigned negative total;
 N are the tasks with active negative rows. gap_weight = 0 is the paper's objective plus the cuts; a
-positive gap_weight also widens the gaps (max-margin style) and the threshold is then put mid-gap.
+positive gap_weight also widens the gaps (max-margin style).
 
 Rows for negatives are added incrementally and switched off by freeing their bounds, so HiGHS
 re-solves from the previous basis (dual simplex warm start) instead of from scratch.
@@ -22,7 +22,7 @@ import numpy as np
 _INF = float("inf")
 
 
-def _new_highs():
+def new_highs():
     """A silent HiGHS instance (the core class: the Python wrapper prints a banner on construction)."""
     try:
         from highspy._core import _Highs as highs_class
@@ -58,7 +58,7 @@ class CapabilityLP:
         self._rows_neg: list[int] = []
         self._slack_col: list[int] = []
         self.status = "not solved"
-        self.solver = _new_highs()
+        self.solver = new_highs()
         costs = np.concatenate([np.zeros(n_a), np.full(n_b, self._u_cost), np.zeros(n_b), [alpha_a]])
         lower = np.concatenate([np.zeros(n_a + n_b), np.full(n_b, -_INF), [0.0]])
         upper = np.concatenate([np.ones(n_a), np.full(2 * n_b, _INF), [1.0]])
@@ -131,10 +131,6 @@ class CapabilityLP:
             n_a, n_b = len(self.support), len(self.tasks)
             self.solver.changeColCost(n_a + j, self._u_cost + weight)
             self.solver.changeColCost(n_a + n_b + j, -weight)
-
-    def has_negatives(self) -> np.ndarray:
-        """(n_tasks,) bool: which of this LP's tasks hold active negative rows."""
-        return self._active_per_task > 0
 
     @property
     def n_negative_rows(self) -> int:

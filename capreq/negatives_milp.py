@@ -135,9 +135,9 @@ def _solver(cols: _Columns, rows: _Rows, start: dict[int, float]):
     """A HiGHS instance holding the MILP, with the MIP start set."""
     import highspy
 
-    from capreq.negatives_lp import _new_highs
+    from capreq.negatives_lp import new_highs
 
-    solver = _new_highs()
+    solver = new_highs()
     n_cols = len(cols.cost)
     all_cols = np.arange(n_cols, dtype=np.int32)
     solver.addVars(n_cols, np.array(cols.lower), np.array(cols.upper))
@@ -195,13 +195,13 @@ def cuttable_alone(data, r: int, c: int, margin: float) -> bool:
     """
     import highspy
 
-    from capreq.negatives_lp import _new_highs
+    from capreq.negatives_lp import new_highs
 
     i = int(data.neg_task[r])
     z = data.neg_points[r, data.supports[c]].astype(float)
     diffs = data.min_pos[(c, i)].astype(float) - z
     n_a = len(z)
-    solver = _new_highs()
+    solver = new_highs()
     solver.addVars(n_a + 1, np.array([0.0] * n_a + [-_INF]), np.array([1.0] * n_a + [_INF]))
     solver.changeColCost(n_a, 1.0)
     solver.changeObjectiveSense(highspy.ObjSense.kMaximize)
