@@ -40,11 +40,11 @@ def time_fits(truth: GroundTruth, train: tuple[np.ndarray, ...], test: tuple[np.
     return {"median_s": float(np.median(times)), "times_s": [float(t) for t in times],
             "median_cpu_s": float(np.median(cpu)),
             "error": float(np.mean(predicted != test[2])), "objective": learner.objective_.tolist(),
-            "lp_rows": int(sum(learner.info_["rows"]))}
+            "lp_rows": int(sum(learner.info_.get("rows", [0])))}
 
 
 def bench_case(case: int, seed: int, repeats: int, naive: bool, naive_repeats: int,
-               naive_max_rows: int) -> list[dict]:
+               naive_max_rows: int, negatives: bool = True) -> list[dict]:
     """Rows of the table for one case (entire and random mode)."""
     truth, sets = case_data(case, seed)
     rows = []
@@ -56,6 +56,10 @@ def bench_case(case: int, seed: int, repeats: int, naive: bool, naive_repeats: i
                "learner_times_s": fast["times_s"], "learner_error": fast["error"],
                "learner_rows": fast["lp_rows"], "naive_s": None, "naive_error": None,
                "naive_rows": None, "speedup": None, "max_objective_diff": None}
+        if negatives:
+            # issue 7: the learner that also excludes invalid teams, timed on the same data
+            better = time_fits(truth, train, sets["entire"], repeats, use_negatives=True)
+            row.update(negatives_s=better["median_s"], negatives_error=better["error"])
         if naive and len(train[0]) <= naive_max_rows:
             slow = time_fits(truth, train, sets["entire"], naive_repeats, backend="cvxpy")
             row.update(naive_s=slow["median_s"], naive_error=slow["error"], naive_rows=slow["lp_rows"],
@@ -110,7 +114,7 @@ def _memory_probe(case: int, seed: int) -> None:
 def run_bench(cases: list[int] | None = None, naive_cases: list[int] | None = None,
               repeats: int = 5, naive_repeats: int = 1, naive_max_rows: int = 400_000,
               seed: int = 0, memory: bool = True, out: str | Path | None = None,
-              progress: Callable[[str], None] | None = None) -> dict:
+              progress: Callable[[str], None] | None = None, negatives: bool = True) -> dict:
     """Run the benchmark; write the JSON to `out` when given and return it."""
     cases = list(CASES) if cases is None else cases
     naive_cases = list(CASES) if naive_cases is None else naive_cases
@@ -120,7 +124,7 @@ def run_bench(cases: list[int] | None = None, naive_cases: list[int] | None = No
     for case in cases:
         started = time.perf_counter()
         rows.extend(bench_case(case, seed, repeats, case in naive_cases, naive_repeats,
-                               naive_max_rows))
+                               naive_max_rows, negatives))
         if progress:
             progress(f"case {case}: {time.perf_counter() - started:.1f} s")
     result = {"machine": {"platform": platform.platform(), "python": platform.python_version(),
@@ -170,7 +174,7 @@ def format_table(result: dict) -> str:
     """The benchmark as a markdown table plus the targets and peak memory."""
     header = ["case", "mode", "train rows", "LP rows (reduced / naive)", "learner s (median)",
               "learner CPU s", "naive s (median)", "speed-up", "error learner %", "error naive %",
-              "max |d objective|"]
+              "max |d objective|", "negatives s (median)", "error negatives %"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
 
     def num(value: float | None, fmt: str) -> str:
@@ -184,7 +188,9 @@ def format_table(result: dict) -> str:
             num(r["naive_s"], ".2f"), num(r["speedup"], ".0f") + ("x" if r["speedup"] else ""),
             num(100 * r["learner_error"], ".2f"),
             num(None if r["naive_error"] is None else 100 * r["naive_error"], ".2f"),
-            num(r["max_objective_diff"], ".1e")]) + " |")
+            num(r["max_objective_diff"], ".1e"), num(r.get("negatives_s"), ".3f"),
+            num(None if r.get("negatives_error") is None else 100 * r["negatives_error"], ".3f"),
+        ]) + " |")
     memory = result.get("memory")
     if memory:
         lines.append(f"\nPeak RSS of a case-{memory['case']} entire-space run ({memory['n_train']} "

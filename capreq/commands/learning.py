@@ -101,6 +101,8 @@ def bench_learn_command(
     seed: int = typer.Option(0, help="Seed of the ground truth."),
     memory: bool = typer.Option(True, help="Measure peak memory of a case-7 entire-space run in a "
                                            "subprocess."),
+    negatives: bool = typer.Option(True, help="Also time use_negatives=True (issue 7) on the same "
+                                              "data and report its error."),
     out: Path = typer.Option(Path("data/bench/learn.json"), help="JSON output."),
 ) -> None:
     """Median fit time of the learner vs the naive cvxpy LP (same run), errors and peak memory."""
@@ -109,7 +111,8 @@ def bench_learn_command(
     result = run_bench(cases=parse_int_list(cases, "--cases"),
                        naive_cases=parse_int_list(naive_cases, "--naive-cases"), repeats=repeats,
                        naive_repeats=naive_repeats, naive_max_rows=naive_max_rows, seed=seed,
-                       memory=memory, out=out, progress=lambda msg: typer.echo(msg, err=True))
+                       memory=memory, out=out, progress=lambda msg: typer.echo(msg, err=True),
+                       negatives=negatives)
     typer.echo(format_table(result))
     typer.echo(f"wrote {out}")
 
