@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -15,6 +16,7 @@ from prefect.utilities.hashing import hash_objects
 
 from capreq.artifacts import stage_key_parts
 from capreq.config import ExperimentConfig
+from capreq.io import file_digest
 
 CACHE_DIRNAME = ".cache"  # Prefect result storage (the cache records) inside each experiment dir
 
@@ -36,7 +38,11 @@ class StageConfigKey(CachePolicy):
             return None
         if not isinstance(config, ExperimentConfig):
             config = ExperimentConfig.model_validate(config)
-        return hash_objects(stage_key_parts(config, self.stage), raise_on_failure=True)
+        # TASK_SOURCE sees only the task function; its module's helpers are part of the code too.
+        module = inspect.getsourcefile(task_ctx.task.fn) if task_ctx is not None else None
+        module_digest = file_digest(module) if module else None
+        return hash_objects({**stage_key_parts(config, self.stage), "task_module": module_digest},
+                            raise_on_failure=True)
 
 
 def stage_policy(stage: str) -> CachePolicy:
