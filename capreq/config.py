@@ -56,6 +56,8 @@ class LearnConfig(BaseModel):
     alpha_a: float = Field(default=0.25, ge=0)
     backend: Literal["highs", "cvxpy"] = "highs"
     use_negatives: bool = False
+    # options of capreq.negatives.fit_with_negatives (margin, penalties, MILP budget), see its docs
+    negative_options: dict[str, Any] = Field(default_factory=dict)
 
 
 class RunnerConfig(BaseModel):

@@ -78,7 +78,8 @@ def learn_from_labels(labels: pd.DataFrame, config: ExperimentConfig
     learning = config.learning
     learner = CapabilityLearner(capability_mask, requirement_mask, alpha_b=learning.alpha_b,
                                 alpha_a=learning.alpha_a, backend=learning.backend,
-                                use_negatives=learning.use_negatives)
+                                use_negatives=learning.use_negatives,
+                                negative_options=learning.negative_options or None)
     learner.fit(teams, tasks, valid)
     model = learner.to_model(config.agent_type_names, learning.capabilities, config.task_names)
     report = _report(learner, model, teams, tasks, valid, config)
