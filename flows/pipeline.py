@@ -13,7 +13,20 @@ from flows.common import run_stage, write_summary
 from flows.publish import publish_stage
 
 
-@flow(name="capreq-pipeline")
+def pipeline_run_name() -> str:
+    """Flow-run name for the UI: 'paper_case_study', '... --from learn' or '... --only label'."""
+    from prefect.runtime import flow_run
+
+    params = flow_run.parameters
+    config = params.get("config")
+    name = getattr(config, "experiment", None) or (config or {}).get("experiment", "capreq")
+    for flag, key in (("--from", "from_stage"), ("--only", "only")):
+        if params.get(key):
+            return f"{name} {flag} {params[key]}"
+    return str(name)
+
+
+@flow(name="capreq-pipeline", flow_run_name=pipeline_run_name)
 def capreq_pipeline(config: ExperimentConfig, from_stage: str | None = None, only: str | None = None,
                     overrides: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     """Run every stage of an experiment, each from its cache when nothing it depends on changed.

@@ -77,6 +77,12 @@ def test_from_and_only_rerun_from_cached_artifacts(tmp_path: Path, prefect_harne
     summary = json.loads((config.experiment_dir() / "run_summary.json").read_text())
     assert summary["from_stage"] == "learn" and summary["stages"][3]["note"] == "--from learn"
 
+    from prefect.client.orchestration import get_client
+
+    with get_client(sync_client=True) as client:
+        names = {run.name for run in client.read_flow_runs(limit=200)}
+    assert {"tiny --only label", "tiny --from learn"} <= names  # run names tell reruns apart in the UI
+
 
 def test_prefect_ui_artifacts_are_published(tmp_path: Path, prefect_harness: None) -> None:
     from prefect.client.orchestration import get_client
