@@ -148,8 +148,9 @@ def print_results(exp_dir: Path, console: Console, stages: set[str]) -> None:
 
     caps, reqs = artifact_path(exp_dir, "capabilities"), artifact_path(exp_dir, "requirements")
     if "learn" in stages and caps.exists() and reqs.exists():
-        console.print(Columns([_matrix(read_parquet(caps), "agent_type", "A (capability x agent type)"),
-                               _matrix(read_parquet(reqs), "task", "b (capability x task)")]))
+        console.print("learned A (capability x agent type) and b (capability x task):")
+        console.print(Columns([_matrix(read_parquet(caps), "agent_type", "A"),
+                               _matrix(read_parquet(reqs), "task", "b")]))
     report = artifact_path(exp_dir, "allocation_report")
     if "allocate" in stages and report.exists():
         plan = read_json(report)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
+import pytest
 import yaml
 from rich.console import Console
 from test_artifacts import raw_config
@@ -85,3 +87,24 @@ def test_results_show_learned_matrices_and_the_executed_plan(tmp_path: Path) -> 
     quiet = Console(record=True, width=140)
     print_results(tmp_path, quiet, {"label"})  # an --only label run shows no stale model
     assert quiet.export_text().strip() == ""
+
+
+@pytest.mark.integration
+def test_capreq_run_end_to_end_with_its_own_temporary_server(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    config = tmp_path / "tiny.yaml"
+    config.write_text(yaml.safe_dump(raw_config(data_dir="data")))
+    env = {k: v for k, v in os.environ.items() if k not in ("PREFECT_API_URL", "PREFECT_HOME")}
+    proc = subprocess.run([str(Path(sys.executable).parent / "capreq"), "run", str(config), "--no-progress"],
+                          cwd=tmp_path, env={**env, "COLUMNS": "140"}, capture_output=True, text=True,
+                          timeout=240)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    out = proc.stdout
+    for stage in ("sample", "simulate", "label", "learn", "visualize"):
+        assert any(line.split("│")[1].strip() == stage and "ran" in line
+                   for line in out.splitlines() if line.count("│") > 2), stage
+    assert "learned A (capability x agent type) and b (capability x task)" in out
+    assert (tmp_path / ".prefect").is_dir()  # PREFECT_HOME defaults to the working directory
+    assert (tmp_path / "data" / "tiny" / "recordings" / "model.rrd").is_file()
