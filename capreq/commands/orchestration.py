@@ -61,6 +61,10 @@ def run_command(
     except CapreqError as exc:
         typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
         raise typer.Exit(2) from None
+    except KeyboardInterrupt:
+        typer.secho("interrupted: finished stages and trials are kept; run the same command to resume",
+                    fg=typer.colors.YELLOW, err=True)
+        raise typer.Exit(130) from None
     print_summary(summary)
     if any(row["status"] == "failed" for row in summary["stages"]):
         raise typer.Exit(1)
