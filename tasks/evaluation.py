@@ -16,7 +16,7 @@ from prefect import task
 from prefect.cache_policies import INPUTS, TASK_SOURCE, CachePolicy
 from prefect.context import TaskRunContext
 from prefect.utilities.hashing import hash_objects
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from capreq.artifacts import artifact_digest, code_digest
 from capreq.config import RunnerConfig
@@ -44,6 +44,19 @@ class EvaluationConfig(BaseModel):
     alpha_a: float = Field(default=0.25, ge=0)
     # One case at a time by default: the table reports fit times, and parallel fits disturb them.
     runner: RunnerConfig = Field(default_factory=lambda: RunnerConfig(kind="threads", workers=1))
+
+    @model_validator(mode="after")
+    def _known_choices(self) -> EvaluationConfig:
+        """Unknown cases, modes or methods fail when the parameters are validated, before any run."""
+        from capreq.evaluate import METHODS, MODES
+        from capreq.synthetic import CASES
+
+        for field, chosen, known in (("cases", self.cases, list(CASES)), ("modes", self.modes, list(MODES)),
+                                     ("methods", self.methods, list(METHODS))):
+            unknown = [c for c in chosen if c not in known]
+            if unknown or not chosen:
+                raise ValueError(f"{field}: unknown {unknown or 'empty list'}; known: {known}")
+        return self
 
     def out_dir(self) -> Path:
         """data_dir / name."""

@@ -174,3 +174,15 @@ def test_simulate_killed_mid_sweep_keeps_finished_trials(tmp_path: Path) -> None
     sample.fn(fresh, str(fresh.experiment_dir()), {})
     simulate.fn(fresh, str(fresh.experiment_dir()), {})
     pd.testing.assert_frame_equal(resumed, pd.read_parquet(artifact_path(fresh.experiment_dir(), "trials")))
+
+
+def test_evaluation_config_names_unknown_choices_before_any_run() -> None:
+    from pydantic import ValidationError
+
+    from tasks.evaluation import EvaluationConfig
+
+    with pytest.raises(ValidationError, match=r"cases: unknown \[9\]"):
+        EvaluationConfig(cases=[9])
+    with pytest.raises(ValidationError, match="methods: unknown"):
+        EvaluationConfig(methods=["magic"])
+    assert EvaluationConfig(cases=[3], seeds=[4]).options()["seeds"] == [4]
