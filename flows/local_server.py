@@ -17,6 +17,8 @@ import urllib.error
 import urllib.request
 from types import TracebackType
 
+from capreq.errors import CapreqError
+
 HOST = "127.0.0.1"
 
 
@@ -53,14 +55,14 @@ class LocalServer:
         return self
 
     def wait_ready(self) -> None:
-        """Block until the server answers /health; RuntimeError with its stderr if it dies or times out."""
+        """Block until the server answers /health; CapreqError with its stderr if it dies or times out."""
         if self.process is None:
             return
         deadline = time.monotonic() + self.timeout_s
         while time.monotonic() < deadline:
             if self.process.poll() is not None:
                 err = self.process.stderr.read().decode(errors="replace") if self.process.stderr else ""
-                raise RuntimeError(f"the temporary Prefect server exited ({self.process.returncode}): {err}")
+                raise CapreqError(f"the temporary Prefect server exited ({self.process.returncode}): {err}")
             try:
                 with urllib.request.urlopen(f"{self.api_url}/health", timeout=2) as reply:
                     if reply.status == 200:
@@ -68,7 +70,7 @@ class LocalServer:
             except (urllib.error.URLError, ConnectionError, TimeoutError):
                 pass
             time.sleep(0.1)
-        raise RuntimeError(f"the temporary Prefect server did not answer within {self.timeout_s:.0f} s "
+        raise CapreqError(f"the temporary Prefect server did not answer within {self.timeout_s:.0f} s "
                            "(raise PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS)")
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
