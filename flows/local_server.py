@@ -15,6 +15,7 @@ import sys
 import time
 import urllib.error
 import urllib.request
+from pathlib import Path
 from types import TracebackType
 
 from capreq.errors import CapreqError
@@ -38,6 +39,7 @@ class LocalServer:
                                                            "120"))
         self.process: subprocess.Popen[bytes] | None = None
         self.api_url = ""
+        self.log_path = Path()
 
     def __enter__(self) -> LocalServer:
         """Start the server (unless PREFECT_API_URL is set) and point this process's Prefect at it."""
@@ -47,10 +49,15 @@ class LocalServer:
         self.api_url = f"http://{HOST}:{port}/api"
         env = {**os.environ, "PREFECT_UI_ENABLED": "0", "PREFECT__SERVER_EPHEMERAL": "1",
                "PREFECT__SERVER_FINAL": "1"}
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "uvicorn", "--factory", "prefect.server.api.server:create_app",
-             "--host", HOST, "--port", str(port), "--log-level", "error", "--lifespan", "on"],
-            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, preexec_fn=_die_with_parent)
+        # A file, not a pipe: a long run's server warnings must never fill a buffer and stall it.
+        home = Path(os.environ.get("PREFECT_HOME", Path.home() / ".prefect"))
+        home.mkdir(parents=True, exist_ok=True)
+        self.log_path = home / "capreq-server.log"
+        with self.log_path.open("wb") as log:
+            self.process = subprocess.Popen(
+                [sys.executable, "-m", "uvicorn", "--factory", "prefect.server.api.server:create_app",
+                 "--host", HOST, "--port", str(port), "--log-level", "error", "--lifespan", "on"],
+                env=env, stdout=log, stderr=log, preexec_fn=_die_with_parent)
         os.environ["PREFECT_API_URL"] = self.api_url  # read when Prefect is imported next
         return self
 
@@ -61,8 +68,9 @@ class LocalServer:
         deadline = time.monotonic() + self.timeout_s
         while time.monotonic() < deadline:
             if self.process.poll() is not None:
-                err = self.process.stderr.read().decode(errors="replace") if self.process.stderr else ""
-                raise CapreqError(f"the temporary Prefect server exited ({self.process.returncode}): {err}")
+                err = self.log_path.read_text(errors="replace")[-3000:]
+                raise CapreqError(f"the temporary Prefect server exited ({self.process.returncode}); "
+                                  f"{self.log_path}:\n{err}")
             try:
                 with urllib.request.urlopen(f"{self.api_url}/health", timeout=2) as reply:
                     if reply.status == 200:
@@ -71,7 +79,7 @@ class LocalServer:
                 pass
             time.sleep(0.1)
         raise CapreqError(f"the temporary Prefect server did not answer within {self.timeout_s:.0f} s "
-                           "(raise PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS)")
+                          f"(raise PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS; log: {self.log_path})")
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
