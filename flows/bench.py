@@ -98,13 +98,33 @@ def run_pipeline_bench(config: Path, out: Path, repeats: int = 2) -> dict[str, A
     return result
 
 
+# Stages each kind of run is expected to run (the rest come from cache or are skipped).
+EXPECTED_RAN = {"cold run": None, "warm --only learn": {"learn"}, "warm, all cached": set(),
+                "warm --from learn": {"learn", "allocate", "execute", "visualize"},
+                "warm --only learn, server running": {"learn"}}
+
+
+def _unexpected(name: str, rs: list[dict[str, Any]]) -> str:
+    """Stages that ran although the kind of run should have taken them from cache (e.g. code edited)."""
+    expected = EXPECTED_RAN.get(name)
+    if expected is None:
+        return ""
+    counts: dict[str, int] = {}
+    for run in rs:
+        for stage, (status, _) in run["stages"].items():
+            if status == "ran" and stage not in expected:
+                counts[stage] = counts.get(stage, 0) + 1
+    return ", ".join(f"{stage} x{n}" for stage, n in counts.items())
+
+
 def _result(config: Path, runs: dict[str, list[dict[str, Any]]], probe: list[float]) -> dict[str, Any]:
     """The JSON document: median wall per kind, its ratio to the cold run, every raw run."""
     cold = runs["cold run"][0]["wall_s"]
     rows = [{"run": name, "wall_s": statistics.median(r["wall_s"] for r in rs),
-             "flow_s": statistics.median(r["flow_s"] for r in rs), "n": len(rs)} for name, rs in runs.items()]
+             "flow_s": statistics.median(r["flow_s"] for r in rs), "n": len(rs),
+             "unexpected_reruns": _unexpected(name, rs)} for name, rs in runs.items()]
     rows.append({"run": "prefect floor (1-task flow)", "wall_s": statistics.median(probe), "flow_s": None,
-                 "n": len(probe)})
+                 "n": len(probe), "unexpected_reruns": ""})
     for row in rows:
         row["vs_cold"] = row["wall_s"] / cold
     warm = next(r for r in rows if r["run"] == "warm --only learn")["wall_s"]
@@ -118,9 +138,10 @@ def _result(config: Path, runs: dict[str, list[dict[str, Any]]], probe: list[flo
 def _table(result: dict[str, Any]) -> Table:
     """The rows as a rich table."""
     table = Table(title=f"capreq bench pipeline: {result['config']}", title_justify="left")
-    for column in ("run", "wall s (median)", "in flow s", "vs cold run", "n"):
-        table.add_column(column, justify="left" if column == "run" else "right")
+    for column in ("run", "wall s (median)", "in flow s", "vs cold run", "n", "unexpected reruns"):
+        table.add_column(column, justify="left" if column in ("run", "unexpected reruns") else "right")
     for row in result["rows"]:
         flow_s = "" if row["flow_s"] is None else f"{row['flow_s']:.1f}"
-        table.add_row(row["run"], f"{row['wall_s']:.1f}", flow_s, f"{row['vs_cold']:.2f}x", str(row["n"]))
+        table.add_row(row["run"], f"{row['wall_s']:.1f}", flow_s, f"{row['vs_cold']:.2f}x", str(row["n"]),
+                      row["unexpected_reruns"])
     return table
