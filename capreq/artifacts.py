@@ -162,7 +162,9 @@ def _module_sources(name: str) -> list[Path]:
     origin = Path(spec.origin)
     if spec.submodule_search_locations:
         return sorted(origin.parent.rglob("*.py"))
-    return [origin]
+    # A module's family counts too (capreq.viz covers viz_trial.py, viz_plan.py, ...): modules are
+    # split by size, and a hand-kept list of the parts drifts as soon as one is added.
+    return [origin, *sorted(origin.parent.glob(f"{origin.stem}_*.py"))]
 
 
 def stage_key_parts(config: ExperimentConfig, stage: str) -> dict[str, Any]:

@@ -118,10 +118,10 @@ learning:
   alpha_a: 0.1
 
 runner:
-  kind: processes
+  kind: threads   # measured: 8.8 s vs 14.2 s with processes for this sweep (README, orchestration)
   workers: 2
 
-# Allocation (helper P's block): the paper's 30 x 30 m outdoor area. Travel time = distance / speed_mps,
+# Allocation: the paper's 30 x 30 m outdoor area. Travel time = distance / speed_mps,
 # energy = distance * energy_per_m, time at a task = its threshold_s. C_d = energy_weight, C_t = time_weight.
 allocation:
   area_m: 30
