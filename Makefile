@@ -29,8 +29,12 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+# Every benchmark, each printing its table and writing data/bench/<name>.json.
 bench: $(STAMP)
 	$(BIN)/capreq bench learn
+	$(BIN)/capreq bench sim
+	$(BIN)/capreq bench allocate --quick
+	$(BIN)/capreq bench pipeline
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
