@@ -16,7 +16,7 @@ import numpy as np
 from capreq._imports import import_pulp
 from capreq.allocate.milp import Milp
 from capreq.allocate.problem import AllocationProblem
-from capreq.allocate.solvers import highs_threads
+from capreq.allocate.solvers import highs_threads, quiet_banner
 
 VIOLATION = 1e-3
 
@@ -29,7 +29,8 @@ def add_subtour_cuts(problem: AllocationProblem, m: Milp, threads: int, seconds:
     added, bound, done = 0, float("nan"), 0
     lp_solver = pulp.HiGHS(msg=False, mip=False, threads=highs_threads(threads))
     for done in range(1, rounds + 1):  # noqa: B007 - `done` is reported
-        m.lp.solve(lp_solver)
+        with quiet_banner():
+            m.lp.solve(lp_solver)
         if pulp.LpStatus[m.lp.status] != "Optimal":
             break
         bound = float(pulp.value(m.lp.objective))

@@ -99,7 +99,7 @@ def _cbc_outcome(pulp: Any, lp: Any, log: str, seconds: float) -> SolveOutcome:
 
 
 @contextlib.contextmanager
-def _quiet_banner() -> Iterator[None]:
+def quiet_banner() -> Iterator[None]:
     """Silence the copyright banner HiGHS prints on stdout when the first Highs() is built."""
     global _BANNER_DONE
     if _BANNER_DONE:
@@ -130,7 +130,7 @@ class _HighsWithStart:
     def solve(self, lp: Any) -> tuple[Any, Any]:
         """Build, start, run and read back; returns (highspy model status, info)."""
         inner = self.inner
-        with _quiet_banner():
+        with quiet_banner():
             inner.createAndConfigureSolver(lp)
         inner.buildSolverModel(lp)
         if self.warm:
