@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -44,7 +45,7 @@ def allocate_command(
 
 
 def _plan(config_path: Path, model_path: Path | None, paper_tables: bool, solver: str | None,
-          time_limit: float | None, formulation: str | None) -> tuple:
+          time_limit: float | None, formulation: str | None) -> tuple[Any, Any, Any, str]:
     """Load config and model, build the problem, solve it."""
     from capreq.allocate import solve_allocation
     from capreq.config import load_config
@@ -71,7 +72,7 @@ def _plan(config_path: Path, model_path: Path | None, paper_tables: bool, solver
     return config, problem, result, source
 
 
-def _print_plan(console, problem, result, source: str) -> None:
+def _print_plan(console: Any, problem: Any, result: Any, source: str) -> None:
     """Teams, routes and schedule as rich tables, then the status line."""
     from capreq.allocate import check_plan
     from capreq.scenario import plan_tables, schedule_table
@@ -93,7 +94,7 @@ def _print_plan(console, problem, result, source: str) -> None:
         console.print(result.message)
 
 
-def _print_frame(console, title: str, frame) -> None:
+def _print_frame(console: Any, title: str, frame: Any) -> None:
     """A DataFrame as a rich table."""
     from rich.table import Table
 
