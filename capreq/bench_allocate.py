@@ -83,8 +83,9 @@ def run_bench(sizes: list[int], seeds: int, time_limit_s: float, solvers: list[s
 
 
 def summary(df: pd.DataFrame) -> pd.DataFrame:
-    """Per (tasks, solver, formulation): optimal count, median seconds, mean/max gap, plans checked."""
-    grouped = df.groupby(["tasks", "solver", "formulation"], sort=True)
+    """Per (set, tasks, solver, formulation): optimal count, median seconds, mean/max gap, plans checked."""
+    df = df.assign(set=np.where(df["instance"] == "case_study", "case study", "random"))
+    grouped = df.groupby(["set", "tasks", "solver", "formulation"], sort=True)
     out = grouped.agg(instances=("instance", "count"),
                       optimal=("status", lambda s: int((s == "optimal").sum())),
                       milp_found_plan=("milp_state", lambda s: int(s.isin(["optimal", "feasible"]).sum())),
