@@ -25,7 +25,7 @@ def _plan_exists(problem: AllocationProblem) -> bool:
     from capreq.allocate.solvers import run
 
     m = build_paper(problem, agent_layer=problem.energy_model == "agent")
-    return run(m.lp, "cbc", 20.0, 1, warm=False).state in ("optimal", "feasible")
+    return run(m.lp, "cbc", 5.0, 1, warm=False).state in ("optimal", "feasible")  # a quick probe
 
 
 def binding_limit(problem: AllocationProblem) -> str:
