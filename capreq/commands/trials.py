@@ -28,18 +28,14 @@ def _progress_bar(label: str) -> Iterator[Callable[[int, int], None]]:
         yield update
 
 
-def _load(config_path: Path, sets: list[str] | None = None):
-    """Load a config with --set key=value overrides (YAML values)."""
-    import yaml
-
+def _load(config_path: Path, sets: list[str] | None = None, logs: bool | None = None):
+    """Load a config with --set key=value overrides (YAML values) and an optional --logs/--no-logs."""
+    from capreq.artifacts import parse_assignments
     from capreq.config import load_config
 
-    overrides = {}
-    for item in sets or []:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise typer.BadParameter(f"{item!r}: expected key=value", param_hint="--set")
-        overrides[key.strip()] = yaml.safe_load(value)
+    overrides = parse_assignments(sets or [])
+    if logs is not None:
+        overrides["sim.log_traces"] = logs
     return load_config(config_path, overrides)
 
 
@@ -60,9 +56,7 @@ def simulate_command(
     from capreq.sim.casestudy import sample_and_simulate
 
     try:
-        config = _load(config_path, sets)
-        if logs is not None:
-            config = config.model_copy(update={"sim": config.sim.model_copy(update={"log_traces": logs})})
+        config = _load(config_path, sets, logs)
         with _progress_bar("trials") as progress:
             _, trials = sample_and_simulate(config, workers=workers, progress=progress)
     except CapreqError as exc:
@@ -119,9 +113,7 @@ def casestudy_command(
     from capreq.sim.casestudy import matrix_tables, run_case_study
 
     try:
-        config = _load(config_path, sets)
-        if logs is not None:
-            config = config.model_copy(update={"sim": config.sim.model_copy(update={"log_traces": logs})})
+        config = _load(config_path, sets, logs)
         with _progress_bar("trials") as progress:
             study = run_case_study(config, workers=workers, progress=progress)
     except CapreqError as exc:
