@@ -148,16 +148,16 @@ def core(problem: AllocationProblem, m: Milp, all_edges: list, ub_team: np.ndarr
     s, u = problem.start, problem.terminal
     m.t[s] = 0.0
     for i in range(problem.n_tasks):
-        m.t[i] = pulp.LpVariable(f"t_{i}", 0, horizon)
-    m.t[u] = pulp.LpVariable("t_u", 0, horizon)
+        m.t[i] = m.lp.add_variable(f"t_{i}", 0, horizon)
+    m.t[u] = m.lp.add_variable("t_u", 0, horizon)
     for k in range(problem.n_types):
         for i, j in all_edges[k]:
             cap = int(problem.fleet[k]) if ub_team is None else _edge_cap(problem, ub_team, k, i, j)
-            m.x[k, i, j] = pulp.LpVariable(f"x_{k}_{i}_{j}", 0, cap, cat="Integer")
-            m.r[k, i, j] = pulp.LpVariable(f"r_{k}_{i}_{j}", cat="Binary")
+            m.x[k, i, j] = m.lp.add_variable(f"x_{k}_{i}_{j}", 0, cap, cat="Integer")
+            m.r[k, i, j] = m.lp.add_variable(f"r_{k}_{i}_{j}", cat="Binary")
         for i in range(problem.n_tasks):
             cap = int(problem.fleet[k]) if ub_team is None else int(ub_team[k, i])
-            m.y[k, i] = pulp.LpVariable(f"y_{k}_{i}", 0, cap, cat="Integer")
+            m.y[k, i] = m.lp.add_variable(f"y_{k}_{i}", 0, cap, cat="Integer")
     energy = pulp.lpSum(problem.travel_energy[k, i, j] * x for (k, i, j), x in m.x.items())
     m.lp += problem.energy_weight * energy + problem.time_weight * m.t[u], "objective"
     for i in range(problem.n_tasks):
@@ -210,7 +210,7 @@ def add_agent_layer(problem: AllocationProblem, m: Milp, all_edges: list, symmet
             into: dict[int, list] = {n: [] for n in range(problem.n_tasks + 2)}
             out: dict[int, list] = {n: [] for n in range(problem.n_tasks + 2)}
             for i, j in all_edges[k]:
-                z = m.z[agent, i, j] = pulp.LpVariable(f"z_{agent}_{i}_{j}", cat="Binary")
+                z = m.z[agent, i, j] = m.lp.add_variable(f"z_{agent}_{i}_{j}", cat="Binary")
                 out[i].append(z)
                 into[j].append(z)
             for i in range(problem.n_tasks):

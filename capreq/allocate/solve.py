@@ -86,7 +86,7 @@ def _solve_once(problem: AllocationProblem, pre: Preprocessed, formulation: str,
     if warm and start is not None:
         set_start(problem, pre, m, *start)
     info["build_seconds"] = time.perf_counter() - built
-    info["variables"], info["constraints"] = len(m.lp.variables()), len(m.lp.constraints)
+    info["variables"], info["constraints"] = len(m.lp.variables()), len(m.lp.constraints())
     outcome = run(m.lp, solver, seconds - info["build_seconds"], threads, warm and start is not None)
     info["milp_state"], info["milp_seconds"] = outcome.state, outcome.seconds
     if outcome.state not in ("optimal", "feasible"):

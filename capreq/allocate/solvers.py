@@ -43,6 +43,12 @@ def available_solvers() -> list[str]:
     return out
 
 
+def cbc_command(**options: Any) -> Any:
+    """A COIN_CMD on the CBC binary bundled with PuLP (PULP_CBC_CMD is deprecated in PuLP 3.3)."""
+    pulp = import_pulp()
+    return pulp.COIN_CMD(path=pulp.PULP_CBC_CMD.pulp_cbc_path, **options)
+
+
 def highs_threads(requested: int) -> int:
     """The thread count HiGHS will accept in this process (the first one ever used)."""
     global _HIGHS_THREADS
@@ -67,9 +73,8 @@ def _run_cbc(lp: Any, time_limit_s: float, threads: int, warm: bool, gap_rel: fl
     fd, log_path = tempfile.mkstemp(prefix="capreq-cbc-", suffix=".log")
     os.close(fd)
     try:
-        cmd = pulp.PULP_CBC_CMD(msg=False, timeLimit=max(1.0, time_limit_s), threads=threads,
-                                warmStart=warm, gapRel=gap_rel, logPath=log_path,
-                                timeMode="elapsed")
+        cmd = cbc_command(msg=False, timeLimit=max(1.0, time_limit_s), threads=threads,
+                          warmStart=warm, gapRel=gap_rel, logPath=log_path, timeMode="elapsed")
         began = time.perf_counter()
         lp.solve(cmd)
         seconds = time.perf_counter() - began

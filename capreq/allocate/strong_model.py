@@ -93,7 +93,7 @@ def _team_choice(problem: AllocationProblem, pre: Preprocessed, m: Milp, bounds:
                 for k in range(problem.n_types):
                     m.lp += m.y[k, i] == 0, f"no_team_{k}_{i}"
             continue
-        choice = [pulp.LpVariable(f"w_{i}_{n}", cat="Binary") for n in range(len(teams))]
+        choice = [m.lp.add_variable(f"w_{i}_{n}", cat="Binary") for n in range(len(teams))]
         for n, var in enumerate(choice):
             m.w[i, n] = var
         m.lp += pulp.lpSum(choice) == 1, f"team_choice_{i}"
@@ -129,7 +129,7 @@ def _agents_and_order(problem: AllocationProblem, m: Milp) -> None:
     for (k, i, j), r in m.r.items():
         if i < problem.n_tasks and j < problem.n_tasks:
             if (i, j) not in order:
-                order[i, j] = pulp.LpVariable(f"o_{i}_{j}", cat="Binary")
+                order[i, j] = m.lp.add_variable(f"o_{i}_{j}", cat="Binary")
             m.lp += r <= order[i, j], f"order_link_{k}_{i}_{j}"
     for (i, j), var in order.items():
         if i < j and (j, i) in order:

@@ -83,17 +83,18 @@ def _enumerate_minimal(problem: AllocationProblem, caps: np.ndarray) -> list[np.
 def _smallest_team(problem: AllocationProblem, cap: np.ndarray, task: int) -> np.ndarray:
     """(0 or 1, K): a smallest valid team for one task by a tiny MILP (when teams are too many to list)."""
     from capreq._imports import import_pulp
+    from capreq.allocate.solvers import cbc_command
 
     pulp = import_pulp()
     lp = pulp.LpProblem(f"team_{task}", pulp.LpMinimize)
-    y = [pulp.LpVariable(f"y_{k}", 0, int(cap[k]), cat="Integer") for k in range(problem.n_types)]
+    y = [lp.add_variable(f"y_{k}", 0, int(cap[k]), cat="Integer") for k in range(problem.n_types)]
     lp += pulp.lpSum(y)
     for c in range(problem.capabilities.shape[0]):
         lp += (pulp.lpSum(problem.capabilities[c, k] * y[k] for k in range(problem.n_types))
                >= problem.requirements[c, task] - problem.tol), f"req_{c}"
     if problem.max_team_size is not None:
         lp += pulp.lpSum(y) <= problem.max_team_size, "size_cap"
-    lp.solve(pulp.PULP_CBC_CMD(msg=False, timeLimit=10))
+    lp.solve(cbc_command(msg=False, timeLimit=10))
     if pulp.LpStatus[lp.status] != "Optimal":
         return np.zeros((0, problem.n_types), dtype=np.int64)
     return np.array([[round(v.value() or 0) for v in y]], dtype=np.int64)
