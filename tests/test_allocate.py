@@ -51,12 +51,15 @@ def test_one_task_needs_two_agents(solver: str, formulation: str) -> None:
 
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_one_agent_chains_two_tasks(solver: str) -> None:
-    """One agent: s -> 10 m -> 20 m -> u; energy 40, makespan 10+5+10+5+20 = 50, objective 90."""
+    """One agent: s -> 10 m -> 20 m -> u (or the mirror order, a tie); energy 40, makespan
+    10+5+10+5+20 = 50, objective 90."""
     problem = line_problem([10.0, 20.0], [1.0, 1.0], [1], [1.0], [1.0])
     result = solve_allocation(problem, solver=solver, time_limit_s=20)
     assert result.status == "optimal"
-    assert result.routes == [(0, [2, 0, 1, 3])]
-    assert result.start_times.tolist() == pytest.approx([10.0, 25.0], abs=1e-3)
+    assert result.routes in ([(0, [2, 0, 1, 3])], [(0, [2, 1, 0, 3])])
+    expected = [10.0, 25.0] if result.routes[0][1][1] == 0 else [35.0, 20.0]
+    assert result.start_times.tolist() == pytest.approx(expected, abs=1e-3)
+    assert result.makespan == pytest.approx(50.0, abs=1e-3)
     assert result.objective == pytest.approx(90.0, abs=1e-2)
 
 
@@ -192,7 +195,7 @@ def test_heuristic_plan_passes_the_checker() -> None:
 
 
 @pytest.mark.parametrize("solver", SOLVERS)
-@pytest.mark.parametrize("seed", [0])
+@pytest.mark.parametrize("seed", [0, 1])
 def test_paper_and_default_agree_on_small_instances(solver: str, seed: int) -> None:
     """3-task bench instances: both formulations prove the same optimum, and both plans check."""
     from capreq.bench_allocate import random_instance
@@ -203,6 +206,22 @@ def test_paper_and_default_agree_on_small_instances(solver: str, seed: int) -> N
     assert strong.status == paper.status == "optimal"
     assert strong.objective == pytest.approx(paper.objective, rel=1e-4)
     assert check_plan(problem, strong) == [] and check_plan(problem, paper) == []
+
+
+def test_energy_bound_lies_between_the_single_task_floor_and_the_optimal_plan() -> None:
+    """The energy-only solve bounds every plan's energy from below, and beats the one-task floor."""
+    from capreq.allocate.milp import energy_floor
+    from capreq.allocate.solve import _energy_bound
+    from capreq.bench_allocate import random_instance
+
+    problem = random_instance(4, 0)
+    pre = preprocess(problem)
+    info: dict = {}
+    bound = _energy_bound(problem, pre, "highs", 2, 20.0, info)
+    best = solve_allocation(problem, time_limit_s=30)
+    assert best.status == "optimal"
+    assert energy_floor(problem, pre) < bound <= best.energy + 1e-6
+    assert info["energy_lower_bound"] == bound
 
 
 def test_time_limit_without_solution_returns_heuristic_plan() -> None:

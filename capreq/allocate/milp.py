@@ -68,11 +68,17 @@ def energy_floor(problem: AllocationProblem, pre: Preprocessed) -> float:
     return floor
 
 
-def make_bounds(problem: AllocationProblem, pre: Preprocessed, incumbent: float | None) -> Bounds:
-    """Horizon: the user's deadline, the serial bound, and (C_t > 0) incumbent objective / C_t."""
+def make_bounds(problem: AllocationProblem, pre: Preprocessed, incumbent: float | None,
+                energy_lb: float | None = None) -> Bounds:
+    """Horizon: the user's deadline, the serial bound, and (C_t > 0) incumbent objective / C_t.
+
+    energy_lb, when given, is a proved lower bound on any plan's energy (e.g. an energy-only solve's
+    bound); it shrinks the horizon to (incumbent - C_d * energy_lb) / C_t.
+    """
     horizon = serial_horizon(problem)
     if incumbent is not None and problem.time_weight > 0:
-        spare = incumbent - problem.energy_weight * energy_floor(problem, pre)
+        floor = max(energy_floor(problem, pre), energy_lb if energy_lb is not None else 0.0)
+        spare = incumbent - problem.energy_weight * floor
         horizon = min(horizon, spare / problem.time_weight * (1 + 1e-6) + 1e-6)
     if problem.horizon_s is not None:
         horizon = min(horizon, problem.horizon_s)

@@ -7,7 +7,10 @@ What it adds (each row is valid for at least one optimal plan, so the optimum is
   energies obey the triangle inequality and A >= 0; y >= chosen team otherwise);
 - x <= min(n_k, most agents of type k any minimal team at i or j holds) * r;
 - lifted time rows t_j >= (earliest_i + step) r_kij, and t_i >= earliest start of the chosen team;
-- t_u >= t_i + (least time from task start to u of the chosen team) for every task;
+- t_u >= t_i + (least time from task start to u of the chosen team) for every task, and per edge
+  t_u >= t_i + tail_i + (step_kij + tail_j - tail_i) r_kij (no big-M);
+- x_kij <= r_kij + sum of (team[k] - 1)^+ over the chosen teams at i and at j (x <= r unless a
+  chosen team holds two agents of type k);
 - workload: all travel and task time of type k fits in n_k * t_u;
 - energy (agent model): type-k energy <= D_k * agents of type k used, and edges no single agent
   could afford are dropped; exact per-agent energy is then checked on the decoded routes, and the
@@ -37,6 +40,7 @@ def build_strong(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds,
         _team_choice(problem, pre, m, bounds)
     else:
         _tails_without_teams(problem, m, bounds)
+    _tail_via_successor(problem, m, bounds)
     _workload(problem, m)
     _agents_and_order(problem, m)
     _energy_floor(problem, pre, m)
@@ -107,6 +111,39 @@ def _team_choice(problem: AllocationProblem, pre: Preprocessed, m: Milp, bounds:
                                                                        strict=True))), f"team_start_{i}"
         m.lp += (m.t[u] >= m.t[i] + pulp.lpSum(float(b) * v for b, v in zip(bounds.team_tail[i], choice,
                                                                               strict=True))), f"tail_{i}"
+    if pre.exact_minimal:
+        _link_with_team(problem, pre, m)
+
+
+def _link_with_team(problem: AllocationProblem, pre: Preprocessed, m: Milp) -> None:
+    """x_kij <= r_kij + sum_n (team_n[k] - 1)^+ w_in at both ends: one agent unless the team has more.
+
+    Valid because y = the chosen team (exact minimal teams) and an edge carries at most y agents;
+    it replaces x <= U r (r = x / U in the LP) by x <= r whenever no chosen team doubles type k.
+    """
+    pulp = import_pulp()
+    n_tasks = problem.n_tasks
+    for (k, i, j), x in m.x.items():
+        for end in (i, j):
+            if end >= n_tasks or not any((end, n) in m.w for n in range(len(pre.teams[end]))):
+                continue
+            extra = [(int(team[k]) - 1) * m.w[end, n] for n, team in enumerate(pre.teams[end])
+                     if team[k] > 1 and (end, n) in m.w]
+            m.lp += x <= m.r[k, i, j] + pulp.lpSum(extra), f"link_team_{k}_{i}_{j}_{end}"
+
+
+def _tail_via_successor(problem: AllocationProblem, m: Milp, bounds: Bounds) -> None:
+    """t_u >= t_i + tail_i + (step_kij + tail_j - tail_i) r_kij: the hull of the edge's two cases.
+
+    With r = 0 it is the plain tail row; with r = 1 the agent reaches j at t_i + step and j's team
+    still needs tail_j to reach u. No big-M, so a fractional r still pushes t_u up.
+    """
+    n_tasks, u = problem.n_tasks, problem.terminal
+    for (k, i, j), r in m.r.items():
+        if i < n_tasks and j < n_tasks:
+            extra = step(problem, k, i, j) + float(bounds.tail[j]) - float(bounds.tail[i])
+            if extra > 0:
+                m.lp += (m.t[u] >= m.t[i] + float(bounds.tail[i]) + extra * r), f"tail_via_{k}_{i}_{j}"
 
 
 def _tails_without_teams(problem: AllocationProblem, m: Milp, bounds: Bounds) -> None:
