@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import graphlib
 import itertools
 from collections.abc import Callable, Sequence
 
@@ -72,24 +73,23 @@ def _task_config(config: ExperimentConfig, name: str) -> TaskConfig:
 
 
 def _route_order(problem: AllocationProblem, routes: Sequence[tuple[int, list[int]]]) -> list[int]:
-    """Served tasks in an order where every agent's earlier task comes first."""
-    preds: dict[int, set[int]] = {}
+    """Served tasks in an order where every agent's earlier task comes first (lowest index first)."""
+    sorter: graphlib.TopologicalSorter[int] = graphlib.TopologicalSorter()
     for _, path in routes:
         inner = [n for n in path if n < problem.n_tasks]
         for n in inner:
-            preds.setdefault(n, set())
+            sorter.add(n)
         for a, b in itertools.pairwise(inner):
-            preds[b].add(a)
+            sorter.add(b, a)
+    try:
+        sorter.prepare()
+    except graphlib.CycleError as exc:
+        raise DataError(f"plan routes visit tasks {sorted(set(exc.args[1]))} in a cycle") from exc
     order: list[int] = []
-    while preds:
-        ready = sorted(n for n, p in preds.items() if not p)
-        if not ready:
-            raise DataError(f"plan routes visit tasks {sorted(preds)} in a cycle")
-        for n in ready:
-            order.append(n)
-            del preds[n]
-        for p in preds.values():
-            p.difference_update(ready)
+    while sorter.is_active():
+        ready = sorted(sorter.get_ready())
+        order.extend(ready)
+        sorter.done(*ready)
     return order
 
 
