@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import graphlib
 import itertools
 from collections.abc import Callable, Sequence
 
 import numpy as np
 import pandas as pd
 
+from capreq.allocate.decode import precedence_order
 from capreq.allocate.problem import AllocationProblem, AllocationResult
 from capreq.config import ExperimentConfig, TaskConfig
 from capreq.errors import DataError
@@ -73,24 +73,18 @@ def _task_config(config: ExperimentConfig, name: str) -> TaskConfig:
 
 
 def _route_order(problem: AllocationProblem, routes: Sequence[tuple[int, list[int]]]) -> list[int]:
-    """Served tasks in an order where every agent's earlier task comes first (lowest index first)."""
-    sorter: graphlib.TopologicalSorter[int] = graphlib.TopologicalSorter()
+    """Served tasks in an order where every agent's earlier task comes first."""
+    preds: dict[int, set[int]] = {}
     for _, path in routes:
         inner = [n for n in path if n < problem.n_tasks]
         for n in inner:
-            sorter.add(n)
+            preds.setdefault(n, set())
         for a, b in itertools.pairwise(inner):
-            sorter.add(b, a)
+            preds[b].add(a)
     try:
-        sorter.prepare()
-    except graphlib.CycleError as exc:
-        raise DataError(f"plan routes visit tasks {sorted(set(exc.args[1]))} in a cycle") from exc
-    order: list[int] = []
-    while sorter.is_active():
-        ready = sorted(sorter.get_ready())
-        order.extend(ready)
-        sorter.done(*ready)
-    return order
+        return precedence_order(preds)
+    except ValueError as exc:
+        raise DataError(f"plan {exc}") from exc
 
 
 def _legs_out(problem: AllocationProblem,

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import graphlib
 import itertools
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,7 +109,7 @@ def schedule(problem: AllocationProblem, routes: list[Route]) -> Schedule:
             preds[b].add(a)
         for n in inner:
             teams[k, n] += 1
-    order = _topological(preds)
+    order = precedence_order(dict(enumerate(preds)))
     start = np.full(n_tasks, np.nan)
     arrivals: list[list[float]] = [[] for _ in range(n_tasks)]
     for k, path in routes:  # legs out of the depot arrive first
@@ -154,17 +156,18 @@ def _next_legs(problem: AllocationProblem, routes: list[Route]) -> list[list[tup
     return out
 
 
-def _topological(preds: list[set[int]]) -> list[int]:
-    """Kahn's order of tasks under route precedence; ValueError names a cycle."""
-    remaining = {i: set(p) for i, p in enumerate(preds)}
+def precedence_order(preds: Mapping[int, Iterable[int]]) -> list[int]:
+    """Tasks in an order where each follows its predecessors (lowest index first); ValueError on a cycle."""
+    sorter: graphlib.TopologicalSorter[int] = graphlib.TopologicalSorter()
+    for task, before in preds.items():
+        sorter.add(task, *before)
+    try:
+        sorter.prepare()
+    except graphlib.CycleError as exc:
+        raise ValueError(f"routes visit tasks {sorted(set(exc.args[1]))} in a cycle") from exc
     order: list[int] = []
-    while remaining:
-        ready = sorted(i for i, p in remaining.items() if not p)
-        if not ready:
-            raise ValueError(f"routes visit tasks {sorted(remaining)} in a cycle")
-        for i in ready:
-            order.append(i)
-            del remaining[i]
-        for p in remaining.values():
-            p.difference_update(ready)
+    while sorter.is_active():
+        ready = sorted(sorter.get_ready())
+        order.extend(ready)
+        sorter.done(*ready)
     return order
