@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import pandas as pd
 
-from capreq.allocate.decode import precedence_order
+from capreq.allocate.decode import next_legs, precedence_order
 from capreq.allocate.problem import AllocationProblem, AllocationResult
 from capreq.config import ExperimentConfig, TaskConfig
 from capreq.errors import DataError
@@ -40,7 +40,7 @@ def execute_plan(config: ExperimentConfig, problem: AllocationProblem, result: A
     for k, path in result.routes:
         if path[1] != u:
             arrivals[path[1]].append(float(problem.travel_time[k, s, path[1]]))
-    leaving = _legs_out(problem, result.routes)
+    leaving = next_legs(problem, result.routes)
     rows, mission = [], 0.0
     for task in order:
         counts = [int(c) for c in result.teams[:, task]]
@@ -87,12 +87,3 @@ def _route_order(problem: AllocationProblem, routes: Sequence[tuple[int, list[in
         raise DataError(f"plan {exc}") from exc
 
 
-def _legs_out(problem: AllocationProblem,
-              routes: Sequence[tuple[int, list[int]]]) -> list[list[tuple[int, int]]]:
-    """Per task, (agent type, next node) of each agent leaving it."""
-    out: list[list[tuple[int, int]]] = [[] for _ in range(problem.n_tasks)]
-    for k, path in routes:
-        for a, b in itertools.pairwise(path):
-            if a < problem.n_tasks:
-                out[a].append((k, b))
-    return out

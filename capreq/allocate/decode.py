@@ -115,7 +115,7 @@ def schedule(problem: AllocationProblem, routes: list[Route]) -> Schedule:
     for k, path in routes:  # legs out of the depot arrive first
         if len(path) > 1 and path[1] not in (s, u):
             arrivals[path[1]].append(problem.travel_time[k, s, path[1]])
-    nexts = _next_legs(problem, routes)
+    nexts = next_legs(problem, routes)
     for task in order:
         start[task] = max(arrivals[task]) if arrivals[task] else 0.0
         for k, nxt in nexts[task]:
@@ -146,7 +146,7 @@ def route_finish(problem: AllocationProblem, k: int, path: list[int], start: np.
     return float(clock)
 
 
-def _next_legs(problem: AllocationProblem, routes: list[Route]) -> list[list[tuple[int, int]]]:
+def next_legs(problem: AllocationProblem, routes: list[Route]) -> list[list[tuple[int, int]]]:
     """Per task, (agent type, next node) of every agent leaving it."""
     out: list[list[tuple[int, int]]] = [[] for _ in range(problem.n_tasks)]
     for k, path in routes:
