@@ -13,8 +13,9 @@ bench_app = typer.Typer(help="Benchmarks: print a table and write their numbers.
                         no_args_is_help=True)
 app.add_typer(bench_app, name="bench")
 
-# One module per area; each defines register(app, bench_app).
-COMMAND_MODULES = ("learning", "trials", "allocation", "orchestration", "viewing")
+# One module per area; each defines register(app, bench_app). The Prefect commands (run, serve,
+# bench pipeline) are added by flows/cli.py, the console script, so the library never imports Prefect.
+COMMAND_MODULES = ("learning", "trials", "allocation", "viewing")
 
 
 def _offline_defaults() -> None:

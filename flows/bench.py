@@ -29,7 +29,7 @@ from flows.local_server import LocalServer
 TARGET_WARM_ONLY_LEARN_S = 15.0
 PROBE = """
 import os, sys
-from capreq.commands.orchestration import prefect_environment
+from capreq.environment import prefect_environment
 prefect_environment()
 from flows.local_server import LocalServer
 with LocalServer() as server:
@@ -58,7 +58,7 @@ def _timed(args: list[str], env: dict[str, str]) -> float:
 
 def _run(config: Path, data_dir: Path, env: dict[str, str], *flags: str) -> dict[str, Any]:
     """One `capreq run` in a fresh process: its wall time and the flow's own stage summary."""
-    args = [sys.executable, "-m", "capreq.cli", "run", str(config), "--no-progress",
+    args = [sys.executable, "-m", "flows.cli", "run", str(config), "--no-progress",
             "--set", f"data_dir={data_dir}", *flags]
     wall = _timed(args, env)
     experiment = load_config(config).experiment

@@ -88,7 +88,7 @@ def serve_all(configs_dir: Path = Path("configs"), data_root: Path = Path("."),
 
 def main(argv: list[str] | None = None) -> None:
     """`python flows/serve.py [--configs DIR] [--data-root DIR]`."""
-    from capreq.commands.orchestration import prefect_environment
+    from capreq.environment import prefect_environment
 
     prefect_environment()  # before Prefect is imported: offline, PREFECT_HOME in the project
     parser = argparse.ArgumentParser(description=__doc__,

@@ -6,7 +6,7 @@ from __future__ import annotations
 from importlib import import_module
 from typing import TYPE_CHECKING
 
-from capreq.commands.orchestration import offline_environment
+from capreq.environment import offline_environment
 
 offline_environment()  # before Prefect is imported by any task module: local and offline
 

@@ -11,7 +11,7 @@ from rich.console import Console
 from test_artifacts import raw_config
 from typer.testing import CliRunner
 
-from capreq.cli import app
+from flows.cli import app
 from flows.console import StageProgress, print_summary
 
 
