@@ -8,14 +8,12 @@ from pathlib import Path
 
 import pytest
 
+from capreq.environment import offline_environment
+
 _PREFECT_HOME = Path(tempfile.mkdtemp(prefix="capreq-prefect-"))
 os.environ.setdefault("PREFECT_HOME", str(_PREFECT_HOME))
-os.environ.setdefault("DO_NOT_TRACK", "1")
-os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
-os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "120")
 os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
-os.environ.setdefault("RERUN_ANALYTICS", "0")
-os.environ.setdefault("MPLBACKEND", "Agg")
+offline_environment()  # the same defaults the CLI and the flows use
 
 REPO = Path(__file__).resolve().parents[1]
 
