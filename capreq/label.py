@@ -178,13 +178,21 @@ def _check_times(table: pd.DataFrame, source: str) -> None:
                         f"completion time ({times[row]})")
 
 
-def _check_duplicates(table: pd.DataFrame, source: str) -> None:
-    """Each (task, team, trial) appears once: a repeat would double-count that trial."""
+def repeated_trial(table: pd.DataFrame) -> tuple[int, str] | None:
+    """(row, description) of the first (task, team, trial) seen twice, which would count double; else None."""
     dupes = table.duplicated(["task", "team_id", "trial"], keep="first").to_numpy()
-    if dupes.any():
-        row = int(np.flatnonzero(dupes)[0])
-        raise DataError(f"{source}: row {row}: trial {table['trial'].iloc[row]} of team "
-                        f"{table['team_id'].iloc[row]} at task {table['task'].iloc[row]} appears twice")
+    if not dupes.any():
+        return None
+    row = int(np.flatnonzero(dupes)[0])
+    return row, (f"trial {table['trial'].iloc[row]} of team {table['team_id'].iloc[row]} at task "
+                 f"{table['task'].iloc[row]!r} appears twice")
+
+
+def _check_duplicates(table: pd.DataFrame, source: str) -> None:
+    """Each (task, team, trial) appears once."""
+    repeat = repeated_trial(table)
+    if repeat is not None:
+        raise DataError(f"{source}: row {repeat[0]}: {repeat[1]}")
 
 
 def _distinct_failures(reasons: pd.Series) -> str:

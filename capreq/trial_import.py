@@ -289,13 +289,11 @@ def _space_reason(team: np.ndarray, task, config: ExperimentConfig) -> str:
 
 def _check_unique(table: pd.DataFrame, where: _Where) -> None:
     """Each (task, team, trial) once: a repeated row would count that trial twice."""
-    import numpy as np
+    from capreq.label import repeated_trial
 
-    dupes = table.duplicated(["task", "team_id", "trial"], keep="first").to_numpy()
-    if dupes.any():
-        row = int(np.flatnonzero(dupes)[0])
-        raise DataError(f"{where.row(row, 'trial')}: trial {table['trial'].iloc[row]} of team "
-                        f"{table['team_id'].iloc[row]} at task {table['task'].iloc[row]!r} appears twice")
+    repeat = repeated_trial(table)
+    if repeat is not None:
+        raise DataError(f"{where.row(repeat[0], 'trial')}: {repeat[1]}")
 
 
 def register_import_command(app: typer.Typer) -> None:

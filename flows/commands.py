@@ -8,6 +8,7 @@ environment is set, so `capreq --help` stays fast.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NoReturn
 
 import typer
 
@@ -15,6 +16,12 @@ from capreq.environment import prefect_environment
 from capreq.errors import CapreqError
 
 DEFAULT_CONFIG = Path("configs/paper_case_study.yaml")
+
+
+def _fail(exc: CapreqError) -> NoReturn:
+    """Report bad input (config, stage name, --set) in one red line and exit 2."""
+    typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
+    raise typer.Exit(2) from None
 
 
 def register(app: typer.Typer, bench_app: typer.Typer) -> None:
@@ -39,8 +46,7 @@ def run_command(
     try:
         summary = run_with_progress(config, from_stage, only, list(set_), show_progress=not no_progress)
     except CapreqError as exc:
-        typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
-        raise typer.Exit(2) from None
+        _fail(exc)
     except KeyboardInterrupt:
         typer.secho("interrupted: finished stages and trials are kept; run the same command to resume",
                     fg=typer.colors.YELLOW, err=True)
@@ -62,8 +68,7 @@ def serve_command(
     try:
         serve_all(configs, data_root, limit)
     except CapreqError as exc:
-        typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
-        raise typer.Exit(2) from None
+        _fail(exc)
 
 
 def bench_pipeline_command(
@@ -78,5 +83,4 @@ def bench_pipeline_command(
     try:
         run_pipeline_bench(config, out, repeats)
     except CapreqError as exc:
-        typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
-        raise typer.Exit(2) from None
+        _fail(exc)
