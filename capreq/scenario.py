@@ -37,7 +37,7 @@ class ScenarioConfig(BaseModel):
     energy_model: Literal["agent", "type"] = "agent"
     horizon_s: float | None = Field(default=None, gt=0)  # mission deadline; None: derived
     solver: Literal["cbc", "highs"] = "highs"
-    formulation: Literal["strong", "paper"] = "strong"
+    formulation: Literal["strong", "arc", "paper"] = "strong"
     time_limit_s: float = Field(default=60.0, gt=0)
 
     @model_validator(mode="after")

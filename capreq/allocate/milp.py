@@ -48,6 +48,7 @@ class Milp:
     z: dict = field(default_factory=dict)  # (agent, i, j) -> binary, agent-indexed layer
     o: dict = field(default_factory=dict)  # (i, j) -> binary: some agent goes from task i to task j
     agent_type: list[int] = field(default_factory=list)
+    columns: list = field(default_factory=list)  # (RouteColumn, integer var): agents on that route
     bounds: Bounds | None = None
 
 
@@ -248,10 +249,10 @@ def set_start(problem: AllocationProblem, pre: Preprocessed | None, m: Milp, rou
         var.setInitialValue(int(plan.teams[k, i]))
     for node, var in m.t.items():
         if node == problem.terminal:
-            var.setInitialValue(plan.makespan)
+            var.setInitialValue(_within(var, plan.makespan))
         elif node < problem.n_tasks:
             value = plan.start_times[node]
-            var.setInitialValue(float(value) if np.isfinite(value) else var.lowBound or 0.0)
+            var.setInitialValue(_within(var, float(value)) if np.isfinite(value) else var.lowBound or 0.0)
     if pre is not None and m.w:
         for var in m.w.values():
             var.setInitialValue(0)
@@ -263,6 +264,15 @@ def set_start(problem: AllocationProblem, pre: Preprocessed | None, m: Milp, rou
     for (i, j), var in m.o.items():
         var.setInitialValue(int(any(flow.get((k, i, j), 0) > 0 for k in range(problem.n_types))))
     _start_agents(problem, m, routes)
+
+
+def _within(var: Any, value: float) -> float:
+    """value clipped to var's bounds: a plan's times can sit a rounding error outside them."""
+    if var.lowBound is not None:
+        value = max(value, var.lowBound)
+    if var.upBound is not None:
+        value = min(value, var.upBound)
+    return value
 
 
 def _start_agents(problem: AllocationProblem, m: Milp, routes: list[Route]) -> None:

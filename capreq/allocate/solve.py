@@ -12,6 +12,7 @@ import numpy as np
 from capreq._imports import import_pulp
 from capreq.allocate.cuts import add_subtour_cuts
 from capreq.allocate.decode import Route, Schedule, decompose_flow, schedule
+from capreq.allocate.decompose import solve_decomposed
 from capreq.allocate.heuristic import heuristic_plan
 from capreq.allocate.milp import Milp, build_paper, make_bounds, set_start
 from capreq.allocate.problem import TOL, AllocationProblem, AllocationResult, relative_gap
@@ -19,8 +20,8 @@ from capreq.allocate.solvers import SOLVERS, SolveOutcome, run
 from capreq.allocate.strong_model import build_strong
 from capreq.allocate.teams import Preprocessed, preprocess
 
-Formulation = Literal["strong", "paper"]
-FORMULATIONS = ("strong", "paper")
+Formulation = Literal["strong", "arc", "paper"]
+FORMULATIONS = ("strong", "arc", "paper")
 DEFAULT_FORMULATION: Formulation = "strong"
 
 
@@ -30,9 +31,11 @@ def solve_allocation(problem: AllocationProblem, solver: str = "highs", time_lim
                      seed: int = 0) -> AllocationResult:
     """Teams, routes and schedule for `problem`; never raises on a time limit (heuristic fallback).
 
-    formulation "strong" (default) is capreq's tightened model started from the heuristic plan;
-    "paper" is the paper's model with only the corrections (the baseline; no MIP start unless
-    warm_start=True). Raises InfeasibleError before solving when a task has no valid team.
+    formulation "strong" (default) is capreq's makespan sweep with exact windows (capreq.allocate.
+    decompose) where it applies, else the tightened arc model; "arc" is that tightened arc model alone
+    (one MILP started from the heuristic plan); "paper" is the paper's model with only the corrections
+    (the baseline; no MIP start unless warm_start=True). Raises InfeasibleError before solving when a
+    task has no valid team.
     """
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; choose from {SOLVERS}")
@@ -41,7 +44,7 @@ def solve_allocation(problem: AllocationProblem, solver: str = "highs", time_lim
     import_pulp()  # a one-time import (cvxpy first, see capreq._imports), kept out of solve_seconds
     began = time.perf_counter()
     threads = threads or min(2, os.cpu_count() or 1)
-    warm = (formulation == "strong") if warm_start is None else warm_start
+    warm = (formulation != "paper") if warm_start is None else warm_start
     pre = preprocess(problem)
     budget = heuristic_seconds if heuristic_seconds is not None else 0.25 * time_limit_s
     heur = heuristic_plan(problem, pre, seconds=budget, rng=np.random.default_rng(seed))
@@ -49,10 +52,14 @@ def solve_allocation(problem: AllocationProblem, solver: str = "highs", time_lim
     info: dict = {"heuristic_objective": best[1].objective if best else None,
                   "heuristic_seconds": time.perf_counter() - began, "threads": threads}
     incumbent = best[1].objective if best else None
+    if formulation == "strong":
+        decomposed = solve_decomposed(problem, pre, best, solver, threads, _left(began, time_limit_s), info)
+        if decomposed is not None:
+            return _result(problem, solver, formulation, *decomposed, best, began, info)
     agent_layer = formulation == "paper" and problem.energy_model == "agent"
     outcome, milp_plan = _solve_once(problem, pre, formulation, solver, incumbent, best, warm,
                                      agent_layer, threads, _left(began, time_limit_s), info)
-    if (formulation == "strong" and problem.energy_model == "agent" and milp_plan is not None
+    if (formulation != "paper" and problem.energy_model == "agent" and milp_plan is not None
             and _over_energy(problem, milp_plan[1])):
         info["agent_layer"] = True  # the relaxed per-agent energy was not enough: solve exactly
         outcome, milp_plan = _solve_once(problem, pre, formulation, solver, incumbent, best, True, True,

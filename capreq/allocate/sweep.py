@@ -1,0 +1,177 @@
+"""The makespan sweep: lower bounds on C_d * energy + C_t * makespan from a route relaxation.
+
+Leave out synchronisation (agents of a team arriving together) and the problem falls apart into picking
+one valid team per task and covering each team with single-agent routes. For a deadline b, E(b) is the
+least energy of that relaxation with only routes that fit b; it is a lower bound on the energy of any
+plan whose makespan is at most b, and it never grows as b grows. If the relaxation's optimum at b only
+uses routes that fit a shorter deadline d, then E is constant on [d, b], so every plan with makespan in
+[d, b] costs at least C_d E(b) + C_t d. Stepping b down to just below d, again and again, covers every
+makespan from the horizon down to the makespan floor with such intervals; each step is one small
+integer program over a few thousand route columns, re-solved with new column bounds.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from capreq.allocate.decode import Route
+from capreq.allocate.milp import Bounds
+from capreq.allocate.problem import AllocationProblem
+from capreq.allocate.routes import RouteColumn
+from capreq.allocate.solvers import highs_threads, quiet_banner
+from capreq.allocate.teams import Preprocessed
+
+STEP_S = 1e-6  # how far below a route's fit the next deadline goes
+
+
+@dataclass
+class Interval:
+    """Plans whose makespan lies in [low, high] cost at least `bound`."""
+
+    low: float
+    high: float
+    bound: float
+    energy: float = 0.0  # least energy of a plan in the interval (from the relaxation)
+    solved: bool = False  # the bound comes from solving the window exactly (not the relaxation)
+
+
+@dataclass
+class Sweep:
+    """What the sweep proved: intervals covering [floor, horizon] and the route sets it saw."""
+
+    intervals: list[Interval]
+    proposals: list[list[Route]]
+    steps: int
+    complete: bool  # every makespan in [floor, horizon] is covered
+
+
+def makespan_floor(problem: AllocationProblem, bounds: Bounds) -> float:
+    """A lower bound on any plan's makespan: each task's earliest start plus tail, and the chain floor."""
+    needs = problem.needs_team()
+    served = bounds.earliest[needs] + bounds.tail[needs]
+    return max(float(served.max()) if served.size else 0.0, bounds.makespan_floor)
+
+
+class RouteRelaxation:
+    """min C_d * route energy: one team per task, its agents covered by routes, within the fleet."""
+
+    def __init__(self, problem: AllocationProblem, pre: Preprocessed, bounds: Bounds,
+                 columns: list[RouteColumn], threads: int) -> None:
+        """Build the HiGHS model once; solve() only changes column bounds."""
+        import highspy
+
+        self.problem, self.columns = problem, columns
+        with quiet_banner():
+            self.highs = highspy.Highs()
+        self.highs.setOptionValue("output_flag", False)
+        self.highs.setOptionValue("threads", highs_threads(threads))
+        self.route_ub = np.array([min(int(pre.team_ub[c.agent_type, i]) for i in c.tasks) for c in columns],
+                                 dtype=float)
+        self.team_cols: list[tuple[int, int, float]] = []  # (column, task, least deadline)
+        self._build(pre, bounds)
+
+    def _build(self, pre: Preprocessed, bounds: Bounds) -> None:
+        """Columns (routes, then team choices) and the choice, cover and fleet rows."""
+        import highspy
+
+        problem, h = self.problem, self.highs
+        n_routes = len(self.columns)
+        costs = [problem.energy_weight * c.energy for c in self.columns]
+        cover: dict[tuple[int, int], tuple[list[int], list[float]]] = {}
+        for n, column in enumerate(self.columns):
+            for i in column.tasks:
+                cover.setdefault((column.agent_type, i), ([], []))[0].append(n)
+                cover[column.agent_type, i][1].append(1.0)
+        choice_rows = []
+        for i in np.flatnonzero(problem.needs_team()):
+            members = []
+            for n, team in enumerate(pre.teams[i]):
+                col = n_routes + len(self.team_cols)
+                need = float(bounds.team_start[i][n] + bounds.team_tail[i][n])
+                self.team_cols.append((col, int(i), need))
+                members.append(col)
+                for k in np.flatnonzero(team):
+                    cover.setdefault((int(k), int(i)), ([], []))[0].append(col)
+                    cover[int(k), int(i)][1].append(-float(team[k]))
+            choice_rows.append(members)
+        total = n_routes + len(self.team_cols)
+        h.addVars(total, np.zeros(total), np.concatenate([self.route_ub, np.ones(len(self.team_cols))]))
+        h.changeColsCost(total, np.arange(total), np.array(costs + [0.0] * len(self.team_cols)))
+        h.changeColsIntegrality(total, np.arange(total),
+                                np.array([highspy.HighsVarType.kInteger] * total))
+        for members in choice_rows:
+            h.addRow(1.0, 1.0, len(members), np.array(members), np.ones(len(members)))
+        for cols, coefs in cover.values():
+            h.addRow(0.0, highspy.kHighsInf, len(cols), np.array(cols), np.array(coefs))
+        for k in range(problem.n_types):
+            mine = [n for n, c in enumerate(self.columns) if c.agent_type == k]
+            if mine:
+                h.addRow(-highspy.kHighsInf, float(problem.fleet[k]), len(mine), np.array(mine),
+                         np.ones(len(mine)))
+
+    def solve(self, deadline: float, seconds: float) -> tuple[str, float, float, list[Route]]:
+        """(state, energy lower bound, least deadline the found routes fit, routes) at this deadline."""
+        import highspy
+
+        h, problem = self.highs, self.problem
+        fits = np.array([c.need <= deadline for c in self.columns])
+        h.changeColsBounds(len(self.columns), np.arange(len(self.columns)), np.zeros(len(self.columns)),
+                           np.where(fits, self.route_ub, 0.0))
+        if self.team_cols:
+            cols = np.array([c for c, _, _ in self.team_cols])
+            ok = np.array([need <= deadline for _, _, need in self.team_cols])
+            h.changeColsBounds(len(cols), cols, np.zeros(len(cols)), ok.astype(float))
+        h.setOptionValue("time_limit", max(0.1, seconds))
+        h.run()
+        status = h.getModelStatus()
+        if status == highspy.HighsModelStatus.kInfeasible:
+            return "infeasible", np.inf, np.inf, []
+        info = h.getInfo()
+        bound = float(info.mip_dual_bound) / max(problem.energy_weight, 1e-300)
+        if info.primal_solution_status != 2:
+            return "no_solution", bound, np.inf, []
+        values = np.asarray(h.getSolution().col_value[:len(self.columns)])
+        routes: list[Route] = []
+        longest = 0.0
+        for n in np.flatnonzero(values > 0.5):
+            column = self.columns[n]
+            longest = max(longest, column.need)
+            path = [problem.start, *column.tasks, problem.terminal]
+            routes += [(column.agent_type, list(path)) for _ in range(round(values[n]))]
+        state = "optimal" if status == highspy.HighsModelStatus.kOptimal else "feasible"
+        return state, bound, longest, routes
+
+
+def sweep(relaxation: RouteRelaxation, horizon: float, floor: float, incumbent: float,
+          seconds: float) -> Sweep:
+    """Step the deadline from the horizon down to the floor; stop early when the rest cannot win."""
+    problem = relaxation.problem
+    cd, ct = problem.energy_weight, problem.time_weight
+    ends = time.perf_counter() + seconds
+    deadline, intervals, proposals, steps = horizon, [], [], 0
+    last = 0.0  # E never shrinks as the deadline does, so the last bound holds for the rest
+    while deadline >= floor:
+        left = ends - time.perf_counter()
+        if left <= 0:
+            rest = Interval(floor, deadline, cd * last + ct * floor, last)
+            return Sweep([*intervals, rest], proposals, steps, False)
+        state, energy, fit, routes = relaxation.solve(deadline, left)
+        steps += 1
+        if state == "infeasible":  # no plan at all fits this deadline
+            break
+        energy = max(energy, last)  # a time-limited solve may prove less than the previous step did
+        if not routes:  # time ran out inside the solve: the bound still holds for everything below
+            intervals.append(Interval(floor, deadline, cd * energy + ct * floor, energy))
+            return Sweep(intervals, proposals, steps, True)
+        below = max(fit, floor) - STEP_S * (1.0 + fit)  # the next deadline; E is constant above it
+        intervals.append(Interval(below, deadline, cd * energy + ct * max(below, floor), energy))
+        proposals.append(routes)
+        last = energy
+        if cd * energy + ct * floor >= incumbent:  # every shorter makespan costs at least as much
+            intervals.append(Interval(floor, below, cd * energy + ct * floor, energy))
+            break
+        deadline = below
+    return Sweep(intervals, proposals, steps, True)
