@@ -210,14 +210,14 @@ def test_paper_and_default_agree_on_small_instances(solver: str, seed: int) -> N
 
 def test_energy_bound_lies_between_the_single_task_floor_and_the_optimal_plan() -> None:
     """The energy-only solve bounds every plan's energy from below, and beats the one-task floor."""
+    from capreq.allocate.energy_bound import energy_lower_bound
     from capreq.allocate.milp import energy_floor
-    from capreq.allocate.solve import _energy_bound
     from capreq.bench_allocate import random_instance
 
     problem = random_instance(4, 0)
     pre = preprocess(problem)
     info: dict = {}
-    bound = _energy_bound(problem, pre, "highs", 2, 20.0, info)
+    bound = energy_lower_bound(problem, pre, "highs", 2, 20.0, info)
     best = solve_allocation(problem, time_limit_s=30)
     assert best.status == "optimal"
     assert energy_floor(problem, pre) < bound <= best.energy + 1e-6

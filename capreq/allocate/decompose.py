@@ -14,13 +14,22 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections import Counter
+from dataclasses import dataclass
 
 import numpy as np
 
+from capreq.allocate.cuts import add_subtour_cuts
 from capreq.allocate.decode import Route, Schedule, schedule
+from capreq.allocate.energy_bound import energy_lower_bound
 from capreq.allocate.milp import Bounds, edges, make_bounds, set_start
 from capreq.allocate.problem import AllocationProblem
-from capreq.allocate.routes import add_route_columns, column_routes, enumerate_routes
+from capreq.allocate.routes import (
+    RouteColumn,
+    add_route_columns,
+    column_routes,
+    dominant_orders,
+    enumerate_routes,
+)
 from capreq.allocate.solvers import SolveOutcome, run
 from capreq.allocate.strong_model import build_strong
 from capreq.allocate.sweep import Interval, RouteRelaxation, makespan_floor, sweep
@@ -28,6 +37,9 @@ from capreq.allocate.teams import Preprocessed
 
 Plan = tuple[list[Route], Schedule]
 SWEEP_SHARE = 0.4  # of the time limit the sweep may use before windows start
+STRIDE = 1e-3  # sweep steps at least this share of the incumbent (as makespan) below each fit
+RESTRICTED_SHARE = 0.25  # of the time left for the restricted model over the relaxation's routes
+RELAXATION_ROUTES = 150_000  # routes listed for the relaxation (before dropping dominated orders)
 
 
 def applicable(problem: AllocationProblem, pre: Preprocessed) -> bool:
@@ -44,17 +56,25 @@ def solve_decomposed(problem: AllocationProblem, pre: Preprocessed, start: Plan 
         return None
     began = time.perf_counter()
     incumbent = start[1].objective if start is not None else np.inf
-    built = _relaxation(problem, pre, incumbent, threads, 0.1 * seconds)
+    built = _relaxation(problem, pre, incumbent, solver, threads, 0.1 * seconds, info)
     if built is None:
         info["decomposition"] = "skipped: too many routes"
         return None
-    bounds, columns, relaxation = built
+    bounds, columns = built.bounds, built.columns
     floor = makespan_floor(problem, bounds)
-    swept = sweep(relaxation, bounds.horizon, floor, incumbent, SWEEP_SHARE * seconds)
+    stride = STRIDE * incumbent / problem.time_weight if np.isfinite(incumbent) else 0.0
+    swept = sweep(built.relaxation, bounds.horizon, floor, incumbent, SWEEP_SHARE * seconds, stride)
+    if built.above is not None:
+        swept.intervals.append(built.above)
     found = _best_proposal(problem, swept.proposals, incumbent)
     info.update(route_columns=len(columns), sweep_steps=swept.steps, sweep_complete=swept.complete,
                 sweep_seconds=time.perf_counter() - began, sweep_bound=_bound(swept.intervals, np.inf))
     best = min([p for p in (start, found) if p is not None], key=lambda p: p[1].objective, default=None)
+    if built.above is not None:  # too big to list every route: look for a better plan first
+        left = seconds - (time.perf_counter() - began)
+        restricted = _restricted_plan(problem, pre, columns, best, solver, threads, RESTRICTED_SHARE * left)
+        if restricted is not None and (best is None or restricted[1].objective < best[1].objective):
+            best = found = restricted
     windows = 0
     while True:
         value = best[1].objective if best is not None else np.inf
@@ -62,8 +82,9 @@ def solve_decomposed(problem: AllocationProblem, pre: Preprocessed, start: Plan 
         open_ = [iv for iv in swept.intervals if not iv.solved and iv.bound < value - gap_rel * abs(value)]
         if not open_ or left < 0.5:
             break
-        window = min(open_, key=lambda iv: iv.bound)
-        plan = _solve_window(problem, pre, window, best, solver, threads, left)
+        # lowest bound first, the unlisted top range (an arc-only window, the hardest) last
+        window = min(open_, key=lambda iv: (iv is built.above, iv.bound))
+        plan = _solve_window(problem, pre, window, best, solver, threads, min(left, max(10.0, 0.5 * left)))
         windows += 1
         if plan is not None and (best is None or plan[1].objective < best[1].objective):
             best = found = plan
@@ -73,31 +94,60 @@ def solve_decomposed(problem: AllocationProblem, pre: Preprocessed, start: Plan 
     return _outcome(value, bound, gap_rel, time.perf_counter() - began), found
 
 
-def _relaxation(problem: AllocationProblem, pre: Preprocessed, incumbent: float, threads: int,
-                seconds: float) -> tuple[Bounds, list, RouteRelaxation] | None:
-    """Route columns and their relaxation, for a horizon shrunk by the relaxation's own least energy.
+@dataclass
+class Relaxed:
+    """The relaxation to sweep, the horizon it covers, and the bound above that horizon."""
 
-    The first horizon only knows the energy of the costliest single task; the relaxation at that
-    horizon proves the least energy of any plan, which leaves (incumbent - C_d E) / C_t for the
-    makespan and usually far fewer routes.
+    bounds: Bounds
+    columns: list[RouteColumn]
+    relaxation: RouteRelaxation
+    above: Interval | None  # makespans beyond the swept horizon, bounded by the least energy alone
+
+
+def _relaxation(problem: AllocationProblem, pre: Preprocessed, incumbent: float, solver: str, threads: int,
+                seconds: float, info: dict) -> Relaxed | None:
+    """Route columns and their relaxation over the longest horizon whose routes can be listed.
+
+    The first horizon only knows the energy of the costliest single task. The relaxation at that
+    horizon (or, when it holds too many routes, the arc model's energy LP) proves a least energy E
+    of any plan, which leaves (incumbent - C_d E) / C_t for the makespan. When even that horizon
+    holds too many routes, the sweep starts lower and the makespans above it are bounded by
+    C_d E + C_t * (where the sweep starts).
     """
     bounds = make_bounds(problem, pre, incumbent if np.isfinite(incumbent) else None)
-    for again in (True, False):
-        allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
-        columns = enumerate_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
-        if columns is None:
-            return None
+    columns = _columns(problem, pre, bounds)
+    if columns is not None and np.isfinite(incumbent):
         relaxation = RouteRelaxation(problem, pre, bounds, columns, threads)
-        if not again or not np.isfinite(incumbent):
-            break
         state, energy, _, _ = relaxation.solve(bounds.horizon, seconds)
-        if not np.isfinite(energy) or state == "infeasible":
-            break
-        shrunk = make_bounds(problem, pre, incumbent, energy)
-        if shrunk.horizon > 0.98 * bounds.horizon:
-            break
-        bounds = shrunk
-    return bounds, columns, relaxation
+        shrunk = make_bounds(problem, pre, incumbent, energy) if np.isfinite(energy) else bounds
+        if state != "infeasible" and shrunk.horizon < 0.98 * bounds.horizon:
+            bounds, columns = shrunk, _columns(problem, pre, shrunk)
+    if columns is None and np.isfinite(incumbent):
+        least = energy_lower_bound(problem, pre, solver, threads, 10 * seconds, info) or 0.0
+        bounds = make_bounds(problem, pre, incumbent, least)
+        columns = _columns(problem, pre, bounds)
+        full, floor = bounds.horizon, makespan_floor(problem, bounds)
+        for share in (0.7, 0.5, 0.35, 0.2):
+            if columns is not None:
+                break
+            cut = dataclasses.replace(problem, horizon_s=floor + share * (full - floor))
+            bounds = make_bounds(cut, pre, incumbent, least)
+            columns = _columns(problem, pre, bounds)
+        if columns is not None and bounds.horizon < full:
+            above = Interval(bounds.horizon, full, problem.energy_weight * least +
+                             problem.time_weight * bounds.horizon, least)
+            return Relaxed(bounds, columns, RouteRelaxation(problem, pre, bounds, columns, threads), above)
+    if columns is None:
+        return None
+    return Relaxed(bounds, columns, RouteRelaxation(problem, pre, bounds, columns, threads), None)
+
+
+def _columns(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds) -> list[RouteColumn] | None:
+    """The routes within the bounds' horizon, orders that another order of the same tasks beats dropped."""
+    allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
+    columns = enumerate_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed,
+                               limit=RELAXATION_ROUTES)
+    return None if columns is None else dominant_orders(columns)
 
 
 def _bound(intervals: list[Interval], incumbent: float) -> float:
@@ -128,6 +178,30 @@ def _best_proposal(problem: AllocationProblem, proposals: list[list[Route]], inc
     return best
 
 
+def _restricted_plan(problem: AllocationProblem, pre: Preprocessed, columns: list[RouteColumn],
+                     best: Plan | None, solver: str, threads: int, seconds: float) -> Plan | None:
+    """A plan from the arc model restricted to the relaxation's routes (and the incumbent's)."""
+    if best is None or seconds < 0.5:
+        return None
+    built = time.perf_counter()
+    bounds = make_bounds(problem, pre, best[1].objective)
+    m = build_strong(problem, pre, bounds, agent_layer=False)
+    mine = {(k, tuple(path[1:-1])) for k, path in best[0]}
+    listed = {(c.agent_type, c.tasks) for c in columns}
+    extra = [RouteColumn(k, tasks, 0.0, 0.0, 0.0) for k, tasks in mine - listed]
+    add_route_columns(problem, pre, m, bounds.horizon, bounds.earliest, bounds.tail, columns + extra)
+    m.lp += m.lp.objective <= best[1].objective * (1 + 1e-9) + 1e-9, "cutoff_incumbent"
+    _start(problem, pre, m, best)
+    outcome = run(m.lp, solver, seconds - (time.perf_counter() - built), threads, warm=True)
+    if outcome.state not in ("optimal", "feasible"):
+        return None
+    routes = column_routes(problem, m)
+    try:
+        return routes, schedule(problem, routes)
+    except ValueError:
+        return None
+
+
 def _solve_window(problem: AllocationProblem, pre: Preprocessed, window: Interval, best: Plan | None,
                   solver: str, threads: int, seconds: float) -> Plan | None:
     """Solve plans with makespan in the window exactly; tighten its bound; return a better plan."""
@@ -144,8 +218,7 @@ def _solve_window(problem: AllocationProblem, pre: Preprocessed, window: Interva
     u = problem.terminal
     m.t[u].lowBound = max(m.t[u].lowBound or 0.0, window.low)
     if not add_route_columns(narrow, pre, m, bounds.horizon, bounds.earliest, bounds.tail):
-        window.solved = False
-        return None
+        add_subtour_cuts(narrow, m, threads, min(0.15 * seconds, 10.0))  # the arc window alone
     if value is not None:
         m.lp += m.lp.objective <= value * (1 + 1e-9) + 1e-9, "cutoff_incumbent"
     warm = best is not None and window.low <= best[1].makespan <= bounds.horizon

@@ -87,6 +87,24 @@ def _routes_of_type(problem: AllocationProblem, pre: Preprocessed, k: int, horiz
     return True
 
 
+def dominant_orders(columns: list[RouteColumn]) -> list[RouteColumn]:
+    """Per (type, task set) only the orders no other order beats on both energy and fit.
+
+    Enough for the route relaxation, which ignores synchronisation; the exact windows keep every order.
+    """
+    groups: dict[tuple[int, frozenset[int]], list[RouteColumn]] = {}
+    for column in columns:
+        groups.setdefault((column.agent_type, frozenset(column.tasks)), []).append(column)
+    kept = []
+    for group in groups.values():
+        best_need = np.inf
+        for column in sorted(group, key=lambda c: (c.energy, c.need)):
+            if column.need < best_need - TOL:
+                kept.append(column)
+                best_need = column.need
+    return kept
+
+
 def route_arcs(problem: AllocationProblem, column: RouteColumn) -> list[tuple[int, int]]:
     """The arcs s -> first, ..., last -> u of a route."""
     nodes = [problem.start, *column.tasks, problem.terminal]
@@ -94,15 +112,23 @@ def route_arcs(problem: AllocationProblem, column: RouteColumn) -> list[tuple[in
 
 
 def add_route_columns(problem: AllocationProblem, pre: Preprocessed, m: Milp, horizon: float,
-                      earliest: np.ndarray, tail: np.ndarray) -> bool:
-    """Add one integer column per route and x_kij = sum of the routes through (i, j); False if too many."""
+                      earliest: np.ndarray, tail: np.ndarray,
+                      columns: list[RouteColumn] | None = None) -> bool:
+    """Integer route columns with x_kij = sum of the routes through (i, j); False if too many to list.
+
+    columns=None lists every route within the horizon (exact); a given list restricts the model to
+    those routes (a heuristic: the restricted model's plans are plans, its bound is not a bound).
+    """
     pulp = import_pulp()
     allowed: list[set[tuple[int, int]]] = [set() for _ in range(problem.n_types)]
     for k, i, j in m.x:
         allowed[k].add((i, j))
-    columns = enumerate_routes(problem, pre, horizon, earliest, tail, allowed)
     if columns is None:
-        return False
+        columns = enumerate_routes(problem, pre, horizon, earliest, tail, allowed)
+        if columns is None:
+            return False
+    else:
+        columns = [c for c in columns if all(a in allowed[c.agent_type] for a in route_arcs(problem, c))]
     through: dict[tuple[int, int, int], list] = {}
     for n, column in enumerate(columns):
         most = int(min(pre.team_ub[column.agent_type, i] for i in column.tasks))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import time
 from typing import Literal
@@ -13,6 +12,7 @@ from capreq._imports import import_pulp
 from capreq.allocate.cuts import add_subtour_cuts
 from capreq.allocate.decode import Route, Schedule, decompose_flow, schedule
 from capreq.allocate.decompose import solve_decomposed
+from capreq.allocate.energy_bound import energy_lower_bound
 from capreq.allocate.heuristic import heuristic_plan
 from capreq.allocate.milp import Milp, build_paper, make_bounds, set_start
 from capreq.allocate.problem import TOL, AllocationProblem, AllocationResult, relative_gap
@@ -89,7 +89,7 @@ def _solve_once(problem: AllocationProblem, pre: Preprocessed, formulation: str,
     if formulation == "paper":
         m = build_paper(problem, agent_layer)
     else:
-        energy_lb = _energy_bound(problem, pre, solver, threads, seconds, info)
+        energy_lb = energy_lower_bound(problem, pre, solver, threads, seconds, info)
         m = build_strong(problem, pre, make_bounds(problem, pre, incumbent, energy_lb), agent_layer)
         info.update(add_subtour_cuts(problem, m, threads, min(0.15 * seconds, 10.0)))
     if warm and start is not None:
@@ -106,35 +106,6 @@ def _solve_once(problem: AllocationProblem, pre: Preprocessed, formulation: str,
     except ValueError as exc:  # a cyclic flow should be impossible; keep the heuristic plan then
         info["decode_error"] = str(exc)
         return outcome, None
-
-
-def _energy_bound(problem: AllocationProblem, pre: Preprocessed, solver: str, threads: int,
-                  seconds: float, info: dict) -> float | None:
-    """A proved lower bound on any plan's energy: the strong model solved for energy alone, briefly.
-
-    Any plan's energy is at least the energy-only optimum, so the objective bound C_d E + C_t t_u
-    leaves at most (incumbent - C_d E_lb) / C_t for t_u: a much shorter horizon, hence smaller
-    big-Ms and fewer edges, than the single-task energy floor gives.
-    """
-    if problem.time_weight <= 0 or problem.energy_weight <= 0 or not problem.travel_energy.any():
-        return None  # nothing to gain (and an all-zero energy objective is an empty expression)
-    if "energy_lower_bound" in info:  # the agent-layer re-solve reuses the first solve's bound
-        return info["energy_lower_bound"]
-    began = time.perf_counter()
-    energy_only = dataclasses.replace(problem, time_weight=0.0)
-    m = build_strong(energy_only, pre, make_bounds(energy_only, pre, None), agent_layer=False)
-    budget = min(0.1 * seconds, 6.0)
-    add_subtour_cuts(energy_only, m, threads, 0.3 * budget)
-    outcome = run(m.lp, solver, max(1.0, budget - (time.perf_counter() - began)), threads, warm=False)
-    info["energy_bound_seconds"] = time.perf_counter() - began
-    bound = outcome.bound if np.isfinite(outcome.bound) else \
-        (outcome.objective if outcome.state == "optimal" else float("nan"))
-    if not np.isfinite(bound):
-        return None
-    # the objective was C_d * energy; the margin covers the solver's relative gap tolerance
-    energy = float(bound) / problem.energy_weight * (1 - 2e-6)
-    info["energy_lower_bound"] = energy
-    return energy
 
 
 def _routes_from(problem: AllocationProblem, m: Milp) -> list[Route]:

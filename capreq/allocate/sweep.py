@@ -146,8 +146,12 @@ class RouteRelaxation:
 
 
 def sweep(relaxation: RouteRelaxation, horizon: float, floor: float, incumbent: float,
-          seconds: float) -> Sweep:
-    """Step the deadline from the horizon down to the floor; stop early when the rest cannot win."""
+          seconds: float, stride: float = 0.0) -> Sweep:
+    """Step the deadline from the horizon down to the floor; stop early when the rest cannot win.
+
+    stride > 0 steps at least that far below each fit: fewer steps, and each interval's bound is
+    lower by at most C_t * stride (E only grows below the fit, the makespan is at least the low end).
+    """
     problem = relaxation.problem
     cd, ct = problem.energy_weight, problem.time_weight
     ends = time.perf_counter() + seconds
@@ -166,7 +170,7 @@ def sweep(relaxation: RouteRelaxation, horizon: float, floor: float, incumbent: 
         if not routes:  # time ran out inside the solve: the bound still holds for everything below
             intervals.append(Interval(floor, deadline, cd * energy + ct * floor, energy))
             return Sweep(intervals, proposals, steps, True)
-        below = max(fit, floor) - STEP_S * (1.0 + fit)  # the next deadline; E is constant above it
+        below = max(fit, floor) - max(stride, STEP_S * (1.0 + fit))  # the next deadline
         intervals.append(Interval(below, deadline, cd * energy + ct * max(below, floor), energy))
         proposals.append(routes)
         last = energy
