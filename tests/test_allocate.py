@@ -247,3 +247,13 @@ def test_agent_layer_when_the_relaxed_energy_row_is_not_enough() -> None:
     assert strong.status == "optimal"
     assert strong.objective == pytest.approx(73.118, abs=2e-2)
     assert check_plan(problem, strong) == []
+
+
+def test_heuristic_plan_over_the_type_energy_limit_is_not_returned() -> None:
+    """The paper's type-level energy on a 4-task instance is infeasible: say so, return no plan."""
+    from capreq.bench_allocate import random_instance
+
+    problem = dataclasses.replace(random_instance(4, 0), energy_model="type")
+    result = solve_allocation(problem, time_limit_s=10)
+    assert result.status == "infeasible" and not result.routes
+    assert "energy" in result.message

@@ -74,8 +74,15 @@ def _left(began: float, limit: float) -> float:
 
 def _admissible(problem: AllocationProblem, routes: list[Route],
                 plan: Schedule) -> tuple[list[Route], Schedule] | None:
-    """The plan if it keeps a user deadline, else None."""
+    """The plan if it keeps a user deadline and the energy limits, else None."""
     if problem.horizon_s is not None and plan.makespan > problem.horizon_s * (1 + TOL) + TOL:
+        return None
+    if problem.energy_model == "type":  # the greedy's per-type tally can run over: check the sum
+        totals = np.zeros(problem.n_types)
+        np.add.at(totals, plan.route_types, plan.agent_energy)
+        if np.any(totals > problem.energy_limit * (1 + TOL) + TOL):
+            return None
+    elif _over_energy(problem, plan):
         return None
     return routes, plan
 

@@ -18,7 +18,8 @@ def allocate_command(
     paper_tables: bool = typer.Option(False, "--paper-tables", help="Use the paper's Tables IV-V as A, b."),
     solver: str = typer.Option(None, help="cbc | highs (default: the config's, else highs)."),
     time_limit: float = typer.Option(None, "--time-limit", help="Seconds (default: the config's, 60)."),
-    formulation: str = typer.Option(None, help="strong (capreq's default) | paper (the baseline)."),
+    formulation: str = typer.Option(None, help="strong (capreq's default) | arc (one tightened MILP) | "
+                                    "paper (the baseline)."),
     execute: bool = typer.Option(False, "--execute", help="Also run the plan in the simulator."),
     seed: int = typer.Option(None, help="Execution seed (default: the config's seed)."),
 ) -> None:
@@ -112,6 +113,8 @@ def bench_allocate_command(
     sizes: str = typer.Option("5,10,15,20", help="Task counts of the random instances."),
     time_limit: float = typer.Option(60.0, "--time-limit", help="Seconds per solve."),
     solvers: str = typer.Option("highs", help="Comma-separated: cbc, highs."),
+    formulations: str = typer.Option("paper,strong", help="Comma-separated: paper (the baseline), "
+                                     "arc (capreq's single tightened MILP), strong (capreq's default)."),
     out: Path = typer.Option(Path("data/bench/allocate.json"), help="Where the numbers go."),
 ) -> None:
     """Time to optimal / gap at the limit: the plain paper model vs capreq's default, same run."""
@@ -120,6 +123,7 @@ def bench_allocate_command(
 
     from rich.console import Console
 
+    from capreq.allocate.solve import FORMULATIONS
     from capreq.bench_allocate import run_bench, summary, to_markdown, write_bench
 
     console = Console()
@@ -127,11 +131,17 @@ def bench_allocate_command(
     if quick:
         seeds, time_limit, size_list = 1, 20.0, [m for m in size_list if m <= 10]
     solver_list = [s.strip() for s in solvers.split(",") if s.strip()]
-    df = run_bench(size_list, seeds, time_limit, solver_list, progress=console.print)
+    form_list = [f.strip() for f in formulations.split(",") if f.strip()]
+    unknown = sorted(set(form_list) - set(FORMULATIONS))
+    if unknown:
+        raise typer.BadParameter(f"unknown formulation(s) {unknown}; choose from {list(FORMULATIONS)}",
+                                 param_hint="--formulations")
+    df = run_bench(size_list, seeds, time_limit, solver_list, form_list, progress=console.print)
     table = summary(df)
     console.print(to_markdown(table))
     write_bench(df, out, {"time_limit_s": time_limit, "seeds": seeds, "sizes": size_list,
-                          "solvers": solver_list, "cpus": os.cpu_count(), "machine": platform.platform(),
+                          "solvers": solver_list, "formulations": form_list, "cpus": os.cpu_count(),
+                          "machine": platform.platform(),
                           "note": "shared machine: absolute times are noisy"})
     console.print(f"wrote {out}")
 
