@@ -89,6 +89,7 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     out = grouped.agg(instances=("instance", "count"),
                       optimal=("status", lambda s: int((s == "optimal").sum())),
                       milp_found_plan=("milp_state", lambda s: int(s.isin(["optimal", "feasible"]).sum())),
+                      beat_heuristic=("source", lambda s: int((s == "milp").sum())),
                       median_s=("seconds", "median"), mean_gap=("gap", "mean"), max_gap=("gap", "max"),
                       checked=("checked", "sum")).reset_index()
     return out

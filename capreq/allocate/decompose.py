@@ -90,8 +90,9 @@ def solve_decomposed(problem: AllocationProblem, pre: Preprocessed, start: Plan 
             best = found = plan
     value = best[1].objective if best is not None else np.inf
     bound = _bound(swept.intervals, value)
-    info.update(windows=windows, decomposition_seconds=time.perf_counter() - began)
-    return _outcome(value, bound, gap_rel, time.perf_counter() - began), found
+    outcome = _outcome(value, bound, gap_rel, time.perf_counter() - began)
+    info.update(windows=windows, decomposition_seconds=outcome.seconds, milp_state=outcome.state)
+    return outcome, found
 
 
 @dataclass
