@@ -11,6 +11,7 @@ The global bound is the least interval bound, so the gap is proved, not estimate
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import time
 from collections import Counter
@@ -23,6 +24,7 @@ from capreq.allocate.decode import Route, Schedule, schedule
 from capreq.allocate.energy_bound import energy_lower_bound
 from capreq.allocate.milp import Bounds, edges, make_bounds, set_start
 from capreq.allocate.problem import AllocationProblem
+from capreq.allocate.repair import repair
 from capreq.allocate.routes import (
     RouteColumn,
     add_route_columns,
@@ -38,7 +40,6 @@ from capreq.allocate.teams import Preprocessed
 Plan = tuple[list[Route], Schedule]
 SWEEP_SHARE = 0.4  # of the time limit the sweep may use before windows start
 STRIDE = 1e-3  # sweep steps at least this share of the incumbent (as makespan) below each fit
-RESTRICTED_SHARE = 0.25  # of the time left for the restricted model over the relaxation's routes
 RELAXATION_ROUTES = 150_000  # routes listed for the relaxation (before dropping dominated orders)
 
 
@@ -49,7 +50,7 @@ def applicable(problem: AllocationProblem, pre: Preprocessed) -> bool:
 
 
 def solve_decomposed(problem: AllocationProblem, pre: Preprocessed, start: Plan | None, solver: str,
-                     threads: int, seconds: float, info: dict,
+                     threads: int, seconds: float, info: dict, rng: np.random.Generator,
                      gap_rel: float = 1e-6) -> tuple[SolveOutcome, Plan | None] | None:
     """Sweep and windows; None when the problem does not suit them (the caller uses the arc model)."""
     if not applicable(problem, pre):
@@ -66,15 +67,10 @@ def solve_decomposed(problem: AllocationProblem, pre: Preprocessed, start: Plan 
     swept = sweep(built.relaxation, bounds.horizon, floor, incumbent, SWEEP_SHARE * seconds, stride)
     if built.above is not None:
         swept.intervals.append(built.above)
-    found = _best_proposal(problem, swept.proposals, incumbent)
+    found = _best_proposal(problem, swept.proposals, incumbent, rng)
     info.update(route_columns=len(columns), sweep_steps=swept.steps, sweep_complete=swept.complete,
                 sweep_seconds=time.perf_counter() - began, sweep_bound=_bound(swept.intervals, np.inf))
     best = min([p for p in (start, found) if p is not None], key=lambda p: p[1].objective, default=None)
-    if built.above is not None:  # too big to list every route: look for a better plan first
-        left = seconds - (time.perf_counter() - began)
-        restricted = _restricted_plan(problem, pre, columns, best, solver, threads, RESTRICTED_SHARE * left)
-        if restricted is not None and (best is None or restricted[1].objective < best[1].objective):
-            best = found = restricted
     windows = 0
     while True:
         value = best[1].objective if best is not None else np.inf
@@ -166,41 +162,18 @@ def _outcome(value: float, bound: float, gap_rel: float, seconds: float) -> Solv
     return SolveOutcome("feasible", value, bound, seconds)
 
 
-def _best_proposal(problem: AllocationProblem, proposals: list[list[Route]], incumbent: float) -> Plan | None:
-    """The best relaxed route set that also schedules (no two agents wait on each other in a cycle)."""
+def _best_proposal(problem: AllocationProblem, proposals: list[list[Route]], incumbent: float,
+                   rng: np.random.Generator) -> Plan | None:
+    """The best plan from the relaxed route sets: as they are if they schedule, and repaired."""
     best: Plan | None = None
     for routes in proposals:
-        try:
-            plan = schedule(problem, routes)
-        except ValueError:
-            continue
-        if plan.objective < min(incumbent, best[1].objective if best else np.inf):
-            best = (routes, plan)
+        candidates = [repair(problem, routes, rng)]
+        with contextlib.suppress(ValueError):  # ValueError: two agents would wait on each other
+            candidates.append((routes, schedule(problem, routes)))
+        for plan in candidates:
+            if plan is not None and plan[1].objective < min(incumbent, best[1].objective if best else np.inf):
+                best = plan
     return best
-
-
-def _restricted_plan(problem: AllocationProblem, pre: Preprocessed, columns: list[RouteColumn],
-                     best: Plan | None, solver: str, threads: int, seconds: float) -> Plan | None:
-    """A plan from the arc model restricted to the relaxation's routes (and the incumbent's)."""
-    if best is None or seconds < 0.5:
-        return None
-    built = time.perf_counter()
-    bounds = make_bounds(problem, pre, best[1].objective)
-    m = build_strong(problem, pre, bounds, agent_layer=False)
-    mine = {(k, tuple(path[1:-1])) for k, path in best[0]}
-    listed = {(c.agent_type, c.tasks) for c in columns}
-    extra = [RouteColumn(k, tasks, 0.0, 0.0, 0.0) for k, tasks in mine - listed]
-    add_route_columns(problem, pre, m, bounds.horizon, bounds.earliest, bounds.tail, columns + extra)
-    m.lp += m.lp.objective <= best[1].objective * (1 + 1e-9) + 1e-9, "cutoff_incumbent"
-    _start(problem, pre, m, best)
-    outcome = run(m.lp, solver, seconds - (time.perf_counter() - built), threads, warm=True)
-    if outcome.state not in ("optimal", "feasible"):
-        return None
-    routes = column_routes(problem, m)
-    try:
-        return routes, schedule(problem, routes)
-    except ValueError:
-        return None
 
 
 def _solve_window(problem: AllocationProblem, pre: Preprocessed, window: Interval, best: Plan | None,

@@ -53,7 +53,8 @@ def solve_allocation(problem: AllocationProblem, solver: str = "highs", time_lim
                   "heuristic_seconds": time.perf_counter() - began, "threads": threads}
     incumbent = best[1].objective if best else None
     if formulation == "strong":
-        decomposed = solve_decomposed(problem, pre, best, solver, threads, _left(began, time_limit_s), info)
+        decomposed = solve_decomposed(problem, pre, best, solver, threads, _left(began, time_limit_s), info,
+                                      rng=np.random.default_rng([seed, 1]))
         if decomposed is not None:
             return _result(problem, solver, formulation, *decomposed, best, began, info)
     agent_layer = formulation == "paper" and problem.energy_model == "agent"
