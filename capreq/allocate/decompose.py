@@ -78,9 +78,11 @@ def solve_decomposed(problem: AllocationProblem, pre: Preprocessed, start: Plan 
         open_ = [iv for iv in swept.intervals if not iv.solved and iv.bound < value - gap_rel * abs(value)]
         if not open_ or left < 0.5:
             break
-        # lowest bound first, the unlisted top range (an arc-only window, the hardest) last
-        window = min(open_, key=lambda iv: (iv is built.above, iv.bound))
-        plan = _solve_window(problem, pre, window, best, solver, threads, min(left, max(10.0, 0.5 * left)))
+        # every window once before any again; lowest bound first, the unlisted top range (an arc-only
+        # window, the hardest) last. A first try gets half the time left, a second try all of it.
+        window = min(open_, key=lambda iv: (iv.tries, iv is built.above, iv.bound))
+        cap = left if window.tries else min(left, max(10.0, 0.5 * left))
+        plan = _solve_window(problem, pre, window, best, solver, threads, cap)
         windows += 1
         if plan is not None and (best is None or plan[1].objective < best[1].objective):
             best = found = plan
@@ -184,9 +186,10 @@ def _solve_window(problem: AllocationProblem, pre: Preprocessed, window: Interva
     deadline = window.high if problem.horizon_s is None else min(window.high, problem.horizon_s)
     narrow = dataclasses.replace(problem, horizon_s=deadline)
     bounds = make_bounds(narrow, pre, value, window.energy)
-    window.solved = True
+    window.tries += 1
     if bounds.horizon < window.low:  # the window holds no plan that beats the incumbent
         window.bound = max(window.bound, value if value is not None else np.inf)
+        window.solved = True
         return None
     m = build_strong(narrow, pre, bounds, agent_layer=False)
     u = problem.terminal
@@ -200,6 +203,7 @@ def _solve_window(problem: AllocationProblem, pre: Preprocessed, window: Interva
         _start(problem, pre, m, best)
     outcome = run(m.lp, solver, seconds - (time.perf_counter() - built), threads, warm)
     window.bound = max(window.bound, _window_bound(outcome, value))
+    window.solved = outcome.state in ("optimal", "infeasible")
     if outcome.state not in ("optimal", "feasible"):
         return None
     routes = column_routes(problem, m)

@@ -35,7 +35,8 @@ class Interval:
     high: float
     bound: float
     energy: float = 0.0  # least energy of a plan in the interval (from the relaxation)
-    solved: bool = False  # the bound comes from solving the window exactly (not the relaxation)
+    solved: bool = False  # the window was solved exactly: its bound is final
+    tries: int = 0  # window solves started on it
 
 
 @dataclass
