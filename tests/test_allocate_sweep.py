@@ -129,3 +129,39 @@ def test_sweep_is_skipped_where_it_does_not_apply() -> None:
         result = solve_allocation(other, time_limit_s=10)
         assert "sweep_steps" not in result.info
         assert result.status in ("optimal", "feasible") and check_plan(other, result) == []
+
+
+def _two_type_problem():
+    """Two tasks 10 m either side of the depot; each needs one agent of each of two types."""
+    nodes = np.array([[10.0, 0.0], [-10.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    dist = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1)
+    from capreq.allocate import AllocationProblem
+
+    return AllocationProblem(np.eye(2), np.ones((2, 2)), np.array([1, 1]), np.stack([dist, dist]),
+                             np.full((2, 2), 5.0), np.stack([dist, dist]), np.full(2, 100.0))
+
+
+def test_repair_untangles_crossing_routes() -> None:
+    """Agents visiting the two shared tasks in opposite orders deadlock; the repair orders both alike."""
+    from capreq.allocate.decode import schedule
+    from capreq.allocate.repair import repair
+
+    problem = _two_type_problem()
+    crossing = [(0, [2, 0, 1, 3]), (1, [2, 1, 0, 3])]
+    with pytest.raises(ValueError):
+        schedule(problem, crossing)
+    fixed = repair(problem, crossing, np.random.default_rng(0))
+    assert fixed is not None
+    routes, plan = fixed
+    assert routes[0][1] == routes[1][1]  # one global order
+    assert plan.makespan == pytest.approx(10 + 5 + 20 + 5 + 10)
+    assert plan.energy == pytest.approx(80.0)
+
+
+def test_same_problem_and_seed_give_the_same_plan() -> None:
+    """The default solve is reproducible: routes, teams and objective repeat exactly."""
+    problem = random_instance(6, 2)
+    first, second = (solve_allocation(problem, time_limit_s=30, seed=3) for _ in range(2))
+    assert first.routes == second.routes
+    assert np.array_equal(first.teams, second.teams)
+    assert first.objective == second.objective
