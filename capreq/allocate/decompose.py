@@ -2,7 +2,8 @@
 
 1. The route relaxation swept over deadlines (capreq.allocate.sweep) splits the makespan range into
    intervals, each with a lower bound; intervals that cannot beat the incumbent are closed at once,
-   and every relaxed route set is scheduled as a candidate plan.
+   and every relaxed route set is scheduled, as it is and repaired (capreq.allocate.repair), as a
+   candidate plan.
 2. The open intervals, lowest bound first, are solved exactly as windows: the tightened arc model
    with the window's deadline as horizon, t_u >= the window's low end, the route columns (so the arc
    flow is a sum of single-agent routes that fit the window) and the incumbent as a cutoff row.
@@ -71,26 +72,35 @@ def solve_decomposed(problem: AllocationProblem, pre: Preprocessed, start: Plan 
     info.update(route_columns=len(columns), sweep_steps=swept.steps, sweep_complete=swept.complete,
                 sweep_seconds=time.perf_counter() - began, sweep_bound=_bound(swept.intervals, np.inf))
     best = min([p for p in (start, found) if p is not None], key=lambda p: p[1].objective, default=None)
-    windows = 0
-    while True:
-        value = best[1].objective if best is not None else np.inf
-        left = seconds - (time.perf_counter() - began)
-        open_ = [iv for iv in swept.intervals if not iv.solved and iv.bound < value - gap_rel * abs(value)]
-        if not open_ or left < 0.5:
-            break
-        # every window once before any again; lowest bound first, the unlisted top range (an arc-only
-        # window, the hardest) last. A first try gets half the time left, a second try all of it.
-        window = min(open_, key=lambda iv: (iv.tries, iv is built.above, iv.bound))
-        cap = left if window.tries else min(left, max(10.0, 0.5 * left))
-        plan = _solve_window(problem, pre, window, best, solver, threads, cap)
-        windows += 1
-        if plan is not None and (best is None or plan[1].objective < best[1].objective):
-            best = found = plan
+    ends = began + seconds
+    best, improved, windows = _windows(problem, pre, swept.intervals, built.above, best, solver, threads,
+                                       ends, gap_rel)
+    found = improved or found
     value = best[1].objective if best is not None else np.inf
-    bound = _bound(swept.intervals, value)
-    outcome = _outcome(value, bound, gap_rel, time.perf_counter() - began)
+    outcome = _outcome(value, _bound(swept.intervals, value), gap_rel, time.perf_counter() - began)
     info.update(windows=windows, decomposition_seconds=outcome.seconds, milp_state=outcome.state)
     return outcome, found
+
+
+def _windows(problem: AllocationProblem, pre: Preprocessed, intervals: list[Interval], above: Interval | None,
+             best: Plan | None, solver: str, threads: int, ends: float,
+             gap_rel: float) -> tuple[Plan | None, Plan | None, int]:
+    """Solve open intervals as windows until none is open or time is up: (best, better found, count)."""
+    found, count = None, 0
+    while True:
+        value = best[1].objective if best is not None else np.inf
+        left = ends - time.perf_counter()
+        open_ = [iv for iv in intervals if not iv.solved and iv.bound < value - gap_rel * abs(value)]
+        if not open_ or left < 0.5:
+            return best, found, count
+        # every window once before any again; lowest bound first, the unlisted top range (an arc-only
+        # window, the hardest) last. A first try gets half the time left, a second try all of it.
+        window = min(open_, key=lambda iv: (iv.tries, iv is above, iv.bound))
+        cap = left if window.tries else min(left, max(10.0, 0.5 * left))
+        plan = _solve_window(problem, pre, window, best, solver, threads, cap)
+        count += 1
+        if plan is not None and (best is None or plan[1].objective < best[1].objective):
+            best = found = plan
 
 
 @dataclass
