@@ -139,5 +139,5 @@ allocation:
   energy_limit: 150.0     # one agent's battery
   energy_model: agent     # exact per-agent energy; "type" is the paper's printed row
   solver: highs
-  formulation: strong
+  formulation: strong     # makespan sweep + exact windows; "arc" one tightened MILP; "paper" the baseline
   time_limit_s: 60
