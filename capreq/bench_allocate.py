@@ -74,6 +74,7 @@ def run_bench(sizes: list[int], seeds: int, time_limit_s: float, solvers: list[s
                              "bound": result.bound, "gap": result.gap,
                              "seconds": time.perf_counter() - began,
                              "milp_state": result.info.get("milp_state", ""),
+                             "heuristic_objective": result.info.get("heuristic_objective"),
                              "checked": not check_plan(problem, result) if result.has_plan else False})
                 if progress:
                     row = rows[-1]
@@ -89,7 +90,7 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     out = grouped.agg(instances=("instance", "count"),
                       optimal=("status", lambda s: int((s == "optimal").sum())),
                       milp_found_plan=("milp_state", lambda s: int(s.isin(["optimal", "feasible"]).sum())),
-                      beat_heuristic=("source", lambda s: int((s == "milp").sum())),
+                      beat_heuristic=("source", lambda s: int((s == "milp").sum())),  # strictly better
                       median_s=("seconds", "median"), mean_gap=("gap", "mean"), max_gap=("gap", "max"),
                       checked=("checked", "sum")).reset_index()
     return out

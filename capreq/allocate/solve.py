@@ -163,7 +163,8 @@ def _result(problem: AllocationProblem, solver: str, formulation: str, outcome: 
                           binding_limit(problem), **base)
         return _empty(problem, "no_solution", outcome.bound, seconds,
                       f"no plan found within the time limit (solver state {outcome.state})", **base)
-    (routes, plan), source = min(candidates, key=lambda c: c[0][1].objective)
+    # a tie goes to the heuristic: the solver then only confirmed (or restated) its plan
+    (routes, plan), source = min(candidates, key=lambda c: (round(c[0][1].objective, 9), c[1] == "milp"))
     bound = outcome.bound if np.isfinite(outcome.bound) else float("nan")
     proved = outcome.state == "optimal" and plan.objective <= outcome.objective + 1e-6 * max(1, abs(
         outcome.objective))
