@@ -118,19 +118,21 @@ def _relaxation(problem: AllocationProblem, pre: Preprocessed, incumbent: float,
     """Route columns and their relaxation over the longest horizon whose routes can be listed.
 
     The first horizon only knows the energy of the costliest single task. The relaxation at that
-    horizon (or, when it holds too many routes, the arc model's energy LP) proves a least energy E
+    horizon (or, when it holds too many routes, a brief energy-only solve of the arc model) proves a
+    least energy E
     of any plan, which leaves (incumbent - C_d E) / C_t for the makespan. When even that horizon
     holds too many routes, the sweep starts lower and the makespans above it are bounded by
     C_d E + C_t * (where the sweep starts).
     """
     bounds = make_bounds(problem, pre, incumbent if np.isfinite(incumbent) else None)
     columns = _columns(problem, pre, bounds)
+    relaxation = None
     if columns is not None and np.isfinite(incumbent):
         relaxation = RouteRelaxation(problem, pre, bounds, columns, threads)
         state, energy, _, _ = relaxation.solve(bounds.horizon, seconds)
         shrunk = make_bounds(problem, pre, incumbent, energy) if np.isfinite(energy) else bounds
         if state != "infeasible" and shrunk.horizon < 0.98 * bounds.horizon:
-            bounds, columns = shrunk, _columns(problem, pre, shrunk)
+            bounds, columns, relaxation = shrunk, _columns(problem, pre, shrunk), None
     if columns is None and np.isfinite(incumbent):
         least = energy_lower_bound(problem, pre, solver, threads, 10 * seconds, info) or 0.0
         bounds = make_bounds(problem, pre, incumbent, least)
@@ -148,7 +150,9 @@ def _relaxation(problem: AllocationProblem, pre: Preprocessed, incumbent: float,
             return Relaxed(bounds, columns, RouteRelaxation(problem, pre, bounds, columns, threads), above)
     if columns is None:
         return None
-    return Relaxed(bounds, columns, RouteRelaxation(problem, pre, bounds, columns, threads), None)
+    if relaxation is None:
+        relaxation = RouteRelaxation(problem, pre, bounds, columns, threads)
+    return Relaxed(bounds, columns, relaxation, None)
 
 
 def _columns(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds) -> list[RouteColumn] | None:

@@ -136,7 +136,7 @@ def heuristic_plan(problem: AllocationProblem, pre: Preprocessed, seconds: float
     stall = 0
     while evaluations < cap and stall < 10 * max(1, problem.n_tasks) and time.perf_counter() < deadline:
         base = best[1] if best is not None else list(rng.permutation(problem.n_tasks))
-        improved = consider(_neighbour(base, rng))
+        improved = consider(neighbour_order(base, rng))
         stall = 0 if improved else stall + 1
     if best is None:
         return None
@@ -154,7 +154,7 @@ def _seed_orders(problem: AllocationProblem, pre: Preprocessed) -> list[list[int
     return [list(np.argsort(key, kind="stable")) for key in keys]
 
 
-def _neighbour(order: list[int], rng: np.random.Generator) -> list[int]:
+def neighbour_order(order: list[int], rng: np.random.Generator) -> list[int]:
     """Swap two tasks or move one task elsewhere in the order."""
     order = list(order)
     if len(order) < 2:

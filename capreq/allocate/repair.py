@@ -13,6 +13,7 @@ import itertools
 import numpy as np
 
 from capreq.allocate.decode import Route, Schedule, route_energy, schedule
+from capreq.allocate.heuristic import neighbour_order
 from capreq.allocate.problem import TOL, AllocationProblem
 
 
@@ -25,7 +26,7 @@ def repair(problem: AllocationProblem, routes: list[Route], rng: np.random.Gener
     for _ in range(evaluations):
         if stall > 4 * problem.n_tasks:
             break
-        candidate = _neighbour(order, rng)
+        candidate = neighbour_order(order, rng)
         plan = _evaluate(problem, routes, candidate)
         if plan is not None and (best is None or plan[1].objective < best[1].objective - TOL):
             best, order, stall = plan, candidate, 0
@@ -61,15 +62,3 @@ def _evaluate(problem: AllocationProblem, routes: list[Route],
     except ValueError:
         return None
 
-
-def _neighbour(order: list[int], rng: np.random.Generator) -> list[int]:
-    """Swap two tasks or move one elsewhere."""
-    order = list(order)
-    if len(order) < 2:
-        return order
-    i, j = rng.choice(len(order), size=2, replace=False)
-    if rng.random() < 0.5:
-        order[i], order[j] = order[j], order[i]
-    else:
-        order.insert(j, order.pop(i))
-    return order
