@@ -165,3 +165,24 @@ def test_same_problem_and_seed_give_the_same_plan() -> None:
     assert first.routes == second.routes
     assert np.array_equal(first.teams, second.teams)
     assert first.objective == second.objective
+
+
+def test_bench_command_writes_every_formulation_it_was_asked_for(tmp_path) -> None:
+    """`capreq bench allocate --formulations arc,strong` writes both, checked; an unknown one is named."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from capreq.cli import app
+
+    out = tmp_path / "allocate.json"
+    args = ["bench", "allocate", "--sizes", "3", "--seeds", "1", "--time-limit", "10",
+            "--formulations", "arc,strong", "--out", str(out)]
+    done = CliRunner().invoke(app, args)
+    assert done.exit_code == 0, done.output
+    runs = json.loads(out.read_text())["runs"]
+    assert {(r["instance"], r["formulation"]) for r in runs} == {
+        (name, form) for name in ("case_study", "random3_s0") for form in ("arc", "strong")}
+    assert all(r["checked"] and r["status"] == "optimal" for r in runs)
+    bad = CliRunner().invoke(app, [*args[:-4], "--formulations", "fast", "--out", str(out)])
+    assert bad.exit_code != 0 and "--formulations" in bad.output and "'fast'" in bad.output
