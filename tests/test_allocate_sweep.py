@@ -186,3 +186,15 @@ def test_bench_command_writes_every_formulation_it_was_asked_for(tmp_path) -> No
     assert all(r["checked"] and r["status"] == "optimal" for r in runs)
     bad = CliRunner().invoke(app, [*args[:-4], "--formulations", "fast", "--out", str(out)])
     assert bad.exit_code != 0 and "--formulations" in bad.output and "'fast'" in bad.output
+
+
+def test_arc_only_window_decodes_its_flow(monkeypatch: pytest.MonkeyPatch) -> None:
+    """With no listable routes a window is the arc model alone; its plan comes from the arc flow."""
+    import capreq.allocate.decompose as decompose
+
+    monkeypatch.setattr(decompose, "add_route_columns", lambda *args, **kwargs: False)
+    problem = random_instance(7, 0)
+    result = solve_allocation(problem, time_limit_s=60)
+    assert result.source == "milp" and result.routes
+    assert result.objective == pytest.approx(950.894, abs=1e-2)  # the arc model's proved optimum
+    assert check_plan(problem, result) == []

@@ -63,6 +63,12 @@ def decompose_flow(problem: AllocationProblem, flow: np.ndarray) -> list[Route]:
     return routes
 
 
+def over_energy(problem: AllocationProblem, plan: Schedule) -> bool:
+    """Does some agent of the plan exceed its own energy limit?"""
+    return any(e > problem.energy_limit[k] * (1 + TOL) + TOL
+               for e, k in zip(plan.agent_energy, plan.route_types, strict=True))
+
+
 def route_energy(problem: AllocationProblem, k: int, path: list[int]) -> float:
     """Energy of one agent's route."""
     return float(sum(problem.travel_energy[k, a, b] for a, b in itertools.pairwise(path)))

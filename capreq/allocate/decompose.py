@@ -21,15 +21,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from capreq.allocate.cuts import add_subtour_cuts
-from capreq.allocate.decode import Route, Schedule, schedule
+from capreq.allocate.decode import Route, Schedule, over_energy, schedule
 from capreq.allocate.energy_bound import energy_lower_bound
-from capreq.allocate.milp import Bounds, edges, make_bounds, set_start
+from capreq.allocate.milp import Bounds, edges, make_bounds, milp_routes, set_start
 from capreq.allocate.problem import AllocationProblem
 from capreq.allocate.repair import repair
 from capreq.allocate.routes import (
     RouteColumn,
     add_route_columns,
-    column_routes,
     dominant_orders,
     enumerate_routes,
 )
@@ -220,11 +219,12 @@ def _solve_window(problem: AllocationProblem, pre: Preprocessed, window: Interva
     window.solved = outcome.state in ("optimal", "infeasible")
     if outcome.state not in ("optimal", "feasible"):
         return None
-    routes = column_routes(problem, m)
+    routes = milp_routes(problem, m)  # the arc-only window decodes its flow
     try:
-        return routes, schedule(problem, routes)
+        plan = schedule(problem, routes)
     except ValueError:
         return None
+    return None if over_energy(problem, plan) else (routes, plan)
 
 
 def _window_bound(outcome: SolveOutcome, incumbent: float | None) -> float:

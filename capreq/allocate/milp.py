@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from capreq._imports import import_pulp
-from capreq.allocate.decode import Route, Schedule
+from capreq.allocate.decode import Route, Schedule, decompose_flow
 from capreq.allocate.problem import TOL, AllocationProblem
 from capreq.allocate.teams import Preprocessed
 
@@ -264,6 +264,28 @@ def set_start(problem: AllocationProblem, pre: Preprocessed | None, m: Milp, rou
     for (i, j), var in m.o.items():
         var.setInitialValue(int(any(flow.get((k, i, j), 0) > 0 for k in range(problem.n_types))))
     _start_agents(problem, m, routes)
+
+
+def milp_routes(problem: AllocationProblem, m: Milp) -> list[Route]:
+    """A solved model's routes: from its route columns, else its agent layer, else its arc flow."""
+    if m.columns:
+        return [(column.agent_type, column.path(problem)) for column, var in m.columns
+                for _ in range(round(var.varValue or 0.0))]
+    shape = (problem.n_types, problem.n_tasks + 2, problem.n_tasks + 2)
+    if m.z:
+        routes = []
+        for agent, k in enumerate(m.agent_type):
+            flow = np.zeros(shape)
+            for (a, i, j), z in m.z.items():
+                if a == agent and (z.varValue or 0) > 0.5:
+                    flow[k, i, j] = 1
+            if flow.any():
+                routes.extend(decompose_flow(problem, flow))
+        return routes
+    flow = np.zeros(shape)
+    for (k, i, j), x in m.x.items():
+        flow[k, i, j] = round(x.varValue or 0.0)
+    return decompose_flow(problem, flow)
 
 
 def _within(var: Any, value: float) -> float:

@@ -33,6 +33,10 @@ class RouteColumn:
     duration: float  # s -> u without waiting
     need: float  # the shortest makespan bound this route fits (its tasks' tails included)
 
+    def path(self, problem: AllocationProblem) -> list[int]:
+        """The route as nodes [s, tasks..., u]."""
+        return [problem.start, *self.tasks, problem.terminal]
+
 
 def enumerate_routes(problem: AllocationProblem, pre: Preprocessed, horizon: float, earliest: np.ndarray,
                      tail: np.ndarray, allowed: list[set[tuple[int, int]]],
@@ -107,28 +111,19 @@ def dominant_orders(columns: list[RouteColumn]) -> list[RouteColumn]:
 
 def route_arcs(problem: AllocationProblem, column: RouteColumn) -> list[tuple[int, int]]:
     """The arcs s -> first, ..., last -> u of a route."""
-    nodes = [problem.start, *column.tasks, problem.terminal]
-    return list(itertools.pairwise(nodes))
+    return list(itertools.pairwise(column.path(problem)))
 
 
 def add_route_columns(problem: AllocationProblem, pre: Preprocessed, m: Milp, horizon: float,
-                      earliest: np.ndarray, tail: np.ndarray,
-                      columns: list[RouteColumn] | None = None) -> bool:
-    """Integer route columns with x_kij = sum of the routes through (i, j); False if too many to list.
-
-    columns=None lists every route within the horizon (exact); a given list restricts the model to
-    those routes (a heuristic: the restricted model's plans are plans, its bound is not a bound).
-    """
+                      earliest: np.ndarray, tail: np.ndarray) -> bool:
+    """Integer route columns with x_kij = sum of the routes through (i, j); False if too many to list."""
     pulp = import_pulp()
     allowed: list[set[tuple[int, int]]] = [set() for _ in range(problem.n_types)]
     for k, i, j in m.x:
         allowed[k].add((i, j))
+    columns = enumerate_routes(problem, pre, horizon, earliest, tail, allowed)
     if columns is None:
-        columns = enumerate_routes(problem, pre, horizon, earliest, tail, allowed)
-        if columns is None:
-            return False
-    else:
-        columns = [c for c in columns if all(a in allowed[c.agent_type] for a in route_arcs(problem, c))]
+        return False
     through: dict[tuple[int, int, int], list] = {}
     for n, column in enumerate(columns):
         most = int(min(pre.team_ub[column.agent_type, i] for i in column.tasks))
@@ -140,11 +135,3 @@ def add_route_columns(problem: AllocationProblem, pre: Preprocessed, m: Milp, ho
         m.lp += x == pulp.lpSum(through.get(key, [])), "routes_make_flow_{}_{}_{}".format(*key)
     return True
 
-
-def column_routes(problem: AllocationProblem, m: Milp) -> list[tuple[int, list[int]]]:
-    """The solved route columns as one (agent_type, [s, ..., u]) per agent."""
-    out = []
-    for column, var in m.columns:
-        for _ in range(round(var.varValue or 0.0)):
-            out.append((column.agent_type, [problem.start, *column.tasks, problem.terminal]))
-    return out

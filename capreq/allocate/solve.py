@@ -10,11 +10,11 @@ import numpy as np
 
 from capreq._imports import import_pulp
 from capreq.allocate.cuts import add_subtour_cuts
-from capreq.allocate.decode import Route, Schedule, decompose_flow, schedule
+from capreq.allocate.decode import Route, Schedule, over_energy, schedule
 from capreq.allocate.decompose import solve_decomposed
 from capreq.allocate.energy_bound import energy_lower_bound
 from capreq.allocate.heuristic import heuristic_plan
-from capreq.allocate.milp import Milp, build_paper, make_bounds, set_start
+from capreq.allocate.milp import build_paper, make_bounds, milp_routes, set_start
 from capreq.allocate.problem import TOL, AllocationProblem, AllocationResult, relative_gap
 from capreq.allocate.solvers import SOLVERS, SolveOutcome, run
 from capreq.allocate.strong_model import build_strong
@@ -61,7 +61,7 @@ def solve_allocation(problem: AllocationProblem, solver: str = "highs", time_lim
     outcome, milp_plan = _solve_once(problem, pre, formulation, solver, incumbent, best, warm,
                                      agent_layer, threads, _left(began, time_limit_s), info)
     if (formulation != "paper" and problem.energy_model == "agent" and milp_plan is not None
-            and _over_energy(problem, milp_plan[1])):
+            and over_energy(problem, milp_plan[1])):
         info["agent_layer"] = True  # the relaxed per-agent energy was not enough: solve exactly
         outcome, milp_plan = _solve_once(problem, pre, formulation, solver, incumbent, best, True, True,
                                          threads, _left(began, time_limit_s), info)
@@ -83,7 +83,7 @@ def _admissible(problem: AllocationProblem, routes: list[Route],
         np.add.at(totals, plan.route_types, plan.agent_energy)
         if np.any(totals > problem.energy_limit * (1 + TOL) + TOL):
             return None
-    elif _over_energy(problem, plan):
+    elif over_energy(problem, plan):
         return None
     return routes, plan
 
@@ -108,7 +108,7 @@ def _solve_once(problem: AllocationProblem, pre: Preprocessed, formulation: str,
     info["milp_state"], info["milp_seconds"] = outcome.state, outcome.seconds
     if outcome.state not in ("optimal", "feasible"):
         return outcome, None
-    routes = _routes_from(problem, m)
+    routes = milp_routes(problem, m)
     try:
         return outcome, (routes, schedule(problem, routes))
     except ValueError as exc:  # a cyclic flow should be impossible; keep the heuristic plan then
@@ -116,41 +116,12 @@ def _solve_once(problem: AllocationProblem, pre: Preprocessed, formulation: str,
         return outcome, None
 
 
-def _routes_from(problem: AllocationProblem, m: Milp) -> list[Route]:
-    """Routes from the agent layer when present, else from the aggregated flow."""
-    if m.z:
-        routes = []
-        for agent, k in enumerate(m.agent_type):
-            used = {(i, j) for (a, i, j), z in m.z.items() if a == agent and (z.varValue or 0) > 0.5}
-            if used:
-                routes.extend(decompose_flow(problem, _flow_array(problem, {(k, i, j) for i, j in used})))
-        return routes
-    flow = np.zeros((problem.n_types, problem.n_tasks + 2, problem.n_tasks + 2))
-    for (k, i, j), x in m.x.items():
-        flow[k, i, j] = round(x.varValue or 0.0)
-    return decompose_flow(problem, flow)
-
-
-def _flow_array(problem: AllocationProblem, used: set[tuple[int, int, int]]) -> np.ndarray:
-    """A 0/1 flow array of one agent's edges."""
-    flow = np.zeros((problem.n_types, problem.n_tasks + 2, problem.n_tasks + 2))
-    for k, i, j in used:
-        flow[k, i, j] = 1
-    return flow
-
-
-def _over_energy(problem: AllocationProblem, plan: Schedule) -> bool:
-    """Does some decoded agent exceed its own energy limit?"""
-    return any(e > problem.energy_limit[k] * (1 + TOL) + TOL
-               for e, k in zip(plan.agent_energy, plan.route_types, strict=True))
-
-
 def _result(problem: AllocationProblem, solver: str, formulation: str, outcome: SolveOutcome,
             milp_plan: tuple[list[Route], Schedule] | None, heuristic: tuple | None, began: float,
             info: dict) -> AllocationResult:
     """Pick the better plan, name the status and the gap."""
     base = {"formulation": formulation, "solver": solver, "info": info}
-    if milp_plan is not None and problem.energy_model == "agent" and _over_energy(problem, milp_plan[1]):
+    if milp_plan is not None and problem.energy_model == "agent" and over_energy(problem, milp_plan[1]):
         milp_plan = None  # cannot happen with the agent layer; never return an over-budget plan
     candidates = [(p, "milp") for p in [milp_plan] if p is not None] + \
                  [(p, "heuristic") for p in [heuristic] if p is not None]

@@ -71,7 +71,7 @@ class RouteRelaxation:
         self.highs.setOptionValue("threads", highs_threads(threads))
         self.route_ub = np.array([min(int(pre.team_ub[c.agent_type, i]) for i in c.tasks) for c in columns],
                                  dtype=float)
-        self.team_cols: list[tuple[int, int, float]] = []  # (column, task, least deadline)
+        self.team_cols: list[tuple[int, float]] = []  # (column, least deadline of that team choice)
         self._build(pre, bounds)
 
     def _build(self, pre: Preprocessed, bounds: Bounds) -> None:
@@ -92,7 +92,7 @@ class RouteRelaxation:
             for n, team in enumerate(pre.teams[i]):
                 col = n_routes + len(self.team_cols)
                 need = float(bounds.team_start[i][n] + bounds.team_tail[i][n])
-                self.team_cols.append((col, int(i), need))
+                self.team_cols.append((col, need))
                 members.append(col)
                 for k in np.flatnonzero(team):
                     cover.setdefault((int(k), int(i)), ([], []))[0].append(col)
@@ -122,8 +122,8 @@ class RouteRelaxation:
         h.changeColsBounds(len(self.columns), np.arange(len(self.columns)), np.zeros(len(self.columns)),
                            np.where(fits, self.route_ub, 0.0))
         if self.team_cols:
-            cols = np.array([c for c, _, _ in self.team_cols])
-            ok = np.array([need <= deadline for _, _, need in self.team_cols])
+            cols = np.array([c for c, _ in self.team_cols])
+            ok = np.array([need <= deadline for _, need in self.team_cols])
             h.changeColsBounds(len(cols), cols, np.zeros(len(cols)), ok.astype(float))
         h.setOptionValue("time_limit", max(0.1, seconds))
         h.run()
@@ -140,8 +140,7 @@ class RouteRelaxation:
         for n in np.flatnonzero(values > 0.5):
             column = self.columns[n]
             longest = max(longest, column.need)
-            path = [problem.start, *column.tasks, problem.terminal]
-            routes += [(column.agent_type, list(path)) for _ in range(round(values[n]))]
+            routes += [(column.agent_type, column.path(problem)) for _ in range(round(values[n]))]
         state = "optimal" if status == highspy.HighsModelStatus.kOptimal else "feasible"
         return state, bound, longest, routes
 
