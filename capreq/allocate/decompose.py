@@ -23,15 +23,11 @@ import numpy as np
 from capreq.allocate.cuts import add_subtour_cuts
 from capreq.allocate.decode import Route, Schedule, over_energy, schedule
 from capreq.allocate.energy_bound import energy_lower_bound
+from capreq.allocate.labels import dominant_routes
 from capreq.allocate.milp import Bounds, edges, make_bounds, milp_routes, set_start
 from capreq.allocate.problem import AllocationProblem
 from capreq.allocate.repair import repair
-from capreq.allocate.routes import (
-    RouteColumn,
-    add_route_columns,
-    dominant_orders,
-    enumerate_routes,
-)
+from capreq.allocate.routes import RouteColumn, add_route_columns
 from capreq.allocate.solvers import SolveOutcome, run
 from capreq.allocate.strong_model import build_strong
 from capreq.allocate.sweep import Interval, RouteRelaxation, makespan_floor, sweep
@@ -40,7 +36,9 @@ from capreq.allocate.teams import Preprocessed
 Plan = tuple[list[Route], Schedule]
 SWEEP_SHARE = 0.4  # of the time limit the sweep may use before windows start
 STRIDE = 1e-3  # sweep steps at least this share of the incumbent (as makespan) below each fit
-RELAXATION_ROUTES = 150_000  # routes listed for the relaxation (before dropping dominated orders)
+RELAXATION_LABELS = 600_000  # labels the relaxation's route listing may grow before a shorter horizon
+INTEGER_SWEEP_ROUTES = 20_000  # past this many routes a sweep step solves the LP (an IP takes seconds)
+PROPOSALS = 8  # restricted integer solves for plans after an LP sweep, at its lowest intervals
 
 
 def applicable(problem: AllocationProblem, pre: Preprocessed) -> bool:
@@ -67,6 +65,7 @@ def solve_decomposed(problem: AllocationProblem, pre: Preprocessed, start: Plan 
     swept = sweep(built.relaxation, bounds.horizon, floor, incumbent, SWEEP_SHARE * seconds, stride)
     if built.above is not None:
         swept.intervals.append(built.above)
+    swept.proposals += _lp_proposals(built.relaxation, swept.intervals, 0.1 * seconds)
     found = _best_proposal(problem, swept.proposals, incumbent, rng)
     info.update(route_columns=len(columns), sweep_steps=swept.steps, sweep_complete=swept.complete,
                 sweep_seconds=time.perf_counter() - began, sweep_bound=_bound(swept.intervals, np.inf))
@@ -127,7 +126,7 @@ def _relaxation(problem: AllocationProblem, pre: Preprocessed, incumbent: float,
     columns = _columns(problem, pre, bounds)
     relaxation = None
     if columns is not None and np.isfinite(incumbent):
-        relaxation = RouteRelaxation(problem, pre, bounds, columns, threads)
+        relaxation = _relax(problem, pre, bounds, columns, threads)
         state, energy, _, _ = relaxation.solve(bounds.horizon, seconds)
         shrunk = make_bounds(problem, pre, incumbent, energy) if np.isfinite(energy) else bounds
         if state != "infeasible" and shrunk.horizon < 0.98 * bounds.horizon:
@@ -146,20 +145,44 @@ def _relaxation(problem: AllocationProblem, pre: Preprocessed, incumbent: float,
         if columns is not None and bounds.horizon < full:
             above = Interval(bounds.horizon, full, problem.energy_weight * least +
                              problem.time_weight * bounds.horizon, least)
-            return Relaxed(bounds, columns, RouteRelaxation(problem, pre, bounds, columns, threads), above)
+            return Relaxed(bounds, columns, _relax(problem, pre, bounds, columns, threads), above)
     if columns is None:
         return None
     if relaxation is None:
-        relaxation = RouteRelaxation(problem, pre, bounds, columns, threads)
+        relaxation = _relax(problem, pre, bounds, columns, threads)
     return Relaxed(bounds, columns, relaxation, None)
+
+
+def _relax(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds, columns: list[RouteColumn],
+           threads: int) -> RouteRelaxation:
+    """The relaxation over these routes: integer while each step stays quick, else its LP."""
+    return RouteRelaxation(problem, pre, bounds, columns, threads,
+                           integer=len(columns) <= INTEGER_SWEEP_ROUTES)
+
+
+def _lp_proposals(relaxation: RouteRelaxation, intervals: list[Interval],
+                  seconds: float) -> list[list[Route]]:
+    """Route sets from restricted integer solves at the deadlines of the lowest-bound intervals."""
+    if relaxation.integer:
+        return []
+    ends = time.perf_counter() + seconds
+    out = []
+    for interval in sorted(intervals, key=lambda iv: iv.bound)[:PROPOSALS]:
+        left = ends - time.perf_counter()
+        if left <= 0.2:
+            break
+        slack = 0.1 * relaxation.problem.energy_weight * max(interval.energy, 1.0)
+        routes = relaxation.propose(interval.high, slack, min(left, 0.25 * seconds))
+        if routes:
+            out.append(routes)
+    return out
 
 
 def _columns(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds) -> list[RouteColumn] | None:
     """The routes within the bounds' horizon, orders that another order of the same tasks beats dropped."""
     allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
-    columns = enumerate_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed,
-                               limit=RELAXATION_ROUTES)
-    return None if columns is None else dominant_orders(columns)
+    return dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed,
+                           limit=RELAXATION_LABELS)
 
 
 def _bound(intervals: list[Interval], incumbent: float) -> float:

@@ -60,11 +60,11 @@ class RouteRelaxation:
     """min C_d * route energy: one team per task, its agents covered by routes, within the fleet."""
 
     def __init__(self, problem: AllocationProblem, pre: Preprocessed, bounds: Bounds,
-                 columns: list[RouteColumn], threads: int) -> None:
+                 columns: list[RouteColumn], threads: int, integer: bool = True) -> None:
         """Build the HiGHS model once; solve() only changes column bounds."""
         import highspy
 
-        self.problem, self.columns = problem, columns
+        self.problem, self.columns, self.integer = problem, columns, integer
         with quiet_banner():
             self.highs = highspy.Highs()
         self.highs.setOptionValue("output_flag", False)
@@ -101,8 +101,8 @@ class RouteRelaxation:
         total = n_routes + len(self.team_cols)
         h.addVars(total, np.zeros(total), np.concatenate([self.route_ub, np.ones(len(self.team_cols))]))
         h.changeColsCost(total, np.arange(total), np.array(costs + [0.0] * len(self.team_cols)))
-        h.changeColsIntegrality(total, np.arange(total),
-                                np.array([highspy.HighsVarType.kInteger] * total))
+        kind = highspy.HighsVarType.kInteger if self.integer else highspy.HighsVarType.kContinuous
+        h.changeColsIntegrality(total, np.arange(total), np.array([kind] * total))
         for members in choice_rows:
             h.addRow(1.0, 1.0, len(members), np.array(members), np.ones(len(members)))
         for cols, coefs in cover.values():
@@ -114,10 +114,61 @@ class RouteRelaxation:
                          np.ones(len(mine)))
 
     def solve(self, deadline: float, seconds: float) -> tuple[str, float, float, list[Route]]:
-        """(state, energy lower bound, least deadline the found routes fit, routes) at this deadline."""
+        """(state, energy lower bound, least deadline the found routes fit, routes) at this deadline.
+
+        With integer=False only the LP is solved: a weaker but far cheaper bound, no routes, and the
+        fit of every column the LP optimum uses.
+        """
         import highspy
 
         h, problem = self.highs, self.problem
+        self._deadline(deadline)
+        h.setOptionValue("time_limit", max(0.1, seconds))
+        h.run()
+        status = h.getModelStatus()
+        if status == highspy.HighsModelStatus.kInfeasible:
+            return "infeasible", np.inf, np.inf, []
+        info = h.getInfo()
+        scale = max(problem.energy_weight, 1e-300)
+        if not self.integer:
+            if status != highspy.HighsModelStatus.kOptimal:  # an unfinished LP proves nothing
+                return "no_solution", -np.inf, np.inf, []
+            values = np.asarray(h.getSolution().col_value)
+            return "optimal", float(info.objective_function_value) / scale, self._fit(values, 1e-9), []
+        bound = float(info.mip_dual_bound) / scale
+        if info.primal_solution_status != 2:
+            return "no_solution", bound, np.inf, []
+        values = np.asarray(h.getSolution().col_value)
+        state = "optimal" if status == highspy.HighsModelStatus.kOptimal else "feasible"
+        return state, bound, self._fit(values, 0.5), self._routes(values)
+
+    def propose(self, deadline: float, slack: float, seconds: float) -> list[Route]:
+        """Routes of the integer program at this deadline over the columns whose LP reduced cost is
+        within `slack` (a restricted, quick solve: a source of plans, not of bounds)."""
+        import highspy
+
+        h = self.highs
+        if self.solve(deadline, seconds)[0] != "optimal" or self.integer:
+            return []
+        reduced = np.asarray(h.getSolution().col_dual)
+        n = len(self.columns)
+        fits = np.array([c.need <= deadline for c in self.columns]) & (reduced[:n] <= slack)
+        h.changeColsBounds(n, np.arange(n), np.zeros(n), np.where(fits, self.route_ub, 0.0))
+        total = h.getNumCol()
+        integer = highspy.HighsVarType.kInteger
+        h.changeColsIntegrality(total, np.arange(total), np.array([integer] * total))
+        h.setOptionValue("time_limit", max(0.1, seconds))
+        try:
+            h.run()
+            found = h.getInfo().primal_solution_status == 2
+            return self._routes(np.asarray(h.getSolution().col_value)) if found else []
+        finally:
+            continuous = highspy.HighsVarType.kContinuous
+            h.changeColsIntegrality(total, np.arange(total), np.array([continuous] * total))
+
+    def _deadline(self, deadline: float) -> None:
+        """Only routes and team choices that fit the deadline may be used."""
+        h = self.highs
         fits = np.array([c.need <= deadline for c in self.columns])
         h.changeColsBounds(len(self.columns), np.arange(len(self.columns)), np.zeros(len(self.columns)),
                            np.where(fits, self.route_ub, 0.0))
@@ -125,24 +176,21 @@ class RouteRelaxation:
             cols = np.array([c for c, _ in self.team_cols])
             ok = np.array([need <= deadline for _, need in self.team_cols])
             h.changeColsBounds(len(cols), cols, np.zeros(len(cols)), ok.astype(float))
-        h.setOptionValue("time_limit", max(0.1, seconds))
-        h.run()
-        status = h.getModelStatus()
-        if status == highspy.HighsModelStatus.kInfeasible:
-            return "infeasible", np.inf, np.inf, []
-        info = h.getInfo()
-        bound = float(info.mip_dual_bound) / max(problem.energy_weight, 1e-300)
-        if info.primal_solution_status != 2:
-            return "no_solution", bound, np.inf, []
-        values = np.asarray(h.getSolution().col_value[:len(self.columns)])
+
+    def _fit(self, values: np.ndarray, used: float) -> float:
+        """The least deadline the solution fits: its routes' and its team choices' needs."""
+        n = len(self.columns)
+        needs = [c.need for c, v in zip(self.columns, values[:n], strict=True) if v > used]
+        needs += [need for col, need in self.team_cols if values[col] > used]
+        return max(needs, default=0.0)
+
+    def _routes(self, values: np.ndarray) -> list[Route]:
+        """One route per agent of an integer solution."""
         routes: list[Route] = []
-        longest = 0.0
-        for n in np.flatnonzero(values > 0.5):
+        for n in np.flatnonzero(values[:len(self.columns)] > 0.5):
             column = self.columns[n]
-            longest = max(longest, column.need)
-            routes += [(column.agent_type, column.path(problem)) for _ in range(round(values[n]))]
-        state = "optimal" if status == highspy.HighsModelStatus.kOptimal else "feasible"
-        return state, bound, longest, routes
+            routes += [(column.agent_type, column.path(self.problem)) for _ in range(round(values[n]))]
+        return routes
 
 
 def sweep(relaxation: RouteRelaxation, horizon: float, floor: float, incumbent: float,
@@ -167,12 +215,17 @@ def sweep(relaxation: RouteRelaxation, horizon: float, floor: float, incumbent: 
         if state == "infeasible":  # no plan at all fits this deadline
             break
         energy = max(energy, last)  # a time-limited solve may prove less than the previous step did
-        if not routes:  # time ran out inside the solve: the bound still holds for everything below
+        if not np.isfinite(fit):  # time ran out inside the solve: the bound still holds for everything below
             intervals.append(Interval(floor, deadline, cd * energy + ct * floor, energy))
             return Sweep(intervals, proposals, steps, True)
+        # a time-limited solve proves E(deadline) >= energy only, and its routes' fit says nothing
+        # about E lower down; step at least a chunk so one hard deadline does not eat the sweep
+        if state != "optimal":
+            fit = min(fit, deadline - 0.05 * (deadline - floor))
         below = max(fit, floor) - max(stride, STEP_S * (1.0 + fit))  # the next deadline
         intervals.append(Interval(below, deadline, cd * energy + ct * max(below, floor), energy))
-        proposals.append(routes)
+        if routes:
+            proposals.append(routes)
         last = energy
         if cd * energy + ct * floor >= incumbent:  # every shorter makespan costs at least as much
             intervals.append(Interval(floor, below, cd * energy + ct * floor, energy))

@@ -1,0 +1,110 @@
+"""Dominant routes by labelling, and the LP sweep: same routes as listing every order, valid bounds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from capreq.allocate.heuristic import heuristic_plan
+from capreq.allocate.labels import dominant_routes
+from capreq.allocate.milp import edges, make_bounds
+from capreq.allocate.routes import dominant_orders, enumerate_routes
+from capreq.allocate.sweep import RouteRelaxation, makespan_floor, sweep
+from capreq.allocate.teams import preprocess
+from capreq.bench_allocate import case_study, random_instance
+from tests.test_allocate import line_problem
+
+
+def _setup(problem):
+    """Preprocessing, bounds from the greedy plan, and the allowed edges per type."""
+    pre = preprocess(problem)
+    start = heuristic_plan(problem, pre, rng=np.random.default_rng(0))
+    bounds = make_bounds(problem, pre, start.plan.objective)
+    allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
+    return pre, bounds, allowed, start.plan.objective
+
+
+def _key(column):
+    """A route's comparable content: type, task set, energy and fit (orders may tie)."""
+    return column.agent_type, frozenset(column.tasks), round(column.energy, 6), round(column.need, 6)
+
+
+@pytest.mark.parametrize("tasks, seed", [(0, 0), (5, 0), (5, 3), (7, 1), (9, 2)])
+def test_labelling_keeps_exactly_the_dominant_orders(tasks: int, seed: int) -> None:
+    """The labelled routes equal dominant_orders over every listed order, on the case study and
+    random instances."""
+    problem = case_study() if tasks == 0 else random_instance(tasks, seed)
+    pre, bounds, allowed, _ = _setup(problem)
+    listed = enumerate_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed,
+                              limit=1_000_000)
+    labelled = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
+    assert listed is not None and labelled is not None
+    assert {_key(c) for c in labelled} == {_key(c) for c in dominant_orders(listed)}
+    for column in labelled:  # each route is real: its path visits its tasks once
+        assert len(set(column.tasks)) == len(column.tasks)
+
+
+def test_labelling_on_a_line_keeps_the_cheaper_order() -> None:
+    """Tasks at 10 m and 20 m: of the two orders of both tasks only 0 -> 1 (energy 40 vs 40, but
+    it finishes no later) survives; the single-task routes stay."""
+    problem = line_problem([10.0, 20.0], [1.0, 1.0], [1], [1.0], [1.0])
+    pre = preprocess(problem)
+    bounds = make_bounds(problem, pre, None)
+    allowed = [set(edges(problem, pre, None, k)) for k in range(problem.n_types)]
+    labelled = dominant_routes(problem, pre, 1e4, bounds.earliest, bounds.tail, allowed)
+    assert labelled is not None
+    assert {c.tasks for c in labelled} == {(0,), (1,), (0, 1)}
+
+
+def test_labelling_stops_past_its_limit() -> None:
+    """More labels than the limit: None (the caller tries a shorter horizon), not a partial list."""
+    problem = random_instance(8, 0)
+    pre, bounds, allowed, _ = _setup(problem)
+    labelled = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed, limit=10)
+    assert labelled is None
+
+
+def test_lp_sweep_bounds_hold_and_sit_below_the_integer_sweep() -> None:
+    """Swept as LPs or integer programs, no interval claims more at a makespan t than the integer
+    relaxation's C_d E(t) + C_t t (what any plan of makespan t costs at least); a makespan no
+    interval covers is one at which the relaxation has no solution."""
+    problem = random_instance(7, 1)
+    pre, bounds, allowed, incumbent = _setup(problem)
+    columns = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
+    floor = makespan_floor(problem, bounds)
+    relaxations = {integer: RouteRelaxation(problem, pre, bounds, columns, 1, integer=integer)
+                   for integer in (True, False)}
+    swept = {integer: sweep(relaxation, bounds.horizon, floor, incumbent, 30.0)
+             for integer, relaxation in relaxations.items()}
+    assert not swept[False].proposals  # an LP step has no routes to propose
+    assert swept[True].proposals
+
+    def bound_at(integer: bool, makespan: float) -> float:
+        cover = [iv.bound for iv in swept[integer].intervals if iv.low - 1e-9 <= makespan <= iv.high + 1e-9]
+        if not cover:
+            assert relaxations[integer].solve(makespan, 10.0)[0] == "infeasible", makespan
+            return np.inf
+        return max(cover)
+
+    for makespan in np.linspace(floor, bounds.horizon, 25):
+        state, energy, _, _ = relaxations[True].solve(makespan, 10.0)
+        least = np.inf if state != "optimal" else \
+            problem.energy_weight * energy + problem.time_weight * makespan
+        for integer in (True, False):
+            assert bound_at(integer, makespan) <= least + 1e-6
+
+
+def test_restricted_integer_proposal_gives_routes_that_cover_every_team() -> None:
+    """propose() on the LP relaxation returns routes whose type counts meet some team of every task."""
+    problem = random_instance(7, 1)
+    pre, bounds, allowed, _ = _setup(problem)
+    columns = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
+    relaxation = RouteRelaxation(problem, pre, bounds, columns, 1, integer=False)
+    routes = relaxation.propose(bounds.horizon, slack=1e9, seconds=10.0)
+    assert routes
+    counts = np.zeros((problem.n_types, problem.n_tasks), dtype=int)
+    for k, path in routes:
+        for task in path[1:-1]:
+            counts[k, task] += 1
+    for task in range(problem.n_tasks):
+        assert any((counts[:, task] >= team).all() for team in pre.teams[task]), f"task {task} uncovered"
