@@ -1,4 +1,5 @@
-"""Dominant routes by labelling, and the LP sweep: same routes as listing every order, valid bounds."""
+"""Dominant routes by labelling, the LP sweep and its integer refinement: same routes as listing every
+order, valid bounds."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from capreq.allocate.heuristic import heuristic_plan
 from capreq.allocate.labels import dominant_routes
 from capreq.allocate.milp import edges, make_bounds
 from capreq.allocate.routes import dominant_orders, enumerate_routes
-from capreq.allocate.sweep import RouteRelaxation, makespan_floor, sweep
+from capreq.allocate.sweep import RouteRelaxation, makespan_floor, refine, sweep
 from capreq.allocate.teams import preprocess
 from capreq.bench_allocate import case_study, random_instance
 from tests.test_allocate import line_problem
@@ -64,43 +65,50 @@ def test_labelling_stops_past_its_limit() -> None:
     assert labelled is None
 
 
-def test_lp_sweep_bounds_hold_and_sit_below_the_integer_sweep() -> None:
-    """Swept as LPs or integer programs, no interval claims more at a makespan t than the integer
-    relaxation's C_d E(t) + C_t t (what any plan of makespan t costs at least); a makespan no
-    interval covers is one at which the relaxation has no solution."""
+def test_lp_integer_and_refined_sweeps_never_claim_more_than_the_relaxation() -> None:
+    """Swept as LPs, as integer programs, or as LPs refined by integer solves (which only raise
+    bounds), no interval claims more at a makespan t than the integer relaxation's C_d E(t) + C_t t
+    (what any plan of makespan t costs at least); a makespan no interval covers is one at which the
+    relaxation has no solution."""
     problem = random_instance(7, 1)
     pre, bounds, allowed, incumbent = _setup(problem)
     columns = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
     floor = makespan_floor(problem, bounds)
-    relaxations = {integer: RouteRelaxation(problem, pre, bounds, columns, 1, integer=integer)
-                   for integer in (True, False)}
-    swept = {integer: sweep(relaxation, bounds.horizon, floor, incumbent, 30.0)
-             for integer, relaxation in relaxations.items()}
+    relaxation = RouteRelaxation(problem, pre, bounds, columns, 1)
+    swept = {integer: sweep(RouteRelaxation(problem, pre, bounds, columns, 1, integer=integer),
+                            bounds.horizon, floor, incumbent, 30.0) for integer in (True, False)}
     assert not swept[False].proposals  # an LP step has no routes to propose
     assert swept[True].proposals
+    refined = sweep(relaxation, bounds.horizon, floor, incumbent, 30.0)
+    lp_bounds = [iv.bound for iv in refined.intervals]
+    proposals = refine(relaxation, refined.intervals, incumbent, 30.0)
+    assert proposals
+    assert all(iv.bound >= before - 1e-9 for iv, before in zip(refined.intervals, lp_bounds, strict=True))
+    swept["refined"] = refined
 
-    def bound_at(integer: bool, makespan: float) -> float:
-        cover = [iv.bound for iv in swept[integer].intervals if iv.low - 1e-9 <= makespan <= iv.high + 1e-9]
+    def bound_at(kind: bool | str, makespan: float) -> float:
+        cover = [iv.bound for iv in swept[kind].intervals if iv.low - 1e-9 <= makespan <= iv.high + 1e-9]
         if not cover:
-            assert relaxations[integer].solve(makespan, 10.0)[0] == "infeasible", makespan
+            assert relaxation.integer_twin().solve(makespan, 10.0)[0] == "infeasible", makespan
             return np.inf
         return max(cover)
 
     for makespan in np.linspace(floor, bounds.horizon, 25):
-        state, energy, _, _ = relaxations[True].solve(makespan, 10.0)
+        state, energy, _, _ = relaxation.integer_twin().solve(makespan, 10.0)
         least = np.inf if state != "optimal" else \
             problem.energy_weight * energy + problem.time_weight * makespan
-        for integer in (True, False):
-            assert bound_at(integer, makespan) <= least + 1e-6
+        for kind in (True, False, "refined"):
+            assert bound_at(kind, makespan) <= least + 1e-6
 
 
 def test_restricted_integer_proposal_gives_routes_that_cover_every_team() -> None:
-    """propose() on the LP relaxation returns routes whose type counts meet some team of every task."""
+    """propose() over the 40 routes of least reduced cost returns routes whose type counts meet some
+    team of every task."""
     problem = random_instance(7, 1)
     pre, bounds, allowed, _ = _setup(problem)
     columns = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
-    relaxation = RouteRelaxation(problem, pre, bounds, columns, 1, integer=False)
-    routes = relaxation.propose(bounds.horizon, slack=1e9, seconds=10.0)
+    relaxation = RouteRelaxation(problem, pre, bounds, columns, 1)
+    routes = relaxation.propose(bounds.horizon, seconds=10.0, keep=40)
     assert routes
     counts = np.zeros((problem.n_types, problem.n_tasks), dtype=int)
     for k, path in routes:

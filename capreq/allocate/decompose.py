@@ -1,9 +1,10 @@
 """capreq's default solve for C_d * energy + C_t * makespan: a makespan sweep, then exact windows.
 
-1. The route relaxation swept over deadlines (capreq.allocate.sweep) splits the makespan range into
-   intervals, each with a lower bound; intervals that cannot beat the incumbent are closed at once,
-   and every relaxed route set is scheduled, as it is and repaired (capreq.allocate.repair), as a
-   candidate plan.
+1. The route relaxation (its routes grown by capreq.allocate.labels) swept over deadlines
+   (capreq.allocate.sweep) splits the makespan range into intervals, each with a lower bound; the
+   lowest are refined by the integer relaxation, intervals that cannot beat the incumbent are closed
+   at once, and every integer route set is scheduled, as it is and repaired
+   (capreq.allocate.repair), as a candidate plan.
 2. The open intervals, lowest bound first, are solved exactly as windows: the tightened arc model
    with the window's deadline as horizon, t_u >= the window's low end, the route columns (so the arc
    flow is a sum of single-agent routes that fit the window) and the incumbent as a cutoff row.
@@ -30,15 +31,14 @@ from capreq.allocate.repair import repair
 from capreq.allocate.routes import RouteColumn, add_route_columns
 from capreq.allocate.solvers import SolveOutcome, run
 from capreq.allocate.strong_model import build_strong
-from capreq.allocate.sweep import Interval, RouteRelaxation, makespan_floor, sweep
+from capreq.allocate.sweep import Interval, RouteRelaxation, makespan_floor, refine, sweep
 from capreq.allocate.teams import Preprocessed
 
 Plan = tuple[list[Route], Schedule]
 SWEEP_SHARE = 0.4  # of the time limit the sweep may use before windows start
 STRIDE = 1e-3  # sweep steps at least this share of the incumbent (as makespan) below each fit
 RELAXATION_LABELS = 600_000  # labels the relaxation's route listing may grow before a shorter horizon
-INTEGER_SWEEP_ROUTES = 20_000  # past this many routes a sweep step solves the LP (an IP takes seconds)
-PROPOSALS = 8  # restricted integer solves for plans after an LP sweep, at its lowest intervals
+FIRST_LABELS = 100_000  # the same before the energy bound has shrunk the horizon: fail fast
 
 
 def applicable(problem: AllocationProblem, pre: Preprocessed) -> bool:
@@ -65,7 +65,8 @@ def solve_decomposed(problem: AllocationProblem, pre: Preprocessed, start: Plan 
     swept = sweep(built.relaxation, bounds.horizon, floor, incumbent, SWEEP_SHARE * seconds, stride)
     if built.above is not None:
         swept.intervals.append(built.above)
-    swept.proposals += _lp_proposals(built.relaxation, swept.intervals, 0.1 * seconds)
+    left = SWEEP_SHARE * seconds - (time.perf_counter() - began)
+    swept.proposals += refine(built.relaxation, swept.intervals, incumbent, left)
     found = _best_proposal(problem, swept.proposals, incumbent, rng)
     info.update(route_columns=len(columns), sweep_steps=swept.steps, sweep_complete=swept.complete,
                 sweep_seconds=time.perf_counter() - began, sweep_bound=_bound(swept.intervals, np.inf))
@@ -123,10 +124,10 @@ def _relaxation(problem: AllocationProblem, pre: Preprocessed, incumbent: float,
     C_d E + C_t * (where the sweep starts).
     """
     bounds = make_bounds(problem, pre, incumbent if np.isfinite(incumbent) else None)
-    columns = _columns(problem, pre, bounds)
+    columns = _columns(problem, pre, bounds, FIRST_LABELS)
     relaxation = None
     if columns is not None and np.isfinite(incumbent):
-        relaxation = _relax(problem, pre, bounds, columns, threads)
+        relaxation = RouteRelaxation(problem, pre, bounds, columns, threads)
         state, energy, _, _ = relaxation.solve(bounds.horizon, seconds)
         shrunk = make_bounds(problem, pre, incumbent, energy) if np.isfinite(energy) else bounds
         if state != "infeasible" and shrunk.horizon < 0.98 * bounds.horizon:
@@ -145,44 +146,20 @@ def _relaxation(problem: AllocationProblem, pre: Preprocessed, incumbent: float,
         if columns is not None and bounds.horizon < full:
             above = Interval(bounds.horizon, full, problem.energy_weight * least +
                              problem.time_weight * bounds.horizon, least)
-            return Relaxed(bounds, columns, _relax(problem, pre, bounds, columns, threads), above)
+            return Relaxed(bounds, columns, RouteRelaxation(problem, pre, bounds, columns, threads), above)
     if columns is None:
         return None
     if relaxation is None:
-        relaxation = _relax(problem, pre, bounds, columns, threads)
+        relaxation = RouteRelaxation(problem, pre, bounds, columns, threads)
     return Relaxed(bounds, columns, relaxation, None)
 
 
-def _relax(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds, columns: list[RouteColumn],
-           threads: int) -> RouteRelaxation:
-    """The relaxation over these routes: integer while each step stays quick, else its LP."""
-    return RouteRelaxation(problem, pre, bounds, columns, threads,
-                           integer=len(columns) <= INTEGER_SWEEP_ROUTES)
-
-
-def _lp_proposals(relaxation: RouteRelaxation, intervals: list[Interval],
-                  seconds: float) -> list[list[Route]]:
-    """Route sets from restricted integer solves at the deadlines of the lowest-bound intervals."""
-    if relaxation.integer:
-        return []
-    ends = time.perf_counter() + seconds
-    out = []
-    for interval in sorted(intervals, key=lambda iv: iv.bound)[:PROPOSALS]:
-        left = ends - time.perf_counter()
-        if left <= 0.2:
-            break
-        slack = 0.1 * relaxation.problem.energy_weight * max(interval.energy, 1.0)
-        routes = relaxation.propose(interval.high, slack, min(left, 0.25 * seconds))
-        if routes:
-            out.append(routes)
-    return out
-
-
-def _columns(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds) -> list[RouteColumn] | None:
+def _columns(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds,
+             limit: int = RELAXATION_LABELS) -> list[RouteColumn] | None:
     """The routes within the bounds' horizon, orders that another order of the same tasks beats dropped."""
     allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
     return dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed,
-                           limit=RELAXATION_LABELS)
+                           limit=limit)
 
 
 def _bound(intervals: list[Interval], incumbent: float) -> float:

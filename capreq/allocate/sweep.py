@@ -6,8 +6,10 @@ least energy of that relaxation with only routes that fit b; it is a lower bound
 plan whose makespan is at most b, and it never grows as b grows. If the relaxation's optimum at b only
 uses routes that fit a shorter deadline d, then E is constant on [d, b], so every plan with makespan in
 [d, b] costs at least C_d E(b) + C_t d. Stepping b down to just below d, again and again, covers every
-makespan from the horizon down to the makespan floor with such intervals; each step is one small
-integer program over a few thousand route columns, re-solved with new column bounds.
+makespan from the horizon down to the makespan floor with such intervals. Each step solves the LP of
+the relaxation (valid, slightly weaker, milliseconds even over 100,000 route columns: one HiGHS model
+re-solved with new column bounds); `refine` then solves the integer program at the ends of the
+lowest intervals, which raises their bounds and gives route sets to schedule as plans.
 """
 
 from __future__ import annotations
@@ -25,6 +27,9 @@ from capreq.allocate.solvers import highs_threads, quiet_banner
 from capreq.allocate.teams import Preprocessed
 
 STEP_S = 1e-6  # how far below a route's fit the next deadline goes
+INTEGER_ROUTES = 20_000  # refine by the full integer program up to this many routes (HiGHS's MIP
+# presolve over 90,000 routes ran 25 s past a 3 s time limit)
+PROPOSAL_ROUTES = 3_000  # routes in a restricted integer solve for plans
 
 
 @dataclass
@@ -60,11 +65,13 @@ class RouteRelaxation:
     """min C_d * route energy: one team per task, its agents covered by routes, within the fleet."""
 
     def __init__(self, problem: AllocationProblem, pre: Preprocessed, bounds: Bounds,
-                 columns: list[RouteColumn], threads: int, integer: bool = True) -> None:
-        """Build the HiGHS model once; solve() only changes column bounds."""
+                 columns: list[RouteColumn], threads: int, integer: bool = False) -> None:
+        """Build the HiGHS model (an LP unless `integer`) once; solve() only changes column bounds."""
         import highspy
 
-        self.problem, self.columns, self.integer = problem, columns, integer
+        self.problem, self.pre, self.bounds, self.columns = problem, pre, bounds, columns
+        self.threads, self.integer = threads, integer
+        self._twin: RouteRelaxation | None = None
         with quiet_banner():
             self.highs = highspy.Highs()
         self.highs.setOptionValue("output_flag", False)
@@ -101,8 +108,9 @@ class RouteRelaxation:
         total = n_routes + len(self.team_cols)
         h.addVars(total, np.zeros(total), np.concatenate([self.route_ub, np.ones(len(self.team_cols))]))
         h.changeColsCost(total, np.arange(total), np.array(costs + [0.0] * len(self.team_cols)))
-        kind = highspy.HighsVarType.kInteger if self.integer else highspy.HighsVarType.kContinuous
-        h.changeColsIntegrality(total, np.arange(total), np.array([kind] * total))
+        if self.integer:
+            h.changeColsIntegrality(total, np.arange(total),
+                                    np.array([highspy.HighsVarType.kInteger] * total))
         for members in choice_rows:
             h.addRow(1.0, 1.0, len(members), np.array(members), np.ones(len(members)))
         for cols, coefs in cover.values():
@@ -114,10 +122,11 @@ class RouteRelaxation:
                          np.ones(len(mine)))
 
     def solve(self, deadline: float, seconds: float) -> tuple[str, float, float, list[Route]]:
-        """(state, energy lower bound, least deadline the found routes fit, routes) at this deadline.
+        """(state, energy lower bound, least deadline the solution fits, routes) at this deadline.
 
-        With integer=False only the LP is solved: a weaker but far cheaper bound, no routes, and the
-        fit of every column the LP optimum uses.
+        The LP is a slightly weaker but far cheaper bound, with no routes; its fit is that of every
+        column it uses. The integer program also gives routes, and its dual bound when the time runs
+        out.
         """
         import highspy
 
@@ -130,41 +139,38 @@ class RouteRelaxation:
             return "infeasible", np.inf, np.inf, []
         info = h.getInfo()
         scale = max(problem.energy_weight, 1e-300)
+        values = np.asarray(h.getSolution().col_value)
         if not self.integer:
             if status != highspy.HighsModelStatus.kOptimal:  # an unfinished LP proves nothing
                 return "no_solution", -np.inf, np.inf, []
-            values = np.asarray(h.getSolution().col_value)
             return "optimal", float(info.objective_function_value) / scale, self._fit(values, 1e-9), []
         bound = float(info.mip_dual_bound) / scale
         if info.primal_solution_status != 2:
             return "no_solution", bound, np.inf, []
-        values = np.asarray(h.getSolution().col_value)
         state = "optimal" if status == highspy.HighsModelStatus.kOptimal else "feasible"
         return state, bound, self._fit(values, 0.5), self._routes(values)
 
-    def propose(self, deadline: float, slack: float, seconds: float) -> list[Route]:
-        """Routes of the integer program at this deadline over the columns whose LP reduced cost is
-        within `slack` (a restricted, quick solve: a source of plans, not of bounds)."""
-        import highspy
+    def integer_twin(self) -> RouteRelaxation:
+        """The integer program over the same routes (built once, on first use)."""
+        if self.integer:
+            return self
+        if self._twin is None:
+            self._twin = RouteRelaxation(self.problem, self.pre, self.bounds, self.columns, self.threads,
+                                         integer=True)
+        return self._twin
 
-        h = self.highs
-        if self.solve(deadline, seconds)[0] != "optimal" or self.integer:
+    def propose(self, deadline: float, seconds: float, keep: int = PROPOSAL_ROUTES) -> list[Route]:
+        """Routes of the integer program at this deadline over the `keep` fitting routes of least LP
+        reduced cost (a restricted, quick solve: a source of plans, not of bounds)."""
+        began = time.perf_counter()
+        if self.integer or self.solve(deadline, seconds)[0] != "optimal":
             return []
-        reduced = np.asarray(h.getSolution().col_dual)
-        n = len(self.columns)
-        fits = np.array([c.need <= deadline for c in self.columns]) & (reduced[:n] <= slack)
-        h.changeColsBounds(n, np.arange(n), np.zeros(n), np.where(fits, self.route_ub, 0.0))
-        total = h.getNumCol()
-        integer = highspy.HighsVarType.kInteger
-        h.changeColsIntegrality(total, np.arange(total), np.array([integer] * total))
-        h.setOptionValue("time_limit", max(0.1, seconds))
-        try:
-            h.run()
-            found = h.getInfo().primal_solution_status == 2
-            return self._routes(np.asarray(h.getSolution().col_value)) if found else []
-        finally:
-            continuous = highspy.HighsVarType.kContinuous
-            h.changeColsIntegrality(total, np.arange(total), np.array([continuous] * total))
+        reduced = np.asarray(self.highs.getSolution().col_dual)[:len(self.columns)]
+        fits = np.flatnonzero([c.need <= deadline for c in self.columns])
+        chosen = fits[np.argsort(reduced[fits], kind="stable")[:keep]]
+        restricted = RouteRelaxation(self.problem, self.pre, self.bounds,
+                                     [self.columns[n] for n in np.sort(chosen)], self.threads, integer=True)
+        return restricted.solve(deadline, seconds - (time.perf_counter() - began))[3]
 
     def _deadline(self, deadline: float) -> None:
         """Only routes and team choices that fit the deadline may be used."""
@@ -232,3 +238,36 @@ def sweep(relaxation: RouteRelaxation, horizon: float, floor: float, incumbent: 
             break
         deadline = below
     return Sweep(intervals, proposals, steps, True)
+
+
+def refine(relaxation: RouteRelaxation, intervals: list[Interval], incumbent: float,
+           seconds: float) -> list[list[Route]]:
+    """Integer solves at the ends of the lowest-bound intervals: raise their bounds, collect route sets.
+
+    Plans with makespan in [low, high] spend at least E(high) of the integer relaxation, which is at
+    least the LP's. Past INTEGER_ROUTES routes only the restricted solve runs, for route sets; each
+    route set is a candidate plan.
+    """
+    problem = relaxation.problem
+    cd, ct = problem.energy_weight, problem.time_weight
+    ends = time.perf_counter() + seconds
+    proposals = []
+    for interval in sorted(intervals, key=lambda iv: iv.bound):
+        left = ends - time.perf_counter()
+        if interval.bound >= incumbent or left <= 0.1:
+            break
+        cap = min(left, max(1.0, 0.25 * left))
+        routes: list[Route] = []
+        if len(relaxation.columns) <= INTEGER_ROUTES:
+            state, energy, _, routes = relaxation.integer_twin().solve(interval.high, cap)
+            if state == "infeasible":  # no plan has a makespan this short
+                interval.bound, interval.solved = np.inf, True
+                continue
+            if np.isfinite(energy) and energy > interval.energy:
+                interval.energy = energy
+                interval.bound = max(interval.bound, cd * energy + ct * interval.low)
+        if not routes:
+            routes = relaxation.propose(interval.high, min(cap, ends - time.perf_counter()))
+        if routes:
+            proposals.append(routes)
+    return proposals
