@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from capreq.allocate.heuristic import heuristic_plan
-from capreq.allocate.labels import dominant_routes
+from capreq.allocate.labels import dominant_routes, dominant_routes_within
 from capreq.allocate.milp import edges, make_bounds
 from capreq.allocate.routes import dominant_orders, enumerate_routes
 from capreq.allocate.sweep import RouteRelaxation, makespan_floor, refine, sweep
@@ -116,3 +116,38 @@ def test_restricted_integer_proposal_gives_routes_that_cover_every_team() -> Non
             counts[k, task] += 1
     for task in range(problem.n_tasks):
         assert any((counts[:, task] >= team).all() for team in pre.teams[task]), f"task {task} uncovered"
+
+
+def test_lp_steps_keep_their_time_limit_after_many_solves() -> None:
+    """HiGHS holds an LP to its time limit on the model's total run time: after more than 0.2 s of
+    earlier solves, a 0.2 s step must still solve (it stopped at once before the offset)."""
+    problem = random_instance(7, 1)
+    pre, bounds, allowed, _ = _setup(problem)
+    columns = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
+    relaxation = RouteRelaxation(problem, pre, bounds, columns, 1)
+    deadlines = np.linspace(bounds.horizon, 0.9 * bounds.horizon, 7)
+    solves = 0
+    while relaxation.highs.getRunTime() < 0.25 and solves < 20_000:
+        assert relaxation.solve(deadlines[solves % 7], 0.2)[0] == "optimal"
+        solves += 1
+    assert relaxation.highs.getRunTime() >= 0.25
+    assert relaxation.solve(bounds.horizon, 0.2)[0] == "optimal"
+
+
+def test_labelling_lowers_its_horizon_to_fit_the_limit() -> None:
+    """Past the limit the horizon drops; what is left is exactly the labelling at the lower horizon,
+    and a floor above every feasible horizon gives None."""
+    problem = random_instance(10, 2)
+    pre, bounds, allowed, _ = _setup(problem)
+    full = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
+    assert full is not None
+    found = dominant_routes_within(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed,
+                                   limit=300, lowest=0.0)
+    assert found is not None
+    columns, horizon = found
+    assert horizon < bounds.horizon
+    again = dominant_routes(problem, pre, horizon, bounds.earliest, bounds.tail, allowed)
+    assert again is not None and {_key(c) for c in columns} == {_key(c) for c in again}
+    assert all(c.need <= horizon + 1e-9 for c in columns)
+    assert dominant_routes_within(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed,
+                                  limit=300, lowest=bounds.horizon - 1e-6) is None

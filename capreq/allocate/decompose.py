@@ -24,7 +24,7 @@ import numpy as np
 from capreq.allocate.cuts import add_subtour_cuts
 from capreq.allocate.decode import Route, Schedule, over_energy, schedule
 from capreq.allocate.energy_bound import energy_lower_bound
-from capreq.allocate.labels import dominant_routes
+from capreq.allocate.labels import dominant_routes, dominant_routes_within
 from capreq.allocate.milp import Bounds, edges, make_bounds, milp_routes, set_start
 from capreq.allocate.problem import AllocationProblem
 from capreq.allocate.repair import repair
@@ -37,8 +37,9 @@ from capreq.allocate.teams import Preprocessed
 Plan = tuple[list[Route], Schedule]
 SWEEP_SHARE = 0.4  # of the time limit the sweep may use before windows start
 STRIDE = 1e-3  # sweep steps at least this share of the incumbent (as makespan) below each fit
-RELAXATION_LABELS = 600_000  # labels the relaxation's route listing may grow before a shorter horizon
+RELAXATION_LABELS = 1_500_000  # labels the relaxation's route listing may grow before a shorter horizon
 FIRST_LABELS = 100_000  # the same before the energy bound has shrunk the horizon: fail fast
+LOWEST_SHARE = 0.2  # the sweep starts no lower than this share of the way from the floor to the horizon
 
 
 def applicable(problem: AllocationProblem, pre: Preprocessed) -> bool:
@@ -118,10 +119,9 @@ def _relaxation(problem: AllocationProblem, pre: Preprocessed, incumbent: float,
 
     The first horizon only knows the energy of the costliest single task. The relaxation at that
     horizon (or, when it holds too many routes, a brief energy-only solve of the arc model) proves a
-    least energy E
-    of any plan, which leaves (incumbent - C_d E) / C_t for the makespan. When even that horizon
-    holds too many routes, the sweep starts lower and the makespans above it are bounded by
-    C_d E + C_t * (where the sweep starts).
+    least energy E of any plan, which leaves (incumbent - C_d E) / C_t for the makespan. When even
+    that horizon holds too many labels, the labelling lowers its horizon until they fit; the sweep
+    starts there and the makespans above it are bounded by C_d E + C_t * (where the sweep starts).
     """
     bounds = make_bounds(problem, pre, incumbent if np.isfinite(incumbent) else None)
     columns = _columns(problem, pre, bounds, FIRST_LABELS)
@@ -135,15 +135,15 @@ def _relaxation(problem: AllocationProblem, pre: Preprocessed, incumbent: float,
     if columns is None and np.isfinite(incumbent):
         least = energy_lower_bound(problem, pre, solver, threads, 10 * seconds, info) or 0.0
         bounds = make_bounds(problem, pre, incumbent, least)
-        columns = _columns(problem, pre, bounds)
         full, floor = bounds.horizon, makespan_floor(problem, bounds)
-        for share in (0.7, 0.5, 0.35, 0.2):
-            if columns is not None:
-                break
-            cut = dataclasses.replace(problem, horizon_s=floor + share * (full - floor))
+        allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
+        # the longest horizon whose labels fit, found in one labelling pass
+        found = dominant_routes_within(problem, pre, full, bounds.earliest, bounds.tail, allowed,
+                                       RELAXATION_LABELS, lowest=floor + LOWEST_SHARE * (full - floor))
+        columns = None if found is None else found[0]
+        if found is not None and found[1] < full:
+            cut = dataclasses.replace(problem, horizon_s=found[1])
             bounds = make_bounds(cut, pre, incumbent, least)
-            columns = _columns(problem, pre, bounds)
-        if columns is not None and bounds.horizon < full:
             above = Interval(bounds.horizon, full, problem.energy_weight * least +
                              problem.time_weight * bounds.horizon, least)
             return Relaxed(bounds, columns, RouteRelaxation(problem, pre, bounds, columns, threads), above)

@@ -18,7 +18,8 @@ def _plan_exists(problem: AllocationProblem) -> bool:
         pre = preprocess(problem)
     except InfeasibleError:
         return False
-    heur = heuristic_plan(problem, pre, seconds=0.3)
+    # a probe, not a search: the seed orders and a few moves
+    heur = heuristic_plan(problem, pre, seconds=0.3, max_evaluations=10 * problem.n_tasks)
     if heur is not None and (problem.horizon_s is None or heur.plan.makespan <= problem.horizon_s * 1.000001):
         return True
     from capreq.allocate.milp import build_paper

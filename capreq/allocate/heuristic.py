@@ -62,13 +62,20 @@ def heuristic_plan(problem: AllocationProblem, pre: Preprocessed, seconds: float
         found = cost(order)
         if found is not None and (best is None or found[0] < best[0] - TOL):
             best = (found[0], list(order), found[1], found[2])
-    if best is None:
-        return None
-    current, current_cost = best[1], best[0]
-    start, moves = ANNEAL_START * abs(best[0]), 0
-    while moves < cap and problem.n_tasks > 1 and time.perf_counter() < deadline:
-        heat = start * (1.0 - moves / cap)
+    current, current_cost = (best[1], best[0]) if best is not None else (None, np.inf)
+    start, moves = ANNEAL_START * abs(current_cost) if best is not None else 0.0, 0
+    while moves < cap and time.perf_counter() < deadline:
         moves += 1
+        if current is None:  # no seed order gave a plan (batteries run out): random orders until one does
+            order = [int(i) for i in rng.permutation(problem.n_tasks)]
+            found = cost(order)
+            if found is not None:
+                best = (found[0], order, found[1], found[2])
+                current, current_cost, start = order, found[0], ANNEAL_START * abs(found[0])
+            continue
+        if problem.n_tasks < 2:
+            break
+        heat = start * (1.0 - moves / cap)
         order = neighbour_order(current, rng)
         found = cost(order)
         if found is None:
@@ -78,6 +85,8 @@ def heuristic_plan(problem: AllocationProblem, pre: Preprocessed, seconds: float
             current, current_cost = order, found[0]
             if found[0] < best[0] - TOL:
                 best = (found[0], list(order), found[1], found[2])
+    if best is None:
+        return None
     return HeuristicPlan(best[2], best[3], evaluations)
 
 

@@ -12,6 +12,7 @@ seconds. Task sets are bit masks, so up to 56 tasks.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +24,7 @@ from capreq.allocate.teams import Preprocessed
 
 MAX_MASK_TASKS = 56  # task sets are int64 bit masks, with room for the last task in a sort key
 MAX_LABELS = 3_000_000  # labels over all layers and types before giving up (memory, seconds)
+CHUNK = 20_000  # labels extended at once
 
 
 @dataclass
@@ -41,24 +43,81 @@ def dominant_routes(problem: AllocationProblem, pre: Preprocessed, horizon: floa
                     tail: np.ndarray, allowed: list[set[tuple[int, int]]],
                     limit: int = MAX_LABELS) -> list[RouteColumn] | None:
     """The routes `dominant_orders(enumerate_routes(...))` keeps, by labelling; None past `limit` labels."""
+    found = dominant_routes_within(problem, pre, horizon, earliest, tail, allowed, limit, lowest=horizon)
+    return None if found is None else found[0]
+
+
+def dominant_routes_within(problem: AllocationProblem, pre: Preprocessed, horizon: float,
+                           earliest: np.ndarray, tail: np.ndarray, allowed: list[set[tuple[int, int]]],
+                           limit: int, lowest: float) -> tuple[list[RouteColumn], float] | None:
+    """The dominant routes of the longest horizon in [lowest, horizon] whose labels stay within `limit`.
+
+    Past the limit the horizon drops to where 80 % of the limit's labels fit, and every label and
+    route needing more is dropped; the labels dropped before were beaten by ones needing no more, so
+    what is left is exactly the labelling at the lower horizon. None if even `lowest` holds too many
+    (or the tasks are too many for bit masks).
+    """
     if problem.n_tasks > MAX_MASK_TASKS:
         return None
+    state = _Budget(horizon + TOL * (1 + horizon), limit, lowest)
     out: list[RouteColumn] = []
-    budget_left = limit
     for k in range(problem.n_types):
-        found = _routes_of_type(problem, pre, k, horizon, earliest, tail, allowed[k], budget_left)
-        if found is None:
+        columns = _routes_of_type(problem, pre, k, earliest, tail, allowed[k], state)
+        if columns is None:
             return None
-        columns, used = found
-        out.extend(columns)
-        budget_left -= used
-    return out
+        out = [c for c in out if c.need <= state.horizon] + columns
+    # the labelling ran on horizon + TOL (1 + horizon), as enumerate_routes does: undo that offset
+    return out, min(horizon, (state.horizon - TOL) / (1 + TOL))
 
 
-def _routes_of_type(problem: AllocationProblem, pre: Preprocessed, k: int, horizon: float,
-                    earliest: np.ndarray, tail: np.ndarray, allowed: set[tuple[int, int]],
-                    limit: int) -> tuple[list[RouteColumn], int] | None:
-    """Dominant routes of type k and the number of labels it took; None past `limit`."""
+@dataclass
+class _Budget:
+    """The labelling's horizon (lowered when labels run past the limit) and the labels kept so far."""
+
+    horizon: float
+    limit: int
+    lowest: float
+    needs: list[np.ndarray] = dataclasses.field(default_factory=list)  # finished types' label needs
+
+    def held(self, layers: list[_Layer]) -> int:
+        """Labels within the horizon over the finished types and these layers."""
+        return sum(int((n <= self.horizon).sum()) for n in self.needs) + sum(len(x.need) for x in layers)
+
+    def lower(self, layers: list[_Layer]) -> bool:
+        """Lower the horizon so that the labels fit (not below `lowest`); False if it is there already."""
+        needs = np.concatenate([n[n <= self.horizon] for n in self.needs] + [x.need for x in layers])
+        keep = int(0.8 * self.limit)
+        if keep <= 0 or keep >= len(needs):
+            return keep > 0
+        cut = float(np.partition(needs, keep)[keep])
+        cut -= 1e-9 * (1.0 + cut)  # the labels needing less fit, with no label on the edge
+        if self.horizon <= self.lowest:
+            return False
+        self.horizon = max(cut, self.lowest)
+        _drop_beyond(layers, self.horizon)
+        return True
+
+
+def _drop_beyond(layers: list[_Layer], horizon: float) -> None:
+    """Drop labels needing more than the horizon (their extensions need at least as much)."""
+    remap = None
+    for depth, layer in enumerate(layers):
+        keep = layer.need <= horizon
+        parent = layer.parent
+        if remap is not None:
+            parent = remap[parent]
+            keep &= parent >= 0
+        index = np.full(len(keep), -1)
+        index[keep] = np.arange(int(keep.sum()))
+        layers[depth] = _Layer(layer.mask[keep], layer.last[keep], layer.begin[keep], layer.energy[keep],
+                               layer.need[keep], parent[keep])
+        remap = index
+
+
+def _routes_of_type(problem: AllocationProblem, pre: Preprocessed, k: int, earliest: np.ndarray,
+                    tail: np.ndarray, allowed: set[tuple[int, int]],
+                    state: _Budget) -> list[RouteColumn] | None:
+    """Dominant routes of type k within the budget's horizon; None when they cannot fit its limit."""
     m = problem.n_tasks
     edge = np.zeros((m + 2, m + 2), dtype=bool)
     for i, j in allowed:
@@ -66,17 +125,16 @@ def _routes_of_type(problem: AllocationProblem, pre: Preprocessed, k: int, horiz
     serves = np.ones(m + 2, dtype=bool)
     serves[:m] = pre.team_ub[k] > 0  # tasks no team of type k needs are never visited
     edge &= serves[:, None] & serves[None, :]
-    horizon = horizon + TOL * (1 + horizon)
     budget = problem.energy_limit[k] * (1 + TOL) + TOL if problem.energy_model == "agent" else np.inf
     home = pre.energy_sp[k, :m, problem.terminal]  # least energy from a task back to u
-    layers = [_first_layer(problem, k, edge, horizon, budget, earliest, tail, home)]
-    used = len(layers[0].mask)
+    layers = [_first_layer(problem, k, edge, state.horizon, budget, earliest, tail, home)]
     while len(layers[-1].mask):
-        layers.append(_extend(problem, k, layers[-1], edge, horizon, budget, earliest, tail, home))
-        used += len(layers[-1].mask)
-        if used > limit:
-            return None
-    return _close(problem, k, layers, edge, horizon, budget), used
+        layers.append(_extend(problem, k, layers[-1], edge, state.horizon, budget, earliest, tail, home))
+        while state.held(layers) > state.limit:
+            if not state.lower(layers):
+                return None
+    state.needs.append(np.concatenate([x.need for x in layers]))
+    return _close(problem, k, layers, edge, state.horizon, budget)
 
 
 def _first_layer(problem: AllocationProblem, k: int, edge: np.ndarray, horizon: float, budget: float,
@@ -95,21 +153,33 @@ def _first_layer(problem: AllocationProblem, k: int, edge: np.ndarray, horizon: 
 def _extend(problem: AllocationProblem, k: int, layer: _Layer, edge: np.ndarray, horizon: float,
             budget: float, earliest: np.ndarray, tail: np.ndarray, home: np.ndarray) -> _Layer:
     """Every label one task further, then the labels another of the same (set, last) dominates dropped."""
-    m = problem.n_tasks
-    travel, spend, stay = problem.travel_time[k], problem.travel_energy[k], problem.task_time[k]
-    leave = layer.begin + stay[layer.last]
-    nxt = np.arange(m)
-    visited = (layer.mask[:, None] >> nxt[None, :]) & 1
-    begin = np.maximum(leave[:, None] + travel[layer.last][:, :m], earliest[None, :])
-    energy = layer.energy[:, None] + spend[layer.last][:, :m]
-    ok = (visited == 0) & edge[layer.last][:, :m] & (begin + tail[None, :] <= horizon) & \
-        (energy + home[None, :] <= budget)
-    parent, task = np.nonzero(ok)
-    begin, energy = begin[parent, task], energy[parent, task]
+    pieces = [_moves(problem, k, layer, np.arange(start, min(start + CHUNK, len(layer.mask))), edge,
+                     horizon, budget, earliest, tail, home) for start in range(0, len(layer.mask), CHUNK)]
+    parent, task, begin, energy = (np.concatenate([p[n] for p in pieces]) for n in range(4))
     need = np.maximum(layer.need[parent], begin + tail[task])
     mask = layer.mask[parent] | np.left_shift(np.int64(1), task.astype(np.int64))
     keep = _undominated(mask, task, begin, energy, need)
     return _Layer(mask[keep], task[keep], begin[keep], energy[keep], need[keep], parent[keep])
+
+
+def _moves(problem: AllocationProblem, k: int, layer: _Layer, rows: np.ndarray, edge: np.ndarray,
+           horizon: float, budget: float, earliest: np.ndarray, tail: np.ndarray,
+           home: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(parent, next task, start there, energy) of every feasible move from the labels `rows`.
+
+    A chunk of labels at a time: the (labels x tasks) arrays of a whole 20-task layer took 0.6 GB.
+    """
+    m = problem.n_tasks
+    travel, spend, stay = problem.travel_time[k], problem.travel_energy[k], problem.task_time[k]
+    last = layer.last[rows]
+    leave = layer.begin[rows] + stay[last]
+    visited = (layer.mask[rows, None] >> np.arange(m)[None, :]) & 1
+    begin = np.maximum(leave[:, None] + travel[last][:, :m], earliest[None, :])
+    energy = layer.energy[rows, None] + spend[last][:, :m]
+    ok = (visited == 0) & edge[last][:, :m] & (begin + tail[None, :] <= horizon) & \
+        (energy + home[None, :] <= budget)
+    parent, task = np.nonzero(ok)
+    return rows[parent], task, begin[parent, task], energy[parent, task]
 
 
 def _undominated(mask: np.ndarray, last: np.ndarray, begin: np.ndarray, energy: np.ndarray,

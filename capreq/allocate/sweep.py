@@ -78,6 +78,8 @@ class RouteRelaxation:
         self.highs.setOptionValue("threads", highs_threads(threads))
         self.route_ub = np.array([min(int(pre.team_ub[c.agent_type, i]) for i in c.tasks) for c in columns],
                                  dtype=float)
+        self.needs = np.array([c.need for c in columns], dtype=float)  # each route's least deadline
+        self._fits: np.ndarray | None = None  # which routes the current column bounds allow
         self.team_cols: list[tuple[int, float]] = []  # (column, least deadline of that team choice)
         self._build(pre, bounds)
 
@@ -132,7 +134,10 @@ class RouteRelaxation:
 
         h, problem = self.highs, self.problem
         self._deadline(deadline)
-        h.setOptionValue("time_limit", max(0.1, seconds))
+        # HiGHS 1.16 holds an LP to the time limit on the model's total run time, over every run
+        # (a MIP to that of the one run): without the offset a long sweep's LPs stopped at once
+        elapsed = 0.0 if self.integer else h.getRunTime()
+        h.setOptionValue("time_limit", elapsed + max(0.1, seconds))
         h.run()
         status = h.getModelStatus()
         if status == highspy.HighsModelStatus.kInfeasible:
@@ -166,18 +171,22 @@ class RouteRelaxation:
         if self.integer or self.solve(deadline, seconds)[0] != "optimal":
             return []
         reduced = np.asarray(self.highs.getSolution().col_dual)[:len(self.columns)]
-        fits = np.flatnonzero([c.need <= deadline for c in self.columns])
+        fits = np.flatnonzero(self.needs <= deadline)
         chosen = fits[np.argsort(reduced[fits], kind="stable")[:keep]]
         restricted = RouteRelaxation(self.problem, self.pre, self.bounds,
                                      [self.columns[n] for n in np.sort(chosen)], self.threads, integer=True)
         return restricted.solve(deadline, seconds - (time.perf_counter() - began))[3]
 
     def _deadline(self, deadline: float) -> None:
-        """Only routes and team choices that fit the deadline may be used."""
+        """Only routes and team choices that fit the deadline may be used (only changed bounds are set:
+        over 200,000 routes, setting them all took most of a sweep step)."""
         h = self.highs
-        fits = np.array([c.need <= deadline for c in self.columns])
-        h.changeColsBounds(len(self.columns), np.arange(len(self.columns)), np.zeros(len(self.columns)),
-                           np.where(fits, self.route_ub, 0.0))
+        fits = self.needs <= deadline
+        changed = np.flatnonzero(fits != self._fits) if self._fits is not None else np.arange(len(fits))
+        if len(changed):
+            h.changeColsBounds(len(changed), changed, np.zeros(len(changed)),
+                               np.where(fits[changed], self.route_ub[changed], 0.0))
+        self._fits = fits
         if self.team_cols:
             cols = np.array([c for c, _ in self.team_cols])
             ok = np.array([need <= deadline for _, need in self.team_cols])
@@ -186,7 +195,7 @@ class RouteRelaxation:
     def _fit(self, values: np.ndarray, used: float) -> float:
         """The least deadline the solution fits: its routes' and its team choices' needs."""
         n = len(self.columns)
-        needs = [c.need for c, v in zip(self.columns, values[:n], strict=True) if v > used]
+        needs = list(self.needs[values[:n] > used])
         needs += [need for col, need in self.team_cols if values[col] > used]
         return max(needs, default=0.0)
 
