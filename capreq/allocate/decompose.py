@@ -125,37 +125,46 @@ def _relaxation(problem: AllocationProblem, pre: Preprocessed, incumbent: float,
     """
     bounds = make_bounds(problem, pre, incumbent if np.isfinite(incumbent) else None)
     columns = _columns(problem, pre, bounds, FIRST_LABELS)
-    relaxation = None
-    if columns is not None and np.isfinite(incumbent):
+    if not np.isfinite(incumbent):
+        if columns is None:
+            return None
+        return Relaxed(bounds, columns, RouteRelaxation(problem, pre, bounds, columns, threads), None)
+    if columns is not None:
         relaxation = RouteRelaxation(problem, pre, bounds, columns, threads)
-        state, energy, _, _ = relaxation.solve(bounds.horizon, seconds)
-        shrunk = make_bounds(problem, pre, incumbent, energy) if np.isfinite(energy) else bounds
-        if state != "infeasible" and shrunk.horizon < 0.98 * bounds.horizon:
-            bounds, columns, relaxation = shrunk, _columns(problem, pre, shrunk), None
-    if columns is None and np.isfinite(incumbent):
+        state, least, _, _ = relaxation.solve(bounds.horizon, seconds)
+        if state == "infeasible" or not np.isfinite(least) or \
+                make_bounds(problem, pre, incumbent, least).horizon >= 0.98 * bounds.horizon:
+            return Relaxed(bounds, columns, relaxation, None)
+    else:
         least = energy_lower_bound(problem, pre, solver, threads, 10 * seconds, info) or 0.0
-        bounds = make_bounds(problem, pre, incumbent, least)
-        full, floor = bounds.horizon, makespan_floor(problem, bounds)
-        allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
-        # the longest horizon whose labels fit, found in one labelling pass
-        found = dominant_routes_within(problem, pre, full, bounds.earliest, bounds.tail, allowed,
-                                       RELAXATION_LABELS, lowest=floor + LOWEST_SHARE * (full - floor))
-        columns = None if found is None else found[0]
-        if found is not None and found[1] < full:
-            cut = dataclasses.replace(problem, horizon_s=found[1])
-            bounds = make_bounds(cut, pre, incumbent, least)
-            above = Interval(bounds.horizon, full, problem.energy_weight * least +
-                             problem.time_weight * bounds.horizon, least)
-            return Relaxed(bounds, columns, RouteRelaxation(problem, pre, bounds, columns, threads), above)
-    if columns is None:
+    return _shrunk(problem, pre, incumbent, least, threads)
+
+
+def _shrunk(problem: AllocationProblem, pre: Preprocessed, incumbent: float, least: float,
+            threads: int) -> Relaxed | None:
+    """The relaxation over the horizon a least energy leaves, or the longest part of it whose labels fit.
+
+    When the labels do not fit, the labelling lowers its own horizon in the same pass; the sweep
+    starts there, and the makespans above are bounded by C_d * least + C_t * (where it starts).
+    """
+    bounds = make_bounds(problem, pre, incumbent, least)
+    full, floor = bounds.horizon, makespan_floor(problem, bounds)
+    allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
+    found = dominant_routes_within(problem, pre, full, bounds.earliest, bounds.tail, allowed,
+                                   RELAXATION_LABELS, lowest=floor + LOWEST_SHARE * (full - floor))
+    if found is None:
         return None
-    if relaxation is None:
-        relaxation = RouteRelaxation(problem, pre, bounds, columns, threads)
-    return Relaxed(bounds, columns, relaxation, None)
+    columns, horizon = found
+    above = None
+    if horizon < full:
+        bounds = make_bounds(dataclasses.replace(problem, horizon_s=horizon), pre, incumbent, least)
+        above = Interval(bounds.horizon, full, problem.energy_weight * least +
+                         problem.time_weight * bounds.horizon, least)
+    return Relaxed(bounds, columns, RouteRelaxation(problem, pre, bounds, columns, threads), above)
 
 
 def _columns(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds,
-             limit: int = RELAXATION_LABELS) -> list[RouteColumn] | None:
+             limit: int) -> list[RouteColumn] | None:
     """The routes within the bounds' horizon, orders that another order of the same tasks beats dropped."""
     allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
     return dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed,
