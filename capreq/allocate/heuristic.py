@@ -25,11 +25,6 @@ class HeuristicPlan:
     evaluations: int
 
 
-def greedy_plan(problem: AllocationProblem, pre: Preprocessed, order: list[int]) -> list[Route] | None:
-    """Serve tasks in `order`; each gets the minimal team and agents that add the least to the objective."""
-    return Greedy(problem, pre).plan(order)
-
-
 def heuristic_plan(problem: AllocationProblem, pre: Preprocessed, seconds: float = 10.0,
                    rng: np.random.Generator | None = None,
                    max_evaluations: int | None = None) -> HeuristicPlan | None:

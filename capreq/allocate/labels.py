@@ -85,14 +85,12 @@ class _Budget:
 
     def lower(self, layers: list[_Layer]) -> bool:
         """Lower the horizon so that the labels fit (not below `lowest`); False if it is there already."""
-        needs = np.concatenate([n[n <= self.horizon] for n in self.needs] + [x.need for x in layers])
         keep = int(0.8 * self.limit)
-        if keep <= 0 or keep >= len(needs):
-            return keep > 0
-        cut = float(np.partition(needs, keep)[keep])
-        cut -= 1e-9 * (1.0 + cut)  # the labels needing less fit, with no label on the edge
-        if self.horizon <= self.lowest:
+        if self.horizon <= self.lowest or keep <= 0:
             return False
+        needs = np.concatenate([n[n <= self.horizon] for n in self.needs] + [x.need for x in layers])
+        cut = float(np.partition(needs, keep)[keep])  # called only with more labels than the limit
+        cut -= 1e-9 * (1.0 + cut)  # the labels needing less fit, with no label on the edge
         self.horizon = max(cut, self.lowest)
         _drop_beyond(layers, self.horizon)
         return True

@@ -80,11 +80,10 @@ class RouteRelaxation:
                                  dtype=float)
         self.needs = np.array([c.need for c in columns], dtype=float)  # each route's least deadline
         self._fits: np.ndarray | None = None  # which routes the current column bounds allow
-        self.team_cols: list[tuple[int, float]] = []  # (column, least deadline of that team choice)
-        self._build(pre, bounds)
+        self.team_needs = self._build(pre, bounds)  # least deadline of each team choice (after the routes)
 
-    def _build(self, pre: Preprocessed, bounds: Bounds) -> None:
-        """Columns (routes, then team choices) and the choice, cover and fleet rows."""
+    def _build(self, pre: Preprocessed, bounds: Bounds) -> np.ndarray:
+        """Columns (routes, then team choices) and the choice, cover and fleet rows; the team needs."""
         import highspy
 
         problem, h = self.problem, self.highs
@@ -95,21 +94,20 @@ class RouteRelaxation:
             for i in column.tasks:
                 cover.setdefault((column.agent_type, i), ([], []))[0].append(n)
                 cover[column.agent_type, i][1].append(1.0)
-        choice_rows = []
+        choice_rows, team_needs = [], []
         for i in np.flatnonzero(problem.needs_team()):
             members = []
             for n, team in enumerate(pre.teams[i]):
-                col = n_routes + len(self.team_cols)
-                need = float(bounds.team_start[i][n] + bounds.team_tail[i][n])
-                self.team_cols.append((col, need))
+                col = n_routes + len(team_needs)
+                team_needs.append(float(bounds.team_start[i][n] + bounds.team_tail[i][n]))
                 members.append(col)
                 for k in np.flatnonzero(team):
                     cover.setdefault((int(k), int(i)), ([], []))[0].append(col)
                     cover[int(k), int(i)][1].append(-float(team[k]))
             choice_rows.append(members)
-        total = n_routes + len(self.team_cols)
-        h.addVars(total, np.zeros(total), np.concatenate([self.route_ub, np.ones(len(self.team_cols))]))
-        h.changeColsCost(total, np.arange(total), np.array(costs + [0.0] * len(self.team_cols)))
+        total = n_routes + len(team_needs)
+        h.addVars(total, np.zeros(total), np.concatenate([self.route_ub, np.ones(len(team_needs))]))
+        h.changeColsCost(total, np.arange(total), np.array(costs + [0.0] * len(team_needs)))
         if self.integer:
             h.changeColsIntegrality(total, np.arange(total),
                                     np.array([highspy.HighsVarType.kInteger] * total))
@@ -122,6 +120,7 @@ class RouteRelaxation:
             if mine:
                 h.addRow(-highspy.kHighsInf, float(problem.fleet[k]), len(mine), np.array(mine),
                          np.ones(len(mine)))
+        return np.array(team_needs, dtype=float)
 
     def solve(self, deadline: float, seconds: float) -> tuple[str, float, float, list[Route]]:
         """(state, energy lower bound, least deadline the solution fits, routes) at this deadline.
@@ -187,17 +186,17 @@ class RouteRelaxation:
             h.changeColsBounds(len(changed), changed, np.zeros(len(changed)),
                                np.where(fits[changed], self.route_ub[changed], 0.0))
         self._fits = fits
-        if self.team_cols:
-            cols = np.array([c for c, _ in self.team_cols])
-            ok = np.array([need <= deadline for _, need in self.team_cols])
-            h.changeColsBounds(len(cols), cols, np.zeros(len(cols)), ok.astype(float))
+        if len(self.team_needs):
+            cols = len(self.columns) + np.arange(len(self.team_needs))
+            allowed = (self.team_needs <= deadline).astype(float)
+            h.changeColsBounds(len(cols), cols, np.zeros(len(cols)), allowed)
 
     def _fit(self, values: np.ndarray, used: float) -> float:
         """The least deadline the solution fits: its routes' and its team choices' needs."""
         n = len(self.columns)
-        needs = list(self.needs[values[:n] > used])
-        needs += [need for col, need in self.team_cols if values[col] > used]
-        return max(needs, default=0.0)
+        used_needs = np.concatenate([self.needs[values[:n] > used],
+                                     self.team_needs[values[n:n + len(self.team_needs)] > used]])
+        return float(used_needs.max()) if len(used_needs) else 0.0
 
     def _routes(self, values: np.ndarray) -> list[Route]:
         """One route per agent of an integer solution."""
