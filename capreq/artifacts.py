@@ -51,27 +51,59 @@ class StageSpec:
 
 
 STAGE_SPECS: tuple[StageSpec, ...] = (
-    StageSpec("sample", (), ("teams",), ("seed", "agent_types", "tasks", "sampling"),
-              ("capreq.sampling", "capreq.space")),
-    StageSpec("simulate", ("teams",), ("trials",), ("seed", "agent_types", "tasks", "sim"),
-              ("capreq.sim", "capreq.trace", "capreq.trace_schema")),
-    StageSpec("label", ("trials",), ("labels",), ("agent_types", "tasks", "labeling"),
-              ("capreq.label",)),
-    StageSpec("learn", ("trials", "labels"),
-              ("capabilities", "requirements", "model", "learn_report", "label_table"),
-              ("agent_types", "tasks", "labeling", "learning"),
-              ("capreq.learn", "capreq.learn_reduce", "capreq.learn_cvxpy", "capreq.learn_stage",
-               "capreq.negatives", "capreq.model", "capreq.label")),
-    StageSpec("allocate", ("model",), ("plan", "routes", "allocation_report"),
-              ("agent_types", "tasks", "sampling", "allocation"),  # sampling: the default team-size cap
-              ("capreq.allocate", "capreq.scenario", "capreq.model"), needs_allocation=True),
-    StageSpec("execute", ("model", "plan", "routes", "allocation_report"), ("execution", "execution_report"),
-              ("seed", "agent_types", "tasks", "sampling", "sim", "allocation"),
-              ("capreq.execute", "capreq.scenario", "capreq.allocate", "capreq.sim"),
-              needs_allocation=True),
-    StageSpec("visualize", ("trials", "labels", "model", "label_table", "plan", "routes",
-                            "allocation_report", "execution"), ("recordings",),
-              ("experiment", "agent_types", "tasks", "allocation"), ("capreq.viz", "capreq.figures")),
+    StageSpec(
+        "sample",
+        (),
+        ("teams",),
+        ("seed", "agent_types", "tasks", "sampling"),
+        ("capreq.sampling", "capreq.space"),
+    ),
+    StageSpec(
+        "simulate",
+        ("teams",),
+        ("trials",),
+        ("seed", "agent_types", "tasks", "sim"),
+        ("capreq.sim", "capreq.trace", "capreq.trace_schema"),
+    ),
+    StageSpec("label", ("trials",), ("labels",), ("agent_types", "tasks", "labeling"), ("capreq.label",)),
+    StageSpec(
+        "learn",
+        ("trials", "labels"),
+        ("capabilities", "requirements", "model", "learn_report", "label_table"),
+        ("agent_types", "tasks", "labeling", "learning"),
+        (
+            "capreq.learn",
+            "capreq.learn_reduce",
+            "capreq.learn_cvxpy",
+            "capreq.learn_stage",
+            "capreq.negatives",
+            "capreq.model",
+            "capreq.label",
+        ),
+    ),
+    StageSpec(
+        "allocate",
+        ("model",),
+        ("plan", "routes", "allocation_report"),
+        ("agent_types", "tasks", "sampling", "allocation"),  # sampling: the default team-size cap
+        ("capreq.allocate", "capreq.scenario", "capreq.model"),
+        needs_allocation=True,
+    ),
+    StageSpec(
+        "execute",
+        ("model", "plan", "routes", "allocation_report"),
+        ("execution", "execution_report"),
+        ("seed", "agent_types", "tasks", "sampling", "sim", "allocation"),
+        ("capreq.execute", "capreq.scenario", "capreq.allocate", "capreq.sim"),
+        needs_allocation=True,
+    ),
+    StageSpec(
+        "visualize",
+        ("trials", "labels", "model", "label_table", "plan", "routes", "allocation_report", "execution"),
+        ("recordings",),
+        ("experiment", "agent_types", "tasks", "allocation"),
+        ("capreq.viz", "capreq.figures"),
+    ),
 )
 STAGES: tuple[str, ...] = tuple(spec.name for spec in STAGE_SPECS)
 
@@ -97,8 +129,11 @@ def artifact_digest(path: str | Path) -> str | None:
     if path.is_file():
         return file_digest(path)
     if path.is_dir():
-        parts = [(str(p.relative_to(path)), file_digest(p))
-                 for p in sorted(path.rglob("*")) if p.is_file() and not p.name.startswith(".")]
+        parts = [
+            (str(p.relative_to(path)), file_digest(p))
+            for p in sorted(path.rglob("*"))
+            if p.is_file() and not p.name.startswith(".")
+        ]
         return object_digest(parts) if parts else None
     return None
 
@@ -115,8 +150,9 @@ def missing_outputs(exp_dir: str | Path, stage: str) -> list[str]:
 
 def stale_outputs(exp_dir: str | Path, recorded: Mapping[str, str | None]) -> list[str]:
     """Artifacts whose digest on disk differs from the one a (cached) stage result recorded."""
-    return [name for name, digest in recorded.items()
-            if artifact_digest(artifact_path(exp_dir, name)) != digest]
+    return [
+        name for name, digest in recorded.items() if artifact_digest(artifact_path(exp_dir, name)) != digest
+    ]
 
 
 def stage_outputs(exp_dir: str | Path, stage: str) -> dict[str, Any]:
@@ -130,8 +166,9 @@ def stage_config(config: ExperimentConfig, stage: str) -> dict[str, Any]:
     """The JSON-ready config sections a stage's result depends on (the config part of its cache key)."""
     dump = config.section_dump(*stage_spec(stage).sections)
     if stage == "sample":  # which teams to try: not the task kinds or thresholds
-        dump["tasks"] = [{k: v for k, v in t.items() if k not in ("kind", "threshold_s")}
-                         for t in dump["tasks"]]
+        dump["tasks"] = [
+            {k: v for k, v in t.items() if k not in ("kind", "threshold_s")} for t in dump["tasks"]
+        ]
     if stage == "simulate":
         # Trials depend on each task's kind, not on its threshold or sampling rules (the teams digest
         # covers those), and not on how many worker processes ran them.
@@ -169,8 +206,11 @@ def _module_sources(name: str) -> list[Path]:
 
 def stage_key_parts(config: ExperimentConfig, stage: str) -> dict[str, Any]:
     """Config sections and library-code digest that, with input digests, key a stage's cache."""
-    return {"stage": stage, "config": stage_config(config, stage),
-            "code": code_digest(stage_spec(stage).code)}
+    return {
+        "stage": stage,
+        "config": stage_config(config, stage),
+        "code": code_digest(stage_spec(stage).code),
+    }
 
 
 @dataclass(frozen=True)
@@ -182,8 +222,9 @@ class StagePlan:
     reason: str = ""
 
 
-def plan_run(config: ExperimentConfig, from_stage: str | None = None,
-             only: str | None = None) -> list[StagePlan]:
+def plan_run(
+    config: ExperimentConfig, from_stage: str | None = None, only: str | None = None
+) -> list[StagePlan]:
     """Plan a pipeline run: `from_stage` forces it and what follows; `only` forces one stage, no later."""
     if from_stage and only:
         raise ConfigError("--from and --only exclude each other: pick one")
@@ -210,8 +251,12 @@ def plan_run(config: ExperimentConfig, from_stage: str | None = None,
 
 def required_inputs(config: ExperimentConfig, stage: str) -> list[str]:
     """The artifacts `stage` reads that some stage of this config produces (others are optional)."""
-    produced = {name for spec in STAGE_SPECS if not (spec.needs_allocation and config.allocation is None)
-                for name in spec.writes}
+    produced = {
+        name
+        for spec in STAGE_SPECS
+        if not (spec.needs_allocation and config.allocation is None)
+        for name in spec.writes
+    }
     return [name for name in stage_spec(stage).reads if name in produced]
 
 
@@ -295,13 +340,15 @@ def result_from_report(report: Mapping[str, Any]) -> Any:
             data[key] = float("nan") if data[key] is None else float(data[key])
     data["teams"] = np.asarray(data.get("teams", []), dtype=int)
     data["routes"] = [(int(k), [int(n) for n in path]) for k, path in data.get("routes", [])]
-    data["start_times"] = np.array([np.nan if t is None else t for t in data.get("start_times", [])],
-                                   dtype=float)
+    data["start_times"] = np.array(
+        [np.nan if t is None else t for t in data.get("start_times", [])], dtype=float
+    )
     return AllocationResult(**data)
 
 
-def showcase_trials(trials: pd.DataFrame, teams_per_task: int = 1, max_trials: int = 3
-                    ) -> list[tuple[str, list[str]]]:
+def showcase_trials(
+    trials: pd.DataFrame, teams_per_task: int = 1, max_trials: int = 3
+) -> list[tuple[str, list[str]]]:
     """Trials worth a recording: per task the first teams that have traces -> (entity prefix, traces)."""
     if "trace" not in trials.columns:
         return []
@@ -331,8 +378,9 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def matrix_markdown(long: pd.DataFrame, index: str, columns: str, values: str = "value",
-                    title: str = "", digits: int = 3) -> str:
+def matrix_markdown(
+    long: pd.DataFrame, index: str, columns: str, values: str = "value", title: str = "", digits: int = 3
+) -> str:
     """A long table (e.g. capability, agent_type, value) as a markdown matrix."""
     wide = long.pivot_table(index=index, columns=columns, values=values, aggfunc="first", sort=False)
     header = [index, *map(str, wide.columns)]

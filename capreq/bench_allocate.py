@@ -17,24 +17,33 @@ from capreq.scenario import PAPER_A_T, PAPER_B_T
 CASE_SPEED = np.array([0.25, 0.25, 0.25, 0.25, 0.25])
 CASE_ENERGY_PER_M = np.array([0.6, 0.7, 1.0, 1.2, 1.5])
 CASE_THRESHOLDS = np.array([190.0, 110.0, 130.0, 140.0, 90.0])  # the paper's Table III
-CASE_LAYOUT = {"depot": (15.0, 0.0), "tasks": [(4.0, 24.0), (26.0, 22.0), (24.0, 8.0), (10.0, 10.0),
-                                               (16.0, 27.0)]}
+CASE_LAYOUT = {
+    "depot": (15.0, 0.0),
+    "tasks": [(4.0, 24.0), (26.0, 22.0), (24.0, 8.0), (10.0, 10.0), (16.0, 27.0)],
+}
 ENERGY_LIMIT = 150.0
 
 
-def layout_problem(points: np.ndarray, depot: tuple[float, float], kinds: np.ndarray,
-                   energy_model: str = "agent") -> AllocationProblem:
+def layout_problem(
+    points: np.ndarray, depot: tuple[float, float], kinds: np.ndarray, energy_model: str = "agent"
+) -> AllocationProblem:
     """A problem on the paper's learned model: tasks of the given kinds (0-4) at the given points."""
     nodes = np.vstack([points, [depot], [depot]])
     dist = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1)
     n_types = len(CASE_SPEED)
     return AllocationProblem(
-        capabilities=np.array(PAPER_A_T, float).T, requirements=np.array(PAPER_B_T, float).T[:, kinds],
-        fleet=np.full(n_types, 4), travel_time=dist[None] / CASE_SPEED[:, None, None],
+        capabilities=np.array(PAPER_A_T, float).T,
+        requirements=np.array(PAPER_B_T, float).T[:, kinds],
+        fleet=np.full(n_types, 4),
+        travel_time=dist[None] / CASE_SPEED[:, None, None],
         task_time=np.repeat(CASE_THRESHOLDS[kinds][None], n_types, 0),
         travel_energy=dist[None] * CASE_ENERGY_PER_M[:, None, None],
-        energy_limit=np.full(n_types, ENERGY_LIMIT), energy_weight=1.0, time_weight=1.0, max_team_size=4,
-        energy_model=energy_model)
+        energy_limit=np.full(n_types, ENERGY_LIMIT),
+        energy_weight=1.0,
+        time_weight=1.0,
+        max_team_size=4,
+        energy_model=energy_model,
+    )
 
 
 def case_study() -> AllocationProblem:
@@ -56,9 +65,14 @@ def instances(sizes: list[int], seeds: int) -> list[tuple[str, AllocationProblem
     return out
 
 
-def run_bench(sizes: list[int], seeds: int, time_limit_s: float, solvers: list[str],
-              formulations: list[str] | None = None,
-              progress: Callable[[str], None] | None = None) -> pd.DataFrame:
+def run_bench(
+    sizes: list[int],
+    seeds: int,
+    time_limit_s: float,
+    solvers: list[str],
+    formulations: list[str] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> pd.DataFrame:
     """Solve every instance with every formulation and solver; one row per solve."""
     formulations = formulations or ["paper", DEFAULT_FORMULATION]
     rows = []
@@ -66,20 +80,32 @@ def run_bench(sizes: list[int], seeds: int, time_limit_s: float, solvers: list[s
         for solver in solvers:
             for formulation in formulations:
                 began = time.perf_counter()
-                result = solve_allocation(problem, solver=solver, time_limit_s=time_limit_s,
-                                          formulation=formulation)
-                rows.append({"instance": name, "tasks": problem.n_tasks, "solver": solver,
-                             "formulation": formulation, "status": result.status,
-                             "source": result.source, "objective": result.objective,
-                             "bound": result.bound, "gap": result.gap,
-                             "seconds": time.perf_counter() - began,
-                             "milp_state": result.info.get("milp_state", ""),
-                             "heuristic_objective": result.info.get("heuristic_objective"),
-                             "checked": not check_plan(problem, result) if result.has_plan else False})
+                result = solve_allocation(
+                    problem, solver=solver, time_limit_s=time_limit_s, formulation=formulation
+                )
+                rows.append(
+                    {
+                        "instance": name,
+                        "tasks": problem.n_tasks,
+                        "solver": solver,
+                        "formulation": formulation,
+                        "status": result.status,
+                        "source": result.source,
+                        "objective": result.objective,
+                        "bound": result.bound,
+                        "gap": result.gap,
+                        "seconds": time.perf_counter() - began,
+                        "milp_state": result.info.get("milp_state", ""),
+                        "heuristic_objective": result.info.get("heuristic_objective"),
+                        "checked": not check_plan(problem, result) if result.has_plan else False,
+                    }
+                )
                 if progress:
                     row = rows[-1]
-                    progress(f"{name:>14} {solver:5} {formulation:6} {row['status']:9} "
-                             f"obj {row['objective']:9.2f} gap {row['gap']:.4f} {row['seconds']:6.1f} s")
+                    progress(
+                        f"{name:>14} {solver:5} {formulation:6} {row['status']:9} "
+                        f"obj {row['objective']:9.2f} gap {row['gap']:.4f} {row['seconds']:6.1f} s"
+                    )
     return pd.DataFrame(rows)
 
 
@@ -87,12 +113,16 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     """Per (set, tasks, solver, formulation): optimal count, median seconds, mean/max gap, plans checked."""
     df = df.assign(set=np.where(df["instance"] == "case_study", "case study", "random"))
     grouped = df.groupby(["set", "tasks", "solver", "formulation"], sort=True)
-    out = grouped.agg(instances=("instance", "count"),
-                      optimal=("status", lambda s: int((s == "optimal").sum())),
-                      milp_found_plan=("milp_state", lambda s: int(s.isin(["optimal", "feasible"]).sum())),
-                      beat_heuristic=("source", lambda s: int((s == "milp").sum())),  # strictly better
-                      median_s=("seconds", "median"), mean_gap=("gap", "mean"), max_gap=("gap", "max"),
-                      checked=("checked", "sum")).reset_index()
+    out = grouped.agg(
+        instances=("instance", "count"),
+        optimal=("status", lambda s: int((s == "optimal").sum())),
+        milp_found_plan=("milp_state", lambda s: int(s.isin(["optimal", "feasible"]).sum())),
+        beat_heuristic=("source", lambda s: int((s == "milp").sum())),  # strictly better
+        median_s=("seconds", "median"),
+        mean_gap=("gap", "mean"),
+        max_gap=("gap", "max"),
+        checked=("checked", "sum"),
+    ).reset_index()
     return out
 
 

@@ -40,23 +40,32 @@ def _one(truth, train, test, method: str) -> dict:
     """Fit one method, test on the entire space; the metric columns."""
     from capreq.learn import CapabilityLearner
 
-    learner = CapabilityLearner(truth.capability_mask, truth.requirement_mask,
-                                use_negatives=method == "negatives", on_degenerate="report")
+    learner = CapabilityLearner(
+        truth.capability_mask,
+        truth.requirement_mask,
+        use_negatives=method == "negatives",
+        on_degenerate="report",
+    )
     start = time.perf_counter()
     learner.fit(*train)
     seconds = time.perf_counter() - start
     predicted = learner.predict(test[0], test[1])
     info = learner.info_.get("negatives", {})
-    return {"error": float(np.mean(predicted != test[2])),
-            "false_positive": float(np.mean(predicted & ~test[2])),
-            "false_negative": float(np.mean(~predicted & test[2])), "fit_s": seconds,
-            "negatives_accepted": int(learner.negatives_accepted_),
-            "given_up": int(info.get("given_up", 0)), "rounds": int(info.get("rounds", 0)),
-            "milp_neighbourhoods": len(info.get("milp", {}).get("neighbourhoods", []))}
+    return {
+        "error": float(np.mean(predicted != test[2])),
+        "false_positive": float(np.mean(predicted & ~test[2])),
+        "false_negative": float(np.mean(~predicted & test[2])),
+        "fit_s": seconds,
+        "negatives_accepted": int(learner.negatives_accepted_),
+        "given_up": int(info.get("given_up", 0)),
+        "rounds": int(info.get("rounds", 0)),
+        "milp_neighbourhoods": len(info.get("milp", {}).get("neighbourhoods", [])),
+    }
 
 
-def run(cases: list[int], seeds: int, noise_seeds: int, share: float = 0.02, per_task: int = 200,
-        progress=print) -> pd.DataFrame:
+def run(
+    cases: list[int], seeds: int, noise_seeds: int, share: float = 0.02, per_task: int = 200, progress=print
+) -> pd.DataFrame:
     """One row per (case, seed, mode, noise, method)."""
     from capreq.synthetic import make_ground_truth
 
@@ -66,8 +75,10 @@ def run(cases: list[int], seeds: int, noise_seeds: int, share: float = 0.02, per
             gt_seq, subset_seq, _ = np.random.SeedSequence([seed, case]).spawn(3)
             truth = make_ground_truth(case, np.random.default_rng(gt_seq))
             test = truth.dataset()
-            trains = {"entire": test,
-                      "random": truth.random_subset(per_task, np.random.default_rng(subset_seq))}
+            trains = {
+                "entire": test,
+                "random": truth.random_subset(per_task, np.random.default_rng(subset_seq)),
+            }
             for noise, kind in NOISES.items():
                 if kind is not None and seed >= noise_seeds:
                     continue
@@ -75,8 +86,17 @@ def run(cases: list[int], seeds: int, noise_seeds: int, share: float = 0.02, per
                     labels = _noisy(valid, kind, share, np.random.default_rng([seed, case, 7]))
                     for method in ("paper", "negatives"):
                         row = _one(truth, (teams, tasks, labels), test, method)
-                        rows.append({"case": case, "seed": seed, "mode": mode, "noise": noise,
-                                     "method": method, "n_train": len(teams), **row})
+                        rows.append(
+                            {
+                                "case": case,
+                                "seed": seed,
+                                "mode": mode,
+                                "noise": noise,
+                                "method": method,
+                                "n_train": len(teams),
+                                **row,
+                            }
+                        )
             progress(f"case {case} seed {seed} done")
     return pd.DataFrame(rows)
 
@@ -84,36 +104,47 @@ def run(cases: list[int], seeds: int, noise_seeds: int, share: float = 0.02, per
 def error_table(df: pd.DataFrame, noise: str = "clean") -> str:
     """Mean error (%) and median fit time per case and mode, both methods side by side."""
     sel = df[df["noise"] == noise]
-    lines = ["| case | mode | runs | paper error % | negatives error % | negatives max error % | "
-             "paper fit s | negatives fit s | time ratio | negatives accepted (paper / ours) |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| case | mode | runs | paper error % | negatives error % | negatives max error % | "
+        "paper fit s | negatives fit s | time ratio | negatives accepted (paper / ours) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for (case, mode), group in sel.groupby(["case", "mode"], sort=True):
         paper, ours = group[group["method"] == "paper"], group[group["method"] == "negatives"]
         ratio = ours["fit_s"].median() / paper["fit_s"].median()
-        lines.append(f"| {case} | {mode} | {len(ours)} | {100 * paper['error'].mean():.2f} | "
-                     f"{100 * ours['error'].mean():.3f} | {100 * ours['error'].max():.3f} | "
-                     f"{paper['fit_s'].median():.3f} | {ours['fit_s'].median():.3f} | {ratio:.1f} | "
-                     f"{paper['negatives_accepted'].mean():.0f} / {ours['negatives_accepted'].mean():.1f} |")
+        lines.append(
+            f"| {case} | {mode} | {len(ours)} | {100 * paper['error'].mean():.2f} | "
+            f"{100 * ours['error'].mean():.3f} | {100 * ours['error'].max():.3f} | "
+            f"{paper['fit_s'].median():.3f} | {ours['fit_s'].median():.3f} | {ratio:.1f} | "
+            f"{paper['negatives_accepted'].mean():.0f} / {ours['negatives_accepted'].mean():.1f} |"
+        )
     return "\n".join(lines)
 
 
 def summary(df: pd.DataFrame) -> pd.DataFrame:
     """Mean error over all cases per (noise, mode, method), and the slowest fit."""
     grouped = df.groupby(["noise", "mode", "method"], sort=False)
-    return grouped.agg(mean_error_pct=("error", lambda e: 100 * e.mean()),
-                       max_error_pct=("error", lambda e: 100 * e.max()),
-                       median_fit_s=("fit_s", "median"), max_fit_s=("fit_s", "max"),
-                       runs=("error", "size")).reset_index()
+    return grouped.agg(
+        mean_error_pct=("error", lambda e: 100 * e.mean()),
+        max_error_pct=("error", lambda e: 100 * e.max()),
+        median_fit_s=("fit_s", "median"),
+        max_fit_s=("fit_s", "max"),
+        runs=("error", "size"),
+    ).reset_index()
 
 
 def summary_markdown(table: pd.DataFrame) -> str:
     """The summary as a markdown table (no tabulate dependency)."""
-    lines = ["| labels | mode | method | runs | mean error % | max error % | median fit s | max fit s |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| labels | mode | method | runs | mean error % | max error % | median fit s | max fit s |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for row in table.itertuples(index=False):
-        lines.append(f"| {row.noise} | {row.mode} | {row.method} | {row.runs} | "
-                     f"{row.mean_error_pct:.3f} | {row.max_error_pct:.3f} | {row.median_fit_s:.3f} | "
-                     f"{row.max_fit_s:.2f} |")
+        lines.append(
+            f"| {row.noise} | {row.mode} | {row.method} | {row.runs} | "
+            f"{row.mean_error_pct:.3f} | {row.max_error_pct:.3f} | {row.median_fit_s:.3f} | "
+            f"{row.max_fit_s:.2f} |"
+        )
     return "\n".join(lines)
 
 
@@ -127,17 +158,22 @@ def case_study(config_path: Path, labels_path: Path, plan: bool = False) -> dict
     labels = read_parquet(labels_path)
     out = {}
     for use in (False, True):
-        settings = config.model_copy(update={"learning": config.learning.model_copy(
-            update={"use_negatives": use})})
+        settings = config.model_copy(
+            update={"learning": config.learning.model_copy(update={"use_negatives": use})}
+        )
         model, report = learn_from_labels(labels, settings)
         name = "negatives" if use else "paper"
-        out[name] = {"training_error": report["training_error"],
-                     "negatives_accepted": report["negatives_accepted"],
-                     "fit_seconds": report["fit_seconds"],
-                     "false_accepts": {t["task"]: t["false_accepts"] for t in report["tasks"]}}
-        print(f"\n## {name}: training error {report['training_error']:.3f}, "
-              f"{report['negatives_accepted']} of {report['n_negatives']} invalid teams accepted, "
-              f"fit {report['fit_seconds']:.2f} s")
+        out[name] = {
+            "training_error": report["training_error"],
+            "negatives_accepted": report["negatives_accepted"],
+            "fit_seconds": report["fit_seconds"],
+            "false_accepts": {t["task"]: t["false_accepts"] for t in report["tasks"]},
+        }
+        print(
+            f"\n## {name}: training error {report['training_error']:.3f}, "
+            f"{report['negatives_accepted']} of {report['n_negatives']} invalid teams accepted, "
+            f"fit {report['fit_seconds']:.2f} s"
+        )
         print(pd.DataFrame(model.A, model.capabilities, model.agent_types).round(3).to_string())
         print(pd.DataFrame(model.b, model.capabilities, model.tasks).round(3).to_string())
         if plan:
@@ -166,14 +202,17 @@ def _parse_cases(text: str) -> list[int]:
     return [int(part) for part in text.split(",")]
 
 
-def main(cases: str = typer.Option("0-7", help="cases, e.g. 0-7 or 0,3,7"),
-         seeds: int = typer.Option(5, help="seeds per case (clean labels)"),
-         noise_seeds: int = typer.Option(3, help="seeds per case with noisy labels"),
-         out: Path = typer.Option(Path("data/bench/negatives"), help="output folder"),
-         case_study_config: Path | None = typer.Option(None, "--case-study",
-                                                       help="instead: compare on this config"),
-         labels: Path | None = typer.Option(None, help="labels.parquet for --case-study"),
-         plan: bool = typer.Option(False, help="--case-study: also solve the allocation")) -> None:
+def main(
+    cases: str = typer.Option("0-7", help="cases, e.g. 0-7 or 0,3,7"),
+    seeds: int = typer.Option(5, help="seeds per case (clean labels)"),
+    noise_seeds: int = typer.Option(3, help="seeds per case with noisy labels"),
+    out: Path = typer.Option(Path("data/bench/negatives"), help="output folder"),
+    case_study_config: Path | None = typer.Option(
+        None, "--case-study", help="instead: compare on this config"
+    ),
+    labels: Path | None = typer.Option(None, help="labels.parquet for --case-study"),
+    plan: bool = typer.Option(False, help="--case-study: also solve the allocation"),
+) -> None:
     """Run the benchmark, print the tables, write results.parquet and summary.json."""
     from capreq.io import write_bytes_atomic, write_parquet
 
@@ -190,9 +229,14 @@ def main(cases: str = typer.Option("0-7", help="cases, e.g. 0-7 or 0,3,7"),
     table = summary(df)
     print("\n" + summary_markdown(table))
     write_parquet(df, out / "results.parquet")
-    text = json.dumps({"summary": table.to_dict(orient="records"),
-                       "seconds": time.perf_counter() - started,
-                       "note": "fit times on a shared 2-core machine; compare ratios"}, indent=2)
+    text = json.dumps(
+        {
+            "summary": table.to_dict(orient="records"),
+            "seconds": time.perf_counter() - started,
+            "note": "fit times on a shared 2-core machine; compare ratios",
+        },
+        indent=2,
+    )
     write_bytes_atomic(out / "summary.json", text.encode())
     print(f"\nwrote {out}/results.parquet and summary.json in {time.perf_counter() - started:.0f} s")
 

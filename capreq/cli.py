@@ -8,10 +8,12 @@ import typer
 
 from capreq.environment import offline_environment
 
-app = typer.Typer(help="Learn agent capabilities and task requirements from trials; plan with them.",
-                  no_args_is_help=True, add_completion=False)
-bench_app = typer.Typer(help="Benchmarks: print a table and write their numbers.",
-                        no_args_is_help=True)
+app = typer.Typer(
+    help="Learn agent capabilities and task requirements from trials; plan with them.",
+    no_args_is_help=True,
+    add_completion=False,
+)
+bench_app = typer.Typer(help="Benchmarks: print a table and write their numbers.", no_args_is_help=True)
 app.add_typer(bench_app, name="bench")
 
 # One module per area; each defines register(app, bench_app). The Prefect commands (run, serve,

@@ -100,8 +100,7 @@ class ExperimentConfig(BaseModel):
         types = [a.name for a in self.agent_types]
         tasks = [t.name for t in self.tasks]
         caps = self.learning.capabilities
-        for label, names in (("agent_types", types), ("tasks", tasks),
-                             ("learning.capabilities", caps)):
+        for label, names in (("agent_types", types), ("tasks", tasks), ("learning.capabilities", caps)):
             dupes = sorted({n for n in names if names.count(n) > 1})
             if dupes:
                 raise ValueError(f"{label}: duplicate name(s) {dupes}")

@@ -15,12 +15,26 @@ from capreq.errors import DataError
 
 # (agent_types, task, team_counts, seed, sim, trial) -> TrialRecord with .completion_s / .completed
 Simulate = Callable[..., object]
-COLUMNS = ["task", "team_id", "planned_start_s", "start_s", "finish_s", "duration_s", "threshold_s",
-           "met", "completed"]
+COLUMNS = [
+    "task",
+    "team_id",
+    "planned_start_s",
+    "start_s",
+    "finish_s",
+    "duration_s",
+    "threshold_s",
+    "met",
+    "completed",
+]
 
 
-def execute_plan(config: ExperimentConfig, problem: AllocationProblem, result: AllocationResult,
-                 seed: int, simulate: Simulate | None = None) -> tuple[pd.DataFrame, float]:
+def execute_plan(
+    config: ExperimentConfig,
+    problem: AllocationProblem,
+    result: AllocationResult,
+    seed: int,
+    simulate: Simulate | None = None,
+) -> tuple[pd.DataFrame, float]:
     """Simulate every task of the plan with its team, in route order; (execution table, mission_s).
 
     A task starts when the last agent of its team arrives (travel along the planned legs at the
@@ -46,8 +60,9 @@ def execute_plan(config: ExperimentConfig, problem: AllocationProblem, result: A
         counts = [int(c) for c in result.teams[:, task]]
         cfg = _task_config(config, problem.task_name(task))
         start = max(arrivals[task])
-        record = simulate(config.agent_types, cfg, counts,
-                          trial_seed(seed, cfg.name, team_id(counts), 0), config.sim, 0)
+        record = simulate(
+            config.agent_types, cfg, counts, trial_seed(seed, cfg.name, team_id(counts), 0), config.sim, 0
+        )
         done = bool(getattr(record, "completed", False)) and np.isfinite(record.completion_s)
         duration = float(record.completion_s) if done else float(config.sim.time_cap_s)
         finish = start + duration
@@ -57,10 +72,19 @@ def execute_plan(config: ExperimentConfig, problem: AllocationProblem, result: A
                 mission = max(mission, arrive)
             else:
                 arrivals[nxt].append(arrive)
-        rows.append({"task": cfg.name, "team_id": team_id(counts),
-                     "planned_start_s": float(result.start_times[task]), "start_s": start,
-                     "finish_s": finish, "duration_s": duration, "threshold_s": float(cfg.threshold_s),
-                     "met": bool(done and duration <= cfg.threshold_s), "completed": done})
+        rows.append(
+            {
+                "task": cfg.name,
+                "team_id": team_id(counts),
+                "planned_start_s": float(result.start_times[task]),
+                "start_s": start,
+                "finish_s": finish,
+                "duration_s": duration,
+                "threshold_s": float(cfg.threshold_s),
+                "met": bool(done and duration <= cfg.threshold_s),
+                "completed": done,
+            }
+        )
     return pd.DataFrame(rows, columns=COLUMNS), float(mission)
 
 
@@ -85,5 +109,3 @@ def _route_order(problem: AllocationProblem, routes: Sequence[tuple[int, list[in
         return precedence_order(preds)
     except ValueError as exc:
         raise DataError(f"plan {exc}") from exc
-
-

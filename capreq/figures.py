@@ -62,8 +62,14 @@ def error_distribution(evaluation: pd.DataFrame, path: str | Path) -> Path:
         data = [100 * rows.loc[rows["case"] == c, "error"].dropna().to_numpy() for c in cases]
         positions = np.arange(len(cases)) + (g - (len(groups) - 1) / 2) * width
         keep = [i for i, d in enumerate(data) if len(d)]
-        boxes = ax.boxplot([data[i] for i in keep], positions=positions[keep], widths=0.85 * width,
-                           patch_artist=True, manage_ticks=False, flierprops={"markersize": 3})
+        boxes = ax.boxplot(
+            [data[i] for i in keep],
+            positions=positions[keep],
+            widths=0.85 * width,
+            patch_artist=True,
+            manage_ticks=False,
+            flierprops={"markersize": 3},
+        )
         color = f"C{g}"
         for patch in boxes["boxes"]:
             patch.set_facecolor(color)
@@ -84,8 +90,9 @@ def error_distribution(evaluation: pd.DataFrame, path: str | Path) -> Path:
     return _save(fig, path)
 
 
-def _heatmap(ax: Any, values: np.ndarray, rows: Sequence[str], cols: Sequence[str], title: str,
-             mask: np.ndarray | None) -> Any:
+def _heatmap(
+    ax: Any, values: np.ndarray, rows: Sequence[str], cols: Sequence[str], title: str, mask: np.ndarray | None
+) -> Any:
     """One annotated heatmap; entries outside the mask (fixed at zero) drawn grey as in the paper."""
     from matplotlib import colormaps
 
@@ -104,8 +111,12 @@ def _heatmap(ax: Any, values: np.ndarray, rows: Sequence[str], cols: Sequence[st
     return image
 
 
-def model_heatmaps(model: CapabilityModel, path: str | Path, capability_mask: np.ndarray | None = None,
-                   requirement_mask: np.ndarray | None = None) -> Path:
+def model_heatmaps(
+    model: CapabilityModel,
+    path: str | Path,
+    capability_mask: np.ndarray | None = None,
+    requirement_mask: np.ndarray | None = None,
+) -> Path:
     """Learned A^T (agent types x capabilities) and b^T (tasks x capabilities), the paper's Tables IV-V."""
     # Without the prior, call every entry the learner left at zero "fixed" (grey).
     cap_mask = np.abs(model.A) > model.tol if capability_mask is None else np.asarray(capability_mask, bool)
@@ -114,8 +125,9 @@ def model_heatmaps(model: CapabilityModel, path: str | Path, capability_mask: np
     fig = _figure(4.0 + 1.6 * len(model.capabilities), 1.2 + 0.45 * n_rows)
     left, right = fig.subplots(1, 2)
     for ax, values, rows, mask, title in (
-            (left, model.A.T, model.agent_types, cap_mask.T, "Learned agent capabilities $A^T$"),
-            (right, model.b.T, model.tasks, req_mask.T, "Learned task requirements $b^T$")):
+        (left, model.A.T, model.agent_types, cap_mask.T, "Learned agent capabilities $A^T$"),
+        (right, model.b.T, model.tasks, req_mask.T, "Learned task requirements $b^T$"),
+    ):
         image = _heatmap(ax, values, rows, model.capabilities, title, mask)
         fig.colorbar(image, ax=ax, shrink=0.85)
     fig.suptitle("grey: fixed at 0 by the sparsity prior", fontsize=9, color="0.35", y=0.02, va="bottom")
@@ -135,22 +147,37 @@ def model_boundaries(model: CapabilityModel, labels: pd.DataFrame, path: str | P
     axes = np.atleast_1d(fig.subplots(rows, cols)).ravel()
     for ax, plot in zip(axes, plots, strict=False):
         # Teams sharing a point are drawn once; the marker size says how many there are.
-        keys = pd.DataFrame({"x": plot.xy[:, 0], "y": plot.xy[:, 1], "valid": plot.valid,
-                             "predicted": plot.predicted})
+        keys = pd.DataFrame(
+            {"x": plot.xy[:, 0], "y": plot.xy[:, 1], "valid": plot.valid, "predicted": plot.predicted}
+        )
         groups = keys.groupby(["x", "y", "valid", "predicted"]).size().reset_index(name="n")
         for valid, marker_color in ((True, "tab:green"), (False, "tab:red")):
             sel = groups[groups["valid"] == valid]
             ring = np.where(sel["predicted"], "tab:green", "tab:red")
-            ax.scatter(sel["x"], sel["y"], s=40 + 25 * (sel["n"] - 1), c=marker_color, edgecolors=ring,
-                       linewidths=2.2, zorder=3, label=f"labelled {'valid' if valid else 'invalid'}")
-        ax.plot(plot.boundary[:, 0], plot.boundary[:, 1], color="tab:blue", lw=1.8, zorder=2,
-                label="learned boundary")
+            ax.scatter(
+                sel["x"],
+                sel["y"],
+                s=40 + 25 * (sel["n"] - 1),
+                c=marker_color,
+                edgecolors=ring,
+                linewidths=2.2,
+                zorder=3,
+                label=f"labelled {'valid' if valid else 'invalid'}",
+            )
+        ax.plot(
+            plot.boundary[:, 0],
+            plot.boundary[:, 1],
+            color="tab:blue",
+            lw=1.8,
+            zorder=2,
+            label="learned boundary",
+        )
         errors = int(np.sum(plot.valid != plot.predicted))
         ax.set_title(f"{plot.task}: {errors} of {len(plot.valid)} mispredicted", fontsize=10)
         ax.set_xlabel(f"total {plot.x_name}")
         ax.set_ylabel(plot.y_name if plot.y_name == TEAM_SIZE_AXIS else f"total {plot.y_name}")
         ax.grid(alpha=0.3)
-    for ax in axes[len(plots):]:
+    for ax in axes[len(plots) :]:
         ax.set_visible(False)
     axes[0].legend(fontsize=7, loc="best")
     fig.suptitle("Teams per task against the learned boundary (fill: label, ring: prediction)", fontsize=10)
@@ -172,10 +199,25 @@ def plan_map(scene: Any, path: str | Path, execution: pd.DataFrame | None = None
     met = _met_by_task(execution, scene.tasks)
     for i, (x, y) in enumerate(scene.node_xy[:n_tasks]):
         edge = {True: "tab:green", False: "tab:red"}.get(met.get(scene.tasks[i]), "0.35")
-        ax.add_patch(Rectangle((x - half, y - half), 2 * half, 2 * half, facecolor="0.93", edgecolor=edge,
-                               linewidth=1.5, zorder=1))
-        ax.annotate(team_labels(scene)[i].replace(": ", ":\n"), (x, y + half), ha="center", va="bottom",
-                    fontsize=8, zorder=5)
+        ax.add_patch(
+            Rectangle(
+                (x - half, y - half),
+                2 * half,
+                2 * half,
+                facecolor="0.93",
+                edgecolor=edge,
+                linewidth=1.5,
+                zorder=1,
+            )
+        )
+        ax.annotate(
+            team_labels(scene)[i].replace(": ", ":\n"),
+            (x, y + half),
+            ha="center",
+            va="bottom",
+            fontsize=8,
+            zorder=5,
+        )
     depot = scene.node_xy[n_tasks]
     ax.plot(*depot, marker="s", markersize=11, color="black", zorder=6)
     ax.annotate("depot", depot, xytext=(0, -14), textcoords="offset points", ha="center", fontsize=8)
@@ -185,16 +227,39 @@ def plan_map(scene: Any, path: str | Path, execution: pd.DataFrame | None = None
         color = mpl_color(palette[agent.agent_type])
         ax.plot(points[:, 0], points[:, 1], color=color, linewidth=1.6, alpha=0.9, zorder=3)
         for a, b in itertools.pairwise(points):
-            ax.annotate("", xy=a + 0.55 * (b - a), xytext=a + 0.45 * (b - a), zorder=4,
-                        arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.4})
+            ax.annotate(
+                "",
+                xy=a + 0.55 * (b - a),
+                xytext=a + 0.45 * (b - a),
+                zorder=4,
+                arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.4},
+            )
     used = list(dict.fromkeys(a.agent_type for a in scene.agents))
-    handles = [Line2D([], [], color=mpl_color(palette[t]), lw=2,
-                      label=f"{t} ({sum(a.agent_type == t for a in scene.agents)})") for t in used]
+    handles = [
+        Line2D(
+            [],
+            [],
+            color=mpl_color(palette[t]),
+            lw=2,
+            label=f"{t} ({sum(a.agent_type == t for a in scene.agents)})",
+        )
+        for t in used
+    ]
     ax.legend(handles=handles, title="routes (agents)", fontsize=8, loc="best")
     ax.set_aspect("equal")
     if scene.area_m:
-        ax.add_patch(Rectangle((0, 0), scene.area_m, scene.area_m, fill=False, edgecolor="0.6",
-                               linestyle="--", linewidth=1.0, zorder=0))
+        ax.add_patch(
+            Rectangle(
+                (0, 0),
+                scene.area_m,
+                scene.area_m,
+                fill=False,
+                edgecolor="0.6",
+                linestyle="--",
+                linewidth=1.0,
+                zorder=0,
+            )
+        )
     lo, hi = map_extent(scene)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
@@ -215,8 +280,9 @@ def _met_by_task(execution: pd.DataFrame | None, tasks: Sequence[str]) -> dict[s
     return {str(t): bool(m) for t, m in zip(execution["task"], execution["met"], strict=True) if t in tasks}
 
 
-def write_figures(exp_dir: str | Path, config: Any | None = None,
-                  evaluation: str | Path | None = None) -> dict[str, Path]:
+def write_figures(
+    exp_dir: str | Path, config: Any | None = None, evaluation: str | Path | None = None
+) -> dict[str, Path]:
     """Every figure the artifacts of an experiment folder allow, into <exp_dir>/report/."""
     from capreq.viz_experiment import load_model
 
@@ -229,23 +295,31 @@ def write_figures(exp_dir: str | Path, config: Any | None = None,
     if table.is_dir():
         table = table / "evaluation.parquet"
     if table.exists():
-        written["error_distribution"] = error_distribution(pd.read_parquet(table),
-                                                           report / "error_distribution.png")
+        written["error_distribution"] = error_distribution(
+            pd.read_parquet(table), report / "error_distribution.png"
+        )
     model = None
     if (exp_dir / "model.json").exists() or (exp_dir / "capabilities.parquet").exists():
         model = load_model(exp_dir)
         masks = _config_masks(config)
         written["model_heatmaps"] = model_heatmaps(model, report / "model_heatmaps.png", *masks)
         if (exp_dir / "labels.parquet").exists():
-            written["model_boundaries"] = model_boundaries(model, pd.read_parquet(exp_dir / "labels.parquet"),
-                                                           report / "model_boundaries.png")
+            written["model_boundaries"] = model_boundaries(
+                model, pd.read_parquet(exp_dir / "labels.parquet"), report / "model_boundaries.png"
+            )
     if config is not None and model is not None and (exp_dir / "allocation_report.json").exists():
         from capreq.viz_experiment import plan_inputs
         from capreq.viz_plan import plan_scene
 
         scenario, problem, result, execution = plan_inputs(config)
-        scene = plan_scene(scenario, problem, result, title=config.experiment, region_m=config.sim.region_m,
-                       execution=execution)
+        scene = plan_scene(
+            scenario,
+            problem,
+            result,
+            title=config.experiment,
+            region_m=config.sim.region_m,
+            execution=execution,
+        )
         written["plan_map"] = plan_map(scene, report / "plan_map.png", execution)
     if not written:
         raise DataError(f"{exp_dir}: nothing to draw (no evaluation.parquet, model or allocation report)")

@@ -29,8 +29,9 @@ REQUIRED_TRIAL_COLUMNS = ("task", "trial", "completion_s")
 EPS = 1e-9
 
 
-def success_lower_bound(n_success: np.ndarray, n_trials: np.ndarray, rule: str,
-                        confidence: float) -> np.ndarray:
+def success_lower_bound(
+    n_success: np.ndarray, n_trials: np.ndarray, rule: str, confidence: float
+) -> np.ndarray:
     """The rule's lower estimate of P(success): the share for k_of_n, else a one-sided lower bound."""
     k = np.asarray(n_success, dtype=float)
     n = np.asarray(n_trials, dtype=float)
@@ -71,17 +72,23 @@ def label_trials(trials: pd.DataFrame, config: ExperimentConfig) -> pd.DataFrame
     p_min, confidence = config.labeling.min_probability, config.labeling.confidence
     table = normalise_trials(trials, config)
     thresholds = task_thresholds(config)
-    table["success"] = (table["completed"] & (table["completion_s"]
-                                              <= table["task"].map(thresholds))).astype(int)
+    table["success"] = (table["completed"] & (table["completion_s"] <= table["task"].map(thresholds))).astype(
+        int
+    )
     table["is_failed"] = (table["failure"] != "").astype(int)
     keys = ["task", "team_id", *config.agent_type_names]
     grouped = table.groupby(keys, sort=False)
-    labels = grouped.agg(n_trials=("trial", "size"), n_success=("success", "sum"),
-                         n_completed=("completed", "sum"), n_failed=("is_failed", "sum")).reset_index()
+    labels = grouped.agg(
+        n_trials=("trial", "size"),
+        n_success=("success", "sum"),
+        n_completed=("completed", "sum"),
+        n_failed=("is_failed", "sum"),
+    ).reset_index()
     labels["failures"] = grouped["failure"].agg(_distinct_failures).to_numpy()
     labels["success_share"] = labels["n_success"] / labels["n_trials"]
-    labels["lower_bound"] = success_lower_bound(labels["n_success"].to_numpy(),
-                                                labels["n_trials"].to_numpy(), rule, confidence)
+    labels["lower_bound"] = success_lower_bound(
+        labels["n_success"].to_numpy(), labels["n_trials"].to_numpy(), rule, confidence
+    )
     labels["valid"] = labels["lower_bound"].to_numpy() >= p_min - EPS
     labels["threshold_s"] = labels["task"].map(thresholds)
     need = {n: required_successes(n, rule, p_min, confidence) for n in labels["n_trials"].unique()}
@@ -90,8 +97,20 @@ def label_trials(trials: pd.DataFrame, config: ExperimentConfig) -> pd.DataFrame
     _warn_unreachable(need, rule, p_min, confidence)
     order = {name: i for i, name in enumerate(config.task_names)}
     labels = labels.sort_values("task", key=lambda s: s.map(order), kind="stable")
-    columns = [*keys, "n_trials", "n_success", "success_share", "lower_bound", "valid",
-               "n_completed", "n_failed", "failures", "threshold_s", "required_successes", "rule"]
+    columns = [
+        *keys,
+        "n_trials",
+        "n_success",
+        "success_share",
+        "lower_bound",
+        "valid",
+        "n_completed",
+        "n_failed",
+        "failures",
+        "threshold_s",
+        "required_successes",
+        "rule",
+    ]
     return labels[columns].reset_index(drop=True)
 
 
@@ -101,16 +120,19 @@ def task_thresholds(config: ExperimentConfig) -> dict[str, float]:
     for index, task in enumerate(config.tasks):
         value = getattr(task, "threshold_s", None)
         if value is None or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ConfigError(f"tasks[{index}] ({task.name}).threshold_s: missing; every task needs "
-                              "a positive completion-time threshold in seconds")
+            raise ConfigError(
+                f"tasks[{index}] ({task.name}).threshold_s: missing; every task needs "
+                "a positive completion-time threshold in seconds"
+            )
         if value <= 0:
             raise ConfigError(f"tasks[{index}] ({task.name}).threshold_s: must be > 0, got {value}")
         thresholds[task.name] = float(value)
     return thresholds
 
 
-def normalise_trials(trials: pd.DataFrame, config: ExperimentConfig,
-                     source: str = "trials table") -> pd.DataFrame:
+def normalise_trials(
+    trials: pd.DataFrame, config: ExperimentConfig, source: str = "trials table"
+) -> pd.DataFrame:
     """A checked copy with team_id, count columns, completed (bool) and failure (str) filled in."""
     missing = [c for c in REQUIRED_TRIAL_COLUMNS if c not in trials.columns]
     types = config.agent_type_names
@@ -123,8 +145,9 @@ def normalise_trials(trials: pd.DataFrame, config: ExperimentConfig,
     unknown = sorted(set(table["task"].astype(str)) - set(config.task_names))
     if unknown:
         row = int(np.flatnonzero(~table["task"].astype(str).isin(config.task_names))[0])
-        raise DataError(f"{source}: row {row}: unknown task(s) {unknown}; the config defines "
-                        f"{config.task_names}")
+        raise DataError(
+            f"{source}: row {row}: unknown task(s) {unknown}; the config defines {config.task_names}"
+        )
     table["task"] = table["task"].astype(str)
     _fill_team_columns(table, types, missing_counts, source)
     table["completion_s"] = pd.to_numeric(table["completion_s"], errors="coerce").astype(float)
@@ -137,8 +160,7 @@ def normalise_trials(trials: pd.DataFrame, config: ExperimentConfig,
     return table
 
 
-def _fill_team_columns(table: pd.DataFrame, types: list[str], missing_counts: list[str],
-                       source: str) -> None:
+def _fill_team_columns(table: pd.DataFrame, types: list[str], missing_counts: list[str], source: str) -> None:
     """Derive counts from team_id (or team_id from counts); they must agree when both are given."""
     from capreq.sampling import parse_team
 
@@ -151,16 +173,20 @@ def _fill_team_columns(table: pd.DataFrame, types: list[str], missing_counts: li
     counts = table[types].to_numpy()
     if counts.size and (np.any(counts < 0) or not np.all(np.equal(np.mod(counts, 1), 0))):
         bad = np.argwhere((counts < 0) | (np.mod(counts, 1) != 0))[0]
-        raise DataError(f"{source}: row {bad[0]}, column {types[bad[1]]}: agent counts must be "
-                        f"non-negative integers, got {counts[bad[0], bad[1]]}")
+        raise DataError(
+            f"{source}: row {bad[0]}, column {types[bad[1]]}: agent counts must be "
+            f"non-negative integers, got {counts[bad[0], bad[1]]}"
+        )
     table[types] = counts.astype(np.int64)
     ids = [team_id(row) for row in table[types].to_numpy()]
     if "team_id" in table.columns:
         mismatch = np.flatnonzero(table["team_id"].astype(str).to_numpy() != np.array(ids, dtype=object))
         if len(mismatch):
             row = int(mismatch[0])
-            raise DataError(f"{source}: row {row}: team_id {table['team_id'].iloc[row]!r} disagrees "
-                            f"with the count columns ({ids[row]})")
+            raise DataError(
+                f"{source}: row {row}: team_id {table['team_id'].iloc[row]!r} disagrees "
+                f"with the count columns ({ids[row]})"
+            )
     table["team_id"] = ids
 
 
@@ -174,8 +200,10 @@ def _check_times(table: pd.DataFrame, source: str) -> None:
     unknown = np.flatnonzero(table["completed"].to_numpy() & ~np.isfinite(times))
     if len(unknown):
         row = int(unknown[0])
-        raise DataError(f"{source}: row {row}, column completion_s: completed trial without a finite "
-                        f"completion time ({times[row]})")
+        raise DataError(
+            f"{source}: row {row}, column completion_s: completed trial without a finite "
+            f"completion time ({times[row]})"
+        )
 
 
 def repeated_trial(table: pd.DataFrame) -> tuple[int, str] | None:
@@ -184,8 +212,10 @@ def repeated_trial(table: pd.DataFrame) -> tuple[int, str] | None:
     if not dupes.any():
         return None
     row = int(np.flatnonzero(dupes)[0])
-    return row, (f"trial {table['trial'].iloc[row]} of team {table['team_id'].iloc[row]} at task "
-                 f"{table['task'].iloc[row]!r} appears twice")
+    return row, (
+        f"trial {table['trial'].iloc[row]} of team {table['team_id'].iloc[row]} at task "
+        f"{table['task'].iloc[row]!r} appears twice"
+    )
 
 
 def _check_duplicates(table: pd.DataFrame, source: str) -> None:
@@ -204,13 +234,17 @@ def _warn_unreachable(need: dict[int, int], rule: str, p_min: float, confidence:
     """Warn when n trials are too few for the rule ever to label a team valid."""
     for n, k in need.items():
         if k > n:
-            warnings.warn(f"labeling: with {n} trials per team the {rule} rule at confidence "
-                          f"{confidence} can never reach P >= {p_min}; every such team is labelled "
-                          "invalid (run more trials or use k_of_n)", stacklevel=3)
+            warnings.warn(
+                f"labeling: with {n} trials per team the {rule} rule at confidence "
+                f"{confidence} can never reach P >= {p_min}; every such team is labelled "
+                "invalid (run more trials or use k_of_n)",
+                stacklevel=3,
+            )
 
 
-def label_table(trials: pd.DataFrame, labels: pd.DataFrame, config: ExperimentConfig,
-                model: CapabilityModel | None = None) -> pd.DataFrame:
+def label_table(
+    trials: pd.DataFrame, labels: pd.DataFrame, config: ExperimentConfig, model: CapabilityModel | None = None
+) -> pd.DataFrame:
     """The paper's Table III: per task teams sampled, min/max/mean completion time, threshold,
     valid teams and (given a model) its error rate on that task's labelled teams."""
     table = normalise_trials(trials, config)
@@ -223,10 +257,18 @@ def label_table(trials: pd.DataFrame, labels: pd.DataFrame, config: ExperimentCo
         mine = table[table["task"] == task]
         done = mine.loc[mine["completed"], "completion_s"]
         task_labels = labels[labels["task"] == task]
-        row = {"task": task, "n_teams": int(mine["team_id"].nunique()), "n_trials": len(mine),
-               "n_completed": int(mine["completed"].sum()), "n_failed": int((mine["failure"] != "").sum()),
-               "min_s": _stat(done, "min"), "max_s": _stat(done, "max"), "mean_s": _stat(done, "mean"),
-               "threshold_s": thresholds[task], "n_valid": int(task_labels["valid"].sum())}
+        row = {
+            "task": task,
+            "n_teams": int(mine["team_id"].nunique()),
+            "n_trials": len(mine),
+            "n_completed": int(mine["completed"].sum()),
+            "n_failed": int((mine["failure"] != "").sum()),
+            "min_s": _stat(done, "min"),
+            "max_s": _stat(done, "max"),
+            "mean_s": _stat(done, "mean"),
+            "threshold_s": thresholds[task],
+            "n_valid": int(task_labels["valid"].sum()),
+        }
         if model is not None:
             row.update(_model_error(model, task_labels, task, config))
         rows.append(row)
@@ -238,13 +280,16 @@ def _stat(values: pd.Series, how: str) -> float:
     return float(getattr(values, how)()) if len(values) else float("nan")
 
 
-def _model_error(model: CapabilityModel, task_labels: pd.DataFrame, task: str,
-                 config: ExperimentConfig) -> dict[str, float | int]:
+def _model_error(
+    model: CapabilityModel, task_labels: pd.DataFrame, task: str, config: ExperimentConfig
+) -> dict[str, float | int]:
     """The model's error count and rate on one task's labelled teams."""
     if set(model.agent_types) != set(config.agent_type_names) or task not in model.tasks:
-        raise DataError(f"model does not match the config: model agent types {list(model.agent_types)}"
-                        f" vs config {config.agent_type_names}; task {task!r} in model tasks "
-                        f"{list(model.tasks)}?")
+        raise DataError(
+            f"model does not match the config: model agent types {list(model.agent_types)}"
+            f" vs config {config.agent_type_names}; task {task!r} in model tasks "
+            f"{list(model.tasks)}?"
+        )
     if task_labels.empty:
         return {"n_errors": 0, "error": float("nan")}
     teams = task_labels[list(model.agent_types)].to_numpy()

@@ -34,8 +34,10 @@ class NoPositiveTeamError(UnboundedError, DataError):
     """A task requires a capability but has no valid team in the data: b_ci is unbounded."""
 
 
-_SOLVER_ERRORS: dict[str, type[CapreqError]] = {STATUS_INFEASIBLE: InfeasibleError,
-                                                 STATUS_UNBOUNDED: UnboundedError}
+_SOLVER_ERRORS: dict[str, type[CapreqError]] = {
+    STATUS_INFEASIBLE: InfeasibleError,
+    STATUS_UNBOUNDED: UnboundedError,
+}
 
 
 class CapabilityLearner:
@@ -49,11 +51,19 @@ class CapabilityLearner:
     solving; "report" keeps going (A row and b row 0 for infeasible, b = +inf for unbounded tasks).
     """
 
-    def __init__(self, capability_mask: np.ndarray, requirement_mask: np.ndarray,
-                 alpha_b: float = 1.0, alpha_a: float = 0.25, backend: str = "highs",
-                 use_negatives: bool = False, negative_options: dict | None = None,
-                 tol: float = DEFAULT_TOL, on_degenerate: str = "raise",
-                 cvxpy_solver: str | None = None) -> None:
+    def __init__(
+        self,
+        capability_mask: np.ndarray,
+        requirement_mask: np.ndarray,
+        alpha_b: float = 1.0,
+        alpha_a: float = 0.25,
+        backend: str = "highs",
+        use_negatives: bool = False,
+        negative_options: dict | None = None,
+        tol: float = DEFAULT_TOL,
+        on_degenerate: str = "raise",
+        cvxpy_solver: str | None = None,
+    ) -> None:
         """Store the sparsity patterns and options; `on_degenerate` is "raise" or "report"."""
         self.capability_mask = capability_mask
         self.requirement_mask = requirement_mask
@@ -72,22 +82,35 @@ class CapabilityLearner:
         start = time.perf_counter()
         cap_mask, req_mask = self._checked_masks()
         self._check_options()
-        teams, tasks, valid = check_samples(teams, tasks, valid, cap_mask.shape[1],
-                                            req_mask.shape[1])
-        self.info_: dict[str, Any] = {"backend": self.backend, "n_samples": len(teams),
-                                      "n_positives": int(valid.sum())}
+        teams, tasks, valid = check_samples(teams, tasks, valid, cap_mask.shape[1], req_mask.shape[1])
+        self.info_: dict[str, Any] = {
+            "backend": self.backend,
+            "n_samples": len(teams),
+            "n_positives": int(valid.sum()),
+        }
         if self.use_negatives:
             self._fit_with_negatives(teams, tasks, valid, cap_mask, req_mask)
         else:
             self._fit_paper(teams, tasks, valid, cap_mask, req_mask)
         negatives = ~valid
-        self.negatives_accepted_ = int(np.sum(predict_sparse(
-            self.capabilities_, self.requirements_, teams[negatives], tasks[negatives], self.tol)))
+        self.negatives_accepted_ = int(
+            np.sum(
+                predict_sparse(
+                    self.capabilities_, self.requirements_, teams[negatives], tasks[negatives], self.tol
+                )
+            )
+        )
         self.fit_seconds_ = time.perf_counter() - start
         return self
 
-    def _fit_paper(self, teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
-                   cap_mask: np.ndarray, req_mask: np.ndarray) -> None:
+    def _fit_paper(
+        self,
+        teams: np.ndarray,
+        tasks: np.ndarray,
+        valid: np.ndarray,
+        cap_mask: np.ndarray,
+        req_mask: np.ndarray,
+    ) -> None:
         """The paper's LP, one per capability (degenerate inputs checked before solving)."""
         n_caps, n_types = cap_mask.shape
         n_tasks = req_mask.shape[1]
@@ -108,40 +131,65 @@ class CapabilityLearner:
             required_of[cap] = required
             solvable.append(cap)
         lp_start = time.perf_counter()
-        solutions = self._solve(solvable, cap_mask, required_of, positives, teams[valid],
-                                tasks[valid])
+        solutions = self._solve(solvable, cap_mask, required_of, positives, teams[valid], tasks[valid])
         self.info_["lp_seconds"] = time.perf_counter() - lp_start
         for cap, (a, status, n_rows) in zip(solvable, solutions, strict=True):
             self.info_["rows"][cap] = n_rows
-            self._finish(cap, a, status, cap_mask[cap], required_of[cap],
-                         req_mask[cap] & no_positive, positives)
+            self._finish(
+                cap, a, status, cap_mask[cap], required_of[cap], req_mask[cap] & no_positive, positives
+            )
 
-    def _solve(self, caps: list[int], cap_mask: np.ndarray, required_of: dict[int, np.ndarray],
-               positives: list[np.ndarray], pos_teams: np.ndarray,
-               pos_tasks: np.ndarray) -> list[tuple[np.ndarray, str, int]]:
+    def _solve(
+        self,
+        caps: list[int],
+        cap_mask: np.ndarray,
+        required_of: dict[int, np.ndarray],
+        positives: list[np.ndarray],
+        pos_teams: np.ndarray,
+        pos_tasks: np.ndarray,
+    ) -> list[tuple[np.ndarray, str, int]]:
         """Solve the LPs of `caps` with the chosen backend; (a, status, sample rows) per capability."""
         n_types, n_tasks = cap_mask.shape[1], len(positives)
         if self.backend == "highs":
-            blocks = [reduced_block(cap_mask[c], required_of[c], positives, n_tasks, self.alpha_b,
-                                    self.alpha_a) for c in caps]
-            return [(a, status, blk.n_rows)
-                    for (a, status), blk in zip(solve_blocks(blocks, n_types), blocks, strict=True)]
+            blocks = [
+                reduced_block(cap_mask[c], required_of[c], positives, n_tasks, self.alpha_b, self.alpha_a)
+                for c in caps
+            ]
+            return [
+                (a, status, blk.n_rows)
+                for (a, status), blk in zip(solve_blocks(blocks, n_types), blocks, strict=True)
+            ]
         from capreq.learn_cvxpy import solve_capability_naive
 
         out = []
         for cap in caps:
-            a, _, _, status = solve_capability_naive(pos_teams, pos_tasks, cap_mask[cap],
-                                                     required_of[cap], self.alpha_b, self.alpha_a,
-                                                     self.cvxpy_solver)
+            a, _, _, status = solve_capability_naive(
+                pos_teams,
+                pos_tasks,
+                cap_mask[cap],
+                required_of[cap],
+                self.alpha_b,
+                self.alpha_a,
+                self.cvxpy_solver,
+            )
             out.append((a, status, len(pos_tasks)))
         return out
 
-    def _finish(self, cap: int, a: np.ndarray, status: str, support: np.ndarray,
-                required: np.ndarray, unbounded: np.ndarray, positives: list[np.ndarray]) -> None:
+    def _finish(
+        self,
+        cap: int,
+        a: np.ndarray,
+        status: str,
+        support: np.ndarray,
+        required: np.ndarray,
+        unbounded: np.ndarray,
+        positives: list[np.ndarray],
+    ) -> None:
         """Store one capability's cleaned solution, objective and status."""
         if status != STATUS_OPTIMAL:
-            self._raise_or_report(_SOLVER_ERRORS.get(status, CapreqError),
-                                  f"capability {cap}: the LP solver reports {status}")
+            self._raise_or_report(
+                _SOLVER_ERRORS.get(status, CapreqError), f"capability {cap}: the LP solver reports {status}"
+            )
             self.status_[cap] = status
             return
         a, b = self._tighten(cap, a, support, required, positives)
@@ -151,8 +199,14 @@ class CapabilityLearner:
             self.requirements_[cap, unbounded] = np.inf
             self.objective_[cap], self.status_[cap] = np.inf, STATUS_UNBOUNDED
 
-    def _fit_with_negatives(self, teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
-                            cap_mask: np.ndarray, req_mask: np.ndarray) -> None:
+    def _fit_with_negatives(
+        self,
+        teams: np.ndarray,
+        tasks: np.ndarray,
+        valid: np.ndarray,
+        cap_mask: np.ndarray,
+        req_mask: np.ndarray,
+    ) -> None:
         """Delegate to capreq.negatives and copy its result onto the learner."""
         from capreq.negatives import fit_with_negatives
 
@@ -160,8 +214,9 @@ class CapabilityLearner:
             if not cap_mask[cap].any():
                 self._raise_or_report(NoCapableTypeError, _no_type_message(cap))
         options = {"tol": self.tol, **(self.negative_options or {})}
-        result = fit_with_negatives(teams, tasks, valid, cap_mask, req_mask, alpha_b=self.alpha_b,
-                                    alpha_a=self.alpha_a, **options)
+        result = fit_with_negatives(
+            teams, tasks, valid, cap_mask, req_mask, alpha_b=self.alpha_b, alpha_a=self.alpha_a, **options
+        )
         self.capabilities_ = np.asarray(result.capabilities, dtype=float)
         self.requirements_ = np.asarray(result.requirements, dtype=float)
         self.objective_ = np.asarray(result.objective, dtype=float)
@@ -169,8 +224,9 @@ class CapabilityLearner:
         self.info_["negatives"] = dict(result.info)
         self.info_["negatives_accepted_reported"] = int(result.negatives_accepted)
 
-    def _degenerate_status(self, cap: int, support: np.ndarray, required: np.ndarray,
-                           positives: list[np.ndarray]) -> str:
+    def _degenerate_status(
+        self, cap: int, support: np.ndarray, required: np.ndarray, positives: list[np.ndarray]
+    ) -> str:
         """Named error (or the status to report) for the two inputs that break the LP."""
         if not support.any():
             self._raise_or_report(NoCapableTypeError, _no_type_message(cap))
@@ -181,7 +237,8 @@ class CapabilityLearner:
                 NoPositiveTeamError,
                 f"capability {cap}: task(s) {empty[:10]} require it (requirement_mask is True) but "
                 "have no valid team in the data, so b is unbounded; add valid teams for these tasks "
-                "or set their requirement_mask entries to False")
+                "or set their requirement_mask entries to False",
+            )
             return STATUS_UNBOUNDED
         return STATUS_OPTIMAL
 
@@ -190,8 +247,9 @@ class CapabilityLearner:
         if self.on_degenerate != "report":
             raise error(message)
 
-    def _tighten(self, cap: int, a: np.ndarray, support: np.ndarray, required: np.ndarray,
-                 positives: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    def _tighten(
+        self, cap: int, a: np.ndarray, support: np.ndarray, required: np.ndarray, positives: list[np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Clean the solver's a (clip, zero off support, renormalise); b_ci = min over positives y.a.
 
         b_ci = min y.a is the LP's optimal b for the given a, so this only removes solver round-off and
@@ -216,8 +274,10 @@ class CapabilityLearner:
         cap_mask = _bool_matrix(self.capability_mask, "capability_mask")
         req_mask = _bool_matrix(self.requirement_mask, "requirement_mask")
         if cap_mask.shape[0] != req_mask.shape[0]:
-            raise DataError(f"capability_mask has {cap_mask.shape[0]} capabilities (rows), "
-                            f"requirement_mask {req_mask.shape[0]}")
+            raise DataError(
+                f"capability_mask has {cap_mask.shape[0]} capabilities (rows), "
+                f"requirement_mask {req_mask.shape[0]}"
+            )
         if req_mask.shape[1] == 0:
             raise DataError("requirement_mask has no task columns")
         return cap_mask, req_mask
@@ -246,25 +306,38 @@ class CapabilityLearner:
         teams, tasks, _ = check_samples(teams, tasks, None, n_types, self.requirements_.shape[1])
         return predict_sparse(self.capabilities_, self.requirements_, teams, tasks, self.tol)
 
-    def to_model(self, agent_types: list[str], capabilities: list[str],
-                 tasks: list[str]) -> CapabilityModel:
+    def to_model(self, agent_types: list[str], capabilities: list[str], tasks: list[str]) -> CapabilityModel:
         """The fitted A and b as a named CapabilityModel (fit settings and statuses in meta)."""
         self._check_fitted()
-        meta = {"alpha_b": self.alpha_b, "alpha_a": self.alpha_a, "backend": self.backend,
-                "use_negatives": self.use_negatives, "status": list(self.status_),
-                "objective": [float(v) if np.isfinite(v) else None for v in self.objective_],
-                "negatives_accepted": self.negatives_accepted_}
-        return CapabilityModel(tuple(agent_types), tuple(capabilities), tuple(tasks),
-                               self.capabilities_.copy(), self.requirements_.copy(), self.tol, meta)
+        meta = {
+            "alpha_b": self.alpha_b,
+            "alpha_a": self.alpha_a,
+            "backend": self.backend,
+            "use_negatives": self.use_negatives,
+            "status": list(self.status_),
+            "objective": [float(v) if np.isfinite(v) else None for v in self.objective_],
+            "negatives_accepted": self.negatives_accepted_,
+        }
+        return CapabilityModel(
+            tuple(agent_types),
+            tuple(capabilities),
+            tuple(tasks),
+            self.capabilities_.copy(),
+            self.requirements_.copy(),
+            self.tol,
+            meta,
+        )
 
 
-def check_samples(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray | None, n_types: int,
-                  n_tasks: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+def check_samples(
+    teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray | None, n_types: int, n_tasks: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Validate and convert (teams (n, K) counts, tasks (n,) indices, valid (n,) bool)."""
     teams = np.asarray(teams)
     if teams.ndim != 2 or teams.shape[1] != n_types:
-        raise DataError(f"teams must have shape (n, {n_types}) (one column per agent type), "
-                        f"got {teams.shape}")
+        raise DataError(
+            f"teams must have shape (n, {n_types}) (one column per agent type), got {teams.shape}"
+        )
     if teams.dtype == bool or not np.issubdtype(teams.dtype, np.number):
         raise DataError(f"teams must hold numeric counts, got dtype {teams.dtype}")
     if not np.all(np.isfinite(teams)):
@@ -292,8 +365,13 @@ def check_samples(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray | None
     return teams, tasks, valid
 
 
-def predict_sparse(capability_matrix: np.ndarray, requirement_matrix: np.ndarray,
-                   teams: np.ndarray, task_idx: np.ndarray, tol: float = DEFAULT_TOL) -> np.ndarray:
+def predict_sparse(
+    capability_matrix: np.ndarray,
+    requirement_matrix: np.ndarray,
+    teams: np.ndarray,
+    task_idx: np.ndarray,
+    tol: float = DEFAULT_TOL,
+) -> np.ndarray:
     """Same answer as capreq.model.predict_valid for counts >= 0, checking only rows with b_ci != 0.
 
     A row with b_ci = 0 holds for every team since A >= 0 and y >= 0, so task by task only the
@@ -308,7 +386,7 @@ def predict_sparse(capability_matrix: np.ndarray, requirement_matrix: np.ndarray
     order = np.argsort(task_idx, kind="stable")
     bounds = np.searchsorted(task_idx[order], np.arange(requirement_matrix.shape[1] + 1))
     for task in range(requirement_matrix.shape[1]):
-        rows = order[bounds[task]:bounds[task + 1]]
+        rows = order[bounds[task] : bounds[task + 1]]
         needed = requirement_matrix[:, task]
         caps = np.flatnonzero(needed != 0)
         if len(rows) and len(caps):
@@ -317,14 +395,15 @@ def predict_sparse(capability_matrix: np.ndarray, requirement_matrix: np.ndarray
     return accepted
 
 
-def group_positives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
-                    n_tasks: int) -> list[np.ndarray]:
+def group_positives(
+    teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray, n_tasks: int
+) -> list[np.ndarray]:
     """The positive teams of every task, one (n_i, K) array per task index."""
     pos_teams, pos_tasks = teams[valid], tasks[valid]
     order = np.argsort(pos_tasks, kind="stable")
     bounds = np.searchsorted(pos_tasks[order], np.arange(n_tasks + 1))
     sorted_teams = pos_teams[order]
-    return [sorted_teams[bounds[i]:bounds[i + 1]] for i in range(n_tasks)]
+    return [sorted_teams[bounds[i] : bounds[i + 1]] for i in range(n_tasks)]
 
 
 def _bool_matrix(mask: np.ndarray, name: str) -> np.ndarray:
@@ -341,5 +420,7 @@ def _bool_matrix(mask: np.ndarray, name: str) -> np.ndarray:
 
 def _no_type_message(cap: int) -> str:
     """Message of NoCapableTypeError."""
-    return (f"capability {cap} is held by no agent type (its capability_mask row is all False), so "
-            "sum_k a_ck = 1 is infeasible; give it at least one agent type or drop the capability")
+    return (
+        f"capability {cap} is held by no agent type (its capability_mask row is all False), so "
+        "sum_k a_ck = 1 is infeasible; give it at least one agent type or drop the capability"
+    )

@@ -23,9 +23,15 @@ def default_solver() -> str:
     raise RuntimeError(f"cvxpy has no LP solver installed (found {sorted(installed)})")
 
 
-def solve_capability_naive(teams: np.ndarray, tasks: np.ndarray, support: np.ndarray,
-                           required: np.ndarray, alpha_b: float, alpha_a: float,
-                           solver: str | None = None) -> tuple[np.ndarray, np.ndarray, float, str]:
+def solve_capability_naive(
+    teams: np.ndarray,
+    tasks: np.ndarray,
+    support: np.ndarray,
+    required: np.ndarray,
+    alpha_b: float,
+    alpha_a: float,
+    solver: str | None = None,
+) -> tuple[np.ndarray, np.ndarray, float, str]:
     """Solve one capability LP over all positive teams; (a (K,), b (M,), objective, status).
 
     teams (n, K) and tasks (n,) are the positive samples only; support (K,) and required (M,) are the
@@ -53,11 +59,14 @@ def solve_capability_naive(teams: np.ndarray, tasks: np.ndarray, support: np.nda
         problem.solve(solver=solver or default_solver())
     except cp.SolverError as exc:
         return np.full(n_types, np.nan), np.full(n_tasks, np.nan), float("nan"), f"error: {exc}"
-    status = {cp.OPTIMAL: "optimal", cp.OPTIMAL_INACCURATE: "optimal",
-              cp.INFEASIBLE: "infeasible", cp.INFEASIBLE_INACCURATE: "infeasible",
-              cp.UNBOUNDED: "unbounded", cp.UNBOUNDED_INACCURATE: "unbounded"}.get(
-                  problem.status, problem.status)
+    status = {
+        cp.OPTIMAL: "optimal",
+        cp.OPTIMAL_INACCURATE: "optimal",
+        cp.INFEASIBLE: "infeasible",
+        cp.INFEASIBLE_INACCURATE: "infeasible",
+        cp.UNBOUNDED: "unbounded",
+        cp.UNBOUNDED_INACCURATE: "unbounded",
+    }.get(problem.status, problem.status)
     if status != "optimal":
         return np.full(n_types, np.nan), np.full(n_tasks, np.nan), float("nan"), status
-    return (np.asarray(a.value, dtype=float), np.asarray(b.value, dtype=float),
-            float(problem.value), status)
+    return (np.asarray(a.value, dtype=float), np.asarray(b.value, dtype=float), float(problem.value), status)

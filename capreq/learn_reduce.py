@@ -40,7 +40,8 @@ def pareto_minimal(points: np.ndarray, grid_limit: int = GRID_LIMIT) -> np.ndarr
         return _minimal_by_sorting(points)
     minimal_ranks = _minimal_on_grid(ranks, dims)
     return np.column_stack([levels[k][minimal_ranks[:, k]] for k in range(n_dims)]).astype(
-        points.dtype, copy=False)
+        points.dtype, copy=False
+    )
 
 
 def _rank_columns(points: np.ndarray, compress: bool) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -49,8 +50,7 @@ def _rank_columns(points: np.ndarray, compress: bool) -> tuple[np.ndarray, list[
     Unless `compress`, small non-negative integers (team counts) are their own ranks, which skips
     np.unique.
     """
-    small_counts = (np.issubdtype(points.dtype, np.integer) and points.min() >= 0
-                    and points.max() < 64)
+    small_counts = np.issubdtype(points.dtype, np.integer) and points.min() >= 0 and points.max() < 64
     if small_counts and not compress:
         ranks = points.astype(np.int64, copy=False)
         tops = ranks.max(axis=0)
@@ -111,8 +111,14 @@ class LPBlock:
     n_rows: int  # sample rows (Pareto-minimal positives) in a_ub
 
 
-def reduced_block(support: np.ndarray, required: np.ndarray, positives: list[np.ndarray],
-                  n_tasks: int, alpha_b: float, alpha_a: float) -> LPBlock:
+def reduced_block(
+    support: np.ndarray,
+    required: np.ndarray,
+    positives: list[np.ndarray],
+    n_tasks: int,
+    alpha_b: float,
+    alpha_a: float,
+) -> LPBlock:
     """Build the reduced LP of one capability (rows: minimal positives of each required task).
 
     min -alpha_b/|M| sum b - alpha_a t  s.t.  b_i - y.a <= 0 per kept row, t - a_k <= 0, sum a = 1.
@@ -125,14 +131,14 @@ def reduced_block(support: np.ndarray, required: np.ndarray, positives: list[np.
     n_a, n_b, use_floor = len(cols), len(tasks_on), alpha_a > 0
     n_var = n_a + n_b + int(use_floor)
     cost = np.zeros(n_var)
-    cost[n_a:n_a + n_b] = -alpha_b / n_tasks
+    cost[n_a : n_a + n_b] = -alpha_b / n_tasks
     a_ub = np.zeros((len(rows) + (n_a if use_floor else 0), n_var))
-    a_ub[:len(rows), :n_a] = -rows
+    a_ub[: len(rows), :n_a] = -rows
     a_ub[np.arange(len(rows)), n_a + row_task] = 1.0
     if use_floor:  # t <= a_k linearises alpha_a * min_k a_ck
         cost[-1] = -alpha_a
         a_ub[len(rows) + np.arange(n_a), np.arange(n_a)] = -1.0
-        a_ub[len(rows):, -1] = 1.0
+        a_ub[len(rows) :, -1] = 1.0
     a_eq = np.zeros((1, n_var))
     a_eq[0, :n_a] = 1.0
     bounds = [(0.0, None)] * (n_a + n_b) + [(None, None)] * int(use_floor)
@@ -149,38 +155,51 @@ def solve_blocks(blocks: list[LPBlock], n_types: int) -> list[tuple[np.ndarray, 
     """
     if not blocks:
         return []
-    joint = _linprog(np.concatenate([blk.cost for blk in blocks]),
-                     sparse.block_diag([blk.a_ub for blk in blocks], format="csr"),
-                     sparse.block_diag([blk.a_eq for blk in blocks], format="csr"),
-                     [bound for blk in blocks for bound in blk.bounds])
+    joint = _linprog(
+        np.concatenate([blk.cost for blk in blocks]),
+        sparse.block_diag([blk.a_ub for blk in blocks], format="csr"),
+        sparse.block_diag([blk.a_eq for blk in blocks], format="csr"),
+        [bound for blk in blocks for bound in blk.bounds],
+    )
     if joint[1] != "optimal":
-        return [_split(blk, *_linprog(blk.cost, blk.a_ub, blk.a_eq, blk.bounds), n_types)
-                for blk in blocks]
+        return [_split(blk, *_linprog(blk.cost, blk.a_ub, blk.a_eq, blk.bounds), n_types) for blk in blocks]
     offsets = np.cumsum([0] + [len(blk.cost) for blk in blocks])
-    return [_split(blk, joint[0][offsets[i]:offsets[i + 1]], joint[1], n_types)
-            for i, blk in enumerate(blocks)]
+    return [
+        _split(blk, joint[0][offsets[i] : offsets[i + 1]], joint[1], n_types) for i, blk in enumerate(blocks)
+    ]
 
 
-_LINPROG_STATUS = {0: "optimal", 1: "iteration limit", 2: "infeasible", 3: "unbounded",
-                   4: "numerical difficulties"}
+_LINPROG_STATUS = {
+    0: "optimal",
+    1: "iteration limit",
+    2: "infeasible",
+    3: "unbounded",
+    4: "numerical difficulties",
+}
 
 
-def _linprog(cost: np.ndarray, a_ub: sparse.csr_matrix, a_eq: sparse.csr_matrix,
-             bounds: list) -> tuple[np.ndarray | None, str]:
+def _linprog(
+    cost: np.ndarray, a_ub: sparse.csr_matrix, a_eq: sparse.csr_matrix, bounds: list
+) -> tuple[np.ndarray | None, str]:
     """scipy's HiGHS on one LP; (x or None, status word)."""
     from scipy.optimize import linprog
 
     has_ub = a_ub.shape[0] > 0
-    result = linprog(cost, A_ub=a_ub if has_ub else None,
-                     b_ub=np.zeros(a_ub.shape[0]) if has_ub else None, A_eq=a_eq,
-                     b_eq=np.ones(a_eq.shape[0]), bounds=bounds, method="highs")
+    result = linprog(
+        cost,
+        A_ub=a_ub if has_ub else None,
+        b_ub=np.zeros(a_ub.shape[0]) if has_ub else None,
+        A_eq=a_eq,
+        b_eq=np.ones(a_eq.shape[0]),
+        bounds=bounds,
+        method="highs",
+    )
     return result.x, _LINPROG_STATUS.get(result.status, f"status {result.status}")
 
 
-def _split(block: LPBlock, x: np.ndarray | None, status: str,
-           n_types: int) -> tuple[np.ndarray, str]:
+def _split(block: LPBlock, x: np.ndarray | None, status: str, n_types: int) -> tuple[np.ndarray, str]:
     """The full-width a of one block from its part of the solution."""
     a = np.zeros(n_types)
     if status == "optimal" and x is not None:
-        a[block.cols] = x[:len(block.cols)]
+        a[block.cols] = x[: len(block.cols)]
     return a, status

@@ -31,8 +31,10 @@ def masks_from_config(config: ExperimentConfig) -> tuple[np.ndarray, np.ndarray]
                 raise ConfigError(f"learning.capability_mask[{cap}]: unknown agent type {name!r}")
             capability_mask[c, type_index[name]] = True
         if not capability_mask[c].any():
-            raise ConfigError(f"learning.capability_mask[{cap}]: no agent type holds capability "
-                              f"{cap!r}; its LP would be infeasible (sum_k a_ck = 1)")
+            raise ConfigError(
+                f"learning.capability_mask[{cap}]: no agent type holds capability "
+                f"{cap!r}; its LP would be infeasible (sum_k a_ck = 1)"
+            )
     requirement_mask = np.zeros((len(caps), len(tasks)), dtype=bool)
     for m, task in enumerate(tasks):
         for cap in learning.requirement_mask.get(task, caps):
@@ -42,8 +44,9 @@ def masks_from_config(config: ExperimentConfig) -> tuple[np.ndarray, np.ndarray]
     return capability_mask, requirement_mask
 
 
-def labelled_samples(labels: pd.DataFrame, config: ExperimentConfig
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def labelled_samples(
+    labels: pd.DataFrame, config: ExperimentConfig
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(teams (n, K) int, task indices (n,), valid (n,) bool) from a labels table."""
     types = config.agent_type_names
     missing = [c for c in ("task", "valid", *types) if c not in labels.columns]
@@ -67,8 +70,9 @@ def labelled_samples(labels: pd.DataFrame, config: ExperimentConfig
     return teams.astype(np.int64), tasks, valid
 
 
-def learn_from_labels(labels: pd.DataFrame, config: ExperimentConfig
-                      ) -> tuple[CapabilityModel, dict[str, Any]]:
+def learn_from_labels(
+    labels: pd.DataFrame, config: ExperimentConfig
+) -> tuple[CapabilityModel, dict[str, Any]]:
     """Fit A and b to the labels with the config's learner settings; (model, JSON-ready report)."""
     from capreq.learn import CapabilityLearner
 
@@ -76,61 +80,94 @@ def learn_from_labels(labels: pd.DataFrame, config: ExperimentConfig
     teams, tasks, valid = labelled_samples(labels, config)
     _check_positives(tasks, valid, requirement_mask, config)
     learning = config.learning
-    learner = CapabilityLearner(capability_mask, requirement_mask, alpha_b=learning.alpha_b,
-                                alpha_a=learning.alpha_a, backend=learning.backend,
-                                use_negatives=learning.use_negatives,
-                                negative_options=learning.negative_options or None)
+    learner = CapabilityLearner(
+        capability_mask,
+        requirement_mask,
+        alpha_b=learning.alpha_b,
+        alpha_a=learning.alpha_a,
+        backend=learning.backend,
+        use_negatives=learning.use_negatives,
+        negative_options=learning.negative_options or None,
+    )
     learner.fit(teams, tasks, valid)
     model = learner.to_model(config.agent_type_names, learning.capabilities, config.task_names)
     report = _report(learner, model, teams, tasks, valid, config)
     return model, report
 
 
-def _check_positives(tasks: np.ndarray, valid: np.ndarray, requirement_mask: np.ndarray,
-                     config: ExperimentConfig) -> None:
+def _check_positives(
+    tasks: np.ndarray, valid: np.ndarray, requirement_mask: np.ndarray, config: ExperimentConfig
+) -> None:
     """A task that requires capabilities needs a valid team, or its requirement b is unbounded."""
     for m, task in enumerate(config.task_names):
         mine = tasks == m
         if requirement_mask[:, m].any() and not valid[mine].any():
-            caps = [c for c, on in zip(config.learning.capabilities, requirement_mask[:, m], strict=True)
-                    if on]
+            caps = [
+                c for c, on in zip(config.learning.capabilities, requirement_mask[:, m], strict=True) if on
+            ]
             raise DataError(
                 f"task {task!r}: none of its {int(mine.sum())} labelled teams is valid (rule "
                 f"{config.labeling.rule}, P >= {config.labeling.min_probability}), so its "
                 f"requirements {caps} are unbounded; sample more/larger teams, run more trials, raise "
-                f"tasks[{m}].threshold_s, or set learning.requirement_mask[{task}] to []")
+                f"tasks[{m}].threshold_s, or set learning.requirement_mask[{task}] to []"
+            )
 
 
-def _report(learner: Any, model: CapabilityModel, teams: np.ndarray, tasks: np.ndarray,
-            valid: np.ndarray, config: ExperimentConfig) -> dict[str, Any]:
+def _report(
+    learner: Any,
+    model: CapabilityModel,
+    teams: np.ndarray,
+    tasks: np.ndarray,
+    valid: np.ndarray,
+    config: ExperimentConfig,
+) -> dict[str, Any]:
     """Per-capability status/objective, per-task training error, negatives accepted, settings."""
     predicted = model.predict(teams, tasks)
     info = getattr(learner, "info_", {})
     rows = info.get("rows", [])
-    capabilities = [{"capability": name, "status": str(learner.status_[c]),
-                     "objective": _finite(learner.objective_[c]),
-                     "lp_rows": int(rows[c]) if c < len(rows) else None}
-                    for c, name in enumerate(config.learning.capabilities)]
+    capabilities = [
+        {
+            "capability": name,
+            "status": str(learner.status_[c]),
+            "objective": _finite(learner.objective_[c]),
+            "lp_rows": int(rows[c]) if c < len(rows) else None,
+        }
+        for c, name in enumerate(config.learning.capabilities)
+    ]
     per_task = []
     for m, task in enumerate(config.task_names):
         mine = tasks == m
         errors = int(np.sum(predicted[mine] != valid[mine]))
-        per_task.append({"task": task, "n_teams": int(mine.sum()), "n_valid": int(valid[mine].sum()),
-                         "n_errors": errors,
-                         "error": errors / int(mine.sum()) if mine.any() else None,
-                         "false_accepts": int(np.sum(predicted[mine] & ~valid[mine])),
-                         "false_rejects": int(np.sum(~predicted[mine] & valid[mine]))})
+        per_task.append(
+            {
+                "task": task,
+                "n_teams": int(mine.sum()),
+                "n_valid": int(valid[mine].sum()),
+                "n_errors": errors,
+                "error": errors / int(mine.sum()) if mine.any() else None,
+                "false_accepts": int(np.sum(predicted[mine] & ~valid[mine])),
+                "false_rejects": int(np.sum(~predicted[mine] & valid[mine])),
+            }
+        )
     learning = config.learning
     return {
-        "backend": learning.backend, "use_negatives": learning.use_negatives,
-        "alpha_b": learning.alpha_b, "alpha_a": learning.alpha_a,
-        "fit_seconds": float(learner.fit_seconds_), "n_labels": len(valid),
-        "n_valid": int(valid.sum()), "n_negatives": int((~valid).sum()),
+        "backend": learning.backend,
+        "use_negatives": learning.use_negatives,
+        "alpha_b": learning.alpha_b,
+        "alpha_a": learning.alpha_a,
+        "fit_seconds": float(learner.fit_seconds_),
+        "n_labels": len(valid),
+        "n_valid": int(valid.sum()),
+        "n_negatives": int((~valid).sum()),
         "negatives_accepted": int(learner.negatives_accepted_),
         "training_error": float(np.mean(predicted != valid)),
-        "capabilities": capabilities, "tasks": per_task,
-        "labeling": {"rule": config.labeling.rule, "min_probability": config.labeling.min_probability,
-                     "confidence": config.labeling.confidence},
+        "capabilities": capabilities,
+        "tasks": per_task,
+        "labeling": {
+            "rule": config.labeling.rule,
+            "min_probability": config.labeling.min_probability,
+            "confidence": config.labeling.confidence,
+        },
     }
 
 
@@ -140,8 +177,9 @@ def _finite(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def label_and_learn(trials: pd.DataFrame, config: ExperimentConfig, exp_dir: str | Path
-                    ) -> tuple[pd.DataFrame, CapabilityModel, dict[str, Any], pd.DataFrame]:
+def label_and_learn(
+    trials: pd.DataFrame, config: ExperimentConfig, exp_dir: str | Path
+) -> tuple[pd.DataFrame, CapabilityModel, dict[str, Any], pd.DataFrame]:
     """The label and learn stages without Prefect: write their artifacts under exp_dir (atomically)
     and return (labels, model, report, label_table)."""
     from capreq.artifacts import artifact_path

@@ -40,8 +40,11 @@ class CapabilityModel:
             raise DataError(f"capability_matrix has shape {cap.shape}, names give {shape_a}")
         if req.shape != shape_b:
             raise DataError(f"requirement_matrix has shape {req.shape}, names give {shape_b}")
-        for label, names in (("agent type", self.agent_types), ("capability", self.capabilities),
-                             ("task", self.tasks)):
+        for label, names in (
+            ("agent type", self.agent_types),
+            ("capability", self.capabilities),
+            ("task", self.tasks),
+        ):
             dupes = sorted({n for n in names if names.count(n) > 1})
             if dupes:
                 raise DataError(f"duplicate {label} name(s): {dupes}")
@@ -81,8 +84,7 @@ class CapabilityModel:
         task_idx = self.task_index(tasks)
         if len(task_idx) != len(teams):
             raise DataError(f"{len(teams)} teams but {len(task_idx)} tasks")
-        return predict_valid(self.capability_matrix, self.requirement_matrix, teams, task_idx,
-                             self.tol)
+        return predict_valid(self.capability_matrix, self.requirement_matrix, teams, task_idx, self.tol)
 
     def team_capability(self, teams: np.ndarray) -> np.ndarray:
         """(n, C) total capability A @ y of each team."""
@@ -91,54 +93,84 @@ class CapabilityModel:
     def capability_table(self) -> pd.DataFrame:
         """Long form (capability, agent_type, value)."""
         cap_names, agent_names = np.meshgrid(self.capabilities, self.agent_types, indexing="ij")
-        return pd.DataFrame({"capability": cap_names.ravel(), "agent_type": agent_names.ravel(),
-                             "value": self.capability_matrix.ravel()})
+        return pd.DataFrame(
+            {
+                "capability": cap_names.ravel(),
+                "agent_type": agent_names.ravel(),
+                "value": self.capability_matrix.ravel(),
+            }
+        )
 
     def requirement_table(self) -> pd.DataFrame:
         """Long form (task, capability, value)."""
         task_names, cap_names = np.meshgrid(self.tasks, self.capabilities, indexing="ij")
-        return pd.DataFrame({"task": task_names.ravel(), "capability": cap_names.ravel(),
-                             "value": self.requirement_matrix.T.ravel()})
+        return pd.DataFrame(
+            {
+                "task": task_names.ravel(),
+                "capability": cap_names.ravel(),
+                "value": self.requirement_matrix.T.ravel(),
+            }
+        )
 
     @classmethod
-    def from_tables(cls, capability_table: pd.DataFrame, requirement_table: pd.DataFrame,
-                    agent_types: Sequence[str] | None = None,
-                    capabilities: Sequence[str] | None = None,
-                    tasks: Sequence[str] | None = None) -> CapabilityModel:
+    def from_tables(
+        cls,
+        capability_table: pd.DataFrame,
+        requirement_table: pd.DataFrame,
+        agent_types: Sequence[str] | None = None,
+        capabilities: Sequence[str] | None = None,
+        tasks: Sequence[str] | None = None,
+    ) -> CapabilityModel:
         """Rebuild from the long-form tables; name order is taken from first appearance."""
-        for name, df, cols in (("capability table", capability_table,
-                                ["capability", "agent_type", "value"]),
-                               ("requirement table", requirement_table,
-                                ["task", "capability", "value"])):
+        for name, df, cols in (
+            ("capability table", capability_table, ["capability", "agent_type", "value"]),
+            ("requirement table", requirement_table, ["task", "capability", "value"]),
+        ):
             missing = [c for c in cols if c not in df.columns]
             if missing:
                 raise DataError(f"{name}: missing column(s) {missing}")
         agent_types = list(agent_types or pd.unique(capability_table["agent_type"]))
         capabilities = list(capabilities or pd.unique(capability_table["capability"]))
         tasks = list(tasks or pd.unique(requirement_table["task"]))
-        cap = (capability_table.pivot_table(index="capability", columns="agent_type",
-                                            values="value", aggfunc="first")
-               .reindex(index=capabilities, columns=agent_types).fillna(0.0))
-        req = (requirement_table.pivot_table(index="capability", columns="task", values="value",
-                                             aggfunc="first")
-               .reindex(index=capabilities, columns=tasks).fillna(0.0))
-        return cls(tuple(agent_types), tuple(capabilities), tuple(tasks), cap.to_numpy(),
-                   req.to_numpy())
+        cap = (
+            capability_table.pivot_table(
+                index="capability", columns="agent_type", values="value", aggfunc="first"
+            )
+            .reindex(index=capabilities, columns=agent_types)
+            .fillna(0.0)
+        )
+        req = (
+            requirement_table.pivot_table(index="capability", columns="task", values="value", aggfunc="first")
+            .reindex(index=capabilities, columns=tasks)
+            .fillna(0.0)
+        )
+        return cls(tuple(agent_types), tuple(capabilities), tuple(tasks), cap.to_numpy(), req.to_numpy())
 
     def to_dict(self) -> dict:
         """JSON-ready dict."""
-        return {"agent_types": list(self.agent_types), "capabilities": list(self.capabilities),
-                "tasks": list(self.tasks), "A": self.capability_matrix.tolist(),
-                "b": self.requirement_matrix.tolist(), "tol": self.tol, "meta": self.meta}
+        return {
+            "agent_types": list(self.agent_types),
+            "capabilities": list(self.capabilities),
+            "tasks": list(self.tasks),
+            "A": self.capability_matrix.tolist(),
+            "b": self.requirement_matrix.tolist(),
+            "tol": self.tol,
+            "meta": self.meta,
+        }
 
     @classmethod
     def from_dict(cls, data: dict) -> CapabilityModel:
         """Inverse of to_dict."""
         try:
-            return cls(tuple(data["agent_types"]), tuple(data["capabilities"]),
-                       tuple(data["tasks"]), np.array(data["A"], dtype=float),
-                       np.array(data["b"], dtype=float), float(data.get("tol", DEFAULT_TOL)),
-                       dict(data.get("meta", {})))
+            return cls(
+                tuple(data["agent_types"]),
+                tuple(data["capabilities"]),
+                tuple(data["tasks"]),
+                np.array(data["A"], dtype=float),
+                np.array(data["b"], dtype=float),
+                float(data.get("tol", DEFAULT_TOL)),
+                dict(data.get("meta", {})),
+            )
         except KeyError as exc:
             raise DataError(f"capability model JSON: missing field {exc.args[0]!r}") from exc
 
@@ -159,8 +191,13 @@ class CapabilityModel:
         return cls.from_dict(json.loads(text))
 
 
-def predict_valid(capability_matrix: np.ndarray, requirement_matrix: np.ndarray,
-                  teams: np.ndarray, task_idx: np.ndarray, tol: float = DEFAULT_TOL) -> np.ndarray:
+def predict_valid(
+    capability_matrix: np.ndarray,
+    requirement_matrix: np.ndarray,
+    teams: np.ndarray,
+    task_idx: np.ndarray,
+    tol: float = DEFAULT_TOL,
+) -> np.ndarray:
     """(n,) bool, team n valid for task task_idx[n] iff A @ y >= b[:, task] - tol on every row."""
     totals = np.asarray(teams, dtype=float) @ np.asarray(capability_matrix, dtype=float).T
     needed = np.asarray(requirement_matrix, dtype=float)[:, np.asarray(task_idx)].T

@@ -70,8 +70,9 @@ def _extract(data: NegativeData, lps: list[CapabilityLP]) -> tuple[np.ndarray, n
     return clean(data, cap, req)
 
 
-def _paper_objective(cap: np.ndarray, req: np.ndarray, cap_mask: np.ndarray, alpha_b: float,
-                     alpha_a: float) -> np.ndarray:
+def _paper_objective(
+    cap: np.ndarray, req: np.ndarray, cap_mask: np.ndarray, alpha_b: float, alpha_a: float
+) -> np.ndarray:
     """alpha_b/M * sum_i b_ci + alpha_a * min over the mask of a_ck, per capability."""
     smallest = np.array([cap[c, cap_mask[c]].min() for c in range(len(cap))])
     return alpha_b / max(req.shape[1], 1) * req.sum(axis=1) + alpha_a * smallest
@@ -158,8 +159,9 @@ def _drop_hopeless(data: NegativeData, cap: np.ndarray, req: np.ndarray, margin:
     return dropped
 
 
-def _polish(data: NegativeData, cap: np.ndarray, req: np.ndarray, *, rounds: int,
-            max_binaries: int, **milp_options) -> tuple[np.ndarray, np.ndarray, dict]:
+def _polish(
+    data: NegativeData, cap: np.ndarray, req: np.ndarray, *, rounds: int, max_binaries: int, **milp_options
+) -> tuple[np.ndarray, np.ndarray, dict]:
     """Large-neighbourhood MILP search on the tasks that still accept negatives (see negatives_milp)."""
     margin = milp_options["margin"]
     budget_end = time.perf_counter() + milp_options.pop("time_limit")
@@ -171,9 +173,9 @@ def _polish(data: NegativeData, cap: np.ndarray, req: np.ndarray, *, rounds: int
         remaining_s = budget_end - time.perf_counter()
         if not before or remaining_s <= 0:
             break
-        new_cap, new_req, info = solve_neighbourhood(data, cap, req, free_tasks,
-                                                     max_binaries=max_binaries,
-                                                     time_limit=remaining_s, **milp_options)
+        new_cap, new_req, info = solve_neighbourhood(
+            data, cap, req, free_tasks, max_binaries=max_binaries, time_limit=remaining_s, **milp_options
+        )
         after = before
         if info["solved"]:
             new_cap, new_req = clean(data, new_cap, new_req)
@@ -209,15 +211,30 @@ def _place_midpoint(data: NegativeData, cap: np.ndarray, req: np.ndarray, tol: f
     return req
 
 
-def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
-                       capability_mask: np.ndarray, requirement_mask: np.ndarray, *,
-                       alpha_b: float = 1.0, alpha_a: float = 0.25, margin: float = 1e-3,
-                       slack_penalty: float = 10.0, max_rounds: int = 50,
-                       max_attempts: int | None = None, gap_weight: float = 0.0,
-                       placement: str = "midpoint", polish: str = "milp",
-                       milp_node_limit: int = 500, milp_time_limit: float = 5.0,
-                       milp_gap: float = 1e-2, milp_rounds: int = 3, milp_max_binaries: int = 250,
-                       give_up_penalty: float | None = None, tol: float = 1e-7) -> NegativeFit:
+def fit_with_negatives(
+    teams: np.ndarray,
+    tasks: np.ndarray,
+    valid: np.ndarray,
+    capability_mask: np.ndarray,
+    requirement_mask: np.ndarray,
+    *,
+    alpha_b: float = 1.0,
+    alpha_a: float = 0.25,
+    margin: float = 1e-3,
+    slack_penalty: float = 10.0,
+    max_rounds: int = 50,
+    max_attempts: int | None = None,
+    gap_weight: float = 0.0,
+    placement: str = "midpoint",
+    polish: str = "milp",
+    milp_node_limit: int = 500,
+    milp_time_limit: float = 5.0,
+    milp_gap: float = 1e-2,
+    milp_rounds: int = 3,
+    milp_max_binaries: int = 250,
+    give_up_penalty: float | None = None,
+    tol: float = 1e-7,
+) -> NegativeFit:
     """Fit A, b accepting every valid team and excluding as many invalid ones as possible.
 
     teams (n, K) int counts, tasks (n,) task indices, valid (n,) bool; the masks are the paper's A1, B1.
@@ -248,16 +265,24 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
     if margin <= tol or max_rounds < 0 or not 0 <= gap_weight < slack_penalty:
         raise DataError("need margin > tol, max_rounds >= 0 and 0 <= gap_weight < slack_penalty")
     started = time.perf_counter()
-    teams, tasks, valid, cap_mask, req_mask = validate(teams, tasks, valid, capability_mask,
-                                                        requirement_mask)
+    teams, tasks, valid, cap_mask, req_mask = validate(teams, tasks, valid, capability_mask, requirement_mask)
     data = prepare(teams, tasks, valid, cap_mask, req_mask)
     prepared = time.perf_counter()
     n_tasks = req_mask.shape[1]
-    lps = [CapabilityLP(data.supports[c], data.cap_tasks[c], n_tasks,
-                        [data.min_pos[(c, i)] for i in data.cap_tasks[c]], alpha_b=alpha_b,
-                        alpha_a=alpha_a, slack_penalty=slack_penalty, margin=margin,
-                        gap_weight=gap_weight)
-           for c in range(len(data.supports))]
+    lps = [
+        CapabilityLP(
+            data.supports[c],
+            data.cap_tasks[c],
+            n_tasks,
+            [data.min_pos[(c, i)] for i in data.cap_tasks[c]],
+            alpha_b=alpha_b,
+            alpha_a=alpha_a,
+            slack_penalty=slack_penalty,
+            margin=margin,
+            gap_weight=gap_weight,
+        )
+        for c in range(len(data.supports))
+    ]
     solve_s, n_solves = 0.0, 0
 
     def solve(which) -> None:
@@ -286,29 +311,52 @@ def fit_with_negatives(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray,
     polish_info: dict = {"hopeless_negatives": 0, "neighbourhoods": []}
     if polish == "milp":
         penalty = slack_penalty if give_up_penalty is None else give_up_penalty
-        cap, req, polish_info = _polish(data, cap, req, alpha_b=alpha_b, alpha_a=alpha_a,
-                                        margin=margin, give_up_penalty=penalty,
-                                        node_limit=milp_node_limit, rel_gap=milp_gap,
-                                        time_limit=milp_time_limit, rounds=milp_rounds,
-                                        max_binaries=milp_max_binaries)
+        cap, req, polish_info = _polish(
+            data,
+            cap,
+            req,
+            alpha_b=alpha_b,
+            alpha_a=alpha_a,
+            margin=margin,
+            give_up_penalty=penalty,
+            node_limit=milp_node_limit,
+            rel_gap=milp_gap,
+            time_limit=milp_time_limit,
+            rounds=milp_rounds,
+            max_binaries=milp_max_binaries,
+        )
     if placement == "midpoint":
         req = _place_midpoint(data, cap, req, tol)
     accepted = count_accepted(cap, req, negative_teams, negative_tasks, tol)
     info = {
         "method": "alternating-lp" + ("+milp" if polish_info["neighbourhoods"] else ""),
-        "placement": placement, "margin": margin,
-        "slack_penalty": slack_penalty, "gap_weight": gap_weight, "rounds": rounds, "lp_solves": n_solves,
-        "solve_seconds": solve_s, "prepare_seconds": prepared - started,
-        "seconds": time.perf_counter() - started, "negatives_total": int((~valid).sum()),
+        "placement": placement,
+        "margin": margin,
+        "slack_penalty": slack_penalty,
+        "gap_weight": gap_weight,
+        "rounds": rounds,
+        "lp_solves": n_solves,
+        "solve_seconds": solve_s,
+        "prepare_seconds": prepared - started,
+        "seconds": time.perf_counter() - started,
+        "negatives_total": int((~valid).sum()),
         "negatives_reduced": len(data.neg_points),
         "negatives_uncuttable": int((~data.candidate.any(axis=1)).sum()),
         "positive_rows": int(sum(len(v) for v in data.min_pos.values())),
         "active_negatives": assignment.active_rows(),
         "negative_rows_built": int(sum(lp.n_negative_rows for lp in lps)),
         "given_up": int((assignment.owner == _Assignment.GIVEN_UP).sum()),
-        "paper_negatives_accepted": paper_accepted, "paper_objective": paper_obj.tolist(),
-        "penalised_objective": [lp.penalised_objective() for lp in lps], "history": history,
+        "paper_negatives_accepted": paper_accepted,
+        "paper_objective": paper_obj.tolist(),
+        "penalised_objective": [lp.penalised_objective() for lp in lps],
+        "history": history,
         "milp": polish_info,
     }
-    return NegativeFit(cap, req, _paper_objective(cap, req, cap_mask, alpha_b, alpha_a),
-                       [lp.status for lp in lps], accepted, info)
+    return NegativeFit(
+        cap,
+        req,
+        _paper_objective(cap, req, cap_mask, alpha_b, alpha_a),
+        [lp.status for lp in lps],
+        accepted,
+        info,
+    )

@@ -39,8 +39,10 @@ def validate(teams, tasks, valid, capability_mask, requirement_mask):
     cap_mask = np.asarray(capability_mask, dtype=bool)
     req_mask = np.asarray(requirement_mask, dtype=bool)
     if cap_mask.ndim != 2 or req_mask.ndim != 2 or cap_mask.shape[0] != req_mask.shape[0]:
-        raise DataError(f"capability_mask {cap_mask.shape} and requirement_mask {req_mask.shape} must be "
-                        "(C, K) and (C, M) with the same C")
+        raise DataError(
+            f"capability_mask {cap_mask.shape} and requirement_mask {req_mask.shape} must be "
+            "(C, K) and (C, M) with the same C"
+        )
     raw = np.asarray(teams)
     if raw.ndim != 2 or raw.shape[1] != cap_mask.shape[1]:
         raise DataError(f"teams must be (n, {cap_mask.shape[1]}), got {raw.shape}")
@@ -54,11 +56,14 @@ def validate(teams, tasks, valid, capability_mask, requirement_mask):
     if not len(task_arr) == len(valid_arr) == len(team_arr):
         raise DataError(f"{len(team_arr)} teams, {len(task_arr)} tasks, {len(valid_arr)} labels")
     if len(task_arr) and (task_arr.min() < 0 or task_arr.max() >= req_mask.shape[1]):
-        raise DataError(f"task indices must lie in [0, {req_mask.shape[1]}), got "
-                        f"[{task_arr.min()}, {task_arr.max()}]")
+        raise DataError(
+            f"task indices must lie in [0, {req_mask.shape[1]}), got [{task_arr.min()}, {task_arr.max()}]"
+        )
     for c in np.flatnonzero(~cap_mask.any(axis=1)):
-        raise InfeasibleError(f"capability {c} is held by no agent type (its capability_mask row is "
-                              "empty), so sum(a_c) = 1 is infeasible")
+        raise InfeasibleError(
+            f"capability {c} is held by no agent type (its capability_mask row is "
+            "empty), so sum(a_c) = 1 is infeasible"
+        )
     return team_arr, task_arr, valid_arr, cap_mask, req_mask
 
 
@@ -66,7 +71,7 @@ def by_task(tasks: np.ndarray, n_tasks: int) -> list[np.ndarray]:
     """Row indices of every task (one stable sort instead of n_tasks full scans)."""
     order = np.argsort(tasks, kind="stable")
     bounds = np.searchsorted(tasks[order], np.arange(n_tasks + 1))
-    return [order[bounds[i]:bounds[i + 1]] for i in range(n_tasks)]
+    return [order[bounds[i] : bounds[i + 1]] for i in range(n_tasks)]
 
 
 def prepare(teams, tasks, valid, cap_mask, req_mask) -> NegativeData:
@@ -80,8 +85,10 @@ def prepare(teams, tasks, valid, cap_mask, req_mask) -> NegativeData:
         pos = teams[rows[valid[rows]]]
         caps = np.flatnonzero(req_mask[:, i])
         if len(caps) and not len(pos):
-            raise UnboundedError(f"task {i} requires capabilities {caps.tolist()} but has no valid team "
-                                 f"in the data, so b[{caps[0]}, {i}] is unbounded")
+            raise UnboundedError(
+                f"task {i} requires capabilities {caps.tolist()} but has no valid team "
+                f"in the data, so b[{caps[0]}, {i}] is unbounded"
+            )
         neg = maximal_points(teams[rows[~valid[rows]]])
         cand = np.zeros((len(neg), n_caps), dtype=bool)
         for c in caps:
@@ -90,8 +97,19 @@ def prepare(teams, tasks, valid, cap_mask, req_mask) -> NegativeData:
         neg_points.append(neg)
         neg_task.append(np.full(len(neg), i, dtype=np.int64))
         cand_blocks.append(cand)
-    return NegativeData(teams, tasks, valid, cap_mask, req_mask, supports, cap_tasks, min_pos,
-                 np.vstack(neg_points), np.concatenate(neg_task), np.vstack(cand_blocks))
+    return NegativeData(
+        teams,
+        tasks,
+        valid,
+        cap_mask,
+        req_mask,
+        supports,
+        cap_tasks,
+        min_pos,
+        np.vstack(neg_points),
+        np.concatenate(neg_task),
+        np.vstack(cand_blocks),
+    )
 
 
 def clean(data: NegativeData, cap: np.ndarray, req: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -125,8 +143,9 @@ def margins(data: NegativeData, cap: np.ndarray, req: np.ndarray) -> np.ndarray:
     return np.where(data.candidate, gap, -np.inf)
 
 
-def count_accepted(cap: np.ndarray, req: np.ndarray, teams: np.ndarray, tasks: np.ndarray,
-                   tol: float = 1e-7) -> int:
+def count_accepted(
+    cap: np.ndarray, req: np.ndarray, teams: np.ndarray, tasks: np.ndarray, tol: float = 1e-7
+) -> int:
     """How many of the given (negative) teams the model A y >= b - tol accepts."""
     accepted = 0
     for i, rows in enumerate(by_task(np.asarray(tasks), req.shape[1])):

@@ -36,9 +36,19 @@ def new_highs():
 class CapabilityLP:
     """The LP of one capability c over its support S_c (agent types) and tasks T_c (b_ci free)."""
 
-    def __init__(self, support: np.ndarray, tasks: np.ndarray, n_tasks_total: int,
-                 positives: list[np.ndarray], *, alpha_b: float, alpha_a: float,
-                 slack_penalty: float, margin: float, gap_weight: float = 0.0) -> None:
+    def __init__(
+        self,
+        support: np.ndarray,
+        tasks: np.ndarray,
+        n_tasks_total: int,
+        positives: list[np.ndarray],
+        *,
+        alpha_b: float,
+        alpha_a: float,
+        slack_penalty: float,
+        margin: float,
+        gap_weight: float = 0.0,
+    ) -> None:
         """Build the paper LP; positives[j] holds task tasks[j]'s minimal positives projected on S_c."""
         from highspy import ObjSense
 
@@ -92,15 +102,20 @@ class CapabilityLP:
                 ups.append(_INF)
                 idx += [*nz.tolist(), b_col]
                 vals += [*y[nz].tolist(), -1.0]
-        self.solver.addRows(len(lows), np.array(lows), np.array(ups), len(idx),
-                            np.array(starts, dtype=np.int32), np.array(idx, dtype=np.int32),
-                            np.array(vals))
+        self.solver.addRows(
+            len(lows),
+            np.array(lows),
+            np.array(ups),
+            len(idx),
+            np.array(starts, dtype=np.int32),
+            np.array(idx, dtype=np.int32),
+            np.array(vals),
+        )
 
     def add_negative(self, task: int, point: np.ndarray) -> int:
         """Add the soft row a . z <= l_task + s_z (active); returns its handle."""
         n_cols = self.solver.getNumCol()
-        self.solver.addCol(-self.slack_penalty, 0.0, _INF, 0, np.array([], dtype=np.int32),
-                           np.array([]))
+        self.solver.addCol(-self.slack_penalty, 0.0, _INF, 0, np.array([], dtype=np.int32), np.array([]))
         point = np.asarray(point, dtype=float)
         nz = np.flatnonzero(point)
         j = self._task_pos[int(task)]
@@ -143,9 +158,12 @@ class CapabilityLP:
 
         self.solver.run()
         status = self.solver.getModelStatus()
-        names = {HighsModelStatus.kOptimal: "optimal", HighsModelStatus.kInfeasible: "infeasible",
-                 HighsModelStatus.kUnbounded: "unbounded",
-                 HighsModelStatus.kUnboundedOrInfeasible: "unbounded"}
+        names = {
+            HighsModelStatus.kOptimal: "optimal",
+            HighsModelStatus.kInfeasible: "infeasible",
+            HighsModelStatus.kUnbounded: "unbounded",
+            HighsModelStatus.kUnboundedOrInfeasible: "unbounded",
+        }
         self.status = names.get(status, self.solver.modelStatusToString(status))
         return self.status
 
@@ -153,7 +171,7 @@ class CapabilityLP:
         """(a on the support, u on the tasks, l on the tasks) of the last solve."""
         values = np.asarray(self.solver.getSolution().col_value, dtype=float)
         n_a, n_b = len(self.support), len(self.tasks)
-        return values[:n_a], values[n_a:n_a + n_b], values[n_a + n_b:n_a + 2 * n_b]
+        return values[:n_a], values[n_a : n_a + n_b], values[n_a + n_b : n_a + 2 * n_b]
 
     def penalised_objective(self) -> float:
         """Objective of the last solve, slack penalty included."""

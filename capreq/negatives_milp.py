@@ -68,8 +68,17 @@ class _Rows:
         self.value += value
 
 
-def _build(data, cap: np.ndarray, req: np.ndarray, free_tasks: set[int], *, alpha_b: float,
-           alpha_a: float, margin: float, give_up_penalty: float):
+def _build(
+    data,
+    cap: np.ndarray,
+    req: np.ndarray,
+    free_tasks: set[int],
+    *,
+    alpha_b: float,
+    alpha_a: float,
+    margin: float,
+    give_up_penalty: float,
+):
     """The MILP of one neighbourhood; returns (solver, a_col, u_col, start values, n_binary)."""
     n_caps, n_tasks = data.requirement_mask.shape
     free_caps = sorted({int(c) for i in free_tasks for c in np.flatnonzero(data.requirement_mask[:, i])})
@@ -142,13 +151,20 @@ def _solver(cols: _Columns, rows: _Rows, start: dict[int, float]):
     all_cols = np.arange(n_cols, dtype=np.int32)
     solver.addVars(n_cols, np.array(cols.lower), np.array(cols.upper))
     solver.changeColsCost(n_cols, all_cols, np.array(cols.cost))
-    kinds = [highspy.HighsVarType.kInteger if flag else highspy.HighsVarType.kContinuous
-             for flag in cols.integer]
+    kinds = [
+        highspy.HighsVarType.kInteger if flag else highspy.HighsVarType.kContinuous for flag in cols.integer
+    ]
     solver.changeColsIntegrality(n_cols, all_cols, np.array(kinds))
     if rows.lower:
-        solver.addRows(len(rows.lower), np.array(rows.lower), np.array(rows.upper), len(rows.index),
-                       np.array(rows.starts, dtype=np.int32), np.array(rows.index, dtype=np.int32),
-                       np.array(rows.value))
+        solver.addRows(
+            len(rows.lower),
+            np.array(rows.lower),
+            np.array(rows.upper),
+            len(rows.index),
+            np.array(rows.starts, dtype=np.int32),
+            np.array(rows.index, dtype=np.int32),
+            np.array(rows.value),
+        )
     solver.changeObjectiveSense(highspy.ObjSense.kMaximize)
     values = np.zeros(n_cols)
     for j, v in start.items():
@@ -157,25 +173,57 @@ def _solver(cols: _Columns, rows: _Rows, start: dict[int, float]):
     return solver
 
 
-def solve_neighbourhood(data, cap: np.ndarray, req: np.ndarray, free_tasks: set[int], *,
-                        alpha_b: float, alpha_a: float, margin: float, give_up_penalty: float,
-                        node_limit: int, rel_gap: float, time_limit: float, max_binaries: int
-                        ) -> tuple[np.ndarray, np.ndarray, dict]:
+def solve_neighbourhood(
+    data,
+    cap: np.ndarray,
+    req: np.ndarray,
+    free_tasks: set[int],
+    *,
+    alpha_b: float,
+    alpha_a: float,
+    margin: float,
+    give_up_penalty: float,
+    node_limit: int,
+    rel_gap: float,
+    time_limit: float,
+    max_binaries: int,
+) -> tuple[np.ndarray, np.ndarray, dict]:
     """Solve one neighbourhood's MILP from (cap, req); returns (A, b, info), A/b unchanged if no answer."""
     started = time.perf_counter()
-    solver, a_col, u_col, n_binary = _build(data, cap, req, free_tasks, alpha_b=alpha_b,
-                                            alpha_a=alpha_a, margin=margin,
-                                            give_up_penalty=give_up_penalty)
+    solver, a_col, u_col, n_binary = _build(
+        data,
+        cap,
+        req,
+        free_tasks,
+        alpha_b=alpha_b,
+        alpha_a=alpha_a,
+        margin=margin,
+        give_up_penalty=give_up_penalty,
+    )
     if n_binary > max_binaries:  # too big to be quick; keep the current model
-        return cap, req, {"status": "skipped", "binaries": n_binary, "free_tasks": len(free_tasks),
-                          "seconds": time.perf_counter() - started, "solved": False, "skipped": True}
+        return (
+            cap,
+            req,
+            {
+                "status": "skipped",
+                "binaries": n_binary,
+                "free_tasks": len(free_tasks),
+                "seconds": time.perf_counter() - started,
+                "solved": False,
+                "skipped": True,
+            },
+        )
     solver.setOptionValue("mip_max_nodes", int(node_limit))
     solver.setOptionValue("time_limit", float(time_limit))
     solver.setOptionValue("mip_rel_gap", float(rel_gap))
     solver.run()
     x = np.asarray(solver.getSolution().col_value, dtype=float)
-    info = {"status": solver.modelStatusToString(solver.getModelStatus()), "binaries": n_binary,
-            "free_tasks": len(free_tasks), "seconds": time.perf_counter() - started}
+    info = {
+        "status": solver.modelStatusToString(solver.getModelStatus()),
+        "binaries": n_binary,
+        "free_tasks": len(free_tasks),
+        "seconds": time.perf_counter() - started,
+    }
     if len(x) != solver.getNumCol() or not np.all(np.isfinite(x)):
         return cap, req, {**info, "solved": False}
     new_cap, new_req = cap.copy(), req.copy()
@@ -209,9 +257,15 @@ def cuttable_alone(data, r: int, c: int, margin: float) -> bool:
     rows.add(1.0, 1.0, list(range(n_a)), [1.0] * n_a)
     for d in diffs:  # a . d - w >= 0
         rows.add(0.0, _INF, [*range(n_a), n_a], [*d.tolist(), -1.0])
-    solver.addRows(len(rows.lower), np.array(rows.lower), np.array(rows.upper), len(rows.index),
-                   np.array(rows.starts, dtype=np.int32), np.array(rows.index, dtype=np.int32),
-                   np.array(rows.value))
+    solver.addRows(
+        len(rows.lower),
+        np.array(rows.lower),
+        np.array(rows.upper),
+        len(rows.index),
+        np.array(rows.starts, dtype=np.int32),
+        np.array(rows.index, dtype=np.int32),
+        np.array(rows.value),
+    )
     solver.run()
     if solver.getModelStatus() != highspy.HighsModelStatus.kOptimal:
         return False

@@ -61,11 +61,11 @@ def _pairwise_dominated(points: np.ndarray, refs: np.ndarray, strict: bool) -> n
     if len(refs) == 0:
         return out
     for start in range(0, len(points), _PAIR_CHUNK):
-        block = points[start:start + _PAIR_CHUNK, None, :]
+        block = points[start : start + _PAIR_CHUNK, None, :]
         below = np.all(refs[None, :, :] <= block, axis=2)
         if strict:
             below &= np.any(refs[None, :, :] != block, axis=2)
-        out[start:start + _PAIR_CHUNK] = below.any(axis=1)
+        out[start : start + _PAIR_CHUNK] = below.any(axis=1)
     return out
 
 

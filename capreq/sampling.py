@@ -20,17 +20,21 @@ def parse_team(text: str, n_types: int) -> tuple[int, ...]:
     """Inverse of team_id; accepts '-' or ',' separators."""
     parts = text.replace(",", "-").split("-")
     if len(parts) != n_types or not all(p.strip().isdigit() for p in parts):
-        raise ValueError(f"team {text!r}: expected {n_types} non-negative counts like "
-                         f"{team_id([0] * n_types)}")
+        raise ValueError(
+            f"team {text!r}: expected {n_types} non-negative counts like {team_id([0] * n_types)}"
+        )
     return tuple(int(p) for p in parts)
 
 
 def task_space(config: ExperimentConfig, task: TaskConfig) -> TeamSpace:
     """The configuration space a task admits under the config's sampling limits."""
-    return TeamSpace.from_names(config.agent_type_names, config.sampling.max_per_type,
-                                allowed_types=task.allowed_types,
-                                max_team_size=config.sampling.max_team_size,
-                                required_any=task.required_any)
+    return TeamSpace.from_names(
+        config.agent_type_names,
+        config.sampling.max_per_type,
+        allowed_types=task.allowed_types,
+        max_team_size=config.sampling.max_team_size,
+        required_any=task.required_any,
+    )
 
 
 def sample_teams(config: ExperimentConfig, rng: np.random.Generator) -> pd.DataFrame:

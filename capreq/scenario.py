@@ -76,10 +76,11 @@ def scenario_config(config: ExperimentConfig) -> ScenarioConfig:
         lines = [f"allocation.{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors()]
         raise ConfigError("\n".join(lines)) from None
     tasks, types = set(config.task_names), set(config.agent_type_names)
-    for field, names, known in (("task_locations", scen.task_locations, tasks),
-                                ("fleet", scen.fleet if isinstance(scen.fleet, dict) else {}, types),
-                                ("energy_limit", scen.energy_limit if isinstance(scen.energy_limit, dict)
-                                 else {}, types)):
+    for field, names, known in (
+        ("task_locations", scen.task_locations, tasks),
+        ("fleet", scen.fleet if isinstance(scen.fleet, dict) else {}, types),
+        ("energy_limit", scen.energy_limit if isinstance(scen.energy_limit, dict) else {}, types),
+    ):
         unknown = sorted(set(names) - known)
         if unknown:
             kind = "task" if field == "task_locations" else "agent type"
@@ -105,13 +106,23 @@ def build_problem(config: ExperimentConfig, model: CapabilityModel) -> tuple[All
     threshold = np.array([config.task(t).threshold_s for t in tasks])
     cap = scen.max_team_size if scen.max_team_size is not None else config.sampling.max_team_size
     problem = AllocationProblem(
-        capabilities=model.A, requirements=model.b, fleet=_per_type(scen.fleet, types, "fleet"),
-        travel_time=dist[None] / speed[:, None, None], task_time=np.repeat(threshold[None], len(types), 0),
+        capabilities=model.A,
+        requirements=model.b,
+        fleet=_per_type(scen.fleet, types, "fleet"),
+        travel_time=dist[None] / speed[:, None, None],
+        task_time=np.repeat(threshold[None], len(types), 0),
         travel_energy=dist[None] * per_m[:, None, None],
         energy_limit=_per_type(scen.energy_limit, types, "energy_limit"),
-        energy_weight=scen.energy_weight, time_weight=scen.time_weight, max_team_size=cap,
-        horizon_s=scen.horizon_s, energy_model=scen.energy_model, agent_types=tuple(types),
-        task_names=tuple(tasks), capability_names=tuple(model.capabilities), tol=model.tol)
+        energy_weight=scen.energy_weight,
+        time_weight=scen.time_weight,
+        max_team_size=cap,
+        horizon_s=scen.horizon_s,
+        energy_model=scen.energy_model,
+        agent_types=tuple(types),
+        task_names=tuple(tasks),
+        capability_names=tuple(model.capabilities),
+        tol=model.tol,
+    )
     names = (*tasks, "s", "u")
     return problem, Scenario(names, places, scen.area_m, tuple(types), dist)
 
@@ -130,19 +141,31 @@ def paper_model(config: ExperimentConfig) -> CapabilityModel:
     """The paper's Tables IV-V as a CapabilityModel named after the config's 5 agent types and tasks."""
     types, tasks = config.agent_type_names, config.task_names
     if len(types) != 5 or len(tasks) != 5:
-        raise ConfigError(f"--paper-tables needs the paper's 5 agent types and 5 tasks, "
-                          f"the config has {len(types)} and {len(tasks)}")
-    return CapabilityModel(tuple(types), PAPER_CAPABILITIES, tuple(tasks), np.array(PAPER_A_T, float).T,
-                           np.array(PAPER_B_T, float).T, meta={"source": "Fu et al., Tables IV-V"})
+        raise ConfigError(
+            f"--paper-tables needs the paper's 5 agent types and 5 tasks, "
+            f"the config has {len(types)} and {len(tasks)}"
+        )
+    return CapabilityModel(
+        tuple(types),
+        PAPER_CAPABILITIES,
+        tuple(tasks),
+        np.array(PAPER_A_T, float).T,
+        np.array(PAPER_B_T, float).T,
+        meta={"source": "Fu et al., Tables IV-V"},
+    )
 
 
-def plan_tables(result: AllocationResult, problem: AllocationProblem,
-                config: ExperimentConfig | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+def plan_tables(
+    result: AllocationResult, problem: AllocationProblem, config: ExperimentConfig | None = None
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(plan: task, agent_type, count) and (routes: agent, agent_type, leg, from, to, depart_s, arrive_s)."""
     del config  # names come from the problem (build_problem copies them from the config)
-    plan_rows = [{"task": problem.task_name(i), "agent_type": problem.type_name(k),
-                  "count": int(result.teams[k, i])}
-                 for i in range(problem.n_tasks) for k in range(problem.n_types) if result.teams[k, i] > 0]
+    plan_rows = [
+        {"task": problem.task_name(i), "agent_type": problem.type_name(k), "count": int(result.teams[k, i])}
+        for i in range(problem.n_tasks)
+        for k in range(problem.n_types)
+        if result.teams[k, i] > 0
+    ]
     route_rows = []
     per_type: dict[int, int] = {}
     for k, path in result.routes:
@@ -150,12 +173,21 @@ def plan_tables(result: AllocationResult, problem: AllocationProblem,
         agent = f"{problem.type_name(k)}#{per_type[k]}"
         for leg, (a, b) in enumerate(itertools.pairwise(path)):
             depart = 0.0 if a == problem.start else float(result.start_times[a] + problem.task_time[k, a])
-            route_rows.append({"agent": agent, "agent_type": problem.type_name(k), "leg": leg,
-                               "from": problem.node_name(a), "to": problem.node_name(b),
-                               "depart_s": depart, "arrive_s": depart + float(problem.travel_time[k, a, b])})
+            route_rows.append(
+                {
+                    "agent": agent,
+                    "agent_type": problem.type_name(k),
+                    "leg": leg,
+                    "from": problem.node_name(a),
+                    "to": problem.node_name(b),
+                    "depart_s": depart,
+                    "arrive_s": depart + float(problem.travel_time[k, a, b]),
+                }
+            )
     plan = pd.DataFrame(plan_rows, columns=["task", "agent_type", "count"])
-    routes = pd.DataFrame(route_rows, columns=["agent", "agent_type", "leg", "from", "to", "depart_s",
-                                               "arrive_s"])
+    routes = pd.DataFrame(
+        route_rows, columns=["agent", "agent_type", "leg", "from", "to", "depart_s", "arrive_s"]
+    )
     return plan, routes
 
 
@@ -166,7 +198,12 @@ def schedule_table(result: AllocationResult, problem: AllocationProblem) -> pd.D
         team = result.teams[:, i]
         members = [k for k in range(problem.n_types) if team[k] > 0]
         length = max((problem.task_time[k, i] for k in members), default=0.0)
-        rows.append({"task": problem.task_name(i), "start_s": float(result.start_times[i]),
-                     "end_s": float(result.start_times[i] + length),
-                     "team": ", ".join(f"{team[k]} {problem.type_name(k)}" for k in members) or "-"})
+        rows.append(
+            {
+                "task": problem.task_name(i),
+                "start_s": float(result.start_times[i]),
+                "end_s": float(result.start_times[i] + length),
+                "team": ", ".join(f"{team[k]} {problem.type_name(k)}" for k in members) or "-",
+            }
+        )
     return pd.DataFrame(rows)

@@ -29,8 +29,9 @@ class TeamSpace:
         n_types = len(self.max_per_type)
         allowed = (True,) * n_types if self.allowed is None else tuple(map(bool, self.allowed))
         object.__setattr__(self, "allowed", allowed)
-        object.__setattr__(self, "required_any",
-                           tuple(tuple(int(k) for k in group) for group in self.required_any))
+        object.__setattr__(
+            self, "required_any", tuple(tuple(int(k) for k in group) for group in self.required_any)
+        )
         if len(allowed) != n_types:
             raise ConfigError(f"allowed has {len(allowed)} entries, max_per_type {n_types}")
         if any(n < 0 for n in self.max_per_type):
@@ -44,10 +45,14 @@ class TeamSpace:
                 raise ConfigError(f"required_any group {group}: none of its types is allowed")
 
     @classmethod
-    def from_names(cls, agent_types: Sequence[str], max_per_type: int | Sequence[int],
-                   allowed_types: Sequence[str] | None = None,
-                   max_team_size: int | None = None,
-                   required_any: Sequence[Sequence[str]] = ()) -> TeamSpace:
+    def from_names(
+        cls,
+        agent_types: Sequence[str],
+        max_per_type: int | Sequence[int],
+        allowed_types: Sequence[str] | None = None,
+        max_team_size: int | None = None,
+        required_any: Sequence[Sequence[str]] = (),
+    ) -> TeamSpace:
         """Build from agent-type names, naming any unknown type."""
         index = {name: k for k, name in enumerate(agent_types)}
 
@@ -56,8 +61,9 @@ class TeamSpace:
                 raise ConfigError(f"{field}: unknown agent type {name!r}; known: {list(index)}")
             return index[name]
 
-        limits = ([int(max_per_type)] * len(agent_types) if isinstance(max_per_type, int)
-                  else list(max_per_type))
+        limits = (
+            [int(max_per_type)] * len(agent_types) if isinstance(max_per_type, int) else list(max_per_type)
+        )
         allowed = None
         if allowed_types is not None:
             chosen = {lookup(n, "allowed_types") for n in allowed_types}

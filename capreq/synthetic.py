@@ -59,8 +59,15 @@ class CaseSpec:
         return float(np.mean([(self.n_s + 1) ** n - 1 for n in self.type_counts()]))
 
 
-def _spec(case: int, n_tasks: int, n_caps: int, relevant: tuple[tuple[int, int], ...],
-          paper_mean: float, entire_s: float, random_s: float) -> CaseSpec:
+def _spec(
+    case: int,
+    n_tasks: int,
+    n_caps: int,
+    relevant: tuple[tuple[int, int], ...],
+    paper_mean: float,
+    entire_s: float,
+    random_s: float,
+) -> CaseSpec:
     """A CaseSpec with K = 6 and n_s = 5 (as in every row of the paper's Table)."""
     return CaseSpec(case, n_tasks, 6, n_caps, N_PER_TYPE, relevant, paper_mean, entire_s, random_s)
 
@@ -113,8 +120,9 @@ class GroundTruth:
         teams, tasks, valid = self._entire
         return teams.copy(), tasks.copy(), valid.copy()
 
-    def random_subset(self, per_task: int, rng: np.random.Generator
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def random_subset(
+        self, per_task: int, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(teams, tasks, valid) with at most `per_task` distinct random teams of each task."""
         blocks = [space.sample(per_task, rng) for space in self.spaces]
         teams = np.concatenate(blocks)
@@ -150,8 +158,10 @@ def _relevant_types(spec: CaseSpec, rng: np.random.Generator) -> np.ndarray:
     """(M, K) bool: which agent types each task involves."""
     sizes = rng.permutation(spec.type_counts())
     if len(sizes) != spec.n_tasks or sizes.max() > spec.n_types:
-        raise DataError(f"case {spec.case}: relevant_types gives {len(sizes)} tasks, "
-                        f"expected {spec.n_tasks} with at most {spec.n_types} types")
+        raise DataError(
+            f"case {spec.case}: relevant_types gives {len(sizes)} tasks, "
+            f"expected {spec.n_tasks} with at most {spec.n_types} types"
+        )
     relevant = np.zeros((spec.n_tasks, spec.n_types), dtype=bool)
     for task, size in enumerate(sizes):
         relevant[task, rng.choice(spec.n_types, size=size, replace=False)] = True
@@ -170,8 +180,9 @@ def _capabilities(spec: CaseSpec, rng: np.random.Generator) -> np.ndarray:
     return values / values.sum(axis=1, keepdims=True)
 
 
-def _requirement_pattern(spec: CaseSpec, pattern: np.ndarray, relevant: np.ndarray,
-                         rng: np.random.Generator) -> np.ndarray:
+def _requirement_pattern(
+    spec: CaseSpec, pattern: np.ndarray, relevant: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
     """(C, M) bool: each task requires 2-3 capabilities its relevant types can provide."""
     required = np.zeros((spec.n_capabilities, spec.n_tasks), dtype=bool)
     for task in range(spec.n_tasks):
@@ -181,8 +192,9 @@ def _requirement_pattern(spec: CaseSpec, pattern: np.ndarray, relevant: np.ndarr
     return required
 
 
-def _thresholds(truth_a: np.ndarray, required: np.ndarray, teams: np.ndarray,
-                rng: np.random.Generator) -> np.ndarray:
+def _thresholds(
+    truth_a: np.ndarray, required: np.ndarray, teams: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
     """b^g of one task: each requirement keeps a share s^(1/r) of the still-valid teams."""
     target = rng.uniform(*VALID_SHARE_RANGE)
     caps = rng.permutation(np.flatnonzero(required))
@@ -199,8 +211,9 @@ def _thresholds(truth_a: np.ndarray, required: np.ndarray, teams: np.ndarray,
     return thresholds
 
 
-def flip_pattern(mask: np.ndarray, share: float, rng: np.random.Generator,
-                 keep_rows_nonempty: bool = False) -> np.ndarray:
+def flip_pattern(
+    mask: np.ndarray, share: float, rng: np.random.Generator, keep_rows_nonempty: bool = False
+) -> np.ndarray:
     """A copy of `mask` with round(share * size) entries flipped, chosen uniformly at random.
 
     Every entry is eligible, except (with keep_rows_nonempty) one whose flip would leave its row all

@@ -89,22 +89,26 @@ def trial_metadata(record: TrialRecord, metadata: Mapping[str, Any]) -> dict[str
     from capreq import __version__
 
     own = {
-        "task": record.task, "kind": record.kind, "team": team_id(record.team_counts),
+        "task": record.task,
+        "kind": record.kind,
+        "team": team_id(record.team_counts),
         "team_counts": json.dumps([int(c) for c in record.team_counts]),
-        "robot_types": json.dumps(list(record.robot_types)), "trial": str(int(record.trial)),
-        "seed": str(int(record.seed)), "completed": "true" if record.completed else "false",
+        "robot_types": json.dumps(list(record.robot_types)),
+        "trial": str(int(record.trial)),
+        "seed": str(int(record.seed)),
+        "completed": "true" if record.completed else "false",
         "completion_s": repr(float(record.completion_s)),
         "failure": "" if record.failure is None else str(record.failure),
         "region_m": json.dumps([float(v) for v in record.region_m]),
-        "n_steps": str(len(record.times)), "n_events": str(len(record.events)),
+        "n_steps": str(len(record.times)),
+        "n_events": str(len(record.events)),
         "trial_meta": json.dumps(record.meta, sort_keys=True, default=str),
         "capreq_version": __version__,
     }
     entries = {str(key): str(value) for key, value in metadata.items()}
     for key, value in own.items():
         if key in entries and entries[key] != value:
-            raise DataError(f"trial metadata: key {key!r} is {entries[key]!r} but the record says "
-                            f"{value!r}")
+            raise DataError(f"trial metadata: key {key!r} is {entries[key]!r} but the record says {value!r}")
         entries[key] = value
     return entries
 
@@ -124,13 +128,19 @@ def read_trial_mcap(source: Source) -> TrialRecord:
             robot_types = tuple(json.loads(meta["robot_types"]))
             fields = _decode_messages(reader, len(robot_types), label)
             return TrialRecord(
-                task=meta["task"], kind=meta["kind"],
+                task=meta["task"],
+                kind=meta["kind"],
                 team_counts=tuple(int(c) for c in json.loads(meta["team_counts"])),
-                robot_types=robot_types, trial=int(meta["trial"]), seed=int(meta["seed"]),
-                completed=meta["completed"] == "true", completion_s=float(meta["completion_s"]),
+                robot_types=robot_types,
+                trial=int(meta["trial"]),
+                seed=int(meta["seed"]),
+                completed=meta["completed"] == "true",
+                completion_s=float(meta["completion_s"]),
                 region_m=tuple(float(v) for v in json.loads(meta["region_m"])),
-                failure=meta["failure"] or None, meta=json.loads(meta.get("trial_meta", "{}")),
-                **fields)
+                failure=meta["failure"] or None,
+                meta=json.loads(meta.get("trial_meta", "{}")),
+                **fields,
+            )
         except KeyError as exc:
             raise DataError(f"{label}: metadata record {METADATA_NAME!r} lacks key {exc.args[0]!r}") from None
 
@@ -194,29 +204,34 @@ def _decode_messages(reader: Any, n_robots: int, label: str) -> dict[str, Any]:
                 pose = decoded.pose
                 yaw = 2.0 * math.atan2(pose.orientation.z, pose.orientation.w)
                 robot_rows.setdefault(int(match.group(1)), []).append(
-                    (message.log_time, pose.position.x, pose.position.y, _wrap(yaw)))
+                    (message.log_time, pose.position.x, pose.position.y, _wrap(yaw))
+                )
             elif topic == COVERAGE_TOPIC:
                 coverage_rows.append((message.log_time, decoded.share))
             elif topic == EVENTS_TOPIC:
                 kind, detail = parse_event_message(decoded.message)
-                events.append(TrialEvent(message.log_time / 1e9, robot_from_log_name(decoded.name),
-                                         kind, detail))
+                events.append(
+                    TrialEvent(message.log_time / 1e9, robot_from_log_name(decoded.name), kind, detail)
+                )
             elif topic == SCENE_TOPIC and not blocks:
                 blocks = _blocks_from_scene(decoded)
     except (McapError, ValueError, EOFError, struct.error) as exc:
         raise DataError(f"{label}: damaged MCAP file: {exc}") from exc
     times, poses, coverage = _trajectory(robot_rows, coverage_rows, n_robots, label)
-    return {"times": times, "poses": poses, "coverage": coverage, "blocks": blocks,
-            "events": tuple(events)}
+    return {"times": times, "poses": poses, "coverage": coverage, "blocks": blocks, "events": tuple(events)}
 
 
-def _trajectory(robot_rows: dict[int, list[tuple[int, float, float, float]]],
-                coverage_rows: list[tuple[int, float]], n_robots: int,
-                label: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _trajectory(
+    robot_rows: dict[int, list[tuple[int, float, float, float]]],
+    coverage_rows: list[tuple[int, float]],
+    n_robots: int,
+    label: str,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Stack per-robot pose rows into (T,), (T, R, 3) and coverage (T,) or (0,)."""
     if set(robot_rows) != set(range(n_robots)):
-        raise DataError(f"{label}: pose topics for robots {sorted(robot_rows)} but the metadata "
-                        f"lists {n_robots} robots")
+        raise DataError(
+            f"{label}: pose topics for robots {sorted(robot_rows)} but the metadata lists {n_robots} robots"
+        )
     clock_rows = robot_rows[0] if n_robots else coverage_rows
     times_ns = np.array([row[0] for row in clock_rows], dtype=np.int64)
     poses = np.zeros((len(times_ns), n_robots, 3))
@@ -239,9 +254,12 @@ def _blocks_from_scene(update: Any) -> tuple[Block, ...]:
             continue
         tags = {pair.key: pair.value for pair in entity.metadata}
         position = entity.cubes[0].pose.position
-        found.append((int(entity.id.removeprefix("block_")),
-                      Block(tags.get("kind", "light"), position.x, position.y,
-                            tags.get("hidden") == "true")))
+        found.append(
+            (
+                int(entity.id.removeprefix("block_")),
+                Block(tags.get("kind", "light"), position.x, position.y, tags.get("hidden") == "true"),
+            )
+        )
     return tuple(block for _, block in sorted(found, key=lambda item: item[0]))
 
 

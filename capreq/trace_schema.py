@@ -20,8 +20,18 @@ TEAM_NAME = "team"  # Log.name of team-wide events (TrialEvent.robot == -1)
 COVERAGE_SCHEMA_NAME = "capreq.Coverage"
 
 # One RGBA colour per agent type (by order of first appearance in the team), and per block kind.
-TYPE_PALETTE = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-                (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207))
+TYPE_PALETTE = (
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+    (188, 189, 34),
+    (23, 190, 207),
+)
 BLOCK_COLOURS = {"light": (240, 200, 40), "heavy": (120, 60, 20)}
 OTHER_BLOCK_COLOUR = (200, 200, 200)
 
@@ -69,12 +79,14 @@ def coverage_schema_data() -> bytes:
     from google.protobuf import descriptor_pb2
 
     field_type = descriptor_pb2.FieldDescriptorProto
-    file_proto = descriptor_pb2.FileDescriptorProto(name="capreq/coverage.proto", package="capreq",
-                                                    syntax="proto3")
+    file_proto = descriptor_pb2.FileDescriptorProto(
+        name="capreq/coverage.proto", package="capreq", syntax="proto3"
+    )
     message = file_proto.message_type.add(name="Coverage")
     for number, name in ((1, "time_s"), (2, "share")):
-        message.field.add(name=name, number=number, label=field_type.LABEL_OPTIONAL,
-                          type=field_type.TYPE_DOUBLE)
+        message.field.add(
+            name=name, number=number, label=field_type.LABEL_OPTIONAL, type=field_type.TYPE_DOUBLE
+        )
     return descriptor_pb2.FileDescriptorSet(file=[file_proto]).SerializeToString()
 
 

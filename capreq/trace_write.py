@@ -35,8 +35,17 @@ NS = 1_000_000_000
 BLOCK_DETAIL_RE = re.compile(r"^block (\d+)\b")  # the simulator's event detail, e.g. "block 2"
 ROBOT_HEIGHT_M = 0.15  # z of the robot markers, so they sit above the blocks
 BLOCK_SIZE_M = {"light": 0.2, "heavy": 0.3}
-POINT_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"),
-                        ("red", "u1"), ("green", "u1"), ("blue", "u1"), ("alpha", "u1")])
+POINT_DTYPE = np.dtype(
+    [
+        ("x", "<f4"),
+        ("y", "<f4"),
+        ("z", "<f4"),
+        ("red", "u1"),
+        ("green", "u1"),
+        ("blue", "u1"),
+        ("alpha", "u1"),
+    ]
+)
 
 
 def write_messages(record: TrialRecord, entries: dict[str, str], target: Path | IO[bytes]) -> None:
@@ -48,8 +57,7 @@ def write_messages(record: TrialRecord, entries: dict[str, str], target: Path | 
     context = foxglove.Context()
     # Trials already run in parallel processes; extra zstd threads would only contend for the cores.
     options = MCAPWriteOptions(compression=MCAPCompression.Zstd, compression_threads=0)
-    with foxglove.open_mcap(target, allow_overwrite=True, context=context,
-                            writer_options=options) as writer:
+    with foxglove.open_mcap(target, allow_overwrite=True, context=context, writer_options=options) as writer:
         writer.write_metadata(METADATA_NAME, entries)
         channels = _Channels(context, record)
         channels.log_static(record)
@@ -66,20 +74,27 @@ class _Channels:
         from foxglove import messages as fm
 
         self.fm = fm
-        self.poses = [fc.PoseInFrameChannel(robot_topic(i, name), context=context)
-                      for i, name in enumerate(record.robot_types)]
+        self.poses = [
+            fc.PoseInFrameChannel(robot_topic(i, name), context=context)
+            for i, name in enumerate(record.robot_types)
+        ]
         self.positions = fc.PointCloudChannel(POSITIONS_TOPIC, context=context)
         self.region = fc.PointCloudChannel(REGION_TOPIC, context=context)
         self.blocks = fc.PointCloudChannel(BLOCKS_TOPIC, context=context)
         self.scene = fc.SceneUpdateChannel(SCENE_TOPIC, context=context)
         self.events = fc.LogChannel(EVENTS_TOPIC, context=context)
-        schema = foxglove.Schema(name=COVERAGE_SCHEMA_NAME, encoding="protobuf",
-                                 data=coverage_schema_data())
-        self.coverage = foxglove.Channel(COVERAGE_TOPIC, schema=schema, message_encoding="protobuf",
-                                         context=context)
-        self.fields = [fm.PackedElementField(name=name, offset=POINT_DTYPE.fields[name][1],
-                                             type=_numeric_type(fm, POINT_DTYPE.fields[name][0]))
-                       for name in POINT_DTYPE.names]
+        schema = foxglove.Schema(name=COVERAGE_SCHEMA_NAME, encoding="protobuf", data=coverage_schema_data())
+        self.coverage = foxglove.Channel(
+            COVERAGE_TOPIC, schema=schema, message_encoding="protobuf", context=context
+        )
+        self.fields = [
+            fm.PackedElementField(
+                name=name,
+                offset=POINT_DTYPE.fields[name][1],
+                type=_numeric_type(fm, POINT_DTYPE.fields[name][0]),
+            )
+            for name in POINT_DTYPE.names
+        ]
         self.identity = fm.Pose(position=fm.Vector3(), orientation=fm.Quaternion(w=1.0))
 
     def log_static(self, record: TrialRecord) -> None:
@@ -95,10 +110,19 @@ class _Channels:
             self._log_blocks(0)
         corners = [fm.Point3(x=x, y=y) for x, y in ((0, 0), (width, 0), (width, height), (0, height))]
         region = fm.SceneEntity(
-            timestamp=_stamp(fm, 0), frame_id=REGION_FRAME, id="region",
-            lines=[fm.LinePrimitive(type=fm.LinePrimitiveLineType.LineLoop, pose=self.identity,
-                                    thickness=0.03, points=corners,
-                                    color=fm.Color(r=0.4, g=0.4, b=0.4, a=1.0))])
+            timestamp=_stamp(fm, 0),
+            frame_id=REGION_FRAME,
+            id="region",
+            lines=[
+                fm.LinePrimitive(
+                    type=fm.LinePrimitiveLineType.LineLoop,
+                    pose=self.identity,
+                    thickness=0.03,
+                    points=corners,
+                    color=fm.Color(r=0.4, g=0.4, b=0.4, a=1.0),
+                )
+            ],
+        )
         entities = [region, *(self._block_entity(j, block) for j, block in enumerate(record.blocks))]
         self.scene.log(fm.SceneUpdate(entities=entities), log_time=0)
 
@@ -122,8 +146,14 @@ class _Channels:
             self.block_seen[index] = True
         else:
             self.block_present[index] = False
-            self.scene.log(self.fm.SceneUpdate(deletions=[self.fm.SceneEntityDeletion(
-                timestamp=_stamp(self.fm, t_ns), id=f"block_{index}")]), log_time=t_ns)
+            self.scene.log(
+                self.fm.SceneUpdate(
+                    deletions=[
+                        self.fm.SceneEntityDeletion(timestamp=_stamp(self.fm, t_ns), id=f"block_{index}")
+                    ]
+                ),
+                log_time=t_ns,
+            )
         self._log_blocks(t_ns)
 
     def _block_entity(self, index: int, block: Block) -> Any:
@@ -132,14 +162,20 @@ class _Channels:
         size = BLOCK_SIZE_M.get(block.kind, 0.2)
         red, green, blue = (c / 255 for c in BLOCK_COLOURS.get(block.kind, OTHER_BLOCK_COLOUR))
         cube = fm.CubePrimitive(
-            pose=fm.Pose(position=fm.Vector3(x=float(block.x), y=float(block.y), z=size / 2),
-                         orientation=fm.Quaternion(w=1.0)),
+            pose=fm.Pose(
+                position=fm.Vector3(x=float(block.x), y=float(block.y), z=size / 2),
+                orientation=fm.Quaternion(w=1.0),
+            ),
             size=fm.Vector3(x=size, y=size, z=size),
-            color=fm.Color(r=red, g=green, b=blue, a=0.35 if block.hidden else 1.0))
-        tags = [fm.KeyValuePair(key="kind", value=block.kind),
-                fm.KeyValuePair(key="hidden", value="true" if block.hidden else "false")]
-        return fm.SceneEntity(timestamp=_stamp(fm, 0), frame_id=REGION_FRAME, id=f"block_{index}",
-                              metadata=tags, cubes=[cube])
+            color=fm.Color(r=red, g=green, b=blue, a=0.35 if block.hidden else 1.0),
+        )
+        tags = [
+            fm.KeyValuePair(key="kind", value=block.kind),
+            fm.KeyValuePair(key="hidden", value="true" if block.hidden else "false"),
+        ]
+        return fm.SceneEntity(
+            timestamp=_stamp(fm, 0), frame_id=REGION_FRAME, id=f"block_{index}", metadata=tags, cubes=[cube]
+        )
 
     def log_steps(self, record: TrialRecord) -> None:
         """Per step: each robot's pose, all robots as a point cloud, coverage; events in time order."""
@@ -159,8 +195,7 @@ class _Channels:
                 x, y, yaw = poses[step, robot]
                 channel.log(self._pose(t_ns, x, y, yaw), log_time=t_ns)
             if team_points is not None:
-                self.positions.log(self._cloud_message(t_ns, team_points[step].tobytes()),
-                                   log_time=t_ns)
+                self.positions.log(self._cloud_message(t_ns, team_points[step].tobytes()), log_time=t_ns)
             if len(coverage):
                 self.coverage.log(encode_coverage(t_ns / NS, float(coverage[step])), log_time=t_ns)
         for event in pending:
@@ -171,30 +206,46 @@ class _Channels:
         fm = self.fm
         half = 0.5 * float(yaw)
         return fm.PoseInFrame(
-            timestamp=_stamp(fm, t_ns), frame_id=REGION_FRAME,
-            pose=fm.Pose(position=fm.Vector3(x=float(x), y=float(y), z=0.0),
-                         orientation=fm.Quaternion(x=0.0, y=0.0, z=math.sin(half), w=math.cos(half))))
+            timestamp=_stamp(fm, t_ns),
+            frame_id=REGION_FRAME,
+            pose=fm.Pose(
+                position=fm.Vector3(x=float(x), y=float(y), z=0.0),
+                orientation=fm.Quaternion(x=0.0, y=0.0, z=math.sin(half), w=math.cos(half)),
+            ),
+        )
 
-    def _cloud(self, t_ns: int, xy: Any, colours: list[tuple[int, int, int]], alpha: Any,
-               z: float = 0.0) -> Any:
+    def _cloud(
+        self, t_ns: int, xy: Any, colours: list[tuple[int, int, int]], alpha: Any, z: float = 0.0
+    ) -> Any:
         """A PointCloud of points (x, y, z) with per-point RGBA."""
         points = _points(np.asarray(xy, dtype=float).reshape(-1, 2), colours, alpha, z)
         return self._cloud_message(t_ns, points.tobytes())
 
     def _cloud_message(self, t_ns: int, data: bytes) -> Any:
         """A PointCloud message around packed POINT_DTYPE records."""
-        return self.fm.PointCloud(timestamp=_stamp(self.fm, t_ns), frame_id=REGION_FRAME,
-                                  pose=self.identity, point_stride=POINT_DTYPE.itemsize,
-                                  fields=self.fields, data=data)
+        return self.fm.PointCloud(
+            timestamp=_stamp(self.fm, t_ns),
+            frame_id=REGION_FRAME,
+            pose=self.identity,
+            point_stride=POINT_DTYPE.itemsize,
+            fields=self.fields,
+            data=data,
+        )
 
     def _log_event(self, event: TrialEvent, names: list[str]) -> None:
         """One event as a foxglove.Log named after its robot (or 'team')."""
         fm = self.fm
         t_ns = _ns(event.time_s)
         name = names[event.robot] if 0 <= event.robot < len(names) else TEAM_NAME
-        self.events.log(fm.Log(timestamp=_stamp(fm, t_ns), level=_level(fm, event.kind),
-                               message=event_message(event.kind, event.detail), name=name),
-                        log_time=t_ns)
+        self.events.log(
+            fm.Log(
+                timestamp=_stamp(fm, t_ns),
+                level=_level(fm, event.kind),
+                message=event_message(event.kind, event.detail),
+                name=name,
+            ),
+            log_time=t_ns,
+        )
         self._track_block(event, t_ns)
 
 
@@ -229,15 +280,22 @@ def _level(fm: Any, kind: str) -> Any:
 
 def _numeric_type(fm: Any, dtype: np.dtype) -> Any:
     """Foxglove PackedElementField type of a numpy field dtype."""
-    return fm.PackedElementFieldNumericType.Float32 if dtype.kind == "f" else \
-        fm.PackedElementFieldNumericType.Uint8
+    return (
+        fm.PackedElementFieldNumericType.Float32
+        if dtype.kind == "f"
+        else fm.PackedElementFieldNumericType.Uint8
+    )
 
 
 def _outline(width: float, height: float, spacing: float = 0.1) -> np.ndarray:
     """Points every `spacing` metres along the region's border (a dotted outline in rerun)."""
     edges = []
-    for (x0, y0), (x1, y1) in (((0, 0), (width, 0)), ((width, 0), (width, height)),
-                               ((width, height), (0, height)), ((0, height), (0, 0))):
+    for (x0, y0), (x1, y1) in (
+        ((0, 0), (width, 0)),
+        ((width, 0), (width, height)),
+        ((width, height), (0, height)),
+        ((0, height), (0, 0)),
+    ):
         n = max(1, math.ceil(math.hypot(x1 - x0, y1 - y0) / spacing))
         s = np.arange(n) / n
         edges.append(np.column_stack([x0 + s * (x1 - x0), y0 + s * (y1 - y0)]))

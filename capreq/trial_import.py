@@ -67,8 +67,9 @@ def read_table(path: str | Path) -> pd.DataFrame:
     raise DataError(f"{path}: unknown table format {suffix!r}; use .csv, .tsv or .parquet")
 
 
-def import_trials(path: str | Path, config: ExperimentConfig,
-                  extra_columns: Sequence[str] = ()) -> pd.DataFrame:
+def import_trials(
+    path: str | Path, config: ExperimentConfig, extra_columns: Sequence[str] = ()
+) -> pd.DataFrame:
     """Read, check and convert a table of real trials to the simulator's trials table (seed -1)."""
     import pandas as pd
 
@@ -91,8 +92,9 @@ def import_trials(path: str | Path, config: ExperimentConfig,
     completion, completed = _outcomes(raw, where)
     table["completion_s"] = completion
     table["completed"] = completed
-    table["failure"] = raw["failure"].fillna("").astype(str).str.strip().to_numpy() \
-        if "failure" in raw else ""
+    table["failure"] = (
+        raw["failure"].fillna("").astype(str).str.strip().to_numpy() if "failure" in raw else ""
+    )
     table["trace"] = raw["trace"].fillna("").astype(str).to_numpy() if "trace" in raw else ""
     _check_spaces(table, counts, config, where)
     _check_unique(table, where)
@@ -102,8 +104,9 @@ def import_trials(path: str | Path, config: ExperimentConfig,
     return table[ordered]
 
 
-def _team_counts(raw: pd.DataFrame, config: ExperimentConfig, where: _Where,
-                 extra_columns: Sequence[str]) -> np.ndarray:
+def _team_counts(
+    raw: pd.DataFrame, config: ExperimentConfig, where: _Where, extra_columns: Sequence[str]
+) -> np.ndarray:
     """(n, K) agent counts from the per-type columns or from a team column (they must agree)."""
     import numpy as np
 
@@ -118,8 +121,10 @@ def _team_counts(raw: pd.DataFrame, config: ExperimentConfig, where: _Where,
     known = {*REQUIRED, *TEAM_COLUMNS, *OPTIONAL, *extra_columns, *types}
     unknown = [c for c in raw.columns if c not in known]
     if unknown:
-        raise DataError(f"{where.path}: column(s) {unknown}: unknown agent type; the config defines "
-                        f"{types} (pass extra_columns / --keep to carry other columns through)")
+        raise DataError(
+            f"{where.path}: column(s) {unknown}: unknown agent type; the config defines "
+            f"{types} (pass extra_columns / --keep to carry other columns through)"
+        )
     if len(present) == len(types):
         counts = np.column_stack([_integers(raw[name], where, name) for name in types])
         if team_column is not None:
@@ -130,13 +135,16 @@ def _team_counts(raw: pd.DataFrame, config: ExperimentConfig, where: _Where,
         given = _integers(raw[name], where, name)
         bad = np.flatnonzero(given != counts[:, types.index(name)])
         if len(bad):
-            raise DataError(f"{where.row(int(bad[0]), name)}: {given[bad[0]]} disagrees with "
-                            f"{team_column} {raw[team_column].iloc[bad[0]]!r}")
+            raise DataError(
+                f"{where.row(int(bad[0]), name)}: {given[bad[0]]} disagrees with "
+                f"{team_column} {raw[team_column].iloc[bad[0]]!r}"
+            )
     return counts
 
 
-def _parse_team_column(column: pd.Series, n_types: int, where: _Where, name: str,
-                       types: list[str]) -> np.ndarray:
+def _parse_team_column(
+    column: pd.Series, n_types: int, where: _Where, name: str, types: list[str]
+) -> np.ndarray:
     """Counts from team ids like '0-1-0-2-1' (or '0,1,0,2,1')."""
     import numpy as np
 
@@ -158,8 +166,9 @@ def _check_team_column(column: pd.Series, counts: np.ndarray, where: _Where, nam
     for row, text in enumerate(column.astype(str)):
         text = text.strip()
         if text and text.replace(",", "-") != team_id(counts[row]):
-            raise DataError(f"{where.row(row, name)}: {text!r} disagrees with the count columns "
-                            f"({team_id(counts[row])})")
+            raise DataError(
+                f"{where.row(row, name)}: {text!r} disagrees with the count columns ({team_id(counts[row])})"
+            )
 
 
 def _tasks(raw: pd.DataFrame, config: ExperimentConfig, where: _Where) -> np.ndarray:
@@ -167,8 +176,9 @@ def _tasks(raw: pd.DataFrame, config: ExperimentConfig, where: _Where) -> np.nda
     tasks = raw["task"].astype(str).str.strip().to_numpy()
     for row, task in enumerate(tasks):
         if task not in config.task_names:
-            raise DataError(f"{where.row(row, 'task')}: unknown task {task!r}; the config defines "
-                            f"{config.task_names}")
+            raise DataError(
+                f"{where.row(row, 'task')}: unknown task {task!r}; the config defines {config.task_names}"
+            )
     return tasks
 
 
@@ -224,8 +234,9 @@ def _outcomes(raw: pd.DataFrame, where: _Where) -> tuple[np.ndarray, np.ndarray]
     else:
         completed = np.isfinite(times)
     for row in np.flatnonzero(completed & ~np.isfinite(times)):
-        raise DataError(f"{where.row(int(row), 'completion_s')}: the trial is marked completed but "
-                        "has no completion time")
+        raise DataError(
+            f"{where.row(int(row), 'completion_s')}: the trial is marked completed but has no completion time"
+        )
     # The trials table's convention: a trial that did not complete has no completion time.
     return np.where(completed, times, np.nan), completed
 
@@ -246,8 +257,7 @@ def _boolean(value: object, where: _Where, row: int) -> bool:
     raise DataError(f"{where.row(row, 'completed')}: expected true/false, got {value!r}")
 
 
-def _check_spaces(table: pd.DataFrame, counts: np.ndarray, config: ExperimentConfig,
-                  where: _Where) -> None:
+def _check_spaces(table: pd.DataFrame, counts: np.ndarray, config: ExperimentConfig, where: _Where) -> None:
     """Every team lies in its task's configuration space; the error says which rule it breaks."""
     import numpy as np
 
@@ -265,8 +275,10 @@ def _check_spaces(table: pd.DataFrame, counts: np.ndarray, config: ExperimentCon
         row = int(rows[np.flatnonzero(~inside)[0]])
         reason = _space_reason(counts[row], task, config)
         named = {t: int(n) for t, n in zip(types, counts[row], strict=True) if n}
-        raise DataError(f"{where.row(row)}: team {team_id(counts[row])} {named} is not allowed at "
-                        f"task {task_name!r}: {reason}")
+        raise DataError(
+            f"{where.row(row)}: team {team_id(counts[row])} {named} is not allowed at "
+            f"task {task_name!r}: {reason}"
+        )
 
 
 def _space_reason(team: np.ndarray, task, config: ExperimentConfig) -> str:
@@ -307,8 +319,12 @@ def register_import_command(app: typer.Typer) -> None:
         out: Path | None = typer.Option(None, help="Output (default data/<experiment>/trials.parquet)."),
         keep: list[str] = typer.Option([], "--keep", help="Extra input column to carry (repeatable)."),
         force: bool = typer.Option(False, "--force", help="Overwrite an existing trials table."),
-        learn: bool = typer.Option(False, "--learn", help="Then label and learn: write labels, model "
-                                   "and label table beside the trials and print A and b."),
+        learn: bool = typer.Option(
+            False,
+            "--learn",
+            help="Then label and learn: write labels, model "
+            "and label table beside the trials and print A and b.",
+        ),
     ) -> None:
         """Import real trial results as the experiment's trials table (optionally label and learn)."""
         from capreq.config import load_config
@@ -323,7 +339,8 @@ def register_import_command(app: typer.Typer) -> None:
                 raise DataError(f"{target}: already exists (pass --force to replace it)")
             write_parquet(table, target)
             summary = table.groupby("task", sort=False).agg(
-                teams=("team_id", "nunique"), trials=("trial", "size"), completed=("completed", "sum"))
+                teams=("team_id", "nunique"), trials=("trial", "size"), completed=("completed", "sum")
+            )
             typer.echo(summary.to_string())
             typer.echo(f"wrote {len(table)} trials to {target}")
             if learn:
@@ -340,12 +357,16 @@ def _learn_and_print(trials: pd.DataFrame, config: ExperimentConfig, exp_dir: Pa
     from capreq.learn_stage import label_and_learn
 
     labels, model, report, table = label_and_learn(trials, config, exp_dir)
-    echo(f"\nlabels: {int(labels['valid'].sum())} of {len(labels)} teams valid "
-         f"({config.labeling.rule}, P >= {config.labeling.min_probability})")
+    echo(
+        f"\nlabels: {int(labels['valid'].sum())} of {len(labels)} teams valid "
+        f"({config.labeling.rule}, P >= {config.labeling.min_probability})"
+    )
     echo(table.round(3).to_string(index=False))
     echo("\nA (capability x agent type)")
     echo(pd.DataFrame(model.A, index=model.capabilities, columns=model.agent_types).round(3).to_string())
     echo("\nb (capability x task)")
     echo(pd.DataFrame(model.b, index=model.capabilities, columns=model.tasks).round(3).to_string())
-    echo(f"\nwrote labels, model.json, learn_report.json and label_table.parquet to {exp_dir} "
-         f"(fit {report['fit_seconds']:.3f} s, backend {report['backend']})")
+    echo(
+        f"\nwrote labels, model.json, learn_report.json and label_table.parquet to {exp_dir} "
+        f"(fit {report['fit_seconds']:.3f} s, backend {report['backend']})"
+    )

@@ -22,7 +22,23 @@ from capreq.viz_model import log_model, model_blueprint
 from capreq.viz_plan import PlanScene, log_plan, log_plan_scene, plan_blueprint, plan_scene
 from capreq.viz_trial import log_trial, log_trial_mcap, log_trials, trial_blueprint
 
-__all__ = ["PlanScene", "WebViewer", "evaluation_blueprint", "log_evaluation",
-           "log_model", "log_plan", "log_plan_scene", "log_trial", "log_trial_mcap", "log_trials",
-           "model_blueprint", "plan_blueprint", "plan_scene", "read_recording", "save_recording",
-           "serve_web", "spawn_viewer", "trial_blueprint"]
+__all__ = [
+    "PlanScene",
+    "WebViewer",
+    "evaluation_blueprint",
+    "log_evaluation",
+    "log_model",
+    "log_plan",
+    "log_plan_scene",
+    "log_trial",
+    "log_trial_mcap",
+    "log_trials",
+    "model_blueprint",
+    "plan_blueprint",
+    "plan_scene",
+    "read_recording",
+    "save_recording",
+    "serve_web",
+    "spawn_viewer",
+    "trial_blueprint",
+]

@@ -30,9 +30,12 @@ def trace_paths(config: ExperimentConfig, task: str, team_id: str, trial: int | 
         paths = sorted(folder.glob("*.mcap"), key=lambda p: int(p.stem) if p.stem.isdigit() else 1 << 30)
     found = [p for p in paths if p.exists()]
     if not found:
-        raise DataError(f"no trace for task {task!r}, team {team_id}"
-                        + (f", trial {trial}" if trial is not None else "") + f" under {folder.parent}; "
-                        f"teams with traces: {_teams_with_traces(folder.parent)}")
+        raise DataError(
+            f"no trace for task {task!r}, team {team_id}"
+            + (f", trial {trial}" if trial is not None else "")
+            + f" under {folder.parent}; "
+            f"teams with traces: {_teams_with_traces(folder.parent)}"
+        )
     return found
 
 
@@ -48,19 +51,29 @@ def traced_teams(config: ExperimentConfig, task: str) -> pd.DataFrame:
     """The teams of a task that have traces: team_id, traces, and (when labelled) n_success and valid."""
     config.task(task)
     task_dir = config.experiment_dir() / "traces" / task
-    rows = [{"team_id": p.name, "traces": len(list(p.glob("*.mcap")))}
-            for p in sorted(task_dir.glob("*")) if p.is_dir() and any(p.glob("*.mcap"))]
+    rows = [
+        {"team_id": p.name, "traces": len(list(p.glob("*.mcap")))}
+        for p in sorted(task_dir.glob("*"))
+        if p.is_dir() and any(p.glob("*.mcap"))
+    ]
     table = pd.DataFrame(rows, columns=["team_id", "traces"])
     labels = _optional_parquet(config.experiment_dir() / "labels.parquet")
     if labels is not None and len(table):
-        mine = labels.loc[labels["task"] == task, [c for c in ("team_id", "n_success", "valid")
-                                                    if c in labels.columns]]
+        mine = labels.loc[
+            labels["task"] == task, [c for c in ("team_id", "n_success", "valid") if c in labels.columns]
+        ]
         table = table.merge(mine.astype({"team_id": str}), on="team_id", how="left")
     return table
 
 
-def record_trial(config: ExperimentConfig, task: str, team_id: str, trial: int | None = None,
-                 out: str | Path | None = None, with_mcap: bool = True) -> Path:
+def record_trial(
+    config: ExperimentConfig,
+    task: str,
+    team_id: str,
+    trial: int | None = None,
+    out: str | Path | None = None,
+    with_mcap: bool = True,
+) -> Path:
     """One team's trial(s) from their MCAP traces: our 2-D overlay plus rerun's native MCAP import."""
     from capreq.trace import read_trial_mcap
     from capreq.viz_io import save_recording
@@ -78,8 +91,13 @@ def record_trial(config: ExperimentConfig, task: str, team_id: str, trial: int |
             for prefix, path in zip(prefixes, paths, strict=True):
                 log_mcap_native(rec, path, f"{prefix}/mcap")
         longest = max((float(r.times[-1]) for r in records if len(r.times)), default=0.0)
-        return trial_blueprint(prefixes, title=f"{task}, team {team_id}", with_mcap=with_mcap,
-                               region_m=records[0].region_m, speed=playback_speed(longest, 20.0))
+        return trial_blueprint(
+            prefixes,
+            title=f"{task}, team {team_id}",
+            with_mcap=with_mcap,
+            region_m=records[0].region_m,
+            speed=playback_speed(longest, 20.0),
+        )
 
     return save_recording(Path(out) if out else recordings_dir(config) / f"{name}.rrd", build)
 
@@ -91,8 +109,10 @@ def load_model(exp_dir: Path) -> CapabilityModel:
     caps, reqs = exp_dir / "capabilities.parquet", exp_dir / "requirements.parquet"
     if caps.exists() and reqs.exists():
         return CapabilityModel.from_tables(pd.read_parquet(caps), pd.read_parquet(reqs))
-    raise DataError(f"{exp_dir}: no learned model (model.json or capabilities/requirements.parquet); "
-                    "run the learn stage first")
+    raise DataError(
+        f"{exp_dir}: no learned model (model.json or capabilities/requirements.parquet); "
+        "run the learn stage first"
+    )
 
 
 def _optional_parquet(path: Path) -> pd.DataFrame | None:
@@ -140,8 +160,9 @@ def record_plan(config: ExperimentConfig, out: str | Path | None = None) -> Path
     from capreq.viz_plan import log_plan_scene, plan_blueprint, plan_scene
 
     scenario, problem, result, execution = plan_inputs(config)
-    scene = plan_scene(scenario, problem, result, title=config.experiment, region_m=config.sim.region_m,
-                       execution=execution)
+    scene = plan_scene(
+        scenario, problem, result, title=config.experiment, region_m=config.sim.region_m, execution=execution
+    )
 
     def build(rec: Any) -> Any:
         log_plan_scene(rec, scene, execution)
@@ -165,5 +186,7 @@ def record_evaluation(path: str | Path, out: str | Path | None = None) -> Path:
     from capreq.viz_io import save_recording
 
     df, folder = evaluation_table(path)
-    return save_recording(Path(out) if out else folder / RECORDINGS / "evaluation.rrd",
-                          lambda rec: evaluation_blueprint(log_evaluation(rec, df)))
+    return save_recording(
+        Path(out) if out else folder / RECORDINGS / "evaluation.rrd",
+        lambda rec: evaluation_blueprint(log_evaluation(rec, df)),
+    )

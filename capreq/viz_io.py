@@ -43,8 +43,13 @@ def new_stream(recording_id: str, application_id: str = APPLICATION_ID) -> Any:
     return rec
 
 
-def save_recording(path: str | os.PathLike[str], builder: Builder, *,
-                   recording_id: str | None = None, application_id: str = APPLICATION_ID) -> Path:
+def save_recording(
+    path: str | os.PathLike[str],
+    builder: Builder,
+    *,
+    recording_id: str | None = None,
+    application_id: str = APPLICATION_ID,
+) -> Path:
     """Run `builder(rec)` against a new stream saved to `path` (.rrd), atomically; send its blueprint."""
     target = Path(path)
     with atomic_path(target, ".rrd") as tmp:
@@ -92,6 +97,7 @@ def read_recording(path: str | os.PathLike[str]) -> dict[str, list[LoggedRow]]:
 
 def _time_key(row: LoggedRow) -> tuple:
     """Sort key of a row: static before temporal, then the time points as numbers."""
+
     def number(value: Any) -> float:
         for attribute in ("total_seconds", "timestamp"):  # Timedelta / Timestamp
             if hasattr(value, attribute):
@@ -164,21 +170,36 @@ def web_viewer_url(web_port: int, grpc_port: int) -> str:
     return f"http://{LOCALHOST}:{web_port}/?url={urllib.parse.quote(proxy, safe='')}"
 
 
-def serve_web(paths: Iterable[str | os.PathLike[str]], *, web_port: int = 9090, grpc_port: int = 9876,
-              open_browser: bool = False, startup_s: float = 15.0) -> WebViewer:
+def serve_web(
+    paths: Iterable[str | os.PathLike[str]],
+    *,
+    web_port: int = 9090,
+    grpc_port: int = 9876,
+    open_browser: bool = False,
+    startup_s: float = 15.0,
+) -> WebViewer:
     """Serve .rrd files with rerun's web viewer on 127.0.0.1; returns once both ports answer."""
     files = [str(Path(p)) for p in paths]
     for name in files:
         if not Path(name).exists():
             raise DataError(f"{name}: recording not found")
     # No welcome screen: it fetches the example list from rerun.io, which an offline machine lacks.
-    command = [str(rerun_binary()), "--web-viewer", "--bind", LOCALHOST, "--port", str(grpc_port),
-               "--web-viewer-port", str(web_port), "--hide-welcome-screen", *files]
+    command = [
+        str(rerun_binary()),
+        "--web-viewer",
+        "--bind",
+        LOCALHOST,
+        "--port",
+        str(grpc_port),
+        "--web-viewer-port",
+        str(web_port),
+        "--hide-welcome-screen",
+        *files,
+    ]
     # A file, not a pipe, for the viewer's log: nobody drains a pipe while it serves, and a full pipe
     # would block the viewer.
     log = tempfile.TemporaryFile()  # noqa: SIM115 (lives as long as the viewer; stop() closes it)
-    process = subprocess.Popen(command, env=_viewer_env(open_browser), stdout=subprocess.DEVNULL,
-                               stderr=log)
+    process = subprocess.Popen(command, env=_viewer_env(open_browser), stdout=subprocess.DEVNULL, stderr=log)
     viewer = WebViewer(process, web_viewer_url(web_port, grpc_port), grpc_port, web_port, log)
     deadline = time.monotonic() + startup_s
     while not (_port_open(web_port) and _port_open(grpc_port)):
@@ -215,11 +236,20 @@ def free_port() -> int:
 def spawn_viewer(paths: Iterable[str | os.PathLike[str]]) -> subprocess.Popen:
     """Open the desktop viewer on .rrd (or .mcap) files, detached from this process."""
     files = [str(Path(p)) for p in paths]
-    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY") and os.name == "posix" \
-            and not _is_macos():
+    if (
+        not os.environ.get("DISPLAY")
+        and not os.environ.get("WAYLAND_DISPLAY")
+        and os.name == "posix"
+        and not _is_macos()
+    ):
         raise ViewerError("no display for the desktop viewer (DISPLAY is unset); use --web instead")
-    return subprocess.Popen([str(rerun_binary()), "--hide-welcome-screen", *files], env=_viewer_env(True),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    return subprocess.Popen(
+        [str(rerun_binary()), "--hide-welcome-screen", *files],
+        env=_viewer_env(True),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
 
 
 def _is_macos() -> bool:

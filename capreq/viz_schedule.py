@@ -28,29 +28,52 @@ def log_schedule(rec: Any, scene: PlanScene, execution: pd.DataFrame | None, ent
     work = planned_work(scene)
     planned = np.isfinite(scene.start_times)
     names = np.asarray(scene.tasks)
-    rec.log(f"{entity}/tasks", rr.Points2D(np.column_stack([np.zeros(len(rows)), rows]), radii=0.0,
-                                           labels=list(names), show_labels=True), static=True)
-    rec.log(f"{entity}/planned", rr.Boxes2D(
-        mins=np.column_stack([scene.start_times[planned], rows[planned] - 0.4 * row_h]),
-        sizes=np.column_stack([work[planned], np.full(planned.sum(), 0.25 * row_h)]),
-        colors=[REGION_RGB], labels=[f"{t} planned" for t in names[planned]], show_labels=False),
-        static=True)
+    rec.log(
+        f"{entity}/tasks",
+        rr.Points2D(
+            np.column_stack([np.zeros(len(rows)), rows]), radii=0.0, labels=list(names), show_labels=True
+        ),
+        static=True,
+    )
+    rec.log(
+        f"{entity}/planned",
+        rr.Boxes2D(
+            mins=np.column_stack([scene.start_times[planned], rows[planned] - 0.4 * row_h]),
+            sizes=np.column_stack([work[planned], np.full(planned.sum(), 0.25 * row_h)]),
+            colors=[REGION_RGB],
+            labels=[f"{t} planned" for t in names[planned]],
+            show_labels=False,
+        ),
+        static=True,
+    )
     if execution is None or not len(execution):
         return
     table = execution_by_task(execution, scene.tasks)
     met = table["met"].to_numpy(dtype=bool)
     y = rows[table.index.to_numpy()]
     duration = (table["finish_s"] - table["start_s"]).to_numpy(dtype=float)
-    rec.log(f"{entity}/threshold", rr.Boxes2D(
-        mins=np.column_stack([table["start_s"], y - 0.1 * row_h]), sizes=np.column_stack(
-            [table["threshold_s"], np.full(len(table), 0.45 * row_h)]), colors=[THRESHOLD_RGB],
-        labels=[f"{t} threshold" for t in table["task"]], show_labels=False), static=True)
-    rec.log(f"{entity}/executed", rr.Boxes2D(
-        mins=np.column_stack([table["start_s"], y - 0.05 * row_h]), sizes=np.column_stack(
-            [duration, np.full(len(table), 0.35 * row_h)]),
-        colors=[ON_TIME_RGB if ok else LATE_RGB for ok in met],
-        labels=[f"{d:.0f} of {th:.0f} s" for d, th in zip(duration, table["threshold_s"], strict=True)],
-        show_labels=True), static=True)
+    rec.log(
+        f"{entity}/threshold",
+        rr.Boxes2D(
+            mins=np.column_stack([table["start_s"], y - 0.1 * row_h]),
+            sizes=np.column_stack([table["threshold_s"], np.full(len(table), 0.45 * row_h)]),
+            colors=[THRESHOLD_RGB],
+            labels=[f"{t} threshold" for t in table["task"]],
+            show_labels=False,
+        ),
+        static=True,
+    )
+    rec.log(
+        f"{entity}/executed",
+        rr.Boxes2D(
+            mins=np.column_stack([table["start_s"], y - 0.05 * row_h]),
+            sizes=np.column_stack([duration, np.full(len(table), 0.35 * row_h)]),
+            colors=[ON_TIME_RGB if ok else LATE_RGB for ok in met],
+            labels=[f"{d:.0f} of {th:.0f} s" for d, th in zip(duration, table["threshold_s"], strict=True)],
+            show_labels=True,
+        ),
+        static=True,
+    )
 
 
 def planned_work(scene: PlanScene) -> np.ndarray:
@@ -83,16 +106,24 @@ def log_plan_events(rec: Any, scene: PlanScene, execution: pd.DataFrame | None, 
     import rerun as rr
 
     events = _arrivals(scene, scene.agents, "[plan]")
-    events += [(float(scene.start_times[i]), "INFO", f"[plan] {task} starts")
-               for i, task in enumerate(scene.tasks) if np.isfinite(scene.start_times[i])]
+    events += [
+        (float(scene.start_times[i]), "INFO", f"[plan] {task} starts")
+        for i, task in enumerate(scene.tasks)
+        if np.isfinite(scene.start_times[i])
+    ]
     if execution is not None and len(execution):
         events += _arrivals(scene, scene.executed_agents or [], "[run]")
         for _, row in execution_by_task(execution, scene.tasks).iterrows():
             verdict = "within" if bool(row["met"]) else "OVER"
             events.append((float(row["start_s"]), "INFO", f"[run] {row['task']} starts"))
-            events.append((float(row["finish_s"]), "INFO" if bool(row["met"]) else "WARN",
-                           f"[run] {row['task']} finished after {row['finish_s'] - row['start_s']:.1f} s, "
-                           f"{verdict} its {row['threshold_s']:.0f} s threshold"))
+            events.append(
+                (
+                    float(row["finish_s"]),
+                    "INFO" if bool(row["met"]) else "WARN",
+                    f"[run] {row['task']} finished after {row['finish_s'] - row['start_s']:.1f} s, "
+                    f"{verdict} its {row['threshold_s']:.0f} s threshold",
+                )
+            )
     for time_s, level, text in sorted(events):
         rec.set_time(MISSION_TIME, duration=time_s)
         rec.log(entity, rr.TextLog(text, level=level))
@@ -111,19 +142,38 @@ def _arrivals(scene: PlanScene, agents: Sequence[Any], tag: str) -> list[tuple[f
 
 def plan_markdown(scene: PlanScene, execution: pd.DataFrame | None = None) -> str:
     """Teams, routes and (when executed) each task's duration against its threshold."""
-    parts = [f"### Plan{': ' + scene.title if scene.title else ''}",
-             f"- mission (planned makespan): **{scene.makespan:.1f} s**, {len(scene.agents)} agent(s)",
-             markdown_table(["task", "team", "planned start (s)"],
-                            [[t, label.split(": ", 1)[1], scene.start_times[i]]
-                             for i, (t, label) in enumerate(zip(scene.tasks, team_labels(scene),
-                                                                strict=True))]),
-             markdown_table(["agent", "route"], [[a.name, " → ".join(scene.node_names[n] for n in a.nodes)]
-                                                 for a in scene.agents])]
+    parts = [
+        f"### Plan{': ' + scene.title if scene.title else ''}",
+        f"- mission (planned makespan): **{scene.makespan:.1f} s**, {len(scene.agents)} agent(s)",
+        markdown_table(
+            ["task", "team", "planned start (s)"],
+            [
+                [t, label.split(": ", 1)[1], scene.start_times[i]]
+                for i, (t, label) in enumerate(zip(scene.tasks, team_labels(scene), strict=True))
+            ],
+        ),
+        markdown_table(
+            ["agent", "route"],
+            [[a.name, " → ".join(scene.node_names[n] for n in a.nodes)] for a in scene.agents],
+        ),
+    ]
     if execution is not None and len(execution):
         table = execution_by_task(execution, scene.tasks)
         parts.append("### Executed")
-        parts.append(markdown_table(["task", "start (s)", "finish (s)", "duration (s)", "threshold (s)",
-                                     "met"],
-                                    [[r.task, r.start_s, r.finish_s, r.finish_s - r.start_s, r.threshold_s,
-                                      "yes" if r.met else "NO"] for r in table.itertuples()]))
+        parts.append(
+            markdown_table(
+                ["task", "start (s)", "finish (s)", "duration (s)", "threshold (s)", "met"],
+                [
+                    [
+                        r.task,
+                        r.start_s,
+                        r.finish_s,
+                        r.finish_s - r.start_s,
+                        r.threshold_s,
+                        "yes" if r.met else "NO",
+                    ]
+                    for r in table.itertuples()
+                ],
+            )
+        )
     return "\n\n".join(parts)

@@ -10,8 +10,16 @@ RGB = tuple[int, int, int]
 
 # Tableau-10: distinguishable, colour-blind-friendlier than the rainbow, and the same in matplotlib.
 PALETTE: tuple[RGB, ...] = (
-    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-    (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207),
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+    (188, 189, 34),
+    (23, 190, 207),
 )
 VALID_RGB: RGB = (46, 160, 67)  # a valid / accepted team
 INVALID_RGB: RGB = (207, 34, 46)  # an invalid / rejected team
@@ -53,12 +61,12 @@ def mpl_color(rgb: RGB) -> tuple[float, float, float]:
 
 def markdown_table(header: Sequence[str], rows: Iterable[Sequence[object]], digits: int = 3) -> str:
     """A GitHub-markdown table; floats rounded to `digits` significant places."""
+
     def cell(value: object) -> str:
         if isinstance(value, (float, np.floating)):
             return "nan" if np.isnan(value) else f"{float(value):.{digits}g}"
         return str(value).replace("|", "\\|")
 
-    lines = ["| " + " | ".join(cell(h) for h in header) + " |",
-             "|" + "|".join("---" for _ in header) + "|"]
+    lines = ["| " + " | ".join(cell(h) for h in header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
     return "\n".join(lines)

@@ -32,8 +32,9 @@ _PALETTES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _SERIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def recording_palette(rec: Any, agent_types: Sequence[str],
-                      colors: Mapping[str, RGB] | None = None) -> dict[str, RGB]:
+def recording_palette(
+    rec: Any, agent_types: Sequence[str], colors: Mapping[str, RGB] | None = None
+) -> dict[str, RGB]:
     """Colours per agent type, consistent within one recording: given ones first, then first seen."""
     palette = _PALETTES.setdefault(rec, {})
     for name, rgb in (colors or {}).items():
@@ -53,8 +54,9 @@ def team_text(record: TrialRecord) -> str:
     return "-".join(str(int(c)) for c in record.team_counts)
 
 
-def log_trial(rec: Any, record: TrialRecord, entity_prefix: str = "trial",
-              colors: Mapping[str, RGB] | None = None) -> str:
+def log_trial(
+    rec: Any, record: TrialRecord, entity_prefix: str = "trial", colors: Mapping[str, RGB] | None = None
+) -> str:
     """Log one trial under `entity_prefix` on the `trial_time` timeline; returns the prefix used."""
     import rerun as rr
 
@@ -63,23 +65,38 @@ def log_trial(rec: Any, record: TrialRecord, entity_prefix: str = "trial",
     # Flip y so the map reads like a map (rerun's 2-D views put y downwards, like an image).
     rec.log(f"{prefix}/map", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
     width, height = (float(v) for v in record.region_m)
-    rec.log(f"{prefix}/map/region", rr.Boxes2D(mins=[0.0, 0.0], sizes=[width, height],
-                                                colors=[REGION_RGB], labels=[record.task],
-                                                show_labels=False), static=True)
+    rec.log(
+        f"{prefix}/map/region",
+        rr.Boxes2D(
+            mins=[0.0, 0.0],
+            sizes=[width, height],
+            colors=[REGION_RGB],
+            labels=[record.task],
+            show_labels=False,
+        ),
+        static=True,
+    )
     _log_robots(rec, record, prefix, palette)
     _log_blocks(rec, record, prefix)
     _log_coverage(rec, record, prefix)
     _log_events(rec, record, prefix)
-    rec.log(f"{prefix}/summary", rr.TextDocument(trial_markdown(record), media_type="text/markdown"),
-            static=True)
+    rec.log(
+        f"{prefix}/summary", rr.TextDocument(trial_markdown(record), media_type="text/markdown"), static=True
+    )
     return prefix
 
 
-def log_trials(rec: Any, records: Sequence[TrialRecord], entity_prefix: str = "team",
-               colors: Mapping[str, RGB] | None = None) -> list[str]:
+def log_trials(
+    rec: Any,
+    records: Sequence[TrialRecord],
+    entity_prefix: str = "team",
+    colors: Mapping[str, RGB] | None = None,
+) -> list[str]:
     """Log several trials (of one team) side by side, one sub-prefix `trial_<n>` each."""
-    return [log_trial(rec, record, f"{entity_prefix.strip('/')}/trial_{record.trial}", colors)
-            for record in records]
+    return [
+        log_trial(rec, record, f"{entity_prefix.strip('/')}/trial_{record.trial}", colors)
+        for record in records
+    ]
 
 
 def _log_robots(rec: Any, record: TrialRecord, prefix: str, palette: Mapping[str, RGB]) -> None:
@@ -91,31 +108,44 @@ def _log_robots(rec: Any, record: TrialRecord, prefix: str, palette: Mapping[str
     n_steps = len(times)
     n_robots = len(record.robot_types)
     if poses.shape[:2] != (n_steps, n_robots) and n_steps:
-        raise DataError(f"trial {record.task}/{record.trial}: poses have shape {poses.shape}, "
-                        f"expected ({n_steps}, {n_robots}, 3)")
+        raise DataError(
+            f"trial {record.task}/{record.trial}: poses have shape {poses.shape}, "
+            f"expected ({n_steps}, {n_robots}, 3)"
+        )
     colours = colors_for(record.robot_types, palette)
     names = robot_names(record)
     entity = f"{prefix}/map/robots"
     # Static look (colour, label, size); only the positions move.
-    rec.log(entity, rr.Points2D.from_fields(colors=colours, labels=names, radii=ROBOT_RADIUS_M,
-                                            show_labels=True), static=True)
+    rec.log(
+        entity,
+        rr.Points2D.from_fields(colors=colours, labels=names, radii=ROBOT_RADIUS_M, show_labels=True),
+        static=True,
+    )
     if n_steps == 0 or n_robots == 0:
         return
     time_column = rr.TimeColumn(TRIAL_TIME, duration=times)
-    rec.send_columns(entity, indexes=[time_column],
-                     columns=rr.Points2D.columns(positions=poses[:, :, :2].reshape(-1, 2))
-                     .partition([n_robots] * n_steps))
+    rec.send_columns(
+        entity,
+        indexes=[time_column],
+        columns=rr.Points2D.columns(positions=poses[:, :, :2].reshape(-1, 2)).partition([n_robots] * n_steps),
+    )
     yaw = poses[:, :, 2]
     vectors = np.stack([np.cos(yaw), np.sin(yaw)], axis=-1) * HEADING_M
     heading = f"{prefix}/map/headings"
     rec.log(heading, rr.Arrows2D.from_fields(colors=colours), static=True)
-    rec.send_columns(heading, indexes=[time_column],
-                     columns=rr.Arrows2D.columns(origins=poses[:, :, :2].reshape(-1, 2),
-                                                 vectors=vectors.reshape(-1, 2))
-                     .partition([n_robots] * n_steps))
+    rec.send_columns(
+        heading,
+        indexes=[time_column],
+        columns=rr.Arrows2D.columns(
+            origins=poses[:, :, :2].reshape(-1, 2), vectors=vectors.reshape(-1, 2)
+        ).partition([n_robots] * n_steps),
+    )
     strips = [poses[:, r, :2] for r in range(n_robots)]
-    rec.log(f"{prefix}/map/paths", rr.LineStrips2D(strips, colors=colours, radii=0.02,
-                                                    labels=names, show_labels=False), static=True)
+    rec.log(
+        f"{prefix}/map/paths",
+        rr.LineStrips2D(strips, colors=colours, radii=0.02, labels=names, show_labels=False),
+        static=True,
+    )
 
 
 def block_states(record: TrialRecord) -> list[tuple[float, np.ndarray, np.ndarray]]:
@@ -146,14 +176,22 @@ def _log_blocks(rec: Any, record: TrialRecord, prefix: str) -> None:
     kinds = [block.kind for block in record.blocks]
     entity = f"{prefix}/map/blocks"
     for time_s, present, revealed in block_states(record):
-        colours = [BLOCK_RGB.get(kind, HIDDEN_BLOCK_RGB) if shown else HIDDEN_BLOCK_RGB
-                   for kind, shown in zip(kinds, revealed, strict=True)]
-        labels = [f"{i} {kind}" + ("" if shown else " (hidden)")
-                  for i, (kind, shown) in enumerate(zip(kinds, revealed, strict=True))]
+        colours = [
+            BLOCK_RGB.get(kind, HIDDEN_BLOCK_RGB) if shown else HIDDEN_BLOCK_RGB
+            for kind, shown in zip(kinds, revealed, strict=True)
+        ]
+        labels = [
+            f"{i} {kind}" + ("" if shown else " (hidden)")
+            for i, (kind, shown) in enumerate(zip(kinds, revealed, strict=True))
+        ]
         keep = np.flatnonzero(present)
         rec.set_time(TRIAL_TIME, duration=time_s)
-        rec.log(entity, rr.Points2D(xy[keep], colors=[colours[i] for i in keep],
-                                    labels=[labels[i] for i in keep], radii=0.2))
+        rec.log(
+            entity,
+            rr.Points2D(
+                xy[keep], colors=[colours[i] for i in keep], labels=[labels[i] for i in keep], radii=0.2
+            ),
+        )
     rec.reset_time()
 
 
@@ -171,10 +209,15 @@ def _log_coverage(rec: Any, record: TrialRecord, prefix: str) -> None:
     if len(coverage) == 0:
         return
     if len(coverage) != len(record.times):
-        raise DataError(f"trial {record.task}/{record.trial}: coverage has {len(coverage)} values for "
-                        f"{len(record.times)} time steps")
-    rec.send_columns(entity, indexes=[rr.TimeColumn(TRIAL_TIME, duration=record.times)],
-                     columns=rr.Scalars.columns(scalars=coverage))
+        raise DataError(
+            f"trial {record.task}/{record.trial}: coverage has {len(coverage)} values for "
+            f"{len(record.times)} time steps"
+        )
+    rec.send_columns(
+        entity,
+        indexes=[rr.TimeColumn(TRIAL_TIME, duration=record.times)],
+        columns=rr.Scalars.columns(scalars=coverage),
+    )
 
 
 def _log_events(rec: Any, record: TrialRecord, prefix: str) -> None:
@@ -194,25 +237,37 @@ def _log_events(rec: Any, record: TrialRecord, prefix: str) -> None:
 
 def trial_markdown(record: TrialRecord) -> str:
     """A short markdown summary of the trial (what, who, outcome)."""
-    outcome = (f"completed in **{record.completion_s:.1f} s**" if record.completed
-               else f"**not completed** ({record.failure or 'no reason recorded'})")
+    outcome = (
+        f"completed in **{record.completion_s:.1f} s**"
+        if record.completed
+        else f"**not completed** ({record.failure or 'no reason recorded'})"
+    )
     counts: dict[str, int] = {}
     for name in record.robot_types:
         counts[name] = counts.get(name, 0) + 1
     team = ", ".join(f"{n} x {name}" for name, n in counts.items()) or "nobody"
-    return "\n".join([
-        f"### {record.task} ({record.kind}), team {team_text(record)}, trial {record.trial}",
-        f"- team: {team}", f"- seed: {record.seed}", f"- outcome: {outcome}",
-        f"- region: {record.region_m[0]:g} x {record.region_m[1]:g} m, {len(record.blocks)} block(s),"
-        f" {len(record.events)} event(s)",
-    ])
+    return "\n".join(
+        [
+            f"### {record.task} ({record.kind}), team {team_text(record)}, trial {record.trial}",
+            f"- team: {team}",
+            f"- seed: {record.seed}",
+            f"- outcome: {outcome}",
+            f"- region: {record.region_m[0]:g} x {record.region_m[1]:g} m, {len(record.blocks)} block(s),"
+            f" {len(record.events)} event(s)",
+        ]
+    )
 
 
 MCAP_TIMELINES = ("message_log_time", "message_publish_time", "timestamp")  # rerun's MCAP import
 
 
-def log_trial_mcap(rec: Any, mcap_path: str | Path, entity_prefix: str = "trial",
-                   colors: Mapping[str, RGB] | None = None, overlay: bool = True) -> TrialRecord | None:
+def log_trial_mcap(
+    rec: Any,
+    mcap_path: str | Path,
+    entity_prefix: str = "trial",
+    colors: Mapping[str, RGB] | None = None,
+    overlay: bool = True,
+) -> TrialRecord | None:
     """A trial from its MCAP: rerun's native import under `<prefix>/mcap`, and (overlay=True) the
     trial read back with capreq.trace and logged by log_trial under `<prefix>` (2-D map, events...).
 
@@ -269,29 +324,47 @@ def _as_child(entity_path: str) -> str:
     return "" if entity_path in ("", "/") else "/" + entity_path.strip("/")
 
 
-def trial_blueprint(prefixes: Sequence[str], title: str = "trials", with_mcap: bool = True,
-                    region_m: tuple[float, float] = (6.0, 6.0), speed: float = 4.0) -> Any:
+def trial_blueprint(
+    prefixes: Sequence[str],
+    title: str = "trials",
+    with_mcap: bool = True,
+    region_m: tuple[float, float] = (6.0, 6.0),
+    speed: float = 4.0,
+) -> Any:
     """Trials side by side: a map each, coverage curves together, events, summary (+ the MCAP in 3-D)."""
     import rerun.blueprint as rrb
 
     width, height = region_m
     bounds = rrb.VisualBounds2D(x_range=[-0.5, width + 0.5], y_range=[-height - 0.5, 0.5])
-    maps = [rrb.Spatial2DView(origin=p, contents=f"{p}/map/**", name=_trial_name(p),
-                              visual_bounds=bounds) for p in prefixes]
-    coverage = rrb.TimeSeriesView(origin="/", contents=[f"{p}/coverage" for p in prefixes],
-                                  name="coverage (share of the region seen)")
+    maps = [
+        rrb.Spatial2DView(origin=p, contents=f"{p}/map/**", name=_trial_name(p), visual_bounds=bounds)
+        for p in prefixes
+    ]
+    coverage = rrb.TimeSeriesView(
+        origin="/", contents=[f"{p}/coverage" for p in prefixes], name="coverage (share of the region seen)"
+    )
     events = rrb.TextLogView(origin="/", contents=[f"{p}/events" for p in prefixes], name="events")
-    summaries = rrb.Tabs(*[rrb.TextDocumentView(origin=f"{p}/summary", name=_trial_name(p))
-                           for p in prefixes], name="summary")
-    tabs = [rrb.Horizontal(rrb.Grid(*maps), rrb.Vertical(summaries, coverage, events),
-                           column_shares=[3, 2], name=title)]
+    summaries = rrb.Tabs(
+        *[rrb.TextDocumentView(origin=f"{p}/summary", name=_trial_name(p)) for p in prefixes], name="summary"
+    )
+    tabs = [
+        rrb.Horizontal(
+            rrb.Grid(*maps), rrb.Vertical(summaries, coverage, events), column_shares=[3, 2], name=title
+        )
+    ]
     if with_mcap:
-        tabs.append(rrb.Grid(*[rrb.Spatial3DView(origin=f"{p}/mcap", name=f"{_trial_name(p)} (MCAP)")
-                               for p in prefixes], name="MCAP as imported (3-D)"))
-    return rrb.Blueprint(rrb.Tabs(*tabs), rrb.BlueprintPanel(state="collapsed"),
-                         rrb.SelectionPanel(state="collapsed"),
-                         rrb.TimePanel(timeline=TRIAL_TIME, play_state="playing", loop_mode="all",
-                                       playback_speed=speed))
+        tabs.append(
+            rrb.Grid(
+                *[rrb.Spatial3DView(origin=f"{p}/mcap", name=f"{_trial_name(p)} (MCAP)") for p in prefixes],
+                name="MCAP as imported (3-D)",
+            )
+        )
+    return rrb.Blueprint(
+        rrb.Tabs(*tabs),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(timeline=TRIAL_TIME, play_state="playing", loop_mode="all", playback_speed=speed),
+    )
 
 
 def _trial_name(prefix: str) -> str:

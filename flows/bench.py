@@ -51,20 +51,33 @@ def _timed(args: list[str], env: dict[str, str]) -> float:
     proc = subprocess.run(args, env=env, capture_output=True, text=True)
     seconds = time.perf_counter() - started
     if proc.returncode != 0:
-        raise CapreqError(f"{' '.join(args[2:])} failed ({proc.returncode}):\n{proc.stdout[-1500:]}"
-                          f"\n{proc.stderr[-1500:]}")
+        raise CapreqError(
+            f"{' '.join(args[2:])} failed ({proc.returncode}):\n{proc.stdout[-1500:]}\n{proc.stderr[-1500:]}"
+        )
     return seconds
 
 
 def _run(config: Path, data_dir: Path, env: dict[str, str], *flags: str) -> dict[str, Any]:
     """One `capreq run` in a fresh process: its wall time and the flow's own stage summary."""
-    args = [sys.executable, "-m", "flows.cli", "run", str(config), "--no-progress",
-            "--set", f"data_dir={data_dir}", *flags]
+    args = [
+        sys.executable,
+        "-m",
+        "flows.cli",
+        "run",
+        str(config),
+        "--no-progress",
+        "--set",
+        f"data_dir={data_dir}",
+        *flags,
+    ]
     wall = _timed(args, env)
     experiment = load_config(config).experiment
     summary = json.loads((data_dir / experiment / "run_summary.json").read_text())
-    return {"wall_s": wall, "flow_s": summary["total_s"],
-            "stages": {r["stage"]: [r["status"], round(r["seconds"], 3)] for r in summary["stages"]}}
+    return {
+        "wall_s": wall,
+        "flow_s": summary["total_s"],
+        "stages": {r["stage"]: [r["status"], round(r["seconds"], 3)] for r in summary["stages"]},
+    }
 
 
 def run_pipeline_bench(config: Path, out: Path, repeats: int = 2) -> dict[str, Any]:
@@ -76,8 +89,11 @@ def run_pipeline_bench(config: Path, out: Path, repeats: int = 2) -> dict[str, A
     console = Console()
     console.print(f"cold run of {config} into {data_dir} ...")
     runs: dict[str, list[dict[str, Any]]] = {"cold run": [_run(config, data_dir, env)]}
-    kinds = {"warm --only learn": ("--only", "learn"), "warm, all cached": (),
-             "warm --from learn": ("--from", "learn")}
+    kinds = {
+        "warm --only learn": ("--only", "learn"),
+        "warm, all cached": (),
+        "warm --from learn": ("--from", "learn"),
+    }
     for name, flags in kinds.items():
         console.print(f"{name} x{repeats} ...")
         runs[name] = [_run(config, data_dir, env, *flags) for _ in range(repeats)]
@@ -85,23 +101,30 @@ def run_pipeline_bench(config: Path, out: Path, repeats: int = 2) -> dict[str, A
     with LocalServer() as server:  # sets PREFECT_API_URL in os.environ for the runs below
         server.wait_ready()
         served = {**os.environ, "PREFECT_LOGGING_LEVEL": "ERROR"}
-        runs["warm --only learn, server running"] = [_run(config, data_dir, served, "--only", "learn")
-                                                     for _ in range(repeats)]
+        runs["warm --only learn, server running"] = [
+            _run(config, data_dir, served, "--only", "learn") for _ in range(repeats)
+        ]
     probe = [_timed([sys.executable, "-c", PROBE], env) for _ in range(repeats)]
     result = _result(config, runs, probe)
     result["machine"]["load_average_at_start"] = load_at_start
     write_json(result, out)
     console.print(_table(result))
     machine = result["machine"]
-    console.print(f"wrote {out}; machine: {machine['cpus']} cores, load average {load_at_start} at start, "
-                  f"{machine['load_average_at_end']} at end (a busy machine makes absolute times noisy)")
+    console.print(
+        f"wrote {out}; machine: {machine['cpus']} cores, load average {load_at_start} at start, "
+        f"{machine['load_average_at_end']} at end (a busy machine makes absolute times noisy)"
+    )
     return result
 
 
 # Stages each kind of run is expected to run (the rest come from cache or are skipped).
-EXPECTED_RAN = {"cold run": None, "warm --only learn": {"learn"}, "warm, all cached": set(),
-                "warm --from learn": {"learn", "allocate", "execute", "visualize"},
-                "warm --only learn, server running": {"learn"}}
+EXPECTED_RAN = {
+    "cold run": None,
+    "warm --only learn": {"learn"},
+    "warm, all cached": set(),
+    "warm --from learn": {"learn", "allocate", "execute", "visualize"},
+    "warm --only learn, server running": {"learn"},
+}
 
 
 def _unexpected(name: str, rs: list[dict[str, Any]]) -> str:
@@ -120,19 +143,41 @@ def _unexpected(name: str, rs: list[dict[str, Any]]) -> str:
 def _result(config: Path, runs: dict[str, list[dict[str, Any]]], probe: list[float]) -> dict[str, Any]:
     """The JSON document: median wall per kind, its ratio to the cold run, every raw run."""
     cold = runs["cold run"][0]["wall_s"]
-    rows = [{"run": name, "wall_s": statistics.median(r["wall_s"] for r in rs),
-             "flow_s": statistics.median(r["flow_s"] for r in rs), "n": len(rs),
-             "unexpected_reruns": _unexpected(name, rs)} for name, rs in runs.items()]
-    rows.append({"run": "prefect floor (1-task flow)", "wall_s": statistics.median(probe), "flow_s": None,
-                 "n": len(probe), "unexpected_reruns": ""})
+    rows = [
+        {
+            "run": name,
+            "wall_s": statistics.median(r["wall_s"] for r in rs),
+            "flow_s": statistics.median(r["flow_s"] for r in rs),
+            "n": len(rs),
+            "unexpected_reruns": _unexpected(name, rs),
+        }
+        for name, rs in runs.items()
+    ]
+    rows.append(
+        {
+            "run": "prefect floor (1-task flow)",
+            "wall_s": statistics.median(probe),
+            "flow_s": None,
+            "n": len(probe),
+            "unexpected_reruns": "",
+        }
+    )
     for row in rows:
         row["vs_cold"] = row["wall_s"] / cold
     warm = next(r for r in rows if r["run"] == "warm --only learn")["wall_s"]
-    return {"config": str(config), "rows": rows, "runs": runs, "probe_s": probe,
-            "target_warm_only_learn_s": TARGET_WARM_ONLY_LEARN_S,
-            "warm_only_learn_meets_target": warm <= TARGET_WARM_ONLY_LEARN_S,
-            "machine": {"cpus": os.cpu_count(), "load_average_at_end": [round(x, 2) for x in os.getloadavg()],
-                        "python": platform.python_version()}}
+    return {
+        "config": str(config),
+        "rows": rows,
+        "runs": runs,
+        "probe_s": probe,
+        "target_warm_only_learn_s": TARGET_WARM_ONLY_LEARN_S,
+        "warm_only_learn_meets_target": warm <= TARGET_WARM_ONLY_LEARN_S,
+        "machine": {
+            "cpus": os.cpu_count(),
+            "load_average_at_end": [round(x, 2) for x in os.getloadavg()],
+            "python": platform.python_version(),
+        },
+    }
 
 
 def _table(result: dict[str, Any]) -> Table:
@@ -142,6 +187,12 @@ def _table(result: dict[str, Any]) -> Table:
         table.add_column(column, justify="left" if column in ("run", "unexpected reruns") else "right")
     for row in result["rows"]:
         flow_s = "" if row["flow_s"] is None else f"{row['flow_s']:.1f}"
-        table.add_row(row["run"], f"{row['wall_s']:.1f}", flow_s, f"{row['vs_cold']:.2f}x", str(row["n"]),
-                      row["unexpected_reruns"])
+        table.add_row(
+            row["run"],
+            f"{row['wall_s']:.1f}",
+            flow_s,
+            f"{row['vs_cold']:.2f}x",
+            str(row["n"]),
+            row["unexpected_reruns"],
+        )
     return table

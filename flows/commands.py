@@ -48,8 +48,11 @@ def run_command(
     except CapreqError as exc:
         _fail(exc)
     except KeyboardInterrupt:
-        typer.secho("interrupted: finished stages and trials are kept; run the same command to resume",
-                    fg=typer.colors.YELLOW, err=True)
+        typer.secho(
+            "interrupted: finished stages and trials are kept; run the same command to resume",
+            fg=typer.colors.YELLOW,
+            err=True,
+        )
         raise typer.Exit(130) from None
     print_summary(summary)
     if any(row["status"] == "failed" for row in summary["stages"]):

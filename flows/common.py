@@ -31,8 +31,10 @@ def check_inputs(config: ExperimentConfig, exp_dir: Path, stage: str) -> None:
     """Fail early, naming the stage to run, when an artifact this stage needs is not on disk."""
     for name, digest in current_digests(exp_dir, required_inputs(config, stage)).items():
         if digest is None:
-            raise DataError(f"stage {stage!r} needs {artifact_path(exp_dir, name)}: run "
-                            f"`capreq run CONFIG --from {producer(name)}` first")
+            raise DataError(
+                f"stage {stage!r} needs {artifact_path(exp_dir, name)}: run "
+                f"`capreq run CONFIG --from {producer(name)}` first"
+            )
 
 
 def run_stage(config: ExperimentConfig, exp_dir: Path, plan: StagePlan) -> tuple[StageRecord, dict]:

@@ -33,9 +33,17 @@ class StageProgress:
     def __init__(self, n_stages: int, enabled: bool = True, console: Console | None = None) -> None:
         """Prepare the display; nothing shows until it is entered."""
         self.enabled = enabled
-        self.progress = Progress(SpinnerColumn(), TextColumn("{task.description:<22}"), BarColumn(),
-                                 MofNCompleteColumn(), TimeElapsedColumn(), TextColumn("eta"),
-                                 TimeRemainingColumn(), console=console, transient=False)
+        self.progress = Progress(
+            SpinnerColumn(),
+            TextColumn("{task.description:<22}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TextColumn("eta"),
+            TimeRemainingColumn(),
+            console=console,
+            transient=False,
+        )
         self.n_stages = n_stages
         self.pipeline: TaskID | None = None
         self.bars: dict[str, TaskID] = {}
@@ -53,8 +61,11 @@ class StageProgress:
         if self.enabled:
             if self.pipeline is not None:
                 done = exc_type is None
-                self.progress.update(self.pipeline, description="pipeline " + ("done" if done else "stopped"),
-                                     completed=len(self.seen) if done else len(self.seen) - 1)
+                self.progress.update(
+                    self.pipeline,
+                    description="pipeline " + ("done" if done else "stopped"),
+                    completed=len(self.seen) if done else len(self.seen) - 1,
+                )
             self.progress.stop()
 
     def update(self, stage: str, done: int, total: int) -> None:
@@ -64,16 +75,22 @@ class StageProgress:
         if stage not in self.seen:
             self.seen.append(stage)
             if self.pipeline is not None:
-                self.progress.update(self.pipeline, description=f"stage {stage}",
-                                     completed=len(self.seen) - 1)
+                self.progress.update(
+                    self.pipeline, description=f"stage {stage}", completed=len(self.seen) - 1
+                )
         if total > 0:
             if stage not in self.bars:
                 self.bars[stage] = self.progress.add_task(f"{stage} (trials)", total=total)
             self.progress.update(self.bars[stage], total=total, completed=done)
 
 
-def run_with_progress(config_path: Path, from_stage: str | None, only: str | None,
-                      set_pairs: list[str], show_progress: bool = True) -> dict[str, Any]:
+def run_with_progress(
+    config_path: Path,
+    from_stage: str | None,
+    only: str | None,
+    set_pairs: list[str],
+    show_progress: bool = True,
+) -> dict[str, Any]:
     """Validate the config and stage names, run the pipeline flow with a live display; the run summary."""
     config = absolute_data_dir(load_config(config_path, parse_assignments(set_pairs)), Path.cwd())
     plans = plan_run(config, from_stage, only)  # bad stage names fail before Prefect starts
@@ -81,8 +98,14 @@ def run_with_progress(config_path: Path, from_stage: str | None, only: str | Non
         return _run(config, plans, server, from_stage, only, show_progress)
 
 
-def _run(config: ExperimentConfig, plans: list[StagePlan], server: LocalServer, from_stage: str | None,
-         only: str | None, show_progress: bool) -> dict[str, Any]:
+def _run(
+    config: ExperimentConfig,
+    plans: list[StagePlan],
+    server: LocalServer,
+    from_stage: str | None,
+    only: str | None,
+    show_progress: bool,
+) -> dict[str, Any]:
     """Import Prefect and the flows, wait for the server, run the pipeline; the run summary."""
     from flows.common import SUMMARY_FILE
     from flows.pipeline import capreq_pipeline
@@ -115,8 +138,13 @@ def print_summary(summary: dict[str, Any], console: Console | None = None) -> No
     """One screen: per stage its status (ran / cached / skipped / failed), wall time and artifact."""
     console = console or Console()
     table = Table(title=f"capreq run: {summary.get('experiment', '')}", title_justify="left")
-    for column, justify in (("stage", "left"), ("status", "left"), ("time", "right"),
-                            ("artifact", "left"), ("note", "left")):
+    for column, justify in (
+        ("stage", "left"),
+        ("status", "left"),
+        ("time", "right"),
+        ("artifact", "left"),
+        ("note", "left"),
+    ):
         table.add_column(column, justify=justify)  # type: ignore[arg-type]
     rows = sorted(summary["stages"], key=lambda r: STAGES.index(r["stage"]) if r["stage"] in STAGES else 99)
     if not rows:
@@ -125,13 +153,16 @@ def print_summary(summary: dict[str, Any], console: Console | None = None) -> No
         style = STATUS_STYLE.get(row["status"], "")
         seconds = f"{row['seconds']:.1f} s" if row["status"] in ("ran", "cached", "failed") else ""
         artifact = Path(row["artifact"]).name if row["artifact"] else ""
-        table.add_row(row["stage"], f"[{style}]{row['status']}[/]", seconds, artifact,
-                      _clip(row.get("note", ""), 48))
+        table.add_row(
+            row["stage"], f"[{style}]{row['status']}[/]", seconds, artifact, _clip(row.get("note", ""), 48)
+        )
     console.print(table)
-    console.print(f"total {summary.get('total_s', 0.0):.1f} s in the flow; artifacts in "
-                  f"{_short(summary.get('experiment_dir', ''))}/ ; Prefect runs and UI artifacts in "
-                  f"{_short(os.environ.get('PREFECT_HOME', '~/.prefect'))}/ "
-                  "(browse: prefect server start --host 127.0.0.1)")
+    console.print(
+        f"total {summary.get('total_s', 0.0):.1f} s in the flow; artifacts in "
+        f"{_short(summary.get('experiment_dir', ''))}/ ; Prefect runs and UI artifacts in "
+        f"{_short(os.environ.get('PREFECT_HOME', '~/.prefect'))}/ "
+        "(browse: prefect server start --host 127.0.0.1)"
+    )
     if "error" in summary:
         console.print(f"[bold red]error:[/] {summary['error']}")
     elif summary.get("experiment_dir"):
@@ -149,18 +180,25 @@ def print_results(exp_dir: Path, console: Console, stages: set[str]) -> None:
     caps, reqs = artifact_path(exp_dir, "capabilities"), artifact_path(exp_dir, "requirements")
     if "learn" in stages and caps.exists() and reqs.exists():
         console.print("learned A (capability x agent type) and b (capability x task):")
-        console.print(Columns([_matrix(read_parquet(caps), "agent_type", "A"),
-                               _matrix(read_parquet(reqs), "task", "b")]))
+        console.print(
+            Columns(
+                [_matrix(read_parquet(caps), "agent_type", "A"), _matrix(read_parquet(reqs), "task", "b")]
+            )
+        )
     report = artifact_path(exp_dir, "allocation_report")
     if "allocate" in stages and report.exists():
         plan = read_json(report)
-        line = (f"plan: {plan.get('status')}, objective {_num(plan.get('objective'))}, planned makespan "
-                f"{_num(plan.get('makespan'))} s, {len(plan.get('routes', []))} agents")
+        line = (
+            f"plan: {plan.get('status')}, objective {_num(plan.get('objective'))}, planned makespan "
+            f"{_num(plan.get('makespan'))} s, {len(plan.get('routes', []))} agents"
+        )
         executed = artifact_path(exp_dir, "execution_report")
         if "execute" in stages and executed.exists():
             run = read_json(executed)
-            line += (f"; executed: mission {run.get('mission_s', 0):.1f} s, "
-                     f"{run.get('n_met')}/{run.get('n_tasks')} thresholds met")
+            line += (
+                f"; executed: mission {run.get('mission_s', 0):.1f} s, "
+                f"{run.get('n_met')}/{run.get('n_tasks')} thresholds met"
+            )
         console.print(line)
 
 

@@ -17,8 +17,12 @@ from tasks.runners import make_task_runner
 @flow(name="capreq-evaluation-cases")
 def evaluation_cases(config: EvaluationConfig, force: bool = False) -> list[dict[str, Any]]:
     """One oracle task per case on this flow's task runner; progress as cases finish."""
-    futures = [configured(oracle_case, config.out_dir(), force or not case_path(config, case).exists())
-               .submit(config, case) for case in config.cases]
+    futures = [
+        configured(oracle_case, config.out_dir(), force or not case_path(config, case).exists()).submit(
+            config, case
+        )
+        for case in config.cases
+    ]
     results, total = [], len(futures)
     report_progress("evaluation", 0, total)
     for future in as_completed(futures):

@@ -35,8 +35,9 @@ class LocalServer:
 
     def __init__(self, timeout_s: float | None = None) -> None:
         """Prepare; `timeout_s` defaults to PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS (else 120)."""
-        self.timeout_s = timeout_s or float(os.environ.get("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS",
-                                                           "120"))
+        self.timeout_s = timeout_s or float(
+            os.environ.get("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "120")
+        )
         self.process: subprocess.Popen[bytes] | None = None
         self.api_url = ""
         self.log_path = Path()
@@ -47,17 +48,38 @@ class LocalServer:
             return self
         port = free_port()
         self.api_url = f"http://{HOST}:{port}/api"
-        env = {**os.environ, "PREFECT_UI_ENABLED": "0", "PREFECT__SERVER_EPHEMERAL": "1",
-               "PREFECT__SERVER_FINAL": "1"}
+        env = {
+            **os.environ,
+            "PREFECT_UI_ENABLED": "0",
+            "PREFECT__SERVER_EPHEMERAL": "1",
+            "PREFECT__SERVER_FINAL": "1",
+        }
         # A file, not a pipe: a long run's server warnings must never fill a buffer and stall it.
         home = Path(os.environ.get("PREFECT_HOME", Path.home() / ".prefect"))
         home.mkdir(parents=True, exist_ok=True)
         self.log_path = home / "capreq-server.log"
         with self.log_path.open("wb") as log:
             self.process = subprocess.Popen(
-                [sys.executable, "-m", "uvicorn", "--factory", "prefect.server.api.server:create_app",
-                 "--host", HOST, "--port", str(port), "--log-level", "error", "--lifespan", "on"],
-                env=env, stdout=log, stderr=log, preexec_fn=_die_with_parent)
+                [
+                    sys.executable,
+                    "-m",
+                    "uvicorn",
+                    "--factory",
+                    "prefect.server.api.server:create_app",
+                    "--host",
+                    HOST,
+                    "--port",
+                    str(port),
+                    "--log-level",
+                    "error",
+                    "--lifespan",
+                    "on",
+                ],
+                env=env,
+                stdout=log,
+                stderr=log,
+                preexec_fn=_die_with_parent,
+            )
         os.environ["PREFECT_API_URL"] = self.api_url  # read when Prefect is imported next
         return self
 
@@ -69,8 +91,10 @@ class LocalServer:
         while time.monotonic() < deadline:
             if self.process.poll() is not None:
                 err = self.log_path.read_text(errors="replace")[-3000:]
-                raise CapreqError(f"the temporary Prefect server exited ({self.process.returncode}); "
-                                  f"{self.log_path}:\n{err}")
+                raise CapreqError(
+                    f"the temporary Prefect server exited ({self.process.returncode}); "
+                    f"{self.log_path}:\n{err}"
+                )
             try:
                 with urllib.request.urlopen(f"{self.api_url}/health", timeout=2) as reply:
                     if reply.status == 200:
@@ -78,11 +102,14 @@ class LocalServer:
             except (urllib.error.URLError, ConnectionError, TimeoutError):
                 pass
             time.sleep(0.1)
-        raise CapreqError(f"the temporary Prefect server did not answer within {self.timeout_s:.0f} s "
-                          f"(raise PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS; log: {self.log_path})")
+        raise CapreqError(
+            f"the temporary Prefect server did not answer within {self.timeout_s:.0f} s "
+            f"(raise PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS; log: {self.log_path})"
+        )
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         """Stop the server by its PID and forget its URL."""
         if self.process is None:
             return

@@ -27,8 +27,12 @@ def pipeline_run_name() -> str:
 
 
 @flow(name="capreq-pipeline", flow_run_name=pipeline_run_name)
-def capreq_pipeline(config: ExperimentConfig, from_stage: str | None = None, only: str | None = None,
-                    overrides: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+def capreq_pipeline(
+    config: ExperimentConfig,
+    from_stage: str | None = None,
+    only: str | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> list[dict[str, Any]]:
     """Run every stage of an experiment, each from its cache when nothing it depends on changed.
 
     from_stage: rerun that stage and every later one; only: rerun that one stage and stop after it
@@ -39,8 +43,9 @@ def capreq_pipeline(config: ExperimentConfig, from_stage: str | None = None, onl
     return run_pipeline(config, from_stage=from_stage, only=only)
 
 
-def run_pipeline(config: ExperimentConfig, from_stage: str | None = None,
-                 only: str | None = None) -> list[dict[str, Any]]:
+def run_pipeline(
+    config: ExperimentConfig, from_stage: str | None = None, only: str | None = None
+) -> list[dict[str, Any]]:
     """The pipeline's body (inside a flow run): run the planned stages, write run_summary.json."""
     exp_dir = config.experiment_dir()
     summary = RunSummary()
@@ -58,6 +63,12 @@ def run_pipeline(config: ExperimentConfig, from_stage: str | None = None,
         summary.add(StageRecord(stage, "failed", note=f"{type(exc).__name__}: {exc}"[:300]))
         raise
     finally:
-        write_summary(exp_dir, summary.rows(), summary.total_seconds(), experiment=config.experiment,
-                      from_stage=from_stage, only=only)
+        write_summary(
+            exp_dir,
+            summary.rows(),
+            summary.total_seconds(),
+            experiment=config.experiment,
+            from_stage=from_stage,
+            only=only,
+        )
     return summary.rows()

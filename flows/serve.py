@@ -63,22 +63,33 @@ def build_deployments(configs_dir: Path, data_root: Path) -> list[RunnerDeployme
     for name, config in load_configs(configs_dir, data_root).items():
         params = {"config": config.model_dump(mode="json")}
         for flow_obj in (capreq_pipeline, *STAGE_FLOWS.values()):
-            deployments.append(flow_obj.to_deployment(
-                name=name, parameters=params, tags=["capreq", name],
-                entrypoint_type=EntrypointType.MODULE_PATH,
-                description=f"{flow_obj.name} on {config.experiment}; artifacts in "
-                            f"{config.experiment_dir()}"))
+            deployments.append(
+                flow_obj.to_deployment(
+                    name=name,
+                    parameters=params,
+                    tags=["capreq", name],
+                    entrypoint_type=EntrypointType.MODULE_PATH,
+                    description=f"{flow_obj.name} on {config.experiment}; artifacts in "
+                    f"{config.experiment_dir()}",
+                )
+            )
     for preset, options in EVALUATION_PRESETS.items():
         evaluation = EvaluationConfig(data_dir=(data_root / "data").resolve(), **options)
-        deployments.append(capreq_evaluation.to_deployment(
-            name=preset, parameters={"config": evaluation.model_dump(mode="json")},
-            tags=["capreq", "evaluation"], entrypoint_type=EntrypointType.MODULE_PATH,
-            description=f"computational evaluation ({preset}); results in {evaluation.out_dir()}"))
+        deployments.append(
+            capreq_evaluation.to_deployment(
+                name=preset,
+                parameters={"config": evaluation.model_dump(mode="json")},
+                tags=["capreq", "evaluation"],
+                entrypoint_type=EntrypointType.MODULE_PATH,
+                description=f"computational evaluation ({preset}); results in {evaluation.out_dir()}",
+            )
+        )
     return deployments
 
 
-def serve_all(configs_dir: Path = Path("configs"), data_root: Path = Path("."),
-              limit: int | None = None) -> None:
+def serve_all(
+    configs_dir: Path = Path("configs"), data_root: Path = Path("."), limit: int | None = None
+) -> None:
     """Register every deployment and run their flow runs from this process until interrupted."""
     from prefect import serve
 
@@ -91,8 +102,9 @@ def main(argv: list[str] | None = None) -> None:
     from capreq.environment import prefect_environment
 
     prefect_environment()  # before Prefect is imported: offline, PREFECT_HOME in the project
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--configs", type=Path, default=Path("configs"))
     parser.add_argument("--data-root", type=Path, default=Path("."))
     parser.add_argument("--limit", type=int, default=None, help="max concurrent flow runs")

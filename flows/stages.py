@@ -67,6 +67,11 @@ def visualize_flow(config: ExperimentConfig, force: bool = False) -> dict[str, A
 
 
 STAGE_FLOWS: dict[str, Flow] = {
-    "sample": sample_flow, "simulate": simulate_flow, "label": label_flow, "learn": learn_flow,
-    "allocate": allocate_flow, "execute": execute_flow, "visualize": visualize_flow,
+    "sample": sample_flow,
+    "simulate": simulate_flow,
+    "label": label_flow,
+    "learn": learn_flow,
+    "allocate": allocate_flow,
+    "execute": execute_flow,
+    "visualize": visualize_flow,
 }

@@ -23,16 +23,22 @@ def allocate(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> 
     model = CapabilityModel.from_json(artifact_path(exp_dir, "model"))
     problem, _ = build_problem(config, model)
     scen = scenario_config(config)
-    result = solve_allocation(problem, solver=scen.solver, time_limit_s=scen.time_limit_s,
-                              formulation=scen.formulation, seed=config.seed)
+    result = solve_allocation(
+        problem,
+        solver=scen.solver,
+        time_limit_s=scen.time_limit_s,
+        formulation=scen.formulation,
+        seed=config.seed,
+    )
     plan, routes = plan_tables(result, problem, config)
     violations = check_plan(problem, result) if result.has_plan else []
     write_parquet(plan, artifact_path(exp_dir, "plan"))
     write_parquet(routes, artifact_path(exp_dir, "routes"))
-    write_json({**result.to_dict(), "violations": violations},
-               artifact_path(exp_dir, "allocation_report"))
-    log(f"allocation {result.status}: objective {result.objective:.2f}, makespan {result.makespan:.1f} s, "
-        f"{len(result.routes)} agents, plan check {violations or 'ok'}")
+    write_json({**result.to_dict(), "violations": violations}, artifact_path(exp_dir, "allocation_report"))
+    log(
+        f"allocation {result.status}: objective {result.objective:.2f}, makespan {result.makespan:.1f} s, "
+        f"{len(result.routes)} agents, plan check {violations or 'ok'}"
+    )
     return stage_outputs(exp_dir, "allocate")
 
 

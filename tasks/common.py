@@ -30,8 +30,9 @@ class StageConfigKey(CachePolicy):
 
     stage: str = ""
 
-    def compute_key(self, task_ctx: TaskRunContext, inputs: dict[str, Any],
-                    flow_parameters: dict[str, Any], **kwargs: Any) -> str | None:
+    def compute_key(
+        self, task_ctx: TaskRunContext, inputs: dict[str, Any], flow_parameters: dict[str, Any], **kwargs: Any
+    ) -> str | None:
         """Hash the stage's config sections and capreq code digest."""
         config = (inputs or {}).get("config")
         if config is None:
@@ -41,8 +42,9 @@ class StageConfigKey(CachePolicy):
         # TASK_SOURCE sees only the task function; its module's helpers are part of the code too.
         module = inspect.getsourcefile(task_ctx.task.fn) if task_ctx is not None else None
         module_digest = file_digest(module) if module else None
-        return hash_objects({**stage_key_parts(config, self.stage), "task_module": module_digest},
-                            raise_on_failure=True)
+        return hash_objects(
+            {**stage_key_parts(config, self.stage), "task_module": module_digest}, raise_on_failure=True
+        )
 
 
 def stage_policy(stage: str) -> CachePolicy:
@@ -55,8 +57,9 @@ def stage_policy(stage: str) -> CachePolicy:
 
 def configured(task: Task, exp_dir: str | Path, force: bool = False) -> Task:
     """The task with its results stored under the experiment dir; `force` skips the cache lookup."""
-    return task.with_options(result_storage=Path(exp_dir) / CACHE_DIRNAME, persist_result=True,
-                             refresh_cache=force)
+    return task.with_options(
+        result_storage=Path(exp_dir) / CACHE_DIRNAME, persist_result=True, refresh_cache=force
+    )
 
 
 def log(message: str) -> None:

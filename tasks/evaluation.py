@@ -22,9 +22,18 @@ from capreq.artifacts import artifact_digest, code_digest
 from capreq.config import RunnerConfig
 from tasks.common import log
 
-EVAL_CODE = ("capreq.evaluate", "capreq.synthetic", "capreq.learn", "capreq.learn_reduce",
-             "capreq.learn_cvxpy", "capreq.negatives", "capreq.negatives_lp", "capreq.negatives_reduce",
-             "capreq.model", "capreq.space")
+EVAL_CODE = (
+    "capreq.evaluate",
+    "capreq.synthetic",
+    "capreq.learn",
+    "capreq.learn_reduce",
+    "capreq.learn_cvxpy",
+    "capreq.negatives",
+    "capreq.negatives_lp",
+    "capreq.negatives_reduce",
+    "capreq.model",
+    "capreq.space",
+)
 
 
 class EvaluationConfig(BaseModel):
@@ -51,8 +60,11 @@ class EvaluationConfig(BaseModel):
         from capreq.evaluate import METHODS, MODES
         from capreq.synthetic import CASES
 
-        for field, chosen, known in (("cases", self.cases, list(CASES)), ("modes", self.modes, list(MODES)),
-                                     ("methods", self.methods, list(METHODS))):
+        for field, chosen, known in (
+            ("cases", self.cases, list(CASES)),
+            ("modes", self.modes, list(MODES)),
+            ("methods", self.methods, list(METHODS)),
+        ):
             unknown = [c for c in chosen if c not in known]
             if unknown or not chosen:
                 raise ValueError(f"{field}: unknown {unknown or 'empty list'}; known: {known}")
@@ -64,25 +76,33 @@ class EvaluationConfig(BaseModel):
 
     def options(self) -> dict[str, Any]:
         """Keyword arguments of capreq.evaluate.evaluate, except the cases."""
-        return {"modes": self.modes, "seeds": self.seeds, "methods": self.methods,
-                "pattern_errors": self.pattern_errors, "per_task": self.per_task,
-                "alpha_b": self.alpha_b, "alpha_a": self.alpha_a}
+        return {
+            "modes": self.modes,
+            "seeds": self.seeds,
+            "methods": self.methods,
+            "pattern_errors": self.pattern_errors,
+            "per_task": self.per_task,
+            "alpha_b": self.alpha_b,
+            "alpha_a": self.alpha_a,
+        }
 
 
 @dataclass
 class EvaluationKey(CachePolicy):
     """Cache-key part from the evaluation options (not the case list or the runner) and the code."""
 
-    def compute_key(self, task_ctx: TaskRunContext, inputs: dict[str, Any],
-                    flow_parameters: dict[str, Any], **kwargs: Any) -> str | None:
+    def compute_key(
+        self, task_ctx: TaskRunContext, inputs: dict[str, Any], flow_parameters: dict[str, Any], **kwargs: Any
+    ) -> str | None:
         """Hash evaluate()'s options and the learner's source."""
         config = (inputs or {}).get("config")
         if config is None:
             return None
         if not isinstance(config, EvaluationConfig):
             config = EvaluationConfig.model_validate(config)
-        return hash_objects({"options": config.options(), "code": code_digest(EVAL_CODE)},
-                            raise_on_failure=True)
+        return hash_objects(
+            {"options": config.options(), "code": code_digest(EVAL_CODE)}, raise_on_failure=True
+        )
 
 
 REPORT_FILES = ("evaluation.parquet", "error_distribution.png", "timing.md")
@@ -115,12 +135,19 @@ def evaluation_report(out_dir: str, case_results: list[dict[str, Any]]) -> dict[
     from capreq.io import read_parquet, write_bytes_atomic, write_parquet
 
     out = Path(out_dir)
-    df = pd.concat([read_parquet(r["path"]) for r in sorted(case_results, key=lambda r: r["case"])],
-                   ignore_index=True)
+    df = pd.concat(
+        [read_parquet(r["path"]) for r in sorted(case_results, key=lambda r: r["case"])], ignore_index=True
+    )
     table = write_parquet(df, out / "evaluation.parquet")
     figure = error_figure(df, out / "error_distribution.png")
-    text = ("# Computational evaluation\n\n## Fit time (median over seeds)\n\n" + timing_markdown(df)
-            + "\n## Prediction error\n\n" + error_markdown(df))
+    text = (
+        "# Computational evaluation\n\n## Fit time (median over seeds)\n\n"
+        + timing_markdown(df)
+        + "\n## Prediction error\n\n"
+        + error_markdown(df)
+    )
     timing = write_bytes_atomic(out / "timing.md", text.encode())
-    return {"paths": {"evaluation": str(table), "figure": str(figure), "timing": str(timing)},
-            "digests": {"evaluation": artifact_digest(table)}}
+    return {
+        "paths": {"evaluation": str(table), "figure": str(figure), "timing": str(timing)},
+        "digests": {"evaluation": artifact_digest(table)},
+    }

@@ -22,8 +22,18 @@ def execute(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> d
     table, mission_s = execute_plan(config, problem, result, seed=config.seed)
     write_parquet(table, artifact_path(exp_dir, "execution"))
     n_met = int(table["met"].sum())
-    write_json({"mission_s": mission_s, "planned_makespan_s": result.makespan, "n_tasks": len(table),
-                "n_met": n_met, "all_met": n_met == len(table)}, artifact_path(exp_dir, "execution_report"))
-    log(f"executed: mission {mission_s:.1f} s (planned {result.makespan:.1f} s), "
-        f"{n_met}/{len(table)} thresholds met")
+    write_json(
+        {
+            "mission_s": mission_s,
+            "planned_makespan_s": result.makespan,
+            "n_tasks": len(table),
+            "n_met": n_met,
+            "all_met": n_met == len(table),
+        },
+        artifact_path(exp_dir, "execution_report"),
+    )
+    log(
+        f"executed: mission {mission_s:.1f} s (planned {result.makespan:.1f} s), "
+        f"{n_met}/{len(table)} thresholds met"
+    )
     return stage_outputs(exp_dir, "execute")

@@ -56,8 +56,13 @@ def simulate(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> 
         log(f"fanning {len(teams)} teams out in {len(batches)} batches on {config.runner.kind}")
         runner = make_task_runner(config.runner)
         simulate_batches.with_options(task_runner=runner)(config, exp_dir, batches)
-    trials = run_sweep(config, teams, Path(exp_dir), workers=config.sim.workers,
-                       progress=lambda done, total: report_progress("simulate", done, total))
+    trials = run_sweep(
+        config,
+        teams,
+        Path(exp_dir),
+        workers=config.sim.workers,
+        progress=lambda done, total: report_progress("simulate", done, total),
+    )
     write_parquet(trials, artifact_path(exp_dir, "trials"))
     log(f"{len(trials)} trials, {int(trials['completed'].sum())} completed")
     return stage_outputs(exp_dir, "simulate")

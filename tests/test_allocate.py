@@ -17,22 +17,37 @@ from capreq.errors import DataError, InfeasibleError
 SOLVERS = available_solvers()
 
 
-def line_problem(places: list, need: list[float], fleet: list[int], speed: list[float],
-                 per_m: list[float], stay: float = 5.0, limit: float = 1e3, cap: int | None = None,
-                 capability: np.ndarray | None = None, **kw) -> AllocationProblem:
+def line_problem(
+    places: list,
+    need: list[float],
+    fleet: list[int],
+    speed: list[float],
+    per_m: list[float],
+    stay: float = 5.0,
+    limit: float = 1e3,
+    cap: int | None = None,
+    capability: np.ndarray | None = None,
+    **kw,
+) -> AllocationProblem:
     """Tasks at `places` (m on a line, or (x, y)), the depot at 0; each agent holds 1 of one capability."""
     nodes = np.array([*places, 0.0, 0.0], dtype=object)
-    nodes = np.array([np.broadcast_to(np.asarray(p, float), (2,)) if np.ndim(p) else (float(p), 0.0)
-                      for p in nodes])
+    nodes = np.array(
+        [np.broadcast_to(np.asarray(p, float), (2,)) if np.ndim(p) else (float(p), 0.0) for p in nodes]
+    )
     dist = np.linalg.norm(nodes[:, None] - nodes[None, :], axis=-1)
     n_types = len(fleet)
     cap_row = np.ones((1, n_types)) if capability is None else capability
     return AllocationProblem(
-        capabilities=cap_row, requirements=np.array([need], float), fleet=np.array(fleet),
+        capabilities=cap_row,
+        requirements=np.array([need], float),
+        fleet=np.array(fleet),
         travel_time=dist[None] / np.array(speed)[:, None, None],
         task_time=np.full((n_types, len(places)), stay),
-        travel_energy=dist[None] * np.array(per_m)[:, None, None], energy_limit=np.full(n_types, limit),
-        max_team_size=cap, **kw)
+        travel_energy=dist[None] * np.array(per_m)[:, None, None],
+        energy_limit=np.full(n_types, limit),
+        max_team_size=cap,
+        **kw,
+    )
 
 
 @pytest.mark.parametrize("solver", SOLVERS)
@@ -76,8 +91,9 @@ def test_weights_pick_slow_cheap_or_fast_costly(solver: str, time_weight: float,
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_per_agent_energy_splits_the_work(solver: str) -> None:
     """Chaining both tasks costs 34.1 but a battery holds 30: two agents go (energy 40)."""
-    problem = line_problem([(10.0, 0.0), (0.0, 10.0)], [1.0, 1.0], [2], [1.0], [1.0], limit=30.0,
-                           time_weight=0.0)
+    problem = line_problem(
+        [(10.0, 0.0), (0.0, 10.0)], [1.0, 1.0], [2], [1.0], [1.0], limit=30.0, time_weight=0.0
+    )
     result = solve_allocation(problem, solver=solver, time_limit_s=20)
     assert result.status == "optimal"
     assert len(result.routes) == 2
@@ -100,8 +116,9 @@ def test_zero_cost_instance_has_no_phantom_cycles(solver: str) -> None:
 
 def test_unservable_task_is_named_with_its_capability() -> None:
     """Needs 3 agents, fleet 2: named before any solve, with the capability it falls short on."""
-    problem = line_problem([10.0], [3.0], [2], [1.0], [1.0], capability_names=("lift",),
-                           task_names=("heavy",))
+    problem = line_problem(
+        [10.0], [3.0], [2], [1.0], [1.0], capability_names=("lift",), task_names=("heavy",)
+    )
     with pytest.raises(InfeasibleError, match=r"'heavy'.*lift \(needs 3, best team reaches 2\)"):
         solve_allocation(problem)
 
@@ -129,12 +146,15 @@ def test_deadline_infeasibility_names_the_horizon() -> None:
     assert "horizon_s = 30" in result.message
 
 
-@pytest.mark.parametrize(("field", "value", "match"), [
-    ("travel_time", np.zeros((1, 4, 4)), "travel_time must have shape"),
-    ("task_time", -np.ones((1, 1)), "task_time must be non-negative"),
-    ("fleet", np.array([1.5]), "fleet must be non-negative integers"),
-    ("requirements", np.ones((2, 1)), "capability rows"),
-])
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [
+        ("travel_time", np.zeros((1, 4, 4)), "travel_time must have shape"),
+        ("task_time", -np.ones((1, 1)), "task_time must be non-negative"),
+        ("fleet", np.array([1.5]), "fleet must be non-negative integers"),
+        ("requirements", np.ones((2, 1)), "capability rows"),
+    ],
+)
 def test_bad_input_is_named(field: str, value: np.ndarray, match: str) -> None:
     """Shapes that disagree, negative times and fractional fleets raise DataError naming the field."""
     base = line_problem([10.0], [1.0], [1], [1.0], [1.0])
@@ -189,8 +209,18 @@ def test_heuristic_plan_passes_the_checker() -> None:
     problem = random_instance(12, 0)
     plan = heuristic_plan(problem, preprocess(problem), seconds=0.5)
     assert plan is not None
-    result = AllocationResult("feasible", plan.plan.objective, np.nan, np.nan, 0.0, plan.plan.teams,
-                              plan.routes, plan.plan.start_times, plan.plan.makespan, plan.plan.energy)
+    result = AllocationResult(
+        "feasible",
+        plan.plan.objective,
+        np.nan,
+        np.nan,
+        0.0,
+        plan.plan.teams,
+        plan.routes,
+        plan.plan.start_times,
+        plan.plan.makespan,
+        plan.plan.energy,
+    )
     assert check_plan(problem, result) == []
 
 
@@ -240,8 +270,17 @@ def test_agent_layer_when_the_relaxed_energy_row_is_not_enough() -> None:
     pts = np.array([[-4.768, -4.03], [6.285, -8.162], [2.002, 4.571], [-6.242, -8.897]])
     nodes = np.vstack([pts, [[0.0, 0.0]], [[0.0, 0.0]]])
     dist = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1)[None]
-    problem = AllocationProblem(np.ones((1, 1)), np.array([[2.0, 1.0, 1.0, 2.0]]), np.array([3]), dist,
-                                np.ones((1, 4)), dist, np.array([29.07]), energy_weight=1.0, time_weight=0.0)
+    problem = AllocationProblem(
+        np.ones((1, 1)),
+        np.array([[2.0, 1.0, 1.0, 2.0]]),
+        np.array([3]),
+        dist,
+        np.ones((1, 4)),
+        dist,
+        np.array([29.07]),
+        energy_weight=1.0,
+        time_weight=0.0,
+    )
     strong = solve_allocation(problem, time_limit_s=30)
     assert strong.info.get("agent_layer") is True
     assert strong.status == "optimal"

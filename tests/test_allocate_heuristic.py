@@ -35,8 +35,9 @@ def test_annealing_is_deterministic_and_beats_every_seed_order(energy_model: str
     """Same seed, same plan; the plan is no worse than the greedy plan of any seed order."""
     problem = random_instance(12, 1)
     if energy_model == "type":  # one budget per type: the paper's reading, n_k batteries' worth
-        problem = dataclasses.replace(problem, energy_model="type",
-                                      energy_limit=problem.energy_limit * problem.fleet)
+        problem = dataclasses.replace(
+            problem, energy_model="type", energy_limit=problem.energy_limit * problem.fleet
+        )
     pre = preprocess(problem)
     first = heuristic_plan(problem, pre, seconds=60, rng=np.random.default_rng(3))
     again = heuristic_plan(problem, pre, seconds=60, rng=np.random.default_rng(3))

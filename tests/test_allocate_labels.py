@@ -36,8 +36,9 @@ def test_labelling_keeps_exactly_the_dominant_orders(tasks: int, seed: int) -> N
     random instances."""
     problem = case_study() if tasks == 0 else random_instance(tasks, seed)
     pre, bounds, allowed, _ = _setup(problem)
-    listed = enumerate_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed,
-                              limit=1_000_000)
+    listed = enumerate_routes(
+        problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed, limit=1_000_000
+    )
     labelled = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
     assert listed is not None and labelled is not None
     assert {_key(c) for c in labelled} == {_key(c) for c in dominant_orders(listed)}
@@ -75,8 +76,16 @@ def test_lp_integer_and_refined_sweeps_never_claim_more_than_the_relaxation() ->
     columns = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
     floor = makespan_floor(problem, bounds)
     relaxation = RouteRelaxation(problem, pre, bounds, columns, 1)
-    swept = {integer: sweep(RouteRelaxation(problem, pre, bounds, columns, 1, integer=integer),
-                            bounds.horizon, floor, incumbent, 30.0) for integer in (True, False)}
+    swept = {
+        integer: sweep(
+            RouteRelaxation(problem, pre, bounds, columns, 1, integer=integer),
+            bounds.horizon,
+            floor,
+            incumbent,
+            30.0,
+        )
+        for integer in (True, False)
+    }
     assert not swept[False].proposals  # an LP step has no routes to propose
     assert swept[True].proposals
     refined = sweep(relaxation, bounds.horizon, floor, incumbent, 30.0)
@@ -95,8 +104,9 @@ def test_lp_integer_and_refined_sweeps_never_claim_more_than_the_relaxation() ->
 
     for makespan in np.linspace(floor, bounds.horizon, 25):
         state, energy, _, _ = relaxation.integer_twin().solve(makespan, 10.0)
-        least = np.inf if state != "optimal" else \
-            problem.energy_weight * energy + problem.time_weight * makespan
+        least = (
+            np.inf if state != "optimal" else problem.energy_weight * energy + problem.time_weight * makespan
+        )
         for kind in (True, False, "refined"):
             assert bound_at(kind, makespan) <= least + 1e-6
 
@@ -141,13 +151,25 @@ def test_labelling_lowers_its_horizon_to_fit_the_limit() -> None:
     pre, bounds, allowed, _ = _setup(problem)
     full = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
     assert full is not None
-    found = dominant_routes_within(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed,
-                                   limit=300, lowest=0.0)
+    found = dominant_routes_within(
+        problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed, limit=300, lowest=0.0
+    )
     assert found is not None
     columns, horizon = found
     assert horizon < bounds.horizon
     again = dominant_routes(problem, pre, horizon, bounds.earliest, bounds.tail, allowed)
     assert again is not None and {_key(c) for c in columns} == {_key(c) for c in again}
     assert all(c.need <= horizon + 1e-9 for c in columns)
-    assert dominant_routes_within(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed,
-                                  limit=300, lowest=bounds.horizon - 1e-6) is None
+    assert (
+        dominant_routes_within(
+            problem,
+            pre,
+            bounds.horizon,
+            bounds.earliest,
+            bounds.tail,
+            allowed,
+            limit=300,
+            lowest=bounds.horizon - 1e-6,
+        )
+        is None
+    )

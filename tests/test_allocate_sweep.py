@@ -61,8 +61,12 @@ def test_listing_stops_past_its_limit() -> None:
 
 def test_dominant_orders_keep_the_pareto_orders_of_each_task_set() -> None:
     """Of three orders of one set, the one beaten on energy and fit goes; other sets stay."""
-    cols = [RouteColumn(0, (0, 1), 10.0, 50.0, 60.0), RouteColumn(0, (1, 0), 12.0, 40.0, 45.0),
-            RouteColumn(0, (0, 1, 2), 5.0, 1.0, 1.0), RouteColumn(1, (0, 1), 11.0, 70.0, 70.0)]
+    cols = [
+        RouteColumn(0, (0, 1), 10.0, 50.0, 60.0),
+        RouteColumn(0, (1, 0), 12.0, 40.0, 45.0),
+        RouteColumn(0, (0, 1, 2), 5.0, 1.0, 1.0),
+        RouteColumn(1, (0, 1), 11.0, 70.0, 70.0),
+    ]
     cols.append(RouteColumn(0, (1, 0), 13.0, 40.0, 50.0))  # worse than the second on both
     kept = dominant_orders(cols)
     assert cols[4] not in kept and len(kept) == 4
@@ -122,8 +126,11 @@ def test_sweep_is_skipped_where_it_does_not_apply() -> None:
     pre = preprocess(problem)
     assert applicable(problem, pre)
     roomy = np.full(problem.n_types, 2000.0)  # the type-level row needs room for a whole type
-    for changed in (dict(energy_model="type", energy_limit=roomy), dict(energy_weight=0.0),
-                    dict(time_weight=0.0)):
+    for changed in (
+        dict(energy_model="type", energy_limit=roomy),
+        dict(energy_weight=0.0),
+        dict(time_weight=0.0),
+    ):
         other = dataclasses.replace(problem, **changed)
         assert not applicable(other, preprocess(other))
         result = solve_allocation(other, time_limit_s=10)
@@ -137,8 +144,15 @@ def _two_type_problem():
     dist = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1)
     from capreq.allocate import AllocationProblem
 
-    return AllocationProblem(np.eye(2), np.ones((2, 2)), np.array([1, 1]), np.stack([dist, dist]),
-                             np.full((2, 2), 5.0), np.stack([dist, dist]), np.full(2, 100.0))
+    return AllocationProblem(
+        np.eye(2),
+        np.ones((2, 2)),
+        np.array([1, 1]),
+        np.stack([dist, dist]),
+        np.full((2, 2), 5.0),
+        np.stack([dist, dist]),
+        np.full(2, 100.0),
+    )
 
 
 def test_repair_untangles_crossing_routes() -> None:
@@ -176,13 +190,26 @@ def test_bench_command_writes_every_formulation_it_was_asked_for(tmp_path) -> No
     from capreq.cli import app
 
     out = tmp_path / "allocate.json"
-    args = ["bench", "allocate", "--sizes", "3", "--seeds", "1", "--time-limit", "10",
-            "--formulations", "arc,strong", "--out", str(out)]
+    args = [
+        "bench",
+        "allocate",
+        "--sizes",
+        "3",
+        "--seeds",
+        "1",
+        "--time-limit",
+        "10",
+        "--formulations",
+        "arc,strong",
+        "--out",
+        str(out),
+    ]
     done = CliRunner().invoke(app, args)
     assert done.exit_code == 0, done.output
     runs = json.loads(out.read_text())["runs"]
     assert {(r["instance"], r["formulation"]) for r in runs} == {
-        (name, form) for name in ("case_study", "random3_s0") for form in ("arc", "strong")}
+        (name, form) for name in ("case_study", "random3_s0") for form in ("arc", "strong")
+    }
     assert all(r["checked"] and r["status"] == "optimal" for r in runs)
     bad = CliRunner().invoke(app, [*args[:-4], "--formulations", "fast", "--out", str(out)])
     assert bad.exit_code != 0 and "--formulations" in bad.output and "'fast'" in bad.output

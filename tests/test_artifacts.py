@@ -17,18 +17,29 @@ from capreq.errors import ConfigError
 def raw_config(**extra: object) -> dict:
     """A small valid experiment config mapping."""
     raw = {
-        "experiment": "tiny", "seed": 3,
-        "agent_types": [{"name": "scout", "speed_mps": 0.5, "perception_range_m": 1.5},
-                        {"name": "lifter", "speed_mps": 0.4, "perception_range_m": 1.0,
-                         "manipulation": "heavy", "pick_time_s": {"light": 5.0, "heavy": 8.0}}],
-        "tasks": [{"name": "explore", "kind": "explore", "threshold_s": 120, "n_samples": 3},
-                  {"name": "pick_light", "kind": "pick_light", "threshold_s": 120,
-                   "allowed_types": ["lifter"]}],
+        "experiment": "tiny",
+        "seed": 3,
+        "agent_types": [
+            {"name": "scout", "speed_mps": 0.5, "perception_range_m": 1.5},
+            {
+                "name": "lifter",
+                "speed_mps": 0.4,
+                "perception_range_m": 1.0,
+                "manipulation": "heavy",
+                "pick_time_s": {"light": 5.0, "heavy": 8.0},
+            },
+        ],
+        "tasks": [
+            {"name": "explore", "kind": "explore", "threshold_s": 120, "n_samples": 3},
+            {"name": "pick_light", "kind": "pick_light", "threshold_s": 120, "allowed_types": ["lifter"]},
+        ],
         "sampling": {"max_per_type": 2, "max_team_size": 2},
         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
-        "learning": {"capabilities": ["P", "M"],
-                     "capability_mask": {"P": ["scout", "lifter"], "M": ["lifter"]},
-                     "requirement_mask": {"explore": ["P"], "pick_light": ["M"]}},
+        "learning": {
+            "capabilities": ["P", "M"],
+            "capability_mask": {"P": ["scout", "lifter"], "M": ["lifter"]},
+            "requirement_mask": {"explore": ["P"], "pick_light": ["M"]},
+        },
     }
     raw.update(extra)
     return raw
@@ -41,18 +52,37 @@ def actions(plans: list[art.StagePlan]) -> dict[str, str]:
 
 def test_plan_without_flags_caches_everything_and_skips_allocation_without_a_section() -> None:
     plans = actions(art.plan_run(parse_config(raw_config())))
-    assert plans == {"sample": "cache", "simulate": "cache", "label": "cache", "learn": "cache",
-                     "allocate": "skip", "execute": "skip", "visualize": "cache"}
+    assert plans == {
+        "sample": "cache",
+        "simulate": "cache",
+        "label": "cache",
+        "learn": "cache",
+        "allocate": "skip",
+        "execute": "skip",
+        "visualize": "cache",
+    }
 
 
 def test_from_forces_that_stage_and_later_ones_only_stops_after_it() -> None:
     config = parse_config(raw_config(allocation={"depot": [0, 0]}))
     assert actions(art.plan_run(config, from_stage="learn")) == {
-        "sample": "cache", "simulate": "cache", "label": "cache", "learn": "force",
-        "allocate": "force", "execute": "force", "visualize": "force"}
+        "sample": "cache",
+        "simulate": "cache",
+        "label": "cache",
+        "learn": "force",
+        "allocate": "force",
+        "execute": "force",
+        "visualize": "force",
+    }
     assert actions(art.plan_run(config, only="label")) == {
-        "sample": "cache", "simulate": "cache", "label": "force", "learn": "skip",
-        "allocate": "skip", "execute": "skip", "visualize": "skip"}
+        "sample": "cache",
+        "simulate": "cache",
+        "label": "force",
+        "learn": "skip",
+        "allocate": "skip",
+        "execute": "skip",
+        "visualize": "skip",
+    }
 
 
 def test_bad_stage_names_and_conflicting_flags_are_named_errors() -> None:
@@ -88,7 +118,8 @@ def test_thresholds_and_worker_count_leave_the_trials_key_alone_physics_do_not()
 
 
 def test_code_digest_changes_when_a_module_appears_or_its_source_changes(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.syspath_prepend(str(tmp_path))
     absent = art.code_digest(["capreq_probe_mod"])
     module = tmp_path / "capreq_probe_mod.py"
@@ -145,7 +176,10 @@ def test_team_batches_cover_every_row_once_and_mix_tasks() -> None:
 def test_overrides_are_typed_validated_and_can_open_an_unset_section() -> None:
     config = parse_config(raw_config())
     assert art.parse_assignments(["learning.alpha_a=0.5", "sim.log_traces=true", "experiment=x2"]) == {
-        "learning.alpha_a": 0.5, "sim.log_traces": True, "experiment": "x2"}
+        "learning.alpha_a": 0.5,
+        "sim.log_traces": True,
+        "experiment": "x2",
+    }
     with pytest.raises(ConfigError, match="key=value"):
         art.parse_assignments(["learning.alpha_a"])
     with pytest.raises(ConfigError, match=r"learning\.alpha_b"):
@@ -168,8 +202,13 @@ def test_table_rows_and_matrix_markdown_for_prefect_artifacts() -> None:
     rows = art.table_rows(df)
     assert rows == [{"task": "t1", "value": 1.5, "n": 1}, {"task": "t2", "value": None, "n": 2}]
     assert type(rows[0]["n"]) is int
-    long = pd.DataFrame({"capability": ["P", "P", "M", "M"], "agent_type": ["a", "b", "a", "b"],
-                         "value": [0.5, 1.0, 0.0, 0.25]})
+    long = pd.DataFrame(
+        {
+            "capability": ["P", "P", "M", "M"],
+            "agent_type": ["a", "b", "a", "b"],
+            "value": [0.5, 1.0, 0.0, 0.25],
+        }
+    )
     text = art.matrix_markdown(long, "capability", "agent_type", title="A")
     assert "| capability | a | b |" in text
     assert "| P | 0.500 | 1.000 |" in text and "| M | 0.000 | 0.250 |" in text

@@ -19,16 +19,29 @@ from capreq.viz import log_trial, save_recording, serve_web, trial_blueprint
 from capreq.viz_io import free_port
 from capreq.viz_style import type_colors
 
-CHROMIUM = next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome")
-                 if shutil.which(n)), None)
+CHROMIUM = next(
+    (shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None
+)
 websockets_client = pytest.importorskip("websockets.sync.client")
 
-pytestmark = [pytest.mark.browser, pytest.mark.integration,
-              pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium is not installed")]
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.integration,
+    pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium is not installed"),
+]
 
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-                  "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-                  "--disable-sync", "--no-first-run", "--window-size=1280,800"]
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--window-size=1280,800",
+]
 TYPES = ("scout", "lifter")
 BUDGET_S = 90.0  # the WebAssembly viewer needs ~10-25 s on a quiet machine, more on a busy one
 
@@ -63,9 +76,19 @@ def wide_record() -> TrialRecord:
     poses[:, 0, 1] = 1.0
     poses[:, 1, 0] = 3.0
     poses[:, 1, 1] = np.linspace(0.5, 5.5, steps)
-    return TrialRecord(task="explore", kind="explore", team_counts=(1, 1), robot_types=TYPES, trial=0, seed=1,
-                       completed=True, completion_s=19.5, times=t, poses=poses,
-                       coverage=np.linspace(0, 1, steps))
+    return TrialRecord(
+        task="explore",
+        kind="explore",
+        team_counts=(1, 1),
+        robot_types=TYPES,
+        trial=0,
+        seed=1,
+        completed=True,
+        completion_s=19.5,
+        times=t,
+        poses=poses,
+        coverage=np.linspace(0, 1, steps),
+    )
 
 
 def colour_pixels(png: bytes, rgb: tuple[int, int, int], tolerance: int = 40) -> int:
@@ -95,14 +118,23 @@ def page_socket(port: int, deadline: float) -> str:
 def test_web_viewer_renders_the_recording_in_chromium(tmp_path: Path) -> None:
     record = wide_record()
     palette = type_colors(TYPES)
-    rrd = save_recording(tmp_path / "browser.rrd",
-                         lambda rec: trial_blueprint([log_trial(rec, record, "trial", palette)]))
+    rrd = save_recording(
+        tmp_path / "browser.rrd", lambda rec: trial_blueprint([log_trial(rec, record, "trial", palette)])
+    )
     viewer = serve_web([rrd], web_port=free_port(), grpc_port=free_port())
     profile = Path(tempfile.mkdtemp(prefix="capreq-chromium-"))
     debug_port = free_port()
-    browser = subprocess.Popen([CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
-                                f"--remote-debugging-port={debug_port}", "about:blank"],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    browser = subprocess.Popen(
+        [
+            CHROMIUM,
+            *CHROMIUM_FLAGS,
+            f"--user-data-dir={profile}",
+            f"--remote-debugging-port={debug_port}",
+            "about:blank",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.monotonic() + BUDGET_S
     shot_path = tmp_path / "viewer.png"
     try:

@@ -44,25 +44,60 @@ def healthy(api_url: str) -> bool:
 def test_served_pipeline_deployment_runs_to_completion(tmp_path: Path) -> None:
     configs = tmp_path / "configs"
     configs.mkdir()
-    (configs / "tiny_deploy.yaml").write_text(yaml.safe_dump(raw_config(
-        experiment="tiny_deploy", data_dir=str(tmp_path / "data"))))
+    (configs / "tiny_deploy.yaml").write_text(
+        yaml.safe_dump(raw_config(experiment="tiny_deploy", data_dir=str(tmp_path / "data")))
+    )
     port = free_port()
     api_url = f"http://127.0.0.1:{port}/api"
-    env = {**os.environ, "PREFECT_HOME": str(tmp_path / "prefect_home"), "PREFECT_UI_ENABLED": "false",
-           "PREFECT_API_URL": api_url, "PREFECT_LOGGING_LEVEL": "WARNING"}
+    env = {
+        **os.environ,
+        "PREFECT_HOME": str(tmp_path / "prefect_home"),
+        "PREFECT_UI_ENABLED": "false",
+        "PREFECT_API_URL": api_url,
+        "PREFECT_LOGGING_LEVEL": "WARNING",
+    }
     log = (tmp_path / "processes.log").open("wb")
-    server = subprocess.Popen([str(BIN / "prefect"), "server", "start", "--host", "127.0.0.1",
-                               "--port", str(port)], env=env, stdout=log, stderr=log, start_new_session=True)
+    server = subprocess.Popen(
+        [str(BIN / "prefect"), "server", "start", "--host", "127.0.0.1", "--port", str(port)],
+        env=env,
+        stdout=log,
+        stderr=log,
+        start_new_session=True,
+    )
     serve = None
     try:
         wait_until(lambda: healthy(api_url), 90, "prefect server", server)
-        serve = subprocess.Popen([str(BIN / "capreq"), "serve", "--configs", str(configs)], env=env,
-                                 stdout=log, stderr=log, start_new_session=True, cwd=tmp_path)
-        wait_until(lambda: _deployment_exists(api_url, "capreq-pipeline", "tiny-deploy"), 90,
-                   "the served deployment", serve)
-        run = subprocess.run([str(BIN / "prefect"), "deployment", "run", "capreq-pipeline/tiny-deploy",
-                              "--param", "only=learn", "--watch", "--watch-timeout", "120"],
-                             env=env, capture_output=True, text=True, timeout=180)
+        serve = subprocess.Popen(
+            [str(BIN / "capreq"), "serve", "--configs", str(configs)],
+            env=env,
+            stdout=log,
+            stderr=log,
+            start_new_session=True,
+            cwd=tmp_path,
+        )
+        wait_until(
+            lambda: _deployment_exists(api_url, "capreq-pipeline", "tiny-deploy"),
+            90,
+            "the served deployment",
+            serve,
+        )
+        run = subprocess.run(
+            [
+                str(BIN / "prefect"),
+                "deployment",
+                "run",
+                "capreq-pipeline/tiny-deploy",
+                "--param",
+                "only=learn",
+                "--watch",
+                "--watch-timeout",
+                "120",
+            ],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=180,
+        )
         assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
         assert "Completed" in run.stdout
     finally:

@@ -71,12 +71,12 @@ def test_run_evaluation_writes_table_figure_and_markdown(tmp_path) -> None:
 
 
 def test_cli_evaluate_prints_the_tables(tmp_path) -> None:
-    result = CliRunner().invoke(app, ["evaluate", "--cases", "0", "--seeds", "1", "--modes",
-                                      "random", "--out", str(tmp_path)])
+    result = CliRunner().invoke(
+        app, ["evaluate", "--cases", "0", "--seeds", "1", "--modes", "random", "--out", str(tmp_path)]
+    )
     assert result.exit_code == 0, result.output
     assert "Prediction error" in result.output and (tmp_path / "evaluation.parquet").exists()
-    bad = CliRunner().invoke(app, ["evaluate", "--cases", "0", "--methods", "svm", "--out",
-                                   str(tmp_path)])
+    bad = CliRunner().invoke(app, ["evaluate", "--cases", "0", "--methods", "svm", "--out", str(tmp_path)])
     assert bad.exit_code == 2 and "unknown method" in bad.output
 
 

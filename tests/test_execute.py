@@ -17,17 +17,30 @@ def chain_setup():
     raw = {
         "experiment": "exe",
         "agent_types": [{"name": "walker", "speed_mps": 1.0, "perception_range_m": 1.0}],
-        "tasks": [{"name": "near", "kind": "explore", "threshold_s": 30},
-                  {"name": "far", "kind": "explore", "threshold_s": 40}],
-        "learning": {"capabilities": ["P"], "capability_mask": {"P": ["walker"]},
-                     "requirement_mask": {"near": ["P"], "far": ["P"]}},
+        "tasks": [
+            {"name": "near", "kind": "explore", "threshold_s": 30},
+            {"name": "far", "kind": "explore", "threshold_s": 40},
+        ],
+        "learning": {
+            "capabilities": ["P"],
+            "capability_mask": {"P": ["walker"]},
+            "requirement_mask": {"near": ["P"], "far": ["P"]},
+        },
     }
     config = parse_config(raw)
     nodes = np.array([10.0, 20.0, 0.0, 0.0])
     dist = np.abs(nodes[:, None] - nodes[None])
-    problem = AllocationProblem(np.ones((1, 1)), np.ones((1, 2)), np.array([1]), dist[None],
-                                np.array([[30.0, 40.0]]), dist[None], np.array([1e3]),
-                                task_names=("near", "far"), agent_types=("walker",))
+    problem = AllocationProblem(
+        np.ones((1, 1)),
+        np.ones((1, 2)),
+        np.array([1]),
+        dist[None],
+        np.array([[30.0, 40.0]]),
+        dist[None],
+        np.array([1e3]),
+        task_names=("near", "far"),
+        agent_types=("walker",),
+    )
     return config, problem, solve_allocation(problem, solver="cbc", time_limit_s=10)
 
 

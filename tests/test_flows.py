@@ -35,8 +35,15 @@ def test_pipeline_reruns_only_what_changed(tmp_path: Path, prefect_harness: None
     config = tiny_config(tmp_path)
     exp = config.experiment_dir()
     first = statuses(capreq_pipeline(config))
-    assert first == {"sample": "ran", "simulate": "ran", "label": "ran", "learn": "ran",
-                     "allocate": "skipped", "execute": "skipped", "visualize": "ran"}
+    assert first == {
+        "sample": "ran",
+        "simulate": "ran",
+        "label": "ran",
+        "learn": "ran",
+        "allocate": "skipped",
+        "execute": "skipped",
+        "visualize": "ran",
+    }
     assert (exp / "recordings" / "model.rrd").exists()
     trials = pd.read_parquet(artifact_path(exp, "trials"))
     assert len(trials) == 2 * trials[["task", "team_id"]].drop_duplicates().shape[0]
@@ -70,8 +77,15 @@ def test_from_and_only_rerun_from_cached_artifacts(tmp_path: Path, prefect_harne
     config = tiny_config(tmp_path)
     capreq_pipeline(config)
     only = statuses(capreq_pipeline(config, only="label"))
-    assert only == {"sample": "cached", "simulate": "cached", "label": "ran", "learn": "skipped",
-                    "allocate": "skipped", "execute": "skipped", "visualize": "skipped"}
+    assert only == {
+        "sample": "cached",
+        "simulate": "cached",
+        "label": "ran",
+        "learn": "skipped",
+        "allocate": "skipped",
+        "execute": "skipped",
+        "visualize": "skipped",
+    }
     after = statuses(capreq_pipeline(config, from_stage="learn"))
     assert after["label"] == "cached" and after["learn"] == "ran" and after["visualize"] == "ran"
     summary = json.loads((config.experiment_dir() / "run_summary.json").read_text())
@@ -93,8 +107,11 @@ def test_prefect_ui_artifacts_are_published(tmp_path: Path, prefect_harness: Non
     config = tiny_config(tmp_path, experiment="ui_check")
     capreq_pipeline(config)
     with get_client(sync_client=True) as client:
-        found = client.read_artifacts(artifact_filter=ArtifactFilter(key=ArtifactFilterKey(
-            any_=["ui-check-label-table", "ui-check-model"])))
+        found = client.read_artifacts(
+            artifact_filter=ArtifactFilter(
+                key=ArtifactFilterKey(any_=["ui-check-label-table", "ui-check-model"])
+            )
+        )
     by_key = {a.key: a for a in found}
     assert set(by_key) == {"ui-check-label-table", "ui-check-model"}
     model_text = str(by_key["ui-check-model"].data)
@@ -145,8 +162,11 @@ def test_simulate_killed_mid_sweep_keeps_finished_trials(tmp_path: Path) -> None
     config = apply_overrides(tiny_config(tmp_path / "killed"), {"sim.trials": 20, "sim.region_m": 6.0})
     exp = config.experiment_dir()
     sample.fn(config, str(exp), {})
-    proc = subprocess.Popen([sys.executable, "-c", SWEEP_SCRIPT, config.model_dump_json()],
-                            env={**os.environ}, start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", SWEEP_SCRIPT, config.model_dump_json()],
+        env={**os.environ},
+        start_new_session=True,
+    )
     rows = exp / "trials.d"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and len(list(rows.rglob("*.json"))) < 12:

@@ -17,14 +17,35 @@ from flows.console import StageProgress, print_summary
 
 def test_summary_table_shows_status_time_artifact_and_error() -> None:
     console = Console(record=True, width=120)
-    summary = {"experiment": "tiny", "total_s": 3.25, "experiment_dir": "/data/tiny",
-               "stages": [{"stage": "simulate", "status": "cached", "seconds": 0.12,
-                           "artifact": "/data/tiny/trials.parquet", "note": ""},
-                          {"stage": "sample", "status": "ran", "seconds": 1.5,
-                           "artifact": "/data/tiny/teams.parquet", "note": "not made yet"},
-                          {"stage": "learn", "status": "failed", "seconds": 0.0, "artifact": "",
-                           "note": "DataError: " + "x" * 80}],
-               "error": "DataError: task 'pick' has no valid team"}
+    summary = {
+        "experiment": "tiny",
+        "total_s": 3.25,
+        "experiment_dir": "/data/tiny",
+        "stages": [
+            {
+                "stage": "simulate",
+                "status": "cached",
+                "seconds": 0.12,
+                "artifact": "/data/tiny/trials.parquet",
+                "note": "",
+            },
+            {
+                "stage": "sample",
+                "status": "ran",
+                "seconds": 1.5,
+                "artifact": "/data/tiny/teams.parquet",
+                "note": "not made yet",
+            },
+            {
+                "stage": "learn",
+                "status": "failed",
+                "seconds": 0.0,
+                "artifact": "",
+                "note": "DataError: " + "x" * 80,
+            },
+        ],
+        "error": "DataError: task 'pick' has no valid team",
+    }
     print_summary(summary, console)
     text = console.export_text()
     lines = [line for line in text.splitlines() if "│" in line]
@@ -71,12 +92,16 @@ def test_results_show_learned_matrices_and_the_executed_plan(tmp_path: Path) -> 
     from capreq.io import write_json
     from flows.console import print_results
 
-    pd.DataFrame({"capability": ["P", "P"], "agent_type": ["scout", "lifter"], "value": [0.25, 0.75]}
-                 ).to_parquet(tmp_path / "capabilities.parquet")
+    pd.DataFrame(
+        {"capability": ["P", "P"], "agent_type": ["scout", "lifter"], "value": [0.25, 0.75]}
+    ).to_parquet(tmp_path / "capabilities.parquet")
     pd.DataFrame({"task": ["explore"], "capability": ["P"], "value": [1.5]}).to_parquet(
-        tmp_path / "requirements.parquet")
-    write_json({"status": "optimal", "objective": 12.345, "makespan": 99.0, "routes": [[0, [1, 0, 2]]]},
-               tmp_path / "allocation_report.json")
+        tmp_path / "requirements.parquet"
+    )
+    write_json(
+        {"status": "optimal", "objective": 12.345, "makespan": 99.0, "routes": [[0, [1, 0, 2]]]},
+        tmp_path / "allocation_report.json",
+    )
     write_json({"mission_s": 101.25, "n_met": 1, "n_tasks": 1}, tmp_path / "execution_report.json")
     console = Console(record=True, width=140)
     print_results(tmp_path, console, {"learn", "allocate", "execute"})
@@ -97,14 +122,22 @@ def test_capreq_run_end_to_end_with_its_own_temporary_server(tmp_path: Path) -> 
     config = tmp_path / "tiny.yaml"
     config.write_text(yaml.safe_dump(raw_config(data_dir="data")))
     env = {k: v for k, v in os.environ.items() if k not in ("PREFECT_API_URL", "PREFECT_HOME")}
-    proc = subprocess.run([str(Path(sys.executable).parent / "capreq"), "run", str(config), "--no-progress"],
-                          cwd=tmp_path, env={**env, "COLUMNS": "140"}, capture_output=True, text=True,
-                          timeout=240)
+    proc = subprocess.run(
+        [str(Path(sys.executable).parent / "capreq"), "run", str(config), "--no-progress"],
+        cwd=tmp_path,
+        env={**env, "COLUMNS": "140"},
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     out = proc.stdout
     for stage in ("sample", "simulate", "label", "learn", "visualize"):
-        assert any(line.split("│")[1].strip() == stage and "ran" in line
-                   for line in out.splitlines() if line.count("│") > 2), stage
+        assert any(
+            line.split("│")[1].strip() == stage and "ran" in line
+            for line in out.splitlines()
+            if line.count("│") > 2
+        ), stage
     assert "learned A (capability x agent type) and b (capability x task)" in out
     assert (tmp_path / ".prefect").is_dir()  # PREFECT_HOME defaults to the working directory
     assert (tmp_path / "data" / "tiny" / "recordings" / "model.rrd").is_file()

@@ -17,46 +17,74 @@ from capreq.model import CapabilityModel
 TYPES = ["scout", "lifter"]
 
 
-def tiny_config(rule: str = "k_of_n", confidence: float = 0.9, min_probability: float = 0.8
-                ) -> ExperimentConfig:
+def tiny_config(
+    rule: str = "k_of_n", confidence: float = 0.9, min_probability: float = 0.8
+) -> ExperimentConfig:
     """Two agent types, two tasks: explore (either type) and pick (needs a lifter)."""
-    return parse_config({
-        "experiment": "tiny",
-        "agent_types": [{"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-                        {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0,
-                         "manipulation": "light", "pick_time_s": {"light": 5.0}}],
-        "tasks": [{"name": "explore", "kind": "explore", "threshold_s": 100.0},
-                  {"name": "pick", "kind": "pick_light", "threshold_s": 50.0,
-                   "required_any": [["lifter"]]}],
-        "labeling": {"rule": rule, "confidence": confidence, "min_probability": min_probability},
-        "learning": {"capabilities": ["P", "M"],
-                     "capability_mask": {"P": ["scout", "lifter"], "M": ["lifter"]},
-                     "requirement_mask": {"explore": ["P"], "pick": ["M"]}},
-    })
+    return parse_config(
+        {
+            "experiment": "tiny",
+            "agent_types": [
+                {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+                {
+                    "name": "lifter",
+                    "speed_mps": 0.5,
+                    "perception_range_m": 1.0,
+                    "manipulation": "light",
+                    "pick_time_s": {"light": 5.0},
+                },
+            ],
+            "tasks": [
+                {"name": "explore", "kind": "explore", "threshold_s": 100.0},
+                {"name": "pick", "kind": "pick_light", "threshold_s": 50.0, "required_any": [["lifter"]]},
+            ],
+            "labeling": {"rule": rule, "confidence": confidence, "min_probability": min_probability},
+            "learning": {
+                "capabilities": ["P", "M"],
+                "capability_mask": {"P": ["scout", "lifter"], "M": ["lifter"]},
+                "requirement_mask": {"explore": ["P"], "pick": ["M"]},
+            },
+        }
+    )
 
 
-def trials_for(task: str, counts: tuple[int, int], times: list[float | None],
-               failures: list[str] | None = None) -> pd.DataFrame:
+def trials_for(
+    task: str, counts: tuple[int, int], times: list[float | None], failures: list[str] | None = None
+) -> pd.DataFrame:
     """Trial rows of one team; None means the trial did not complete."""
     n = len(times)
-    return pd.DataFrame({
-        "task": task, "team_id": f"{counts[0]}-{counts[1]}", "scout": counts[0], "lifter": counts[1],
-        "trial": range(n), "seed": range(n),
-        "completion_s": [math.nan if t is None else t for t in times],
-        "completed": [t is not None for t in times],
-        "failure": failures or ["" if t is not None else "time cap" for t in times],
-        "trace": ""})
+    return pd.DataFrame(
+        {
+            "task": task,
+            "team_id": f"{counts[0]}-{counts[1]}",
+            "scout": counts[0],
+            "lifter": counts[1],
+            "trial": range(n),
+            "seed": range(n),
+            "completion_s": [math.nan if t is None else t for t in times],
+            "completed": [t is not None for t in times],
+            "failure": failures or ["" if t is not None else "time cap" for t in times],
+            "trace": "",
+        }
+    )
 
 
 def example_trials() -> pd.DataFrame:
     """Four teams with known successes: 5/5, 4/5 (one too slow), 3/5 (two crashed), 0/5."""
-    return pd.concat([
-        trials_for("explore", (2, 0), [50, 60, 70, 80, 90]),
-        trials_for("explore", (1, 0), [50, 60, 70, 80, 130]),
-        trials_for("pick", (0, 1), [10, 20, 30, None, None],
-                   ["", "", "", "crash: ValueError('x')", "crash: ValueError('x')"]),
-        trials_for("pick", (1, 1), [60, 70, 80, 90, 100]),
-    ], ignore_index=True)
+    return pd.concat(
+        [
+            trials_for("explore", (2, 0), [50, 60, 70, 80, 90]),
+            trials_for("explore", (1, 0), [50, 60, 70, 80, 130]),
+            trials_for(
+                "pick",
+                (0, 1),
+                [10, 20, 30, None, None],
+                ["", "", "", "crash: ValueError('x')", "crash: ValueError('x')"],
+            ),
+            trials_for("pick", (1, 1), [60, 70, 80, 90, 100]),
+        ],
+        ignore_index=True,
+    )
 
 
 def test_k_of_n_is_the_papers_four_of_five() -> None:
@@ -101,8 +129,13 @@ def test_wilson_known_value() -> None:
 
 
 def test_bound_rules_need_more_evidence_than_k_of_n() -> None:
-    trials = pd.concat([trials_for("explore", (1, 0), [10.0] * 20),
-                        trials_for("explore", (2, 0), [10.0] * 18 + [500.0] * 2)], ignore_index=True)
+    trials = pd.concat(
+        [
+            trials_for("explore", (1, 0), [10.0] * 20),
+            trials_for("explore", (2, 0), [10.0] * 18 + [500.0] * 2),
+        ],
+        ignore_index=True,
+    )
     for rule in ("wilson", "clopper_pearson"):
         labels = label_trials(trials, tiny_config(rule=rule, confidence=0.9))
         assert list(labels["valid"]) == [True, False], rule  # 20/20 passes, 18/20 does not
@@ -160,8 +193,13 @@ def test_label_table_matches_table_three() -> None:
     trials = example_trials()
     labels = label_trials(trials, config)
     # A model that accepts teams with a lifter for pick and any team for explore.
-    model = CapabilityModel(("scout", "lifter"), ("P", "M"), ("explore", "pick"),
-                            np.array([[1.0, 1.0], [0.0, 1.0]]), np.array([[1.0, 0.0], [0.0, 1.0]]))
+    model = CapabilityModel(
+        ("scout", "lifter"),
+        ("P", "M"),
+        ("explore", "pick"),
+        np.array([[1.0, 1.0], [0.0, 1.0]]),
+        np.array([[1.0, 0.0], [0.0, 1.0]]),
+    )
     table = label_table(trials, labels, config, model)
     explore, pick = table.iloc[0], table.iloc[1]
     assert (explore["n_teams"], explore["n_trials"], explore["n_valid"]) == (2, 10, 2)

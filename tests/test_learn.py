@@ -29,8 +29,7 @@ TINY_VALID = np.array([True, True, False])
 
 @pytest.mark.parametrize("backend", ["highs", "cvxpy"])
 def test_tiny_known_answer(backend: str) -> None:
-    learner = CapabilityLearner(ONE_CAP, ONE_TASK, backend=backend).fit(TINY_TEAMS, TINY_TASKS,
-                                                                        TINY_VALID)
+    learner = CapabilityLearner(ONE_CAP, ONE_TASK, backend=backend).fit(TINY_TEAMS, TINY_TASKS, TINY_VALID)
     np.testing.assert_allclose(learner.capabilities_, [[2 / 3, 1 / 3]], atol=1e-7)
     np.testing.assert_allclose(learner.requirements_, [[2 / 3]], atol=1e-7)
     np.testing.assert_allclose(learner.objective_, [0.75], atol=1e-7)
@@ -73,8 +72,9 @@ def test_capability_without_required_task_is_solvable() -> None:
     assert learner.status_ == ["optimal"]
 
 
-def random_problem(rng: np.random.Generator, n_types: int = 4, n_tasks: int = 3,
-                   n_caps: int = 3, n_teams: int = 60) -> tuple[np.ndarray, ...]:
+def random_problem(
+    rng: np.random.Generator, n_types: int = 4, n_tasks: int = 3, n_caps: int = 3, n_teams: int = 60
+) -> tuple[np.ndarray, ...]:
     """A random linear ground truth over random teams: (cap_mask, req_mask, teams, tasks, valid)."""
     cap_mask = rng.random((n_caps, n_types)) < 0.6
     cap_mask[np.arange(n_caps), rng.integers(0, n_types, n_caps)] = True
@@ -105,8 +105,9 @@ def test_reduced_lp_objective_equals_full_lp(seed: int, monkeypatch: pytest.Monk
 
 @pytest.mark.parametrize("seed", range(3))
 def test_backends_agree_on_objective(seed: int) -> None:
-    cap_mask, req_mask, teams, tasks, valid = random_problem(np.random.default_rng(10 + seed),
-                                                             n_types=5, n_tasks=4, n_caps=4)
+    cap_mask, req_mask, teams, tasks, valid = random_problem(
+        np.random.default_rng(10 + seed), n_types=5, n_tasks=4, n_caps=4
+    )
     highs = CapabilityLearner(cap_mask, req_mask).fit(teams, tasks, valid)
     naive = CapabilityLearner(cap_mask, req_mask, backend="cvxpy").fit(teams, tasks, valid)
     np.testing.assert_allclose(highs.objective_, naive.objective_, atol=1e-6)
@@ -120,7 +121,8 @@ def test_infeasible_capability_gets_named_error() -> None:
         CapabilityLearner(cap_mask, req_mask).fit(TINY_TEAMS, TINY_TASKS, TINY_VALID)
     assert issubclass(NoCapableTypeError, InfeasibleError)
     reported = CapabilityLearner(cap_mask, req_mask, on_degenerate="report").fit(
-        TINY_TEAMS, TINY_TASKS, TINY_VALID)
+        TINY_TEAMS, TINY_TASKS, TINY_VALID
+    )
     assert reported.status_ == ["optimal", "infeasible"]
     assert np.all(reported.capabilities_[1] == 0) and np.isnan(reported.objective_[1])
 
@@ -133,21 +135,23 @@ def test_unbounded_requirement_gets_named_error() -> None:
     with pytest.raises(NoPositiveTeamError, match=r"task\(s\) \[1\]"):
         CapabilityLearner(ONE_CAP, req_mask).fit(TINY_TEAMS, tasks, valid)
     assert issubclass(NoPositiveTeamError, UnboundedError)
-    reported = CapabilityLearner(ONE_CAP, req_mask, on_degenerate="report").fit(
-        TINY_TEAMS, tasks, valid)
+    reported = CapabilityLearner(ONE_CAP, req_mask, on_degenerate="report").fit(TINY_TEAMS, tasks, valid)
     assert reported.status_ == ["unbounded"] and np.isinf(reported.requirements_[0, 1])
     assert not reported.predict(np.array([[5, 5]]), np.array([1]))[0]
     np.testing.assert_allclose(reported.requirements_[0, 0], 2 / 3, atol=1e-7)
 
 
-@pytest.mark.parametrize(("teams", "tasks", "valid", "message"), [
-    (np.array([[1, 0, 0]]), np.array([0]), np.array([True]), "shape"),
-    (np.array([[1, -1]]), np.array([0]), np.array([True]), "negative counts"),
-    (np.array([[1, 0]]), np.array([0, 0]), np.array([True]), "tasks must have shape"),
-    (np.array([[1, 0]]), np.array([3]), np.array([True]), "out of range"),
-    (np.array([[1, 0]]), np.array([0]), np.array([True, False]), "valid must have shape"),
-    (np.array([[1, 0]]), np.array([0]), np.array([2]), "boolean"),
-])
+@pytest.mark.parametrize(
+    ("teams", "tasks", "valid", "message"),
+    [
+        (np.array([[1, 0, 0]]), np.array([0]), np.array([True]), "shape"),
+        (np.array([[1, -1]]), np.array([0]), np.array([True]), "negative counts"),
+        (np.array([[1, 0]]), np.array([0, 0]), np.array([True]), "tasks must have shape"),
+        (np.array([[1, 0]]), np.array([3]), np.array([True]), "out of range"),
+        (np.array([[1, 0]]), np.array([0]), np.array([True, False]), "valid must have shape"),
+        (np.array([[1, 0]]), np.array([0]), np.array([2]), "boolean"),
+    ],
+)
 def test_bad_samples_get_data_errors(teams, tasks, valid, message: str) -> None:
     with pytest.raises(DataError, match=message):
         CapabilityLearner(ONE_CAP, ONE_TASK).fit(teams, tasks, valid)
@@ -157,8 +161,7 @@ def test_bad_masks_and_options() -> None:
     with pytest.raises(DataError, match="capabilities"):
         CapabilityLearner(ONE_CAP, np.ones((2, 1), bool)).fit(TINY_TEAMS, TINY_TASKS, TINY_VALID)
     with pytest.raises(DataError, match="backend"):
-        CapabilityLearner(ONE_CAP, ONE_TASK, backend="gurobi").fit(TINY_TEAMS, TINY_TASKS,
-                                                                   TINY_VALID)
+        CapabilityLearner(ONE_CAP, ONE_TASK, backend="gurobi").fit(TINY_TEAMS, TINY_TASKS, TINY_VALID)
     with pytest.raises(DataError, match="alpha_b"):
         CapabilityLearner(ONE_CAP, ONE_TASK, alpha_b=0).fit(TINY_TEAMS, TINY_TASKS, TINY_VALID)
 
@@ -179,18 +182,21 @@ def test_to_model_predicts_like_the_learner() -> None:
 def test_use_negatives_delegates_and_copies(monkeypatch: pytest.MonkeyPatch) -> None:
     calls = {}
 
-    def fake_fit(teams, tasks, valid, capability_mask, requirement_mask, *, alpha_b, alpha_a,
-                 **options):
+    def fake_fit(teams, tasks, valid, capability_mask, requirement_mask, *, alpha_b, alpha_a, **options):
         calls.update(options, alpha_b=alpha_b, alpha_a=alpha_a)
-        return types.SimpleNamespace(capabilities=np.array([[0.5, 0.5]]),
-                                     requirements=np.array([[0.9]]), objective=np.array([1.0]),
-                                     status=["optimal"], negatives_accepted=0, info={"k": 1})
+        return types.SimpleNamespace(
+            capabilities=np.array([[0.5, 0.5]]),
+            requirements=np.array([[0.9]]),
+            objective=np.array([1.0]),
+            status=["optimal"],
+            negatives_accepted=0,
+            info={"k": 1},
+        )
 
-    monkeypatch.setitem(sys.modules, "capreq.negatives",
-                        types.SimpleNamespace(fit_with_negatives=fake_fit))
-    learner = CapabilityLearner(ONE_CAP, ONE_TASK, use_negatives=True,
-                                negative_options={"margin": 0.1}).fit(TINY_TEAMS, TINY_TASKS,
-                                                                      TINY_VALID)
+    monkeypatch.setitem(sys.modules, "capreq.negatives", types.SimpleNamespace(fit_with_negatives=fake_fit))
+    learner = CapabilityLearner(ONE_CAP, ONE_TASK, use_negatives=True, negative_options={"margin": 0.1}).fit(
+        TINY_TEAMS, TINY_TASKS, TINY_VALID
+    )
     assert calls == {"margin": 0.1, "alpha_b": 1.0, "alpha_a": 0.25, "tol": 1e-7}
     np.testing.assert_allclose(learner.requirements_, [[0.9]])
     assert learner.info_["negatives"] == {"k": 1} and learner.status_ == ["optimal"]
@@ -243,16 +249,16 @@ def test_predict_sparse_matches_model_predict(seed: int) -> None:
     matrix_b = np.where(rng.random((4, 5)) < 0.5, rng.random((4, 5)) * 2, 0.0)
     teams = rng.integers(0, 4, (50, 3))
     tasks = rng.integers(0, 5, 50)
-    np.testing.assert_array_equal(learn_module.predict_sparse(matrix_a, matrix_b, teams, tasks),
-                                  predict_valid(matrix_a, matrix_b, teams, tasks))
+    np.testing.assert_array_equal(
+        learn_module.predict_sparse(matrix_a, matrix_b, teams, tasks),
+        predict_valid(matrix_a, matrix_b, teams, tasks),
+    )
 
 
 def test_joint_solve_falls_back_to_blocks_and_names_the_failing_one() -> None:
     positives = [np.array([[1, 0], [0, 2]])]
-    good = learn_reduce.reduced_block(np.array([True, True]), np.array([True]), positives, 1, 1.0,
-                                      0.25)
-    bad = learn_reduce.reduced_block(np.array([True, True]), np.array([True]), positives, 1, 1.0,
-                                     0.25)
+    good = learn_reduce.reduced_block(np.array([True, True]), np.array([True]), positives, 1, 1.0, 0.25)
+    bad = learn_reduce.reduced_block(np.array([True, True]), np.array([True]), positives, 1, 1.0, 0.25)
     bad.bounds = [(0.0, 0.0)] * 2 + bad.bounds[2:]  # a = 0 contradicts sum a = 1
     (a_good, s_good), (_, s_bad) = learn_reduce.solve_blocks([good, bad], 2)
     assert (s_good, s_bad) == ("optimal", "infeasible")
@@ -260,12 +266,14 @@ def test_joint_solve_falls_back_to_blocks_and_names_the_failing_one() -> None:
 
 
 def test_solver_failure_is_a_named_error(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(learn_module, "solve_blocks",
-                        lambda blocks, n_types: [(np.zeros(n_types), "unbounded")] * len(blocks))
+    monkeypatch.setattr(
+        learn_module, "solve_blocks", lambda blocks, n_types: [(np.zeros(n_types), "unbounded")] * len(blocks)
+    )
     with pytest.raises(UnboundedError, match="capability 0: the LP solver reports unbounded"):
         CapabilityLearner(ONE_CAP, ONE_TASK).fit(TINY_TEAMS, TINY_TASKS, TINY_VALID)
     reported = CapabilityLearner(ONE_CAP, ONE_TASK, on_degenerate="report").fit(
-        TINY_TEAMS, TINY_TASKS, TINY_VALID)
+        TINY_TEAMS, TINY_TASKS, TINY_VALID
+    )
     assert reported.status_ == ["unbounded"] and np.isnan(reported.objective_[0])
 
 
@@ -277,8 +285,9 @@ def test_backends_agree_on_a_small_synthetic_case(mode: str) -> None:
     truth = make_ground_truth(spec, np.random.default_rng(5))
     data = truth.dataset() if mode == "entire" else truth.random_subset(30, np.random.default_rng(6))
     highs = CapabilityLearner(truth.capability_mask, truth.requirement_mask).fit(*data)
-    naive = CapabilityLearner(truth.capability_mask, truth.requirement_mask, backend="cvxpy",
-                              cvxpy_solver="CLARABEL").fit(*data)
+    naive = CapabilityLearner(
+        truth.capability_mask, truth.requirement_mask, backend="cvxpy", cvxpy_solver="CLARABEL"
+    ).fit(*data)
     np.testing.assert_allclose(highs.objective_, naive.objective_, atol=1e-6)
     assert sum(highs.info_["rows"]) < sum(naive.info_["rows"])
 

@@ -22,8 +22,10 @@ def test_bench_on_case_0_writes_json_and_table(tmp_path) -> None:
 
 
 def test_targets_report_met_and_missed() -> None:
-    rows = [{"case": 7, "mode": "entire", "learner_s": 0.2, "speedup": 50.0},
-            {"case": 7, "mode": "random", "learner_s": 0.1, "speedup": None}]
+    rows = [
+        {"case": 7, "mode": "entire", "learner_s": 0.2, "speedup": 50.0},
+        {"case": 7, "mode": "random", "learner_s": 0.1, "speedup": None},
+    ]
     checks = check_targets({"rows": rows, "memory": {"peak_mb": 300.0}})
     assert checks["case7_entire_s"]["met"] and not checks["case7_speedup"]["met"]
     assert checks["random_s"]["met"] and checks["peak_mb"]["met"]

@@ -19,20 +19,27 @@ TYPES = ["scout", "hauler", "lifter"]
 
 def make_config(**learning: object) -> ExperimentConfig:
     """Explore needs perception (all types), carry needs manipulation (hauler, lifter)."""
-    return parse_config({
-        "experiment": "stage",
-        "agent_types": [{"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-                        {"name": "hauler", "speed_mps": 0.5, "perception_range_m": 1.0,
-                         "manipulation": "light"},
-                        {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0,
-                         "manipulation": "heavy"}],
-        "tasks": [{"name": "explore", "kind": "explore", "threshold_s": 100.0},
-                  {"name": "carry", "kind": "pick_light", "threshold_s": 60.0}],
-        "sampling": {"max_per_type": 3, "max_team_size": 4},
-        "learning": {"capabilities": ["P", "M"],
-                     "capability_mask": {"P": TYPES, "M": ["hauler", "lifter"]},
-                     "requirement_mask": {"explore": ["P"], "carry": ["M"]}, **learning},
-    })
+    return parse_config(
+        {
+            "experiment": "stage",
+            "agent_types": [
+                {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+                {"name": "hauler", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+                {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "heavy"},
+            ],
+            "tasks": [
+                {"name": "explore", "kind": "explore", "threshold_s": 100.0},
+                {"name": "carry", "kind": "pick_light", "threshold_s": 60.0},
+            ],
+            "sampling": {"max_per_type": 3, "max_team_size": 4},
+            "learning": {
+                "capabilities": ["P", "M"],
+                "capability_mask": {"P": TYPES, "M": ["hauler", "lifter"]},
+                "requirement_mask": {"explore": ["P"], "carry": ["M"]},
+                **learning,
+            },
+        }
+    )
 
 
 # Ground truth inside the masks: perception 2/1/1 (normalised), manipulation 0/1/3.
@@ -101,8 +108,9 @@ def test_model_error_matches_label_table() -> None:
     config = make_config()
     labels = true_labels(config)
     model, report = learn_from_labels(labels, config)
-    trials = labels.assign(trial=0, completion_s=np.where(labels["valid"], 10.0, np.nan),
-                           completed=labels["valid"])
+    trials = labels.assign(
+        trial=0, completion_s=np.where(labels["valid"], 10.0, np.nan), completed=labels["valid"]
+    )
     table = label_table(trials, labels, config, model)
     assert list(table["error"]) == pytest.approx([row["error"] for row in report["tasks"]])
 

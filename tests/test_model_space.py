@@ -17,9 +17,13 @@ TYPES = ["smallbot1", "smallbot2", "largebot1", "largebot2", "largebot3"]
 
 def small_model() -> CapabilityModel:
     """Two capabilities, three types, two tasks."""
-    return CapabilityModel(("a", "b", "c"), ("P", "M"), ("t1", "t2"),
-                           np.array([[1.0, 2.0, 0.0], [0.0, 1.0, 1.0]]),
-                           np.array([[2.0, 0.0], [0.0, 2.0]]))
+    return CapabilityModel(
+        ("a", "b", "c"),
+        ("P", "M"),
+        ("t1", "t2"),
+        np.array([[1.0, 2.0, 0.0], [0.0, 1.0, 1.0]]),
+        np.array([[2.0, 0.0], [0.0, 2.0]]),
+    )
 
 
 def test_predict_uses_every_row_with_tolerance() -> None:
@@ -27,8 +31,7 @@ def test_predict_uses_every_row_with_tolerance() -> None:
     teams = np.array([[2, 0, 0], [0, 0, 1], [0, 1, 1], [0, 0, 2]])
     assert model.predict(teams, ["t1", "t1", "t2", "t2"]).tolist() == [True, False, True, True]
     # exactly on the boundary minus a rounding error still counts as valid
-    nearly = CapabilityModel(model.agent_types, model.capabilities, model.tasks,
-                             model.A, model.b + 1e-9)
+    nearly = CapabilityModel(model.agent_types, model.capabilities, model.tasks, model.A, model.b + 1e-9)
     assert nearly.predict(np.array([[2, 0, 0]]), [0]).tolist() == [True]
 
 
@@ -51,13 +54,16 @@ def test_model_errors_name_the_fault() -> None:
         CapabilityModel.from_tables(pd.DataFrame({"capability": []}), pd.DataFrame())
 
 
-@pytest.mark.parametrize(("kwargs", "expected"), [
-    ({}, 125),
-    ({"allowed_types": ["largebot2", "largebot3"]}, 14),
-    ({"allowed_types": ["largebot2", "largebot3"], "required_any": [["largebot3"]]}, 10),
-    ({"allowed_types": ["largebot3"]}, 4),
-    ({"required_any": [["largebot2", "largebot3"]]}, 91),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "expected"),
+    [
+        ({}, 125),
+        ({"allowed_types": ["largebot2", "largebot3"]}, 14),
+        ({"allowed_types": ["largebot2", "largebot3"], "required_any": [["largebot3"]]}, 10),
+        ({"allowed_types": ["largebot3"]}, 4),
+        ({"required_any": [["largebot2", "largebot3"]]}, 91),
+    ],
+)
 def test_paper_case_study_space_sizes(kwargs: dict, expected: int) -> None:
     space = TeamSpace.from_names(TYPES, 4, max_team_size=4, **kwargs)
     teams = space.enumerate()
@@ -90,13 +96,18 @@ def test_space_errors_name_the_fault() -> None:
 def minimal_config() -> dict:
     """A tiny valid experiment config."""
     return {
-        "experiment": "tiny", "seed": 1,
+        "experiment": "tiny",
+        "seed": 1,
         "agent_types": [{"name": n, "speed_mps": 0.5, "perception_range_m": 1.0} for n in TYPES],
-        "tasks": [{"name": "explore", "kind": "explore", "threshold_s": 100, "n_samples": 7},
-                  {"name": "heavy", "kind": "pick_heavy", "threshold_s": 100,
-                   "allowed_types": ["largebot3"]}],
-        "learning": {"capabilities": ["P"], "capability_mask": {"P": TYPES},
-                     "requirement_mask": {"explore": ["P"]}},
+        "tasks": [
+            {"name": "explore", "kind": "explore", "threshold_s": 100, "n_samples": 7},
+            {"name": "heavy", "kind": "pick_heavy", "threshold_s": 100, "allowed_types": ["largebot3"]},
+        ],
+        "learning": {
+            "capabilities": ["P"],
+            "capability_mask": {"P": TYPES},
+            "requirement_mask": {"explore": ["P"]},
+        },
     }
 
 

@@ -57,11 +57,17 @@ def test_known_answer_paper_accepts_negatives_ours_rejects_them():
     ours = fit_with_negatives(teams, tasks, valid, *masks)
     probe = np.array([[3, 1], [1, 3], [2, 2]])
     assert predict_valid(paper.capabilities, paper.requirements, probe, [0, 0, 0]).tolist() == [
-        True, True, True]
+        True,
+        True,
+        True,
+    ]
     assert paper.negatives_accepted == 2
     np.testing.assert_allclose(paper.capabilities, 0.5)
     assert predict_valid(ours.capabilities, ours.requirements, probe, [0, 0, 0]).tolist() == [
-        False, False, True]
+        False,
+        False,
+        True,
+    ]
     assert ours.negatives_accepted == 0
     assert np.array_equal(predict_valid(ours.capabilities, ours.requirements, teams, tasks), valid)
     assert ours.info["paper_negatives_accepted"] == 2
@@ -91,8 +97,13 @@ def test_entire_space_recovers_the_truths_labels_where_the_paper_errs():
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 10_000), share=st.floats(0.1, 0.9), n_types=st.integers(1, 3),
-       n_caps=st.integers(1, 3), n_tasks=st.integers(1, 3))
+@given(
+    seed=st.integers(0, 10_000),
+    share=st.floats(0.1, 0.9),
+    n_types=st.integers(1, 3),
+    n_caps=st.integers(1, 3),
+    n_tasks=st.integers(1, 3),
+)
 def test_every_training_positive_is_accepted_whatever_the_labels(seed, share, n_types, n_caps, n_tasks):
     """Hard positives: arbitrary labels (no truth behind them) still give a model accepting all of them."""
     rng = np.random.default_rng(seed)
@@ -163,8 +174,19 @@ def test_diagnostics_are_reported():
     """info says how the fit went."""
     teams, tasks, valid = truth_dataset(KNOWN_A, KNOWN_B, 3)
     fit = fit_with_negatives(teams, tasks, valid, np.ones((2, 2), bool), np.ones((2, 1), bool))
-    for key in ("rounds", "lp_solves", "active_negatives", "given_up", "solve_seconds", "seconds",
-                "negatives_total", "negatives_reduced", "positive_rows", "milp", "history"):
+    for key in (
+        "rounds",
+        "lp_solves",
+        "active_negatives",
+        "given_up",
+        "solve_seconds",
+        "seconds",
+        "negatives_total",
+        "negatives_reduced",
+        "positive_rows",
+        "milp",
+        "history",
+    ):
         assert key in fit.info
     assert fit.info["negatives_total"] == int((~valid).sum())
     assert fit.info["negatives_reduced"] <= fit.info["negatives_total"]
@@ -175,8 +197,9 @@ def test_named_errors():
     teams = np.array([[1, 0], [0, 1]])
     tasks, valid = np.array([0, 0]), np.array([True, False])
     with pytest.raises(InfeasibleError, match="capability 1"):
-        fit_with_negatives(teams, tasks, valid, np.array([[True, True], [False, False]]),
-                           np.ones((2, 1), bool))
+        fit_with_negatives(
+            teams, tasks, valid, np.array([[True, True], [False, False]]), np.ones((2, 1), bool)
+        )
     with pytest.raises(UnboundedError, match="task 1"):
         fit_with_negatives(teams, tasks, valid, np.ones((1, 2), bool), np.ones((1, 2), bool))
     with pytest.raises(DataError, match="teams must be"):
@@ -184,11 +207,13 @@ def test_named_errors():
     with pytest.raises(DataError, match=">= 0"):
         fit_with_negatives(-teams, tasks, valid, np.ones((1, 2), bool), np.ones((1, 1), bool))
     with pytest.raises(DataError, match="placement"):
-        fit_with_negatives(teams, tasks, valid, np.ones((1, 2), bool), np.ones((1, 1), bool),
-                           placement="middle")
+        fit_with_negatives(
+            teams, tasks, valid, np.ones((1, 2), bool), np.ones((1, 1), bool), placement="middle"
+        )
     with pytest.raises(TypeError):
-        fit_with_negatives(teams, tasks, valid, np.ones((1, 2), bool), np.ones((1, 1), bool),
-                           no_such_option=1)
+        fit_with_negatives(
+            teams, tasks, valid, np.ones((1, 2), bool), np.ones((1, 1), bool), no_such_option=1
+        )
 
 
 def test_capability_learner_end_to_end():
@@ -197,8 +222,9 @@ def test_capability_learner_end_to_end():
     teams, tasks, valid = truth_dataset(KNOWN_A, KNOWN_B, 3)
     masks = (np.ones((2, 2), bool), np.ones((2, 1), bool))
     paper = learn.CapabilityLearner(*masks).fit(teams, tasks, valid)
-    ours = learn.CapabilityLearner(*masks, use_negatives=True,
-                                   negative_options={"margin": 1e-3}).fit(teams, tasks, valid)
+    ours = learn.CapabilityLearner(*masks, use_negatives=True, negative_options={"margin": 1e-3}).fit(
+        teams, tasks, valid
+    )
     assert paper.negatives_accepted_ == 2
     assert ours.negatives_accepted_ == 0
     assert np.array_equal(ours.predict(teams, tasks), valid)

@@ -13,8 +13,9 @@ from capreq import negatives_reduce as reduce
 def brute_minimal(points: np.ndarray) -> set[tuple[int, ...]]:
     """Distinct rows with no other row <= them."""
     uniq = {tuple(p) for p in points}
-    return {p for p in uniq
-            if not any(q != p and all(a <= b for a, b in zip(q, p, strict=True)) for q in uniq)}
+    return {
+        p for p in uniq if not any(q != p and all(a <= b for a, b in zip(q, p, strict=True)) for q in uniq)
+    }
 
 
 def brute_dominates(points: np.ndarray, refs: np.ndarray) -> list[bool]:
@@ -23,7 +24,8 @@ def brute_dominates(points: np.ndarray, refs: np.ndarray) -> list[bool]:
 
 
 point_sets = st.integers(1, 4).flatmap(
-    lambda d: st.lists(st.lists(st.integers(0, 5), min_size=d, max_size=d), min_size=1, max_size=40))
+    lambda d: st.lists(st.lists(st.integers(0, 5), min_size=d, max_size=d), min_size=1, max_size=40)
+)
 
 
 @pytest.fixture(params=["grid", "pairwise"])

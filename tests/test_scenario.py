@@ -16,23 +16,37 @@ def small_config(allocation: dict | None = None) -> dict:
     """Two agent types, two tasks, one capability; a scenario 10 m and 20 m from the depot."""
     return {
         "experiment": "tiny",
-        "agent_types": [{"name": "walker", "speed_mps": 0.5, "perception_range_m": 1.0, "energy_per_m": 1.0},
-                        {"name": "runner", "speed_mps": 2.0, "perception_range_m": 1.0, "energy_per_m": 3.0}],
-        "tasks": [{"name": "near", "kind": "explore", "threshold_s": 30},
-                  {"name": "far", "kind": "explore", "threshold_s": 40}],
-        "learning": {"capabilities": ["P"], "capability_mask": {"P": ["walker", "runner"]},
-                     "requirement_mask": {"near": ["P"], "far": ["P"]}},
-        "allocation": allocation if allocation is not None else {
-            "depot": [0.0, 0.0], "task_locations": {"near": [10.0, 0.0], "far": [20.0, 0.0]},
-            "fleet": {"walker": 2, "runner": 1}, "energy_limit": 500.0, "time_weight": 1.0,
-            "energy_weight": 1.0},
+        "agent_types": [
+            {"name": "walker", "speed_mps": 0.5, "perception_range_m": 1.0, "energy_per_m": 1.0},
+            {"name": "runner", "speed_mps": 2.0, "perception_range_m": 1.0, "energy_per_m": 3.0},
+        ],
+        "tasks": [
+            {"name": "near", "kind": "explore", "threshold_s": 30},
+            {"name": "far", "kind": "explore", "threshold_s": 40},
+        ],
+        "learning": {
+            "capabilities": ["P"],
+            "capability_mask": {"P": ["walker", "runner"]},
+            "requirement_mask": {"near": ["P"], "far": ["P"]},
+        },
+        "allocation": allocation
+        if allocation is not None
+        else {
+            "depot": [0.0, 0.0],
+            "task_locations": {"near": [10.0, 0.0], "far": [20.0, 0.0]},
+            "fleet": {"walker": 2, "runner": 1},
+            "energy_limit": 500.0,
+            "time_weight": 1.0,
+            "energy_weight": 1.0,
+        },
     }
 
 
 def tiny_model() -> CapabilityModel:
     """Each agent holds 1 of P; each task needs 1."""
-    return CapabilityModel(("walker", "runner"), ("P",), ("near", "far"), np.array([[1.0, 1.0]]),
-                           np.array([[1.0, 1.0]]))
+    return CapabilityModel(
+        ("walker", "runner"), ("P",), ("near", "far"), np.array([[1.0, 1.0]]), np.array([[1.0, 1.0]])
+    )
 
 
 def test_build_problem_from_distances_speeds_and_thresholds() -> None:
@@ -46,13 +60,16 @@ def test_build_problem_from_distances_speeds_and_thresholds() -> None:
     assert problem.max_team_size == 4  # sampling.max_team_size by default
 
 
-@pytest.mark.parametrize(("allocation", "match"), [
-    ({"task_locations": {"near": [1, 1]}}, "no place for task"),
-    ({"task_locations": {"near": [1, 1], "far": [2, 2], "moon": [3, 3]}}, "unknown task"),
-    ({"task_locations": {"near": [1, 1], "far": [40, 2]}}, "outside the 30 m area"),
-    ({"task_locations": {"near": [1, 1], "far": [2, 2]}, "fleet": {"flyer": 1}}, "unknown agent type"),
-    ({"task_locations": {"near": [1, 1], "far": [2, 2]}, "colour": "red"}, "allocation.colour"),
-])
+@pytest.mark.parametrize(
+    ("allocation", "match"),
+    [
+        ({"task_locations": {"near": [1, 1]}}, "no place for task"),
+        ({"task_locations": {"near": [1, 1], "far": [2, 2], "moon": [3, 3]}}, "unknown task"),
+        ({"task_locations": {"near": [1, 1], "far": [40, 2]}}, "outside the 30 m area"),
+        ({"task_locations": {"near": [1, 1], "far": [2, 2]}, "fleet": {"flyer": 1}}, "unknown agent type"),
+        ({"task_locations": {"near": [1, 1], "far": [2, 2]}, "colour": "red"}, "allocation.colour"),
+    ],
+)
 def test_bad_scenarios_are_named(allocation: dict, match: str) -> None:
     """Unknown names, missing places and points outside the area raise ConfigError naming the field."""
     with pytest.raises(ConfigError, match=match):
@@ -90,12 +107,17 @@ def test_paper_tables_model() -> None:
     assert model.predict(np.array([[0, 0, 0, 2, 0]]), [1]).tolist() == [True]
 
 
-PAPER_LIKE = """
+PAPER_LIKE = (
+    """
 experiment: paper_like
 agent_types:
-""" + "".join(f"  - {{name: t{k}, speed_mps: 0.25, perception_range_m: 1.0}}\n" for k in range(5)) + """
+"""
+    + "".join(f"  - {{name: t{k}, speed_mps: 0.25, perception_range_m: 1.0}}\n" for k in range(5))
+    + """
 tasks:
-""" + "".join(f"  - {{name: k{i}, kind: explore, threshold_s: 60}}\n" for i in range(5)) + """
+"""
+    + "".join(f"  - {{name: k{i}, kind: explore, threshold_s: 60}}\n" for i in range(5))
+    + """
 learning:
   capabilities: [P]
   capability_mask: {P: [t0]}
@@ -103,6 +125,7 @@ learning:
 allocation:
   task_locations: {k0: [4, 24], k1: [26, 22], k2: [24, 8], k3: [10, 10], k4: [16, 27]}
 """
+)
 
 
 def test_allocate_cli_with_paper_tables(tmp_path) -> None:
@@ -113,8 +136,9 @@ def test_allocate_cli_with_paper_tables(tmp_path) -> None:
 
     path = tmp_path / "paper_like.yaml"
     path.write_text(PAPER_LIKE)
-    out = CliRunner().invoke(app, ["allocate", str(path), "--paper-tables", "--time-limit", "20"],
-                             env={"COLUMNS": "160"})
+    out = CliRunner().invoke(
+        app, ["allocate", str(path), "--paper-tables", "--time-limit", "20"], env={"COLUMNS": "160"}
+    )
     assert out.exit_code == 0, out.output
     assert "Teams" in out.output and "Routes" in out.output and "plan check: ok" in out.output
     missing = CliRunner().invoke(app, ["allocate", str(path)])

@@ -13,10 +13,16 @@ from capreq.sim.engine import simulate_trial
 
 SMALL = AgentTypeConfig(name="small", speed_mps=0.25, perception_range_m=1.0, perception_dwell_s=6.0)
 WIDE = AgentTypeConfig(name="wide", speed_mps=0.25, perception_range_m=1.5, perception_dwell_s=6.0)
-FAST_PICKER = AgentTypeConfig(name="fast", speed_mps=0.25, perception_range_m=1.0, manipulation="light",
-                              pick_time_s={"light": 20.0})
-SLOW_PICKER = AgentTypeConfig(name="slow", speed_mps=0.25, perception_range_m=1.5, manipulation="heavy",
-                              pick_time_s={"light": 45.0, "heavy": 45.0})
+FAST_PICKER = AgentTypeConfig(
+    name="fast", speed_mps=0.25, perception_range_m=1.0, manipulation="light", pick_time_s={"light": 20.0}
+)
+SLOW_PICKER = AgentTypeConfig(
+    name="slow",
+    speed_mps=0.25,
+    perception_range_m=1.5,
+    manipulation="heavy",
+    pick_time_s={"light": 45.0, "heavy": 45.0},
+)
 TYPES = [SMALL, WIDE, FAST_PICKER, SLOW_PICKER]
 SIM = SimConfig()
 
@@ -62,11 +68,14 @@ def test_time_cap_means_not_completed() -> None:
     assert rec.events[-1].kind == "not_completed"
 
 
-@pytest.mark.parametrize(("kind", "team", "why"), [
-    ("pick_light", (2, 1, 0, 0), "light"),
-    ("pick_heavy", (0, 0, 3, 0), "heavy"),
-    ("find_and_pick", (1, 1, 0, 0), "light"),
-])
+@pytest.mark.parametrize(
+    ("kind", "team", "why"),
+    [
+        ("pick_light", (2, 1, 0, 0), "light"),
+        ("pick_heavy", (0, 0, 3, 0), "heavy"),
+        ("find_and_pick", (1, 1, 0, 0), "light"),
+    ],
+)
 def test_no_suitable_manipulator_is_never_completed(kind: str, team: tuple, why: str) -> None:
     rec = simulate_trial(TYPES, task(kind), team, 1, SIM)
     assert not rec.completed and math.isnan(rec.completion_s) and why in rec.failure
@@ -91,7 +100,8 @@ def test_non_manipulators_help_find() -> None:
 def test_fast_picker_picks_light_blocks_faster() -> None:
     seeds = range(6)
     assert np.mean(times("pick_light", (0, 0, 1, 0), seeds)) < 0.75 * np.mean(
-        times("pick_light", (0, 0, 0, 1), seeds))
+        times("pick_light", (0, 0, 0, 1), seeds)
+    )
 
 
 def test_more_robots_faster_with_diminishing_returns() -> None:
@@ -104,11 +114,17 @@ def test_more_robots_faster_with_diminishing_returns() -> None:
 def test_lossy_radio_duplicates_effort() -> None:
     """With every claim lost, robots head for the same blocks and must yield."""
     lossy = SimConfig(message_loss=0.99)
-    yields = sum(e.kind == "yielded" for s in range(4)
-                 for e in simulate_trial(TYPES, task("pick_light"), (0, 0, 3, 0), s, lossy).events)
+    yields = sum(
+        e.kind == "yielded"
+        for s in range(4)
+        for e in simulate_trial(TYPES, task("pick_light"), (0, 0, 3, 0), s, lossy).events
+    )
     clean = SimConfig(message_loss=0.0, message_delay_s=0.0)
-    clean_yields = sum(e.kind == "yielded" for s in range(4)
-                       for e in simulate_trial(TYPES, task("pick_light"), (0, 0, 3, 0), s, clean).events)
+    clean_yields = sum(
+        e.kind == "yielded"
+        for s in range(4)
+        for e in simulate_trial(TYPES, task("pick_light"), (0, 0, 3, 0), s, clean).events
+    )
     assert yields > clean_yields
 
 

@@ -20,16 +20,24 @@ def linear_eval(task: TaskConfig, team: dict[str, int], seed: int) -> float:
 
 def config(**task_extra: object) -> ExperimentConfig:
     """Two types, one explore task, a linear evaluator."""
-    return parse_config({
-        "experiment": "cal", "seed": 1,
-        "agent_types": [{"name": "a", "speed_mps": 0.3, "perception_range_m": 1.0},
-                        {"name": "b", "speed_mps": 0.3, "perception_range_m": 1.5}],
-        "tasks": [{"name": "look", "kind": "explore", "threshold_s": 10, **task_extra}],
-        "sampling": {"max_per_type": 3, "max_team_size": 4},
-        "sim": {"trials": 5, "workers": 1, "evaluator": f"{__name__}:linear_eval"},
-        "learning": {"capabilities": ["P"], "capability_mask": {"P": ["a", "b"]},
-                     "requirement_mask": {"look": ["P"]}},
-    })
+    return parse_config(
+        {
+            "experiment": "cal",
+            "seed": 1,
+            "agent_types": [
+                {"name": "a", "speed_mps": 0.3, "perception_range_m": 1.0},
+                {"name": "b", "speed_mps": 0.3, "perception_range_m": 1.5},
+            ],
+            "tasks": [{"name": "look", "kind": "explore", "threshold_s": 10, **task_extra}],
+            "sampling": {"max_per_type": 3, "max_team_size": 4},
+            "sim": {"trials": 5, "workers": 1, "evaluator": f"{__name__}:linear_eval"},
+            "learning": {
+                "capabilities": ["P"],
+                "capability_mask": {"P": ["a", "b"]},
+                "requirement_mask": {"look": ["P"]},
+            },
+        }
+    )
 
 
 def test_calibration_finds_a_separating_threshold(tmp_path: Path) -> None:

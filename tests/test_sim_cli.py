@@ -14,18 +14,30 @@ from capreq.cli import app
 def tiny_config(tmp_path: Path) -> Path:
     """A two-type, two-task experiment whose trials take milliseconds."""
     raw = {
-        "experiment": "tiny", "seed": 2, "data_dir": str(tmp_path / "data"),
+        "experiment": "tiny",
+        "seed": 2,
+        "data_dir": str(tmp_path / "data"),
         "agent_types": [
             {"name": "scout", "speed_mps": 0.6, "perception_range_m": 1.5},
-            {"name": "arm", "speed_mps": 0.6, "perception_range_m": 1.0, "manipulation": "light",
-             "pick_time_s": {"light": 2.0}}],
-        "tasks": [{"name": "look", "kind": "explore", "threshold_s": 40},
-                  {"name": "fetch", "kind": "find_and_pick", "threshold_s": 40,
-                   "required_any": [["arm"]]}],
+            {
+                "name": "arm",
+                "speed_mps": 0.6,
+                "perception_range_m": 1.0,
+                "manipulation": "light",
+                "pick_time_s": {"light": 2.0},
+            },
+        ],
+        "tasks": [
+            {"name": "look", "kind": "explore", "threshold_s": 40},
+            {"name": "fetch", "kind": "find_and_pick", "threshold_s": 40, "required_any": [["arm"]]},
+        ],
         "sampling": {"max_per_type": 2, "max_team_size": 3},
         "sim": {"trials": 2, "region_m": 3.0, "time_cap_s": 200, "workers": 1},
-        "learning": {"capabilities": ["P", "M"], "capability_mask": {"P": ["scout", "arm"], "M": ["arm"]},
-                     "requirement_mask": {"look": ["P"], "fetch": ["P", "M"]}},
+        "learning": {
+            "capabilities": ["P", "M"],
+            "capability_mask": {"P": ["scout", "arm"], "M": ["arm"]},
+            "requirement_mask": {"look": ["P"], "fetch": ["P", "M"]},
+        },
     }
     path = tmp_path / "tiny.yaml"
     path.write_text(yaml.safe_dump(raw))
@@ -66,8 +78,9 @@ def test_bad_config_is_a_named_error(tmp_path: Path) -> None:
 
 def test_bench_sim_writes_json(tmp_path: Path) -> None:
     out = tmp_path / "sim.json"
-    result = CliRunner().invoke(app, ["bench", "sim", str(tiny_config(tmp_path)), "--n-trials", "4",
-                                      "--no-sweep", "--out", str(out)])
+    result = CliRunner().invoke(
+        app, ["bench", "sim", str(tiny_config(tmp_path)), "--n-trials", "4", "--no-sweep", "--out", str(out)]
+    )
     assert result.exit_code == 0, result.output
     numbers = json.loads(out.read_text())
     assert numbers["n_trials"] == 4 and numbers["bytes_per_trial_mean"] > 0

@@ -38,16 +38,28 @@ def crashing_eval(task: TaskConfig, team: dict[str, int], seed: int) -> float:
 def raw_config(**sim) -> dict:
     """A tiny two-type, two-task config."""
     return {
-        "experiment": "tiny", "seed": 3,
+        "experiment": "tiny",
+        "seed": 3,
         "agent_types": [
             {"name": "a", "speed_mps": 0.5, "perception_range_m": 1.5},
-            {"name": "b", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light",
-             "pick_time_s": {"light": 2.0}}],
-        "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60},
-                  {"name": "grab", "kind": "pick_light", "threshold_s": 60, "allowed_types": ["b"]}],
+            {
+                "name": "b",
+                "speed_mps": 0.5,
+                "perception_range_m": 1.0,
+                "manipulation": "light",
+                "pick_time_s": {"light": 2.0},
+            },
+        ],
+        "tasks": [
+            {"name": "look", "kind": "explore", "threshold_s": 60},
+            {"name": "grab", "kind": "pick_light", "threshold_s": 60, "allowed_types": ["b"]},
+        ],
         "sim": {"trials": 2, "region_m": 3.0, "time_cap_s": 120, "workers": 1, **sim},
-        "learning": {"capabilities": ["P"], "capability_mask": {"P": ["a", "b"]},
-                     "requirement_mask": {"look": ["P"]}},
+        "learning": {
+            "capabilities": ["P"],
+            "capability_mask": {"P": ["a", "b"]},
+            "requirement_mask": {"look": ["P"]},
+        },
     }
 
 
@@ -61,8 +73,13 @@ TEAMS = teams_table([("look", (1, 0)), ("look", (1, 1)), ("grab", (0, 1))])
 
 def test_trial_seed_is_stable_and_distinct() -> None:
     assert trial_seed(0, "look", "1-0", 0) == trial_seed(0, "look", "1-0", 0)
-    seeds = {trial_seed(b, t, team, k) for b in (0, 1) for t in ("look", "grab")
-             for team in ("1-0", "0-1") for k in range(3)}
+    seeds = {
+        trial_seed(b, t, team, k)
+        for b in (0, 1)
+        for t in ("look", "grab")
+        for team in ("1-0", "0-1")
+        for k in range(3)
+    }
     assert len(seeds) == 24 and all(0 <= s < 2**63 for s in seeds)
     assert trial_seed(0, "look", "1-0", 0) == 1530133854673364100  # pinned: same seed on any machine
 
@@ -71,8 +88,18 @@ def test_sweep_writes_rows_and_traces_then_resumes(tmp_path: Path) -> None:
     config = parse_config(raw_config(log_traces=True))
     calls: list[tuple[int, int]] = []
     trials = run_sweep(config, TEAMS, tmp_path, progress=lambda d, t: calls.append((d, t)))
-    assert list(trials.columns) == ["task", "team_id", "a", "b", "trial", "seed", "completion_s",
-                                    "completed", "failure", "trace"]
+    assert list(trials.columns) == [
+        "task",
+        "team_id",
+        "a",
+        "b",
+        "trial",
+        "seed",
+        "completion_s",
+        "completed",
+        "failure",
+        "trace",
+    ]
     assert len(trials) == 6 and trials["completed"].all() and calls[-1] == (6, 6)
     assert list(trials["task"].unique()) == ["look", "grab"]  # config order
     for rel in trials["trace"]:
@@ -113,8 +140,10 @@ def test_python_evaluator_replaces_the_simulator(tmp_path: Path) -> None:
 
 def test_command_evaluator_prints_a_time(tmp_path: Path) -> None:
     script = tmp_path / "eval.py"
-    script.write_text("import sys\nteam = sys.argv[2]\nprint('log line')\n"
-                      "print('nan' if team == '0-1' else 7.5 + int(sys.argv[3]) % 2)\n")
+    script.write_text(
+        "import sys\nteam = sys.argv[2]\nprint('log line')\n"
+        "print('nan' if team == '0-1' else 7.5 + int(sys.argv[3]) % 2)\n"
+    )
     spec = f"cmd: {sys.executable} {script} {{task}} {{team}} {{seed}}"
     config = parse_config(raw_config(evaluator=spec))
     trials = run_sweep(config, TEAMS, tmp_path / "out")
@@ -156,28 +185,35 @@ def test_bad_evaluator_fails_before_any_trial(tmp_path: Path) -> None:
     assert not (tmp_path / "trials.d").exists()
 
 
-@pytest.mark.parametrize(("rows", "error", "match"), [
-    (teams_table([("look", (1, 0)), ("fly", (1, 0))]), ConfigError, "row 1: unknown task 'fly'"),
-    (teams_table([("grab", (1, 1))]), ConfigError, r"row 0: team 1-1 has \['a'\], which task 'grab'"),
-    (teams_table([("look", (0, 0))]), DataError, "row 0"),
-    (TEAMS.drop(columns="b"), DataError, r"missing column\(s\) \['b'\]"),
-    (TEAMS.assign(team_id="9-9"), DataError, "does not match"),
-])
-def test_bad_teams_are_named_before_any_trial(tmp_path: Path, rows: pd.DataFrame, error: type,
-                                              match: str) -> None:
+@pytest.mark.parametrize(
+    ("rows", "error", "match"),
+    [
+        (teams_table([("look", (1, 0)), ("fly", (1, 0))]), ConfigError, "row 1: unknown task 'fly'"),
+        (teams_table([("grab", (1, 1))]), ConfigError, r"row 0: team 1-1 has \['a'\], which task 'grab'"),
+        (teams_table([("look", (0, 0))]), DataError, "row 0"),
+        (TEAMS.drop(columns="b"), DataError, r"missing column\(s\) \['b'\]"),
+        (TEAMS.assign(team_id="9-9"), DataError, "does not match"),
+    ],
+)
+def test_bad_teams_are_named_before_any_trial(
+    tmp_path: Path, rows: pd.DataFrame, error: type, match: str
+) -> None:
     with pytest.raises(error, match=match):
         run_sweep(parse_config(raw_config()), rows, tmp_path)
     assert not (tmp_path / "trials.d").exists()
 
 
-@pytest.mark.parametrize(("edit", "match"), [
-    (lambda r: r["agent_types"][0].update(manipulation="medium"), "agent_types.0.manipulation"),
-    (lambda r: r["tasks"][0].update(kind="dance"), "tasks.0.kind"),
-    (lambda r: r["tasks"][1].update(allowed_types=["robot_x"]), "unknown agent type 'robot_x'"),
-    (lambda r: r["tasks"][0].pop("threshold_s"), "tasks.0.threshold_s"),
-    (lambda r: r["tasks"][1].update(threshold_s=0), "tasks.1.threshold_s"),
-    (lambda r: r["sim"].update(message_loss=1.5), "sim.message_loss"),
-])
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (lambda r: r["agent_types"][0].update(manipulation="medium"), "agent_types.0.manipulation"),
+        (lambda r: r["tasks"][0].update(kind="dance"), "tasks.0.kind"),
+        (lambda r: r["tasks"][1].update(allowed_types=["robot_x"]), "unknown agent type 'robot_x'"),
+        (lambda r: r["tasks"][0].pop("threshold_s"), "tasks.0.threshold_s"),
+        (lambda r: r["tasks"][1].update(threshold_s=0), "tasks.1.threshold_s"),
+        (lambda r: r["sim"].update(message_loss=1.5), "sim.message_loss"),
+    ],
+)
 def test_bad_config_is_named(edit: Callable[[dict], None], match: str) -> None:
     raw = raw_config()
     edit(raw)

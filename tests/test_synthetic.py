@@ -11,8 +11,16 @@ from capreq.synthetic import CASES, flip_pattern, make_ground_truth
 
 def test_cases_match_the_papers_table() -> None:
     sizes = {c: (s.n_tasks, s.n_types, s.n_capabilities, s.n_s) for c, s in CASES.items()}
-    assert sizes == {0: (8, 6, 8, 5), 1: (8, 6, 8, 5), 2: (8, 6, 16, 5), 3: (8, 6, 32, 5),
-                     4: (20, 6, 8, 5), 5: (40, 6, 8, 5), 6: (40, 6, 16, 5), 7: (40, 6, 32, 5)}
+    assert sizes == {
+        0: (8, 6, 8, 5),
+        1: (8, 6, 8, 5),
+        2: (8, 6, 16, 5),
+        3: (8, 6, 32, 5),
+        4: (20, 6, 8, 5),
+        5: (40, 6, 8, 5),
+        6: (40, 6, 16, 5),
+        7: (40, 6, 32, 5),
+    }
     for spec in CASES.values():  # mean space within 15 % of the paper's 1.5k / 6k / 7.5k
         assert abs(spec.mean_space() - spec.paper_mean_space) <= 0.15 * spec.paper_mean_space
         assert len(spec.type_counts()) == spec.n_tasks
@@ -25,8 +33,11 @@ def test_same_seed_same_ground_truth_and_data() -> None:
     np.testing.assert_array_equal(first.A, second.A)
     np.testing.assert_array_equal(first.b, second.b)
     assert not np.array_equal(first.A, other.A)
-    for got, want in zip(first.random_subset(50, np.random.default_rng(1)),
-                         second.random_subset(50, np.random.default_rng(1)), strict=True):
+    for got, want in zip(
+        first.random_subset(50, np.random.default_rng(1)),
+        second.random_subset(50, np.random.default_rng(1)),
+        strict=True,
+    ):
         np.testing.assert_array_equal(got, want)
 
 

@@ -23,14 +23,28 @@ def make_record(n_steps: int = 60, seed: int = 0) -> TrialRecord:
     poses = np.empty((n_steps, 4, 3))
     poses[..., :2] = rng.uniform(0.0, 6.0, (n_steps, 4, 2))
     poses[..., 2] = rng.uniform(-3.0, 3.0, (n_steps, 4))
-    events = (TrialEvent(0.25, 0, "claimed", "block 0"), TrialEvent(3.3, 2, "pick_failed", "block 1"),
-              TrialEvent(7.125, 2, "picked", "block 1"), TrialEvent(float(times[-1]), -1, "done"))
-    return TrialRecord(task="pick_mixed", kind="pick_mixed", team_counts=(0, 1, 0, 2, 1),
-                       robot_types=("smallbot2", "largebot2", "largebot2", "largebot3"), trial=3,
-                       seed=987654321, completed=True, completion_s=float(times[-1]), times=times,
-                       poses=poses, coverage=np.linspace(0.0, 0.75, n_steps),
-                       blocks=(Block("light", 1.0, 2.5), Block("heavy", 4.75, 0.5, hidden=True)),
-                       events=events, meta={"note": "hand-made", "pick_attempts": 3})
+    events = (
+        TrialEvent(0.25, 0, "claimed", "block 0"),
+        TrialEvent(3.3, 2, "pick_failed", "block 1"),
+        TrialEvent(7.125, 2, "picked", "block 1"),
+        TrialEvent(float(times[-1]), -1, "done"),
+    )
+    return TrialRecord(
+        task="pick_mixed",
+        kind="pick_mixed",
+        team_counts=(0, 1, 0, 2, 1),
+        robot_types=("smallbot2", "largebot2", "largebot2", "largebot3"),
+        trial=3,
+        seed=987654321,
+        completed=True,
+        completion_s=float(times[-1]),
+        times=times,
+        poses=poses,
+        coverage=np.linspace(0.0, 0.75, n_steps),
+        blocks=(Block("light", 1.0, 2.5), Block("heavy", 4.75, 0.5, hidden=True)),
+        events=events,
+        meta={"note": "hand-made", "pick_attempts": 3},
+    )
 
 
 def angle_gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -50,13 +64,28 @@ def test_round_trip_in_memory() -> None:
     np.testing.assert_allclose(back.coverage, record.coverage, atol=1e-15, rtol=0)
     assert back.events == record.events
     assert back.blocks == record.blocks
-    for name in ("task", "kind", "team_counts", "robot_types", "trial", "seed", "completed",
-                 "completion_s", "region_m", "failure", "meta"):
+    for name in (
+        "task",
+        "kind",
+        "team_counts",
+        "robot_types",
+        "trial",
+        "seed",
+        "completed",
+        "completion_s",
+        "region_m",
+        "failure",
+        "meta",
+    ):
         assert getattr(back, name) == getattr(record, name), name
     meta = read_trial_metadata(buffer.getvalue())
     assert meta["config_digest"] == "d1g3st"
-    assert (meta["task"], meta["team"], meta["trial"], meta["seed"]) == \
-        ("pick_mixed", "0-1-0-2-1", "3", "987654321")
+    assert (meta["task"], meta["team"], meta["trial"], meta["seed"]) == (
+        "pick_mixed",
+        "0-1-0-2-1",
+        "3",
+        "987654321",
+    )
     assert meta["capreq_version"]
 
 
@@ -76,9 +105,18 @@ def test_uses_foxglove_protobuf_schemas() -> None:
 
 
 def test_failed_trial_without_trajectory_round_trips(tmp_path: Path) -> None:
-    record = TrialRecord(task="explore", kind="explore", team_counts=(1, 0), robot_types=("a",),
-                         trial=0, seed=1, completed=False, completion_s=float("nan"),
-                         failure="crash: ZeroDivisionError", events=(TrialEvent(0.0, -1, "crash", "boom"),))
+    record = TrialRecord(
+        task="explore",
+        kind="explore",
+        team_counts=(1, 0),
+        robot_types=("a",),
+        trial=0,
+        seed=1,
+        completed=False,
+        completion_s=float("nan"),
+        failure="crash: ZeroDivisionError",
+        events=(TrialEvent(0.0, -1, "crash", "boom"),),
+    )
     path = tmp_path / "t" / "0.mcap"
     write_trial_mcap(record, path, {})
     back = read_trial_mcap(path)
@@ -141,11 +179,15 @@ def test_rerun_converts_robots_to_real_entities(tmp_path: Path) -> None:
     mcap = tmp_path / "trial.mcap"
     rrd = tmp_path / "trial.rrd"
     write_trial_mcap(make_record(20), mcap, {"config_digest": "x"})
-    env = {"RERUN_ANALYTICS": "0", "PATH": str(RERUN.parent) + ":/usr/bin:/bin",
-           "HOME": str(tmp_path)}
+    env = {"RERUN_ANALYTICS": "0", "PATH": str(RERUN.parent) + ":/usr/bin:/bin", "HOME": str(tmp_path)}
     subprocess.run([str(RERUN), "analytics", "disable"], env=env, capture_output=True, timeout=60)
-    done = subprocess.run([str(RERUN), "mcap", "convert", str(mcap), "-o", str(rrd)], env=env,
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [str(RERUN), "mcap", "convert", str(mcap), "-o", str(rrd)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr
     components: dict[str, set[str]] = {}
     rows: dict[str, int] = {}
@@ -169,7 +211,6 @@ def test_rerun_converts_robots_to_real_entities(tmp_path: Path) -> None:
     assert "capreq" in components["/__mcap_metadata"]
     # Everything is drawn in the one named frame "region" (a single tree: rerun renders it).
     assert frames["CoordinateFrame:frame"] == {"region"}
-
 
 
 def test_concurrent_writers_do_not_mix_channels() -> None:

@@ -22,18 +22,27 @@ def config_dict() -> dict:
     """Three agent types; pick admits only carrier/lifter and needs a lifter."""
     return {
         "experiment": "imported",
-        "agent_types": [{"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-                        {"name": "carrier", "speed_mps": 0.5, "perception_range_m": 1.0,
-                         "manipulation": "light"},
-                        {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0,
-                         "manipulation": "heavy"}],
-        "tasks": [{"name": "explore", "kind": "explore", "threshold_s": 100.0},
-                  {"name": "pick", "kind": "pick_mixed", "threshold_s": 50.0,
-                   "allowed_types": ["carrier", "lifter"], "required_any": [["lifter"]]}],
+        "agent_types": [
+            {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+            {"name": "carrier", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+            {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "heavy"},
+        ],
+        "tasks": [
+            {"name": "explore", "kind": "explore", "threshold_s": 100.0},
+            {
+                "name": "pick",
+                "kind": "pick_mixed",
+                "threshold_s": 50.0,
+                "allowed_types": ["carrier", "lifter"],
+                "required_any": [["lifter"]],
+            },
+        ],
         "sampling": {"max_per_type": 3, "max_team_size": 4},
-        "learning": {"capabilities": ["P", "M"],
-                     "capability_mask": {"P": TYPES, "M": ["carrier", "lifter"]},
-                     "requirement_mask": {"explore": ["P"], "pick": ["M"]}},
+        "learning": {
+            "capabilities": ["P", "M"],
+            "capability_mask": {"P": TYPES, "M": ["carrier", "lifter"]},
+            "requirement_mask": {"explore": ["P"], "pick": ["M"]},
+        },
     }
 
 
@@ -65,12 +74,20 @@ def write(tmp_path: Path, text: str, name: str = "trials.csv") -> Path:
     return path
 
 
-def test_count_columns_and_team_column_give_the_same_table(tmp_path: Path,
-                                                           config: ExperimentConfig) -> None:
+def test_count_columns_and_team_column_give_the_same_table(tmp_path: Path, config: ExperimentConfig) -> None:
     by_counts = import_trials(write(tmp_path, CSV_COUNTS, "a.csv"), config)
     by_team = import_trials(write(tmp_path, CSV_TEAM, "b.csv"), config)
-    assert list(by_counts.columns) == ["task", "team_id", *TYPES, "trial", "seed", "completion_s",
-                                       "completed", "failure", "trace"]
+    assert list(by_counts.columns) == [
+        "task",
+        "team_id",
+        *TYPES,
+        "trial",
+        "seed",
+        "completion_s",
+        "completed",
+        "failure",
+        "trace",
+    ]
     assert list(by_counts["team_id"]) == ["2-0-0", "2-0-0", "0-1-1", "0-1-1"]
     assert list(by_counts["completed"]) == [True, False, True, True]
     np.testing.assert_array_equal(by_counts["completion_s"], [50.5, np.nan, 30.0, 45.25])
@@ -80,8 +97,16 @@ def test_count_columns_and_team_column_give_the_same_table(tmp_path: Path,
 
 
 def test_parquet_and_labels_downstream(tmp_path: Path, config: ExperimentConfig) -> None:
-    frame = pd.DataFrame({"task": ["pick"] * 5, "scout": 0, "carrier": 2, "lifter": 1,
-                          "trial": range(5), "completion_s": [10.0, 20.0, 30.0, 40.0, 70.0]})
+    frame = pd.DataFrame(
+        {
+            "task": ["pick"] * 5,
+            "scout": 0,
+            "carrier": 2,
+            "lifter": 1,
+            "trial": range(5),
+            "completion_s": [10.0, 20.0, 30.0, 40.0, 70.0],
+        }
+    )
     path = tmp_path / "real.parquet"
     frame.to_parquet(path)
     trials = import_trials(path, config)
@@ -90,31 +115,46 @@ def test_parquet_and_labels_downstream(tmp_path: Path, config: ExperimentConfig)
     assert bool(labels.loc[0, "valid"])  # 4 of 5 within 50 s
 
 
-@pytest.mark.parametrize(("text", "message"), [
-    ("task,scout,carrier,lifter,trial\nexplore,1,0,0,0\n", r"missing column\(s\) \['completion_s'\]"),
-    ("task,scout,carrier,trial,completion_s\nexplore,1,0,0,3\n",
-     r"missing column\(s\).*count column\(s\) \['lifter'\]"),
-    ("task,scout,carrier,lifter,drone,trial,completion_s\nexplore,1,0,0,0,0,3\n",
-     r"column\(s\) \['drone'\]: unknown agent type"),
-    ("task,team,trial,completion_s\nexplore,1-0-0,0,3\nexplore,1-0-0,1,-2\n",
-     r"trials\.csv: row 2 \(line 3\), column completion_s: negative time -2\.0"),
-    ("task,team,trial,completion_s\nexplore,1-0-0,0,3\nfly,1-0-0,1,2\n",
-     r"row 2 \(line 3\), column task: unknown task 'fly'"),
-    ("task,team,trial,completion_s\npick,1-0-1,0,3\n",
-     r"row 1 \(line 2\): team 1-0-1 .*not allowed at task 'pick': agent type\(s\) \['scout'\]"),
-    ("task,team,trial,completion_s\npick,0-2-0,0,3\n", r"needs at least one of \['lifter'\]"),
-    ("task,team,trial,completion_s\nexplore,4-0-0,0,3\n", r"more than sampling\.max_per_type = 3"),
-    ("task,team,trial,completion_s\nexplore,2-2-1,0,3\n", r"5 agents exceed sampling\.max_team_size"),
-    ("task,team,trial,completion_s\nexplore,1-0,0,3\n", r"row 1 \(line 2\), column team: team '1-0'"),
-    ("task,team,trial,completion_s\nexplore,1-0-0,x,3\n", r"column trial: expected a non-negative int"),
-    ("task,team,trial,completion_s\nexplore,1-0-0,0,fast\n", r"column completion_s: not a number"),
-    ("task,team,trial,completion_s,completed\nexplore,1-0-0,0,,true\n", r"marked completed but has no"),
-    ("task,team,trial,completion_s,completed\nexplore,1-0-0,0,3,maybe\n", r"expected true/false"),
-    ("task,team,trial,completion_s\nexplore,1-0-0,0,3\nexplore,1-0-0,0,4\n", r"row 2.*appears twice"),
-    ("task,scout,carrier,lifter,team,trial,completion_s\nexplore,1,0,0,2-0-0,0,3\n",
-     r"column team: '2-0-0' disagrees with the count columns \(1-0-0\)"),
-    ("task,team,trial,completion_s\n", r"no rows"),
-])
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("task,scout,carrier,lifter,trial\nexplore,1,0,0,0\n", r"missing column\(s\) \['completion_s'\]"),
+        (
+            "task,scout,carrier,trial,completion_s\nexplore,1,0,0,3\n",
+            r"missing column\(s\).*count column\(s\) \['lifter'\]",
+        ),
+        (
+            "task,scout,carrier,lifter,drone,trial,completion_s\nexplore,1,0,0,0,0,3\n",
+            r"column\(s\) \['drone'\]: unknown agent type",
+        ),
+        (
+            "task,team,trial,completion_s\nexplore,1-0-0,0,3\nexplore,1-0-0,1,-2\n",
+            r"trials\.csv: row 2 \(line 3\), column completion_s: negative time -2\.0",
+        ),
+        (
+            "task,team,trial,completion_s\nexplore,1-0-0,0,3\nfly,1-0-0,1,2\n",
+            r"row 2 \(line 3\), column task: unknown task 'fly'",
+        ),
+        (
+            "task,team,trial,completion_s\npick,1-0-1,0,3\n",
+            r"row 1 \(line 2\): team 1-0-1 .*not allowed at task 'pick': agent type\(s\) \['scout'\]",
+        ),
+        ("task,team,trial,completion_s\npick,0-2-0,0,3\n", r"needs at least one of \['lifter'\]"),
+        ("task,team,trial,completion_s\nexplore,4-0-0,0,3\n", r"more than sampling\.max_per_type = 3"),
+        ("task,team,trial,completion_s\nexplore,2-2-1,0,3\n", r"5 agents exceed sampling\.max_team_size"),
+        ("task,team,trial,completion_s\nexplore,1-0,0,3\n", r"row 1 \(line 2\), column team: team '1-0'"),
+        ("task,team,trial,completion_s\nexplore,1-0-0,x,3\n", r"column trial: expected a non-negative int"),
+        ("task,team,trial,completion_s\nexplore,1-0-0,0,fast\n", r"column completion_s: not a number"),
+        ("task,team,trial,completion_s,completed\nexplore,1-0-0,0,,true\n", r"marked completed but has no"),
+        ("task,team,trial,completion_s,completed\nexplore,1-0-0,0,3,maybe\n", r"expected true/false"),
+        ("task,team,trial,completion_s\nexplore,1-0-0,0,3\nexplore,1-0-0,0,4\n", r"row 2.*appears twice"),
+        (
+            "task,scout,carrier,lifter,team,trial,completion_s\nexplore,1,0,0,2-0-0,0,3\n",
+            r"column team: '2-0-0' disagrees with the count columns \(1-0-0\)",
+        ),
+        ("task,team,trial,completion_s\n", r"no rows"),
+    ],
+)
 def test_named_errors(tmp_path: Path, config: ExperimentConfig, text: str, message: str) -> None:
     with pytest.raises(DataError, match=message):
         import_trials(write(tmp_path, text), config)
@@ -165,8 +205,12 @@ def test_import_command_learn_writes_model(tmp_path: Path) -> None:
     config_path = tmp_path / "config.yaml"
     config_path.write_text(yaml.safe_dump({**config_dict(), "data_dir": str(tmp_path / "data")}))
     rows = ["task,team,trial,completion_s"]
-    for team, time_s, task in (("2-0-0", 40, "explore"), ("1-0-0", 400, "explore"),
-                               ("0-1-1", 30, "pick"), ("0-0-1", 90, "pick")):
+    for team, time_s, task in (
+        ("2-0-0", 40, "explore"),
+        ("1-0-0", 400, "explore"),
+        ("0-1-1", 30, "pick"),
+        ("0-0-1", 90, "pick"),
+    ):
         rows += [f"{task},{team},{trial},{time_s + trial}" for trial in range(5)]
     source = write(tmp_path, "\n".join(rows) + "\n")
     app = typer.Typer()
@@ -191,8 +235,15 @@ def test_seeds_are_kept_exactly(tmp_path: Path, config: ExperimentConfig) -> Non
     text = text.replace("battery died\n", "battery died,-3\n")
     table = import_trials(write(tmp_path, text), config)
     assert table["seed"].tolist() == [6185393604102250761, -3, 6185393604102250761, 6185393604102250761]
-    frame = pd.DataFrame({"task": ["explore"], "team": ["1-0-0"], "trial": [np.int64(2)],
-                          "completion_s": [1.5], "seed": [np.int64(2**62 + 1)]})
+    frame = pd.DataFrame(
+        {
+            "task": ["explore"],
+            "team": ["1-0-0"],
+            "trial": [np.int64(2)],
+            "completion_s": [1.5],
+            "seed": [np.int64(2**62 + 1)],
+        }
+    )
     frame.to_parquet(tmp_path / "t.parquet")
     assert import_trials(tmp_path / "t.parquet", config)["seed"].tolist() == [2**62 + 1]
 
@@ -202,8 +253,10 @@ def test_registering_the_command_stays_light() -> None:
     import sys
 
     # The CLI imports this module at start-up; pandas/numpy must load only when the command runs.
-    code = ("import sys, capreq.trial_import as t, typer; t.register_import_command(typer.Typer()); "
-            "print(sorted(m for m in ('pandas', 'numpy') if m in sys.modules))")
+    code = (
+        "import sys, capreq.trial_import as t, typer; t.register_import_command(typer.Typer()); "
+        "print(sorted(m for m in ('pandas', 'numpy') if m in sys.modules))"
+    )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[]"

@@ -48,15 +48,29 @@ def make_record(trial: int = 0, steps: int = 8) -> TrialRecord:
         poses[:, r, 0] = 1.0 + r + 0.1 * np.arange(steps) + 0.01 * trial
         poses[:, r, 1] = 0.5 * r + 0.2 * np.arange(steps)
         poses[:, r, 2] = 0.1 * r
-    events = (TrialEvent(1.0, 1, "claimed", "block 0"), TrialEvent(1.5, 1, "pick_failed", "block 0"),
-              TrialEvent(2.0, 1, "picked", "block 0"), TrialEvent(3.0, 0, "found", "block 1"),
-              TrialEvent(3.5, -1, "done", "pick_light"))
-    return TrialRecord(task="pick", kind="find_and_pick", team_counts=(1, 2), robot_types=TYPES,
-                       trial=trial, seed=11 + trial, completed=True, completion_s=3.5,
-                       region_m=(6.0, 6.0), times=times, poses=poses,
-                       coverage=np.linspace(0.1, 0.8, steps),
-                       blocks=(Block("light", 2.0, 2.0), Block("light", 4.0, 5.0, hidden=True)),
-                       events=events)
+    events = (
+        TrialEvent(1.0, 1, "claimed", "block 0"),
+        TrialEvent(1.5, 1, "pick_failed", "block 0"),
+        TrialEvent(2.0, 1, "picked", "block 0"),
+        TrialEvent(3.0, 0, "found", "block 1"),
+        TrialEvent(3.5, -1, "done", "pick_light"),
+    )
+    return TrialRecord(
+        task="pick",
+        kind="find_and_pick",
+        team_counts=(1, 2),
+        robot_types=TYPES,
+        trial=trial,
+        seed=11 + trial,
+        completed=True,
+        completion_s=3.5,
+        region_m=(6.0, 6.0),
+        times=times,
+        poses=poses,
+        coverage=np.linspace(0.1, 0.8, steps),
+        blocks=(Block("light", 2.0, 2.0), Block("light", 4.0, 5.0, hidden=True)),
+        events=events,
+    )
 
 
 def test_trial_recording_holds_robots_paths_coverage_events(tmp_path: Path) -> None:
@@ -119,8 +133,11 @@ def test_trials_side_by_side_get_their_own_prefix_and_a_blueprint(tmp_path: Path
     path = save_recording(tmp_path / "team.rrd", build)
     rows = read_recording(path)
     for trial in range(3):
-        positions = [r.values["Points2D:positions"] for r in rows[f"/pick/1-2/trial_{trial}/map/robots"]
-                     if "Points2D:positions" in r.values]
+        positions = [
+            r.values["Points2D:positions"]
+            for r in rows[f"/pick/1-2/trial_{trial}/map/robots"]
+            if "Points2D:positions" in r.values
+        ]
         np.testing.assert_allclose(positions[0], records[trial].poses[0, :, :2], atol=1e-6)
     from rerun.chunk import RrdReader
 
@@ -133,8 +150,9 @@ def test_mcap_import_lands_on_the_trial_time_line(tmp_path: Path) -> None:
 
     record = make_record()
     trace.write_trial_mcap(record, tmp_path / "t.mcap", {"task": "pick"})
-    path = save_recording(tmp_path / "m.rrd", lambda rec: log_trial_mcap(rec, tmp_path / "t.mcap",
-                                                                         "trial") and None)
+    path = save_recording(
+        tmp_path / "m.rrd", lambda rec: log_trial_mcap(rec, tmp_path / "t.mcap", "trial") and None
+    )
     rows = read_recording(path)
     # The overlay read back from the MCAP, and the native import below it, on one time line.
     overlay = timed(rows, "/trial/map/robots", "Points2D:positions")
@@ -144,21 +162,34 @@ def test_mcap_import_lands_on_the_trial_time_line(tmp_path: Path) -> None:
     native = [r for r in rows[sorted(poses)[1]] if "trial_time" in r.times]
     assert len(native) == len(record.times)
     assert native[-1].times["trial_time"] == pd.Timedelta(seconds=record.times[-1])
-    np.testing.assert_allclose(native[-1].values["InstancePoses3D:translations"][0][:2],
-                               record.poses[-1, 1, :2], atol=1e-5)
+    np.testing.assert_allclose(
+        native[-1].values["InstancePoses3D:translations"][0][:2], record.poses[-1, 1, :2], atol=1e-5
+    )
 
 
 def small_model() -> CapabilityModel:
     """Two capabilities, two agent types, two tasks (one needs both, one needs only the first)."""
-    return CapabilityModel(("a", "b"), ("P", "M"), ("both", "only_p"),
-                           np.array([[1.0, 2.0], [0.0, 1.0]]), np.array([[2.0, 3.0], [1.0, 0.0]]))
+    return CapabilityModel(
+        ("a", "b"),
+        ("P", "M"),
+        ("both", "only_p"),
+        np.array([[1.0, 2.0], [0.0, 1.0]]),
+        np.array([[2.0, 3.0], [1.0, 0.0]]),
+    )
 
 
 def small_labels() -> pd.DataFrame:
-    rows = [("both", 2, 0, False), ("both", 0, 1, True), ("both", 1, 1, True), ("both", 1, 0, True),
-            ("only_p", 3, 0, True), ("only_p", 0, 1, False)]
-    return pd.DataFrame([{"task": t, "team_id": f"{a}-{b}", "a": a, "b": b, "valid": v}
-                         for t, a, b, v in rows])
+    rows = [
+        ("both", 2, 0, False),
+        ("both", 0, 1, True),
+        ("both", 1, 1, True),
+        ("both", 1, 0, True),
+        ("only_p", 3, 0, True),
+        ("only_p", 0, 1, False),
+    ]
+    return pd.DataFrame(
+        [{"task": t, "team_id": f"{a}-{b}", "a": a, "b": b, "valid": v} for t, a, b, v in rows]
+    )
 
 
 def test_model_recording_holds_a_b_teams_and_errors(tmp_path: Path) -> None:
@@ -184,8 +215,10 @@ def test_model_recording_holds_a_b_teams_and_errors(tmp_path: Path) -> None:
     # Task "only_p": one required capability, so y is the team size and the boundary is x = 3.
     xy = latest(rows, "/model/teams/only_p/plane/by_label", "Points2D:positions")
     np.testing.assert_allclose(xy, [[3, 3], [2, 1]])
-    np.testing.assert_allclose(np.array(latest(rows, "/model/teams/only_p/plane/boundary",
-                                               "LineStrips2D:strips")[0])[:, 0], [3.0, 3.0])
+    np.testing.assert_allclose(
+        np.array(latest(rows, "/model/teams/only_p/plane/boundary", "LineStrips2D:strips")[0])[:, 0],
+        [3.0, 3.0],
+    )
     # Errors: "both" mislabels 1-0 (predicted invalid, labelled valid) -> 1/4; "only_p" none.
     errors = latest(rows, "/model/errors", "BarChart:values")[0]["buffer"]
     np.testing.assert_allclose(errors, [0.25, 0.0])
@@ -206,14 +239,31 @@ def plan_standins():
     nodes = np.vstack([xy, xy[-1:]])
     dist = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1)
     travel = np.stack([dist / 1.0, dist / 2.0])  # type 0 at 1 m/s, type 1 at 2 m/s
-    problem = SimpleNamespace(requirements=np.zeros((1, 2)), travel_time=travel,
-                              task_time=np.array([[5.0, 5.0], [5.0, 5.0]]), agent_types=("walker", "runner"),
-                              task_names=("near", "far"))
-    result = SimpleNamespace(has_plan=True, status="optimal", teams=np.array([[1, 1], [0, 1]]),
-                             routes=[(0, [2, 0, 1, 3]), (1, [2, 1, 3])], start_times=np.array([10.0, 25.0]),
-                             makespan=50.0)
-    execution = pd.DataFrame({"task": ["near", "far"], "start_s": [10.0, 25.0], "finish_s": [14.0, 33.0],
-                              "duration_s": [4.0, 8.0], "threshold_s": [5.0, 6.0], "met": [True, False]})
+    problem = SimpleNamespace(
+        requirements=np.zeros((1, 2)),
+        travel_time=travel,
+        task_time=np.array([[5.0, 5.0], [5.0, 5.0]]),
+        agent_types=("walker", "runner"),
+        task_names=("near", "far"),
+    )
+    result = SimpleNamespace(
+        has_plan=True,
+        status="optimal",
+        teams=np.array([[1, 1], [0, 1]]),
+        routes=[(0, [2, 0, 1, 3]), (1, [2, 1, 3])],
+        start_times=np.array([10.0, 25.0]),
+        makespan=50.0,
+    )
+    execution = pd.DataFrame(
+        {
+            "task": ["near", "far"],
+            "start_s": [10.0, 25.0],
+            "finish_s": [14.0, 33.0],
+            "duration_s": [4.0, 8.0],
+            "threshold_s": [5.0, 6.0],
+            "met": [True, False],
+        }
+    )
     return {"locations": xy, "region_m": 4.0}, problem, result, execution
 
 
@@ -228,10 +278,15 @@ def test_plan_recording_holds_routes_moving_agents_and_schedule(tmp_path: Path) 
     np.testing.assert_allclose(route0, [[0, 0], [10, 0], [20, 0], [0, 0]])  # s -> near -> far -> u
     route1 = latest(rows, "/plan/map/routes/agent_1", "LineStrips2D:strips")[0]
     np.testing.assert_allclose(route1, [[0, 0], [20, 0], [0, 0]])
-    assert latest(rows, "/plan/map/teams", "Points2D:labels") == ["near: 1 x walker",
-                                                                   "far: 1 x walker, 1 x runner"]
-    agents = {r.times["mission_time"].total_seconds(): np.array(r.values["Points2D:positions"])
-              for r in rows["/plan/map/agents"] if "Points2D:positions" in r.values}
+    assert latest(rows, "/plan/map/teams", "Points2D:labels") == [
+        "near: 1 x walker",
+        "far: 1 x walker, 1 x runner",
+    ]
+    agents = {
+        r.times["mission_time"].total_seconds(): np.array(r.values["Points2D:positions"])
+        for r in rows["/plan/map/agents"]
+        if "Points2D:positions" in r.values
+    }
     # The walker reaches "near" at 10 s, works 5 s there, then walks 10 s to "far" (arrives at 25 s).
     np.testing.assert_allclose(agents[10.0][0], [10, 0])
     np.testing.assert_allclose(agents[25.0][0], [20, 0])
@@ -241,8 +296,11 @@ def test_plan_recording_holds_routes_moving_agents_and_schedule(tmp_path: Path) 
     np.testing.assert_allclose(np.array(executed)[:, 0] * 2, [4.0, 8.0])
     colours = [rgb(c) for c in latest(rows, "/plan/schedule/executed", "Boxes2D:colors")]
     assert colours == [VALID_RGB, INVALID_RGB]
-    executed = {r.times["mission_time"].total_seconds(): np.array(r.values["Points2D:positions"])
-                for r in rows["/plan/map/executed_agents"] if "Points2D:positions" in r.values}
+    executed = {
+        r.times["mission_time"].total_seconds(): np.array(r.values["Points2D:positions"])
+        for r in rows["/plan/map/executed_agents"]
+        if "Points2D:positions" in r.values
+    }
     # As executed, "near" ran 10-14 s: the walker leaves at 14 s and reaches "far" at 24 s, not 25 s.
     np.testing.assert_allclose(executed[14.0][0], [10, 0])
     np.testing.assert_allclose(executed[24.0][0], [20, 0])
@@ -263,13 +321,22 @@ def test_plan_without_a_plan_is_refused(tmp_path: Path) -> None:
 
 
 def test_evaluation_recording_holds_error_and_time_per_case(tmp_path: Path) -> None:
-    df = pd.DataFrame({"case": [0, 0, 1, 1, 0, 1], "seed": [0, 1, 0, 1, 0, 0],
-                       "mode": ["entire"] * 4 + ["random"] * 2, "method": ["paper"] * 6,
-                       "error": [0.01, 0.03, 0.02, 0.04, 0.05, 0.06],
-                       "fit_s": [1.0, 3.0, 2.0, 2.0, 0.5, 0.7]})
+    df = pd.DataFrame(
+        {
+            "case": [0, 0, 1, 1, 0, 1],
+            "seed": [0, 1, 0, 1, 0, 0],
+            "mode": ["entire"] * 4 + ["random"] * 2,
+            "method": ["paper"] * 6,
+            "error": [0.01, 0.03, 0.02, 0.04, 0.05, 0.06],
+            "fit_s": [1.0, 3.0, 2.0, 2.0, 0.5, 0.7],
+        }
+    )
     rows = read_recording(save_recording(tmp_path / "e.rrd", lambda rec: log_evaluation(rec, df) and None))
-    series = {r.times["case"]: r.values["Scalars:scalars"] for r in rows["/evaluation/error_pct/entire_paper"]
-              if "Scalars:scalars" in r.values}
+    series = {
+        r.times["case"]: r.values["Scalars:scalars"]
+        for r in rows["/evaluation/error_pct/entire_paper"]
+        if "Scalars:scalars" in r.values
+    }
     np.testing.assert_allclose(series[0], [2.0, 1.0, 3.0])  # mean, min, max in %
     np.testing.assert_allclose(series[1], [3.0, 2.0, 4.0])
     fit = timed(rows, "/evaluation/fit_s/random_paper", "Scalars:scalars")

@@ -18,18 +18,37 @@ from capreq.viz import read_recording
 from capreq.viz_io import latest
 
 CONFIG = {
-    "experiment": "tiny", "seed": 3,
-    "agent_types": [{"name": "scout", "speed_mps": 0.5, "perception_range_m": 1.5},
-                    {"name": "lifter", "speed_mps": 0.25, "perception_range_m": 1.0, "manipulation": "light",
-                     "pick_time_s": {"light": 5.0}}],
-    "tasks": [{"name": "explore", "kind": "explore", "threshold_s": 100},
-              {"name": "pick", "kind": "pick_light", "threshold_s": 60, "allowed_types": ["lifter"]}],
+    "experiment": "tiny",
+    "seed": 3,
+    "agent_types": [
+        {"name": "scout", "speed_mps": 0.5, "perception_range_m": 1.5},
+        {
+            "name": "lifter",
+            "speed_mps": 0.25,
+            "perception_range_m": 1.0,
+            "manipulation": "light",
+            "pick_time_s": {"light": 5.0},
+        },
+    ],
+    "tasks": [
+        {"name": "explore", "kind": "explore", "threshold_s": 100},
+        {"name": "pick", "kind": "pick_light", "threshold_s": 60, "allowed_types": ["lifter"]},
+    ],
     "sampling": {"max_per_type": 2, "max_team_size": 2},
-    "learning": {"capabilities": ["P", "M"], "capability_mask": {"P": ["scout", "lifter"], "M": ["lifter"]},
-                 "requirement_mask": {"explore": ["P"], "pick": ["M"]}},
-    "allocation": {"area_m": 30, "depot": [15.0, 0.0],
-                   "task_locations": {"explore": [5.0, 20.0], "pick": [25.0, 20.0]}, "fleet": 2,
-                   "energy_limit": 500.0, "solver": "highs", "time_limit_s": 20},
+    "learning": {
+        "capabilities": ["P", "M"],
+        "capability_mask": {"P": ["scout", "lifter"], "M": ["lifter"]},
+        "requirement_mask": {"explore": ["P"], "pick": ["M"]},
+    },
+    "allocation": {
+        "area_m": 30,
+        "depot": [15.0, 0.0],
+        "task_locations": {"explore": [5.0, 20.0], "pick": [25.0, 20.0]},
+        "fleet": 2,
+        "energy_limit": 500.0,
+        "solver": "highs",
+        "time_limit_s": 20,
+    },
 }
 runner = CliRunner()
 
@@ -40,10 +59,20 @@ def trial(counts: tuple[int, int], index: int, steps: int = 6) -> TrialRecord:
     poses = np.zeros((steps, len(types), 3))
     poses[:, :, 0] = np.arange(steps)[:, None] * 0.5 + np.arange(len(types))[None, :]
     poses[:, :, 1] = 1.0 + index
-    return TrialRecord(task="explore", kind="explore", team_counts=counts, robot_types=types, trial=index,
-                       seed=100 + index, completed=True, completion_s=2.5, times=np.arange(steps) * 0.5,
-                       poses=poses, coverage=np.linspace(0, 1, steps),
-                       events=(TrialEvent(2.5, -1, "done", "explore"),))
+    return TrialRecord(
+        task="explore",
+        kind="explore",
+        team_counts=counts,
+        robot_types=types,
+        trial=index,
+        seed=100 + index,
+        completed=True,
+        completion_s=2.5,
+        times=np.arange(steps) * 0.5,
+        poses=poses,
+        coverage=np.linspace(0, 1, steps),
+        events=(TrialEvent(2.5, -1, "done", "explore"),),
+    )
 
 
 @pytest.fixture()
@@ -60,19 +89,37 @@ def experiment(tmp_path: Path) -> Path:
     exp = config.experiment_dir()
     for index in range(2):
         write_trial_mcap(trial((1, 1), index), exp / "traces" / "explore" / "1-1" / f"{index}.mcap", {})
-    model = CapabilityModel(("scout", "lifter"), ("P", "M"), ("explore", "pick"),
-                            np.array([[1.0, 1.0], [0.0, 1.0]]), np.array([[1.0, 0.0], [0.0, 1.0]]))
+    model = CapabilityModel(
+        ("scout", "lifter"),
+        ("P", "M"),
+        ("explore", "pick"),
+        np.array([[1.0, 1.0], [0.0, 1.0]]),
+        np.array([[1.0, 0.0], [0.0, 1.0]]),
+    )
     model.to_json(exp / "model.json")
-    pd.DataFrame({"task": ["explore", "explore", "pick"], "team_id": ["1-0", "0-1", "0-1"],
-                  "scout": [1, 0, 0], "lifter": [0, 1, 1], "valid": [True, True, False]}
-                 ).to_parquet(exp / "labels.parquet")
+    pd.DataFrame(
+        {
+            "task": ["explore", "explore", "pick"],
+            "team_id": ["1-0", "0-1", "0-1"],
+            "scout": [1, 0, 0],
+            "lifter": [0, 1, 1],
+            "valid": [True, True, False],
+        }
+    ).to_parquet(exp / "labels.parquet")
     problem, _ = build_problem(config, model)
     result = solve_allocation(problem, solver="highs", time_limit_s=20)
     write_json(result.to_dict(), exp / "allocation_report.json")
     starts = np.asarray(result.start_times)
-    pd.DataFrame({"task": ["explore", "pick"], "start_s": starts, "finish_s": starts + np.array([90.0, 70.0]),
-                  "duration_s": [90.0, 70.0], "threshold_s": [100.0, 60.0], "met": [True, False]}
-                 ).to_parquet(exp / "execution.parquet")
+    pd.DataFrame(
+        {
+            "task": ["explore", "pick"],
+            "start_s": starts,
+            "finish_s": starts + np.array([90.0, 70.0]),
+            "duration_s": [90.0, 70.0],
+            "threshold_s": [100.0, 60.0],
+            "met": [True, False],
+        }
+    ).to_parquet(exp / "execution.parquet")
     return path
 
 
@@ -84,15 +131,31 @@ def test_view_trial_writes_every_trial_of_the_team_with_its_mcap(experiment: Pat
     rows = read_recording(out)
     for index in range(2):
         record = trial((1, 1), index)
-        moving = [r.values["Points2D:positions"] for r in rows[f"/explore/1-1/trial_{index}/map/robots"]
-                  if "Points2D:positions" in r.values]
+        moving = [
+            r.values["Points2D:positions"]
+            for r in rows[f"/explore/1-1/trial_{index}/map/robots"]
+            if "Points2D:positions" in r.values
+        ]
         np.testing.assert_allclose(moving[-1], record.poses[-1, :, :2], atol=1e-5)
         assert any(e.startswith(f"/explore/1-1/trial_{index}/mcap/robots/") for e in rows)
 
 
 def test_view_trial_names_what_is_missing(experiment: Path) -> None:
-    one = runner.invoke(app, ["view", "trial", "explore", "1-1", "1", "-c", str(experiment), "--no-mcap",
-                              "-o", str(experiment.parent / "one.rrd")])
+    one = runner.invoke(
+        app,
+        [
+            "view",
+            "trial",
+            "explore",
+            "1-1",
+            "1",
+            "-c",
+            str(experiment),
+            "--no-mcap",
+            "-o",
+            str(experiment.parent / "one.rrd"),
+        ],
+    )
     assert one.exit_code == 0, one.output
     rows = read_recording(experiment.parent / "one.rrd")
     assert "/explore/1-1/trial_1/map/robots" in rows and "/explore/1-1/trial_0/map/robots" not in rows
@@ -113,8 +176,9 @@ def test_view_model_and_plan_write_their_recordings(experiment: Path) -> None:
     assert model.exit_code == 0, model.output
     rows = read_recording(rec_dir / "model.rrd")
     np.testing.assert_allclose(latest(rows, "/model/A", "Tensor:data")[0]["buffer"], [1, 1, 0, 1])
-    np.testing.assert_allclose(latest(rows, "/model/teams/explore/plane/by_label", "Points2D:positions"),
-                               [[1, 1], [1, 1]])  # total P, team size
+    np.testing.assert_allclose(
+        latest(rows, "/model/teams/explore/plane/by_label", "Points2D:positions"), [[1, 1], [1, 1]]
+    )  # total P, team size
     plan = runner.invoke(app, ["view", "plan", "-c", str(experiment)])
     assert plan.exit_code == 0, plan.output
     rows = read_recording(rec_dir / "plan.rrd")
@@ -135,8 +199,16 @@ def test_view_plan_without_an_allocation_report_says_so(experiment: Path) -> Non
 
 
 def test_view_evaluation_and_refusing_spawn_with_web(tmp_path: Path) -> None:
-    pd.DataFrame({"case": [0, 1], "seed": [0, 0], "mode": ["entire"] * 2, "method": ["paper"] * 2,
-                  "error": [0.02, 0.01], "fit_s": [0.1, 0.2]}).to_parquet(tmp_path / "evaluation.parquet")
+    pd.DataFrame(
+        {
+            "case": [0, 1],
+            "seed": [0, 0],
+            "mode": ["entire"] * 2,
+            "method": ["paper"] * 2,
+            "error": [0.02, 0.01],
+            "fit_s": [0.1, 0.2],
+        }
+    ).to_parquet(tmp_path / "evaluation.parquet")
     result = runner.invoke(app, ["view", "evaluation", str(tmp_path)])
     assert result.exit_code == 0, result.output
     rows = read_recording(tmp_path / "recordings" / "evaluation.rrd")
@@ -163,8 +235,9 @@ def test_figures_command_draws_into_the_report_folder(experiment: Path) -> None:
 def test_spawn_without_a_display_points_to_web(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    pd.DataFrame({"case": [0], "seed": [0], "mode": ["entire"], "method": ["paper"], "error": [0.0],
-                  "fit_s": [0.1]}).to_parquet(tmp_path / "evaluation.parquet")
+    pd.DataFrame(
+        {"case": [0], "seed": [0], "mode": ["entire"], "method": ["paper"], "error": [0.0], "fit_s": [0.1]}
+    ).to_parquet(tmp_path / "evaluation.parquet")
     result = runner.invoke(app, ["view", "evaluation", str(tmp_path), "--spawn"])
     assert result.exit_code == 1 and "use --web instead" in result.output
     assert (tmp_path / "recordings" / "evaluation.rrd").exists()  # written before the viewer is tried

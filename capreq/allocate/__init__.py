@@ -8,11 +8,11 @@ from capreq.allocate.solve import DEFAULT_FORMULATION, FORMULATIONS, solve_alloc
 from capreq.allocate.solvers import available_solvers
 
 __all__ = [
-           "DEFAULT_FORMULATION",
-           "FORMULATIONS",
-           "AllocationProblem",
-           "AllocationResult",
-           "available_solvers",
-           "check_plan",
-           "solve_allocation",
+    "DEFAULT_FORMULATION",
+    "FORMULATIONS",
+    "AllocationProblem",
+    "AllocationResult",
+    "available_solvers",
+    "check_plan",
+    "solve_allocation",
 ]

@@ -69,16 +69,22 @@ def _check_teams(problem: AllocationProblem, routes: list, teams: np.ndarray) ->
         for t in path[1:-1]:
             brought[k, t] += 1
     for k, i in np.argwhere(brought != teams):
-        issues.append(f"task {problem.task_name(i)}: team says {teams[k, i]} {problem.type_name(k)}, "
-                      f"routes bring {brought[k, i]}")
+        issues.append(
+            f"task {problem.task_name(i)}: team says {teams[k, i]} {problem.type_name(k)}, "
+            f"routes bring {brought[k, i]}"
+        )
     for i in range(problem.n_tasks):
         have = problem.capabilities @ teams[:, i]
         for c in np.flatnonzero(have < problem.requirements[:, i] - problem.tol):
-            issues.append(f"task {problem.task_name(i)}: {problem.capability_name(c)} {have[c]:g} "
-                          f"< required {problem.requirements[c, i]:g}")
+            issues.append(
+                f"task {problem.task_name(i)}: {problem.capability_name(c)} {have[c]:g} "
+                f"< required {problem.requirements[c, i]:g}"
+            )
         if problem.max_team_size is not None and teams[:, i].sum() > problem.max_team_size:
-            issues.append(f"task {problem.task_name(i)}: team of {teams[:, i].sum()} "
-                          f"exceeds the size cap {problem.max_team_size}")
+            issues.append(
+                f"task {problem.task_name(i)}: team of {teams[:, i].sum()} "
+                f"exceeds the size cap {problem.max_team_size}"
+            )
     return issues
 
 
@@ -94,8 +100,10 @@ def _check_times(problem: AllocationProblem, result: AllocationResult, start: np
             arrive = clock + problem.travel_time[k, a, b]
             due = result.makespan if b == u else start[b]
             if not np.isfinite(due) or not _close(arrive, due):
-                issues.append(f"route {n} ({problem.type_name(k)}): arrives at "
-                              f"{problem.node_name(b)} at {arrive:.6g} s, after its time {due:.6g} s")
+                issues.append(
+                    f"route {n} ({problem.type_name(k)}): arrives at "
+                    f"{problem.node_name(b)} at {arrive:.6g} s, after its time {due:.6g} s"
+                )
     if problem.horizon_s is not None and not _close(result.makespan, problem.horizon_s):
         issues.append(f"makespan {result.makespan:.6g} s exceeds the horizon {problem.horizon_s:g} s")
     return issues
@@ -109,13 +117,17 @@ def _check_energy(problem: AllocationProblem, routes: list) -> list[str]:
         energy = route_energy(problem, k, path)
         totals[k] += energy
         if problem.energy_model == "agent" and not _close(energy, problem.energy_limit[k]):
-            issues.append(f"route {n} ({problem.type_name(k)}): energy {energy:.6g} "
-                          f"exceeds the agent limit {problem.energy_limit[k]:g}")
+            issues.append(
+                f"route {n} ({problem.type_name(k)}): energy {energy:.6g} "
+                f"exceeds the agent limit {problem.energy_limit[k]:g}"
+            )
     if problem.energy_model == "type":
         for k in range(problem.n_types):
             if not _close(totals[k], problem.energy_limit[k]):
-                issues.append(f"{problem.type_name(k)}: total energy {totals[k]:.6g} "
-                              f"exceeds the type limit {problem.energy_limit[k]:g}")
+                issues.append(
+                    f"{problem.type_name(k)}: total energy {totals[k]:.6g} "
+                    f"exceeds the type limit {problem.energy_limit[k]:g}"
+                )
     return issues
 
 

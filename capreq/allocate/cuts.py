@@ -21,8 +21,9 @@ from capreq.allocate.solvers import highs_threads, quiet_banner
 VIOLATION = 1e-3
 
 
-def add_subtour_cuts(problem: AllocationProblem, m: Milp, threads: int, seconds: float,
-                     rounds: int = 30) -> dict:
+def add_subtour_cuts(
+    problem: AllocationProblem, m: Milp, threads: int, seconds: float, rounds: int = 30
+) -> dict:
     """Solve the LP, add every violated cut, repeat; returns counts and the last LP bound."""
     pulp = import_pulp()
     deadline = time.perf_counter() + seconds
@@ -70,8 +71,12 @@ def _separate(problem: AllocationProblem, m: Milp, offset: int) -> int:
                 if key in seen:
                     continue
                 seen.add(key)
-                crossing = [x for (kk, a, b), x in m.x.items() if kk == k and
-                            ((b in tasks and a not in tasks) if into else (a in tasks and b not in tasks))]
+                crossing = [
+                    x
+                    for (kk, a, b), x in m.x.items()
+                    if kk == k
+                    and ((b in tasks and a not in tasks) if into else (a in tasks and b not in tasks))
+                ]
                 name = "subtour_in" if into else "subtour_out"
                 m.lp += pulp.lpSum(crossing) >= m.y[k, i], f"{name}_{k}_{i}_{offset + count}"
                 count += 1

@@ -48,7 +48,7 @@ def decompose_flow(problem: AllocationProblem, flow: np.ndarray) -> list[Route]:
                 left[node, nxt] -= 1
                 if nxt in seen:  # a cycle (only possible with zero times): cut it out
                     cut = path.index(nxt)
-                    path = path[:cut + 1]
+                    path = path[: cut + 1]
                     node = nxt
                     continue
                 path.append(nxt)
@@ -65,8 +65,10 @@ def decompose_flow(problem: AllocationProblem, flow: np.ndarray) -> list[Route]:
 
 def over_energy(problem: AllocationProblem, plan: Schedule) -> bool:
     """Does some agent of the plan exceed its own energy limit?"""
-    return any(e > problem.energy_limit[k] * (1 + TOL) + TOL
-               for e, k in zip(plan.agent_energy, plan.route_types, strict=True))
+    return any(
+        e > problem.energy_limit[k] * (1 + TOL) + TOL
+        for e, k in zip(plan.agent_energy, plan.route_types, strict=True)
+    )
 
 
 def route_energy(problem: AllocationProblem, k: int, path: list[int]) -> float:
@@ -92,8 +94,8 @@ def _repair_energy(problem: AllocationProblem, k: int, paths: list[list[int]]) -
                 if node not in path:
                     continue
                 at = path.index(node)
-                a = paths[worst][:pos + 1] + path[at + 1:]
-                b = path[:at + 1] + paths[worst][pos + 1:]
+                a = paths[worst][: pos + 1] + path[at + 1 :]
+                b = path[: at + 1] + paths[worst][pos + 1 :]
                 peak = max(route_energy(problem, k, a), route_energy(problem, k, b))
                 if peak < energies[worst] - TOL and (best is None or peak < best[0]):
                     best = (peak, other, a, b)
@@ -137,8 +139,7 @@ def schedule(problem: AllocationProblem, routes: list[Route]) -> Schedule:
         energies.append(route_energy(problem, k, path))
     energy = float(sum(energies))
     objective = problem.energy_weight * energy + problem.time_weight * makespan
-    return Schedule(teams, start, float(makespan), energy, float(objective), energies,
-                    [k for k, _ in routes])
+    return Schedule(teams, start, float(makespan), energy, float(objective), energies, [k for k, _ in routes])
 
 
 def route_finish(problem: AllocationProblem, k: int, path: list[int], start: np.ndarray) -> float:

@@ -44,13 +44,27 @@ LOWEST_SHARE = 0.2  # the sweep starts no lower than this share of the way from 
 
 def applicable(problem: AllocationProblem, pre: Preprocessed) -> bool:
     """The sweep needs both weights, per-agent energy and the full list of minimal teams."""
-    return (problem.time_weight > 0 and problem.energy_weight > 0 and problem.energy_model == "agent"
-            and bool(problem.travel_energy.any()) and pre.team_set and problem.n_tasks > 0)
+    return (
+        problem.time_weight > 0
+        and problem.energy_weight > 0
+        and problem.energy_model == "agent"
+        and bool(problem.travel_energy.any())
+        and pre.team_set
+        and problem.n_tasks > 0
+    )
 
 
-def solve_decomposed(problem: AllocationProblem, pre: Preprocessed, start: Plan | None, solver: str,
-                     threads: int, seconds: float, info: dict, rng: np.random.Generator,
-                     gap_rel: float = 1e-6) -> tuple[SolveOutcome, Plan | None] | None:
+def solve_decomposed(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    start: Plan | None,
+    solver: str,
+    threads: int,
+    seconds: float,
+    info: dict,
+    rng: np.random.Generator,
+    gap_rel: float = 1e-6,
+) -> tuple[SolveOutcome, Plan | None] | None:
     """Sweep and windows; None when the problem does not suit them (the caller uses the arc model)."""
     if not applicable(problem, pre):
         return None
@@ -69,12 +83,18 @@ def solve_decomposed(problem: AllocationProblem, pre: Preprocessed, start: Plan 
     left = SWEEP_SHARE * seconds - (time.perf_counter() - began)
     swept.proposals += refine(built.relaxation, swept.intervals, incumbent, left)
     found = _best_proposal(problem, swept.proposals, incumbent, rng)
-    info.update(route_columns=len(columns), sweep_steps=swept.steps, sweep_complete=swept.complete,
-                sweep_seconds=time.perf_counter() - began, sweep_bound=_bound(swept.intervals, np.inf))
+    info.update(
+        route_columns=len(columns),
+        sweep_steps=swept.steps,
+        sweep_complete=swept.complete,
+        sweep_seconds=time.perf_counter() - began,
+        sweep_bound=_bound(swept.intervals, np.inf),
+    )
     best = min([p for p in (start, found) if p is not None], key=lambda p: p[1].objective, default=None)
     ends = began + seconds
-    best, improved, windows = _windows(problem, pre, swept.intervals, built.above, best, solver, threads,
-                                       ends, gap_rel)
+    best, improved, windows = _windows(
+        problem, pre, swept.intervals, built.above, best, solver, threads, ends, gap_rel
+    )
     found = improved or found
     value = best[1].objective if best is not None else np.inf
     outcome = _outcome(value, _bound(swept.intervals, value), gap_rel, time.perf_counter() - began)
@@ -82,9 +102,17 @@ def solve_decomposed(problem: AllocationProblem, pre: Preprocessed, start: Plan 
     return outcome, found
 
 
-def _windows(problem: AllocationProblem, pre: Preprocessed, intervals: list[Interval], above: Interval | None,
-             best: Plan | None, solver: str, threads: int, ends: float,
-             gap_rel: float) -> tuple[Plan | None, Plan | None, int]:
+def _windows(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    intervals: list[Interval],
+    above: Interval | None,
+    best: Plan | None,
+    solver: str,
+    threads: int,
+    ends: float,
+    gap_rel: float,
+) -> tuple[Plan | None, Plan | None, int]:
     """Solve open intervals as windows until none is open or time is up: (best, better found, count)."""
     found, count = None, 0
     while True:
@@ -113,8 +141,15 @@ class Relaxed:
     above: Interval | None  # makespans beyond the swept horizon, bounded by the least energy alone
 
 
-def _relaxation(problem: AllocationProblem, pre: Preprocessed, incumbent: float, solver: str, threads: int,
-                seconds: float, info: dict) -> Relaxed | None:
+def _relaxation(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    incumbent: float,
+    solver: str,
+    threads: int,
+    seconds: float,
+    info: dict,
+) -> Relaxed | None:
     """Route columns and their relaxation over the longest horizon whose routes can be listed.
 
     The first horizon only knows the energy of the costliest single task. The relaxation at that
@@ -132,16 +167,20 @@ def _relaxation(problem: AllocationProblem, pre: Preprocessed, incumbent: float,
     if columns is not None:
         relaxation = RouteRelaxation(problem, pre, bounds, columns, threads)
         state, least, _, _ = relaxation.solve(bounds.horizon, seconds)
-        if state == "infeasible" or not np.isfinite(least) or \
-                make_bounds(problem, pre, incumbent, least).horizon >= 0.98 * bounds.horizon:
+        if (
+            state == "infeasible"
+            or not np.isfinite(least)
+            or make_bounds(problem, pre, incumbent, least).horizon >= 0.98 * bounds.horizon
+        ):
             return Relaxed(bounds, columns, relaxation, None)
     else:
         least = energy_lower_bound(problem, pre, solver, threads, 10 * seconds, info) or 0.0
     return _shrunk(problem, pre, incumbent, least, threads)
 
 
-def _shrunk(problem: AllocationProblem, pre: Preprocessed, incumbent: float, least: float,
-            threads: int) -> Relaxed | None:
+def _shrunk(
+    problem: AllocationProblem, pre: Preprocessed, incumbent: float, least: float, threads: int
+) -> Relaxed | None:
     """The relaxation over the horizon a least energy leaves, or the longest part of it whose labels fit.
 
     When the labels do not fit, the labelling lowers its own horizon in the same pass; the sweep
@@ -150,25 +189,34 @@ def _shrunk(problem: AllocationProblem, pre: Preprocessed, incumbent: float, lea
     bounds = make_bounds(problem, pre, incumbent, least)
     full, floor = bounds.horizon, makespan_floor(problem, bounds)
     allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
-    found = dominant_routes_within(problem, pre, full, bounds.earliest, bounds.tail, allowed,
-                                   RELAXATION_LABELS, lowest=floor + LOWEST_SHARE * (full - floor))
+    found = dominant_routes_within(
+        problem,
+        pre,
+        full,
+        bounds.earliest,
+        bounds.tail,
+        allowed,
+        RELAXATION_LABELS,
+        lowest=floor + LOWEST_SHARE * (full - floor),
+    )
     if found is None:
         return None
     columns, horizon = found
     above = None
     if horizon < full:
         bounds = make_bounds(dataclasses.replace(problem, horizon_s=horizon), pre, incumbent, least)
-        above = Interval(bounds.horizon, full, problem.energy_weight * least +
-                         problem.time_weight * bounds.horizon, least)
+        above = Interval(
+            bounds.horizon, full, problem.energy_weight * least + problem.time_weight * bounds.horizon, least
+        )
     return Relaxed(bounds, columns, RouteRelaxation(problem, pre, bounds, columns, threads), above)
 
 
-def _columns(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds,
-             limit: int) -> list[RouteColumn] | None:
+def _columns(
+    problem: AllocationProblem, pre: Preprocessed, bounds: Bounds, limit: int
+) -> list[RouteColumn] | None:
     """The routes within the bounds' horizon, orders that another order of the same tasks beats dropped."""
     allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
-    return dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed,
-                           limit=limit)
+    return dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed, limit=limit)
 
 
 def _bound(intervals: list[Interval], incumbent: float) -> float:
@@ -186,8 +234,9 @@ def _outcome(value: float, bound: float, gap_rel: float, seconds: float) -> Solv
     return SolveOutcome("feasible", value, bound, seconds)
 
 
-def _best_proposal(problem: AllocationProblem, proposals: list[list[Route]], incumbent: float,
-                   rng: np.random.Generator) -> Plan | None:
+def _best_proposal(
+    problem: AllocationProblem, proposals: list[list[Route]], incumbent: float, rng: np.random.Generator
+) -> Plan | None:
     """The best plan from the relaxed route sets: as they are if they schedule, and repaired."""
     best: Plan | None = None
     for routes in proposals:
@@ -200,8 +249,15 @@ def _best_proposal(problem: AllocationProblem, proposals: list[list[Route]], inc
     return best
 
 
-def _solve_window(problem: AllocationProblem, pre: Preprocessed, window: Interval, best: Plan | None,
-                  solver: str, threads: int, seconds: float) -> Plan | None:
+def _solve_window(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    window: Interval,
+    best: Plan | None,
+    solver: str,
+    threads: int,
+    seconds: float,
+) -> Plan | None:
     """Solve plans with makespan in the window exactly; tighten its bound; return a better plan."""
     built = time.perf_counter()
     value = best[1].objective if best is not None else None
@@ -253,4 +309,3 @@ def _start(problem: AllocationProblem, pre: Preprocessed, m, plan: Plan) -> None
     count = Counter((k, tuple(path[1:-1])) for k, path in routes)
     for column, var in m.columns:
         var.setInitialValue(count.get((column.agent_type, column.tasks), 0))
-

@@ -15,8 +15,9 @@ from capreq.allocate.strong_model import build_strong
 from capreq.allocate.teams import Preprocessed
 
 
-def energy_lower_bound(problem: AllocationProblem, pre: Preprocessed, solver: str, threads: int,
-                       seconds: float, info: dict) -> float | None:
+def energy_lower_bound(
+    problem: AllocationProblem, pre: Preprocessed, solver: str, threads: int, seconds: float, info: dict
+) -> float | None:
     """A proved lower bound on any plan's energy: the strong model solved for energy alone, briefly.
 
     Any plan's energy is at least the energy-only optimum, so the objective bound C_d E + C_t t_u
@@ -34,8 +35,11 @@ def energy_lower_bound(problem: AllocationProblem, pre: Preprocessed, solver: st
     add_subtour_cuts(energy_only, m, threads, 0.3 * budget)
     outcome = run(m.lp, solver, max(1.0, budget - (time.perf_counter() - began)), threads, warm=False)
     info["energy_bound_seconds"] = time.perf_counter() - began
-    bound = outcome.bound if np.isfinite(outcome.bound) else \
-        (outcome.objective if outcome.state == "optimal" else float("nan"))
+    bound = (
+        outcome.bound
+        if np.isfinite(outcome.bound)
+        else (outcome.objective if outcome.state == "optimal" else float("nan"))
+    )
     if not np.isfinite(bound):
         return None
     # the objective was C_d * energy; the margin covers the solver's relative gap tolerance

@@ -32,8 +32,9 @@ def conflicts(problem: AllocationProblem, pre: Preprocessed) -> np.ndarray:
     return out
 
 
-def makespan_floor(problem: AllocationProblem, pre: Preprocessed, earliest: np.ndarray,
-                   tail: np.ndarray) -> float:
+def makespan_floor(
+    problem: AllocationProblem, pre: Preprocessed, earliest: np.ndarray, tail: np.ndarray
+) -> float:
     """Largest chain bound over greedy cliques of the conflict graph (0 when nothing conflicts)."""
     clash = conflicts(problem, pre)
     if not clash.any():

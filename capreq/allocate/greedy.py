@@ -40,8 +40,12 @@ class Greedy:
         self.weights = problem.energy_weight, problem.time_weight
         needs = problem.needs_team()
         # per task its candidate teams as [(type, count), ...]; None for a task no team serves
-        self.teams = [[[(int(k), int(c)) for k, c in enumerate(team) if c > 0] for team in pre.teams[i]]
-                      if needs[i] else None for i in range(problem.n_tasks)]
+        self.teams = [
+            [[(int(k), int(c)) for k, c in enumerate(team) if c > 0] for team in pre.teams[i]]
+            if needs[i]
+            else None
+            for i in range(problem.n_tasks)
+        ]
 
     def plan(self, order: list[int]) -> list[Route] | None:
         """Routes serving the tasks in `order`; None when some task finds no team."""
@@ -84,14 +88,23 @@ class Greedy:
         e = self.spend[agent.kind]
         return agent.energy + e[agent.node][task] + e[task][self.terminal] <= self.limit[agent.kind]
 
-    def _pick(self, by_type: list[list[_Agent]], team: list[tuple[int, int]], task: int, makespan: float,
-              type_energy: list[float]) -> tuple[float, float, list[_Agent]] | None:
+    def _pick(
+        self,
+        by_type: list[list[_Agent]],
+        team: list[tuple[int, int]],
+        task: int,
+        makespan: float,
+        type_energy: list[float],
+    ) -> tuple[float, float, list[_Agent]] | None:
         """Agents for `team` at `task`: score each selection rule by its objective increase; best wins."""
         u = self.terminal
         options = []
         for k, count in team:
-            fits = [(self._arrival(a, task), self._leg(a, task), a) for a in by_type[k]
-                    if self._fits(a, task, type_energy)]
+            fits = [
+                (self._arrival(a, task), self._leg(a, task), a)
+                for a in by_type[k]
+                if self._fits(a, task, type_energy)
+            ]
             if len(fits) < count:
                 return None
             options.append((fits, count))
@@ -105,8 +118,9 @@ class Greedy:
             finish = max(begin + self.stay[a.kind][task] + self.travel[a.kind][task][u] for _, _, a in chosen)
             energy = sum(leg for _, leg, _ in chosen)
             energy_weight, time_weight = self.weights
-            score = (energy_weight * energy + time_weight * max(0.0, finish - makespan)
-                     + 1e-6 * begin)  # earlier starts break ties: they leave room for later tasks
+            score = (
+                energy_weight * energy + time_weight * max(0.0, finish - makespan) + 1e-6 * begin
+            )  # earlier starts break ties: they leave room for later tasks
             if best is None or score < best[0]:
                 best = (score, begin, [a for _, _, a in chosen])
         return best

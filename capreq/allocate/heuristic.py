@@ -25,9 +25,13 @@ class HeuristicPlan:
     evaluations: int
 
 
-def heuristic_plan(problem: AllocationProblem, pre: Preprocessed, seconds: float = 10.0,
-                   rng: np.random.Generator | None = None,
-                   max_evaluations: int | None = None) -> HeuristicPlan | None:
+def heuristic_plan(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    seconds: float = 10.0,
+    rng: np.random.Generator | None = None,
+    max_evaluations: int | None = None,
+) -> HeuristicPlan | None:
     """Greedy over several task orders, then simulated annealing on the order.
 
     A plain descent (accept only improvements) stalls within a few hundred moves; annealing from
@@ -89,8 +93,8 @@ def _seed_orders(problem: AllocationProblem, pre: Preprocessed) -> list[list[int
     """Task orders to start from: by distance from the depot, by task length, and by index."""
     s, u = problem.start, problem.terminal
     tasks = np.arange(problem.n_tasks)
-    reach = np.where(pre.reach, pre.time_sp[:, s, :problem.n_tasks], np.inf).min(axis=0)
-    back = np.where(pre.reach, pre.time_sp[:, :problem.n_tasks, u], np.inf).min(axis=0)
+    reach = np.where(pre.reach, pre.time_sp[:, s, : problem.n_tasks], np.inf).min(axis=0)
+    back = np.where(pre.reach, pre.time_sp[:, : problem.n_tasks, u], np.inf).min(axis=0)
     length = np.where(pre.reach, problem.task_time, 0).max(axis=0)
     keys = [reach, -reach, -(reach + length + back), back - reach, -length, tasks]
     return [list(np.argsort(key, kind="stable")) for key in keys]

@@ -39,17 +39,30 @@ class _Layer:
     parent: np.ndarray  # index into the previous layer (-1 for the first)
 
 
-def dominant_routes(problem: AllocationProblem, pre: Preprocessed, horizon: float, earliest: np.ndarray,
-                    tail: np.ndarray, allowed: list[set[tuple[int, int]]],
-                    limit: int = MAX_LABELS) -> list[RouteColumn] | None:
+def dominant_routes(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    horizon: float,
+    earliest: np.ndarray,
+    tail: np.ndarray,
+    allowed: list[set[tuple[int, int]]],
+    limit: int = MAX_LABELS,
+) -> list[RouteColumn] | None:
     """The routes `dominant_orders(enumerate_routes(...))` keeps, by labelling; None past `limit` labels."""
     found = dominant_routes_within(problem, pre, horizon, earliest, tail, allowed, limit, lowest=horizon)
     return None if found is None else found[0]
 
 
-def dominant_routes_within(problem: AllocationProblem, pre: Preprocessed, horizon: float,
-                           earliest: np.ndarray, tail: np.ndarray, allowed: list[set[tuple[int, int]]],
-                           limit: int, lowest: float) -> tuple[list[RouteColumn], float] | None:
+def dominant_routes_within(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    horizon: float,
+    earliest: np.ndarray,
+    tail: np.ndarray,
+    allowed: list[set[tuple[int, int]]],
+    limit: int,
+    lowest: float,
+) -> tuple[list[RouteColumn], float] | None:
     """The dominant routes of the longest horizon in [lowest, horizon] whose labels stay within `limit`.
 
     Past the limit the horizon drops to where 80 % of the limit's labels fit, and every label and
@@ -107,14 +120,26 @@ def _drop_beyond(layers: list[_Layer], horizon: float) -> None:
             keep &= parent >= 0
         index = np.full(len(keep), -1)
         index[keep] = np.arange(int(keep.sum()))
-        layers[depth] = _Layer(layer.mask[keep], layer.last[keep], layer.begin[keep], layer.energy[keep],
-                               layer.need[keep], parent[keep])
+        layers[depth] = _Layer(
+            layer.mask[keep],
+            layer.last[keep],
+            layer.begin[keep],
+            layer.energy[keep],
+            layer.need[keep],
+            parent[keep],
+        )
         remap = index
 
 
-def _routes_of_type(problem: AllocationProblem, pre: Preprocessed, k: int, earliest: np.ndarray,
-                    tail: np.ndarray, allowed: set[tuple[int, int]],
-                    state: _Budget) -> list[RouteColumn] | None:
+def _routes_of_type(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    k: int,
+    earliest: np.ndarray,
+    tail: np.ndarray,
+    allowed: set[tuple[int, int]],
+    state: _Budget,
+) -> list[RouteColumn] | None:
     """Dominant routes of type k within the budget's horizon; None when they cannot fit its limit."""
     m = problem.n_tasks
     edge = np.zeros((m + 2, m + 2), dtype=bool)
@@ -135,8 +160,16 @@ def _routes_of_type(problem: AllocationProblem, pre: Preprocessed, k: int, earli
     return _close(problem, k, layers, edge, state.horizon, budget)
 
 
-def _first_layer(problem: AllocationProblem, k: int, edge: np.ndarray, horizon: float, budget: float,
-                 earliest: np.ndarray, tail: np.ndarray, home: np.ndarray) -> _Layer:
+def _first_layer(
+    problem: AllocationProblem,
+    k: int,
+    edge: np.ndarray,
+    horizon: float,
+    budget: float,
+    earliest: np.ndarray,
+    tail: np.ndarray,
+    home: np.ndarray,
+) -> _Layer:
     """One label per task an agent of type k can go to first."""
     s, m = problem.start, problem.n_tasks
     first = np.arange(m)
@@ -144,15 +177,43 @@ def _first_layer(problem: AllocationProblem, k: int, edge: np.ndarray, horizon: 
     energy = problem.travel_energy[k, s, :m]
     keep = edge[s, :m] & (begin + tail <= horizon) & (energy + home <= budget)
     first = first[keep]
-    return _Layer(np.left_shift(np.int64(1), first.astype(np.int64)), first, begin[keep], energy[keep],
-                  (begin + tail)[keep], np.full(len(first), -1))
+    return _Layer(
+        np.left_shift(np.int64(1), first.astype(np.int64)),
+        first,
+        begin[keep],
+        energy[keep],
+        (begin + tail)[keep],
+        np.full(len(first), -1),
+    )
 
 
-def _extend(problem: AllocationProblem, k: int, layer: _Layer, edge: np.ndarray, horizon: float,
-            budget: float, earliest: np.ndarray, tail: np.ndarray, home: np.ndarray) -> _Layer:
+def _extend(
+    problem: AllocationProblem,
+    k: int,
+    layer: _Layer,
+    edge: np.ndarray,
+    horizon: float,
+    budget: float,
+    earliest: np.ndarray,
+    tail: np.ndarray,
+    home: np.ndarray,
+) -> _Layer:
     """Every label one task further, then the labels another of the same (set, last) dominates dropped."""
-    pieces = [_moves(problem, k, layer, np.arange(start, min(start + CHUNK, len(layer.mask))), edge,
-                     horizon, budget, earliest, tail, home) for start in range(0, len(layer.mask), CHUNK)]
+    pieces = [
+        _moves(
+            problem,
+            k,
+            layer,
+            np.arange(start, min(start + CHUNK, len(layer.mask))),
+            edge,
+            horizon,
+            budget,
+            earliest,
+            tail,
+            home,
+        )
+        for start in range(0, len(layer.mask), CHUNK)
+    ]
     parent, task, begin, energy = (np.concatenate([p[n] for p in pieces]) for n in range(4))
     need = np.maximum(layer.need[parent], begin + tail[task])
     mask = layer.mask[parent] | np.left_shift(np.int64(1), task.astype(np.int64))
@@ -160,9 +221,18 @@ def _extend(problem: AllocationProblem, k: int, layer: _Layer, edge: np.ndarray,
     return _Layer(mask[keep], task[keep], begin[keep], energy[keep], need[keep], parent[keep])
 
 
-def _moves(problem: AllocationProblem, k: int, layer: _Layer, rows: np.ndarray, edge: np.ndarray,
-           horizon: float, budget: float, earliest: np.ndarray, tail: np.ndarray,
-           home: np.ndarray) -> tuple[np.ndarray, ...]:
+def _moves(
+    problem: AllocationProblem,
+    k: int,
+    layer: _Layer,
+    rows: np.ndarray,
+    edge: np.ndarray,
+    horizon: float,
+    budget: float,
+    earliest: np.ndarray,
+    tail: np.ndarray,
+    home: np.ndarray,
+) -> tuple[np.ndarray, ...]:
     """(parent, next task, start there, energy) of every feasible move from the labels `rows`.
 
     A chunk of labels at a time: the (labels x tasks) arrays of a whole 20-task layer took 0.6 GB.
@@ -174,14 +244,19 @@ def _moves(problem: AllocationProblem, k: int, layer: _Layer, rows: np.ndarray, 
     visited = (layer.mask[rows, None] >> np.arange(m)[None, :]) & 1
     begin = np.maximum(leave[:, None] + travel[last][:, :m], earliest[None, :])
     energy = layer.energy[rows, None] + spend[last][:, :m]
-    ok = (visited == 0) & edge[last][:, :m] & (begin + tail[None, :] <= horizon) & \
-        (energy + home[None, :] <= budget)
+    ok = (
+        (visited == 0)
+        & edge[last][:, :m]
+        & (begin + tail[None, :] <= horizon)
+        & (energy + home[None, :] <= budget)
+    )
     parent, task = np.nonzero(ok)
     return rows[parent], task, begin[parent, task], energy[parent, task]
 
 
-def _undominated(mask: np.ndarray, last: np.ndarray, begin: np.ndarray, energy: np.ndarray,
-                 need: np.ndarray) -> np.ndarray:
+def _undominated(
+    mask: np.ndarray, last: np.ndarray, begin: np.ndarray, energy: np.ndarray, need: np.ndarray
+) -> np.ndarray:
     """Indices of labels no other label with the same (mask, last) beats on begin, energy and need."""
     key = mask * MAX_MASK_TASKS + last  # one sort key per (set, last task); masks stay below 2**56
     order = np.lexsort((energy, begin, key))
@@ -194,8 +269,12 @@ def _undominated(mask: np.ndarray, last: np.ndarray, begin: np.ndarray, energy: 
         hits = np.flatnonzero(value[order] == least[group])
         _, first_hit = np.unique(group[hits], return_index=True)
         rival = order[hits[first_hit]][group]
-        beaten = (begin[rival] <= begin[order]) & (energy[rival] <= energy[order]) & \
-            (need[rival] <= need[order]) & (rival != order)
+        beaten = (
+            (begin[rival] <= begin[order])
+            & (energy[rival] <= energy[order])
+            & (need[rival] <= need[order])
+            & (rival != order)
+        )
         keep &= ~(beaten & ~_same(rival, order, begin, energy, need))
     order, group = order[keep], group[keep]
     return np.sort(order[_pairwise(group, begin[order], energy[order], need[order])])
@@ -230,8 +309,9 @@ def _pairwise(group: np.ndarray, begin: np.ndarray, energy: np.ndarray, need: np
     return ~dominated
 
 
-def _close(problem: AllocationProblem, k: int, layers: list[_Layer], edge: np.ndarray, horizon: float,
-           budget: float) -> list[RouteColumn]:
+def _close(
+    problem: AllocationProblem, k: int, layers: list[_Layer], edge: np.ndarray, horizon: float, budget: float
+) -> list[RouteColumn]:
     """Routes home to u from every label; per task set, orders beaten on energy and need dropped."""
     u = problem.terminal
     rows = []
@@ -242,10 +322,18 @@ def _close(problem: AllocationProblem, k: int, layers: list[_Layer], edge: np.nd
         energy = layer.energy + problem.travel_energy[k, layer.last, u]
         ok = edge[layer.last, u] & (finish <= horizon) & (energy <= budget)
         index = np.flatnonzero(ok)
-        rows.append(pd.DataFrame({"mask": layer.mask[index], "energy": energy[index],
-                                  "finish": finish[index],
-                                  "need": np.maximum(layer.need[index], finish[index]),
-                                  "depth": depth, "index": index}))
+        rows.append(
+            pd.DataFrame(
+                {
+                    "mask": layer.mask[index],
+                    "energy": energy[index],
+                    "finish": finish[index],
+                    "need": np.maximum(layer.need[index], finish[index]),
+                    "depth": depth,
+                    "index": index,
+                }
+            )
+        )
     if not rows:
         return []
     table = pd.concat(rows, ignore_index=True).sort_values(["mask", "energy", "need"], kind="stable")
@@ -254,8 +342,12 @@ def _close(problem: AllocationProblem, k: int, layers: list[_Layer], edge: np.nd
     best_before = table.groupby("mask")["need"].cummin().groupby(table["mask"]).shift(fill_value=np.inf)
     kept = table[table["need"] < best_before - TOL]
     paths = _paths(layers, kept["depth"].to_numpy(), kept["index"].to_numpy())
-    return [RouteColumn(k, path, float(energy), float(finish), float(need)) for path, energy, finish, need
-            in zip(paths, kept["energy"], kept["finish"], kept["need"], strict=True)]
+    return [
+        RouteColumn(k, path, float(energy), float(finish), float(need))
+        for path, energy, finish, need in zip(
+            paths, kept["energy"], kept["finish"], kept["need"], strict=True
+        )
+    ]
 
 
 def _paths(layers: list[_Layer], depth: np.ndarray, index: np.ndarray) -> list[tuple[int, ...]]:

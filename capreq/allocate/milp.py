@@ -69,8 +69,9 @@ def energy_floor(problem: AllocationProblem, pre: Preprocessed) -> float:
     return floor
 
 
-def make_bounds(problem: AllocationProblem, pre: Preprocessed, incumbent: float | None,
-                energy_lb: float | None = None) -> Bounds:
+def make_bounds(
+    problem: AllocationProblem, pre: Preprocessed, incumbent: float | None, energy_lb: float | None = None
+) -> Bounds:
     """Horizon: the user's deadline, the serial bound, and (C_t > 0) incumbent objective / C_t.
 
     energy_lb, when given, is a proved lower bound on any plan's energy (e.g. an energy-only solve's
@@ -101,12 +102,12 @@ def make_bounds(problem: AllocationProblem, pre: Preprocessed, incumbent: float 
     return Bounds(horizon, earliest, latest, tail, team_start, team_tail, floor)
 
 
-def edges(problem: AllocationProblem, pre: Preprocessed | None, bounds: Bounds | None,
-          k: int) -> list[tuple[int, int]]:
+def edges(
+    problem: AllocationProblem, pre: Preprocessed | None, bounds: Bounds | None, k: int
+) -> list[tuple[int, int]]:
     """Allowed edges of type k; with pre/bounds, edges no optimal plan uses are left out."""
     s, u, tasks = problem.start, problem.terminal, range(problem.n_tasks)
-    out = [(s, j) for j in tasks] + [(i, j) for i in tasks for j in tasks if i != j] + \
-          [(i, u) for i in tasks]
+    out = [(s, j) for j in tasks] + [(i, j) for i in tasks for j in tasks if i != j] + [(i, u) for i in tasks]
     if pre is None or bounds is None:
         return out
     keep = []
@@ -116,8 +117,11 @@ def edges(problem: AllocationProblem, pre: Preprocessed | None, bounds: Bounds |
             continue
         if pre.energy_sp[k, s, i] + problem.travel_energy[k, i, j] + pre.energy_sp[k, j, u] > limit:
             continue
-        if i < problem.n_tasks and j < problem.n_tasks and \
-                bounds.earliest[i] + step(problem, k, i, j) > bounds.latest[j] + TOL:
+        if (
+            i < problem.n_tasks
+            and j < problem.n_tasks
+            and bounds.earliest[i] + step(problem, k, i, j) > bounds.latest[j] + TOL
+        ):
             continue
         keep.append((i, j))
     return keep
@@ -136,8 +140,11 @@ def build_paper(problem: AllocationProblem, agent_layer: bool) -> Milp:
     m = Milp(pulp.LpProblem("allocation_paper", pulp.LpMinimize))
     all_edges = [edges(problem, None, None, k) for k in range(problem.n_types)]
     core(problem, m, all_edges, ub_team=None, horizon=bounds_h)
-    big = bounds_h + float(max(step(problem, k, i, j) for k in range(problem.n_types)
-                               for i, j in all_edges[k])) if problem.n_tasks else 1.0
+    big = (
+        bounds_h + float(max(step(problem, k, i, j) for k in range(problem.n_types) for i, j in all_edges[k]))
+        if problem.n_tasks
+        else 1.0
+    )
     for (k, i, j), r in m.r.items():
         m.lp += (m.t[i] - m.t[j] + step(problem, k, i, j) <= big * (1 - r)), f"time_{k}_{i}_{j}"
         m.lp += (m.x[k, i, j] <= int(problem.fleet[k]) * r), f"link_up_{k}_{i}_{j}"
@@ -148,8 +155,9 @@ def build_paper(problem: AllocationProblem, agent_layer: bool) -> Milp:
     return m
 
 
-def core(problem: AllocationProblem, m: Milp, all_edges: list, ub_team: np.ndarray | None,
-         horizon: float) -> None:
+def core(
+    problem: AllocationProblem, m: Milp, all_edges: list, ub_team: np.ndarray | None, horizon: float
+) -> None:
     """Variables, objective, requirements, flow conservation, fleet, size cap and x >= r."""
     pulp = import_pulp()
     s, u = problem.start, problem.terminal
@@ -169,11 +177,18 @@ def core(problem: AllocationProblem, m: Milp, all_edges: list, ub_team: np.ndarr
     m.lp += problem.energy_weight * energy + problem.time_weight * m.t[u], "objective"
     for i in range(problem.n_tasks):
         for c in np.flatnonzero(problem.requirements[:, i] > problem.tol):
-            m.lp += (pulp.lpSum(problem.capabilities[c, k] * m.y[k, i] for k in range(problem.n_types))
-                     >= problem.requirements[c, i] - problem.tol), f"requirement_{c}_{i}"
+            m.lp += (
+                (
+                    pulp.lpSum(problem.capabilities[c, k] * m.y[k, i] for k in range(problem.n_types))
+                    >= problem.requirements[c, i] - problem.tol
+                ),
+                f"requirement_{c}_{i}",
+            )
         if problem.max_team_size is not None:
-            m.lp += (pulp.lpSum(m.y[k, i] for k in range(problem.n_types))
-                     <= problem.max_team_size), f"team_size_{i}"
+            m.lp += (
+                (pulp.lpSum(m.y[k, i] for k in range(problem.n_types)) <= problem.max_team_size),
+                f"team_size_{i}",
+            )
     for k in range(problem.n_types):
         into: dict[int, list] = {n: [] for n in range(problem.n_tasks + 2)}
         out: dict[int, list] = {n: [] for n in range(problem.n_tasks + 2)}
@@ -223,20 +238,32 @@ def add_agent_layer(problem: AllocationProblem, m: Milp, all_edges: list, symmet
             for i in range(problem.n_tasks):
                 m.lp += pulp.lpSum(into[i]) == pulp.lpSum(out[i]), f"agent_flow_{agent}_{i}"
             m.lp += pulp.lpSum(out[s]) <= 1, f"agent_leaves_once_{agent}"
-            m.lp += (pulp.lpSum(problem.travel_energy[k, i, j] * m.z[agent, i, j] for i, j in all_edges[k])
-                     <= problem.energy_limit[k]), f"energy_agent_{agent}"
+            m.lp += (
+                (
+                    pulp.lpSum(problem.travel_energy[k, i, j] * m.z[agent, i, j] for i, j in all_edges[k])
+                    <= problem.energy_limit[k]
+                ),
+                f"energy_agent_{agent}",
+            )
             if symmetry and agent > first:  # identical agents: use them in index order
-                m.lp += (pulp.lpSum(m.z[agent, s, j] for ss, j in all_edges[k] if ss == s)
-                         <= pulp.lpSum(m.z[agent - 1, s, j] for ss, j in all_edges[k] if ss == s)), \
-                    f"symmetry_{agent}"
+                m.lp += (
+                    (
+                        pulp.lpSum(m.z[agent, s, j] for ss, j in all_edges[k] if ss == s)
+                        <= pulp.lpSum(m.z[agent - 1, s, j] for ss, j in all_edges[k] if ss == s)
+                    ),
+                    f"symmetry_{agent}",
+                )
             agent += 1
         for i, j in all_edges[k]:
-            m.lp += (pulp.lpSum(m.z[a, i, j] for a in range(first, agent)) == m.x[k, i, j]), \
-                f"agent_sum_{k}_{i}_{j}"
+            m.lp += (
+                (pulp.lpSum(m.z[a, i, j] for a in range(first, agent)) == m.x[k, i, j]),
+                f"agent_sum_{k}_{i}_{j}",
+            )
 
 
-def set_start(problem: AllocationProblem, pre: Preprocessed | None, m: Milp, routes: list[Route],
-              plan: Schedule) -> None:
+def set_start(
+    problem: AllocationProblem, pre: Preprocessed | None, m: Milp, routes: list[Route], plan: Schedule
+) -> None:
     """Give every variable its value in a known plan (the MIP start)."""
     flow: dict = {}
     for k, path in routes:
@@ -269,8 +296,11 @@ def set_start(problem: AllocationProblem, pre: Preprocessed | None, m: Milp, rou
 def milp_routes(problem: AllocationProblem, m: Milp) -> list[Route]:
     """A solved model's routes: from its route columns, else its agent layer, else its arc flow."""
     if m.columns:
-        return [(column.agent_type, column.path(problem)) for column, var in m.columns
-                for _ in range(round(var.varValue or 0.0))]
+        return [
+            (column.agent_type, column.path(problem))
+            for column, var in m.columns
+            for _ in range(round(var.varValue or 0.0))
+        ]
     shape = (problem.n_types, problem.n_tasks + 2, problem.n_tasks + 2)
     if m.z:
         routes = []

@@ -46,8 +46,9 @@ class AllocationProblem:
         self.requirements = _float_array("requirements", self.requirements, 2)
         n_caps, n_types = self.capabilities.shape
         if self.requirements.shape[0] != n_caps:
-            raise DataError(f"requirements has {self.requirements.shape[0]} capability rows, "
-                            f"capabilities has {n_caps}")
+            raise DataError(
+                f"requirements has {self.requirements.shape[0]} capability rows, capabilities has {n_caps}"
+            )
         n_tasks = self.requirements.shape[1]
         fleet = np.asarray(self.fleet)
         if fleet.shape != (n_types,):
@@ -56,8 +57,12 @@ class AllocationProblem:
             raise DataError(f"fleet must be non-negative integers, got {fleet.tolist()}")
         self.fleet = fleet.astype(np.int64)
         nodes = n_tasks + 2
-        for name, shape in (("travel_time", (n_types, nodes, nodes)), ("task_time", (n_types, n_tasks)),
-                            ("travel_energy", (n_types, nodes, nodes)), ("energy_limit", (n_types,))):
+        for name, shape in (
+            ("travel_time", (n_types, nodes, nodes)),
+            ("task_time", (n_types, n_tasks)),
+            ("travel_energy", (n_types, nodes, nodes)),
+            ("energy_limit", (n_types,)),
+        ):
             value = _float_array(name, getattr(self, name), len(shape))
             if value.shape != shape:
                 raise DataError(f"{name} must have shape {shape} (K, M+2 nodes), got {value.shape}")
@@ -74,8 +79,7 @@ class AllocationProblem:
             raise DataError(f"horizon_s must be > 0 or None, got {self.horizon_s}")
         if self.energy_model not in ("agent", "type"):
             raise DataError(f"energy_model must be 'agent' or 'type', got {self.energy_model!r}")
-        for name, size in (("agent_types", n_types), ("task_names", n_tasks),
-                           ("capability_names", n_caps)):
+        for name, size in (("agent_types", n_types), ("task_names", n_tasks), ("capability_names", n_caps)):
             names = getattr(self, name)
             if names is not None and len(names) != size:
                 raise DataError(f"{name} has {len(names)} names for {size} entries")
@@ -159,15 +163,23 @@ class AllocationResult:
 
     def to_dict(self) -> dict:
         """JSON-ready report (allocation_report.json)."""
-        return {"status": self.status, "objective": _num(self.objective), "bound": _num(self.bound),
-                "gap": _num(self.gap), "solve_seconds": self.solve_seconds,
-                "teams": np.asarray(self.teams).tolist(),
-                "routes": [[int(k), [int(n) for n in r]] for k, r in self.routes],
-                "start_times": [_num(t) for t in np.asarray(self.start_times, dtype=float)],
-                "makespan": _num(self.makespan), "energy": _num(self.energy),
-                "formulation": self.formulation, "solver": self.solver, "source": self.source,
-                "message": self.message,
-                "info": {k: _num(v) if isinstance(v, float) else v for k, v in self.info.items()}}
+        return {
+            "status": self.status,
+            "objective": _num(self.objective),
+            "bound": _num(self.bound),
+            "gap": _num(self.gap),
+            "solve_seconds": self.solve_seconds,
+            "teams": np.asarray(self.teams).tolist(),
+            "routes": [[int(k), [int(n) for n in r]] for k, r in self.routes],
+            "start_times": [_num(t) for t in np.asarray(self.start_times, dtype=float)],
+            "makespan": _num(self.makespan),
+            "energy": _num(self.energy),
+            "formulation": self.formulation,
+            "solver": self.solver,
+            "source": self.source,
+            "message": self.message,
+            "info": {k: _num(v) if isinstance(v, float) else v for k, v in self.info.items()},
+        }
 
 
 def relative_gap(objective: float, bound: float) -> float:

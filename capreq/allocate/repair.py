@@ -17,8 +17,9 @@ from capreq.allocate.heuristic import neighbour_order
 from capreq.allocate.problem import TOL, AllocationProblem
 
 
-def repair(problem: AllocationProblem, routes: list[Route], rng: np.random.Generator,
-           evaluations: int = 400) -> tuple[list[Route], Schedule] | None:
+def repair(
+    problem: AllocationProblem, routes: list[Route], rng: np.random.Generator, evaluations: int = 400
+) -> tuple[list[Route], Schedule] | None:
     """The best plan found by ordering the relaxed routes' tasks globally; None if none fits."""
     order = _first_order(problem, routes)
     best = _evaluate(problem, routes, order)
@@ -48,8 +49,9 @@ def _first_order(problem: AllocationProblem, routes: list[Route]) -> list[int]:
     return [int(i) for i in np.argsort(reach, kind="stable")]
 
 
-def _evaluate(problem: AllocationProblem, routes: list[Route],
-              order: list[int]) -> tuple[list[Route], Schedule] | None:
+def _evaluate(
+    problem: AllocationProblem, routes: list[Route], order: list[int]
+) -> tuple[list[Route], Schedule] | None:
     """Every route's tasks visited in `order`; None when an agent then runs over its battery."""
     rank = {task: n for n, task in enumerate(order)}
     s, u = problem.start, problem.terminal
@@ -61,4 +63,3 @@ def _evaluate(problem: AllocationProblem, routes: list[Route],
         return ordered, schedule(problem, ordered)
     except ValueError:
         return None
-

@@ -38,9 +38,15 @@ class RouteColumn:
         return [problem.start, *self.tasks, problem.terminal]
 
 
-def enumerate_routes(problem: AllocationProblem, pre: Preprocessed, horizon: float, earliest: np.ndarray,
-                     tail: np.ndarray, allowed: list[set[tuple[int, int]]],
-                     limit: int = MAX_ROUTES) -> list[RouteColumn] | None:
+def enumerate_routes(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    horizon: float,
+    earliest: np.ndarray,
+    tail: np.ndarray,
+    allowed: list[set[tuple[int, int]]],
+    limit: int = MAX_ROUTES,
+) -> list[RouteColumn] | None:
     """All routes over allowed edges that start each task in [earliest, horizon - tail]; None past `limit`."""
     out: list[RouteColumn] = []
     for k in range(problem.n_types):
@@ -49,9 +55,17 @@ def enumerate_routes(problem: AllocationProblem, pre: Preprocessed, horizon: flo
     return out
 
 
-def _routes_of_type(problem: AllocationProblem, pre: Preprocessed, k: int, horizon: float,
-                    earliest: np.ndarray, tail: np.ndarray, allowed: set[tuple[int, int]],
-                    out: list[RouteColumn], limit: int) -> bool:
+def _routes_of_type(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    k: int,
+    horizon: float,
+    earliest: np.ndarray,
+    tail: np.ndarray,
+    allowed: set[tuple[int, int]],
+    out: list[RouteColumn],
+    limit: int,
+) -> bool:
     """Depth-first extension of routes of type k; False once `limit` routes are exceeded."""
     s, u = problem.start, problem.terminal
     travel, energy, stay = problem.travel_time[k], problem.travel_energy[k], problem.task_time[k]
@@ -64,8 +78,11 @@ def _routes_of_type(problem: AllocationProblem, pre: Preprocessed, k: int, horiz
         leave = start + stay[last]
         finish = leave + travel[last, u]
         if (last, u) in allowed and finish <= horizon and spent + energy[last, u] <= budget:
-            out.append(RouteColumn(k, tuple(path), float(spent + energy[last, u]), float(finish),
-                                   float(max(need, finish))))
+            out.append(
+                RouteColumn(
+                    k, tuple(path), float(spent + energy[last, u]), float(finish), float(max(need, finish))
+                )
+            )
             if len(out) > limit:
                 return False
         for nxt in tasks:
@@ -114,8 +131,14 @@ def route_arcs(problem: AllocationProblem, column: RouteColumn) -> list[tuple[in
     return list(itertools.pairwise(column.path(problem)))
 
 
-def add_route_columns(problem: AllocationProblem, pre: Preprocessed, m: Milp, horizon: float,
-                      earliest: np.ndarray, tail: np.ndarray) -> bool:
+def add_route_columns(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    m: Milp,
+    horizon: float,
+    earliest: np.ndarray,
+    tail: np.ndarray,
+) -> bool:
     """Integer route columns with x_kij = sum of the routes through (i, j); False if too many to list."""
     pulp = import_pulp()
     allowed: list[set[tuple[int, int]]] = [set() for _ in range(problem.n_types)]
@@ -134,4 +157,3 @@ def add_route_columns(problem: AllocationProblem, pre: Preprocessed, m: Milp, ho
     for key, x in m.x.items():
         m.lp += x == pulp.lpSum(through.get(key, [])), "routes_make_flow_{}_{}_{}".format(*key)
     return True
-

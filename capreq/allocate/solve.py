@@ -25,10 +25,16 @@ FORMULATIONS = ("strong", "arc", "paper")
 DEFAULT_FORMULATION: Formulation = "strong"
 
 
-def solve_allocation(problem: AllocationProblem, solver: str = "highs", time_limit_s: float = 60.0,
-                     formulation: Formulation = DEFAULT_FORMULATION, threads: int | None = None,
-                     warm_start: bool | None = None, heuristic_seconds: float | None = None,
-                     seed: int = 0) -> AllocationResult:
+def solve_allocation(
+    problem: AllocationProblem,
+    solver: str = "highs",
+    time_limit_s: float = 60.0,
+    formulation: Formulation = DEFAULT_FORMULATION,
+    threads: int | None = None,
+    warm_start: bool | None = None,
+    heuristic_seconds: float | None = None,
+    seed: int = 0,
+) -> AllocationResult:
     """Teams, routes and schedule for `problem`; never raises on a time limit (heuristic fallback).
 
     formulation "strong" (default) is capreq's makespan sweep with exact windows (capreq.allocate.
@@ -49,22 +55,59 @@ def solve_allocation(problem: AllocationProblem, solver: str = "highs", time_lim
     budget = heuristic_seconds if heuristic_seconds is not None else 0.25 * time_limit_s
     heur = heuristic_plan(problem, pre, seconds=budget, rng=np.random.default_rng(seed))
     best = _admissible(problem, heur.routes, heur.plan) if heur is not None else None
-    info: dict = {"heuristic_objective": best[1].objective if best else None,
-                  "heuristic_seconds": time.perf_counter() - began, "threads": threads}
+    info: dict = {
+        "heuristic_objective": best[1].objective if best else None,
+        "heuristic_seconds": time.perf_counter() - began,
+        "threads": threads,
+    }
     incumbent = best[1].objective if best else None
     if formulation == "strong":
-        decomposed = solve_decomposed(problem, pre, best, solver, threads, _left(began, time_limit_s), info,
-                                      rng=np.random.default_rng([seed, 1]))
+        decomposed = solve_decomposed(
+            problem,
+            pre,
+            best,
+            solver,
+            threads,
+            _left(began, time_limit_s),
+            info,
+            rng=np.random.default_rng([seed, 1]),
+        )
         if decomposed is not None:
             return _result(problem, solver, formulation, *decomposed, best, began, info)
     agent_layer = formulation == "paper" and problem.energy_model == "agent"
-    outcome, milp_plan = _solve_once(problem, pre, formulation, solver, incumbent, best, warm,
-                                     agent_layer, threads, _left(began, time_limit_s), info)
-    if (formulation != "paper" and problem.energy_model == "agent" and milp_plan is not None
-            and over_energy(problem, milp_plan[1])):
+    outcome, milp_plan = _solve_once(
+        problem,
+        pre,
+        formulation,
+        solver,
+        incumbent,
+        best,
+        warm,
+        agent_layer,
+        threads,
+        _left(began, time_limit_s),
+        info,
+    )
+    if (
+        formulation != "paper"
+        and problem.energy_model == "agent"
+        and milp_plan is not None
+        and over_energy(problem, milp_plan[1])
+    ):
         info["agent_layer"] = True  # the relaxed per-agent energy was not enough: solve exactly
-        outcome, milp_plan = _solve_once(problem, pre, formulation, solver, incumbent, best, True, True,
-                                         threads, _left(began, time_limit_s), info)
+        outcome, milp_plan = _solve_once(
+            problem,
+            pre,
+            formulation,
+            solver,
+            incumbent,
+            best,
+            True,
+            True,
+            threads,
+            _left(began, time_limit_s),
+            info,
+        )
     return _result(problem, solver, formulation, outcome, milp_plan, best, began, info)
 
 
@@ -73,8 +116,9 @@ def _left(began: float, limit: float) -> float:
     return max(1.0, limit - (time.perf_counter() - began))
 
 
-def _admissible(problem: AllocationProblem, routes: list[Route],
-                plan: Schedule) -> tuple[list[Route], Schedule] | None:
+def _admissible(
+    problem: AllocationProblem, routes: list[Route], plan: Schedule
+) -> tuple[list[Route], Schedule] | None:
     """The plan if it keeps a user deadline and the energy limits, else None."""
     if problem.horizon_s is not None and plan.makespan > problem.horizon_s * (1 + TOL) + TOL:
         return None
@@ -88,10 +132,19 @@ def _admissible(problem: AllocationProblem, routes: list[Route],
     return routes, plan
 
 
-def _solve_once(problem: AllocationProblem, pre: Preprocessed, formulation: str, solver: str,
-                incumbent: float | None, start: tuple[list[Route], Schedule] | None, warm: bool,
-                agent_layer: bool, threads: int, seconds: float,
-                info: dict) -> tuple[SolveOutcome, tuple[list[Route], Schedule] | None]:
+def _solve_once(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    formulation: str,
+    solver: str,
+    incumbent: float | None,
+    start: tuple[list[Route], Schedule] | None,
+    warm: bool,
+    agent_layer: bool,
+    threads: int,
+    seconds: float,
+    info: dict,
+) -> tuple[SolveOutcome, tuple[list[Route], Schedule] | None]:
     """Build one model, run it, decode its flow into routes (None when the solver found nothing)."""
     built = time.perf_counter()
     if formulation == "paper":
@@ -116,42 +169,78 @@ def _solve_once(problem: AllocationProblem, pre: Preprocessed, formulation: str,
         return outcome, None
 
 
-def _result(problem: AllocationProblem, solver: str, formulation: str, outcome: SolveOutcome,
-            milp_plan: tuple[list[Route], Schedule] | None, heuristic: tuple | None, began: float,
-            info: dict) -> AllocationResult:
+def _result(
+    problem: AllocationProblem,
+    solver: str,
+    formulation: str,
+    outcome: SolveOutcome,
+    milp_plan: tuple[list[Route], Schedule] | None,
+    heuristic: tuple | None,
+    began: float,
+    info: dict,
+) -> AllocationResult:
     """Pick the better plan, name the status and the gap."""
     base = {"formulation": formulation, "solver": solver, "info": info}
     if milp_plan is not None and problem.energy_model == "agent" and over_energy(problem, milp_plan[1]):
         milp_plan = None  # cannot happen with the agent layer; never return an over-budget plan
-    candidates = [(p, "milp") for p in [milp_plan] if p is not None] + \
-                 [(p, "heuristic") for p in [heuristic] if p is not None]
+    candidates = [(p, "milp") for p in [milp_plan] if p is not None] + [
+        (p, "heuristic") for p in [heuristic] if p is not None
+    ]
     if not candidates:
         seconds = time.perf_counter() - began
         if outcome.state == "infeasible":
             from capreq.allocate.diagnose import binding_limit
 
-            return _empty(problem, "infeasible", outcome.bound, seconds,
-                          binding_limit(problem), **base)
-        return _empty(problem, "no_solution", outcome.bound, seconds,
-                      f"no plan found within the time limit (solver state {outcome.state})", **base)
+            return _empty(problem, "infeasible", outcome.bound, seconds, binding_limit(problem), **base)
+        return _empty(
+            problem,
+            "no_solution",
+            outcome.bound,
+            seconds,
+            f"no plan found within the time limit (solver state {outcome.state})",
+            **base,
+        )
     # a tie goes to the heuristic: the solver then only confirmed (or restated) its plan
     (routes, plan), source = min(candidates, key=lambda c: (round(c[0][1].objective, 9), c[1] == "milp"))
     bound = outcome.bound if np.isfinite(outcome.bound) else float("nan")
-    proved = outcome.state == "optimal" and plan.objective <= outcome.objective + 1e-6 * max(1, abs(
-        outcome.objective))
+    proved = outcome.state == "optimal" and plan.objective <= outcome.objective + 1e-6 * max(
+        1, abs(outcome.objective)
+    )
     status = "optimal" if proved else "feasible"
     if proved:
         bound = min(outcome.objective, plan.objective) if not np.isfinite(bound) else bound
     message = "" if source == "milp" else f"heuristic plan (solver state {outcome.state})"
-    return AllocationResult(status, plan.objective, bound, relative_gap(plan.objective, bound),
-                            time.perf_counter() - began, plan.teams, routes, plan.start_times,
-                            plan.makespan, plan.energy, source=source, message=message, **base)
+    return AllocationResult(
+        status,
+        plan.objective,
+        bound,
+        relative_gap(plan.objective, bound),
+        time.perf_counter() - began,
+        plan.teams,
+        routes,
+        plan.start_times,
+        plan.makespan,
+        plan.energy,
+        source=source,
+        message=message,
+        **base,
+    )
 
 
-def _empty(problem: AllocationProblem, status: str, bound: float, seconds: float, message: str,
-           **base) -> AllocationResult:
+def _empty(
+    problem: AllocationProblem, status: str, bound: float, seconds: float, message: str, **base
+) -> AllocationResult:
     """A result without a plan."""
-    return AllocationResult(status, float("nan"), bound, float("nan"), seconds,
-                            np.zeros((problem.n_types, problem.n_tasks), dtype=np.int64), [],
-                            np.full(problem.n_tasks, np.nan), float("nan"), message=message, **base)
-
+    return AllocationResult(
+        status,
+        float("nan"),
+        bound,
+        float("nan"),
+        seconds,
+        np.zeros((problem.n_types, problem.n_tasks), dtype=np.int64),
+        [],
+        np.full(problem.n_tasks, np.nan),
+        float("nan"),
+        message=message,
+        **base,
+    )

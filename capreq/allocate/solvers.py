@@ -57,8 +57,9 @@ def highs_threads(requested: int) -> int:
     return _HIGHS_THREADS
 
 
-def run(lp: Any, solver: str, time_limit_s: float, threads: int, warm: bool,
-        gap_rel: float = 1e-6) -> SolveOutcome:
+def run(
+    lp: Any, solver: str, time_limit_s: float, threads: int, warm: bool, gap_rel: float = 1e-6
+) -> SolveOutcome:
     """Solve lp in place (variables get values) and report state, objective and best bound."""
     if solver == "cbc":
         return _run_cbc(lp, time_limit_s, threads, warm, gap_rel)
@@ -73,8 +74,15 @@ def _run_cbc(lp: Any, time_limit_s: float, threads: int, warm: bool, gap_rel: fl
     fd, log_path = tempfile.mkstemp(prefix="capreq-cbc-", suffix=".log")
     os.close(fd)
     try:
-        cmd = cbc_command(msg=False, timeLimit=max(1.0, time_limit_s), threads=threads,
-                          warmStart=warm, gapRel=gap_rel, logPath=log_path, timeMode="elapsed")
+        cmd = cbc_command(
+            msg=False,
+            timeLimit=max(1.0, time_limit_s),
+            threads=threads,
+            warmStart=warm,
+            gapRel=gap_rel,
+            logPath=log_path,
+            timeMode="elapsed",
+        )
         began = time.perf_counter()
         lp.solve(cmd)
         seconds = time.perf_counter() - began
@@ -128,8 +136,9 @@ class _HighsWithStart:
     def __init__(self, time_limit_s: float, threads: int, warm: bool, gap_rel: float) -> None:
         """Keep the options; threads is pinned by highs_threads()."""
         pulp = import_pulp()
-        self.inner = pulp.HiGHS(msg=False, timeLimit=max(1.0, time_limit_s),
-                                threads=highs_threads(threads), gapRel=gap_rel)
+        self.inner = pulp.HiGHS(
+            msg=False, timeLimit=max(1.0, time_limit_s), threads=highs_threads(threads), gapRel=gap_rel
+        )
         self.warm = warm
 
     def solve(self, lp: Any) -> tuple[Any, Any]:
@@ -169,13 +178,16 @@ def _run_highs(lp: Any, time_limit_s: float, threads: int, warm: bool, gap_rel: 
     seconds = time.perf_counter() - began
     has_solution = info.primal_solution_status == 2 or (
         lp.sol_status in (pulp.LpSolutionOptimal, pulp.LpSolutionIntegerFeasible)
-        and model_status not in (highspy.HighsModelStatus.kInfeasible,))
+        and model_status not in (highspy.HighsModelStatus.kInfeasible,)
+    )
     objective = float(info.objective_function_value) if has_solution else float("nan")
     bound = float(info.mip_dual_bound) if lp.isMIP() else objective
     if model_status == highspy.HighsModelStatus.kOptimal:
         return SolveOutcome("optimal", objective, objective, seconds)
-    if model_status in (highspy.HighsModelStatus.kInfeasible,
-                        highspy.HighsModelStatus.kUnboundedOrInfeasible):
+    if model_status in (
+        highspy.HighsModelStatus.kInfeasible,
+        highspy.HighsModelStatus.kUnboundedOrInfeasible,
+    ):
         return SolveOutcome("infeasible", float("nan"), float("nan"), seconds)
     if model_status == highspy.HighsModelStatus.kUnbounded:
         return SolveOutcome("unbounded", float("nan"), float("nan"), seconds)

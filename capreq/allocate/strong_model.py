@@ -27,8 +27,7 @@ from capreq.allocate.problem import AllocationProblem
 from capreq.allocate.teams import Preprocessed
 
 
-def build_strong(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds,
-                 agent_layer: bool) -> Milp:
+def build_strong(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds, agent_layer: bool) -> Milp:
     """Build the tightened model; agent_layer adds exact per-agent routes and energy."""
     pulp = import_pulp()
     m = Milp(pulp.LpProblem("allocation_strong", pulp.LpMinimize), bounds=bounds)
@@ -107,10 +106,17 @@ def _team_choice(problem: AllocationProblem, pre: Preprocessed, m: Milp, bounds:
                 m.lp += m.y[k, i] == chosen, f"team_is_choice_{k}_{i}"
             else:
                 m.lp += m.y[k, i] >= chosen, f"team_covers_choice_{k}_{i}"
-        m.lp += (m.t[i] >= pulp.lpSum(float(a) * v for a, v in zip(bounds.team_start[i], choice,
-                                                                       strict=True))), f"team_start_{i}"
-        m.lp += (m.t[u] >= m.t[i] + pulp.lpSum(float(b) * v for b, v in zip(bounds.team_tail[i], choice,
-                                                                              strict=True))), f"tail_{i}"
+        m.lp += (
+            (m.t[i] >= pulp.lpSum(float(a) * v for a, v in zip(bounds.team_start[i], choice, strict=True))),
+            f"team_start_{i}",
+        )
+        m.lp += (
+            (
+                m.t[u]
+                >= m.t[i] + pulp.lpSum(float(b) * v for b, v in zip(bounds.team_tail[i], choice, strict=True))
+            ),
+            f"tail_{i}",
+        )
     if pre.exact_minimal:
         _link_with_team(problem, pre, m)
 
@@ -127,8 +133,11 @@ def _link_with_team(problem: AllocationProblem, pre: Preprocessed, m: Milp) -> N
         for end in (i, j):
             if end >= n_tasks or not any((end, n) in m.w for n in range(len(pre.teams[end]))):
                 continue
-            extra = [(int(team[k]) - 1) * m.w[end, n] for n, team in enumerate(pre.teams[end])
-                     if team[k] > 1 and (end, n) in m.w]
+            extra = [
+                (int(team[k]) - 1) * m.w[end, n]
+                for n, team in enumerate(pre.teams[end])
+                if team[k] > 1 and (end, n) in m.w
+            ]
             m.lp += x <= m.r[k, i, j] + pulp.lpSum(extra), f"link_team_{k}_{i}_{j}_{end}"
 
 
@@ -181,8 +190,10 @@ def _workload(problem: AllocationProblem, m: Milp) -> None:
         travel = [problem.travel_time[k, i, j] * x for (kk, i, j), x in m.x.items() if kk == k]
         work = [problem.task_time[k, i] * m.y[k, i] for i in range(problem.n_tasks)]
         if travel:
-            m.lp += (pulp.lpSum(travel + work) <= int(problem.fleet[k]) * m.t[problem.terminal]), \
-                f"workload_{k}"
+            m.lp += (
+                (pulp.lpSum(travel + work) <= int(problem.fleet[k]) * m.t[problem.terminal]),
+                f"workload_{k}",
+            )
 
 
 def _energy_per_agent_relaxed(problem: AllocationProblem, m: Milp) -> None:
@@ -193,8 +204,7 @@ def _energy_per_agent_relaxed(problem: AllocationProblem, m: Milp) -> None:
         terms = [problem.travel_energy[k, i, j] * x for (kk, i, j), x in m.x.items() if kk == k]
         used = [x for (kk, i, j), x in m.x.items() if kk == k and i == s]
         if terms:
-            m.lp += (pulp.lpSum(terms) <= problem.energy_limit[k] * pulp.lpSum(used)), \
-                f"energy_agents_{k}"
+            m.lp += (pulp.lpSum(terms) <= problem.energy_limit[k] * pulp.lpSum(used)), f"energy_agents_{k}"
 
 
 def _energy_floor(problem: AllocationProblem, pre: Preprocessed, m: Milp) -> None:

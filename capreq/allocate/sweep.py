@@ -64,8 +64,15 @@ def makespan_floor(problem: AllocationProblem, bounds: Bounds) -> float:
 class RouteRelaxation:
     """min C_d * route energy: one team per task, its agents covered by routes, within the fleet."""
 
-    def __init__(self, problem: AllocationProblem, pre: Preprocessed, bounds: Bounds,
-                 columns: list[RouteColumn], threads: int, integer: bool = False) -> None:
+    def __init__(
+        self,
+        problem: AllocationProblem,
+        pre: Preprocessed,
+        bounds: Bounds,
+        columns: list[RouteColumn],
+        threads: int,
+        integer: bool = False,
+    ) -> None:
         """Build the HiGHS model (an LP unless `integer`) once; solve() only changes column bounds."""
         import highspy
 
@@ -76,8 +83,9 @@ class RouteRelaxation:
             self.highs = highspy.Highs()
         self.highs.setOptionValue("output_flag", False)
         self.highs.setOptionValue("threads", highs_threads(threads))
-        self.route_ub = np.array([min(int(pre.team_ub[c.agent_type, i]) for i in c.tasks) for c in columns],
-                                 dtype=float)
+        self.route_ub = np.array(
+            [min(int(pre.team_ub[c.agent_type, i]) for i in c.tasks) for c in columns], dtype=float
+        )
         self.needs = np.array([c.need for c in columns], dtype=float)  # each route's least deadline
         self._fits: np.ndarray | None = None  # which routes the current column bounds allow
         self.team_needs = self._build(pre, bounds)  # least deadline of each team choice (after the routes)
@@ -109,8 +117,9 @@ class RouteRelaxation:
         h.addVars(total, np.zeros(total), np.concatenate([self.route_ub, np.ones(len(team_needs))]))
         h.changeColsCost(total, np.arange(total), np.array(costs + [0.0] * len(team_needs)))
         if self.integer:
-            h.changeColsIntegrality(total, np.arange(total),
-                                    np.array([highspy.HighsVarType.kInteger] * total))
+            h.changeColsIntegrality(
+                total, np.arange(total), np.array([highspy.HighsVarType.kInteger] * total)
+            )
         for members in choice_rows:
             h.addRow(1.0, 1.0, len(members), np.array(members), np.ones(len(members)))
         for cols, coefs in cover.values():
@@ -118,8 +127,9 @@ class RouteRelaxation:
         for k in range(problem.n_types):
             mine = [n for n, c in enumerate(self.columns) if c.agent_type == k]
             if mine:
-                h.addRow(-highspy.kHighsInf, float(problem.fleet[k]), len(mine), np.array(mine),
-                         np.ones(len(mine)))
+                h.addRow(
+                    -highspy.kHighsInf, float(problem.fleet[k]), len(mine), np.array(mine), np.ones(len(mine))
+                )
         return np.array(team_needs, dtype=float)
 
     def solve(self, deadline: float, seconds: float) -> tuple[str, float, float, list[Route]]:
@@ -159,8 +169,9 @@ class RouteRelaxation:
         if self.integer:
             return self
         if self._twin is None:
-            self._twin = RouteRelaxation(self.problem, self.pre, self.bounds, self.columns, self.threads,
-                                         integer=True)
+            self._twin = RouteRelaxation(
+                self.problem, self.pre, self.bounds, self.columns, self.threads, integer=True
+            )
         return self._twin
 
     def propose(self, deadline: float, seconds: float, keep: int = PROPOSAL_ROUTES) -> list[Route]:
@@ -169,11 +180,17 @@ class RouteRelaxation:
         began = time.perf_counter()
         if self.integer or self.solve(deadline, seconds)[0] != "optimal":
             return []
-        reduced = np.asarray(self.highs.getSolution().col_dual)[:len(self.columns)]
+        reduced = np.asarray(self.highs.getSolution().col_dual)[: len(self.columns)]
         fits = np.flatnonzero(self.needs <= deadline)
         chosen = fits[np.argsort(reduced[fits], kind="stable")[:keep]]
-        restricted = RouteRelaxation(self.problem, self.pre, self.bounds,
-                                     [self.columns[n] for n in np.sort(chosen)], self.threads, integer=True)
+        restricted = RouteRelaxation(
+            self.problem,
+            self.pre,
+            self.bounds,
+            [self.columns[n] for n in np.sort(chosen)],
+            self.threads,
+            integer=True,
+        )
         return restricted.solve(deadline, seconds - (time.perf_counter() - began))[3]
 
     def _deadline(self, deadline: float) -> None:
@@ -183,8 +200,12 @@ class RouteRelaxation:
         fits = self.needs <= deadline
         changed = np.flatnonzero(fits != self._fits) if self._fits is not None else np.arange(len(fits))
         if len(changed):
-            h.changeColsBounds(len(changed), changed, np.zeros(len(changed)),
-                               np.where(fits[changed], self.route_ub[changed], 0.0))
+            h.changeColsBounds(
+                len(changed),
+                changed,
+                np.zeros(len(changed)),
+                np.where(fits[changed], self.route_ub[changed], 0.0),
+            )
         self._fits = fits
         if len(self.team_needs):
             cols = len(self.columns) + np.arange(len(self.team_needs))
@@ -194,21 +215,28 @@ class RouteRelaxation:
     def _fit(self, values: np.ndarray, used: float) -> float:
         """The least deadline the solution fits: its routes' and its team choices' needs."""
         n = len(self.columns)
-        used_needs = np.concatenate([self.needs[values[:n] > used],
-                                     self.team_needs[values[n:n + len(self.team_needs)] > used]])
+        used_needs = np.concatenate(
+            [self.needs[values[:n] > used], self.team_needs[values[n : n + len(self.team_needs)] > used]]
+        )
         return float(used_needs.max()) if len(used_needs) else 0.0
 
     def _routes(self, values: np.ndarray) -> list[Route]:
         """One route per agent of an integer solution."""
         routes: list[Route] = []
-        for n in np.flatnonzero(values[:len(self.columns)] > 0.5):
+        for n in np.flatnonzero(values[: len(self.columns)] > 0.5):
             column = self.columns[n]
             routes += [(column.agent_type, column.path(self.problem)) for _ in range(round(values[n]))]
         return routes
 
 
-def sweep(relaxation: RouteRelaxation, horizon: float, floor: float, incumbent: float,
-          seconds: float, stride: float = 0.0) -> Sweep:
+def sweep(
+    relaxation: RouteRelaxation,
+    horizon: float,
+    floor: float,
+    incumbent: float,
+    seconds: float,
+    stride: float = 0.0,
+) -> Sweep:
     """Step the deadline from the horizon down to the floor; stop early when the rest cannot win.
 
     stride > 0 steps at least that far below each fit: fewer steps, and each interval's bound is
@@ -248,8 +276,9 @@ def sweep(relaxation: RouteRelaxation, horizon: float, floor: float, incumbent: 
     return Sweep(intervals, proposals, steps, True)
 
 
-def refine(relaxation: RouteRelaxation, intervals: list[Interval], incumbent: float,
-           seconds: float) -> list[list[Route]]:
+def refine(
+    relaxation: RouteRelaxation, intervals: list[Interval], incumbent: float, seconds: float
+) -> list[list[Route]]:
     """Integer solves at the ends of the lowest-bound intervals: raise their bounds, collect route sets.
 
     Plans with makespan in [low, high] spend at least E(high) of the integer relaxation, which is at

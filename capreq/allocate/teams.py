@@ -46,12 +46,14 @@ def preprocess(problem: AllocationProblem) -> Preprocessed:
         if len(teams[i]) == 0:
             _raise_unservable(problem, int(i), caps[:, i], reach[:, i])
     if team_set and exact_minimal:
-        team_ub = np.stack([t.max(axis=0) if len(t) else np.zeros(problem.n_types, int)
-                            for t in teams], axis=1)
+        team_ub = np.stack(
+            [t.max(axis=0) if len(t) else np.zeros(problem.n_types, int) for t in teams], axis=1
+        )
     else:
         team_ub = caps.copy()
-    return Preprocessed(reach, teams, team_set, team_ub.astype(np.int64), exact_minimal, upward,
-                        energy_sp, time_sp)
+    return Preprocessed(
+        reach, teams, team_set, team_ub.astype(np.int64), exact_minimal, upward, energy_sp, time_sp
+    )
 
 
 def _per_type_cap(problem: AllocationProblem, reach: np.ndarray) -> np.ndarray:
@@ -90,8 +92,13 @@ def _smallest_team(problem: AllocationProblem, cap: np.ndarray, task: int) -> np
     y = [lp.add_variable(f"y_{k}", 0, int(cap[k]), cat="Integer") for k in range(problem.n_types)]
     lp += pulp.lpSum(y)
     for c in range(problem.capabilities.shape[0]):
-        lp += (pulp.lpSum(problem.capabilities[c, k] * y[k] for k in range(problem.n_types))
-               >= problem.requirements[c, task] - problem.tol), f"req_{c}"
+        lp += (
+            (
+                pulp.lpSum(problem.capabilities[c, k] * y[k] for k in range(problem.n_types))
+                >= problem.requirements[c, task] - problem.tol
+            ),
+            f"req_{c}",
+        )
     if problem.max_team_size is not None:
         lp += pulp.lpSum(y) <= problem.max_team_size, "size_cap"
     lp.solve(cbc_command(msg=False, timeLimit=10))
@@ -124,14 +131,19 @@ def _raise_unservable(problem: AllocationProblem, task: int, cap: np.ndarray, re
         best = _best_single(problem.capabilities[c], cap, problem.max_team_size)
         if best < need - problem.tol:
             shortfalls.append(f"{problem.capability_name(c)} (needs {need:g}, best team reaches {best:g})")
-    unreachable = [problem.type_name(k) for k in range(problem.n_types)
-                   if problem.fleet[k] > 0 and not reach[k]]
+    unreachable = [
+        problem.type_name(k) for k in range(problem.n_types) if problem.fleet[k] > 0 and not reach[k]
+    ]
     why = f"; types that cannot reach it within their energy limit: {unreachable}" if unreachable else ""
     if shortfalls:
-        raise InfeasibleError(f"task {name!r}: no team within the fleet and {limit} can serve it; "
-                              f"it falls short on {', '.join(shortfalls)}{why}")
-    raise InfeasibleError(f"task {name!r}: no team within the fleet and {limit} meets all its "
-                          f"requirements at once (each capability alone is reachable){why}")
+        raise InfeasibleError(
+            f"task {name!r}: no team within the fleet and {limit} can serve it; "
+            f"it falls short on {', '.join(shortfalls)}{why}"
+        )
+    raise InfeasibleError(
+        f"task {name!r}: no team within the fleet and {limit} meets all its "
+        f"requirements at once (each capability alone is reachable){why}"
+    )
 
 
 def _best_single(row: np.ndarray, cap: np.ndarray, size: int | None) -> float:
@@ -152,7 +164,7 @@ def _shortest(weights: np.ndarray) -> np.ndarray:
     """All-pairs shortest paths per type (Floyd-Warshall, vectorised over the intermediate node)."""
     dist = weights.copy()
     for via in range(dist.shape[1]):
-        dist = np.minimum(dist, dist[:, :, via:via + 1] + dist[:, via:via + 1, :])
+        dist = np.minimum(dist, dist[:, :, via : via + 1] + dist[:, via : via + 1, :])
     return dist
 
 

@@ -11,15 +11,18 @@ from capreq.errors import CapreqError
 
 
 def allocate_command(
-    config_path: Path = typer.Argument(..., metavar="CONFIG",
-                                       help="Experiment YAML with an `allocation:` block."),
-    model: Path = typer.Option(None, "--model", help="A learned model.json (default: "
-                                                     "<data_dir>/<experiment>/model.json)."),
+    config_path: Path = typer.Argument(
+        ..., metavar="CONFIG", help="Experiment YAML with an `allocation:` block."
+    ),
+    model: Path = typer.Option(
+        None, "--model", help="A learned model.json (default: <data_dir>/<experiment>/model.json)."
+    ),
     paper_tables: bool = typer.Option(False, "--paper-tables", help="Use the paper's Tables IV-V as A, b."),
     solver: str = typer.Option(None, help="cbc | highs (default: the config's, else highs)."),
     time_limit: float = typer.Option(None, "--time-limit", help="Seconds (default: the config's, 60)."),
-    formulation: str = typer.Option(None, help="strong (capreq's default) | arc (one tightened MILP) | "
-                                    "paper (the baseline)."),
+    formulation: str = typer.Option(
+        None, help="strong (capreq's default) | arc (one tightened MILP) | paper (the baseline)."
+    ),
     execute: bool = typer.Option(False, "--execute", help="Also run the plan in the simulator."),
     seed: int = typer.Option(None, help="Execution seed (default: the config's seed)."),
 ) -> None:
@@ -28,8 +31,9 @@ def allocate_command(
 
     console = Console()
     try:
-        config, problem, result, model_source = _plan(config_path, model, paper_tables, solver, time_limit,
-                                                     formulation)
+        config, problem, result, model_source = _plan(
+            config_path, model, paper_tables, solver, time_limit, formulation
+        )
     except CapreqError as exc:
         console.print(f"[red]error:[/red] {exc}")
         raise typer.Exit(2) from None
@@ -41,12 +45,19 @@ def allocate_command(
 
         table, mission = execute_plan(config, problem, result, config.seed if seed is None else seed)
         _print_frame(console, "Execution in the simulator", table)
-        console.print(f"mission completed at {mission:.1f} s; thresholds held: "
-                      f"{int(table['met'].sum())}/{len(table)}")
+        console.print(
+            f"mission completed at {mission:.1f} s; thresholds held: {int(table['met'].sum())}/{len(table)}"
+        )
 
 
-def _plan(config_path: Path, model_path: Path | None, paper_tables: bool, solver: str | None,
-          time_limit: float | None, formulation: str | None) -> tuple[Any, Any, Any, str]:
+def _plan(
+    config_path: Path,
+    model_path: Path | None,
+    paper_tables: bool,
+    solver: str | None,
+    time_limit: float | None,
+    formulation: str | None,
+) -> tuple[Any, Any, Any, str]:
     """Load config and model, build the problem, solve it."""
     from capreq.allocate import solve_allocation
     from capreq.config import load_config
@@ -63,13 +74,18 @@ def _plan(config_path: Path, model_path: Path | None, paper_tables: bool, solver
     else:
         path = model_path or config.experiment_dir() / "model.json"
         if not Path(path).exists():
-            raise ConfigError(f"{path}: no learned model (run `capreq run {config_path}` first, "
-                              f"or pass --model / --paper-tables)")
+            raise ConfigError(
+                f"{path}: no learned model (run `capreq run {config_path}` first, "
+                f"or pass --model / --paper-tables)"
+            )
         model, source = CapabilityModel.from_json(path), str(path)
     problem, _ = build_problem(config, model)
-    result = solve_allocation(problem, solver=solver or scen.solver,
-                              time_limit_s=time_limit or scen.time_limit_s,
-                              formulation=formulation or scen.formulation)
+    result = solve_allocation(
+        problem,
+        solver=solver or scen.solver,
+        time_limit_s=time_limit or scen.time_limit_s,
+        formulation=formulation or scen.formulation,
+    )
     return config, problem, result, source
 
 
@@ -78,8 +94,10 @@ def _print_plan(console: Any, problem: Any, result: Any, source: str) -> None:
     from capreq.allocate import check_plan
     from capreq.scenario import plan_tables, schedule_table
 
-    console.print(f"model: {source}; C_d = {problem.energy_weight:g}, C_t = {problem.time_weight:g}, "
-                  f"team cap {problem.max_team_size}, energy per {problem.energy_model}")
+    console.print(
+        f"model: {source}; C_d = {problem.energy_weight:g}, C_t = {problem.time_weight:g}, "
+        f"team cap {problem.max_team_size}, energy per {problem.energy_model}"
+    )
     if result.has_plan:
         plan, routes = plan_tables(result, problem)
         _print_frame(console, "Teams", plan)
@@ -87,10 +105,12 @@ def _print_plan(console: Any, problem: Any, result: Any, source: str) -> None:
         _print_frame(console, "Routes", routes)
         issues = check_plan(problem, result)
         console.print(f"plan check: {'ok' if not issues else '; '.join(issues)}")
-    console.print(f"status {result.status} ({result.formulation}/{result.solver}, {result.source or '-'}): "
-                  f"objective {result.objective:.2f}, bound {result.bound:.2f}, gap {result.gap:.2%}, "
-                  f"makespan {result.makespan:.1f} s, energy {result.energy:.1f}, "
-                  f"{result.solve_seconds:.2f} s")
+    console.print(
+        f"status {result.status} ({result.formulation}/{result.solver}, {result.source or '-'}): "
+        f"objective {result.objective:.2f}, bound {result.bound:.2f}, gap {result.gap:.2%}, "
+        f"makespan {result.makespan:.1f} s, energy {result.energy:.1f}, "
+        f"{result.solve_seconds:.2f} s"
+    )
     if result.message:
         console.print(result.message)
 
@@ -113,8 +133,11 @@ def bench_allocate_command(
     sizes: str = typer.Option("5,10,15,20", help="Task counts of the random instances."),
     time_limit: float = typer.Option(60.0, "--time-limit", help="Seconds per solve."),
     solvers: str = typer.Option("highs", help="Comma-separated: cbc, highs."),
-    formulations: str = typer.Option("paper,strong", help="Comma-separated: paper (the baseline), "
-                                     "arc (capreq's single tightened MILP), strong (capreq's default)."),
+    formulations: str = typer.Option(
+        "paper,strong",
+        help="Comma-separated: paper (the baseline), "
+        "arc (capreq's single tightened MILP), strong (capreq's default).",
+    ),
     out: Path = typer.Option(Path("data/bench/allocate.json"), help="Where the numbers go."),
 ) -> None:
     """Time to optimal / gap at the limit: the plain paper model vs capreq's default, same run."""
@@ -134,15 +157,26 @@ def bench_allocate_command(
     form_list = [f.strip() for f in formulations.split(",") if f.strip()]
     unknown = sorted(set(form_list) - set(FORMULATIONS))
     if unknown:
-        raise typer.BadParameter(f"unknown formulation(s) {unknown}; choose from {list(FORMULATIONS)}",
-                                 param_hint="--formulations")
+        raise typer.BadParameter(
+            f"unknown formulation(s) {unknown}; choose from {list(FORMULATIONS)}", param_hint="--formulations"
+        )
     df = run_bench(size_list, seeds, time_limit, solver_list, form_list, progress=console.print)
     table = summary(df)
     console.print(to_markdown(table))
-    write_bench(df, out, {"time_limit_s": time_limit, "seeds": seeds, "sizes": size_list,
-                          "solvers": solver_list, "formulations": form_list, "cpus": os.cpu_count(),
-                          "machine": platform.platform(),
-                          "note": "shared machine: absolute times are noisy"})
+    write_bench(
+        df,
+        out,
+        {
+            "time_limit_s": time_limit,
+            "seeds": seeds,
+            "sizes": size_list,
+            "solvers": solver_list,
+            "formulations": form_list,
+            "cpus": os.cpu_count(),
+            "machine": platform.platform(),
+            "note": "shared machine: absolute times are noisy",
+        },
+    )
     console.print(f"wrote {out}")
 
 

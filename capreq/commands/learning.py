@@ -23,8 +23,9 @@ def parse_int_list(values: list[str] | None, option: str) -> list[int] | None:
                 else:
                     out.append(int(token))
             except ValueError as exc:
-                raise typer.BadParameter(f"{token!r} is not an integer or a range a-b",
-                                         param_hint=option) from exc
+                raise typer.BadParameter(
+                    f"{token!r} is not an integer or a range a-b", param_hint=option
+                ) from exc
     return sorted(set(out))
 
 
@@ -48,18 +49,21 @@ def parse_float_list(values: list[str] | None, option: str) -> list[float] | Non
 
 
 def evaluate_command(
-    preset: str = typer.Option(None, help="'small' (cases 0,1; 2 seeds) or 'paper' (cases 0-7; 10 "
-                                          "seeds); explicit options override it."),
-    cases: list[str] = typer.Option(None, help="Cases of the paper's Table: '0,1', '0-7' "
-                                               "(default: all)."),
+    preset: str = typer.Option(
+        None,
+        help="'small' (cases 0,1; 2 seeds) or 'paper' (cases 0-7; 10 seeds); explicit options override it.",
+    ),
+    cases: list[str] = typer.Option(None, help="Cases of the paper's Table: '0,1', '0-7' (default: all)."),
     modes: list[str] = typer.Option(None, help="Training modes: 'entire,random' (default both)."),
-    seeds: int = typer.Option(None, min=1, help="Number of seeds (ground-truth draws) per case "
-                                                "(default 3)."),
+    seeds: int = typer.Option(None, min=1, help="Number of seeds (ground-truth draws) per case (default 3)."),
     seed_start: int = typer.Option(0, help="First seed; seeds are seed_start .. seed_start+n-1."),
-    methods: list[str] = typer.Option(None, help="'paper' (eq. 6-12), 'negatives' (also excludes "
-                                                 "invalid teams), 'naive' (cvxpy, all positives)."),
-    pattern_error: list[str] = typer.Option(None, help="Share(s) of sparsity-pattern entries to "
-                                                       "flip, e.g. '0,0.1' (default 0)."),
+    methods: list[str] = typer.Option(
+        None,
+        help="'paper' (eq. 6-12), 'negatives' (also excludes invalid teams), 'naive' (cvxpy, all positives).",
+    ),
+    pattern_error: list[str] = typer.Option(
+        None, help="Share(s) of sparsity-pattern entries to flip, e.g. '0,0.1' (default 0)."
+    ),
     per_task: int = typer.Option(200, min=1, help="Random mode: teams drawn per task."),
     alpha_b: float = typer.Option(1.0, help="Weight of the requirements in the objective."),
     alpha_a: float = typer.Option(0.25, help="Weight of the smallest capability in the objective."),
@@ -69,19 +73,29 @@ def evaluate_command(
     from capreq.evaluate import PRESETS, run_evaluation
 
     if preset is not None and preset not in PRESETS:
-        raise typer.BadParameter(f"unknown preset {preset!r}; known: {sorted(PRESETS)}",
-                                 param_hint="--preset")
+        raise typer.BadParameter(
+            f"unknown preset {preset!r}; known: {sorted(PRESETS)}", param_hint="--preset"
+        )
     chosen = dict(PRESETS.get(preset, {"cases": list(range(8)), "seeds": [0, 1, 2]}))
-    overrides = {"cases": parse_int_list(cases, "--cases"), "modes": parse_word_list(modes),
-                 "methods": parse_word_list(methods),
-                 "pattern_errors": parse_float_list(pattern_error, "--pattern-error"),
-                 "seeds": None if seeds is None else list(range(seed_start, seed_start + seeds))}
+    overrides = {
+        "cases": parse_int_list(cases, "--cases"),
+        "modes": parse_word_list(modes),
+        "methods": parse_word_list(methods),
+        "pattern_errors": parse_float_list(pattern_error, "--pattern-error"),
+        "seeds": None if seeds is None else list(range(seed_start, seed_start + seeds)),
+    }
     chosen.update({k: v for k, v in overrides.items() if v is not None})
     if seeds is None and seed_start:
         chosen["seeds"] = [seed_start + s for s in chosen["seeds"]]
     try:
-        _, paths = run_evaluation(out, progress=lambda msg: typer.echo(msg, err=True),
-                                  per_task=per_task, alpha_b=alpha_b, alpha_a=alpha_a, **chosen)
+        _, paths = run_evaluation(
+            out,
+            progress=lambda msg: typer.echo(msg, err=True),
+            per_task=per_task,
+            alpha_b=alpha_b,
+            alpha_a=alpha_a,
+            **chosen,
+        )
     except CapreqError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from exc
@@ -92,27 +106,38 @@ def evaluate_command(
 
 def bench_learn_command(
     cases: list[str] = typer.Option(None, help="Cases to time: '0-7' (default all)."),
-    naive_cases: list[str] = typer.Option(None, help="Cases on which the naive cvxpy formulation "
-                                                     "is also timed (default all)."),
+    naive_cases: list[str] = typer.Option(
+        None, help="Cases on which the naive cvxpy formulation is also timed (default all)."
+    ),
     repeats: int = typer.Option(5, min=1, help="Timed fits of the learner per case and mode."),
     naive_repeats: int = typer.Option(1, min=1, help="Timed fits of the naive formulation."),
-    naive_max_rows: int = typer.Option(400_000, min=0, help="Skip naive runs whose training set "
-                                                            "has more rows than this."),
+    naive_max_rows: int = typer.Option(
+        400_000, min=0, help="Skip naive runs whose training set has more rows than this."
+    ),
     seed: int = typer.Option(0, help="Seed of the ground truth."),
-    memory: bool = typer.Option(True, help="Measure peak memory of a case-7 entire-space run in a "
-                                           "subprocess."),
-    negatives: bool = typer.Option(True, help="Also time use_negatives=True (issue 7) on the same "
-                                              "data and report its error."),
+    memory: bool = typer.Option(
+        True, help="Measure peak memory of a case-7 entire-space run in a subprocess."
+    ),
+    negatives: bool = typer.Option(
+        True, help="Also time use_negatives=True (issue 7) on the same data and report its error."
+    ),
     out: Path = typer.Option(Path("data/bench/learn.json"), help="JSON output."),
 ) -> None:
     """Median fit time of the learner vs the naive cvxpy LP (same run), errors and peak memory."""
     from capreq.bench_learn import format_table, run_bench
 
-    result = run_bench(cases=parse_int_list(cases, "--cases"),
-                       naive_cases=parse_int_list(naive_cases, "--naive-cases"), repeats=repeats,
-                       naive_repeats=naive_repeats, naive_max_rows=naive_max_rows, seed=seed,
-                       memory=memory, out=out, progress=lambda msg: typer.echo(msg, err=True),
-                       negatives=negatives)
+    result = run_bench(
+        cases=parse_int_list(cases, "--cases"),
+        naive_cases=parse_int_list(naive_cases, "--naive-cases"),
+        repeats=repeats,
+        naive_repeats=naive_repeats,
+        naive_max_rows=naive_max_rows,
+        seed=seed,
+        memory=memory,
+        out=out,
+        progress=lambda msg: typer.echo(msg, err=True),
+        negatives=negatives,
+    )
     typer.echo(format_table(result))
     typer.echo(f"wrote {out}")
 

@@ -18,8 +18,9 @@ def _progress_bar(label: str) -> Iterator[Callable[[int, int], None]]:
     """A rich progress bar fed by (done, total) callbacks."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
-    with Progress("[bold]{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  transient=False) as bar:
+    with Progress(
+        "[bold]{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), transient=False
+    ) as bar:
         handle = bar.add_task(label, total=None)
 
         def update(done: int, total: int) -> None:
@@ -48,8 +49,9 @@ def _fail(exc: Exception) -> None:
 def simulate_command(
     config_path: Path = CONFIG_ARG,
     workers: int | None = typer.Option(None, help="Processes (default: sim.workers)."),
-    logs: bool | None = typer.Option(None, "--logs/--no-logs", help="Write MCAP traces (default: "
-                                     "sim.log_traces)."),
+    logs: bool | None = typer.Option(
+        None, "--logs/--no-logs", help="Write MCAP traces (default: sim.log_traces)."
+    ),
     sets: list[str] = typer.Option([], "--set", help="Override a config field: key.path=value."),
 ) -> None:
     """Sample teams and run every trial into data/<experiment>/ (resumes what is already there)."""
@@ -62,8 +64,13 @@ def simulate_command(
     except CapreqError as exc:
         _fail(exc)
     summary = trials.groupby("task", sort=False).agg(
-        teams=("team_id", "nunique"), trials=("trial", "size"), completed=("completed", "sum"),
-        min_s=("completion_s", "min"), median_s=("completion_s", "median"), max_s=("completion_s", "max"))
+        teams=("team_id", "nunique"),
+        trials=("trial", "size"),
+        completed=("completed", "sum"),
+        min_s=("completion_s", "min"),
+        median_s=("completion_s", "median"),
+        max_s=("completion_s", "max"),
+    )
     typer.echo(summary.round(1).to_string())
     crashed = trials[trials["failure"].str.startswith("crash: ")]
     if len(crashed):
@@ -86,21 +93,34 @@ def calibrate_command(
         config = _load(config_path, sets)
         out_dir = config.experiment_dir() / "calibration"
         with _progress_bar("calibration trials") as progress:
-            result = calibrate(config, out_dir, workers=workers, share_range=(share_min, share_max),
-                               target_error=target_error, progress=progress)
+            result = calibrate(
+                config,
+                out_dir,
+                workers=workers,
+                share_range=(share_min, share_max),
+                target_error=target_error,
+                progress=progress,
+            )
     except CapreqError as exc:
         _fail(exc)
     from capreq.io import write_json
 
-    write_json({"thresholds": result.thresholds, "table": result.table.to_dict(orient="records"),
-                "share_range": [share_min, share_max], "target_error": target_error},
-               out_dir / "calibration.json")
+    write_json(
+        {
+            "thresholds": result.thresholds,
+            "table": result.table.to_dict(orient="records"),
+            "share_range": [share_min, share_max],
+            "target_error": target_error,
+        },
+        out_dir / "calibration.json",
+    )
     typer.echo(result.table.round(3).to_string(index=False))
     typer.echo("\nsuggested thresholds (tasks[*].threshold_s):")
     for task, value in result.thresholds.items():
         typer.echo(f"  {task}: {value:g}")
-    typer.echo(f"wrote {out_dir / 'calibration.json'} (trials kept in {out_dir}/trials.d; a rerun "
-               "reuses them)")
+    typer.echo(
+        f"wrote {out_dir / 'calibration.json'} (trials kept in {out_dir}/trials.d; a rerun reuses them)"
+    )
 
 
 def casestudy_command(

@@ -13,12 +13,16 @@ from capreq.errors import CapreqError
 
 DEFAULT_CONFIG = Path("configs/paper_case_study.yaml")
 
-view_app = typer.Typer(help="Write rerun recordings (.rrd) of trials, the model, the plan or an "
-                            "evaluation; --spawn / --web open them.", no_args_is_help=True)
+view_app = typer.Typer(
+    help="Write rerun recordings (.rrd) of trials, the model, the plan or an "
+    "evaluation; --spawn / --web open them.",
+    no_args_is_help=True,
+)
 
 CONFIG_OPTION = typer.Option(DEFAULT_CONFIG, "--config", "-c", help="Experiment config (YAML).")
-OUT_OPTION = typer.Option(None, "--out", "-o", help="Where to write the .rrd (default: "
-                                                     "data/<experiment>/recordings/).")
+OUT_OPTION = typer.Option(
+    None, "--out", "-o", help="Where to write the .rrd (default: data/<experiment>/recordings/)."
+)
 SPAWN_OPTION = typer.Option(False, "--spawn", help="Open the recording in the desktop viewer.")
 WEB_OPTION = typer.Option(False, "--web", help="Serve the web viewer on 127.0.0.1 until Ctrl-C.")
 WEB_PORT_OPTION = typer.Option(9090, "--web-port", help="HTTP port of the web viewer (127.0.0.1).")
@@ -89,12 +93,18 @@ def _config(path: Path) -> Any:
 @view_app.command("trial")
 def view_trial(
     task: str = typer.Argument(..., help="Task name, e.g. find_and_pick."),
-    team: str | None = typer.Argument(None, help="Team id: agents per type in config order, e.g. "
-                                                 "0-1-0-1-1 (leave out to list the teams with traces)."),
+    team: str | None = typer.Argument(
+        None,
+        help="Team id: agents per type in config order, e.g. "
+        "0-1-0-1-1 (leave out to list the teams with traces).",
+    ),
     trial: int | None = typer.Argument(None, help="Trial number (default: every trial, side by side)."),
-    config: Path = CONFIG_OPTION, out: Path = OUT_OPTION,
+    config: Path = CONFIG_OPTION,
+    out: Path = OUT_OPTION,
     no_mcap: bool = typer.Option(False, "--no-mcap", help="Skip rerun's native import of the MCAP."),
-    spawn: bool = SPAWN_OPTION, web: bool = WEB_OPTION, web_port: int = WEB_PORT_OPTION,
+    spawn: bool = SPAWN_OPTION,
+    web: bool = WEB_OPTION,
+    web_port: int = WEB_PORT_OPTION,
     grpc_port: int = GRPC_PORT_OPTION,
 ) -> None:
     """Watch a team's trial(s) from their MCAP traces: region, blocks, robots by type, coverage, events."""
@@ -109,8 +119,13 @@ def view_trial(
         team_key = team_id(parse_team(team, len(cfg.agent_type_names)))
     except ValueError as exc:
         raise typer.BadParameter(str(exc), param_hint="TEAM") from None
-    _run(lambda: record_trial(cfg, task, team_key, trial, out, with_mcap=not no_mcap), spawn, web,
-         web_port, grpc_port)
+    _run(
+        lambda: record_trial(cfg, task, team_key, trial, out, with_mcap=not no_mcap),
+        spawn,
+        web,
+        web_port,
+        grpc_port,
+    )
 
 
 def _list_teams(cfg: Any, task: str) -> None:
@@ -129,9 +144,14 @@ def _list_teams(cfg: Any, task: str) -> None:
 
 
 @view_app.command("model")
-def view_model(config: Path = CONFIG_OPTION, out: Path = OUT_OPTION, spawn: bool = SPAWN_OPTION,
-               web: bool = WEB_OPTION, web_port: int = WEB_PORT_OPTION,
-               grpc_port: int = GRPC_PORT_OPTION) -> None:
+def view_model(
+    config: Path = CONFIG_OPTION,
+    out: Path = OUT_OPTION,
+    spawn: bool = SPAWN_OPTION,
+    web: bool = WEB_OPTION,
+    web_port: int = WEB_PORT_OPTION,
+    grpc_port: int = GRPC_PORT_OPTION,
+) -> None:
     """See the learned A and b, and which labelled teams the model accepts, per task."""
     from capreq.viz_experiment import record_model
 
@@ -140,9 +160,14 @@ def view_model(config: Path = CONFIG_OPTION, out: Path = OUT_OPTION, spawn: bool
 
 
 @view_app.command("plan")
-def view_plan(config: Path = CONFIG_OPTION, out: Path = OUT_OPTION, spawn: bool = SPAWN_OPTION,
-              web: bool = WEB_OPTION, web_port: int = WEB_PORT_OPTION,
-              grpc_port: int = GRPC_PORT_OPTION) -> None:
+def view_plan(
+    config: Path = CONFIG_OPTION,
+    out: Path = OUT_OPTION,
+    spawn: bool = SPAWN_OPTION,
+    web: bool = WEB_OPTION,
+    web_port: int = WEB_PORT_OPTION,
+    grpc_port: int = GRPC_PORT_OPTION,
+) -> None:
     """Follow the plan on the map: routes, agents on mission_time, execution against thresholds."""
     from capreq.viz_experiment import record_plan
 
@@ -153,8 +178,11 @@ def view_plan(config: Path = CONFIG_OPTION, out: Path = OUT_OPTION, spawn: bool 
 @view_app.command("evaluation")
 def view_evaluation(
     table: Path = typer.Argument(Path("data/evaluation"), help="evaluation.parquet or its folder."),
-    out: Path = OUT_OPTION, spawn: bool = SPAWN_OPTION, web: bool = WEB_OPTION,
-    web_port: int = WEB_PORT_OPTION, grpc_port: int = GRPC_PORT_OPTION,
+    out: Path = OUT_OPTION,
+    spawn: bool = SPAWN_OPTION,
+    web: bool = WEB_OPTION,
+    web_port: int = WEB_PORT_OPTION,
+    grpc_port: int = GRPC_PORT_OPTION,
 ) -> None:
     """Plot prediction error and fit time per case from `capreq evaluate`'s table."""
     from capreq.viz_experiment import record_evaluation
@@ -164,10 +192,15 @@ def view_evaluation(
 
 def figures_command(
     experiment_dir: Path = typer.Argument(..., help="An experiment folder, e.g. data/paper_case_study."),
-    config: Path = typer.Option(None, "--config", "-c", help="Its config (needed for the plan map; "
-                                                              "default: found by experiment name)."),
-    evaluation: Path = typer.Option(None, "--evaluation", help="An evaluation.parquet (or folder) to "
-                                                               "draw the error figure from."),
+    config: Path = typer.Option(
+        None,
+        "--config",
+        "-c",
+        help="Its config (needed for the plan map; default: found by experiment name).",
+    ),
+    evaluation: Path = typer.Option(
+        None, "--evaluation", help="An evaluation.parquet (or folder) to draw the error figure from."
+    ),
 ) -> None:
     """Draw the paper's figures from an experiment's artifacts into <EXPERIMENT_DIR>/report/."""
     from capreq.figures import write_figures

@@ -41,9 +41,18 @@ class Radio:
         self.sent = 0
         self.lost = 0
 
-    def broadcast(self, now_s: float, sender: int, goal_type: int, goal_index: int,
-                  goal_xy: tuple[float, float], stamp: float, pos_xy: tuple[float, float],
-                  picked: np.ndarray, found: np.ndarray) -> None:
+    def broadcast(
+        self,
+        now_s: float,
+        sender: int,
+        goal_type: int,
+        goal_index: int,
+        goal_xy: tuple[float, float],
+        stamp: float,
+        pos_xy: tuple[float, float],
+        picked: np.ndarray,
+        found: np.ndarray,
+    ) -> None:
         """Send the sender's claim and block knowledge to every teammate."""
         if self.n_robots < 2:
             return
@@ -59,9 +68,23 @@ class Radio:
                 continue
             delay = 0.0 if delays is None else float(delays[receiver])
             self.seq += 1
-            heapq.heappush(self.queue, Message(now_s + delay, self.seq, receiver, sender, goal_type,
-                                               goal_index, goal_xy, stamp, now_s, pos_xy, picked,
-                                               found))
+            heapq.heappush(
+                self.queue,
+                Message(
+                    now_s + delay,
+                    self.seq,
+                    receiver,
+                    sender,
+                    goal_type,
+                    goal_index,
+                    goal_xy,
+                    stamp,
+                    now_s,
+                    pos_xy,
+                    picked,
+                    found,
+                ),
+            )
 
     def due(self, now_s: float) -> list[Message]:
         """Pop every message delivered by `now_s`, oldest first."""
@@ -86,8 +109,14 @@ class Beliefs:
     def empty(cls, start_xy: np.ndarray) -> Beliefs:
         """Nobody has heard of any claim yet; everyone knows where the team started."""
         n = len(start_xy)
-        return cls(np.zeros((n, n), dtype=int), np.full((n, n), -1), np.zeros((n, n, 2)),
-                   np.full((n, n), -np.inf), np.zeros((n, n)), np.tile(start_xy[None], (n, 1, 1)))
+        return cls(
+            np.zeros((n, n), dtype=int),
+            np.full((n, n), -1),
+            np.zeros((n, n, 2)),
+            np.full((n, n), -np.inf),
+            np.zeros((n, n)),
+            np.tile(start_xy[None], (n, 1, 1)),
+        )
 
     def hear(self, msg: Message) -> bool:
         """Record a claim unless a newer one from the same sender was already heard."""
@@ -119,8 +148,13 @@ def loses_conflict(my_stamp: float, me: int, other_stamp: float, other: int) -> 
     return my_stamp > other_stamp or (my_stamp == other_stamp and me > other)
 
 
-def frontier_goal(position: np.ndarray, centres: np.ndarray, seen: np.ndarray,
-                  claimed_xy: np.ndarray, claim_radius: np.ndarray) -> int:
+def frontier_goal(
+    position: np.ndarray,
+    centres: np.ndarray,
+    seen: np.ndarray,
+    claimed_xy: np.ndarray,
+    claim_radius: np.ndarray,
+) -> int:
     """Nearest unseen cell away from teammates' claimed cells (nearest unseen at all if none); -1 if done."""
     unseen = np.flatnonzero(~seen)
     if unseen.size == 0:
@@ -128,7 +162,7 @@ def frontier_goal(position: np.ndarray, centres: np.ndarray, seen: np.ndarray,
     cells = centres[unseen]
     d2 = ((cells - position) ** 2).sum(axis=1)
     if len(claimed_xy):
-        near = ((cells[:, None, :] - claimed_xy[None, :, :]) ** 2).sum(axis=2) < claim_radius ** 2
+        near = ((cells[:, None, :] - claimed_xy[None, :, :]) ** 2).sum(axis=2) < claim_radius**2
         free = ~near.any(axis=1)
         if free.any():
             d2 = np.where(free, d2, np.inf)
@@ -146,8 +180,13 @@ class Worker:
     pick_s: np.ndarray  # (B,) pick time per block, inf where it cannot lift
 
 
-def plan_blocks(me: int, workers: list[Worker], blocks_xy: np.ndarray, free_blocks: list[int],
-                self_bias_s: float = SELF_BIAS_S) -> int:
+def plan_blocks(
+    me: int,
+    workers: list[Worker],
+    blocks_xy: np.ndarray,
+    free_blocks: list[int],
+    self_bias_s: float = SELF_BIAS_S,
+) -> int:
     """Greedy earliest-finish (min-min) schedule of the free blocks over the team; `me`'s first block.
 
     Blocks fewer teammates can lift are scheduled first (heavy before light when only some robots lift

@@ -80,18 +80,28 @@ def masks(config: ExperimentConfig) -> tuple[np.ndarray, np.ndarray]:
     return cap_mask, req_mask
 
 
-def calibrate(config: ExperimentConfig, out_dir: Path, workers: int | None = None,
-              share_range: tuple[float, float] = (0.2, 0.9), target_error: float = 0.05,
-              n_draws: int = 6, passes: int = 2, progress: Progress | None = None) -> Calibration:
+def calibrate(
+    config: ExperimentConfig,
+    out_dir: Path,
+    workers: int | None = None,
+    share_range: tuple[float, float] = (0.2, 0.9),
+    target_error: float = 0.05,
+    n_draws: int = 6,
+    passes: int = 2,
+    progress: Progress | None = None,
+) -> Calibration:
     """Simulate every team (resumably, under out_dir) and suggest one threshold per task."""
     # Independent trials: calibrating on the very trials the experiment later labels would tune the
     # thresholds to that one realisation of the noise.
     # Twice the trials, split in halves: a threshold whose labels differ between two independent
     # halves sits where trial noise decides, and the experiment's own trials would flip them.
     n = config.sim.trials
-    quiet = config.model_copy(update={"seed": calibration_seed(config.seed),
-                                      "sim": config.sim.model_copy(update={"log_traces": False,
-                                                                          "trials": 2 * n})})
+    quiet = config.model_copy(
+        update={
+            "seed": calibration_seed(config.seed),
+            "sim": config.sim.model_copy(update={"log_traces": False, "trials": 2 * n}),
+        }
+    )
     trials = run_sweep(quiet, space_teams(config), out_dir, workers=workers, progress=progress)
     crit = critical_times(trials[trials["trial"] < n], config)
     other = critical_times(trials[trials["trial"] >= n], config)
@@ -113,8 +123,9 @@ def calibrate(config: ExperimentConfig, out_dir: Path, workers: int | None = Non
 class _Fitter:
     """Fits the learner on the whole space (and on samples of it) and scores its errors per task."""
 
-    def __init__(self, config: ExperimentConfig, crit: pd.DataFrame, n_draws: int,
-                 critical_b: np.ndarray | None = None) -> None:
+    def __init__(
+        self, config: ExperimentConfig, crit: pd.DataFrame, n_draws: int, critical_b: np.ndarray | None = None
+    ) -> None:
         """Arrays of the whole space, the other half's critical times, and `n_draws` sample draws."""
         self.config, self.crit = config, crit
         self.critical_b = critical_b
@@ -153,11 +164,20 @@ class _Fitter:
 
         learning = self.config.learning
         teams, tasks, labels = self.teams[rows], self.task_idx[rows], valid[rows]
-        learner = CapabilityLearner(self.cap_mask, self.req_mask, alpha_b=learning.alpha_b,
-                                    alpha_a=learning.alpha_a, on_degenerate="report")
+        learner = CapabilityLearner(
+            self.cap_mask,
+            self.req_mask,
+            alpha_b=learning.alpha_b,
+            alpha_a=learning.alpha_a,
+            on_degenerate="report",
+        )
         wrong = learner.fit(teams, tasks, labels).predict(teams, tasks) != labels
-        return np.array([wrong[tasks == m].mean() if (tasks == m).any() else 0.0
-                         for m in range(len(self.config.task_names))])
+        return np.array(
+            [
+                wrong[tasks == m].mean() if (tasks == m).any() else 0.0
+                for m in range(len(self.config.task_names))
+            ]
+        )
 
     def errors(self, thresholds: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
         """(whole-space error, mean sample error), each (M,); the whole space is judged on both halves."""
@@ -165,8 +185,9 @@ class _Fitter:
         full = self._errors_on(np.arange(len(valid)), valid)
         if self.critical_b is not None:
             full = np.maximum(full, self._errors_on(np.arange(len(valid)), self.labels(thresholds, True)))
-        sampled = np.mean([self._errors_on(rows, valid) for rows in self.draws], axis=0) \
-            if self.draws else full
+        sampled = (
+            np.mean([self._errors_on(rows, valid) for rows in self.draws], axis=0) if self.draws else full
+        )
         return full, sampled
 
     def neutral_threshold(self, task: str) -> float:
@@ -176,8 +197,9 @@ class _Fitter:
         finite = here[np.isfinite(here)]
         return float(finite.max()) * 1.01 if finite.size else self.config.task(task).threshold_s
 
-    def best_threshold(self, task: str, thresholds: dict[str, float], share_range: tuple[float, float],
-                       target_error: float) -> float:
+    def best_threshold(
+        self, task: str, thresholds: dict[str, float], share_range: tuple[float, float], target_error: float
+    ) -> float:
         """The preferred candidate for `task` with the other thresholds fixed (see module doc)."""
         m = self.config.task_names.index(task)
         here = self.critical[self.task_idx == m]
@@ -193,9 +215,15 @@ class _Fitter:
             worst = float(max(full.max(), sampled.max()))
             unstable = float(self.disagreement(trial)[m])
             gap = float(np.log(upper / candidate))
-            key = (worst > target_error + 1e-9, unstable > target_error + 1e-9,
-                   not share_range[0] <= share <= share_range[1], round(float(full.sum() + sampled.sum()), 9),
-                   round(unstable, 9), round(abs(share - 0.5), 9), -gap)
+            key = (
+                worst > target_error + 1e-9,
+                unstable > target_error + 1e-9,
+                not share_range[0] <= share <= share_range[1],
+                round(float(full.sum() + sampled.sum()), 9),
+                round(unstable, 9),
+                round(abs(share - 0.5), 9),
+                -gap,
+            )
             if best_key is None or key < best_key:
                 best, best_key = threshold, key
         return best
@@ -209,13 +237,20 @@ class _Fitter:
             here = self.task_idx == m
             medians = self.crit["median_s"].to_numpy()[here]
             finite = medians[np.isfinite(medians)]
-            rows.append({"task": task, "teams": int(here.sum()), "valid_share": float(valid[here].mean()),
-                         "error_space": float(full[m]), "error_samples": float(sampled[m]),
-                         "halves_disagree": float(unstable[m]),
-                         "min_median_s": float(finite.min()) if finite.size else np.nan,
-                         "median_median_s": float(np.median(finite)) if finite.size else np.nan,
-                         "max_median_s": float(finite.max()) if finite.size else np.nan,
-                         "threshold_s": thresholds[task]})
+            rows.append(
+                {
+                    "task": task,
+                    "teams": int(here.sum()),
+                    "valid_share": float(valid[here].mean()),
+                    "error_space": float(full[m]),
+                    "error_samples": float(sampled[m]),
+                    "halves_disagree": float(unstable[m]),
+                    "min_median_s": float(finite.min()) if finite.size else np.nan,
+                    "median_median_s": float(np.median(finite)) if finite.size else np.nan,
+                    "max_median_s": float(finite.max()) if finite.size else np.nan,
+                    "threshold_s": thresholds[task],
+                }
+            )
         return pd.DataFrame(rows)
 
 

@@ -27,8 +27,12 @@ class CaseStudy:
     story: dict[str, bool] = field(default_factory=dict)
 
 
-def sample_and_simulate(config: ExperimentConfig, out_dir: Path | None = None, workers: int | None = None,
-                        progress: Progress | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+def sample_and_simulate(
+    config: ExperimentConfig,
+    out_dir: Path | None = None,
+    workers: int | None = None,
+    progress: Progress | None = None,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The sample and simulate stages: teams.parquet and trials.parquet (+ trials.d/, traces/)."""
     from capreq.io import write_parquet
     from capreq.sampling import sample_teams
@@ -42,8 +46,12 @@ def sample_and_simulate(config: ExperimentConfig, out_dir: Path | None = None, w
     return teams, trials
 
 
-def run_case_study(config: ExperimentConfig, out_dir: Path | None = None, workers: int | None = None,
-                   progress: Progress | None = None) -> CaseStudy:
+def run_case_study(
+    config: ExperimentConfig,
+    out_dir: Path | None = None,
+    workers: int | None = None,
+    progress: Progress | None = None,
+) -> CaseStudy:
     """Sample, simulate, label and learn; write every stage's artifact; check the paper's story."""
     from capreq.io import write_json, write_parquet
     from capreq.label import label_table, label_trials
@@ -63,8 +71,9 @@ def run_case_study(config: ExperimentConfig, out_dir: Path | None = None, worker
     return CaseStudy(teams, trials, labels, model, report, table, story_checks(model, config))
 
 
-def story_checks(model: CapabilityModel, config: ExperimentConfig, perception: str = "P",
-                 light: str = "ML") -> dict[str, bool]:
+def story_checks(
+    model: CapabilityModel, config: ExperimentConfig, perception: str = "P", light: str = "ML"
+) -> dict[str, bool]:
     """The paper's qualitative findings, stated in terms of the agent types' physics (not their names).
 
     - perception: every type with the longest perception range learns more `perception` than every

@@ -22,8 +22,14 @@ CROWD_GAP_M = 0.15  # bodies closer than their radii plus this gap slow down to 
 IDLE, MOVING, PICKING = 0, 1, 2
 
 
-def simulate_trial(agent_types: list[AgentTypeConfig], task: TaskConfig, team_counts: Sequence[int],
-                   seed: int, sim: SimConfig, trial: int = 0) -> TrialRecord:
+def simulate_trial(
+    agent_types: list[AgentTypeConfig],
+    task: TaskConfig,
+    team_counts: Sequence[int],
+    seed: int,
+    sim: SimConfig,
+    trial: int = 0,
+) -> TrialRecord:
     """Run one trial of `team_counts` (agents per type, config order) at `task`; seeded, deterministic."""
     if len(team_counts) != len(agent_types):
         raise ValueError(f"team has {len(team_counts)} counts for {len(agent_types)} agent types")
@@ -36,8 +42,15 @@ def simulate_trial(agent_types: list[AgentTypeConfig], task: TaskConfig, team_co
 class _Trial:
     """Mutable state of one running trial (arrays over robots; Python loops only where R is tiny)."""
 
-    def __init__(self, robots: list[AgentTypeConfig], task: TaskConfig, counts: tuple[int, ...],
-                 seed: int, sim: SimConfig, trial: int) -> None:
+    def __init__(
+        self,
+        robots: list[AgentTypeConfig],
+        task: TaskConfig,
+        counts: tuple[int, ...],
+        seed: int,
+        sim: SimConfig,
+        trial: int,
+    ) -> None:
         """Place blocks and robots; everything random comes from one Generator seeded by `seed`."""
         self.task, self.sim, self.counts, self.seed, self.trial = task, sim, counts, seed, trial
         self.rng = np.random.default_rng(seed)
@@ -60,8 +73,9 @@ class _Trial:
         self.explores = task.kind in ("explore", "find_and_pick")
         kinds = block_kinds(task.kind, sim.n_blocks)
         hidden = task.kind == "find_and_pick"
-        self.block_xy = place_blocks(kinds, sim, self.rng, avoid=self.pos if hidden else None,
-                                     avoid_m=sim.hidden_min_dist_m)
+        self.block_xy = place_blocks(
+            kinds, sim, self.rng, avoid=self.pos if hidden else None, avoid_m=sim.hidden_min_dist_m
+        )
         self.block_kind = kinds
         self.hidden = hidden
         nb = len(kinds)
@@ -72,9 +86,15 @@ class _Trial:
         self.knows_picked = np.zeros((n, nb), dtype=bool)
         self.knows_found = np.tile(self.found, (n, 1))
         self.lifts = np.array([[r.can_lift(k) for k in kinds] for r in robots], dtype=bool).reshape(n, nb)
-        self.pick_s = np.array([[r.pick_time_s.get(k, r.pick_time_s.get("default", DEFAULT_PICK_S)) if lift
-                                 else np.inf for k, lift in zip(kinds, row, strict=True)]
-                                for r, row in zip(robots, self.lifts, strict=True)]).reshape(n, nb)
+        self.pick_s = np.array(
+            [
+                [
+                    r.pick_time_s.get(k, r.pick_time_s.get("default", DEFAULT_PICK_S)) if lift else np.inf
+                    for k, lift in zip(kinds, row, strict=True)
+                ]
+                for r, row in zip(robots, self.lifts, strict=True)
+            ]
+        ).reshape(n, nb)
         self.mode = np.full(n, IDLE)
         self.goal_type = np.zeros(n, dtype=int)
         self.goal_index = np.full(n, -1)
@@ -153,10 +173,17 @@ class _Trial:
     def _broadcast(self, i: int) -> None:
         """Robot i tells its teammates its claim, its position and what it knows about the blocks."""
         est = self.pos[i] + self.err[i]
-        self.radio.broadcast(self.now, i, int(self.goal_type[i]), int(self.goal_index[i]),
-                             (float(self.goal_xy[i, 0]), float(self.goal_xy[i, 1])),
-                             float(self.stamp[i]), (float(est[0]), float(est[1])), self.knows_picked[i],
-                             self.knows_found[i])
+        self.radio.broadcast(
+            self.now,
+            i,
+            int(self.goal_type[i]),
+            int(self.goal_index[i]),
+            (float(self.goal_xy[i, 0]), float(self.goal_xy[i, 1])),
+            float(self.stamp[i]),
+            (float(est[0]), float(est[1])),
+            self.knows_picked[i],
+            self.knows_found[i],
+        )
         self.next_heartbeat[i] = self.now + self.sim.heartbeat_s
 
     def _deliver(self) -> None:
@@ -174,8 +201,9 @@ class _Trial:
             elif self._clashes(i, msg) and bh.loses_conflict(self.stamp[i], i, msg.stamp, msg.sender):
                 self.needs_plan[i] = True
                 if msg.goal_type == bh.BLOCK_GOAL:
-                    self.events.append(TrialEvent(self.now, i, "yielded",
-                                                  f"block {msg.goal_index} to robot {msg.sender}"))
+                    self.events.append(
+                        TrialEvent(self.now, i, "yielded", f"block {msg.goal_index} to robot {msg.sender}")
+                    )
 
     def _clashes(self, i: int, msg: bh.Message) -> bool:
         """Whether robot i's current goal is the one the message claims (or near it, for cells)."""
@@ -214,8 +242,9 @@ class _Trial:
             return False
         self.stamp[i] = self.now
         if kind == bh.BLOCK_GOAL:
-            self.events.append(TrialEvent(self.now, i, "claimed",
-                                          f"block {index} ({self.block_kind[index]})"))
+            self.events.append(
+                TrialEvent(self.now, i, "claimed", f"block {index} ({self.block_kind[index]})")
+            )
         return True
 
     def _greedy_goal(self, i: int) -> tuple[int, int, np.ndarray]:
@@ -300,8 +329,9 @@ class _Trial:
         for i in np.flatnonzero((self.goal_type == bh.BLOCK_GOAL) & (self.mode == MOVING)):
             b = self.goal_index[i]
             holder = self.picking_by[b]
-            if (self.picked[b] or holder not in (-1, i)) and \
-                    np.hypot(*(self.pos[i] - self.block_xy[b])) <= self.range[i]:
+            if (self.picked[b] or holder not in (-1, i)) and np.hypot(
+                *(self.pos[i] - self.block_xy[b])
+            ) <= self.range[i]:
                 self.knows_picked[i, b] |= self.picked[b]
                 if holder >= 0:  # it sees a teammate at work on its block
                     self.beliefs.goal_type[i, holder], self.beliefs.goal_index[i, holder] = bh.BLOCK_GOAL, b
@@ -349,21 +379,38 @@ class _Trial:
         share = 1.0 if self.attempt_ok[i] else robot.pick_fail_fraction
         return float(share * base * np.exp(robot.pick_time_noise * self.rng.standard_normal()))
 
-    def _result(self, completion: float, failure: str | None, times: list, poses: list,
-                coverage: list) -> TrialRecord:
+    def _result(
+        self, completion: float, failure: str | None, times: list, poses: list, coverage: list
+    ) -> TrialRecord:
         """Pack the outcome and the trajectory into a TrialRecord."""
-        blocks = tuple(Block(kind=k, x=float(x), y=float(y), hidden=self.hidden)
-                       for k, (x, y) in zip(self.block_kind, self.block_xy, strict=True))
-        meta = {"distance_m": self.distance.round(3).tolist(),
-                "energy": (self.distance * self.energy_per_m).round(3).tolist(),
-                "messages_sent": self.radio.sent, "messages_lost": self.radio.lost,
-                "pick_attempts": self.attempts, "blocks_picked": int(self.picked.sum()),
-                "final_coverage": round(self.grid.share, 4)}
+        blocks = tuple(
+            Block(kind=k, x=float(x), y=float(y), hidden=self.hidden)
+            for k, (x, y) in zip(self.block_kind, self.block_xy, strict=True)
+        )
+        meta = {
+            "distance_m": self.distance.round(3).tolist(),
+            "energy": (self.distance * self.energy_per_m).round(3).tolist(),
+            "messages_sent": self.radio.sent,
+            "messages_lost": self.radio.lost,
+            "pick_attempts": self.attempts,
+            "blocks_picked": int(self.picked.sum()),
+            "final_coverage": round(self.grid.share, 4),
+        }
         return TrialRecord(
-            task=self.task.name, kind=self.task.kind, team_counts=self.counts,
-            robot_types=tuple(r.name for r in self.robots), trial=self.trial, seed=self.seed,
-            completed=failure is None, completion_s=float(completion) if failure is None else float("nan"),
-            region_m=(self.sim.region_m, self.sim.region_m), times=np.asarray(times, dtype=float),
+            task=self.task.name,
+            kind=self.task.kind,
+            team_counts=self.counts,
+            robot_types=tuple(r.name for r in self.robots),
+            trial=self.trial,
+            seed=self.seed,
+            completed=failure is None,
+            completion_s=float(completion) if failure is None else float("nan"),
+            region_m=(self.sim.region_m, self.sim.region_m),
+            times=np.asarray(times, dtype=float),
             poses=np.asarray(poses, dtype=float).reshape(len(times), self.n, 3),
-            coverage=np.asarray(coverage, dtype=float), blocks=blocks,
-            events=tuple(sorted(self.events, key=lambda e: e.time_s)), failure=failure, meta=meta)
+            coverage=np.asarray(coverage, dtype=float),
+            blocks=blocks,
+            events=tuple(sorted(self.events, key=lambda e: e.time_s)),
+            failure=failure,
+            meta=meta,
+        )

@@ -38,7 +38,7 @@ def load_evaluator(spec: str, timeout_s: float = 60.0) -> Evaluator:
     """Turn a config spelling into an evaluator; a ConfigError names what is wrong with it."""
     spec = spec.strip()
     if spec.startswith(COMMAND_PREFIX):
-        template = spec[len(COMMAND_PREFIX):].strip()
+        template = spec[len(COMMAND_PREFIX) :].strip()
         if not template:
             raise ConfigError("sim.evaluator: 'cmd:' needs a command template")
         return CommandEvaluator(template, timeout_s)
@@ -66,13 +66,16 @@ class CommandEvaluator:
         """Run the command for one trial; None when it reports not completed."""
         team_text = "-".join(str(int(n)) for n in team.values())
         try:
-            argv = [part.format(task=task.name, kind=task.kind, team=team_text, seed=seed,
-                                threshold=task.threshold_s) for part in shlex.split(self.template)]
+            argv = [
+                part.format(
+                    task=task.name, kind=task.kind, team=team_text, seed=seed, threshold=task.threshold_s
+                )
+                for part in shlex.split(self.template)
+            ]
         except (KeyError, IndexError, ValueError) as exc:
             raise ConfigError(f"sim.evaluator: bad command template {self.template!r}: {exc}") from exc
         try:
-            done = subprocess.run(argv, capture_output=True, text=True, timeout=self.timeout_s,
-                                  check=False)
+            done = subprocess.run(argv, capture_output=True, text=True, timeout=self.timeout_s, check=False)
         except subprocess.TimeoutExpired as exc:
             raise EvaluatorError(f"evaluator command timed out after {self.timeout_s:g} s") from exc
         except OSError as exc:

@@ -36,8 +36,13 @@ Progress = Callable[[int, int], None]
 
 def trial_seed(base_seed: int, task: str, team_id: str, trial: int) -> int:
     """Stable per-trial seed from (base seed, task, team, trial): same inputs, same seed, any machine."""
-    words = [int(base_seed) & 0xFFFFFFFF, (int(base_seed) >> 32) & 0xFFFFFFFF,
-             zlib.crc32(task.encode()), zlib.crc32(team_id.encode()), int(trial)]
+    words = [
+        int(base_seed) & 0xFFFFFFFF,
+        (int(base_seed) >> 32) & 0xFFFFFFFF,
+        zlib.crc32(task.encode()),
+        zlib.crc32(team_id.encode()),
+        int(trial),
+    ]
     state = np.random.SeedSequence(words).generate_state(2, dtype=np.uint32)
     return int((int(state[0]) << 31) ^ int(state[1]))
 
@@ -47,11 +52,17 @@ def sim_digest(config: ExperimentConfig, evaluator: Any = None) -> str:
     sim = config.sim.model_dump(mode="json")
     for key in ("workers", "log_traces", "trials"):
         sim.pop(key)
-    return object_digest({"version": SIM_VERSION, "code": physics_code_digest(), "seed": config.seed,
-                          "sim": sim,
-                          "agent_types": [a.model_dump(mode="json") for a in config.agent_types],
-                          "tasks": {t.name: t.kind for t in config.tasks},
-                          "evaluator": _evaluator_name(evaluator)})
+    return object_digest(
+        {
+            "version": SIM_VERSION,
+            "code": physics_code_digest(),
+            "seed": config.seed,
+            "sim": sim,
+            "agent_types": [a.model_dump(mode="json") for a in config.agent_types],
+            "tasks": {t.name: t.kind for t in config.tasks},
+            "evaluator": _evaluator_name(evaluator),
+        }
+    )
 
 
 @functools.cache
@@ -69,26 +80,41 @@ def validate_teams(config: ExperimentConfig, teams: pd.DataFrame) -> None:
         raise DataError(f"teams table: missing column(s) {missing}")
     tasks = {t.name: t for t in config.tasks}
     counts_table = teams[types].to_numpy(dtype=float)
-    for row, (task_name, given_id, counts) in enumerate(zip(teams["task"], teams["team_id"],
-                                                            counts_table, strict=True)):
+    for row, (task_name, given_id, counts) in enumerate(
+        zip(teams["task"], teams["team_id"], counts_table, strict=True)
+    ):
         if task_name not in tasks:
             raise ConfigError(f"teams row {row}: unknown task {task_name!r}; known: {list(tasks)}")
         if any(np.isnan(c) or int(c) != c or c < 0 for c in counts) or counts.sum() == 0:
-            raise DataError(f"teams row {row} ({task_name}): counts {counts.tolist()} must be "
-                            f"non-negative integers with at least one agent")
+            raise DataError(
+                f"teams row {row} ({task_name}): counts {counts.tolist()} must be "
+                f"non-negative integers with at least one agent"
+            )
         task = tasks[task_name]
-        forbidden = [t for t, c in zip(types, counts, strict=True)
-                     if c and task.allowed_types is not None and t not in task.allowed_types]
+        forbidden = [
+            t
+            for t, c in zip(types, counts, strict=True)
+            if c and task.allowed_types is not None and t not in task.allowed_types
+        ]
         if forbidden:
-            raise ConfigError(f"teams row {row}: team {make_team_id(counts)} has {forbidden}, which task "
-                              f"{task_name!r} does not allow (allowed_types: {task.allowed_types})")
+            raise ConfigError(
+                f"teams row {row}: team {make_team_id(counts)} has {forbidden}, which task "
+                f"{task_name!r} does not allow (allowed_types: {task.allowed_types})"
+            )
         if given_id != make_team_id(counts):
-            raise DataError(f"teams row {row}: team_id {given_id!r} does not match counts "
-                            f"{make_team_id(counts)}")
+            raise DataError(
+                f"teams row {row}: team_id {given_id!r} does not match counts {make_team_id(counts)}"
+            )
 
 
-def run_sweep(config: ExperimentConfig, teams: pd.DataFrame, out_dir: Path, workers: int | None = None,
-              progress: Progress | None = None, evaluator: Evaluator | str | None = None) -> pd.DataFrame:
+def run_sweep(
+    config: ExperimentConfig,
+    teams: pd.DataFrame,
+    out_dir: Path,
+    workers: int | None = None,
+    progress: Progress | None = None,
+    evaluator: Evaluator | str | None = None,
+) -> pd.DataFrame:
     """Run config.sim.trials trials of every (task, team) row; returns the trials table (see module doc)."""
     validate_teams(config, teams)
     out_dir = Path(out_dir)
@@ -130,9 +156,14 @@ def trials_frame(config: ExperimentConfig, rows: list[dict]) -> pd.DataFrame:
         rec = {"task": row["task"], "team_id": row["team_id"]}
         rec.update({t: int(n) for t, n in zip(types, row["counts"], strict=True)})
         completion = row["completion_s"]
-        rec.update(trial=int(row["trial"]), seed=int(row["seed"]),
-                   completion_s=float("nan") if completion is None else float(completion),
-                   completed=bool(row["completed"]), failure=str(row["failure"]), trace=str(row["trace"]))
+        rec.update(
+            trial=int(row["trial"]),
+            seed=int(row["seed"]),
+            completion_s=float("nan") if completion is None else float(completion),
+            completed=bool(row["completed"]),
+            failure=str(row["failure"]),
+            trace=str(row["trace"]),
+        )
         records.append(rec)
     columns = ["task", "team_id", *types, *TRIAL_COLUMNS[2:]]
     frame = pd.DataFrame.from_records(records, columns=columns)
@@ -177,8 +208,15 @@ def _reusable(out_dir: Path, task: str, team: str, trial: int, digest: str, log:
     return row
 
 
-def _execute(config: ExperimentConfig, jobs: list, out_dir: Path, digest: str, log: bool,
-             spec: Any, workers: int | None) -> Iterator[dict]:
+def _execute(
+    config: ExperimentConfig,
+    jobs: list,
+    out_dir: Path,
+    digest: str,
+    log: bool,
+    spec: Any,
+    workers: int | None,
+) -> Iterator[dict]:
     """Run the jobs in-process (1 worker or an unpicklable evaluator) or in a process pool."""
     workers = config.sim.workers if workers is None else workers
     in_process = workers <= 1 or len(jobs) <= 1 or not _picklable(spec)
@@ -205,8 +243,14 @@ def _init_worker(config_dump: dict, out_dir: str, digest: str, log: bool, spec: 
 
     config = ExperimentConfig.model_validate(config_dump)
     evaluator = load_evaluator(spec, config.sim.evaluator_timeout_s) if isinstance(spec, str) else spec
-    _WORKER.update(config=config, out_dir=Path(out_dir), digest=digest, log=log, evaluator=evaluator,
-                   config_digest=object_digest(config_dump))
+    _WORKER.update(
+        config=config,
+        out_dir=Path(out_dir),
+        digest=digest,
+        log=log,
+        evaluator=evaluator,
+        config_digest=object_digest(config_dump),
+    )
 
 
 def _run_job(task_name: str, counts: tuple[int, ...], trials: list[int]) -> list[dict]:
@@ -225,16 +269,27 @@ def _run_job(task_name: str, counts: tuple[int, ...], trials: list[int]) -> list
             failure = f"{CRASH_PREFIX}{type(exc).__name__}: {exc}"
             tb = traceback.format_exc(limit=3).strip().splitlines()
             failure += f" ({tb[-2].strip()})" if len(tb) >= 2 else ""
-        row = {"task": task_name, "team_id": team, "counts": list(counts), "trial": trial, "seed": seed,
-               "completion_s": completion, "completed": completion is not None, "failure": failure,
-               "trace": trace, "digest": _WORKER["digest"], "wall_s": round(time.perf_counter() - start, 4)}
+        row = {
+            "task": task_name,
+            "team_id": team,
+            "counts": list(counts),
+            "trial": trial,
+            "seed": seed,
+            "completion_s": completion,
+            "completed": completion is not None,
+            "failure": failure,
+            "trace": trace,
+            "digest": _WORKER["digest"],
+            "wall_s": round(time.perf_counter() - start, 4),
+        }
         write_json(row, _row_path(_WORKER["out_dir"], task_name, team, trial))
         rows.append(row)
     return rows
 
 
-def _one_trial(config: ExperimentConfig, task: TaskConfig, counts: tuple[int, ...], trial: int,
-               seed: int) -> tuple[float | None, str, str]:
+def _one_trial(
+    config: ExperimentConfig, task: TaskConfig, counts: tuple[int, ...], trial: int, seed: int
+) -> tuple[float | None, str, str]:
     """(completion_s or None, failure, trace) of one trial, by the evaluator or the simulator."""
     evaluator = _WORKER["evaluator"]
     if evaluator is not None:
@@ -260,10 +315,19 @@ def _write_trace(record: Any, path: Path, config: ExperimentConfig) -> None:
     try:
         from capreq.trace import write_trial_mcap
     except ImportError as exc:
-        raise RuntimeError("trace logging needs capreq.trace.write_trial_mcap (set sim.log_traces: "
-                           f"false to run without MCAP logs): {exc}") from exc
-    write_trial_mcap(record, path, {"experiment": config.experiment, "sim_digest": _WORKER["digest"],
-                                    "config_digest": _WORKER["config_digest"]})
+        raise RuntimeError(
+            "trace logging needs capreq.trace.write_trial_mcap (set sim.log_traces: "
+            f"false to run without MCAP logs): {exc}"
+        ) from exc
+    write_trial_mcap(
+        record,
+        path,
+        {
+            "experiment": config.experiment,
+            "sim_digest": _WORKER["digest"],
+            "config_digest": _WORKER["config_digest"],
+        },
+    )
 
 
 def _picklable(spec: Any) -> bool:

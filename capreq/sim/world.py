@@ -48,8 +48,7 @@ class CoverageGrid:
         axis = (np.arange(n) + 0.5) * edge
         xs, ys = np.meshgrid(axis, axis, indexing="xy")
         centres = np.column_stack([xs.ravel(), ys.ravel()])
-        return cls(centres=centres, seen=np.zeros(len(centres), dtype=bool),
-                   evidence=np.zeros(len(centres)))
+        return cls(centres=centres, seen=np.zeros(len(centres), dtype=bool), evidence=np.zeros(len(centres)))
 
     def observe(self, positions: np.ndarray, ranges: np.ndarray, gains: np.ndarray) -> None:
         """Add each in-range robot's evidence gain (dt / dwell, inf for instant) to the cells."""
@@ -77,9 +76,14 @@ def start_poses(n_robots: int, region_m: float) -> np.ndarray:
     return np.column_stack([xs, np.full(n_robots, START_Y_M), np.full(n_robots, np.pi / 2)])
 
 
-def place_blocks(kinds: tuple[str, ...], sim: SimConfig, rng: np.random.Generator,
-                 avoid: np.ndarray | None = None, min_sep_m: float = 0.8,
-                 avoid_m: float = 0.0) -> np.ndarray:
+def place_blocks(
+    kinds: tuple[str, ...],
+    sim: SimConfig,
+    rng: np.random.Generator,
+    avoid: np.ndarray | None = None,
+    min_sep_m: float = 0.8,
+    avoid_m: float = 0.0,
+) -> np.ndarray:
     """(B, 2) block positions, apart from each other and from `avoid`.
 
     "uniform": anywhere in the region's inner part. "cells": the region is cut into a grid of about B
@@ -88,7 +92,7 @@ def place_blocks(kinds: tuple[str, ...], sim: SimConfig, rng: np.random.Generato
     """
     boxes = _placement_boxes(len(kinds), sim, rng)
     placed: list[np.ndarray] = []
-    for (x0, y0, x1, y1) in boxes:
+    for x0, y0, x1, y1 in boxes:
         for _attempt in range(1000):
             point = rng.uniform((x0, y0), (x1, y1))
             far_from_blocks = all(np.hypot(*(point - q)) >= min_sep_m for q in placed)
@@ -108,5 +112,12 @@ def _placement_boxes(n: int, sim: SimConfig, rng: np.random.Generator) -> list[t
     rows = int(np.ceil(n / cols))
     cells = rng.permutation(rows * cols)[:n]
     width, height = (high - low) / cols, (high - low) / rows
-    return [(low + (c % cols) * width, low + (c // cols) * height,
-             low + (c % cols + 1) * width, low + (c // cols + 1) * height) for c in cells]
+    return [
+        (
+            low + (c % cols) * width,
+            low + (c // cols) * height,
+            low + (c % cols + 1) * width,
+            low + (c // cols + 1) * height,
+        )
+        for c in cells
+    ]
