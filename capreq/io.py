@@ -5,12 +5,13 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
+import secrets
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
+import numpy as np
 import pandas as pd
 
 from capreq.errors import DataError
@@ -18,18 +19,32 @@ from capreq.errors import DataError
 
 @contextmanager
 def atomic_path(path: str | os.PathLike[str], suffix: str = "") -> Iterator[Path]:
-    """Yield a temp path beside `path`; on success rename it onto `path`, on error remove it."""
+    """Yield a temp path beside `path`; on success rename it onto `path`, on error remove it.
+
+    The file gets the mode the umask gives (0644 under umask 022), like any file the user creates:
+    other users of the machine may read the artifacts.
+    """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix + ".tmp", dir=target.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
+    tmp = _new_file_beside(target, suffix)
     try:
         yield tmp
         os.replace(tmp, target)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _new_file_beside(target: Path, suffix: str) -> Path:
+    """Create an empty, uniquely named hidden file next to `target` (mode 0666 minus the umask)."""
+    while True:
+        candidate = target.with_name(f".{target.name}.{secrets.token_hex(6)}{suffix}.tmp")
+        try:
+            # O_EXCL: never an existing file; 0o666: the kernel applies the umask (mkstemp forces 0600)
+            os.close(os.open(candidate, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+        except FileExistsError:
+            continue
+        return candidate
 
 
 def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
@@ -97,8 +112,6 @@ def object_digest(obj: Any) -> str:
 
 def _json_default(value: Any) -> Any:
     """Make numpy scalars/arrays and paths JSON-serialisable."""
-    import numpy as np
-
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, np.generic):
