@@ -8,16 +8,19 @@ from typing import Any
 __version__ = "0.1.0"
 
 # Public names resolved lazily: `import capreq` stays cheap, and the solver stacks (cvxpy, pulp)
-# load only when used, in the safe order (see capreq._imports).
+# load only when used, in the safe order (see capreq.allocate._pulp).
 _EXPORTS = {
     "CapabilityModel": "capreq.model",
     "TeamSpace": "capreq.space",
     "CapabilityLearner": "capreq.learn",
+    "fit_with_negatives": "capreq.learn",
     "AllocationProblem": "capreq.allocate",
     "AllocationResult": "capreq.allocate",
     "solve_allocation": "capreq.allocate",
+    "check_plan": "capreq.allocate",
     "ExperimentConfig": "capreq.config",
     "load_config": "capreq.config",
+    "SolverStatus": "capreq.status",
 }
 
 __all__ = ["__version__", *sorted(_EXPORTS)]

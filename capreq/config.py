@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
 
@@ -9,7 +10,58 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from capreq.errors import ConfigError
-from capreq.sim.config import AgentTypeConfig, SimConfig, TaskKind
+
+Manipulation = Literal["none", "light", "heavy"]  # "heavy" lifts light and heavy blocks
+TaskKind = Literal["explore", "pick_light", "pick_mixed", "pick_heavy", "find_and_pick"]
+
+
+class AgentTypeConfig(BaseModel):
+    """One agent type's physical parameters (data, not code)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str
+    speed_mps: float = Field(gt=0)
+    perception_range_m: float = Field(gt=0)
+    manipulation: Manipulation = "none"
+    pick_time_s: dict[str, float] = Field(default_factory=dict)  # per block kind
+    energy_per_m: float = Field(default=1.0, ge=0)
+    perception_dwell_s: float = Field(default=0.0, ge=0)  # time a thing must stay in range to be seen
+    pick_success: float = Field(default=0.9, gt=0, le=1)  # chance one pick attempt works
+    footprint_m: float = Field(default=0.2, gt=0)  # body radius: robots closer than 2x slow down
+    speed_noise: float = Field(default=0.1, ge=0)  # relative std of the commanded speed per step
+    heading_noise_rad: float = Field(default=0.15, ge=0)  # std of the heading error per step
+    localization_noise_m: float = Field(default=0.05, ge=0)  # std of the pose-estimate drift per step
+    pick_time_noise: float = Field(default=0.15, ge=0)  # relative std (log-normal) of one attempt
+    pick_fail_fraction: float = Field(default=0.25, gt=0, le=1)  # share of an attempt before a slip shows
+
+
+class SimConfig(BaseModel):
+    """How trials are run: region, clock, team messaging, and an optional external evaluator."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    trials: int = Field(default=5, ge=1)
+    region_m: float = Field(default=6.0, gt=0)
+    dt_s: float = Field(default=0.5, gt=0)
+    time_cap_s: float = Field(default=600.0, gt=0)
+    log_traces: bool = True
+    workers: int = Field(default=2, ge=1)
+    cell_m: float = Field(default=0.25, gt=0)  # coverage-grid resolution
+    explore_coverage: float = Field(default=0.95, gt=0, le=1)  # share of cells that counts as covered
+    message_delay_s: float = Field(default=1.5, ge=0)  # mean (exponential) delay of a team message
+    message_loss: float = Field(default=0.15, ge=0, lt=1)  # chance a team message is lost
+    heartbeat_s: float = Field(default=4.0, gt=0)  # robots re-broadcast their claim this often
+    crowd_slowdown: float = Field(default=0.5, gt=0, le=1)  # speed factor when bodies are too close
+    n_blocks: int = Field(default=4, ge=1)  # blocks in the pick tasks
+    block_layout: Literal["uniform", "cells"] = "cells"  # see capreq.sim._world.place_blocks
+    block_margin_m: float = Field(default=0.4, ge=0)  # blocks keep this far from the region border
+    hidden_min_dist_m: float = Field(default=2.0, ge=0)  # find-and-pick block: this far from the start
+    pose_hz: float = Field(default=2.0, gt=0)  # poses are recorded at (at most) this rate
+    # A user evaluator replacing the simulator: "module:function" (a Python callable) or
+    # "cmd: <command template with {task} {team} {seed}>" that prints a completion time.
+    evaluator: str | None = None
+    evaluator_timeout_s: float = Field(default=60.0, gt=0)
 
 
 class TaskConfig(BaseModel):
@@ -56,7 +108,7 @@ class LearnConfig(BaseModel):
     alpha_a: float = Field(default=0.25, ge=0)
     backend: Literal["highs", "cvxpy"] = "highs"
     use_negatives: bool = False
-    # options of capreq.negatives.fit_with_negatives (margin, penalties, MILP budget), see its docs
+    # options of capreq.learn.fit_with_negatives (margin, penalties, MILP budget), see its docs
     negative_options: dict[str, Any] = Field(default_factory=dict)
 
 
@@ -91,7 +143,7 @@ class ExperimentConfig(BaseModel):
     sim: SimConfig = Field(default_factory=SimConfig)
     labeling: LabelConfig = Field(default_factory=LabelConfig)
     learning: LearnConfig
-    allocation: dict[str, Any] | None = None  # validated by capreq.scenario.ScenarioConfig
+    allocation: dict[str, Any] | None = None  # validated by capreq.allocate.ScenarioConfig
     runner: RunnerConfig = Field(default_factory=RunnerConfig)
 
     @model_validator(mode="after")
@@ -186,3 +238,43 @@ def _set_dotted(raw: dict[str, Any], dotted: str, value: Any) -> None:
         if not isinstance(node, dict):
             raise ConfigError(f"--set {dotted}: {key} is not a section")
     node[leaf] = value
+
+
+def parse_assignments(pairs: Sequence[str]) -> dict[str, Any]:
+    """CLI `--set key=value` pairs -> {dotted key: YAML-typed value}."""
+    out: dict[str, Any] = {}
+    for pair in pairs:
+        key, sep, text = pair.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set {pair!r}: expected key=value, e.g. learning.alpha_a=0.5")
+        try:
+            out[key.strip()] = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"--set {pair!r}: value is not valid YAML: {exc}") from exc
+    return out
+
+
+def apply_overrides(config: ExperimentConfig, overrides: Mapping[str, Any] | None) -> ExperimentConfig:
+    """A copy of `config` with dotted overrides set, validated again (errors name the field)."""
+    if not overrides:
+        return config
+    raw = config.model_dump(mode="json")
+    for dotted, value in overrides.items():
+        *parents, leaf = dotted.split(".")
+        node = raw
+        for key in parents:
+            if node.get(key) is None:
+                node[key] = {}  # an unset optional section (e.g. allocation) starts empty
+            if not isinstance(node[key], dict):
+                raise ConfigError(f"override {dotted}: {key} is not a section")
+            node = node[key]
+        node[leaf] = value
+    return parse_config(raw, source="overrides")
+
+
+def absolute_data_dir(config: ExperimentConfig, base: str | Path) -> ExperimentConfig:
+    """A copy of `config` whose data_dir is absolute (resolved against `base` when relative)."""
+    data_dir = Path(config.data_dir)
+    if data_dir.is_absolute():
+        return config
+    return config.model_copy(update={"data_dir": (Path(base) / data_dir).resolve()})

@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from capreq.errors import DataError
+from capreq.io import write_bytes_atomic
 
 DEFAULT_TOL = 1e-7
 
@@ -178,8 +179,6 @@ class CapabilityModel:
         """Serialise to JSON (and write it atomically when a path is given)."""
         text = json.dumps(self.to_dict(), indent=2, default=float)
         if path is not None:
-            from capreq.io import write_bytes_atomic
-
             write_bytes_atomic(path, text.encode())
         return text
 

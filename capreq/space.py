@@ -111,3 +111,18 @@ class TeamSpace:
             return teams
         chosen = np.sort(rng.choice(len(teams), size=n, replace=False))
         return teams[chosen]
+
+
+def team_id(counts: Sequence[int]) -> str:
+    """Stable, readable id of a team: its counts joined by '-', e.g. '0-1-0-2-1'."""
+    return "-".join(str(int(c)) for c in counts)
+
+
+def parse_team(text: str, n_types: int) -> tuple[int, ...]:
+    """Inverse of team_id; accepts '-' or ',' separators."""
+    parts = text.replace(",", "-").split("-")
+    if len(parts) != n_types or not all(p.strip().isdigit() for p in parts):
+        raise ValueError(
+            f"team {text!r}: expected {n_types} non-negative counts like {team_id([0] * n_types)}"
+        )
+    return tuple(int(p) for p in parts)

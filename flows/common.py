@@ -6,7 +6,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from capreq.artifacts import (
+from capreq.config import ExperimentConfig
+from capreq.errors import DataError
+from capreq.io import write_json
+from capreq.pipeline import (
     StagePlan,
     StageRecord,
     artifact_path,
@@ -18,9 +21,6 @@ from capreq.artifacts import (
     stage_spec,
     stale_outputs,
 )
-from capreq.config import ExperimentConfig
-from capreq.errors import DataError
-from capreq.io import write_json
 from tasks import stage_task
 from tasks.common import configured, report_progress
 

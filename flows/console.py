@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from rich.columns import Columns
 from rich.console import Console
 from rich.progress import (
     BarColumn,
@@ -19,9 +20,9 @@ from rich.progress import (
 )
 from rich.table import Table
 
-from capreq.artifacts import STAGES, StagePlan, absolute_data_dir, parse_assignments, plan_run
-from capreq.config import ExperimentConfig, load_config
-from capreq.io import read_json
+from capreq.config import ExperimentConfig, absolute_data_dir, load_config, parse_assignments
+from capreq.io import read_json, read_parquet
+from capreq.pipeline import STAGES, StagePlan, artifact_path, plan_run
 from flows.local_server import LocalServer
 
 STATUS_STYLE = {"ran": "green", "cached": "cyan", "skipped": "dim", "failed": "bold red"}
@@ -95,11 +96,12 @@ def run_with_progress(
     config = absolute_data_dir(load_config(config_path, parse_assignments(set_pairs)), Path.cwd())
     plans = plan_run(config, from_stage, only)  # bad stage names fail before Prefect starts
     with LocalServer() as server:  # starts now; imports below overlap its start-up
-        return _run(config, plans, server, from_stage, only, show_progress)
+        return _run(config, config_path, plans, server, from_stage, only, show_progress)
 
 
 def _run(
     config: ExperimentConfig,
+    config_path: Path,
     plans: list[StagePlan],
     server: LocalServer,
     from_stage: str | None,
@@ -129,6 +131,7 @@ def _run(
         raise error if error else RuntimeError("the pipeline wrote no run summary")
     summary = read_json(summary_path)
     summary["experiment_dir"] = str(config.experiment_dir())
+    summary["config_path"] = str(config_path)
     if error is not None:
         summary["error"] = f"{type(error).__name__}: {error}"
     return summary
@@ -159,23 +162,40 @@ def print_summary(summary: dict[str, Any], console: Console | None = None) -> No
     console.print(table)
     console.print(
         f"total {summary.get('total_s', 0.0):.1f} s in the flow; artifacts in "
-        f"{_short(summary.get('experiment_dir', ''))}/ ; Prefect runs and UI artifacts in "
-        f"{_short(os.environ.get('PREFECT_HOME', '~/.prefect'))}/ "
-        "(browse: prefect server start --host 127.0.0.1)"
+        f"{_short(summary.get('experiment_dir', ''))}/ ; Prefect runs in "
+        f"{_short(os.environ.get('PREFECT_HOME', '~/.prefect'))}/"
     )
     if "error" in summary:
         console.print(f"[bold red]error:[/] {summary['error']}")
     elif summary.get("experiment_dir"):
         done = {r["stage"] for r in summary["stages"] if r["status"] in ("ran", "cached")}
         print_results(Path(summary["experiment_dir"]), console, done)
+        print_where_to_look(summary, console)
+
+
+def print_where_to_look(summary: dict[str, Any], console: Console) -> None:
+    """The closing lines: the report figures, the rerun recordings, the Prefect UI on these runs."""
+    exp_dir = Path(summary["experiment_dir"])
+    config = summary.get("config_path") or "CONFIG"
+    figures = sorted(artifact_path(exp_dir, "report").glob("*.png"))
+    lines = ["where to look:"]
+    if figures:
+        lines.append(
+            f"  figures     {_short(str(figures[0].parent))}/ ({', '.join(f.name for f in figures)})"
+        )
+    recordings = artifact_path(exp_dir, "recordings")
+    if (recordings / "plan.rrd").exists():
+        lines.append(f"  the plan    capreq view plan -c {config} --web   (rerun's web viewer on 127.0.0.1)")
+    if (recordings / "model.rrd").exists():
+        lines.append(f"  the model   capreq view model -c {config} --web")
+    if (recordings / "trials.rrd").exists():
+        lines.append(f"  a trial     capreq view trial -c {config} TASK   (lists the teams with traces)")
+    lines.append("  Prefect UI  make ui   (this project's runs, offline)")
+    console.print("\n".join(lines), highlight=False)
 
 
 def print_results(exp_dir: Path, console: Console, stages: set[str]) -> None:
     """The learned A and b side by side, and the plan's outcome, for the stages this run went through."""
-    from rich.columns import Columns
-
-    from capreq.artifacts import artifact_path
-    from capreq.io import read_parquet
 
     caps, reqs = artifact_path(exp_dir, "capabilities"), artifact_path(exp_dir, "requirements")
     if "learn" in stages and caps.exists() and reqs.exists():

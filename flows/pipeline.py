@@ -7,8 +7,8 @@ from typing import Any
 
 from prefect import flow
 
-from capreq.artifacts import RunSummary, StageRecord, absolute_data_dir, apply_overrides, plan_run
-from capreq.config import ExperimentConfig
+from capreq.config import ExperimentConfig, absolute_data_dir, apply_overrides
+from capreq.pipeline import RunSummary, StageRecord, plan_run
 from flows.common import run_stage, write_summary
 from flows.publish import publish_stage
 

@@ -6,8 +6,8 @@ from pathlib import Path
 
 from prefect.artifacts import create_markdown_artifact, create_table_artifact
 
-from capreq.artifacts import artifact_key, artifact_path, matrix_markdown, table_rows
 from capreq.io import read_json, read_parquet
+from capreq.pipeline import artifact_key, artifact_path, matrix_markdown, table_rows
 
 
 def publish_stage(experiment: str, exp_dir: Path, stage: str) -> None:

@@ -16,8 +16,8 @@ import logging
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from capreq.artifacts import absolute_data_dir
-from capreq.config import ExperimentConfig, load_config
+from capreq.config import ExperimentConfig, absolute_data_dir, load_config
+from capreq.environment import prefect_environment
 from capreq.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -99,7 +99,6 @@ def serve_all(
 
 def main(argv: list[str] | None = None) -> None:
     """`python flows/serve.py [--configs DIR] [--data-root DIR]`."""
-    from capreq.environment import prefect_environment
 
     prefect_environment()  # before Prefect is imported: offline, PREFECT_HOME in the project
     parser = argparse.ArgumentParser(

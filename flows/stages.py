@@ -7,8 +7,8 @@ from typing import Any
 
 from prefect import Flow, flow
 
-from capreq.artifacts import StagePlan, absolute_data_dir
-from capreq.config import ExperimentConfig
+from capreq.config import ExperimentConfig, absolute_data_dir
+from capreq.pipeline import StagePlan
 from flows.common import check_inputs, run_stage
 from flows.publish import publish_stage
 

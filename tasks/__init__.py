@@ -1,5 +1,5 @@
 """Prefect tasks: one per stage. Each reads its inputs, calls capreq, writes its artifact atomically
-under data/<experiment>/ and returns its paths and content digests (see capreq.artifacts)."""
+under data/<experiment>/ and returns its paths and content digests (see capreq.pipeline)."""
 
 from __future__ import annotations
 

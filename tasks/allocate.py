@@ -7,19 +7,24 @@ from typing import Any
 
 from prefect import task
 
-from capreq.artifacts import artifact_path, result_from_report, stage_outputs
+from capreq.allocate import (
+    AllocationResult,
+    build_problem,
+    check_plan,
+    plan_tables,
+    scenario_config,
+    solve_allocation,
+)
 from capreq.config import ExperimentConfig
+from capreq.io import read_json, write_json, write_parquet
+from capreq.model import CapabilityModel
+from capreq.pipeline import artifact_path, stage_outputs
 from tasks.common import log, stage_policy
 
 
 @task(name="allocate", cache_policy=stage_policy("allocate"), persist_result=True)
 def allocate(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> dict[str, Any]:
     """Plan teams, routes and a schedule with the learned model; write the plan, routes and report."""
-    from capreq.allocate import check_plan, solve_allocation
-    from capreq.io import write_json, write_parquet
-    from capreq.model import CapabilityModel
-    from capreq.scenario import build_problem, plan_tables, scenario_config
-
     model = CapabilityModel.from_json(artifact_path(exp_dir, "model"))
     problem, _ = build_problem(config, model)
     scen = scenario_config(config)
@@ -44,11 +49,7 @@ def allocate(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> 
 
 def load_plan(config: ExperimentConfig, exp_dir: str | Path) -> tuple[Any, Any, Any]:
     """(scenario, problem, result) of the allocate stage's artifacts, for execute and visualize."""
-    from capreq.io import read_json
-    from capreq.model import CapabilityModel
-    from capreq.scenario import build_problem
-
     model = CapabilityModel.from_json(artifact_path(exp_dir, "model"))
     problem, scenario = build_problem(config, model)
-    result = result_from_report(read_json(artifact_path(exp_dir, "allocation_report")))
+    result = AllocationResult.from_dict(read_json(artifact_path(exp_dir, "allocation_report")))
     return scenario, problem, result

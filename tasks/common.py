@@ -14,9 +14,9 @@ from prefect.cache_policies import INPUTS, TASK_SOURCE, CachePolicy
 from prefect.context import TaskRunContext
 from prefect.utilities.hashing import hash_objects
 
-from capreq.artifacts import stage_key_parts
 from capreq.config import ExperimentConfig
 from capreq.io import file_digest
+from capreq.pipeline import stage_key_parts
 
 CACHE_DIRNAME = ".cache"  # Prefect result storage (the cache records) inside each experiment dir
 

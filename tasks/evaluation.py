@@ -2,7 +2,7 @@
 
 The ground-truth oracle (paper eq. 13) stands in for simulate + label: each case task draws the truth
 of every seed, trains on the entire space or a random subset and scores on the entire space
-(capreq.evaluate). Each case is one cached task writing cases/case_<k>.parquet; the report task joins
+(capreq.experiment.evaluate). Each case is one cached task writing cases/case_<k>.parquet; the report task joins
 them into evaluation.parquet, the error figure and the timing table.
 """
 
@@ -12,27 +12,27 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 from prefect import task
 from prefect.cache_policies import INPUTS, TASK_SOURCE, CachePolicy
 from prefect.context import TaskRunContext
 from prefect.utilities.hashing import hash_objects
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from capreq.artifacts import artifact_digest, code_digest
 from capreq.config import RunnerConfig
+from capreq.experiment import CASES, METHODS, MODES, error_markdown, evaluate, timing_markdown
+from capreq.io import read_parquet, write_bytes_atomic, write_parquet
+from capreq.pipeline import artifact_digest, code_digest
+from capreq.viz import error_distribution
 from tasks.common import log
 
 EVAL_CODE = (
-    "capreq.evaluate",
-    "capreq.synthetic",
+    "capreq.experiment._evaluate",
+    "capreq.experiment._synthetic",
     "capreq.learn",
-    "capreq.learn_reduce",
-    "capreq.learn_cvxpy",
-    "capreq.negatives",
-    "capreq.negatives_lp",
-    "capreq.negatives_reduce",
     "capreq.model",
     "capreq.space",
+    "capreq.status",
 )
 
 
@@ -57,9 +57,6 @@ class EvaluationConfig(BaseModel):
     @model_validator(mode="after")
     def _known_choices(self) -> EvaluationConfig:
         """Unknown cases, modes or methods fail when the parameters are validated, before any run."""
-        from capreq.evaluate import METHODS, MODES
-        from capreq.synthetic import CASES
-
         for field, chosen, known in (
             ("cases", self.cases, list(CASES)),
             ("modes", self.modes, list(MODES)),
@@ -75,7 +72,7 @@ class EvaluationConfig(BaseModel):
         return Path(self.data_dir) / self.name
 
     def options(self) -> dict[str, Any]:
-        """Keyword arguments of capreq.evaluate.evaluate, except the cases."""
+        """Keyword arguments of capreq.experiment.evaluate, except the cases."""
         return {
             "modes": self.modes,
             "seeds": self.seeds,
@@ -117,9 +114,6 @@ def case_path(config: EvaluationConfig, case: int) -> Path:
 @task(name="oracle-case", cache_policy=EVAL_POLICY, persist_result=True)
 def oracle_case(config: EvaluationConfig, case: int) -> dict[str, Any]:
     """Evaluate one case on the ground-truth oracle for every seed, mode and method; write its rows."""
-    from capreq.evaluate import evaluate
-    from capreq.io import write_parquet
-
     df = evaluate(cases=[case], **config.options())
     path = write_parquet(df, case_path(config, case))
     log(f"case {case}: {len(df)} rows, mean error {100 * df['error'].mean():.2f}%")
@@ -129,17 +123,12 @@ def oracle_case(config: EvaluationConfig, case: int) -> dict[str, Any]:
 @task(name="evaluation-report", cache_policy=INPUTS + TASK_SOURCE, persist_result=True)
 def evaluation_report(out_dir: str, case_results: list[dict[str, Any]]) -> dict[str, Any]:
     """Join the case tables into evaluation.parquet; write the error figure and the timing markdown."""
-    import pandas as pd
-
-    from capreq.evaluate import error_figure, error_markdown, timing_markdown
-    from capreq.io import read_parquet, write_bytes_atomic, write_parquet
-
     out = Path(out_dir)
     df = pd.concat(
         [read_parquet(r["path"]) for r in sorted(case_results, key=lambda r: r["case"])], ignore_index=True
     )
     table = write_parquet(df, out / "evaluation.parquet")
-    figure = error_figure(df, out / "error_distribution.png")
+    figure = error_distribution(df, out / "error_distribution.png")
     text = (
         "# Computational evaluation\n\n## Fit time (median over seeds)\n\n"
         + timing_markdown(df)

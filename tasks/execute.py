@@ -6,8 +6,10 @@ from typing import Any
 
 from prefect import task
 
-from capreq.artifacts import artifact_path, stage_outputs
 from capreq.config import ExperimentConfig
+from capreq.experiment import execute_plan
+from capreq.io import write_json, write_parquet
+from capreq.pipeline import artifact_path, stage_outputs
 from tasks.allocate import load_plan
 from tasks.common import log, stage_policy
 
@@ -15,9 +17,6 @@ from tasks.common import log, stage_policy
 @task(name="execute", cache_policy=stage_policy("execute"), persist_result=True)
 def execute(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> dict[str, Any]:
     """Simulate every planned task with its team in route order; write the execution table and report."""
-    from capreq.execute import execute_plan
-    from capreq.io import write_json, write_parquet
-
     _, problem, result = load_plan(config, exp_dir)
     table, mission_s = execute_plan(config, problem, result, seed=config.seed)
     write_parquet(table, artifact_path(exp_dir, "execution"))

@@ -6,17 +6,16 @@ from typing import Any
 
 from prefect import task
 
-from capreq.artifacts import artifact_path, stage_outputs
 from capreq.config import ExperimentConfig
+from capreq.io import read_parquet, write_parquet
+from capreq.pipeline import artifact_path, stage_outputs
+from capreq.trials import label_trials
 from tasks.common import log, stage_policy
 
 
 @task(name="label", cache_policy=stage_policy("label"), persist_result=True)
 def label(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> dict[str, Any]:
     """Turn trial outcomes into validity labels per (task, team) and write labels.parquet."""
-    from capreq.io import read_parquet, write_parquet
-    from capreq.label import label_trials
-
     trials = read_parquet(artifact_path(exp_dir, "trials"))
     labels = label_trials(trials, config)
     write_parquet(labels, artifact_path(exp_dir, "labels"))

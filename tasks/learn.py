@@ -6,18 +6,17 @@ from typing import Any
 
 from prefect import task
 
-from capreq.artifacts import artifact_path, stage_outputs
 from capreq.config import ExperimentConfig
+from capreq.io import read_parquet, write_bytes_atomic, write_json, write_parquet
+from capreq.learn import learn_from_labels
+from capreq.pipeline import artifact_path, stage_outputs
+from capreq.trials import label_table
 from tasks.common import log, stage_policy
 
 
 @task(name="learn", cache_policy=stage_policy("learn"), persist_result=True)
 def learn(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> dict[str, Any]:
     """Fit the capability model to the labels; write its tables, model.json, report and label table."""
-    from capreq.io import read_parquet, write_bytes_atomic, write_json, write_parquet
-    from capreq.label import label_table
-    from capreq.learn_stage import learn_from_labels
-
     labels = read_parquet(artifact_path(exp_dir, "labels"))
     trials = read_parquet(artifact_path(exp_dir, "trials"))
     model, report = learn_from_labels(labels, config)

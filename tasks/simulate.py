@@ -11,11 +11,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 from prefect import flow, task
 from prefect.futures import as_completed
 
-from capreq.artifacts import artifact_path, stage_outputs, team_batches
 from capreq.config import ExperimentConfig
+from capreq.io import read_parquet, write_parquet
+from capreq.pipeline import artifact_path, stage_outputs, team_batches
+from capreq.sim import run_sweep
 from tasks.common import log, report_progress, stage_policy
 from tasks.runners import batch_count, make_task_runner
 
@@ -23,10 +26,6 @@ from tasks.runners import batch_count, make_task_runner
 @task(name="simulate-batch", retries=1)
 def simulate_batch(config: ExperimentConfig, exp_dir: str, teams: list[dict[str, Any]]) -> int:
     """Run every trial of a batch of (task, team) rows into trials.d/; returns the trial count."""
-    import pandas as pd
-
-    from capreq.sim.sweep import run_sweep
-
     run_sweep(config, pd.DataFrame(teams), Path(exp_dir), workers=1)
     return len(teams) * config.sim.trials
 
@@ -47,9 +46,6 @@ def simulate_batches(config: ExperimentConfig, exp_dir: str, batches: list[list[
 @task(name="simulate", cache_policy=stage_policy("simulate"), persist_result=True)
 def simulate(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> dict[str, Any]:
     """Run config.sim.trials trials of every sampled team (resuming from trials.d/); write trials.parquet."""
-    from capreq.io import read_parquet, write_parquet
-    from capreq.sim.sweep import run_sweep
-
     teams = read_parquet(artifact_path(exp_dir, "teams"), columns=["task", "team_id"])
     if config.runner.kind != "threads":
         batches = [b.to_dict(orient="records") for b in team_batches(teams, batch_count(config.runner))]

@@ -1,4 +1,4 @@
-"""The visualize stage as a Prefect task: rerun recordings (.rrd) of trials, the learned model, the plan."""
+"""The visualize stage as a Prefect task: rerun recordings (.rrd) and the report's figures (.png)."""
 
 from __future__ import annotations
 
@@ -7,16 +7,29 @@ from typing import Any
 
 from prefect import task
 
-from capreq.artifacts import artifact_path, showcase_trials, stage_outputs
 from capreq.config import ExperimentConfig
+from capreq.io import read_parquet
+from capreq.model import CapabilityModel
+from capreq.pipeline import artifact_path, stage_outputs
+from capreq.viz import (
+    analytics_off,
+    log_model,
+    log_plan,
+    log_trial_mcap,
+    model_blueprint,
+    plan_blueprint,
+    save_recording,
+    showcase_trials,
+    trial_blueprint,
+    write_figures,
+)
 from tasks.common import log, stage_policy
 
 
 @task(name="visualize", cache_policy=stage_policy("visualize"), persist_result=True)
 def visualize(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> dict[str, Any]:
-    """Save recordings/model.rrd, trials.rrd (when traces were logged) and plan.rrd (when planned)."""
-    from capreq.viz_io import analytics_off
-
+    """Save recordings/model.rrd, trials.rrd (when traces were logged), plan.rrd (when planned) and the
+    figures under report/ (model heatmaps and boundaries; the plan map when planned)."""
     analytics_off()
     out = artifact_path(exp_dir, "recordings")
     written = [_model_recording(config, Path(exp_dir), out / "model.rrd")]
@@ -29,15 +42,13 @@ def visualize(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) ->
         if old not in written:  # a recording of a stage this config no longer runs
             old.unlink()
     log(f"recordings: {', '.join(p.name for p in written)} in {out}")
+    figures = write_figures(exp_dir, config)
+    log(f"figures: {', '.join(p.name for p in figures.values())} in {artifact_path(exp_dir, 'report')}")
     return stage_outputs(exp_dir, "visualize")
 
 
 def _model_recording(config: ExperimentConfig, exp_dir: Path, path: Path) -> Path:
     """A, b, the labelled teams against the learned boundary, errors."""
-    from capreq.io import read_parquet
-    from capreq.model import CapabilityModel
-    from capreq.viz import log_model, model_blueprint, save_recording
-
     model = CapabilityModel.from_json(artifact_path(exp_dir, "model"))
     labels = read_parquet(artifact_path(exp_dir, "labels"))
     table_path = artifact_path(exp_dir, "label_table")
@@ -52,9 +63,6 @@ def _model_recording(config: ExperimentConfig, exp_dir: Path, path: Path) -> Pat
 
 def _trials_recording(exp_dir: Path, path: Path) -> Path | None:
     """A few trials per task from their MCAP logs (None when the sweep logged no traces)."""
-    from capreq.io import read_parquet
-    from capreq.viz import log_trial_mcap, save_recording, trial_blueprint
-
     trials = read_parquet(artifact_path(exp_dir, "trials"))
     if "trace" in trials.columns:  # a trace deleted by hand is skipped, not an error
         trials = trials[[bool(t) and (exp_dir / str(t)).is_file() for t in trials["trace"]]]
@@ -75,8 +83,6 @@ def _trials_recording(exp_dir: Path, path: Path) -> Path | None:
 
 def _plan_recording(config: ExperimentConfig, exp_dir: Path, path: Path) -> Path:
     """The plan on the scenario map, agents moving along their routes, executed times if any."""
-    from capreq.io import read_parquet
-    from capreq.viz import log_plan, plan_blueprint, save_recording
     from tasks.allocate import load_plan
 
     scenario, problem, result = load_plan(config, exp_dir)

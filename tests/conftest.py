@@ -9,13 +9,12 @@ from pathlib import Path
 import pytest
 
 from capreq.environment import offline_environment
+from tests.helpers import REPO
 
 _PREFECT_HOME = Path(tempfile.mkdtemp(prefix="capreq-prefect-"))
 os.environ.setdefault("PREFECT_HOME", str(_PREFECT_HOME))
 os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
 offline_environment()  # the same defaults the CLI and the flows use
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="session")

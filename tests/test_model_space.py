@@ -9,8 +9,8 @@ import pytest
 from capreq.config import parse_config
 from capreq.errors import ConfigError, DataError
 from capreq.model import CapabilityModel
-from capreq.sampling import parse_team, sample_teams, space_sizes, team_id
-from capreq.space import TeamSpace
+from capreq.space import TeamSpace, parse_team, team_id
+from capreq.trials._sampling import sample_teams, space_sizes
 
 TYPES = ["smallbot1", "smallbot2", "largebot1", "largebot2", "largebot3"]
 

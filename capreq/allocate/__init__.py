@@ -1,18 +1,55 @@
-"""Allocation: the teaming, routing and scheduling MILP with learned constraints, and checked plans."""
+"""Allocation: teams, routes and a schedule that meet the learned requirements, and checked plans.
+
+`build_problem` turns an experiment config and a learned model into an `AllocationProblem`;
+`solve_allocation` solves it (formulation "strong": a makespan sweep over a route relaxation plus
+exact windows; "arc": one tightened MILP; "paper": the paper's model) into a solver-neutral
+`AllocationResult`; `check_plan` re-checks a plan against every rule, independently of the solver.
+See docs/allocation.md.
+"""
 
 from __future__ import annotations
 
-from capreq.allocate.check import check_plan
-from capreq.allocate.problem import AllocationProblem, AllocationResult
-from capreq.allocate.solve import DEFAULT_FORMULATION, FORMULATIONS, solve_allocation
-from capreq.allocate.solvers import available_solvers
+from capreq.allocate._check import check_plan
+from capreq.allocate._decode import next_legs, precedence_order
+from capreq.allocate._problem import AllocationProblem, AllocationResult, EnergyModel, relative_gap
+from capreq.allocate._scenario import (
+    PAPER_A_T,
+    PAPER_B_T,
+    PAPER_CAPABILITIES,
+    Scenario,
+    ScenarioConfig,
+    build_problem,
+    paper_model,
+    plan_tables,
+    scenario_config,
+    schedule_table,
+)
+from capreq.allocate._solve import DEFAULT_FORMULATION, FORMULATIONS, Formulation, solve_allocation
+from capreq.allocate._solvers import SOLVERS, SolveOutcome, available_solvers
 
 __all__ = [
     "DEFAULT_FORMULATION",
     "FORMULATIONS",
+    "PAPER_A_T",
+    "PAPER_B_T",
+    "PAPER_CAPABILITIES",
+    "SOLVERS",
     "AllocationProblem",
     "AllocationResult",
+    "EnergyModel",
+    "Formulation",
+    "Scenario",
+    "ScenarioConfig",
+    "SolveOutcome",
     "available_solvers",
+    "build_problem",
     "check_plan",
+    "next_legs",
+    "paper_model",
+    "plan_tables",
+    "precedence_order",
+    "relative_gap",
+    "scenario_config",
+    "schedule_table",
     "solve_allocation",
 ]

@@ -1,1 +1,22 @@
-"""CLI command groups, one module per area."""
+"""The CLI's commands, one private module per area; `register` adds them all to a typer app.
+
+The Prefect commands (run, serve, bench pipeline) live beside the flows (flows/commands.py) and are
+added by the console script, flows/cli.py, so the library never imports Prefect.
+"""
+
+from __future__ import annotations
+
+import typer
+
+from capreq.commands import _allocation, _learning, _trials, _viewing
+
+AREAS = (_learning, _trials, _allocation, _viewing)
+
+
+def register(app: typer.Typer, bench_app: typer.Typer) -> None:
+    """Add every area's commands to `app` and its benchmarks to `bench_app`."""
+    for area in AREAS:
+        area.register(app, bench_app)
+
+
+__all__ = ["register"]

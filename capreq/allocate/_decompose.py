@@ -1,0 +1,312 @@
+"""capreq's default solve for C_d * energy + C_t * makespan: a makespan sweep, then exact windows.
+
+1. The route relaxation (its routes grown by capreq.allocate.labels) swept over deadlines
+   (capreq.allocate.sweep) splits the makespan range into intervals, each with a lower bound; the
+   lowest are refined by the integer relaxation, intervals that cannot beat the incumbent are closed
+   at once, and every integer route set is scheduled, as it is and repaired
+   (capreq.allocate.repair), as a candidate plan.
+2. The open intervals, lowest bound first, are solved exactly as windows: the tightened arc model
+   with the window's deadline as horizon, t_u >= the window's low end, the route columns (so the arc
+   flow is a sum of single-agent routes that fit the window) and the incumbent as a cutoff row.
+The global bound is the least interval bound, so the gap is proved, not estimated.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from capreq.allocate._cuts import add_subtour_cuts
+from capreq.allocate._decode import Route, Schedule, over_energy, schedule
+from capreq.allocate._energy_bound import energy_lower_bound
+from capreq.allocate._labels import dominant_routes, dominant_routes_within
+from capreq.allocate._milp import Bounds, edges, make_bounds, milp_routes, set_start
+from capreq.allocate._problem import AllocationProblem
+from capreq.allocate._repair import repair
+from capreq.allocate._routes import RouteColumn, add_route_columns
+from capreq.allocate._solvers import SolveOutcome, run
+from capreq.allocate._strong_model import build_strong
+from capreq.allocate._sweep import Interval, RouteRelaxation, makespan_floor, refine, sweep
+from capreq.allocate._teams import Preprocessed
+from capreq.status import SolverStatus
+
+Plan = tuple[list[Route], Schedule]
+SWEEP_SHARE = 0.4  # of the time limit the sweep may use before windows start
+STRIDE = 1e-3  # sweep steps at least this share of the incumbent (as makespan) below each fit
+RELAXATION_LABELS = 1_500_000  # labels the relaxation's route listing may grow before a shorter horizon
+FIRST_LABELS = 100_000  # the same before the energy bound has shrunk the horizon: fail fast
+LOWEST_SHARE = 0.2  # the sweep starts no lower than this share of the way from the floor to the horizon
+
+
+def applicable(problem: AllocationProblem, pre: Preprocessed) -> bool:
+    """The sweep needs both weights, per-agent energy and the full list of minimal teams."""
+    return (
+        problem.time_weight > 0
+        and problem.energy_weight > 0
+        and problem.energy_model == "agent"
+        and bool(problem.travel_energy.any())
+        and pre.team_set
+        and problem.n_tasks > 0
+    )
+
+
+def solve_decomposed(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    start: Plan | None,
+    solver: str,
+    threads: int,
+    seconds: float,
+    info: dict,
+    rng: np.random.Generator,
+    gap_rel: float = 1e-6,
+) -> tuple[SolveOutcome, Plan | None] | None:
+    """Sweep and windows; None when the problem does not suit them (the caller uses the arc model)."""
+    if not applicable(problem, pre):
+        return None
+    began = time.perf_counter()
+    incumbent = start[1].objective if start is not None else np.inf
+    built = _relaxation(problem, pre, incumbent, solver, threads, 0.1 * seconds, info)
+    if built is None:
+        info["decomposition"] = "skipped: too many routes"
+        return None
+    bounds, columns = built.bounds, built.columns
+    floor = makespan_floor(problem, bounds)
+    stride = STRIDE * incumbent / problem.time_weight if np.isfinite(incumbent) else 0.0
+    swept = sweep(built.relaxation, bounds.horizon, floor, incumbent, SWEEP_SHARE * seconds, stride)
+    if built.above is not None:
+        swept.intervals.append(built.above)
+    left = SWEEP_SHARE * seconds - (time.perf_counter() - began)
+    swept.proposals += refine(built.relaxation, swept.intervals, incumbent, left)
+    found = _best_proposal(problem, swept.proposals, incumbent, rng)
+    info.update(
+        route_columns=len(columns),
+        sweep_steps=swept.steps,
+        sweep_complete=swept.complete,
+        sweep_seconds=time.perf_counter() - began,
+        sweep_bound=_bound(swept.intervals, np.inf),
+    )
+    best = min([p for p in (start, found) if p is not None], key=lambda p: p[1].objective, default=None)
+    ends = began + seconds
+    best, improved, windows = _windows(
+        problem, pre, swept.intervals, built.above, best, solver, threads, ends, gap_rel
+    )
+    found = improved or found
+    value = best[1].objective if best is not None else np.inf
+    outcome = _outcome(value, _bound(swept.intervals, value), gap_rel, time.perf_counter() - began)
+    info.update(windows=windows, decomposition_seconds=outcome.seconds, milp_state=outcome.state)
+    return outcome, found
+
+
+def _windows(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    intervals: list[Interval],
+    above: Interval | None,
+    best: Plan | None,
+    solver: str,
+    threads: int,
+    ends: float,
+    gap_rel: float,
+) -> tuple[Plan | None, Plan | None, int]:
+    """Solve open intervals as windows until none is open or time is up: (best, better found, count)."""
+    found, count = None, 0
+    while True:
+        value = best[1].objective if best is not None else np.inf
+        left = ends - time.perf_counter()
+        open_ = [iv for iv in intervals if not iv.solved and iv.bound < value - gap_rel * abs(value)]
+        if not open_ or left < 0.5:
+            return best, found, count
+        # every window once before any again; lowest bound first, the unlisted top range (an arc-only
+        # window, the hardest) last. A first try gets half the time left, a second try all of it.
+        window = min(open_, key=lambda iv: (iv.tries, iv is above, iv.bound))
+        cap = left if window.tries else min(left, max(10.0, 0.5 * left))
+        plan = _solve_window(problem, pre, window, best, solver, threads, cap)
+        count += 1
+        if plan is not None and (best is None or plan[1].objective < best[1].objective):
+            best = found = plan
+
+
+@dataclass
+class Relaxed:
+    """The relaxation to sweep, the horizon it covers, and the bound above that horizon."""
+
+    bounds: Bounds
+    columns: list[RouteColumn]
+    relaxation: RouteRelaxation
+    above: Interval | None  # makespans beyond the swept horizon, bounded by the least energy alone
+
+
+def _relaxation(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    incumbent: float,
+    solver: str,
+    threads: int,
+    seconds: float,
+    info: dict,
+) -> Relaxed | None:
+    """Route columns and their relaxation over the longest horizon whose routes can be listed.
+
+    The first horizon only knows the energy of the costliest single task. The relaxation at that
+    horizon (or, when it holds too many routes, a brief energy-only solve of the arc model) proves a
+    least energy E of any plan, which leaves (incumbent - C_d E) / C_t for the makespan. When even
+    that horizon holds too many labels, the labelling lowers its horizon until they fit; the sweep
+    starts there and the makespans above it are bounded by C_d E + C_t * (where the sweep starts).
+    """
+    bounds = make_bounds(problem, pre, incumbent if np.isfinite(incumbent) else None)
+    columns = _columns(problem, pre, bounds, FIRST_LABELS)
+    if not np.isfinite(incumbent):
+        if columns is None:
+            return None
+        return Relaxed(bounds, columns, RouteRelaxation(problem, pre, bounds, columns, threads), None)
+    if columns is not None:
+        relaxation = RouteRelaxation(problem, pre, bounds, columns, threads)
+        state, least, _, _ = relaxation.solve(bounds.horizon, seconds)
+        if (
+            state == SolverStatus.INFEASIBLE
+            or not np.isfinite(least)
+            or make_bounds(problem, pre, incumbent, least).horizon >= 0.98 * bounds.horizon
+        ):
+            return Relaxed(bounds, columns, relaxation, None)
+    else:
+        least = energy_lower_bound(problem, pre, solver, threads, 10 * seconds, info) or 0.0
+    return _shrunk(problem, pre, incumbent, least, threads)
+
+
+def _shrunk(
+    problem: AllocationProblem, pre: Preprocessed, incumbent: float, least: float, threads: int
+) -> Relaxed | None:
+    """The relaxation over the horizon a least energy leaves, or the longest part of it whose labels fit.
+
+    When the labels do not fit, the labelling lowers its own horizon in the same pass; the sweep
+    starts there, and the makespans above are bounded by C_d * least + C_t * (where it starts).
+    """
+    bounds = make_bounds(problem, pre, incumbent, least)
+    full, floor = bounds.horizon, makespan_floor(problem, bounds)
+    allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
+    found = dominant_routes_within(
+        problem,
+        pre,
+        full,
+        bounds.earliest,
+        bounds.tail,
+        allowed,
+        RELAXATION_LABELS,
+        lowest=floor + LOWEST_SHARE * (full - floor),
+    )
+    if found is None:
+        return None
+    columns, horizon = found
+    above = None
+    if horizon < full:
+        bounds = make_bounds(dataclasses.replace(problem, horizon_s=horizon), pre, incumbent, least)
+        above = Interval(
+            bounds.horizon, full, problem.energy_weight * least + problem.time_weight * bounds.horizon, least
+        )
+    return Relaxed(bounds, columns, RouteRelaxation(problem, pre, bounds, columns, threads), above)
+
+
+def _columns(
+    problem: AllocationProblem, pre: Preprocessed, bounds: Bounds, limit: int
+) -> list[RouteColumn] | None:
+    """The routes within the bounds' horizon, orders that another order of the same tasks beats dropped."""
+    allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
+    return dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed, limit=limit)
+
+
+def _bound(intervals: list[Interval], incumbent: float) -> float:
+    """The least bound over the intervals (no plan beats it), capped by the incumbent."""
+    return min([incumbent] + [iv.bound for iv in intervals])
+
+
+def _outcome(value: float, bound: float, gap_rel: float, seconds: float) -> SolveOutcome:
+    """A solver-neutral outcome of the whole decomposition."""
+    if not np.isfinite(value):
+        state = SolverStatus.INFEASIBLE if bound == np.inf else SolverStatus.NO_SOLUTION
+        return SolveOutcome(state, float("nan"), bound, seconds)
+    if bound >= value - gap_rel * max(1.0, abs(value)):
+        return SolveOutcome(SolverStatus.OPTIMAL, value, value, seconds)
+    return SolveOutcome(SolverStatus.FEASIBLE, value, bound, seconds)
+
+
+def _best_proposal(
+    problem: AllocationProblem, proposals: list[list[Route]], incumbent: float, rng: np.random.Generator
+) -> Plan | None:
+    """The best plan from the relaxed route sets: as they are if they schedule, and repaired."""
+    best: Plan | None = None
+    for routes in proposals:
+        candidates = [repair(problem, routes, rng)]
+        with contextlib.suppress(ValueError):  # ValueError: two agents would wait on each other
+            candidates.append((routes, schedule(problem, routes)))
+        for plan in candidates:
+            if plan is not None and plan[1].objective < min(incumbent, best[1].objective if best else np.inf):
+                best = plan
+    return best
+
+
+def _solve_window(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    window: Interval,
+    best: Plan | None,
+    solver: str,
+    threads: int,
+    seconds: float,
+) -> Plan | None:
+    """Solve plans with makespan in the window exactly; tighten its bound; return a better plan."""
+    built = time.perf_counter()
+    value = best[1].objective if best is not None else None
+    deadline = window.high if problem.horizon_s is None else min(window.high, problem.horizon_s)
+    narrow = dataclasses.replace(problem, horizon_s=deadline)
+    bounds = make_bounds(narrow, pre, value, window.energy)
+    window.tries += 1
+    if bounds.horizon < window.low:  # the window holds no plan that beats the incumbent
+        window.bound = max(window.bound, value if value is not None else np.inf)
+        window.solved = True
+        return None
+    m = build_strong(narrow, pre, bounds, agent_layer=False)
+    u = problem.terminal
+    m.t[u].lowBound = max(m.t[u].lowBound or 0.0, window.low)
+    if not add_route_columns(narrow, pre, m, bounds.horizon, bounds.earliest, bounds.tail):
+        add_subtour_cuts(narrow, m, threads, min(0.15 * seconds, 10.0))  # the arc window alone
+    if value is not None:
+        m.lp += m.lp.objective <= value * (1 + 1e-9) + 1e-9, "cutoff_incumbent"
+    warm = best is not None and window.low <= best[1].makespan <= bounds.horizon
+    if warm:
+        _start(problem, pre, m, best)
+    outcome = run(m.lp, solver, seconds - (time.perf_counter() - built), threads, warm)
+    window.bound = max(window.bound, _window_bound(outcome, value))
+    window.solved = outcome.state in (SolverStatus.OPTIMAL, SolverStatus.INFEASIBLE)
+    if not outcome.state.has_solution:
+        return None
+    routes = milp_routes(problem, m)  # the arc-only window decodes its flow
+    try:
+        plan = schedule(problem, routes)
+    except ValueError:
+        return None
+    return None if over_energy(problem, plan) else (routes, plan)
+
+
+def _window_bound(outcome: SolveOutcome, incumbent: float | None) -> float:
+    """What a window solve proves: its optimum, the cutoff when nothing beats it, or the dual bound."""
+    cap = incumbent if incumbent is not None else np.inf
+    if outcome.state == SolverStatus.OPTIMAL:
+        return min(outcome.objective, cap)
+    if outcome.state == SolverStatus.INFEASIBLE:
+        return cap
+    return min(outcome.bound, cap) if np.isfinite(outcome.bound) else -np.inf
+
+
+def _start(problem: AllocationProblem, pre: Preprocessed, m, plan: Plan) -> None:
+    """The incumbent as MIP start, its routes on their columns."""
+    routes, sched = plan
+    set_start(problem, pre, m, routes, sched)
+    count = Counter((k, tuple(path[1:-1])) for k, path in routes)
+    for column, var in m.columns:
+        var.setInitialValue(count.get((column.agent_type, column.tasks), 0))

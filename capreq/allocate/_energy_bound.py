@@ -1,0 +1,49 @@
+"""A proved lower bound on any plan's energy: the tightened arc model solved for energy alone, briefly."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from capreq.allocate._cuts import add_subtour_cuts
+from capreq.allocate._milp import make_bounds
+from capreq.allocate._problem import AllocationProblem
+from capreq.allocate._solvers import run
+from capreq.allocate._strong_model import build_strong
+from capreq.allocate._teams import Preprocessed
+from capreq.status import SolverStatus
+
+
+def energy_lower_bound(
+    problem: AllocationProblem, pre: Preprocessed, solver: str, threads: int, seconds: float, info: dict
+) -> float | None:
+    """A proved lower bound on any plan's energy: the strong model solved for energy alone, briefly.
+
+    Any plan's energy is at least the energy-only optimum, so the objective bound C_d E + C_t t_u
+    leaves at most (incumbent - C_d E_lb) / C_t for t_u: a much shorter horizon, hence smaller
+    big-Ms and fewer edges, than the single-task energy floor gives.
+    """
+    if problem.time_weight <= 0 or problem.energy_weight <= 0 or not problem.travel_energy.any():
+        return None  # nothing to gain (and an all-zero energy objective is an empty expression)
+    if "energy_lower_bound" in info:  # the agent-layer re-solve reuses the first solve's bound
+        return info["energy_lower_bound"]
+    began = time.perf_counter()
+    energy_only = dataclasses.replace(problem, time_weight=0.0)
+    m = build_strong(energy_only, pre, make_bounds(energy_only, pre, None), agent_layer=False)
+    budget = min(0.1 * seconds, 6.0)
+    add_subtour_cuts(energy_only, m, threads, 0.3 * budget)
+    outcome = run(m.lp, solver, max(1.0, budget - (time.perf_counter() - began)), threads, warm=False)
+    info["energy_bound_seconds"] = time.perf_counter() - began
+    bound = (
+        outcome.bound
+        if np.isfinite(outcome.bound)
+        else (outcome.objective if outcome.state == SolverStatus.OPTIMAL else float("nan"))
+    )
+    if not np.isfinite(bound):
+        return None
+    # the objective was C_d * energy; the margin covers the solver's relative gap tolerance
+    energy = float(bound) / problem.energy_weight * (1 - 2e-6)
+    info["energy_lower_bound"] = energy
+    return energy

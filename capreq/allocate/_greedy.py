@@ -1,0 +1,130 @@
+"""Greedy insertion in a given task order, on plain Python lists: the annealing calls it thousands of times.
+
+Each task in turn gets the minimal valid team, and the agents for it, that add the least to
+C_d * energy + C_t * makespan so far. Numpy indexing costs about a microsecond per scalar, which made
+one 20-task plan take 5 ms; the tables here are nested lists built once per problem.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from capreq.allocate._decode import Route
+from capreq.allocate._problem import TOL, AllocationProblem
+from capreq.allocate._teams import Preprocessed
+
+
+@dataclass
+class _Agent:
+    """One agent's state while routes are built."""
+
+    kind: int
+    node: int
+    free_at: float = 0.0  # when it can leave its node
+    energy: float = 0.0
+    path: list[int] = field(default_factory=list)
+
+
+class Greedy:
+    """Greedy plans of one problem; `plan(order)` serves the tasks in that order."""
+
+    def __init__(self, problem: AllocationProblem, pre: Preprocessed) -> None:
+        """Copy the tables the insertion reads into nested lists."""
+        self.start, self.terminal = problem.start, problem.terminal
+        self.fleet = [int(n) for n in problem.fleet]
+        self.travel = problem.travel_time.tolist()
+        self.spend = problem.travel_energy.tolist()
+        self.stay = problem.task_time.tolist()
+        self.limit = [float(x) * (1 + TOL) + TOL for x in problem.energy_limit]
+        self.type_model = problem.energy_model == "type"
+        self.weights = problem.energy_weight, problem.time_weight
+        needs = problem.needs_team()
+        # per task its candidate teams as [(type, count), ...]; None for a task no team serves
+        self.teams = [
+            [[(int(k), int(c)) for k, c in enumerate(team) if c > 0] for team in pre.teams[i]]
+            if needs[i]
+            else None
+            for i in range(problem.n_tasks)
+        ]
+
+    def plan(self, order: list[int]) -> list[Route] | None:
+        """Routes serving the tasks in `order`; None when some task finds no team."""
+        s, u = self.start, self.terminal
+        agents = [_Agent(k, s, path=[s]) for k, n in enumerate(self.fleet) for _ in range(n)]
+        by_type = [[a for a in agents if a.kind == k] for k in range(len(self.fleet))]
+        makespan = 0.0
+        type_energy = [0.0] * len(self.fleet)
+        for task in order:
+            teams = self.teams[task]
+            if teams is None:
+                continue
+            best = None
+            for team in teams:
+                pick = self._pick(by_type, team, task, makespan, type_energy)
+                if pick is not None and (best is None or pick[0] < best[0]):
+                    best = pick
+            if best is None:
+                return None
+            _, begin, chosen = best
+            for agent in chosen:
+                k = agent.kind
+                type_energy[k] += self._leg(agent, task)
+                agent.energy += self.spend[k][agent.node][task]
+                agent.node, agent.free_at = task, begin + self.stay[k][task]
+                agent.path.append(task)
+                makespan = max(makespan, agent.free_at + self.travel[k][task][u])
+        return [(a.kind, [*a.path, u]) for a in agents if len(a.path) > 1]
+
+    def _leg(self, agent: _Agent, task: int) -> float:
+        """Change of the agent's total energy (its return to u included) when it also serves task."""
+        e, u = self.spend[agent.kind], self.terminal
+        back = 0.0 if agent.node == self.start else e[agent.node][u]
+        return e[agent.node][task] + e[task][u] - back
+
+    def _fits(self, agent: _Agent, task: int, type_energy: list[float]) -> bool:
+        """Can the agent also serve task and still get home within its (or its type's) energy limit?"""
+        if self.type_model:
+            return type_energy[agent.kind] + self._leg(agent, task) <= self.limit[agent.kind]
+        e = self.spend[agent.kind]
+        return agent.energy + e[agent.node][task] + e[task][self.terminal] <= self.limit[agent.kind]
+
+    def _pick(
+        self,
+        by_type: list[list[_Agent]],
+        team: list[tuple[int, int]],
+        task: int,
+        makespan: float,
+        type_energy: list[float],
+    ) -> tuple[float, float, list[_Agent]] | None:
+        """Agents for `team` at `task`: score each selection rule by its objective increase; best wins."""
+        u = self.terminal
+        options = []
+        for k, count in team:
+            fits = [
+                (self._arrival(a, task), self._leg(a, task), a)
+                for a in by_type[k]
+                if self._fits(a, task, type_energy)
+            ]
+            if len(fits) < count:
+                return None
+            options.append((fits, count))
+        best = None
+        for rule in (0, 1):  # 0: earliest arrival first, 1: least extra energy first
+            chosen: list[tuple[float, float, _Agent]] = []
+            for fits, count in options:
+                key = (lambda f: (f[0], f[1])) if rule == 0 else (lambda f: (f[1], f[0]))
+                chosen.extend(sorted(fits, key=key)[:count])
+            begin = max(arrive for arrive, _, _ in chosen)
+            finish = max(begin + self.stay[a.kind][task] + self.travel[a.kind][task][u] for _, _, a in chosen)
+            energy = sum(leg for _, leg, _ in chosen)
+            energy_weight, time_weight = self.weights
+            score = (
+                energy_weight * energy + time_weight * max(0.0, finish - makespan) + 1e-6 * begin
+            )  # earlier starts break ties: they leave room for later tasks
+            if best is None or score < best[0]:
+                best = (score, begin, [a for _, _, a in chosen])
+        return best
+
+    def _arrival(self, agent: _Agent, task: int) -> float:
+        """When the agent can be at task if it leaves now."""
+        return agent.free_at + self.travel[agent.kind][agent.node][task]

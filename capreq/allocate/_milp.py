@@ -1,0 +1,341 @@
+"""The allocation MILP in PuLP: the paper's model (with its corrections) and capreq's tightened one.
+
+Corrections to the paper's printed model, applied to every formulation: x and y are integer; there are
+no edges into s, out of u, s -> u or self-loops; waiting at a task is allowed (the time rows are
+inequalities); T_large is derived from a horizon that provably keeps an optimum; each time row asks
+for a step of at least EPS_S so that zero-time instances cannot close a cycle of phantom agents.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from capreq.allocate._decode import Route, Schedule, decompose_flow
+from capreq.allocate._floors import makespan_floor
+from capreq.allocate._problem import TOL, AllocationProblem
+from capreq.allocate._pulp import import_pulp
+from capreq.allocate._teams import Preprocessed
+
+EPS_S = 1e-3
+
+
+@dataclass
+class Bounds:
+    """Horizon and per-task earliest/latest start times."""
+
+    horizon: float
+    earliest: np.ndarray  # (M,)
+    latest: np.ndarray  # (M,)
+    tail: np.ndarray  # (M,) least time from a task's start to u
+    team_start: list[np.ndarray]  # per task, per candidate team: its earliest start
+    team_tail: list[np.ndarray]  # per task, per candidate team: least start -> u time
+    makespan_floor: float = 0.0  # t_u lower bound from tasks that must share agents
+
+
+@dataclass
+class Milp:
+    """A built model and its variables (dicts keyed by index tuples)."""
+
+    lp: Any
+    x: dict = field(default_factory=dict)  # (k, i, j) -> integer flow
+    r: dict = field(default_factory=dict)  # (k, i, j) -> binary edge use
+    y: dict = field(default_factory=dict)  # (k, i) -> integer team count
+    t: dict = field(default_factory=dict)  # node -> start time (u: makespan)
+    w: dict = field(default_factory=dict)  # (i, team index) -> binary team choice
+    z: dict = field(default_factory=dict)  # (agent, i, j) -> binary, agent-indexed layer
+    o: dict = field(default_factory=dict)  # (i, j) -> binary: some agent goes from task i to task j
+    agent_type: list[int] = field(default_factory=list)
+    columns: list = field(default_factory=list)  # (RouteColumn, integer var): agents on that route
+    bounds: Bounds | None = None
+
+
+def serial_horizon(problem: AllocationProblem) -> float:
+    """A makespan no earliest schedule exceeds: every task in sequence with the longest legs."""
+    longest_leg = float(problem.travel_time.max()) if problem.travel_time.size else 0.0
+    longest_task = problem.task_time.max(axis=0).sum() if problem.n_tasks else 0.0
+    return (problem.n_tasks + 1) * longest_leg + float(longest_task) + EPS_S * (problem.n_tasks + 1)
+
+
+def energy_floor(problem: AllocationProblem, pre: Preprocessed) -> float:
+    """Least energy any plan spends: the cheapest valid team of the costliest task, each s -> i -> u."""
+    s, u = problem.start, problem.terminal
+    floor = 0.0
+    for i in np.flatnonzero(problem.needs_team()):
+        per_agent = pre.energy_sp[:, s, i] + pre.energy_sp[:, i, u]
+        floor = max(floor, float((pre.teams[i] @ per_agent).min()))
+    return floor
+
+
+def make_bounds(
+    problem: AllocationProblem, pre: Preprocessed, incumbent: float | None, energy_lb: float | None = None
+) -> Bounds:
+    """Horizon: the user's deadline, the serial bound, and (C_t > 0) incumbent objective / C_t.
+
+    energy_lb, when given, is a proved lower bound on any plan's energy (e.g. an energy-only solve's
+    bound); it shrinks the horizon to (incumbent - C_d * energy_lb) / C_t.
+    """
+    horizon = serial_horizon(problem)
+    if incumbent is not None and problem.time_weight > 0:
+        floor = max(energy_floor(problem, pre), energy_lb if energy_lb is not None else 0.0)
+        spare = incumbent - problem.energy_weight * floor
+        horizon = min(horizon, spare / problem.time_weight * (1 + 1e-6) + 1e-6)
+    if problem.horizon_s is not None:
+        horizon = min(horizon, problem.horizon_s)
+    s, u = problem.start, problem.terminal
+    team_start, team_tail = [], []
+    for i, teams in enumerate(pre.teams):
+        present = teams > 0
+        arrive = np.where(present, pre.time_sp[:, s, i][None, :], 0.0).max(axis=1, initial=0.0)
+        leave = problem.task_time[:, i] + pre.time_sp[:, i, u]
+        tail = np.where(present, leave[None, :], 0.0).max(axis=1, initial=0.0)
+        team_start.append(arrive)
+        team_tail.append(tail)
+    earliest = np.array([a.min() if len(a) else 0.0 for a in team_start])
+    tail = np.array([b.min() if len(b) else 0.0 for b in team_tail])
+    latest = np.maximum(horizon - tail, earliest)
+
+    floor = makespan_floor(problem, pre, earliest, tail)
+    return Bounds(horizon, earliest, latest, tail, team_start, team_tail, floor)
+
+
+def edges(
+    problem: AllocationProblem, pre: Preprocessed | None, bounds: Bounds | None, k: int
+) -> list[tuple[int, int]]:
+    """Allowed edges of type k; with pre/bounds, edges no optimal plan uses are left out."""
+    s, u, tasks = problem.start, problem.terminal, range(problem.n_tasks)
+    out = [(s, j) for j in tasks] + [(i, j) for i in tasks for j in tasks if i != j] + [(i, u) for i in tasks]
+    if pre is None or bounds is None:
+        return out
+    keep = []
+    limit = problem.energy_limit[k] * (1 + TOL) + TOL
+    for i, j in out:
+        if any(n < problem.n_tasks and pre.team_ub[k, n] == 0 for n in (i, j)):
+            continue
+        if pre.energy_sp[k, s, i] + problem.travel_energy[k, i, j] + pre.energy_sp[k, j, u] > limit:
+            continue
+        if (
+            i < problem.n_tasks
+            and j < problem.n_tasks
+            and bounds.earliest[i] + step(problem, k, i, j) > bounds.latest[j] + TOL
+        ):
+            continue
+        keep.append((i, j))
+    return keep
+
+
+def step(problem: AllocationProblem, k: int, i: int, j: int) -> float:
+    """Least time between t_i and t_j when an agent of type k takes edge (i, j)."""
+    stay = problem.task_time[k, i] if i < problem.n_tasks else 0.0
+    return max(stay + problem.travel_time[k, i, j], EPS_S)
+
+
+def build_paper(problem: AllocationProblem, agent_layer: bool) -> Milp:
+    """The paper's model as printed plus the corrections above (x <= n_k r, one T_large)."""
+    pulp = import_pulp()
+    bounds_h = serial_horizon(problem) if problem.horizon_s is None else problem.horizon_s
+    m = Milp(pulp.LpProblem("allocation_paper", pulp.LpMinimize))
+    all_edges = [edges(problem, None, None, k) for k in range(problem.n_types)]
+    core(problem, m, all_edges, ub_team=None, horizon=bounds_h)
+    big = (
+        bounds_h + float(max(step(problem, k, i, j) for k in range(problem.n_types) for i, j in all_edges[k]))
+        if problem.n_tasks
+        else 1.0
+    )
+    for (k, i, j), r in m.r.items():
+        m.lp += (m.t[i] - m.t[j] + step(problem, k, i, j) <= big * (1 - r)), f"time_{k}_{i}_{j}"
+        m.lp += (m.x[k, i, j] <= int(problem.fleet[k]) * r), f"link_up_{k}_{i}_{j}"
+    if problem.energy_model == "type":
+        energy_type_rows(problem, m)
+    if agent_layer:
+        add_agent_layer(problem, m, all_edges, symmetry=False)
+    return m
+
+
+def core(
+    problem: AllocationProblem, m: Milp, all_edges: list, ub_team: np.ndarray | None, horizon: float
+) -> None:
+    """Variables, objective, requirements, flow conservation, fleet, size cap and x >= r."""
+    pulp = import_pulp()
+    s, u = problem.start, problem.terminal
+    m.t[s] = 0.0
+    for i in range(problem.n_tasks):
+        m.t[i] = m.lp.add_variable(f"t_{i}", 0, horizon)
+    m.t[u] = m.lp.add_variable("t_u", 0, horizon)
+    for k in range(problem.n_types):
+        for i, j in all_edges[k]:
+            cap = int(problem.fleet[k]) if ub_team is None else _edge_cap(problem, ub_team, k, i, j)
+            m.x[k, i, j] = m.lp.add_variable(f"x_{k}_{i}_{j}", 0, cap, cat="Integer")
+            m.r[k, i, j] = m.lp.add_variable(f"r_{k}_{i}_{j}", cat="Binary")
+        for i in range(problem.n_tasks):
+            cap = int(problem.fleet[k]) if ub_team is None else int(ub_team[k, i])
+            m.y[k, i] = m.lp.add_variable(f"y_{k}_{i}", 0, cap, cat="Integer")
+    energy = pulp.lpSum(problem.travel_energy[k, i, j] * x for (k, i, j), x in m.x.items())
+    m.lp += problem.energy_weight * energy + problem.time_weight * m.t[u], "objective"
+    for i in range(problem.n_tasks):
+        for c in np.flatnonzero(problem.requirements[:, i] > problem.tol):
+            m.lp += (
+                (
+                    pulp.lpSum(problem.capabilities[c, k] * m.y[k, i] for k in range(problem.n_types))
+                    >= problem.requirements[c, i] - problem.tol
+                ),
+                f"requirement_{c}_{i}",
+            )
+        if problem.max_team_size is not None:
+            m.lp += (
+                (pulp.lpSum(m.y[k, i] for k in range(problem.n_types)) <= problem.max_team_size),
+                f"team_size_{i}",
+            )
+    for k in range(problem.n_types):
+        into: dict[int, list] = {n: [] for n in range(problem.n_tasks + 2)}
+        out: dict[int, list] = {n: [] for n in range(problem.n_tasks + 2)}
+        for i, j in all_edges[k]:
+            out[i].append(m.x[k, i, j])
+            into[j].append(m.x[k, i, j])
+        for i in range(problem.n_tasks):
+            m.lp += pulp.lpSum(into[i]) == pulp.lpSum(out[i]), f"flow_{k}_{i}"
+            m.lp += m.y[k, i] == pulp.lpSum(into[i]), f"team_flow_{k}_{i}"
+        m.lp += pulp.lpSum(out[s]) <= int(problem.fleet[k]), f"fleet_{k}"
+    for key, r in m.r.items():
+        m.lp += m.x[key] >= r, "link_low_{}_{}_{}".format(*key)
+
+
+def _edge_cap(problem: AllocationProblem, ub_team: np.ndarray, k: int, i: int, j: int) -> int:
+    """Most agents of type k an optimal plan sends along (i, j)."""
+    cap = int(problem.fleet[k])
+    for node in (i, j):
+        if node < problem.n_tasks:
+            cap = min(cap, int(ub_team[k, node]))
+    return cap
+
+
+def energy_type_rows(problem: AllocationProblem, m: Milp) -> None:
+    """The paper's energy row: all agents of type k together within energy_limit[k]."""
+    pulp = import_pulp()
+    for k in range(problem.n_types):
+        terms = [problem.travel_energy[k, i, j] * x for (kk, i, j), x in m.x.items() if kk == k]
+        m.lp += pulp.lpSum(terms) <= problem.energy_limit[k], f"energy_type_{k}"
+
+
+def add_agent_layer(problem: AllocationProblem, m: Milp, all_edges: list, symmetry: bool) -> None:
+    """One binary route per agent summing to x; each agent within its own energy limit."""
+    pulp = import_pulp()
+    s = problem.start
+    agent = 0
+    for k in range(problem.n_types):
+        first = agent
+        for _ in range(int(problem.fleet[k])):
+            m.agent_type.append(k)
+            into: dict[int, list] = {n: [] for n in range(problem.n_tasks + 2)}
+            out: dict[int, list] = {n: [] for n in range(problem.n_tasks + 2)}
+            for i, j in all_edges[k]:
+                z = m.z[agent, i, j] = m.lp.add_variable(f"z_{agent}_{i}_{j}", cat="Binary")
+                out[i].append(z)
+                into[j].append(z)
+            for i in range(problem.n_tasks):
+                m.lp += pulp.lpSum(into[i]) == pulp.lpSum(out[i]), f"agent_flow_{agent}_{i}"
+            m.lp += pulp.lpSum(out[s]) <= 1, f"agent_leaves_once_{agent}"
+            m.lp += (
+                (
+                    pulp.lpSum(problem.travel_energy[k, i, j] * m.z[agent, i, j] for i, j in all_edges[k])
+                    <= problem.energy_limit[k]
+                ),
+                f"energy_agent_{agent}",
+            )
+            if symmetry and agent > first:  # identical agents: use them in index order
+                m.lp += (
+                    (
+                        pulp.lpSum(m.z[agent, s, j] for ss, j in all_edges[k] if ss == s)
+                        <= pulp.lpSum(m.z[agent - 1, s, j] for ss, j in all_edges[k] if ss == s)
+                    ),
+                    f"symmetry_{agent}",
+                )
+            agent += 1
+        for i, j in all_edges[k]:
+            m.lp += (
+                (pulp.lpSum(m.z[a, i, j] for a in range(first, agent)) == m.x[k, i, j]),
+                f"agent_sum_{k}_{i}_{j}",
+            )
+
+
+def set_start(
+    problem: AllocationProblem, pre: Preprocessed | None, m: Milp, routes: list[Route], plan: Schedule
+) -> None:
+    """Give every variable its value in a known plan (the MIP start)."""
+    flow: dict = {}
+    for k, path in routes:
+        for a, b in itertools.pairwise(path):
+            flow[k, a, b] = flow.get((k, a, b), 0) + 1
+    for key, var in m.x.items():
+        var.setInitialValue(flow.get(key, 0))
+        m.r[key].setInitialValue(1 if flow.get(key, 0) > 0 else 0)
+    for (k, i), var in m.y.items():
+        var.setInitialValue(int(plan.teams[k, i]))
+    for node, var in m.t.items():
+        if node == problem.terminal:
+            var.setInitialValue(_within(var, plan.makespan))
+        elif node < problem.n_tasks:
+            value = plan.start_times[node]
+            var.setInitialValue(_within(var, float(value)) if np.isfinite(value) else var.lowBound or 0.0)
+    if pre is not None and m.w:
+        for var in m.w.values():
+            var.setInitialValue(0)
+        for i in range(problem.n_tasks):
+            for n, team in enumerate(pre.teams[i]):
+                if (i, n) in m.w and np.all(team <= plan.teams[:, i]):
+                    m.w[i, n].setInitialValue(1)
+                    break
+    for (i, j), var in m.o.items():
+        var.setInitialValue(int(any(flow.get((k, i, j), 0) > 0 for k in range(problem.n_types))))
+    _start_agents(problem, m, routes)
+
+
+def milp_routes(problem: AllocationProblem, m: Milp) -> list[Route]:
+    """A solved model's routes: from its route columns, else its agent layer, else its arc flow."""
+    if m.columns:
+        return [
+            (column.agent_type, column.path(problem))
+            for column, var in m.columns
+            for _ in range(round(var.varValue or 0.0))
+        ]
+    shape = (problem.n_types, problem.n_tasks + 2, problem.n_tasks + 2)
+    if m.z:
+        routes = []
+        for agent, k in enumerate(m.agent_type):
+            flow = np.zeros(shape)
+            for (a, i, j), z in m.z.items():
+                if a == agent and (z.varValue or 0) > 0.5:
+                    flow[k, i, j] = 1
+            if flow.any():
+                routes.extend(decompose_flow(problem, flow))
+        return routes
+    flow = np.zeros(shape)
+    for (k, i, j), x in m.x.items():
+        flow[k, i, j] = round(x.varValue or 0.0)
+    return decompose_flow(problem, flow)
+
+
+def _within(var: Any, value: float) -> float:
+    """value clipped to var's bounds: a plan's times can sit a rounding error outside them."""
+    if var.lowBound is not None:
+        value = max(value, var.lowBound)
+    if var.upBound is not None:
+        value = min(value, var.upBound)
+    return value
+
+
+def _start_agents(problem: AllocationProblem, m: Milp, routes: list[Route]) -> None:
+    """Assign routes to agent indices of their type, lowest index first."""
+    if not m.z:
+        return
+    for var in m.z.values():
+        var.setInitialValue(0)
+    free = {k: [a for a, kk in enumerate(m.agent_type) if kk == k] for k in range(problem.n_types)}
+    for k, path in routes:
+        agent = free[k].pop(0)
+        for a, b in itertools.pairwise(path):
+            if (agent, a, b) in m.z:
+                m.z[agent, a, b].setInitialValue(1)

@@ -1,0 +1,231 @@
+"""The allocation problem (learned A, b, fleet, travel/task times, energy) and its solver-neutral result."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from capreq.errors import DataError
+from capreq.status import SolverStatus
+
+EnergyModel = Literal["agent", "type"]
+TOL = 1e-6
+
+
+@dataclass
+class AllocationProblem:
+    """Teaming, routing and scheduling over tasks 0..M-1, start depot s = M and terminal u = M+1.
+
+    energy_model "agent" (default) bounds every single agent's route energy by energy_limit[k] (exact);
+    "type" is the paper's printed row: all agents of type k together within energy_limit[k].
+    horizon_s, when given, is a mission deadline t_u <= horizon_s; otherwise a safe horizon is derived.
+    """
+
+    capabilities: np.ndarray  # (C, K)
+    requirements: np.ndarray  # (C, M)
+    fleet: np.ndarray  # (K,)
+    travel_time: np.ndarray  # (K, M+2, M+2)
+    task_time: np.ndarray  # (K, M)
+    travel_energy: np.ndarray  # (K, M+2, M+2)
+    energy_limit: np.ndarray  # (K,)
+    energy_weight: float = 1.0
+    time_weight: float = 1.0
+    max_team_size: int | None = None
+    horizon_s: float | None = None
+    energy_model: EnergyModel = "agent"
+    agent_types: tuple[str, ...] | None = None
+    task_names: tuple[str, ...] | None = None
+    capability_names: tuple[str, ...] | None = None
+    tol: float = 1e-7  # slack on A y >= b, as in CapabilityModel
+
+    def __post_init__(self) -> None:
+        """Coerce arrays and name any disagreeing shape, negative time/energy or bad weight."""
+        self.capabilities = _float_array("capabilities", self.capabilities, 2)
+        self.requirements = _float_array("requirements", self.requirements, 2)
+        n_caps, n_types = self.capabilities.shape
+        if self.requirements.shape[0] != n_caps:
+            raise DataError(
+                f"requirements has {self.requirements.shape[0]} capability rows, capabilities has {n_caps}"
+            )
+        n_tasks = self.requirements.shape[1]
+        fleet = np.asarray(self.fleet)
+        if fleet.shape != (n_types,):
+            raise DataError(f"fleet must have shape ({n_types},), got {fleet.shape}")
+        if np.any(fleet < 0) or np.any(np.round(fleet) != fleet):
+            raise DataError(f"fleet must be non-negative integers, got {fleet.tolist()}")
+        self.fleet = fleet.astype(np.int64)
+        nodes = n_tasks + 2
+        for name, shape in (
+            ("travel_time", (n_types, nodes, nodes)),
+            ("task_time", (n_types, n_tasks)),
+            ("travel_energy", (n_types, nodes, nodes)),
+            ("energy_limit", (n_types,)),
+        ):
+            value = _float_array(name, getattr(self, name), len(shape))
+            if value.shape != shape:
+                raise DataError(f"{name} must have shape {shape} (K, M+2 nodes), got {value.shape}")
+            if np.any(value < 0):
+                where = tuple(int(i) for i in np.argwhere(value < 0)[0])
+                raise DataError(f"{name} must be non-negative; {name}{list(where)} = {value[where]}")
+            setattr(self, name, value)
+        for name in ("energy_weight", "time_weight"):
+            if not np.isfinite(getattr(self, name)) or getattr(self, name) < 0:
+                raise DataError(f"{name} must be finite and >= 0, got {getattr(self, name)}")
+        if self.max_team_size is not None and int(self.max_team_size) < 1:
+            raise DataError(f"max_team_size must be >= 1 or None, got {self.max_team_size}")
+        if self.horizon_s is not None and not self.horizon_s > 0:
+            raise DataError(f"horizon_s must be > 0 or None, got {self.horizon_s}")
+        if self.energy_model not in ("agent", "type"):
+            raise DataError(f"energy_model must be 'agent' or 'type', got {self.energy_model!r}")
+        for name, size in (("agent_types", n_types), ("task_names", n_tasks), ("capability_names", n_caps)):
+            names = getattr(self, name)
+            if names is not None and len(names) != size:
+                raise DataError(f"{name} has {len(names)} names for {size} entries")
+
+    @property
+    def n_types(self) -> int:
+        """K, the number of agent types."""
+        return int(self.capabilities.shape[1])
+
+    @property
+    def n_tasks(self) -> int:
+        """M, the number of tasks."""
+        return int(self.requirements.shape[1])
+
+    @property
+    def start(self) -> int:
+        """Node index of the start depot s."""
+        return self.n_tasks
+
+    @property
+    def terminal(self) -> int:
+        """Node index of the terminal depot u."""
+        return self.n_tasks + 1
+
+    def type_name(self, k: int) -> str:
+        """Display name of agent type k."""
+        return self.agent_types[k] if self.agent_types else f"type{k}"
+
+    def task_name(self, i: int) -> str:
+        """Display name of task i."""
+        return self.task_names[i] if self.task_names else f"task{i}"
+
+    def capability_name(self, c: int) -> str:
+        """Display name of capability c."""
+        return self.capability_names[c] if self.capability_names else f"capability{c}"
+
+    def node_name(self, node: int) -> str:
+        """Display name of a graph node (task, 's' or 'u')."""
+        if node == self.start:
+            return "s"
+        if node == self.terminal:
+            return "u"
+        return self.task_name(node)
+
+    def needs_team(self) -> np.ndarray:
+        """(M,) bool: the empty team fails the task (some requirement is positive)."""
+        return np.any(self.requirements > self.tol, axis=0)
+
+    def team_valid(self, team: np.ndarray, task: int) -> bool:
+        """A @ team >= b[:, task] - tol, and within the size cap."""
+        team = np.asarray(team, dtype=float)
+        if self.max_team_size is not None and team.sum() > self.max_team_size + TOL:
+            return False
+        return bool(np.all(self.capabilities @ team >= self.requirements[:, task] - self.tol))
+
+
+@dataclass
+class AllocationResult:
+    """A solver-neutral plan: teams, one route per agent, start times, and how good it is."""
+
+    status: SolverStatus  # OPTIMAL, FEASIBLE, INFEASIBLE or NO_SOLUTION
+    objective: float
+    bound: float
+    gap: float
+    solve_seconds: float
+    teams: np.ndarray  # (K, M) int
+    routes: list[tuple[int, list[int]]]  # (agent_type, [s, ..., u]) per agent used
+    start_times: np.ndarray  # (M,) s; NaN for a task no agent serves (needs none)
+    makespan: float  # t_u
+    energy: float = 0.0  # total route energy
+    formulation: str = ""
+    solver: str = ""
+    source: str = ""  # "milp" | "heuristic" (the fallback plan) | ""
+    message: str = ""
+    info: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        """Hold the status as a SolverStatus (a report read back from JSON gives the plain word)."""
+        self.status = SolverStatus(self.status)
+
+    @property
+    def has_plan(self) -> bool:
+        """True when the result carries a plan (status optimal or feasible)."""
+        return self.status.has_solution
+
+    def to_dict(self) -> dict:
+        """JSON-ready report (allocation_report.json)."""
+        return {
+            "status": self.status.value,
+            "objective": _num(self.objective),
+            "bound": _num(self.bound),
+            "gap": _num(self.gap),
+            "solve_seconds": self.solve_seconds,
+            "teams": np.asarray(self.teams).tolist(),
+            "routes": [[int(k), [int(n) for n in r]] for k, r in self.routes],
+            "start_times": [_num(t) for t in np.asarray(self.start_times, dtype=float)],
+            "makespan": _num(self.makespan),
+            "energy": _num(self.energy),
+            "formulation": self.formulation,
+            "solver": self.solver,
+            "source": self.source,
+            "message": self.message,
+            "info": {k: _num(v) if isinstance(v, float) else v for k, v in self.info.items()},
+        }
+
+    @classmethod
+    def from_dict(cls, report: Mapping[str, Any]) -> AllocationResult:
+        """The result that `to_dict` wrote (allocation_report.json); JSON nulls become NaN again."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        data = {k: v for k, v in report.items() if k in names}
+        for key in ("objective", "bound", "gap", "makespan", "energy"):
+            if key in data:
+                data[key] = float("nan") if data[key] is None else float(data[key])
+        data["teams"] = np.asarray(data.get("teams", []), dtype=int)
+        data["routes"] = [(int(k), [int(n) for n in path]) for k, path in data.get("routes", [])]
+        data["start_times"] = np.array(
+            [np.nan if t is None else t for t in data.get("start_times", [])], dtype=float
+        )
+        return cls(**data)
+
+
+def relative_gap(objective: float, bound: float) -> float:
+    """(objective - bound) / |objective|, 0 when both vanish, NaN when either is unknown."""
+    if not (np.isfinite(objective) and np.isfinite(bound)):
+        return float("nan")
+    if abs(objective) < 1e-9:
+        return 0.0 if abs(bound) < 1e-9 else float("nan")
+    return max(0.0, (objective - bound) / abs(objective))
+
+
+def _float_array(name: str, value: object, ndim: int) -> np.ndarray:
+    """A float array with ndim dimensions and finite entries, or a DataError naming it."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise DataError(f"{name}: not numeric ({exc})") from None
+    if array.ndim != ndim:
+        raise DataError(f"{name} must be {ndim}-dimensional, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise DataError(f"{name} has non-finite entries")
+    return array
+
+
+def _num(value: float) -> float | None:
+    """A JSON-safe float (None for NaN/inf)."""
+    value = float(value)
+    return value if np.isfinite(value) else None

@@ -1,0 +1,209 @@
+"""The allocation scenario: depot and task places, fleet, weights; builds the AllocationProblem and tables."""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import pandas as pd
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from capreq.allocate._problem import AllocationProblem, AllocationResult
+from capreq.config import ExperimentConfig
+from capreq.errors import ConfigError, DataError
+from capreq.model import CapabilityModel
+
+# The paper's learned model (Fu et al., Tables IV-V): A^T rows are agent types 1-5, b^T rows tasks 1-5.
+PAPER_CAPABILITIES = ("P", "ML", "MH", "P2", "ML2")
+PAPER_A_T = ((1, 0, 0, 1, 0), (2, 0, 0, 1, 0), (1, 0, 0, 1, 0), (1, 2, 0, 1, 1), (2, 1, 1, 1, 1))
+PAPER_B_T = ((2, 0, 0, 0, 0), (0, 4, 0, 0, 0), (0, 3, 1, 0, 0), (0, 0, 3, 0, 0), (0, 0, 0, 2, 1))
+
+
+class ScenarioConfig(BaseModel):
+    """`allocation:` of an experiment config: where things are, the fleet, weights and solver options."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    area_m: float = Field(default=30.0, gt=0)  # the square outdoor area (paper: 30 x 30 m)
+    depot: tuple[float, float] = (15.0, 0.0)  # start s and terminal u
+    task_locations: dict[str, tuple[float, float]]  # task name -> (x, y) m, every task of the config
+    fleet: dict[str, int] | int = 4  # agents per type (one number: the same for every type)
+    energy_weight: float = Field(default=1.0, ge=0)  # C_d
+    time_weight: float = Field(default=1.0, ge=0)  # C_t
+    max_team_size: int | None = Field(default=None, ge=1)  # None: sampling.max_team_size
+    energy_limit: dict[str, float] | float = 300.0  # one agent's budget (per type or one number)
+    energy_model: Literal["agent", "type"] = "agent"
+    horizon_s: float | None = Field(default=None, gt=0)  # mission deadline; None: derived
+    solver: Literal["cbc", "highs"] = "highs"
+    formulation: Literal["strong", "arc", "paper"] = "strong"
+    time_limit_s: float = Field(default=60.0, gt=0)
+
+    @model_validator(mode="after")
+    def _inside(self) -> ScenarioConfig:
+        """Depot and tasks lie in the area; counts and limits are not negative."""
+        for name, (x, y) in [("depot", self.depot), *self.task_locations.items()]:
+            if not (0 <= x <= self.area_m and 0 <= y <= self.area_m):
+                raise ValueError(f"{name} at ({x}, {y}) lies outside the {self.area_m:g} m area")
+        counts = self.fleet.values() if isinstance(self.fleet, dict) else [self.fleet]
+        if any(int(c) < 0 for c in counts):
+            raise ValueError("fleet counts must be >= 0")
+        limits = self.energy_limit.values() if isinstance(self.energy_limit, dict) else [self.energy_limit]
+        if any(v < 0 for v in limits):
+            raise ValueError("energy_limit must be >= 0")
+        return self
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Node names and places for maps: tasks 0..M-1, then s and u (both at the depot)."""
+
+    node_names: tuple[str, ...]
+    locations: np.ndarray  # (M+2, 2) m
+    area_m: float
+    agent_types: tuple[str, ...]
+    distances: np.ndarray  # (M+2, M+2) m
+
+
+def scenario_config(config: ExperimentConfig) -> ScenarioConfig:
+    """Validate config.allocation, naming the field at fault and any unknown task or agent type."""
+    if config.allocation is None:
+        raise ConfigError("the config has no `allocation` section")
+    try:
+        scen = ScenarioConfig.model_validate(config.allocation)
+    except ValidationError as exc:
+        lines = [f"allocation.{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors()]
+        raise ConfigError("\n".join(lines)) from None
+    tasks, types = set(config.task_names), set(config.agent_type_names)
+    for field, names, known in (
+        ("task_locations", scen.task_locations, tasks),
+        ("fleet", scen.fleet if isinstance(scen.fleet, dict) else {}, types),
+        ("energy_limit", scen.energy_limit if isinstance(scen.energy_limit, dict) else {}, types),
+    ):
+        unknown = sorted(set(names) - known)
+        if unknown:
+            kind = "task" if field == "task_locations" else "agent type"
+            raise ConfigError(f"allocation.{field}: unknown {kind}(s) {unknown}; known: {sorted(known)}")
+    missing = [t for t in config.task_names if t not in scen.task_locations]
+    if missing:
+        raise ConfigError(f"allocation.task_locations: no place for task(s) {missing}")
+    return scen
+
+
+def build_problem(config: ExperimentConfig, model: CapabilityModel) -> tuple[AllocationProblem, Scenario]:
+    """The AllocationProblem of a config's scenario with a learned (or the paper's) model."""
+    scen = scenario_config(config)
+    types, tasks = config.agent_type_names, config.task_names
+    if list(model.agent_types) != types:
+        raise DataError(f"model agent types {list(model.agent_types)} differ from the config's {types}")
+    if list(model.tasks) != tasks:
+        raise DataError(f"model tasks {list(model.tasks)} differ from the config's {tasks}")
+    places = np.array([scen.task_locations[t] for t in tasks] + [scen.depot, scen.depot], dtype=float)
+    dist = np.linalg.norm(places[:, None, :] - places[None, :, :], axis=-1)
+    speed = np.array([a.speed_mps for a in config.agent_types])
+    per_m = np.array([a.energy_per_m for a in config.agent_types])
+    threshold = np.array([config.task(t).threshold_s for t in tasks])
+    cap = scen.max_team_size if scen.max_team_size is not None else config.sampling.max_team_size
+    problem = AllocationProblem(
+        capabilities=model.A,
+        requirements=model.b,
+        fleet=_per_type(scen.fleet, types, "fleet"),
+        travel_time=dist[None] / speed[:, None, None],
+        task_time=np.repeat(threshold[None], len(types), 0),
+        travel_energy=dist[None] * per_m[:, None, None],
+        energy_limit=_per_type(scen.energy_limit, types, "energy_limit"),
+        energy_weight=scen.energy_weight,
+        time_weight=scen.time_weight,
+        max_team_size=cap,
+        horizon_s=scen.horizon_s,
+        energy_model=scen.energy_model,
+        agent_types=tuple(types),
+        task_names=tuple(tasks),
+        capability_names=tuple(model.capabilities),
+        tol=model.tol,
+    )
+    names = (*tasks, "s", "u")
+    return problem, Scenario(names, places, scen.area_m, tuple(types), dist)
+
+
+def _per_type(value: dict[str, Any] | float, types: list[str], field: str) -> np.ndarray:
+    """A per-type array from one number or a name -> value mapping covering every type."""
+    if not isinstance(value, dict):
+        return np.full(len(types), value)
+    missing = [t for t in types if t not in value]
+    if missing:
+        raise ConfigError(f"allocation.{field}: no value for agent type(s) {missing}")
+    return np.array([value[t] for t in types])
+
+
+def paper_model(config: ExperimentConfig) -> CapabilityModel:
+    """The paper's Tables IV-V as a CapabilityModel named after the config's 5 agent types and tasks."""
+    types, tasks = config.agent_type_names, config.task_names
+    if len(types) != 5 or len(tasks) != 5:
+        raise ConfigError(
+            f"--paper-tables needs the paper's 5 agent types and 5 tasks, "
+            f"the config has {len(types)} and {len(tasks)}"
+        )
+    return CapabilityModel(
+        tuple(types),
+        PAPER_CAPABILITIES,
+        tuple(tasks),
+        np.array(PAPER_A_T, float).T,
+        np.array(PAPER_B_T, float).T,
+        meta={"source": "Fu et al., Tables IV-V"},
+    )
+
+
+def plan_tables(
+    result: AllocationResult, problem: AllocationProblem, config: ExperimentConfig | None = None
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(plan: task, agent_type, count) and (routes: agent, agent_type, leg, from, to, depart_s, arrive_s)."""
+    del config  # names come from the problem (build_problem copies them from the config)
+    plan_rows = [
+        {"task": problem.task_name(i), "agent_type": problem.type_name(k), "count": int(result.teams[k, i])}
+        for i in range(problem.n_tasks)
+        for k in range(problem.n_types)
+        if result.teams[k, i] > 0
+    ]
+    route_rows = []
+    per_type: dict[int, int] = {}
+    for k, path in result.routes:
+        per_type[k] = per_type.get(k, 0) + 1
+        agent = f"{problem.type_name(k)}#{per_type[k]}"
+        for leg, (a, b) in enumerate(itertools.pairwise(path)):
+            depart = 0.0 if a == problem.start else float(result.start_times[a] + problem.task_time[k, a])
+            route_rows.append(
+                {
+                    "agent": agent,
+                    "agent_type": problem.type_name(k),
+                    "leg": leg,
+                    "from": problem.node_name(a),
+                    "to": problem.node_name(b),
+                    "depart_s": depart,
+                    "arrive_s": depart + float(problem.travel_time[k, a, b]),
+                }
+            )
+    plan = pd.DataFrame(plan_rows, columns=["task", "agent_type", "count"])
+    routes = pd.DataFrame(
+        route_rows, columns=["agent", "agent_type", "leg", "from", "to", "depart_s", "arrive_s"]
+    )
+    return plan, routes
+
+
+def schedule_table(result: AllocationResult, problem: AllocationProblem) -> pd.DataFrame:
+    """task, start_s, end_s (start + longest task time of its team), team as text."""
+    rows = []
+    for i in range(problem.n_tasks):
+        team = result.teams[:, i]
+        members = [k for k in range(problem.n_types) if team[k] > 0]
+        length = max((problem.task_time[k, i] for k in members), default=0.0)
+        rows.append(
+            {
+                "task": problem.task_name(i),
+                "start_s": float(result.start_times[i]),
+                "end_s": float(result.start_times[i] + length),
+                "team": ", ".join(f"{team[k]} {problem.type_name(k)}" for k in members) or "-",
+            }
+        )
+    return pd.DataFrame(rows)

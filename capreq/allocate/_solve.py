@@ -1,0 +1,248 @@
+"""solve_allocation: preprocess, heuristic plan, MILP (paper or strong), decode, check, fall back."""
+
+from __future__ import annotations
+
+import os
+import time
+from typing import Literal
+
+import numpy as np
+
+from capreq.allocate._cuts import add_subtour_cuts
+from capreq.allocate._decode import Route, Schedule, over_energy, schedule
+from capreq.allocate._decompose import solve_decomposed
+from capreq.allocate._diagnose import binding_limit
+from capreq.allocate._energy_bound import energy_lower_bound
+from capreq.allocate._heuristic import heuristic_plan
+from capreq.allocate._milp import build_paper, make_bounds, milp_routes, set_start
+from capreq.allocate._problem import TOL, AllocationProblem, AllocationResult, relative_gap
+from capreq.allocate._pulp import import_pulp
+from capreq.allocate._solvers import SOLVERS, SolveOutcome, run
+from capreq.allocate._strong_model import build_strong
+from capreq.allocate._teams import Preprocessed, preprocess
+from capreq.status import SolverStatus
+
+Formulation = Literal["strong", "arc", "paper"]
+FORMULATIONS = ("strong", "arc", "paper")
+DEFAULT_FORMULATION: Formulation = "strong"
+
+
+def solve_allocation(
+    problem: AllocationProblem,
+    solver: str = "highs",
+    time_limit_s: float = 60.0,
+    formulation: Formulation = DEFAULT_FORMULATION,
+    threads: int | None = None,
+    warm_start: bool | None = None,
+    heuristic_seconds: float | None = None,
+    seed: int = 0,
+) -> AllocationResult:
+    """Teams, routes and schedule for `problem`; never raises on a time limit (heuristic fallback).
+
+    formulation "strong" (default) is capreq's makespan sweep with exact windows (capreq.allocate.
+    decompose) where it applies, else the tightened arc model; "arc" is that tightened arc model alone
+    (one MILP started from the heuristic plan); "paper" is the paper's model with only the corrections
+    (the baseline; no MIP start unless warm_start=True). Raises InfeasibleError before solving when a
+    task has no valid team.
+    """
+    if solver not in SOLVERS:
+        raise ValueError(f"unknown solver {solver!r}; choose from {SOLVERS}")
+    if formulation not in FORMULATIONS:
+        raise ValueError(f"unknown formulation {formulation!r}; choose from {FORMULATIONS}")
+    import_pulp()  # a one-time import (cvxpy first, see capreq.allocate._pulp), kept out of solve_seconds
+    began = time.perf_counter()
+    threads = threads or min(2, os.cpu_count() or 1)
+    warm = (formulation != "paper") if warm_start is None else warm_start
+    pre = preprocess(problem)
+    budget = heuristic_seconds if heuristic_seconds is not None else 0.25 * time_limit_s
+    heur = heuristic_plan(problem, pre, seconds=budget, rng=np.random.default_rng(seed))
+    best = _admissible(problem, heur.routes, heur.plan) if heur is not None else None
+    info: dict = {
+        "heuristic_objective": best[1].objective if best else None,
+        "heuristic_seconds": time.perf_counter() - began,
+        "threads": threads,
+    }
+    incumbent = best[1].objective if best else None
+    if formulation == "strong":
+        decomposed = solve_decomposed(
+            problem,
+            pre,
+            best,
+            solver,
+            threads,
+            _left(began, time_limit_s),
+            info,
+            rng=np.random.default_rng([seed, 1]),
+        )
+        if decomposed is not None:
+            return _result(problem, solver, formulation, *decomposed, best, began, info)
+    agent_layer = formulation == "paper" and problem.energy_model == "agent"
+    outcome, milp_plan = _solve_once(
+        problem,
+        pre,
+        formulation,
+        solver,
+        incumbent,
+        best,
+        warm,
+        agent_layer,
+        threads,
+        _left(began, time_limit_s),
+        info,
+    )
+    if (
+        formulation != "paper"
+        and problem.energy_model == "agent"
+        and milp_plan is not None
+        and over_energy(problem, milp_plan[1])
+    ):
+        info["agent_layer"] = True  # the relaxed per-agent energy was not enough: solve exactly
+        outcome, milp_plan = _solve_once(
+            problem,
+            pre,
+            formulation,
+            solver,
+            incumbent,
+            best,
+            True,
+            True,
+            threads,
+            _left(began, time_limit_s),
+            info,
+        )
+    return _result(problem, solver, formulation, outcome, milp_plan, best, began, info)
+
+
+def _left(began: float, limit: float) -> float:
+    """Seconds of the time limit still available (at least one)."""
+    return max(1.0, limit - (time.perf_counter() - began))
+
+
+def _admissible(
+    problem: AllocationProblem, routes: list[Route], plan: Schedule
+) -> tuple[list[Route], Schedule] | None:
+    """The plan if it keeps a user deadline and the energy limits, else None."""
+    if problem.horizon_s is not None and plan.makespan > problem.horizon_s * (1 + TOL) + TOL:
+        return None
+    if problem.energy_model == "type":  # the greedy's per-type tally can run over: check the sum
+        totals = np.zeros(problem.n_types)
+        np.add.at(totals, plan.route_types, plan.agent_energy)
+        if np.any(totals > problem.energy_limit * (1 + TOL) + TOL):
+            return None
+    elif over_energy(problem, plan):
+        return None
+    return routes, plan
+
+
+def _solve_once(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    formulation: str,
+    solver: str,
+    incumbent: float | None,
+    start: tuple[list[Route], Schedule] | None,
+    warm: bool,
+    agent_layer: bool,
+    threads: int,
+    seconds: float,
+    info: dict,
+) -> tuple[SolveOutcome, tuple[list[Route], Schedule] | None]:
+    """Build one model, run it, decode its flow into routes (None when the solver found nothing)."""
+    built = time.perf_counter()
+    if formulation == "paper":
+        m = build_paper(problem, agent_layer)
+    else:
+        energy_lb = energy_lower_bound(problem, pre, solver, threads, seconds, info)
+        m = build_strong(problem, pre, make_bounds(problem, pre, incumbent, energy_lb), agent_layer)
+        info.update(add_subtour_cuts(problem, m, threads, min(0.15 * seconds, 10.0)))
+    if warm and start is not None:
+        set_start(problem, pre, m, *start)
+    info["build_seconds"] = time.perf_counter() - built
+    info["variables"], info["constraints"] = len(m.lp.variables()), len(m.lp.constraints())
+    outcome = run(m.lp, solver, seconds - info["build_seconds"], threads, warm and start is not None)
+    info["milp_state"], info["milp_seconds"] = outcome.state, outcome.seconds
+    if not outcome.state.has_solution:
+        return outcome, None
+    routes = milp_routes(problem, m)
+    try:
+        return outcome, (routes, schedule(problem, routes))
+    except ValueError as exc:  # a cyclic flow should be impossible; keep the heuristic plan then
+        info["decode_error"] = str(exc)
+        return outcome, None
+
+
+def _result(
+    problem: AllocationProblem,
+    solver: str,
+    formulation: str,
+    outcome: SolveOutcome,
+    milp_plan: tuple[list[Route], Schedule] | None,
+    heuristic: tuple | None,
+    began: float,
+    info: dict,
+) -> AllocationResult:
+    """Pick the better plan, name the status and the gap."""
+    base = {"formulation": formulation, "solver": solver, "info": info}
+    if milp_plan is not None and problem.energy_model == "agent" and over_energy(problem, milp_plan[1]):
+        milp_plan = None  # cannot happen with the agent layer; never return an over-budget plan
+    candidates = [(p, "milp") for p in [milp_plan] if p is not None] + [
+        (p, "heuristic") for p in [heuristic] if p is not None
+    ]
+    if not candidates:
+        seconds = time.perf_counter() - began
+        if outcome.state == SolverStatus.INFEASIBLE:
+            return _empty(
+                problem, SolverStatus.INFEASIBLE, outcome.bound, seconds, binding_limit(problem), **base
+            )
+        return _empty(
+            problem,
+            SolverStatus.NO_SOLUTION,
+            outcome.bound,
+            seconds,
+            f"no plan found within the time limit (solver state {outcome.state})",
+            **base,
+        )
+    # a tie goes to the heuristic: the solver then only confirmed (or restated) its plan
+    (routes, plan), source = min(candidates, key=lambda c: (round(c[0][1].objective, 9), c[1] == "milp"))
+    bound = outcome.bound if np.isfinite(outcome.bound) else float("nan")
+    proved = outcome.state == SolverStatus.OPTIMAL and plan.objective <= outcome.objective + 1e-6 * max(
+        1, abs(outcome.objective)
+    )
+    status = SolverStatus.OPTIMAL if proved else SolverStatus.FEASIBLE
+    if proved:
+        bound = min(outcome.objective, plan.objective) if not np.isfinite(bound) else bound
+    message = "" if source == "milp" else f"heuristic plan (solver state {outcome.state})"
+    return AllocationResult(
+        status,
+        plan.objective,
+        bound,
+        relative_gap(plan.objective, bound),
+        time.perf_counter() - began,
+        plan.teams,
+        routes,
+        plan.start_times,
+        plan.makespan,
+        plan.energy,
+        source=source,
+        message=message,
+        **base,
+    )
+
+
+def _empty(
+    problem: AllocationProblem, status: SolverStatus, bound: float, seconds: float, message: str, **base
+) -> AllocationResult:
+    """A result without a plan."""
+    return AllocationResult(
+        status,
+        float("nan"),
+        bound,
+        float("nan"),
+        seconds,
+        np.zeros((problem.n_types, problem.n_tasks), dtype=np.int64),
+        [],
+        np.full(problem.n_tasks, np.nan),
+        float("nan"),
+        message=message,
+        **base,
+    )

@@ -1,0 +1,11 @@
+"""Benchmarks, one module per benchmark; each prints a table and writes its numbers under data/bench/.
+
+`capreq bench learn|sim|allocate|pipeline` runs them (docs/benchmarks.md); the negatives benchmark
+runs as `python -m capreq.bench.negatives`.
+"""
+
+from __future__ import annotations
+
+from capreq.bench import allocate, learn, negatives, sim
+
+__all__ = ["allocate", "learn", "negatives", "sim"]

@@ -1,0 +1,150 @@
+"""`capreq bench allocate`: the case study and seeded random instances, paper model vs capreq's default."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from capreq.allocate import (
+    DEFAULT_FORMULATION,
+    PAPER_A_T,
+    PAPER_B_T,
+    AllocationProblem,
+    check_plan,
+    solve_allocation,
+)
+from capreq.io import write_json
+from capreq.status import SolverStatus
+
+# The case study's agent physics (configs/paper_case_study.yaml): speed m/s and energy per metre.
+CASE_SPEED = np.array([0.25, 0.25, 0.25, 0.25, 0.25])
+CASE_ENERGY_PER_M = np.array([0.6, 0.7, 1.0, 1.2, 1.5])
+CASE_THRESHOLDS = np.array([190.0, 110.0, 130.0, 140.0, 90.0])  # the paper's Table III
+CASE_LAYOUT = {
+    "depot": (15.0, 0.0),
+    "tasks": [(4.0, 24.0), (26.0, 22.0), (24.0, 8.0), (10.0, 10.0), (16.0, 27.0)],
+}
+ENERGY_LIMIT = 150.0
+
+
+def layout_problem(
+    points: np.ndarray, depot: tuple[float, float], kinds: np.ndarray, energy_model: str = "agent"
+) -> AllocationProblem:
+    """A problem on the paper's learned model: tasks of the given kinds (0-4) at the given points."""
+    nodes = np.vstack([points, [depot], [depot]])
+    dist = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1)
+    n_types = len(CASE_SPEED)
+    return AllocationProblem(
+        capabilities=np.array(PAPER_A_T, float).T,
+        requirements=np.array(PAPER_B_T, float).T[:, kinds],
+        fleet=np.full(n_types, 4),
+        travel_time=dist[None] / CASE_SPEED[:, None, None],
+        task_time=np.repeat(CASE_THRESHOLDS[kinds][None], n_types, 0),
+        travel_energy=dist[None] * CASE_ENERGY_PER_M[:, None, None],
+        energy_limit=np.full(n_types, ENERGY_LIMIT),
+        energy_weight=1.0,
+        time_weight=1.0,
+        max_team_size=4,
+        energy_model=energy_model,
+    )
+
+
+def case_study() -> AllocationProblem:
+    """The paper's case study: 5 tasks (one of each kind), 5 types x 4 agents, team cap 4."""
+    return layout_problem(np.array(CASE_LAYOUT["tasks"]), CASE_LAYOUT["depot"], np.arange(5))
+
+
+def random_instance(n_tasks: int, seed: int) -> AllocationProblem:
+    """Seeded random tasks (uniform kinds and places) in the 30 x 30 m area, depot mid-south."""
+    rng = np.random.default_rng([n_tasks, seed])
+    points = rng.uniform(0.0, 30.0, size=(n_tasks, 2))
+    return layout_problem(points, CASE_LAYOUT["depot"], rng.integers(0, 5, size=n_tasks))
+
+
+def instances(sizes: list[int], seeds: int) -> list[tuple[str, AllocationProblem]]:
+    """The case study then `seeds` random instances of each size."""
+    out = [("case_study", case_study())]
+    out += [(f"random{m}_s{s}", random_instance(m, s)) for m in sizes for s in range(seeds)]
+    return out
+
+
+def run_bench(
+    sizes: list[int],
+    seeds: int,
+    time_limit_s: float,
+    solvers: list[str],
+    formulations: list[str] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> pd.DataFrame:
+    """Solve every instance with every formulation and solver; one row per solve."""
+    formulations = formulations or ["paper", DEFAULT_FORMULATION]
+    rows = []
+    for name, problem in instances(sizes, seeds):
+        for solver in solvers:
+            for formulation in formulations:
+                began = time.perf_counter()
+                result = solve_allocation(
+                    problem, solver=solver, time_limit_s=time_limit_s, formulation=formulation
+                )
+                rows.append(
+                    {
+                        "instance": name,
+                        "tasks": problem.n_tasks,
+                        "solver": solver,
+                        "formulation": formulation,
+                        "status": result.status,
+                        "source": result.source,
+                        "objective": result.objective,
+                        "bound": result.bound,
+                        "gap": result.gap,
+                        "seconds": time.perf_counter() - began,
+                        "milp_state": result.info.get("milp_state", ""),
+                        "heuristic_objective": result.info.get("heuristic_objective"),
+                        "checked": not check_plan(problem, result) if result.has_plan else False,
+                    }
+                )
+                if progress:
+                    row = rows[-1]
+                    progress(
+                        f"{name:>14} {solver:5} {formulation:6} {row['status']:9} "
+                        f"obj {row['objective']:9.2f} gap {row['gap']:.4f} {row['seconds']:6.1f} s"
+                    )
+    return pd.DataFrame(rows)
+
+
+def summary(df: pd.DataFrame) -> pd.DataFrame:
+    """Per (set, tasks, solver, formulation): optimal count, median seconds, mean/max gap, plans checked."""
+    df = df.assign(set=np.where(df["instance"] == "case_study", "case study", "random"))
+    grouped = df.groupby(["set", "tasks", "solver", "formulation"], sort=True)
+    out = grouped.agg(
+        instances=("instance", "count"),
+        optimal=("status", lambda s: int((s == SolverStatus.OPTIMAL).sum())),
+        milp_found_plan=("milp_state", lambda s: int(s.map(lambda v: SolverStatus(v).has_solution).sum())),
+        beat_heuristic=("source", lambda s: int((s == "milp").sum())),  # strictly better
+        median_s=("seconds", "median"),
+        mean_gap=("gap", "mean"),
+        max_gap=("gap", "max"),
+        checked=("checked", "sum"),
+    ).reset_index()
+    return out
+
+
+def to_markdown(table: pd.DataFrame) -> str:
+    """A GitHub table of the summary."""
+    cols = list(table.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for row in table.itertuples(index=False):
+        cells = [f"{v:.3f}" if isinstance(v, float) else str(v) for v in row]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_bench(df: pd.DataFrame, path: Path, meta: dict) -> None:
+    """data/bench/allocate.json: every solve and the summary."""
+    records = df.replace({np.nan: None}).to_dict(orient="records")
+    table = summary(df).replace({np.nan: None}).to_dict(orient="records")
+    write_json({"meta": meta, "runs": records, "summary": table}, path)

@@ -1,0 +1,187 @@
+"""CLI commands of the allocation area: `capreq allocate` and `capreq bench allocate`."""
+
+from __future__ import annotations
+
+import os
+import platform
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from capreq.errors import CapreqError, ConfigError
+
+
+def allocate_command(
+    config_path: Path = typer.Argument(
+        ..., metavar="CONFIG", help="Experiment YAML with an `allocation:` block."
+    ),
+    model: Path = typer.Option(
+        None, "--model", help="A learned model.json (default: <data_dir>/<experiment>/model.json)."
+    ),
+    paper_tables: bool = typer.Option(False, "--paper-tables", help="Use the paper's Tables IV-V as A, b."),
+    solver: str = typer.Option(None, help="cbc | highs (default: the config's, else highs)."),
+    time_limit: float = typer.Option(None, "--time-limit", help="Seconds (default: the config's, 60)."),
+    formulation: str = typer.Option(
+        None, help="strong (capreq's default) | arc (one tightened MILP) | paper (the baseline)."
+    ),
+    execute: bool = typer.Option(False, "--execute", help="Also run the plan in the simulator."),
+    seed: int = typer.Option(None, help="Execution seed (default: the config's seed)."),
+) -> None:
+    """Plan teams, routes and a schedule with the learned (or the paper's) model and print them."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from rich.console import Console
+
+    from capreq.experiment import execute_plan
+
+    console = Console()
+    try:
+        config, problem, result, model_source = _plan(
+            config_path, model, paper_tables, solver, time_limit, formulation
+        )
+    except CapreqError as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from None
+    _print_plan(console, problem, result, model_source)
+    if not result.has_plan:
+        raise typer.Exit(1)
+    if execute:
+        table, mission = execute_plan(config, problem, result, config.seed if seed is None else seed)
+        _print_frame(console, "Execution in the simulator", table)
+        console.print(
+            f"mission completed at {mission:.1f} s; thresholds held: {int(table['met'].sum())}/{len(table)}"
+        )
+
+
+def _plan(
+    config_path: Path,
+    model_path: Path | None,
+    paper_tables: bool,
+    solver: str | None,
+    time_limit: float | None,
+    formulation: str | None,
+) -> tuple[Any, Any, Any, str]:
+    """Load config and model, build the problem, solve it."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.allocate import build_problem, paper_model, scenario_config, solve_allocation
+    from capreq.config import load_config
+    from capreq.model import CapabilityModel
+
+    config = load_config(config_path)
+    scen = scenario_config(config)
+    if paper_tables and model_path is not None:
+        raise ConfigError("give either --model or --paper-tables, not both")
+    if paper_tables:
+        model, source = paper_model(config), "the paper's Tables IV-V"
+    else:
+        path = model_path or config.experiment_dir() / "model.json"
+        if not Path(path).exists():
+            raise ConfigError(
+                f"{path}: no learned model (run `capreq run {config_path}` first, "
+                f"or pass --model / --paper-tables)"
+            )
+        model, source = CapabilityModel.from_json(path), str(path)
+    problem, _ = build_problem(config, model)
+    result = solve_allocation(
+        problem,
+        solver=solver or scen.solver,
+        time_limit_s=time_limit or scen.time_limit_s,
+        formulation=formulation or scen.formulation,
+    )
+    return config, problem, result, source
+
+
+def _print_plan(console: Any, problem: Any, result: Any, source: str) -> None:
+    """Teams, routes and schedule as rich tables, then the status line."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.allocate import check_plan, plan_tables, schedule_table
+
+    console.print(
+        f"model: {source}; C_d = {problem.energy_weight:g}, C_t = {problem.time_weight:g}, "
+        f"team cap {problem.max_team_size}, energy per {problem.energy_model}"
+    )
+    if result.has_plan:
+        plan, routes = plan_tables(result, problem)
+        _print_frame(console, "Teams", plan)
+        _print_frame(console, "Schedule", schedule_table(result, problem))
+        _print_frame(console, "Routes", routes)
+        issues = check_plan(problem, result)
+        console.print(f"plan check: {'ok' if not issues else '; '.join(issues)}")
+    console.print(
+        f"status {result.status} ({result.formulation}/{result.solver}, {result.source or '-'}): "
+        f"objective {result.objective:.2f}, bound {result.bound:.2f}, gap {result.gap:.2%}, "
+        f"makespan {result.makespan:.1f} s, energy {result.energy:.1f}, "
+        f"{result.solve_seconds:.2f} s"
+    )
+    if result.message:
+        console.print(result.message)
+
+
+def _print_frame(console: Any, title: str, frame: Any) -> None:
+    """A DataFrame as a rich table."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from rich.table import Table
+
+    table = Table(title=title)
+    for col in frame.columns:
+        table.add_column(str(col))
+    for row in frame.itertuples(index=False):
+        table.add_row(*[f"{v:.1f}" if isinstance(v, float) else str(v) for v in row])
+    console.print(table)
+
+
+def bench_allocate_command(
+    quick: bool = typer.Option(False, help="1 seed per size, 20 s limit, sizes 5 and 10 (a few minutes)."),
+    seeds: int = typer.Option(2, min=1, help="Random instances per size (2: about 15 min)."),
+    sizes: str = typer.Option("5,10,15,20", help="Task counts of the random instances."),
+    time_limit: float = typer.Option(60.0, "--time-limit", help="Seconds per solve."),
+    solvers: str = typer.Option("highs", help="Comma-separated: cbc, highs."),
+    formulations: str = typer.Option(
+        "paper,strong",
+        help="Comma-separated: paper (the baseline), "
+        "arc (capreq's single tightened MILP), strong (capreq's default).",
+    ),
+    out: Path = typer.Option(Path("data/bench/allocate.json"), help="Where the numbers go."),
+) -> None:
+    """Time to optimal / gap at the limit: the plain paper model vs capreq's default, same run."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from rich.console import Console
+
+    from capreq.allocate import FORMULATIONS
+    from capreq.bench.allocate import run_bench, summary, to_markdown, write_bench
+
+    console = Console()
+    size_list = [int(s) for s in sizes.split(",") if s.strip()]
+    if quick:
+        seeds, time_limit, size_list = 1, 20.0, [m for m in size_list if m <= 10]
+    solver_list = [s.strip() for s in solvers.split(",") if s.strip()]
+    form_list = [f.strip() for f in formulations.split(",") if f.strip()]
+    unknown = sorted(set(form_list) - set(FORMULATIONS))
+    if unknown:
+        raise typer.BadParameter(
+            f"unknown formulation(s) {unknown}; choose from {list(FORMULATIONS)}", param_hint="--formulations"
+        )
+    df = run_bench(size_list, seeds, time_limit, solver_list, form_list, progress=console.print)
+    table = summary(df)
+    console.print(to_markdown(table))
+    write_bench(
+        df,
+        out,
+        {
+            "time_limit_s": time_limit,
+            "seeds": seeds,
+            "sizes": size_list,
+            "solvers": solver_list,
+            "formulations": form_list,
+            "cpus": os.cpu_count(),
+            "machine": platform.platform(),
+            "note": "shared machine: absolute times are noisy",
+        },
+    )
+    console.print(f"wrote {out}")
+
+
+def register(app: typer.Typer, bench_app: typer.Typer) -> None:
+    """Add this area's commands to the CLI."""
+    app.command("allocate")(allocate_command)
+    bench_app.command("allocate")(bench_allocate_command)

@@ -1,0 +1,254 @@
+"""CLI commands of the trials area: simulate, calibrate, casestudy, import-trials and bench sim."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import typer
+
+from capreq.errors import CapreqError, DataError
+
+if TYPE_CHECKING:  # annotations only; the command imports them when it runs
+    import pandas as pd
+
+    from capreq.config import ExperimentConfig
+
+CONFIG_ARG = typer.Argument(..., metavar="CONFIG", help="Experiment config (YAML).")
+
+
+@contextmanager
+def _progress_bar(label: str) -> Iterator[Callable[[int, int], None]]:
+    """A rich progress bar fed by (done, total) callbacks."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    with Progress(
+        "[bold]{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), transient=False
+    ) as bar:
+        handle = bar.add_task(label, total=None)
+
+        def update(done: int, total: int) -> None:
+            bar.update(handle, completed=done, total=total)
+
+        yield update
+
+
+def _load(config_path: Path, sets: list[str] | None = None, logs: bool | None = None):
+    """Load a config with --set key=value overrides (YAML values) and an optional --logs/--no-logs."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.config import load_config, parse_assignments
+
+    overrides = parse_assignments(sets or [])
+    if logs is not None:
+        overrides["sim.log_traces"] = logs
+    return load_config(config_path, overrides)
+
+
+def _fail(exc: Exception) -> None:
+    """Print a named error and exit 2."""
+    typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
+    raise typer.Exit(2)
+
+
+def simulate_command(
+    config_path: Path = CONFIG_ARG,
+    workers: int | None = typer.Option(None, help="Processes (default: sim.workers)."),
+    logs: bool | None = typer.Option(
+        None, "--logs/--no-logs", help="Write MCAP traces (default: sim.log_traces)."
+    ),
+    sets: list[str] = typer.Option([], "--set", help="Override a config field: key.path=value."),
+) -> None:
+    """Sample teams and run every trial into data/<experiment>/ (resumes what is already there)."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.experiment import sample_and_simulate
+
+    try:
+        config = _load(config_path, sets, logs)
+        with _progress_bar("trials") as progress:
+            _, trials = sample_and_simulate(config, workers=workers, progress=progress)
+    except CapreqError as exc:
+        _fail(exc)
+    summary = trials.groupby("task", sort=False).agg(
+        teams=("team_id", "nunique"),
+        trials=("trial", "size"),
+        completed=("completed", "sum"),
+        min_s=("completion_s", "min"),
+        median_s=("completion_s", "median"),
+        max_s=("completion_s", "max"),
+    )
+    typer.echo(summary.round(1).to_string())
+    crashed = trials[trials["failure"].str.startswith("crash: ")]
+    if len(crashed):
+        typer.secho(f"{len(crashed)} trial(s) crashed, e.g. {crashed['failure'].iloc[0]}", fg="yellow")
+    typer.echo(f"wrote {config.experiment_dir() / 'trials.parquet'}")
+
+
+def calibrate_command(
+    config_path: Path = CONFIG_ARG,
+    workers: int | None = typer.Option(None, help="Processes (default: sim.workers)."),
+    share_min: float = typer.Option(0.2, help="Preferred lowest valid share of a task's teams."),
+    share_max: float = typer.Option(0.9, help="Preferred highest valid share of a task's teams."),
+    target_error: float = typer.Option(0.05, help="Error rate a threshold should keep the model within."),
+    sets: list[str] = typer.Option([], "--set", help="Override a config field: key.path=value."),
+) -> None:
+    """Run every team of every task and print the per-task thresholds to put in the config."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.experiment import calibrate
+    from capreq.io import write_json
+
+    try:
+        config = _load(config_path, sets)
+        out_dir = config.experiment_dir() / "calibration"
+        with _progress_bar("calibration trials") as progress:
+            result = calibrate(
+                config,
+                out_dir,
+                workers=workers,
+                share_range=(share_min, share_max),
+                target_error=target_error,
+                progress=progress,
+            )
+    except CapreqError as exc:
+        _fail(exc)
+
+    write_json(
+        {
+            "thresholds": result.thresholds,
+            "table": result.table.to_dict(orient="records"),
+            "share_range": [share_min, share_max],
+            "target_error": target_error,
+        },
+        out_dir / "calibration.json",
+    )
+    typer.echo(result.table.round(3).to_string(index=False))
+    typer.echo("\nsuggested thresholds (tasks[*].threshold_s):")
+    for task, value in result.thresholds.items():
+        typer.echo(f"  {task}: {value:g}")
+    typer.echo(
+        f"wrote {out_dir / 'calibration.json'} (trials kept in {out_dir}/trials.d; a rerun reuses them)"
+    )
+
+
+def casestudy_command(
+    config_path: Path = CONFIG_ARG,
+    workers: int | None = typer.Option(None, help="Processes (default: sim.workers)."),
+    logs: bool | None = typer.Option(None, "--logs/--no-logs", help="Write MCAP traces."),
+    sets: list[str] = typer.Option([], "--set", help="Override a config field: key.path=value."),
+) -> None:
+    """Sample -> simulate -> label -> learn without Prefect; print the label table, A and b."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.experiment import matrix_tables, run_case_study
+
+    try:
+        config = _load(config_path, sets, logs)
+        with _progress_bar("trials") as progress:
+            study = run_case_study(config, workers=workers, progress=progress)
+    except CapreqError as exc:
+        _fail(exc)
+    a_table, b_table = matrix_tables(study.model)
+    scale_a = a_table.where(a_table > 0).min().replace(0, 1)  # the paper prints A in units of its smallest
+    typer.echo("Task statistics and model error (paper Table III):")
+    typer.echo(study.label_table.round(3).to_string(index=False))
+    typer.echo("\nLearned capabilities A^T (rows sum to 1 per capability; paper Table IV):")
+    typer.echo(a_table.round(3).to_string())
+    typer.echo("\nThe same, each capability in units of its smallest non-zero value:")
+    typer.echo((a_table / scale_a).round(2).to_string())
+    typer.echo("\nLearned requirements b^T (paper Table V):")
+    typer.echo(b_table.round(3).to_string())
+    findings = ", ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in study.story.items())
+    typer.echo(f"\nPaper's findings hold: {findings}")
+    typer.echo(f"wrote {config.experiment_dir()}")
+
+
+def bench_sim_command(
+    config_path: Path = typer.Argument(Path("configs/paper_case_study.yaml"), metavar="CONFIG"),
+    n_trials: int = typer.Option(60, help="Trials timed in-process (with and without logs)."),
+    workers: int | None = typer.Option(None, help="Processes for the sweep (default: sim.workers)."),
+    sweep: bool = typer.Option(True, help="Also time the whole case-study sweep."),
+    out: Path = typer.Option(Path("data/bench/sim.json"), help="JSON output."),
+) -> None:
+    """Trials/s with and without MCAP logs, bytes per trial, and the case-study sweep wall time."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.bench.sim import format_table, run_bench
+
+    try:
+        config = _load(config_path)
+        result = run_bench(config, n_trials=n_trials, workers=workers, sweep=sweep, out=out)
+    except CapreqError as exc:
+        _fail(exc)
+    typer.echo(format_table(result))
+    typer.echo(f"wrote {out}")
+
+
+def import_trials_command(
+    file: Path = typer.Argument(..., help="CSV/TSV or Parquet table of real trials."),
+    config_path: Path = CONFIG_ARG,
+    out: Path | None = typer.Option(None, help="Output (default data/<experiment>/trials.parquet)."),
+    keep: list[str] = typer.Option([], "--keep", help="Extra input column to carry (repeatable)."),
+    force: bool = typer.Option(False, "--force", help="Overwrite an existing trials table."),
+    learn: bool = typer.Option(
+        False,
+        "--learn",
+        help="Then label and learn: write labels, model and label table beside the trials and print A and b.",
+    ),
+) -> None:
+    """Import real trial results as the experiment's trials table (optionally label and learn)."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.config import load_config
+    from capreq.io import write_parquet
+    from capreq.trials import import_trials
+
+    try:
+        config = load_config(config_path)
+        table = import_trials(file, config, extra_columns=keep)
+        target = out or config.experiment_dir() / "trials.parquet"
+        if target.exists() and not force:
+            raise DataError(f"{target}: already exists (pass --force to replace it)")
+        write_parquet(table, target)
+        summary = table.groupby("task", sort=False).agg(
+            teams=("team_id", "nunique"), trials=("trial", "size"), completed=("completed", "sum")
+        )
+        typer.echo(summary.to_string())
+        typer.echo(f"wrote {len(table)} trials to {target}")
+        if learn:
+            _learn_and_print(table, config, target.parent)
+    except CapreqError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+
+
+def _learn_and_print(trials: pd.DataFrame, config: ExperimentConfig, exp_dir: Path) -> None:
+    """Label and learn from imported trials; print the label table, A and b."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    import pandas as pd
+
+    from capreq.experiment import label_and_learn
+
+    labels, model, report, table = label_and_learn(trials, config, exp_dir)
+    typer.echo(
+        f"\nlabels: {int(labels['valid'].sum())} of {len(labels)} teams valid "
+        f"({config.labeling.rule}, P >= {config.labeling.min_probability})"
+    )
+    typer.echo(table.round(3).to_string(index=False))
+    typer.echo("\nA (capability x agent type)")
+    typer.echo(
+        pd.DataFrame(model.A, index=model.capabilities, columns=model.agent_types).round(3).to_string()
+    )
+    typer.echo("\nb (capability x task)")
+    typer.echo(pd.DataFrame(model.b, index=model.capabilities, columns=model.tasks).round(3).to_string())
+    typer.echo(
+        f"\nwrote labels, model.json, learn_report.json and label_table.parquet to {exp_dir} "
+        f"(fit {report['fit_seconds']:.3f} s, backend {report['backend']})"
+    )
+
+
+def register(app: typer.Typer, bench_app: typer.Typer) -> None:
+    """Add this area's commands to the CLI."""
+    app.command("simulate")(simulate_command)
+    app.command("calibrate")(calibrate_command)
+    app.command("casestudy")(casestudy_command)
+    app.command("import-trials")(import_trials_command)
+    bench_app.command("sim")(bench_sim_command)

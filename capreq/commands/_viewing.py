@@ -1,0 +1,241 @@
+"""CLI commands of the viewing area: `capreq view trial|model|plan|evaluation` and `capreq figures`."""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from capreq.errors import CapreqError
+
+DEFAULT_CONFIG = Path("configs/paper_case_study.yaml")
+
+view_app = typer.Typer(
+    help="Write rerun recordings (.rrd) of trials, the model, the plan or an "
+    "evaluation; --spawn / --web open them.",
+    no_args_is_help=True,
+)
+
+CONFIG_OPTION = typer.Option(DEFAULT_CONFIG, "--config", "-c", help="Experiment config (YAML).")
+OUT_OPTION = typer.Option(
+    None, "--out", "-o", help="Where to write the .rrd (default: data/<experiment>/recordings/)."
+)
+SPAWN_OPTION = typer.Option(False, "--spawn", help="Open the recording in the desktop viewer.")
+WEB_OPTION = typer.Option(False, "--web", help="Serve the web viewer on 127.0.0.1 until Ctrl-C.")
+WEB_PORT_OPTION = typer.Option(9090, "--web-port", help="HTTP port of the web viewer (127.0.0.1).")
+GRPC_PORT_OPTION = typer.Option(9876, "--grpc-port", help="gRPC port the web viewer reads from.")
+
+
+def _fail(exc: Exception) -> None:
+    """Print a named error and exit 1 (no traceback for bad input)."""
+    typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
+    raise typer.Exit(1)
+
+
+def _run(make: Callable[[], Path], spawn: bool, web: bool, web_port: int, grpc_port: int) -> None:
+    """Write a recording, say where it is, then open it as asked."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.viz import analytics_off
+
+    analytics_off()
+    if spawn and web:
+        raise typer.BadParameter("choose one of --spawn and --web", param_hint="--spawn/--web")
+    try:
+        path = make()
+    except (CapreqError, OSError) as exc:
+        _fail(exc)
+    typer.echo(f"wrote {path}")
+    try:
+        _open(path, spawn, web, web_port, grpc_port)
+    except CapreqError as exc:
+        _fail(exc)
+
+
+def _open(path: Path, spawn: bool, web: bool, web_port: int, grpc_port: int) -> None:
+    """Open the desktop viewer, or serve the web viewer until interrupted, or print how to do either."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.viz import serve_web, spawn_viewer
+
+    if spawn:
+        spawn_viewer([path])
+        typer.echo("opened the rerun viewer")
+    elif web:
+        viewer = serve_web([path], web_port=web_port, grpc_port=grpc_port)
+        typer.echo(f"web viewer: {viewer.url}   (Ctrl-C stops it)")
+        previous = signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops the viewer as Ctrl-C does
+        try:
+            viewer.process.wait()
+        except KeyboardInterrupt:
+            pass
+        finally:
+            viewer.stop()
+            signal.signal(signal.SIGTERM, previous)
+    else:
+        typer.echo(f"open it with: rerun {path}   (or add --spawn / --web)")
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    """Turn SIGTERM into KeyboardInterrupt so the web viewer we started is stopped too."""
+    raise KeyboardInterrupt
+
+
+def _config(path: Path) -> Any:
+    """Load the experiment config, or exit with its named error."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.config import load_config
+
+    try:
+        return load_config(path)
+    except CapreqError as exc:
+        _fail(exc)
+
+
+@view_app.command("trial")
+def view_trial(
+    task: str = typer.Argument(..., help="Task name, e.g. find_and_pick."),
+    team: str | None = typer.Argument(
+        None,
+        help="Team id: agents per type in config order, e.g. "
+        "0-1-0-1-1 (leave out to list the teams with traces).",
+    ),
+    trial: int | None = typer.Argument(None, help="Trial number (default: every trial, side by side)."),
+    config: Path = CONFIG_OPTION,
+    out: Path = OUT_OPTION,
+    no_mcap: bool = typer.Option(False, "--no-mcap", help="Skip rerun's native import of the MCAP."),
+    spawn: bool = SPAWN_OPTION,
+    web: bool = WEB_OPTION,
+    web_port: int = WEB_PORT_OPTION,
+    grpc_port: int = GRPC_PORT_OPTION,
+) -> None:
+    """Watch a team's trial(s) from their MCAP traces: region, blocks, robots by type, coverage, events."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.space import parse_team, team_id
+    from capreq.viz import record_trial
+
+    cfg = _config(config)
+    if team is None:
+        _list_teams(cfg, task)
+        return
+    try:
+        team_key = team_id(parse_team(team, len(cfg.agent_type_names)))
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc), param_hint="TEAM") from None
+    _run(
+        lambda: record_trial(cfg, task, team_key, trial, out, with_mcap=not no_mcap),
+        spawn,
+        web,
+        web_port,
+        grpc_port,
+    )
+
+
+def _list_teams(cfg: Any, task: str) -> None:
+    """Print the teams of a task that have traces (with their labels when there are some)."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.viz import traced_teams
+
+    try:
+        table = traced_teams(cfg, task)
+    except CapreqError as exc:
+        _fail(exc)
+    if not len(table):
+        typer.echo(f"no traces for {task} under {cfg.experiment_dir() / 'traces'} (run the simulate stage)")
+        return
+    typer.echo(f"teams of {task} with traces (agents per type: {', '.join(cfg.agent_type_names)}):")
+    typer.echo(table.to_string(index=False))
+
+
+@view_app.command("model")
+def view_model(
+    config: Path = CONFIG_OPTION,
+    out: Path = OUT_OPTION,
+    spawn: bool = SPAWN_OPTION,
+    web: bool = WEB_OPTION,
+    web_port: int = WEB_PORT_OPTION,
+    grpc_port: int = GRPC_PORT_OPTION,
+) -> None:
+    """See the learned A and b, and which labelled teams the model accepts, per task."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.viz import record_model
+
+    cfg = _config(config)
+    _run(lambda: record_model(cfg, out), spawn, web, web_port, grpc_port)
+
+
+@view_app.command("plan")
+def view_plan(
+    config: Path = CONFIG_OPTION,
+    out: Path = OUT_OPTION,
+    spawn: bool = SPAWN_OPTION,
+    web: bool = WEB_OPTION,
+    web_port: int = WEB_PORT_OPTION,
+    grpc_port: int = GRPC_PORT_OPTION,
+) -> None:
+    """Follow the plan on the map: routes, agents on mission_time, execution against thresholds."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.viz import record_plan
+
+    cfg = _config(config)
+    _run(lambda: record_plan(cfg, out), spawn, web, web_port, grpc_port)
+
+
+@view_app.command("evaluation")
+def view_evaluation(
+    table: Path = typer.Argument(Path("data/evaluation"), help="evaluation.parquet or its folder."),
+    out: Path = OUT_OPTION,
+    spawn: bool = SPAWN_OPTION,
+    web: bool = WEB_OPTION,
+    web_port: int = WEB_PORT_OPTION,
+    grpc_port: int = GRPC_PORT_OPTION,
+) -> None:
+    """Plot prediction error and fit time per case from `capreq evaluate`'s table."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.viz import record_evaluation
+
+    _run(lambda: record_evaluation(table, out), spawn, web, web_port, grpc_port)
+
+
+def figures_command(
+    experiment_dir: Path = typer.Argument(..., help="An experiment folder, e.g. data/paper_case_study."),
+    config: Path = typer.Option(
+        None,
+        "--config",
+        "-c",
+        help="Its config (needed for the plan map; default: found by experiment name).",
+    ),
+    evaluation: Path = typer.Option(
+        None, "--evaluation", help="An evaluation.parquet (or folder) to draw the error figure from."
+    ),
+) -> None:
+    """Draw the paper's figures from an experiment's artifacts into <EXPERIMENT_DIR>/report/."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.viz import write_figures
+
+    cfg = _figures_config(experiment_dir, config)
+    try:
+        written = write_figures(experiment_dir, cfg, evaluation)
+    except (CapreqError, OSError) as exc:
+        _fail(exc)
+    for name, path in written.items():
+        typer.echo(f"{name}: {path}")
+    if cfg is None and "plan_map" not in written:
+        typer.echo("(no config given or found, so no plan map; pass --config)")
+
+
+def _figures_config(experiment_dir: Path, config: Path | None) -> Any:
+    """The config for an experiment folder: the one given, else configs/<name>.yaml if it exists."""
+    candidate = config or Path("configs") / f"{experiment_dir.name}.yaml"
+    if config is None and not candidate.exists():
+        return None
+    cfg = _config(candidate)
+    # The folder given wins over the config's data_dir: figures of a copied or moved experiment work.
+    return cfg.model_copy(update={"data_dir": experiment_dir.parent, "experiment": experiment_dir.name})
+
+
+def register(app: typer.Typer, bench_app: typer.Typer) -> None:
+    """Add this area's commands to the CLI."""
+    app.add_typer(view_app, name="view")
+    app.command("figures")(figures_command)

@@ -1,0 +1,52 @@
+"""Whole experiments without Prefect: the case study, threshold calibration, the paper's
+computational evaluation on synthetic cases, and the execution of a plan in the simulator.
+"""
+
+from __future__ import annotations
+
+from capreq.experiment._calibrate import Calibration, calibrate
+from capreq.experiment._casestudy import (
+    CaseStudy,
+    label_and_learn,
+    matrix_tables,
+    run_case_study,
+    sample_and_simulate,
+    story_checks,
+)
+from capreq.experiment._evaluate import (
+    METHODS,
+    MODES,
+    PRESETS,
+    case_data,
+    error_markdown,
+    evaluate,
+    run_evaluation,
+    timing_markdown,
+)
+from capreq.experiment._execute import execute_plan
+from capreq.experiment._synthetic import CASES, CaseSpec, GroundTruth, flip_pattern, make_ground_truth
+
+__all__ = [
+    "CASES",
+    "METHODS",
+    "MODES",
+    "PRESETS",
+    "Calibration",
+    "CaseSpec",
+    "CaseStudy",
+    "GroundTruth",
+    "calibrate",
+    "case_data",
+    "error_markdown",
+    "evaluate",
+    "execute_plan",
+    "flip_pattern",
+    "label_and_learn",
+    "make_ground_truth",
+    "matrix_tables",
+    "run_case_study",
+    "run_evaluation",
+    "sample_and_simulate",
+    "story_checks",
+    "timing_markdown",
+]

@@ -1,0 +1,292 @@
+"""The computational evaluation of the paper (Sec. V): cases x modes x seeds x methods.
+
+For every case and seed a ground truth is drawn (capreq.experiment._synthetic); the learner trains on the entire
+configuration space ("entire") or on at most `per_task` random teams per task ("random") and is always
+tested on the entire space. Prediction error = share of all configurations whose predicted label
+differs from the truth. With pattern_error > 0 the learner gets sparsity patterns with that share of
+entries flipped (the paper's sparsity-error experiment).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from capreq.errors import CapreqError, DataError
+from capreq.experiment._synthetic import CASES, GroundTruth, flip_pattern, make_ground_truth
+from capreq.io import write_bytes_atomic, write_parquet
+from capreq.learn import CapabilityLearner
+from capreq.status import SolverStatus
+from capreq.viz import error_distribution
+
+MODES = ("entire", "random")
+# Method name -> CapabilityLearner options.
+METHODS: dict[str, dict] = {"paper": {}, "negatives": {"use_negatives": True}, "naive": {"backend": "cvxpy"}}
+COLUMNS = [
+    "case",
+    "seed",
+    "mode",
+    "method",
+    "pattern_error",
+    "error",
+    "false_positive",
+    "false_negative",
+    "fit_s",
+    "n_train",
+    "n_train_valid",
+    "n_test",
+    "negatives_accepted",
+    "n_optimal",
+    "n_capabilities",
+    "status",
+    "lp_rows",
+    "mean_space",
+    "valid_share",
+]
+PRESETS: dict[str, dict] = {
+    "small": {"cases": [0, 1], "seeds": [0, 1], "modes": list(MODES), "methods": ["paper"]},
+    "paper": {"cases": list(CASES), "seeds": list(range(10)), "modes": list(MODES), "methods": ["paper"]},
+}
+
+
+def evaluate(
+    cases: Iterable[int] = tuple(CASES),
+    modes: Sequence[str] = MODES,
+    seeds: Iterable[int] = range(3),
+    methods: Sequence[str] = ("paper",),
+    pattern_errors: Sequence[float] = (0.0,),
+    per_task: int = 200,
+    alpha_b: float = 1.0,
+    alpha_a: float = 0.25,
+    progress: Callable[[str], None] | None = None,
+) -> pd.DataFrame:
+    """One row per (case, seed, mode, method, pattern_error); columns as in COLUMNS."""
+    cases, seeds = list(cases), list(seeds)
+    _check_choices(cases, modes, methods, pattern_errors)
+    _warm_up(methods)
+    rows = []
+    for case in cases:
+        for seed in seeds:
+            truth, trains = case_data(case, seed, per_task)
+            test = trains["entire"]
+            for share in pattern_errors:
+                # The flip depends on (seed, case, share) only, not on which other shares run.
+                flip_rng = np.random.default_rng([seed, case, round(share * 1_000_000)])
+                masks = _patterns(truth, share, flip_rng)
+                for mode in modes:
+                    for method in methods:
+                        learner = CapabilityLearner(
+                            *masks,
+                            alpha_b=alpha_b,
+                            alpha_a=alpha_a,
+                            on_degenerate="report",
+                            **METHODS[method],
+                        )
+                        row = _run_one(learner, trains[mode], test, truth)
+                        rows.append(
+                            {
+                                "case": case,
+                                "seed": seed,
+                                "mode": mode,
+                                "method": method,
+                                "pattern_error": float(share),
+                                **row,
+                            }
+                        )
+            if progress:
+                progress(f"case {case} seed {seed}: done")
+    return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def case_data(
+    case: int, seed: int, per_task: int = 200
+) -> tuple[GroundTruth, dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]]:
+    """The ground truth of (case, seed) and its training sets {"entire": ..., "random": ...}."""
+    gt_seq, subset_seq = np.random.SeedSequence([seed, case]).spawn(2)
+    truth = make_ground_truth(case, np.random.default_rng(gt_seq))
+    return truth, {
+        "entire": truth.dataset(),
+        "random": truth.random_subset(per_task, np.random.default_rng(subset_seq)),
+    }
+
+
+def _warm_up(methods: Sequence[str]) -> None:
+    """Fit a tiny problem once per method so one-off imports are not timed as the first fit."""
+    teams, tasks, valid = np.array([[1, 0], [0, 2]]), np.array([0, 0]), np.array([True, False])
+    for method in methods:
+        CapabilityLearner(np.ones((1, 2), bool), np.ones((1, 1), bool), **METHODS[method]).fit(
+            teams, tasks, valid
+        )
+
+
+def _check_choices(
+    cases: list[int], modes: Sequence[str], methods: Sequence[str], pattern_errors: Sequence[float]
+) -> None:
+    """Name any unknown case, mode or method before the long loop starts."""
+    for label, chosen, known in (
+        ("case", cases, list(CASES)),
+        ("mode", modes, list(MODES)),
+        ("method", methods, list(METHODS)),
+    ):
+        unknown = [c for c in chosen if c not in known]
+        if unknown:
+            raise DataError(f"unknown {label}(s) {unknown}; known: {known}")
+    if any(not 0 <= p <= 1 for p in pattern_errors):
+        raise DataError(f"pattern errors must be shares in [0, 1], got {list(pattern_errors)}")
+
+
+def _patterns(truth: GroundTruth, share: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """The sparsity patterns given to the learner: the truth, or with `share` of entries flipped."""
+    if share == 0:
+        return truth.capability_mask, truth.requirement_mask
+    return (
+        flip_pattern(truth.capability_mask, share, rng, keep_rows_nonempty=True),
+        flip_pattern(truth.requirement_mask, share, rng),
+    )
+
+
+def _run_one(
+    learner: CapabilityLearner,
+    train: tuple[np.ndarray, ...],
+    test: tuple[np.ndarray, ...],
+    truth: GroundTruth,
+) -> dict:
+    """Fit on `train`, test on `test`; the metric columns of one row."""
+    teams, tasks, valid = train
+    test_teams, test_tasks, test_valid = test
+    base = {
+        "n_train": len(teams),
+        "n_train_valid": int(valid.sum()),
+        "n_test": len(test_teams),
+        "n_capabilities": truth.spec.n_capabilities,
+        "mean_space": float(truth.space_sizes().mean()),
+        "valid_share": float(test_valid.mean()),
+    }
+    try:
+        learner.fit(teams, tasks, valid)
+    except CapreqError as exc:
+        return {
+            **base,
+            "error": np.nan,
+            "false_positive": np.nan,
+            "false_negative": np.nan,
+            "fit_s": np.nan,
+            "negatives_accepted": -1,
+            "n_optimal": 0,
+            "status": f"error: {exc}",
+            "lp_rows": 0,
+        }
+    predicted = learner.predict(test_teams, test_tasks)
+    counts = pd.Series(learner.status_).value_counts()
+    return {
+        **base,
+        "error": float(np.mean(predicted != test_valid)),
+        "false_positive": float(np.mean(predicted & ~test_valid)),
+        "false_negative": float(np.mean(~predicted & test_valid)),
+        "fit_s": float(learner.fit_seconds_),
+        "negatives_accepted": int(learner.negatives_accepted_),
+        "n_optimal": int(counts.get(SolverStatus.OPTIMAL, 0)),
+        "status": ",".join(f"{name}:{n}" for name, n in counts.items()),
+        "lp_rows": int(sum(learner.info_.get("rows", []))),
+    }
+
+
+def _groups(df: pd.DataFrame) -> list[tuple[str, str, float]]:
+    """The (mode, method, pattern_error) combinations present, in a stable order."""
+    keys = df[["mode", "method", "pattern_error"]].drop_duplicates()
+    order = {m: i for i, m in enumerate(MODES)}
+    methods = {m: i for i, m in enumerate(pd.unique(df["method"]))}
+    return sorted(map(tuple, keys.to_numpy()), key=lambda k: (k[2], order.get(k[0], 9), methods[k[1]]))
+
+
+def timing_markdown(df: pd.DataFrame) -> str:
+    """The paper's Table of cases with our median fit times (s) next to the paper's (Apple M1)."""
+    base = df[df["pattern_error"] == 0] if (df["pattern_error"] == 0).any() else df
+    groups = [(mode, method) for mode, method, _ in _groups(base)]
+    groups = list(dict.fromkeys(groups))
+    header = [
+        "case",
+        "M",
+        "K",
+        "C",
+        "n_s",
+        "mean space (paper)",
+        "mean space (ours)",
+        "sum n_L (ours)",
+        *[f"{mode} {method} fit s" for mode, method in groups],
+        "paper entire s",
+        "paper random s",
+    ]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for case in sorted(base["case"].unique()):
+        spec, sel = CASES[int(case)], base[base["case"] == case]
+        mean_space = sel["mean_space"].iloc[0]
+        cells = [
+            str(case),
+            str(spec.n_tasks),
+            str(spec.n_types),
+            str(spec.n_capabilities),
+            str(spec.n_s),
+            f"{spec.paper_mean_space / 1000:.1f}k",
+            f"{mean_space / 1000:.1f}k",
+            f"{mean_space * spec.n_tasks / 1000:.0f}k",
+        ]
+        for mode, method in groups:
+            times = sel.loc[(sel["mode"] == mode) & (sel["method"] == method), "fit_s"]
+            cells.append(f"{times.median():.3f}" if len(times.dropna()) else "-")
+        cells += [f"{spec.paper_entire_s:g}", f"{spec.paper_random_s:g}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def error_markdown(df: pd.DataFrame) -> str:
+    """Prediction error (%) per case, mode, method and pattern error: mean, median, max over seeds."""
+    header = [
+        "case",
+        "mode",
+        "method",
+        "pattern error",
+        "runs",
+        "mean error %",
+        "median error %",
+        "max error %",
+        "mean valid share %",
+        "negatives accepted (mean)",
+    ]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    order = {m: i for i, m in enumerate(MODES)}
+    methods = {m: i for i, m in enumerate(pd.unique(df["method"]))}
+    keys = ["case", "mode", "method", "pattern_error"]
+    for (case, mode, method, share), sel in sorted(
+        df.groupby(keys), key=lambda kv: (kv[0][0], kv[0][3], order.get(kv[0][1], 9), methods[kv[0][2]])
+    ):
+        err = 100 * sel["error"]
+        lines.append(
+            f"| {case} | {mode} | {method} | {share:.0%} | {len(sel)} | {err.mean():.2f} | "
+            f"{err.median():.2f} | {err.max():.2f} | {100 * sel['valid_share'].mean():.0f} | "
+            f"{sel['negatives_accepted'].mean():.0f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def run_evaluation(
+    out_dir: str | Path, progress: Callable[[str], None] | None = None, **options
+) -> tuple[pd.DataFrame, dict[str, Path]]:
+    """evaluate(**options), then write evaluation.parquet, error_distribution.png, timing.md."""
+    out = Path(out_dir)
+    df = evaluate(progress=progress, **options)
+    paths = {
+        "table": write_parquet(df, out / "evaluation.parquet"),
+        "figure": error_distribution(df, out / "error_distribution.png"),
+    }
+    text = (
+        "# Computational evaluation\n\n## Fit time (median over seeds)\n\n"
+        + timing_markdown(df)
+        + "\n## Prediction error\n\n"
+        + error_markdown(df)
+    )
+    paths["timing"] = write_bytes_atomic(out / "timing.md", text.encode())
+    return df, paths

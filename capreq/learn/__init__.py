@@ -1,0 +1,31 @@
+"""Learning A and b from labelled teams: the paper's per-capability LPs and their extensions.
+
+`CapabilityLearner` is the estimator (scikit-learn style: options in `__init__`, `fit` returns
+self, learned attributes end in `_`); `learn_from_labels` is the learn stage (masks from the
+config, then the learner); `negatives/` also learns from the invalid teams. See docs/learning.md.
+"""
+
+from __future__ import annotations
+
+from capreq.learn._learner import (
+    BACKENDS,
+    CapabilityLearner,
+    NoCapableTypeError,
+    NoPositiveTeamError,
+    predict_sparse,
+)
+from capreq.learn._stage import labelled_samples, learn_from_labels, masks_from_config
+from capreq.learn.negatives import NegativeFit, fit_with_negatives
+
+__all__ = [
+    "BACKENDS",
+    "CapabilityLearner",
+    "NegativeFit",
+    "NoCapableTypeError",
+    "NoPositiveTeamError",
+    "fit_with_negatives",
+    "labelled_samples",
+    "learn_from_labels",
+    "masks_from_config",
+    "predict_sparse",
+]

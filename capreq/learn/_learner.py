@@ -1,0 +1,480 @@
+"""The per-capability LP learner of the paper (eq. 6-12): fit A and b to labelled teams.
+
+One LP per capability c over its agent-type support S_c (A1) and its required tasks T_c (B1):
+
+    max  alpha_b / |M| * sum_i b_ci + alpha_a * t
+    s.t. y . a_c >= b_ci   for every positive team y of every task i in T_c
+         t <= a_ck for k in S_c,  sum_k a_ck = 1,  a_c >= 0,  b_c >= 0,  zero off the patterns.
+
+The default backend ("highs") keeps only the distinct Pareto-minimal positives of each (c, i) on S_c
+(exact, see capreq.learn._reduce) and solves with scipy's HiGHS; "cvxpy" is the naive formulation
+with every positive sample, kept as the reference and the benchmark baseline.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from capreq.errors import CapreqError, DataError, InfeasibleError, NotFittedError, UnboundedError
+from capreq.learn._cvxpy import solve_capability_naive
+from capreq.learn._reduce import reduced_block, solve_blocks
+from capreq.learn.negatives import fit_with_negatives
+from capreq.model import DEFAULT_TOL, CapabilityModel, predict_valid
+from capreq.status import SolverStatus
+
+BACKENDS = ("highs", "cvxpy")
+
+
+class NoCapableTypeError(InfeasibleError, DataError):
+    """A capability is held by no agent type: sum_k a_ck = 1 cannot hold (the LP is infeasible)."""
+
+
+class NoPositiveTeamError(UnboundedError, DataError):
+    """A task requires a capability but has no valid team in the data: b_ci is unbounded."""
+
+
+_SOLVER_ERRORS: dict[SolverStatus, type[CapreqError]] = {
+    SolverStatus.INFEASIBLE: InfeasibleError,
+    SolverStatus.UNBOUNDED: UnboundedError,
+}
+
+
+class CapabilityLearner:
+    """Learn agent capabilities A (C x K) and task requirements b (C x M) from labelled teams.
+
+    A team y (agents per type) is predicted valid for task i when ``A @ y >= b[:, i]`` on every
+    capability row. `fit` solves the paper's LP per capability (eq. 6-12) on the valid teams, or,
+    with ``use_negatives=True``, also cuts as many invalid teams as it can.
+
+    Parameters
+    ----------
+    capability_mask : (C, K) bool array
+        Which agent types may hold each capability (the paper's A1); zero elsewhere.
+    requirement_mask : (C, M) bool array
+        Which capabilities each task may require (the paper's B1); zero elsewhere.
+    alpha_b : float, default 1.0
+        Weight of the requirements in the objective (must be > 0).
+    alpha_a : float, default 0.25
+        Weight of each capability's smallest entry, which keeps A away from zero (>= 0).
+    backend : {"highs", "cvxpy"}, default "highs"
+        "highs": scipy's HiGHS on the Pareto-minimal positives only (exact, much faster);
+        "cvxpy": the naive formulation over every positive, the reference.
+    use_negatives : bool, default False
+        Also learn from the invalid teams (capreq.learn.negatives.fit_with_negatives).
+    negative_options : dict, optional
+        Keyword options of `fit_with_negatives` (margin, penalties, MILP budget).
+    tol : float, default 1e-7
+        Slack of the prediction ``A @ y >= b - tol``.
+    on_degenerate : {"raise", "report"}, default "raise"
+        "raise": an LP that cannot be solved (a capability no type holds, a required capability of a
+        task without a valid team) is a named error before solving; "report": keep going, with the
+        A and b rows 0 (infeasible) or b = +inf (unbounded) and the status in `status_`.
+    cvxpy_solver : str, optional
+        The cvxpy solver name (default: the first of HIGHS, CLARABEL, SCIPY, SCS installed).
+
+    Attributes
+    ----------
+    capabilities_ : (C, K) float array
+        The learned A; each row sums to 1 on its mask.
+    requirements_ : (C, M) float array
+        The learned b.
+    objective_ : (C,) float array
+        Each capability LP's objective (NaN when not solved, inf when unbounded).
+    status_ : list of SolverStatus
+        Each capability LP's status.
+    negatives_accepted_ : int
+        Training teams labelled invalid that the model accepts.
+    fit_seconds_ : float
+        Wall time of `fit`.
+    info_ : dict
+        Diagnostics: backend, sample counts, LP rows per capability, LP seconds, and ``forced_zero``
+        ((capability, task) pairs whose b had to be 0 because a valid team holds none of it).
+
+    Examples
+    --------
+    Two agent types, one capability both may hold, one task; the first team is valid:
+
+    >>> import numpy as np
+    >>> learner = CapabilityLearner(np.array([[True, True]]), np.array([[True]]))
+    >>> teams = np.array([[2, 0], [0, 1], [1, 0]])
+    >>> learner = learner.fit(teams, tasks=np.array([0, 0, 0]), valid=np.array([True, True, False]))
+    >>> learner.predict(teams, tasks=np.array([0, 0, 0])).tolist()
+    [True, True, False]
+    >>> learner.status_
+    [<SolverStatus.OPTIMAL: 'optimal'>]
+    """
+
+    def __init__(
+        self,
+        capability_mask: np.ndarray,
+        requirement_mask: np.ndarray,
+        *,
+        alpha_b: float = 1.0,
+        alpha_a: float = 0.25,
+        backend: str = "highs",
+        use_negatives: bool = False,
+        negative_options: dict | None = None,
+        tol: float = DEFAULT_TOL,
+        on_degenerate: str = "raise",
+        cvxpy_solver: str | None = None,
+    ) -> None:
+        """Store the sparsity patterns and options (checked by `fit`)."""
+        self.capability_mask = capability_mask
+        self.requirement_mask = requirement_mask
+        self.alpha_b = alpha_b
+        self.alpha_a = alpha_a
+        self.backend = backend
+        self.use_negatives = use_negatives
+        self.negative_options = negative_options
+        self.tol = tol
+        self.on_degenerate = on_degenerate
+        self.cvxpy_solver = cvxpy_solver
+
+    # ------------------------------------------------------------------ fitting
+    def fit(self, teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray) -> CapabilityLearner:
+        """Solve one LP per capability on the labelled teams; returns self."""
+        start = time.perf_counter()
+        cap_mask, req_mask = self._checked_masks()
+        self._check_options()
+        teams, tasks, valid = check_samples(teams, tasks, valid, cap_mask.shape[1], req_mask.shape[1])
+        self.info_: dict[str, Any] = {
+            "backend": self.backend,
+            "n_samples": len(teams),
+            "n_positives": int(valid.sum()),
+        }
+        if self.use_negatives:
+            self._fit_with_negatives(teams, tasks, valid, cap_mask, req_mask)
+        else:
+            self._fit_paper(teams, tasks, valid, cap_mask, req_mask)
+        negatives = ~valid
+        self.negatives_accepted_ = int(
+            np.sum(
+                predict_sparse(
+                    self.capabilities_, self.requirements_, teams[negatives], tasks[negatives], self.tol
+                )
+            )
+        )
+        self.fit_seconds_ = time.perf_counter() - start
+        return self
+
+    def _fit_paper(
+        self,
+        teams: np.ndarray,
+        tasks: np.ndarray,
+        valid: np.ndarray,
+        cap_mask: np.ndarray,
+        req_mask: np.ndarray,
+    ) -> None:
+        """The paper's LP, one per capability (degenerate inputs checked before solving)."""
+        n_caps, n_types = cap_mask.shape
+        n_tasks = req_mask.shape[1]
+        positives = group_positives(teams, tasks, valid, n_tasks)
+        no_positive = np.array([len(p) == 0 for p in positives])
+        self.capabilities_ = np.zeros((n_caps, n_types))
+        self.requirements_ = np.zeros((n_caps, n_tasks))
+        self.objective_ = np.full(n_caps, np.nan)
+        self.status_ = [SolverStatus.OPTIMAL] * n_caps
+        self.info_.update(rows=[0] * n_caps, forced_zero=[])
+        solvable, required_of = [], {}
+        for cap in range(n_caps):
+            required = req_mask[cap].copy()
+            if self._degenerate_status(cap, cap_mask[cap], required, positives) == SolverStatus.INFEASIBLE:
+                self.status_[cap] = SolverStatus.INFEASIBLE
+                continue
+            required &= ~no_positive  # only reachable in "report" mode: those b become +inf below
+            required_of[cap] = required
+            solvable.append(cap)
+        lp_start = time.perf_counter()
+        solutions = self._solve(solvable, cap_mask, required_of, positives, teams[valid], tasks[valid])
+        self.info_["lp_seconds"] = time.perf_counter() - lp_start
+        for cap, (a, status, n_rows) in zip(solvable, solutions, strict=True):
+            self.info_["rows"][cap] = n_rows
+            self._finish(
+                cap, a, status, cap_mask[cap], required_of[cap], req_mask[cap] & no_positive, positives
+            )
+
+    def _solve(
+        self,
+        caps: list[int],
+        cap_mask: np.ndarray,
+        required_of: dict[int, np.ndarray],
+        positives: list[np.ndarray],
+        pos_teams: np.ndarray,
+        pos_tasks: np.ndarray,
+    ) -> list[tuple[np.ndarray, str, int]]:
+        """Solve the LPs of `caps` with the chosen backend; (a, status, sample rows) per capability."""
+        n_types, n_tasks = cap_mask.shape[1], len(positives)
+        if self.backend == "highs":
+            blocks = [
+                reduced_block(cap_mask[c], required_of[c], positives, n_tasks, self.alpha_b, self.alpha_a)
+                for c in caps
+            ]
+            return [
+                (a, status, blk.n_rows)
+                for (a, status), blk in zip(solve_blocks(blocks, n_types), blocks, strict=True)
+            ]
+
+        out = []
+        for cap in caps:
+            a, _, _, status = solve_capability_naive(
+                pos_teams,
+                pos_tasks,
+                cap_mask[cap],
+                required_of[cap],
+                self.alpha_b,
+                self.alpha_a,
+                self.cvxpy_solver,
+            )
+            out.append((a, status, len(pos_tasks)))
+        return out
+
+    def _finish(
+        self,
+        cap: int,
+        a: np.ndarray,
+        status: SolverStatus,
+        support: np.ndarray,
+        required: np.ndarray,
+        unbounded: np.ndarray,
+        positives: list[np.ndarray],
+    ) -> None:
+        """Store one capability's cleaned solution, objective and status."""
+        if status != SolverStatus.OPTIMAL:
+            self._raise_or_report(
+                _SOLVER_ERRORS.get(status, CapreqError), f"capability {cap}: the LP solver reports {status}"
+            )
+            self.status_[cap] = status
+            return
+        a, b = self._tighten(cap, a, support, required, positives)
+        self.capabilities_[cap], self.requirements_[cap] = a, b
+        self.objective_[cap] = self._objective(a, b, support)
+        if unbounded.any():
+            self.requirements_[cap, unbounded] = np.inf
+            self.objective_[cap], self.status_[cap] = np.inf, SolverStatus.UNBOUNDED
+
+    def _fit_with_negatives(
+        self,
+        teams: np.ndarray,
+        tasks: np.ndarray,
+        valid: np.ndarray,
+        cap_mask: np.ndarray,
+        req_mask: np.ndarray,
+    ) -> None:
+        """Delegate to capreq.learn.negatives and copy its result onto the learner."""
+        for cap in range(cap_mask.shape[0]):
+            if not cap_mask[cap].any():
+                self._raise_or_report(NoCapableTypeError, _no_type_message(cap))
+        options = {"tol": self.tol, **(self.negative_options or {})}
+        result = fit_with_negatives(
+            teams, tasks, valid, cap_mask, req_mask, alpha_b=self.alpha_b, alpha_a=self.alpha_a, **options
+        )
+        self.capabilities_ = np.asarray(result.capabilities, dtype=float)
+        self.requirements_ = np.asarray(result.requirements, dtype=float)
+        self.objective_ = np.asarray(result.objective, dtype=float)
+        self.status_ = list(result.status)
+        self.info_["negatives"] = dict(result.info)
+        self.info_["negatives_accepted_reported"] = int(result.negatives_accepted)
+
+    def _degenerate_status(
+        self, cap: int, support: np.ndarray, required: np.ndarray, positives: list[np.ndarray]
+    ) -> SolverStatus:
+        """Named error (or the status to report) for the two inputs that break the LP."""
+        if not support.any():
+            self._raise_or_report(NoCapableTypeError, _no_type_message(cap))
+            return SolverStatus.INFEASIBLE
+        empty = [int(i) for i in np.flatnonzero(required) if len(positives[i]) == 0]
+        if empty and self.alpha_b > 0:
+            self._raise_or_report(
+                NoPositiveTeamError,
+                f"capability {cap}: task(s) {empty[:10]} require it (requirement_mask is True) but "
+                "have no valid team in the data, so b is unbounded; add valid teams for these tasks "
+                "or set their requirement_mask entries to False",
+            )
+            return SolverStatus.UNBOUNDED
+        return SolverStatus.OPTIMAL
+
+    def _raise_or_report(self, error: type[CapreqError], message: str) -> None:
+        """Raise `error(message)` unless on_degenerate == "report" (then the status is kept)."""
+        if self.on_degenerate != "report":
+            raise error(message)
+
+    def _tighten(
+        self, cap: int, a: np.ndarray, support: np.ndarray, required: np.ndarray, positives: list[np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Clean the solver's a (clip, zero off support, renormalise); b_ci = min over positives y.a.
+
+        b_ci = min y.a is the LP's optimal b for the given a, so this only removes solver round-off and
+        guarantees that every training positive satisfies the learned constraint exactly.
+        """
+        a = np.where(support, np.clip(a, 0.0, None), 0.0)
+        a = a / a.sum()
+        b = np.zeros(len(required))
+        for task in np.flatnonzero(required):
+            if len(positives[task]):
+                b[task] = max(0.0, float(np.min(positives[task] @ a)))
+                if b[task] == 0.0:
+                    self.info_["forced_zero"].append((cap, int(task)))
+        return a, b
+
+    def _objective(self, a: np.ndarray, b: np.ndarray, support: np.ndarray) -> float:
+        """The LP objective of (a, b)."""
+        return float(self.alpha_b / len(b) * b.sum() + self.alpha_a * a[support].min())
+
+    def _checked_masks(self) -> tuple[np.ndarray, np.ndarray]:
+        """The two sparsity patterns as bool arrays with matching capability counts."""
+        cap_mask = _bool_matrix(self.capability_mask, "capability_mask")
+        req_mask = _bool_matrix(self.requirement_mask, "requirement_mask")
+        if cap_mask.shape[0] != req_mask.shape[0]:
+            raise DataError(
+                f"capability_mask has {cap_mask.shape[0]} capabilities (rows), "
+                f"requirement_mask {req_mask.shape[0]}"
+            )
+        if req_mask.shape[1] == 0:
+            raise DataError("requirement_mask has no task columns")
+        return cap_mask, req_mask
+
+    def _check_options(self) -> None:
+        """Reject option values the LP cannot use."""
+        if self.backend not in BACKENDS:
+            raise DataError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
+        if self.on_degenerate not in ("raise", "report"):
+            raise DataError(f"on_degenerate must be 'raise' or 'report', got {self.on_degenerate!r}")
+        if not (np.isfinite(self.alpha_b) and self.alpha_b > 0):
+            raise DataError(f"alpha_b must be a positive number, got {self.alpha_b!r}")
+        if not (np.isfinite(self.alpha_a) and self.alpha_a >= 0):
+            raise DataError(f"alpha_a must be a non-negative number, got {self.alpha_a!r}")
+
+    # ------------------------------------------------------------------ using the fit
+    def _check_fitted(self) -> None:
+        """Raise NotFittedError before fit."""
+        if not hasattr(self, "capabilities_"):
+            raise NotFittedError("CapabilityLearner is not fitted yet: call fit(teams, tasks, valid)")
+
+    def predict(self, teams: np.ndarray, tasks: np.ndarray) -> np.ndarray:
+        """(n,) bool: A y >= b_task - tol on every capability row."""
+        self._check_fitted()
+        n_types = self.capabilities_.shape[1]
+        teams, tasks, _ = check_samples(teams, tasks, None, n_types, self.requirements_.shape[1])
+        return predict_sparse(self.capabilities_, self.requirements_, teams, tasks, self.tol)
+
+    def to_model(self, agent_types: list[str], capabilities: list[str], tasks: list[str]) -> CapabilityModel:
+        """The fitted A and b as a named CapabilityModel (fit settings and statuses in meta)."""
+        self._check_fitted()
+        meta = {
+            "alpha_b": self.alpha_b,
+            "alpha_a": self.alpha_a,
+            "backend": self.backend,
+            "use_negatives": self.use_negatives,
+            "status": list(self.status_),
+            "objective": [float(v) if np.isfinite(v) else None for v in self.objective_],
+            "negatives_accepted": self.negatives_accepted_,
+        }
+        return CapabilityModel(
+            tuple(agent_types),
+            tuple(capabilities),
+            tuple(tasks),
+            self.capabilities_.copy(),
+            self.requirements_.copy(),
+            self.tol,
+            meta,
+        )
+
+
+def check_samples(
+    teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray | None, n_types: int, n_tasks: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Validate and convert (teams (n, K) counts, tasks (n,) indices, valid (n,) bool)."""
+    teams = np.asarray(teams)
+    if teams.ndim != 2 or teams.shape[1] != n_types:
+        raise DataError(
+            f"teams must have shape (n, {n_types}) (one column per agent type), got {teams.shape}"
+        )
+    if teams.dtype == bool or not np.issubdtype(teams.dtype, np.number):
+        raise DataError(f"teams must hold numeric counts, got dtype {teams.dtype}")
+    if not np.all(np.isfinite(teams)):
+        raise DataError("teams hold non-finite counts")
+    negative = np.flatnonzero((teams < 0).any(axis=1))
+    if len(negative):
+        raise DataError(f"teams hold negative counts (first rows: {negative[:5].tolist()})")
+    tasks = np.asarray(tasks)
+    if tasks.shape != (len(teams),):
+        raise DataError(f"tasks must have shape ({len(teams)},), got {tasks.shape}")
+    if len(tasks) and (not np.issubdtype(tasks.dtype, np.number) or np.any(tasks != np.round(tasks))):
+        raise DataError("tasks must be integer task indices")
+    tasks = tasks.astype(np.int64)
+    bad = np.flatnonzero((tasks < 0) | (tasks >= n_tasks))
+    if len(bad):
+        raise DataError(f"task index out of range [0, {n_tasks}) at rows {bad[:5].tolist()}")
+    if valid is not None:
+        valid = np.asarray(valid)
+        if valid.shape != (len(teams),):
+            raise DataError(f"valid must have shape ({len(teams)},), got {valid.shape}")
+        if valid.dtype != bool:
+            if not np.all(np.isin(valid, (0, 1))):
+                raise DataError("valid must be boolean (or 0/1)")
+            valid = valid.astype(bool)
+    return teams, tasks, valid
+
+
+def predict_sparse(
+    capability_matrix: np.ndarray,
+    requirement_matrix: np.ndarray,
+    teams: np.ndarray,
+    task_idx: np.ndarray,
+    tol: float = DEFAULT_TOL,
+) -> np.ndarray:
+    """Same answer as capreq.model.predict_valid for counts >= 0, checking only rows with b_ci != 0.
+
+    A row with b_ci = 0 holds for every team since A >= 0 and y >= 0, so task by task only the
+    required rows are multiplied out (about C / 3 times less work on the synthetic cases).
+    """
+    capability_matrix = np.asarray(capability_matrix, dtype=float)
+    if np.any(capability_matrix < 0):
+        return predict_valid(capability_matrix, requirement_matrix, teams, task_idx, tol)
+    teams = np.asarray(teams, dtype=float)
+    task_idx = np.asarray(task_idx)
+    accepted = np.ones(len(teams), dtype=bool)
+    order = np.argsort(task_idx, kind="stable")
+    bounds = np.searchsorted(task_idx[order], np.arange(requirement_matrix.shape[1] + 1))
+    for task in range(requirement_matrix.shape[1]):
+        rows = order[bounds[task] : bounds[task + 1]]
+        needed = requirement_matrix[:, task]
+        caps = np.flatnonzero(needed != 0)
+        if len(rows) and len(caps):
+            totals = teams[rows] @ capability_matrix[caps].T
+            accepted[rows] = np.all(totals >= needed[caps] - tol, axis=1)
+    return accepted
+
+
+def group_positives(
+    teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray, n_tasks: int
+) -> list[np.ndarray]:
+    """The positive teams of every task, one (n_i, K) array per task index."""
+    pos_teams, pos_tasks = teams[valid], tasks[valid]
+    order = np.argsort(pos_tasks, kind="stable")
+    bounds = np.searchsorted(pos_tasks[order], np.arange(n_tasks + 1))
+    sorted_teams = pos_teams[order]
+    return [sorted_teams[bounds[i] : bounds[i + 1]] for i in range(n_tasks)]
+
+
+def _bool_matrix(mask: np.ndarray, name: str) -> np.ndarray:
+    """A 2-D bool pattern (0/1 accepted)."""
+    arr = np.asarray(mask)
+    if arr.ndim != 2:
+        raise DataError(f"{name} must be 2-D (capabilities x ...), got shape {arr.shape}")
+    if arr.dtype != bool:
+        if not np.all(np.isin(arr, (0, 1))):
+            raise DataError(f"{name} must be boolean (or 0/1)")
+        arr = arr.astype(bool)
+    return arr
+
+
+def _no_type_message(cap: int) -> str:
+    """Message of NoCapableTypeError."""
+    return (
+        f"capability {cap} is held by no agent type (its capability_mask row is all False), so "
+        "sum_k a_ck = 1 is infeasible; give it at least one agent type or drop the capability"
+    )

@@ -1,0 +1,58 @@
+"""Pipeline bookkeeping without Prefect: the stages and their artifacts, digests and cache keys,
+run plans (--from / --only), the run summary and the tables a run publishes. docs/architecture.md
+has the stage/artifact table.
+"""
+
+from __future__ import annotations
+
+from capreq.pipeline._digests import (
+    artifact_digest,
+    code_digest,
+    current_digests,
+    stage_config,
+    stage_key_parts,
+    stage_outputs,
+    stale_outputs,
+)
+from capreq.pipeline._plan import StagePlan, plan_run, team_batches
+from capreq.pipeline._stages import (
+    ARTIFACTS,
+    STAGE_SPECS,
+    STAGES,
+    StageSpec,
+    artifact_path,
+    main_artifact,
+    missing_outputs,
+    producer,
+    required_inputs,
+    stage_spec,
+)
+from capreq.pipeline._summary import RunSummary, StageRecord, artifact_key, matrix_markdown, table_rows
+
+__all__ = [
+    "ARTIFACTS",
+    "STAGES",
+    "STAGE_SPECS",
+    "RunSummary",
+    "StagePlan",
+    "StageRecord",
+    "StageSpec",
+    "artifact_digest",
+    "artifact_key",
+    "artifact_path",
+    "code_digest",
+    "current_digests",
+    "main_artifact",
+    "matrix_markdown",
+    "missing_outputs",
+    "plan_run",
+    "producer",
+    "required_inputs",
+    "stage_config",
+    "stage_key_parts",
+    "stage_outputs",
+    "stage_spec",
+    "stale_outputs",
+    "table_rows",
+    "team_batches",
+]

@@ -1,0 +1,96 @@
+"""Content digests of artifacts and library code, and the cache-key parts of each stage."""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from capreq.config import ExperimentConfig
+from capreq.io import file_digest, object_digest
+from capreq.pipeline._stages import artifact_path, stage_spec
+
+
+def artifact_digest(path: str | Path) -> str | None:
+    """Content digest of a file, or of every file under a folder; None when it does not exist."""
+    path = Path(path)
+    if path.is_file():
+        return file_digest(path)
+    if path.is_dir():
+        parts = [
+            (str(p.relative_to(path)), file_digest(p))
+            for p in sorted(path.rglob("*"))
+            if p.is_file() and not p.name.startswith(".")
+        ]
+        return object_digest(parts) if parts else None
+    return None
+
+
+def current_digests(exp_dir: str | Path, names: Iterable[str]) -> dict[str, str | None]:
+    """Digest of each named artifact as it is on disk now (None: missing)."""
+    return {name: artifact_digest(artifact_path(exp_dir, name)) for name in names}
+
+
+def stale_outputs(exp_dir: str | Path, recorded: Mapping[str, str | None]) -> list[str]:
+    """Artifacts whose digest on disk differs from the one a (cached) stage result recorded."""
+    return [
+        name for name, digest in recorded.items() if artifact_digest(artifact_path(exp_dir, name)) != digest
+    ]
+
+
+def stage_outputs(exp_dir: str | Path, stage: str) -> dict[str, Any]:
+    """What a stage task returns: its artifact paths and their content digests."""
+    spec = stage_spec(stage)
+    paths = {name: str(artifact_path(exp_dir, name)) for name in spec.writes}
+    return {"stage": stage, "paths": paths, "digests": current_digests(exp_dir, spec.writes)}
+
+
+def stage_config(config: ExperimentConfig, stage: str) -> dict[str, Any]:
+    """The JSON-ready config sections a stage's result depends on (the config part of its cache key)."""
+    dump = config.section_dump(*stage_spec(stage).sections)
+    if stage == "sample":  # which teams to try: not the task kinds or thresholds
+        dump["tasks"] = [
+            {k: v for k, v in t.items() if k not in ("kind", "threshold_s")} for t in dump["tasks"]
+        ]
+    if stage == "simulate":
+        # Trials depend on each task's kind, not on its threshold or sampling rules (the teams digest
+        # covers those), and not on how many worker processes ran them.
+        dump["tasks"] = [{"name": t["name"], "kind": t["kind"]} for t in dump["tasks"]]
+        dump["sim"] = {k: v for k, v in dump["sim"].items() if k != "workers"}
+    return dump
+
+
+def code_digest(modules: Sequence[str]) -> str:
+    """Digest of the source of library modules (a package: all its .py files); absent ones count too."""
+    digest = hashlib.sha256()
+    for name in modules:
+        digest.update(name.encode())
+        for source in _module_sources(name):
+            digest.update(source.name.encode())
+            digest.update(source.read_bytes())
+    return digest.hexdigest()
+
+
+def _module_sources(name: str) -> list[Path]:
+    """The .py files of a module or package, found without importing it; [] when it does not exist."""
+    try:
+        spec = importlib.util.find_spec(name)
+    except (ImportError, ValueError):
+        return []
+    if spec is None or spec.origin is None:
+        return []
+    origin = Path(spec.origin)
+    if spec.submodule_search_locations:  # a package: every module below it, subpackages included
+        return sorted(origin.parent.rglob("*.py"))
+    return [origin]
+
+
+def stage_key_parts(config: ExperimentConfig, stage: str) -> dict[str, Any]:
+    """Config sections and library-code digest that, with input digests, key a stage's cache."""
+    return {
+        "stage": stage,
+        "config": stage_config(config, stage),
+        "code": code_digest(stage_spec(stage).code),
+    }

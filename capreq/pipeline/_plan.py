@@ -1,0 +1,54 @@
+"""Run planning: which stages a run forces, caches or skips; trial batches for the runners."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pandas as pd
+
+from capreq.config import ExperimentConfig
+from capreq.errors import ConfigError
+from capreq.pipeline._stages import STAGE_SPECS, stage_spec
+
+
+@dataclass(frozen=True)
+class StagePlan:
+    """What a run does with one stage: 'cache' (rerun only if stale), 'force', or 'skip'."""
+
+    stage: str
+    action: str
+    reason: str = ""
+
+
+def plan_run(
+    config: ExperimentConfig, from_stage: str | None = None, only: str | None = None
+) -> list[StagePlan]:
+    """Plan a pipeline run: `from_stage` forces it and what follows; `only` forces one stage, no later."""
+    if from_stage and only:
+        raise ConfigError("--from and --only exclude each other: pick one")
+    for name in (from_stage, only):
+        if name is not None:
+            stage_spec(name)
+    has_allocation = config.allocation is not None
+    target = only or from_stage
+    if target and stage_spec(target).needs_allocation and not has_allocation:
+        raise ConfigError(f"stage {target!r} needs an `allocation` section in the config")
+    plans, forcing = [], False
+    for spec in STAGE_SPECS:
+        forcing = forcing or spec.name == target
+        if spec.needs_allocation and not has_allocation:
+            plans.append(StagePlan(spec.name, "skip", "no allocation section"))
+        elif only and forcing and spec.name != only:
+            plans.append(StagePlan(spec.name, "skip", f"--only {only}"))
+        elif forcing:
+            plans.append(StagePlan(spec.name, "force", f"--{'only' if only else 'from'} {target}"))
+        else:
+            plans.append(StagePlan(spec.name, "cache"))
+    return plans
+
+
+def team_batches(teams: pd.DataFrame, n_batches: int) -> list[pd.DataFrame]:
+    """Split the team rows into at most n_batches coarse, deterministic, cost-balanced batches."""
+    n = max(1, min(n_batches, len(teams)))
+    # Interleave rows so every batch gets a share of each task (tasks differ a lot in trial cost).
+    return [teams.iloc[i::n].reset_index(drop=True) for i in range(n) if len(teams.iloc[i::n])]

@@ -1,0 +1,137 @@
+"""The stages and their artifacts: what each stage reads, writes, and which config and code it depends on."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from capreq.config import ExperimentConfig
+from capreq.errors import ConfigError
+
+# Artifact name -> path relative to the experiment dir (docs/architecture.md has the table). Names
+# ending in "/" are folders; their digest covers every file below them.
+ARTIFACTS: dict[str, str] = {
+    "teams": "teams.parquet",
+    "trials": "trials.parquet",
+    "labels": "labels.parquet",
+    "capabilities": "capabilities.parquet",
+    "requirements": "requirements.parquet",
+    "model": "model.json",
+    "learn_report": "learn_report.json",
+    "label_table": "label_table.parquet",
+    "plan": "plan.parquet",
+    "routes": "routes.parquet",
+    "allocation_report": "allocation_report.json",
+    "execution": "execution.parquet",
+    "execution_report": "execution_report.json",
+    "recordings": "recordings/",
+    "report": "report/",
+}
+
+
+@dataclass(frozen=True)
+class StageSpec:
+    """What a stage reads and writes, which config sections and library code its result depends on."""
+
+    name: str
+    reads: tuple[str, ...]
+    writes: tuple[str, ...]
+    sections: tuple[str, ...]
+    code: tuple[str, ...]
+    needs_allocation: bool = False  # skipped when the config has no allocation section
+
+
+STAGE_SPECS: tuple[StageSpec, ...] = (
+    StageSpec(
+        "sample",
+        (),
+        ("teams",),
+        ("seed", "agent_types", "tasks", "sampling"),
+        ("capreq.trials._sampling", "capreq.space"),
+    ),
+    StageSpec(
+        "simulate",
+        ("teams",),
+        ("trials",),
+        ("seed", "agent_types", "tasks", "sim"),
+        ("capreq.sim", "capreq.trials.trace", "capreq.trials._record"),
+    ),
+    StageSpec(
+        "label", ("trials",), ("labels",), ("agent_types", "tasks", "labeling"), ("capreq.trials._labels",)
+    ),
+    StageSpec(
+        "learn",
+        ("trials", "labels"),
+        ("capabilities", "requirements", "model", "learn_report", "label_table"),
+        ("agent_types", "tasks", "labeling", "learning"),
+        ("capreq.learn", "capreq.model", "capreq.status", "capreq.trials._labels"),
+    ),
+    StageSpec(
+        "allocate",
+        ("model",),
+        ("plan", "routes", "allocation_report"),
+        ("agent_types", "tasks", "sampling", "allocation"),  # sampling: the default team-size cap
+        ("capreq.allocate", "capreq.model", "capreq.status"),
+        needs_allocation=True,
+    ),
+    StageSpec(
+        "execute",
+        ("model", "plan", "routes", "allocation_report"),
+        ("execution", "execution_report"),
+        ("seed", "agent_types", "tasks", "sampling", "sim", "allocation"),
+        ("capreq.experiment._execute", "capreq.allocate", "capreq.sim"),
+        needs_allocation=True,
+    ),
+    StageSpec(
+        "visualize",
+        ("trials", "labels", "model", "label_table", "plan", "routes", "allocation_report", "execution"),
+        ("recordings", "report"),
+        ("experiment", "agent_types", "tasks", "learning", "allocation"),  # learning: the figures' masks
+        ("capreq.viz",),
+    ),
+)
+STAGES: tuple[str, ...] = tuple(spec.name for spec in STAGE_SPECS)
+
+
+def stage_spec(stage: str) -> StageSpec:
+    """The spec of a stage, or a ConfigError listing the known stages."""
+    for spec in STAGE_SPECS:
+        if spec.name == stage:
+            return spec
+    raise ConfigError(f"unknown stage {stage!r}; stages: {', '.join(STAGES)}")
+
+
+def artifact_path(exp_dir: str | Path, name: str) -> Path:
+    """Where artifact `name` lives under an experiment dir."""
+    if name not in ARTIFACTS:
+        raise KeyError(f"unknown artifact {name!r}; known: {sorted(ARTIFACTS)}")
+    return Path(exp_dir) / ARTIFACTS[name].rstrip("/")
+
+
+def missing_outputs(exp_dir: str | Path, stage: str) -> list[str]:
+    """The artifacts a stage writes that are not on disk (deleting one must rerun the stage)."""
+    return [name for name in stage_spec(stage).writes if not artifact_path(exp_dir, name).exists()]
+
+
+def required_inputs(config: ExperimentConfig, stage: str) -> list[str]:
+    """The artifacts `stage` reads that some stage of this config produces (others are optional)."""
+    produced = {
+        name
+        for spec in STAGE_SPECS
+        if not (spec.needs_allocation and config.allocation is None)
+        for name in spec.writes
+    }
+    return [name for name in stage_spec(stage).reads if name in produced]
+
+
+def producer(artifact: str) -> str:
+    """The stage that writes an artifact."""
+    for spec in STAGE_SPECS:
+        if artifact in spec.writes:
+            return spec.name
+    raise KeyError(f"no stage writes {artifact!r}")
+
+
+def main_artifact(exp_dir: str | Path, stage: str) -> str:
+    """The artifact path shown for a stage in summaries (its first output)."""
+    return str(artifact_path(exp_dir, stage_spec(stage).writes[0]))

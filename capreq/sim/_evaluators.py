@@ -1,0 +1,111 @@
+"""The plug-in seam: a user's own evaluator (Python callable or external command) replaces the simulator.
+
+An evaluator maps (task: TaskConfig, team: dict[str, int], seed: int) to a completion time in seconds,
+or None when the team did not complete. Config spelling (``sim.evaluator``):
+
+- ``"package.module:function"``: a Python callable with exactly that signature;
+- ``"cmd: ./my_sim --task {task} --team {team} --seed {seed}"``: a command (run without a shell) that
+  prints one number on its last stdout line (``nan``/``none``/empty = not completed). ``{team}`` is
+  the team id, e.g. ``0-1-0-2-1``; ``{kind}`` and ``{threshold}`` are also available.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import re
+import shlex
+import subprocess
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from capreq.config import TaskConfig
+from capreq.errors import ConfigError
+
+Evaluator = Callable[["TaskConfig", dict[str, int], int], "float | None"]
+_CALLABLE = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
+COMMAND_PREFIX = "cmd:"
+
+
+class EvaluatorError(RuntimeError):
+    """An evaluator ran but gave no usable answer (bad output, non-zero exit, timeout)."""
+
+
+def load_evaluator(spec: str, timeout_s: float = 60.0) -> Evaluator:
+    """Turn a config spelling into an evaluator; a ConfigError names what is wrong with it."""
+    spec = spec.strip()
+    if spec.startswith(COMMAND_PREFIX):
+        template = spec[len(COMMAND_PREFIX) :].strip()
+        if not template:
+            raise ConfigError("sim.evaluator: 'cmd:' needs a command template")
+        return CommandEvaluator(template, timeout_s)
+    if not _CALLABLE.match(spec):
+        raise ConfigError(f"sim.evaluator: {spec!r} is neither 'module:function' nor 'cmd: <command>'")
+    module_name, func_name = spec.split(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ConfigError(f"sim.evaluator: cannot import module {module_name!r}: {exc}") from exc
+    func = getattr(module, func_name, None)
+    if not callable(func):
+        raise ConfigError(f"sim.evaluator: {module_name} has no callable {func_name!r}")
+    return func
+
+
+@dataclass(frozen=True)
+class CommandEvaluator:
+    """Runs an external command per trial and parses the completion time it prints."""
+
+    template: str
+    timeout_s: float = 60.0
+
+    def __call__(self, task: TaskConfig, team: dict[str, int], seed: int) -> float | None:
+        """Run the command for one trial; None when it reports not completed."""
+        team_text = "-".join(str(int(n)) for n in team.values())
+        try:
+            argv = [
+                part.format(
+                    task=task.name, kind=task.kind, team=team_text, seed=seed, threshold=task.threshold_s
+                )
+                for part in shlex.split(self.template)
+            ]
+        except (KeyError, IndexError, ValueError) as exc:
+            raise ConfigError(f"sim.evaluator: bad command template {self.template!r}: {exc}") from exc
+        try:
+            done = subprocess.run(argv, capture_output=True, text=True, timeout=self.timeout_s, check=False)
+        except subprocess.TimeoutExpired as exc:
+            raise EvaluatorError(f"evaluator command timed out after {self.timeout_s:g} s") from exc
+        except OSError as exc:
+            raise EvaluatorError(f"evaluator command {argv[0]!r} could not start: {exc}") from exc
+        if done.returncode != 0:
+            tail = done.stderr.strip().splitlines()[-1:] or [""]
+            raise EvaluatorError(f"evaluator command exited {done.returncode}: {tail[0]}")
+        lines = done.stdout.strip().splitlines()
+        return parse_time(lines[-1] if lines else "")
+
+
+def parse_time(text: str) -> float | None:
+    """A printed completion time: a non-negative number, or nan/none/empty for not completed."""
+    text = text.strip()
+    if text.lower() in ("", "nan", "none", "null", "inf"):
+        return None
+    try:
+        value = float(text)
+    except ValueError as exc:
+        raise EvaluatorError(f"evaluator printed {text!r}, not a completion time") from exc
+    return check_time(value)
+
+
+def check_time(value: float | None) -> float | None:
+    """Validate an evaluator's answer: None/NaN/inf = not completed; negative is an error."""
+    if value is None:
+        return None
+    try:
+        value = float(value)
+    except (TypeError, ValueError) as exc:
+        raise EvaluatorError(f"evaluator returned {value!r}, not a number or None") from exc
+    if math.isnan(value) or math.isinf(value):
+        return None
+    if value < 0:
+        raise EvaluatorError(f"evaluator returned a negative completion time {value}")
+    return value

@@ -1,0 +1,341 @@
+"""The simulate stage: every trial of every (task, team) row, across processes, resumable after a kill.
+
+Each finished trial writes `trials.d/<task>/<team_id>/<trial>.json` (and its MCAP under `traces/`)
+atomically; a restart reuses every row whose digest still matches, so only missing trials run again.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import pickle
+import time
+import traceback
+import zlib
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from capreq.config import ExperimentConfig, TaskConfig
+from capreq.errors import ConfigError, DataError
+from capreq.io import file_digest, object_digest, read_json, write_json
+from capreq.sim._engine import simulate_trial
+from capreq.sim._evaluators import Evaluator, check_time, load_evaluator
+from capreq.space import team_id as make_team_id
+from capreq.trials.trace import write_trial_mcap
+
+SIM_VERSION = "1"  # bump when trial semantics change outside the physics modules
+# Their code is in the digest (the settings are in it as values: see sim_digest).
+PHYSICS_MODULES = ("_engine.py", "_behaviours.py", "_world.py")
+TRIAL_COLUMNS = ("task", "team_id", "trial", "seed", "completion_s", "completed", "failure", "trace")
+CRASH_PREFIX = "crash: "
+Progress = Callable[[int, int], None]
+
+
+def trial_seed(base_seed: int, task: str, team_id: str, trial: int) -> int:
+    """Stable per-trial seed from (base seed, task, team, trial): same inputs, same seed, any machine."""
+    words = [
+        int(base_seed) & 0xFFFFFFFF,
+        (int(base_seed) >> 32) & 0xFFFFFFFF,
+        zlib.crc32(task.encode()),
+        zlib.crc32(team_id.encode()),
+        int(trial),
+    ]
+    state = np.random.SeedSequence(words).generate_state(2, dtype=np.uint32)
+    return int((int(state[0]) << 31) ^ int(state[1]))
+
+
+def sim_digest(config: ExperimentConfig, evaluator: Any = None) -> str:
+    """What a trial's outcome depends on: physics, sim settings, task kinds, seed (not thresholds)."""
+    sim = config.sim.model_dump(mode="json")
+    for key in ("workers", "log_traces", "trials"):
+        sim.pop(key)
+    return object_digest(
+        {
+            "version": SIM_VERSION,
+            "code": physics_code_digest(),
+            "seed": config.seed,
+            "sim": sim,
+            "agent_types": [a.model_dump(mode="json") for a in config.agent_types],
+            "tasks": {t.name: t.kind for t in config.tasks},
+            "evaluator": _evaluator_name(evaluator),
+        }
+    )
+
+
+@functools.cache
+def physics_code_digest() -> str:
+    """Digest of the simulator's source: editing the physics invalidates stored trials."""
+    here = Path(__file__).resolve().parent
+    return object_digest([file_digest(here / name) for name in PHYSICS_MODULES])
+
+
+def validate_teams(config: ExperimentConfig, teams: pd.DataFrame) -> None:
+    """Name every bad row before any trial runs: unknown task, bad counts, a type the task forbids."""
+    types = config.agent_type_names
+    missing = [c for c in ("task", "team_id", *types) if c not in teams.columns]
+    if missing:
+        raise DataError(f"teams table: missing column(s) {missing}")
+    tasks = {t.name: t for t in config.tasks}
+    counts_table = teams[types].to_numpy(dtype=float)
+    for row, (task_name, given_id, counts) in enumerate(
+        zip(teams["task"], teams["team_id"], counts_table, strict=True)
+    ):
+        if task_name not in tasks:
+            raise ConfigError(f"teams row {row}: unknown task {task_name!r}; known: {list(tasks)}")
+        if any(np.isnan(c) or int(c) != c or c < 0 for c in counts) or counts.sum() == 0:
+            raise DataError(
+                f"teams row {row} ({task_name}): counts {counts.tolist()} must be "
+                f"non-negative integers with at least one agent"
+            )
+        task = tasks[task_name]
+        forbidden = [
+            t
+            for t, c in zip(types, counts, strict=True)
+            if c and task.allowed_types is not None and t not in task.allowed_types
+        ]
+        if forbidden:
+            raise ConfigError(
+                f"teams row {row}: team {make_team_id(counts)} has {forbidden}, which task "
+                f"{task_name!r} does not allow (allowed_types: {task.allowed_types})"
+            )
+        if given_id != make_team_id(counts):
+            raise DataError(
+                f"teams row {row}: team_id {given_id!r} does not match counts {make_team_id(counts)}"
+            )
+
+
+def run_sweep(
+    config: ExperimentConfig,
+    teams: pd.DataFrame,
+    out_dir: Path,
+    workers: int | None = None,
+    progress: Progress | None = None,
+    evaluator: Evaluator | str | None = None,
+) -> pd.DataFrame:
+    """Run config.sim.trials trials of every (task, team) row; returns the trials table (see module doc)."""
+    validate_teams(config, teams)
+    out_dir = Path(out_dir)
+    spec = evaluator if evaluator is not None else config.sim.evaluator
+    if isinstance(spec, str):
+        load_evaluator(spec, config.sim.evaluator_timeout_s)  # a bad spelling fails before any trial
+    digest = sim_digest(config, spec)
+    log = config.sim.log_traces and spec is None
+    rows: dict[tuple[str, str, int], dict] = {}
+    jobs: list[tuple[str, tuple[int, ...], list[int]]] = []
+    for task_name, team, counts in _unique_teams(config, teams):
+        todo = []
+        for trial in range(config.sim.trials):
+            old = _reusable(out_dir, task_name, team, trial, digest, log)
+            if old is None:
+                todo.append(trial)
+            else:
+                rows[(task_name, team, trial)] = old
+        if todo:
+            jobs.append((task_name, counts, todo))
+    total = len(teams.drop_duplicates(["task", "team_id"])) * config.sim.trials
+    done = len(rows)
+    if progress:
+        progress(done, total)
+    for row in _execute(config, jobs, out_dir, digest, log, spec, workers):
+        rows[(row["task"], row["team_id"], row["trial"])] = row
+        done += 1
+        if progress:
+            progress(done, total)
+    return trials_frame(config, list(rows.values()))
+
+
+def trials_frame(config: ExperimentConfig, rows: list[dict]) -> pd.DataFrame:
+    """The trials table in config task order, then team, then trial."""
+    types = config.agent_type_names
+    order = {name: i for i, name in enumerate(config.task_names)}
+    records = []
+    for row in rows:
+        rec = {"task": row["task"], "team_id": row["team_id"]}
+        rec.update({t: int(n) for t, n in zip(types, row["counts"], strict=True)})
+        completion = row["completion_s"]
+        rec.update(
+            trial=int(row["trial"]),
+            seed=int(row["seed"]),
+            completion_s=float("nan") if completion is None else float(completion),
+            completed=bool(row["completed"]),
+            failure=str(row["failure"]),
+            trace=str(row["trace"]),
+        )
+        records.append(rec)
+    columns = ["task", "team_id", *types, *TRIAL_COLUMNS[2:]]
+    frame = pd.DataFrame.from_records(records, columns=columns)
+    frame = frame.astype({"trial": "int64", "seed": "int64", "completion_s": "float64", "completed": bool})
+    frame["_order"] = frame["task"].map(order)
+    frame = frame.sort_values(["_order", "team_id", "trial"], kind="stable").drop(columns="_order")
+    return frame.reset_index(drop=True)
+
+
+# ---- internals ---------------------------------------------------------------------------------
+def _unique_teams(config: ExperimentConfig, teams: pd.DataFrame) -> Iterator[tuple[str, str, tuple]]:
+    """(task, team_id, counts) per distinct row."""
+    unique = teams.drop_duplicates(["task", "team_id"])
+    counts = unique[config.agent_type_names].to_numpy(dtype=int)
+    for task, team, row in zip(unique["task"], unique["team_id"], counts, strict=True):
+        yield str(task), str(team), tuple(int(c) for c in row)
+
+
+def _row_path(out_dir: Path, task: str, team: str, trial: int) -> Path:
+    """Where one trial's result row lives."""
+    return out_dir / "trials.d" / task / team / f"{trial}.json"
+
+
+def _trace_rel(task: str, team: str, trial: int) -> str:
+    """One trial's MCAP path, relative to out_dir."""
+    return f"traces/{task}/{team}/{trial}.mcap"
+
+
+def _reusable(out_dir: Path, task: str, team: str, trial: int, digest: str, log: bool) -> dict | None:
+    """The stored row of a trial if it is still valid for this sweep (digest, trace, not a crash)."""
+    path = _row_path(out_dir, task, team, trial)
+    if not path.exists():
+        return None
+    try:
+        row = read_json(path)
+    except (json.JSONDecodeError, OSError, DataError):
+        return None  # a torn or foreign file: run the trial again
+    if row.get("digest") != digest or str(row.get("failure", "")).startswith(CRASH_PREFIX):
+        return None
+    if log and not (row.get("trace") and (out_dir / row["trace"]).exists()):
+        return None
+    return row
+
+
+def _execute(
+    config: ExperimentConfig,
+    jobs: list,
+    out_dir: Path,
+    digest: str,
+    log: bool,
+    spec: Any,
+    workers: int | None,
+) -> Iterator[dict]:
+    """Run the jobs in-process (1 worker or an unpicklable evaluator) or in a process pool."""
+    workers = config.sim.workers if workers is None else workers
+    in_process = workers <= 1 or len(jobs) <= 1 or not _picklable(spec)
+    if in_process:
+        _init_worker(config.model_dump(mode="json"), str(out_dir), digest, log, spec)
+        for job in jobs:
+            yield from _run_job(*job)
+        return
+    args = (config.model_dump(mode="json"), str(out_dir), digest, log, spec)
+    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=args) as pool:
+        pending: set[Future] = {pool.submit(_run_job, *job) for job in jobs}
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                yield from future.result()
+
+
+_WORKER: dict[str, Any] = {}
+
+
+def _init_worker(config_dump: dict, out_dir: str, digest: str, log: bool, spec: Any) -> None:
+    """Per-process state: the config, output folder, and the evaluator (built once per process)."""
+    config = ExperimentConfig.model_validate(config_dump)
+    evaluator = load_evaluator(spec, config.sim.evaluator_timeout_s) if isinstance(spec, str) else spec
+    _WORKER.update(
+        config=config,
+        out_dir=Path(out_dir),
+        digest=digest,
+        log=log,
+        evaluator=evaluator,
+        config_digest=object_digest(config_dump),
+    )
+
+
+def _run_job(task_name: str, counts: tuple[int, ...], trials: list[int]) -> list[dict]:
+    """Run some trials of one (task, team) and write each row (and MCAP) as it finishes."""
+    config: ExperimentConfig = _WORKER["config"]
+    task = config.task(task_name)
+    team = make_team_id(counts)
+    rows = []
+    for trial in trials:
+        seed = trial_seed(config.seed, task_name, team, trial)
+        start = time.perf_counter()
+        try:
+            completion, failure, trace = _one_trial(config, task, counts, trial, seed)
+        except Exception as exc:  # a crashing trial is a result, the sweep goes on
+            completion, trace = None, ""
+            failure = f"{CRASH_PREFIX}{type(exc).__name__}: {exc}"
+            tb = traceback.format_exc(limit=3).strip().splitlines()
+            failure += f" ({tb[-2].strip()})" if len(tb) >= 2 else ""
+        row = {
+            "task": task_name,
+            "team_id": team,
+            "counts": list(counts),
+            "trial": trial,
+            "seed": seed,
+            "completion_s": completion,
+            "completed": completion is not None,
+            "failure": failure,
+            "trace": trace,
+            "digest": _WORKER["digest"],
+            "wall_s": round(time.perf_counter() - start, 4),
+        }
+        write_json(row, _row_path(_WORKER["out_dir"], task_name, team, trial))
+        rows.append(row)
+    return rows
+
+
+def _one_trial(
+    config: ExperimentConfig, task: TaskConfig, counts: tuple[int, ...], trial: int, seed: int
+) -> tuple[float | None, str, str]:
+    """(completion_s or None, failure, trace) of one trial, by the evaluator or the simulator."""
+    evaluator = _WORKER["evaluator"]
+    if evaluator is not None:
+        team = dict(zip(config.agent_type_names, (int(c) for c in counts), strict=True))
+        completion = check_time(evaluator(task, team, seed))
+        failure = "" if completion is not None else "evaluator: not completed"
+        return completion, failure, ""
+
+    record = simulate_trial(config.agent_types, task, counts, seed, config.sim, trial)
+    trace = ""
+    if _WORKER["log"]:
+        trace = _trace_rel(task.name, make_team_id(counts), trial)
+        _write_trace(record, _WORKER["out_dir"] / trace, config)
+    completion = float(record.completion_s) if record.completed else None
+    if completion is not None and not math.isfinite(completion):
+        completion = None
+    return completion, record.failure or "", trace
+
+
+def _write_trace(record: Any, path: Path, config: ExperimentConfig) -> None:
+    """Write a trial's MCAP log (the digests say which simulator and config produced it)."""
+    write_trial_mcap(
+        record,
+        path,
+        {
+            "experiment": config.experiment,
+            "sim_digest": _WORKER["digest"],
+            "config_digest": _WORKER["config_digest"],
+        },
+    )
+
+
+def _picklable(spec: Any) -> bool:
+    """Whether an evaluator can be shipped to worker processes."""
+    if spec is None or isinstance(spec, str):
+        return True
+    try:
+        pickle.dumps(spec)
+    except Exception:
+        return False
+    return True
+
+
+def _evaluator_name(spec: Any) -> str | None:
+    """A stable name of the evaluator for the digest."""
+    if spec is None or isinstance(spec, str):
+        return spec
+    return f"{getattr(spec, '__module__', '?')}:{getattr(spec, '__qualname__', repr(spec))}"

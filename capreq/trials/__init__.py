@@ -1,0 +1,38 @@
+"""Trials as data: the teams to try, one trial's record and its MCAP log, validity labels, imports.
+
+Nothing here knows the simulator: simulated trials (capreq.sim) and a real rig's trials
+(`import_trials`) become the same tables and are labelled by the same rule. See docs/trials.md.
+"""
+
+from __future__ import annotations
+
+from capreq.trials._import import import_trials, read_table
+from capreq.trials._labels import (
+    label_table,
+    label_trials,
+    normalise_trials,
+    repeated_trial,
+    required_successes,
+    success_lower_bound,
+    task_thresholds,
+)
+from capreq.trials._record import Block, TrialEvent, TrialRecord
+from capreq.trials._sampling import sample_teams, space_sizes, task_space
+
+__all__ = [
+    "Block",
+    "TrialEvent",
+    "TrialRecord",
+    "import_trials",
+    "label_table",
+    "label_trials",
+    "normalise_trials",
+    "read_table",
+    "repeated_trial",
+    "required_successes",
+    "sample_teams",
+    "space_sizes",
+    "success_lower_bound",
+    "task_space",
+    "task_thresholds",
+]

@@ -1,0 +1,279 @@
+"""Import real trial results (CSV or Parquet) as the trials table the simulator produces.
+
+Input columns: ``task``, the team (one count column per agent type, or ``team`` / ``team_id`` like
+"0-1-0-2-1" in config order), ``trial``, ``completion_s`` (empty for a trial that did not finish);
+optional ``completed`` (true/false, 1/0, yes/no) and ``failure`` (a reason). Every problem is a named
+DataError giving the file, the column and the row (1-based data row; CSV errors add the line).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from capreq.config import ExperimentConfig
+from capreq.errors import DataError
+from capreq.space import parse_team, team_id
+from capreq.trials._labels import repeated_trial
+from capreq.trials._sampling import task_space
+
+# numpy, pandas and the config are imported inside the functions: the CLI registers import-trials at
+# start-up, and `capreq --help` must not pay ~1.5 s for pandas.
+
+REQUIRED = ("task", "trial", "completion_s")
+TEAM_COLUMNS = ("team", "team_id")
+OPTIONAL = ("completed", "failure", "seed", "trace")
+TRUE_WORDS = {"true", "1", "yes", "y", "t"}
+FALSE_WORDS = {"false", "0", "no", "n", "f", ""}
+OUTPUT_COLUMNS = ("task", "team_id", "trial", "seed", "completion_s", "completed", "failure", "trace")
+
+
+class _Where:
+    """Formats 'file: row r (line l), column c' for error messages."""
+
+    def __init__(self, path: Path) -> None:
+        """Remember the file and whether it has text lines (CSV)."""
+        self.path = path
+        self.is_csv = path.suffix.lower() in (".csv", ".tsv", ".txt")
+
+    def row(self, index: int, column: str | None = None) -> str:
+        """Location of data row `index` (0-based) and optionally a column."""
+        line = f" (line {index + 2})" if self.is_csv else ""
+        col = f", column {column}" if column else ""
+        return f"{self.path}: row {index + 1}{line}{col}"
+
+
+def read_table(path: str | Path) -> pd.DataFrame:
+    """Read a CSV/TSV or Parquet table, naming the file on any failure."""
+    path = Path(path)
+    if not path.exists():
+        raise DataError(f"{path}: trial table not found")
+    suffix = path.suffix.lower()
+    try:
+        if suffix in (".parquet", ".pq"):
+            return pd.read_parquet(path)
+        if suffix in (".csv", ".txt"):
+            return pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
+        if suffix == ".tsv":
+            return pd.read_csv(path, sep="\t", dtype=str, keep_default_na=False)
+    except (ValueError, OSError, pd.errors.ParserError) as exc:
+        raise DataError(f"{path}: cannot read the trial table: {exc}") from exc
+    raise DataError(f"{path}: unknown table format {suffix!r}; use .csv, .tsv or .parquet")
+
+
+def import_trials(
+    path: str | Path, config: ExperimentConfig, extra_columns: Sequence[str] = ()
+) -> pd.DataFrame:
+    """Read, check and convert a table of real trials to the simulator's trials table (seed -1)."""
+    path = Path(path)
+    raw = read_table(path)
+    where = _Where(path)
+    raw.columns = [str(c).strip() for c in raw.columns]
+    if raw.empty:
+        raise DataError(f"{path}: the trial table has no rows")
+    counts = _team_counts(raw, config, where, extra_columns)
+    table = pd.DataFrame({"task": _tasks(raw, config, where)})
+    types = config.agent_type_names
+    table["team_id"] = [team_id(row) for row in counts]
+    for k, name in enumerate(types):
+        table[name] = counts[:, k]
+    table["trial"] = _integers(raw["trial"], where, "trial")
+    table["seed"] = _integers(raw["seed"], where, "seed", allow_negative=True) if "seed" in raw else -1
+    completion, completed = _outcomes(raw, where)
+    table["completion_s"] = completion
+    table["completed"] = completed
+    table["failure"] = (
+        raw["failure"].fillna("").astype(str).str.strip().to_numpy() if "failure" in raw else ""
+    )
+    table["trace"] = raw["trace"].fillna("").astype(str).to_numpy() if "trace" in raw else ""
+    _check_spaces(table, counts, config, where)
+    _check_unique(table, where)
+    for name in extra_columns:
+        table[name] = raw[name].to_numpy()
+    ordered = ["task", "team_id", *types, *OUTPUT_COLUMNS[2:], *extra_columns]
+    return table[ordered]
+
+
+def _team_counts(
+    raw: pd.DataFrame, config: ExperimentConfig, where: _Where, extra_columns: Sequence[str]
+) -> np.ndarray:
+    """(n, K) agent counts from the per-type columns or from a team column (they must agree)."""
+    types = config.agent_type_names
+    team_column = next((c for c in TEAM_COLUMNS if c in raw.columns), None)
+    present = [c for c in types if c in raw.columns]
+    missing = [c for c in (*REQUIRED, *extra_columns) if c not in raw.columns]
+    if team_column is None and len(present) < len(types):
+        missing.append(f"count column(s) {[t for t in types if t not in present]} (or a 'team' column)")
+    if missing:
+        raise DataError(f"{where.path}: missing column(s) {missing}")
+    known = {*REQUIRED, *TEAM_COLUMNS, *OPTIONAL, *extra_columns, *types}
+    unknown = [c for c in raw.columns if c not in known]
+    if unknown:
+        raise DataError(
+            f"{where.path}: column(s) {unknown}: unknown agent type; the config defines "
+            f"{types} (pass extra_columns / --keep to carry other columns through)"
+        )
+    if len(present) == len(types):
+        counts = np.column_stack([_integers(raw[name], where, name) for name in types])
+        if team_column is not None:
+            _check_team_column(raw[team_column], counts, where, team_column)
+        return counts
+    counts = _parse_team_column(raw[team_column], len(types), where, team_column, types)
+    for name in present:  # a partial set of count columns must agree with the team column
+        given = _integers(raw[name], where, name)
+        bad = np.flatnonzero(given != counts[:, types.index(name)])
+        if len(bad):
+            raise DataError(
+                f"{where.row(int(bad[0]), name)}: {given[bad[0]]} disagrees with "
+                f"{team_column} {raw[team_column].iloc[bad[0]]!r}"
+            )
+    return counts
+
+
+def _parse_team_column(
+    column: pd.Series, n_types: int, where: _Where, name: str, types: list[str]
+) -> np.ndarray:
+    """Counts from team ids like '0-1-0-2-1' (or '0,1,0,2,1')."""
+    counts = []
+    for row, text in enumerate(column.astype(str)):
+        try:
+            counts.append(parse_team(text.strip(), n_types))
+        except ValueError as exc:
+            raise DataError(f"{where.row(row, name)}: {exc} (order {types})") from None
+    return np.array(counts, dtype=np.int64).reshape(len(column), n_types)
+
+
+def _check_team_column(column: pd.Series, counts: np.ndarray, where: _Where, name: str) -> None:
+    """A team column given beside the count columns must say the same."""
+    for row, text in enumerate(column.astype(str)):
+        text = text.strip()
+        if text and text.replace(",", "-") != team_id(counts[row]):
+            raise DataError(
+                f"{where.row(row, name)}: {text!r} disagrees with the count columns ({team_id(counts[row])})"
+            )
+
+
+def _tasks(raw: pd.DataFrame, config: ExperimentConfig, where: _Where) -> np.ndarray:
+    """Task names, each defined by the config."""
+    tasks = raw["task"].astype(str).str.strip().to_numpy()
+    for row, task in enumerate(tasks):
+        if task not in config.task_names:
+            raise DataError(
+                f"{where.row(row, 'task')}: unknown task {task!r}; the config defines {config.task_names}"
+            )
+    return tasks
+
+
+def _integers(column: pd.Series, where: _Where, name: str, allow_negative: bool = False) -> np.ndarray:
+    """A column of integers (counts, trial numbers, seeds), exact, naming the first bad cell."""
+    kind = "an integer" if allow_negative else "a non-negative integer"
+    values = np.empty(len(column), dtype=np.int64)
+    for row, cell in enumerate(column.to_numpy()):
+        value = _integer(cell)
+        if value is None or (value < 0 and not allow_negative):
+            raise DataError(f"{where.row(row, name)}: expected {kind}, got {cell!r}")
+        values[row] = value
+    return values
+
+
+def _integer(cell: object) -> int | None:
+    """An int from a cell ('3', 3, 3.0), None for anything else (bools, blanks, 2.5, 'x')."""
+    if isinstance(cell, (bool, np.bool_)):
+        return None
+    if isinstance(cell, (int, np.integer)):
+        return int(cell)
+    if isinstance(cell, (float, np.floating)):
+        return int(cell) if math.isfinite(cell) and cell == int(cell) else None
+    text = str(cell).strip()
+    try:
+        return int(text)
+    except ValueError:
+        try:
+            number = float(text)
+        except ValueError:
+            return None
+        return int(number) if math.isfinite(number) and number == int(number) else None
+
+
+def _outcomes(raw: pd.DataFrame, where: _Where) -> tuple[np.ndarray, np.ndarray]:
+    """completion_s (NaN when not completed) and completed, each checked."""
+    text = raw["completion_s"]
+    blank = text.isna() | (text.astype(str).str.strip().isin(["", "nan", "NaN", "NA"]))
+    times = pd.to_numeric(text.where(~blank), errors="coerce").to_numpy(dtype=float)
+    for row in np.flatnonzero(~blank.to_numpy() & ~np.isfinite(times)):
+        raise DataError(f"{where.row(int(row), 'completion_s')}: not a number: {text.iloc[row]!r}")
+    for row in np.flatnonzero(times < 0):
+        raise DataError(f"{where.row(int(row), 'completion_s')}: negative time {times[row]}")
+    if "completed" in raw:
+        completed = np.array([_boolean(v, where, row) for row, v in enumerate(raw["completed"])])
+    else:
+        completed = np.isfinite(times)
+    for row in np.flatnonzero(completed & ~np.isfinite(times)):
+        raise DataError(
+            f"{where.row(int(row), 'completion_s')}: the trial is marked completed but has no completion time"
+        )
+    # The trials table's convention: a trial that did not complete has no completion time.
+    return np.where(completed, times, np.nan), completed
+
+
+def _boolean(value: object, where: _Where, row: int) -> bool:
+    """Parse one 'completed' cell."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, float, np.integer, np.floating)) and value in (0, 1):
+        return bool(value)
+    word = str(value).strip().lower()
+    if word in TRUE_WORDS:
+        return True
+    if word in FALSE_WORDS:
+        return False
+    raise DataError(f"{where.row(row, 'completed')}: expected true/false, got {value!r}")
+
+
+def _check_spaces(table: pd.DataFrame, counts: np.ndarray, config: ExperimentConfig, where: _Where) -> None:
+    """Every team lies in its task's configuration space; the error says which rule it breaks."""
+    types = config.agent_type_names
+    for task_name in config.task_names:
+        rows = np.flatnonzero(table["task"].to_numpy() == task_name)
+        if not len(rows):
+            continue
+        task = config.task(task_name)
+        inside = task_space(config, task).contains(counts[rows])
+        if inside.all():
+            continue
+        row = int(rows[np.flatnonzero(~inside)[0]])
+        reason = _space_reason(counts[row], task, config)
+        named = {t: int(n) for t, n in zip(types, counts[row], strict=True) if n}
+        raise DataError(
+            f"{where.row(row)}: team {team_id(counts[row])} {named} is not allowed at "
+            f"task {task_name!r}: {reason}"
+        )
+
+
+def _space_reason(team: np.ndarray, task, config: ExperimentConfig) -> str:
+    """Why a team lies outside a task's configuration space."""
+    types = config.agent_type_names
+    allowed = set(task.allowed_types or types)
+    banned = [t for t, n in zip(types, team, strict=True) if n > 0 and t not in allowed]
+    if banned:
+        return f"agent type(s) {banned} not in its allowed_types {sorted(allowed)}"
+    for group in task.required_any:
+        if not any(team[types.index(name)] > 0 for name in group):
+            return f"needs at least one of {group}"
+    if team.sum() == 0:
+        return "the team is empty"
+    over = [t for t, n in zip(types, team, strict=True) if n > config.sampling.max_per_type]
+    if over:
+        return f"more than sampling.max_per_type = {config.sampling.max_per_type} of {over}"
+    return f"{int(team.sum())} agents exceed sampling.max_team_size = {config.sampling.max_team_size}"
+
+
+def _check_unique(table: pd.DataFrame, where: _Where) -> None:
+    """Each (task, team, trial) once: a repeated row would count that trial twice."""
+    repeat = repeated_trial(table)
+    if repeat is not None:
+        raise DataError(f"{where.row(repeat[0], 'trial')}: {repeat[1]}")

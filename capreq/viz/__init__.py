@@ -1,0 +1,68 @@
+"""Seeing it: rerun recordings (one `log_*` per concern, each into an explicit
+rerun.RecordingStream) and the report's matplotlib figures.
+
+- trials: `log_trial`, `log_trials` (side by side), `log_trial_mcap` (the MCAP, imported natively)
+- the learned model: `log_model` (A, b, teams per task against the learned boundary, errors)
+- the plan: `plan_scene` (the scene as data) and `log_plan` (map, routes, agents moving on
+  `mission_time`, schedule vs thresholds)
+- the evaluation: `log_evaluation` (error and fit time per case)
+- an experiment's artifacts: `record_trial`, `record_model`, `record_plan`, `record_evaluation`
+- figures: `write_figures` (model heatmaps, learned boundaries, plan map, error distribution)
+
+`save_recording(path, builder)` runs a builder against a stream saved atomically as .rrd; the
+`*_blueprint` functions give each recording a useful first layout; `serve_web` and `spawn_viewer`
+open recordings. See docs/viewing.md.
+"""
+
+from __future__ import annotations
+
+from capreq.viz._evaluation import evaluation_blueprint, log_evaluation
+from capreq.viz._experiment import (
+    record_evaluation,
+    record_model,
+    record_plan,
+    record_trial,
+    showcase_trials,
+    traced_teams,
+)
+from capreq.viz._figures import error_distribution, model_boundaries, model_heatmaps, plan_map, write_figures
+from capreq.viz._model import log_model, model_blueprint
+from capreq.viz._plan import log_plan, log_plan_scene, plan_blueprint
+from capreq.viz._plan_scene import PlanScene, plan_scene
+from capreq.viz._recording import analytics_off, read_recording, save_recording
+from capreq.viz._trial import log_trial, log_trial_mcap, log_trials, trial_blueprint
+from capreq.viz._viewer import ViewerError, WebViewer, serve_web, spawn_viewer
+
+__all__ = [
+    "PlanScene",
+    "ViewerError",
+    "WebViewer",
+    "analytics_off",
+    "error_distribution",
+    "evaluation_blueprint",
+    "log_evaluation",
+    "log_model",
+    "log_plan",
+    "log_plan_scene",
+    "log_trial",
+    "log_trial_mcap",
+    "log_trials",
+    "model_blueprint",
+    "model_boundaries",
+    "model_heatmaps",
+    "plan_blueprint",
+    "plan_map",
+    "plan_scene",
+    "read_recording",
+    "record_evaluation",
+    "record_model",
+    "record_plan",
+    "record_trial",
+    "save_recording",
+    "serve_web",
+    "showcase_trials",
+    "spawn_viewer",
+    "traced_teams",
+    "trial_blueprint",
+    "write_figures",
+]

@@ -1,0 +1,198 @@
+"""Recordings of an experiment's artifacts under data/<experiment>/recordings/ (what `capreq view` writes)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from capreq.allocate import AllocationResult, build_problem
+from capreq.config import ExperimentConfig
+from capreq.errors import DataError
+from capreq.io import read_json
+from capreq.model import CapabilityModel
+from capreq.trials.trace import read_trial_mcap
+from capreq.viz._evaluation import evaluation_blueprint, log_evaluation
+from capreq.viz._model import log_model, model_blueprint
+from capreq.viz._plan import log_plan_scene, plan_blueprint
+from capreq.viz._plan_scene import plan_scene, playback_speed
+from capreq.viz._recording import save_recording
+from capreq.viz._style import type_colors
+from capreq.viz._trial import log_mcap_native, log_trials, trial_blueprint
+
+RECORDINGS = "recordings"
+
+
+def recordings_dir(config: ExperimentConfig) -> Path:
+    """data/<experiment>/recordings."""
+    return config.experiment_dir() / RECORDINGS
+
+
+def trace_paths(config: ExperimentConfig, task: str, team_id: str, trial: int | None = None) -> list[Path]:
+    """The MCAP trace(s) of one team at one task (every trial when `trial` is None), in trial order."""
+    config.task(task)  # names an unknown task
+    folder = config.experiment_dir() / "traces" / task / team_id
+    if trial is not None:
+        paths = [folder / f"{trial}.mcap"]
+    else:
+        paths = sorted(folder.glob("*.mcap"), key=lambda p: int(p.stem) if p.stem.isdigit() else 1 << 30)
+    found = [p for p in paths if p.exists()]
+    if not found:
+        raise DataError(
+            f"no trace for task {task!r}, team {team_id}"
+            + (f", trial {trial}" if trial is not None else "")
+            + f" under {folder.parent}; "
+            f"teams with traces: {_teams_with_traces(folder.parent)}"
+        )
+    return found
+
+
+def _teams_with_traces(task_dir: Path, limit: int = 12) -> str:
+    """A short list of the team folders that hold traces (to name in an error)."""
+    teams = sorted(p.name for p in task_dir.glob("*") if p.is_dir() and any(p.glob("*.mcap")))
+    if not teams:
+        return "none (run the simulate stage first)"
+    return ", ".join(teams[:limit]) + (f", ... ({len(teams)} in all)" if len(teams) > limit else "")
+
+
+def traced_teams(config: ExperimentConfig, task: str) -> pd.DataFrame:
+    """The teams of a task that have traces: team_id, traces, and (when labelled) n_success and valid."""
+    config.task(task)
+    task_dir = config.experiment_dir() / "traces" / task
+    rows = [
+        {"team_id": p.name, "traces": len(list(p.glob("*.mcap")))}
+        for p in sorted(task_dir.glob("*"))
+        if p.is_dir() and any(p.glob("*.mcap"))
+    ]
+    table = pd.DataFrame(rows, columns=["team_id", "traces"])
+    labels = _optional_parquet(config.experiment_dir() / "labels.parquet")
+    if labels is not None and len(table):
+        mine = labels.loc[
+            labels["task"] == task, [c for c in ("team_id", "n_success", "valid") if c in labels.columns]
+        ]
+        table = table.merge(mine.astype({"team_id": str}), on="team_id", how="left")
+    return table
+
+
+def record_trial(
+    config: ExperimentConfig,
+    task: str,
+    team_id: str,
+    trial: int | None = None,
+    out: str | Path | None = None,
+    with_mcap: bool = True,
+) -> Path:
+    """One team's trial(s) from their MCAP traces: our 2-D overlay plus rerun's native MCAP import."""
+    paths = trace_paths(config, task, team_id, trial)
+    records = [read_trial_mcap(path) for path in paths]
+    colors = type_colors(config.agent_type_names)
+    name = f"trial_{task}_{team_id}" + (f"_{trial}" if trial is not None else "")
+
+    def build(rec: Any) -> Any:
+        prefixes = log_trials(rec, records, f"{task}/{team_id}", colors)
+        if with_mcap:
+            for prefix, path in zip(prefixes, paths, strict=True):
+                log_mcap_native(rec, path, f"{prefix}/mcap")
+        longest = max((float(r.times[-1]) for r in records if len(r.times)), default=0.0)
+        return trial_blueprint(
+            prefixes,
+            title=f"{task}, team {team_id}",
+            with_mcap=with_mcap,
+            region_m=records[0].region_m,
+            speed=playback_speed(longest, 20.0),
+        )
+
+    return save_recording(Path(out) if out else recordings_dir(config) / f"{name}.rrd", build)
+
+
+def load_model(exp_dir: Path) -> CapabilityModel:
+    """The learned model of an experiment: model.json, else the capability/requirement tables."""
+    if (exp_dir / "model.json").exists():
+        return CapabilityModel.from_json(exp_dir / "model.json")
+    caps, reqs = exp_dir / "capabilities.parquet", exp_dir / "requirements.parquet"
+    if caps.exists() and reqs.exists():
+        return CapabilityModel.from_tables(pd.read_parquet(caps), pd.read_parquet(reqs))
+    raise DataError(
+        f"{exp_dir}: no learned model (model.json or capabilities/requirements.parquet); "
+        "run the learn stage first"
+    )
+
+
+def _optional_parquet(path: Path) -> pd.DataFrame | None:
+    """A Parquet artifact if it exists."""
+    return pd.read_parquet(path) if path.exists() else None
+
+
+def record_model(config: ExperimentConfig, out: str | Path | None = None) -> Path:
+    """The learned model against the labels (teams per task, boundary, errors) and the label table."""
+    exp_dir = config.experiment_dir()
+    model = load_model(exp_dir)
+    labels = _optional_parquet(exp_dir / "labels.parquet")
+    table = _optional_parquet(exp_dir / "label_table.parquet")
+
+    def build(rec: Any) -> Any:
+        return model_blueprint(model, log_model(rec, model, labels, label_table=table))
+
+    return save_recording(Path(out) if out else recordings_dir(config) / "model.rrd", build)
+
+
+def plan_inputs(config: ExperimentConfig) -> tuple[Any, Any, Any, pd.DataFrame | None]:
+    """(scenario, problem, result, execution) of an experiment's allocate/execute artifacts."""
+    if config.allocation is None:
+        raise DataError(f"config {config.experiment}: no `allocation` section, so there is no plan")
+    exp_dir = config.experiment_dir()
+    report_path = exp_dir / "allocation_report.json"
+    if not report_path.exists():
+        raise DataError(f"{report_path}: not found; run the allocate stage first")
+
+    problem, scenario = build_problem(config, load_model(exp_dir))
+    result = AllocationResult.from_dict(read_json(report_path))
+    return scenario, problem, result, _optional_parquet(exp_dir / "execution.parquet")
+
+
+def record_plan(config: ExperimentConfig, out: str | Path | None = None) -> Path:
+    """The plan on the scenario map, agents moving on mission_time, execution against thresholds."""
+    scenario, problem, result, execution = plan_inputs(config)
+    scene = plan_scene(
+        scenario, problem, result, title=config.experiment, region_m=config.sim.region_m, execution=execution
+    )
+
+    def build(rec: Any) -> Any:
+        log_plan_scene(rec, scene, execution)
+        return plan_blueprint(scene)
+
+    return save_recording(Path(out) if out else recordings_dir(config) / "plan.rrd", build)
+
+
+def evaluation_table(path: str | Path) -> tuple[pd.DataFrame, Path]:
+    """An evaluation table and its folder, from evaluation.parquet or a folder holding it."""
+    path = Path(path)
+    table = path / "evaluation.parquet" if path.is_dir() else path
+    if not table.exists():
+        raise DataError(f"{table}: evaluation table not found (run `capreq evaluate` first)")
+    return pd.read_parquet(table), table.parent
+
+
+def record_evaluation(path: str | Path, out: str | Path | None = None) -> Path:
+    """Error and fit time per case from an evaluation table."""
+    df, folder = evaluation_table(path)
+    return save_recording(
+        Path(out) if out else folder / RECORDINGS / "evaluation.rrd",
+        lambda rec: evaluation_blueprint(log_evaluation(rec, df)),
+    )
+
+
+def showcase_trials(
+    trials: pd.DataFrame, teams_per_task: int = 1, max_trials: int = 3
+) -> list[tuple[str, list[str]]]:
+    """Trials worth a recording: per task the first teams that have traces -> (entity prefix, traces)."""
+    if "trace" not in trials.columns:
+        return []
+    logged = trials[trials["trace"].astype(str) != ""]
+    picks = []
+    for task, rows in logged.groupby("task", sort=False):
+        for team, team_rows in list(rows.groupby("team_id", sort=False))[:teams_per_task]:
+            traces = team_rows["trace"].astype(str).tolist()[:max_trials]
+            picks.append((f"trials/{task}/{team}", traces))
+    return picks
