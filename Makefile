@@ -15,7 +15,7 @@ export PREFECT_LOGGING_LEVEL ?= WARNING
 export RERUN_ANALYTICS := 0
 export MPLBACKEND := Agg
 
-.PHONY: run test bench lint clean
+.PHONY: run test lint format bench ui picture clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -23,21 +23,39 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+# The case study end to end: trials, labels, A and b, the plan, its execution, recordings, figures.
 run: $(STAMP)
 	$(BIN)/capreq run $(CONFIG)
 
-test: $(STAMP)
+# The lint (ruff and mypy), then the whole suite; CI runs exactly this.
+test: lint
 	$(BIN)/python -m pytest -q
 
-# Every benchmark, each printing its table and writing data/bench/<name>.json.
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy
+
+format: $(STAMP)
+	$(BIN)/ruff check --fix .
+	$(BIN)/ruff format .
+
+# Every benchmark, each printing its table and writing data/bench/<name>.json (docs/benchmarks.md).
 bench: $(STAMP)
 	$(BIN)/capreq bench learn
 	$(BIN)/capreq bench sim
 	$(BIN)/capreq bench allocate --quick
 	$(BIN)/capreq bench pipeline
 
-lint: $(STAMP)
-	$(BIN)/ruff check .
+# The Prefect UI on this project's runs (.prefect/), offline, at http://127.0.0.1:4200.
+ui: $(STAMP)
+	$(BIN)/prefect server start --host 127.0.0.1
+
+# The README's picture: the case study's plan map, redrawn from a `make run`.
+picture: $(STAMP)
+	test -f data/paper_case_study/allocation_report.json || $(MAKE) run
+	$(BIN)/capreq figures data/paper_case_study --config $(CONFIG)
+	cp data/paper_case_study/report/plan_map.png docs/img/plan_map.png
 
 clean:
-	rm -rf $(VENV) .prefect .pytest_cache
+	rm -rf $(VENV) .prefect .pytest_cache .mypy_cache
