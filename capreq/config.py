@@ -130,7 +130,59 @@ class RunnerConfig(BaseModel):
 
 
 class ExperimentConfig(BaseModel):
-    """A whole experiment: agents, tasks, sampling, simulation, labels, learning, allocation."""
+    """A whole experiment: agents, tasks, sampling, simulation, labels, learning, allocation.
+
+    The validated form of one YAML config (`load_config`, `parse_config`); unknown keys are
+    errors, and every agent type, task and capability a task or mask names must be defined.
+
+    Attributes
+    ----------
+    experiment : str
+        Name of the experiment (letters, digits, ``_ . -``); its artifacts live in
+        ``data_dir / experiment``.
+    seed : int
+        Base seed of every random draw (team samples, per-trial seeds).
+    data_dir : Path
+        Folder of all experiments' artifacts (default ``data``).
+    agent_types : list of AgentTypeConfig
+        The agent types, in the column order of every team vector.
+    tasks : list of TaskConfig
+        The tasks, in the column order of the requirement matrix.
+    sampling : SamplingConfig
+        Which teams the sample stage draws.
+    sim : SimConfig
+        How trials are simulated.
+    labeling : LabelConfig
+        The validity rule applied to each team's trials.
+    learning : LearnConfig
+        Capabilities, sparsity masks and learner settings.
+    allocation : dict or None
+        The allocation scenario (validated by capreq.allocate.ScenarioConfig); None skips the
+        allocate and execute stages.
+    runner : RunnerConfig
+        Which Prefect task runner executes the trials.
+    agent_type_names, task_names : list of str
+        The names in config order.
+
+    Examples
+    --------
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [{"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5}],
+    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
+    ...         "learning": {
+    ...             "capabilities": ["P"],
+    ...             "capability_mask": {"P": ["scout"]},
+    ...             "requirement_mask": {"look": ["P"]},
+    ...         },
+    ...     }
+    ... )
+    >>> config.agent_type_names, config.task("look").kind, config.sim.trials
+    (['scout'], 'explore', 5)
+    >>> str(config.experiment_dir())
+    'data/demo'
+    """
 
     model_config = ConfigDict(extra="forbid")
 
@@ -166,12 +218,12 @@ class ExperimentConfig(BaseModel):
             for name in holders:
                 if name not in types:
                     raise ValueError(f"learning.capability_mask[{cap}]: unknown agent type {name!r}")
-        for task, needs in self.learning.requirement_mask.items():
-            if task not in tasks:
-                raise ValueError(f"learning.requirement_mask: unknown task {task!r}")
+        for task_name, needs in self.learning.requirement_mask.items():
+            if task_name not in tasks:
+                raise ValueError(f"learning.requirement_mask: unknown task {task_name!r}")
             for cap in needs:
                 if cap not in caps:
-                    raise ValueError(f"learning.requirement_mask[{task}]: unknown capability {cap!r}")
+                    raise ValueError(f"learning.requirement_mask[{task_name}]: unknown capability {cap!r}")
         return self
 
     @property
@@ -202,7 +254,54 @@ class ExperimentConfig(BaseModel):
 
 
 def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> ExperimentConfig:
-    """Load and validate a YAML config; errors name the file and the field at fault."""
+    """Load and validate a YAML config; errors name the file and the field at fault.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML file.
+    overrides : dict, optional
+        Dotted keys and values set before validation, e.g. ``{"sim.trials": 3}`` (the CLI's
+        ``--set sim.trials=3``); missing sections are created.
+
+    Returns
+    -------
+    ExperimentConfig
+        The validated config.
+
+    Raises
+    ------
+    ConfigError
+        When the file is missing, is not YAML, its top level is not a mapping, an override walks
+        into a value that is not a section, or a field is invalid (one line per field, naming the
+        file and the field).
+
+    Examples
+    --------
+    >>> import pathlib
+    >>> import tempfile
+    >>> text = '''
+    ... experiment: demo
+    ... agent_types:
+    ...   - {name: scout, speed_mps: 1.0, perception_range_m: 1.5}
+    ... tasks:
+    ...   - {name: look, kind: explore, threshold_s: 60}
+    ... learning:
+    ...   capabilities: [P]
+    ...   capability_mask: {P: [scout]}
+    ...   requirement_mask: {look: [P]}
+    ... '''
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = pathlib.Path(tmp) / "demo.yaml"
+    ...     _ = path.write_text(text)
+    ...     config = load_config(path, overrides={"sim.trials": 3})
+    >>> config.experiment, config.agent_type_names, config.sim.trials
+    ('demo', ['scout'], 3)
+    >>> load_config("no/such/config.yaml")
+    Traceback (most recent call last):
+    ...
+    capreq.errors.ConfigError: no/such/config.yaml: config file not found
+    """
     path = Path(path)
     if not path.exists():
         raise ConfigError(f"{path}: config file not found")
@@ -218,7 +317,33 @@ def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> Ex
 
 
 def parse_config(raw: dict[str, Any], source: str = "<config>") -> ExperimentConfig:
-    """Validate a config mapping, turning pydantic's report into a ConfigError naming the field."""
+    """Validate a config mapping, turning pydantic's report into a ConfigError naming the field.
+
+    Parameters
+    ----------
+    raw : dict
+        The config as plain data (what YAML gives).
+    source : str, default "<config>"
+        Where it came from, the start of every error line.
+
+    Returns
+    -------
+    ExperimentConfig
+
+    Raises
+    ------
+    ConfigError
+        One line per invalid field: ``source: field.path: message``.
+
+    Examples
+    --------
+    >>> parse_config({"experiment": "demo"}, source="demo.yaml")
+    Traceback (most recent call last):
+    ...
+    capreq.errors.ConfigError: demo.yaml: agent_types: Field required
+    demo.yaml: tasks: Field required
+    demo.yaml: learning: Field required
+    """
     try:
         return ExperimentConfig.model_validate(raw)
     except ValidationError as exc:

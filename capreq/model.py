@@ -18,7 +18,60 @@ DEFAULT_TOL = 1e-7
 
 @dataclass(frozen=True)
 class CapabilityModel:
-    """Named capability matrix and requirement matrix; a team is valid iff A @ y >= b - tol."""
+    """Named capability matrix A (C x K) and requirement matrix b (C x M): the learned model.
+
+    A team y (agents per type, in `agent_types` order) is predicted valid for task i when
+    ``A @ y >= b[:, i] - tol`` on every capability row (the paper's eq. 13). The matrices are
+    converted to float arrays and checked against the names on construction.
+
+    Parameters
+    ----------
+    agent_types : tuple of str
+        Agent-type names: the K columns of A and the order of every team vector.
+    capabilities : tuple of str
+        Capability names: the C rows of A and b.
+    tasks : tuple of str
+        Task names: the M columns of b.
+    capability_matrix : (C, K) array-like
+        A: how much of each capability one agent of each type holds.
+    requirement_matrix : (C, M) array-like
+        b: how much of each capability each task requires.
+    tol : float, default 1e-7
+        Slack of the prediction ``A @ y >= b - tol``.
+    meta : dict, optional
+        Free-form fit information (the learner stores its settings and LP statuses); written to
+        JSON, ignored by ``==``.
+
+    Attributes
+    ----------
+    A : (C, K) float array
+        The capability matrix (`capability_matrix`).
+    b : (C, M) float array
+        The requirement matrix (`requirement_matrix`), one column per task.
+
+    Raises
+    ------
+    DataError
+        When a matrix's shape disagrees with the names, or a name appears twice.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> model = CapabilityModel(
+    ...     ("scout", "lifter"),
+    ...     ("P", "M"),
+    ...     ("look", "fetch"),
+    ...     np.array([[0.5, 0.5], [0.0, 1.0]]),
+    ...     np.array([[1.0, 0.0], [0.0, 1.0]]),
+    ... )
+    >>> model.predict(np.array([[2, 0], [2, 0], [0, 1]]), ["look", "fetch", "fetch"]).tolist()
+    [True, False, True]
+    >>> model.team_capability(np.array([[2, 0]])).tolist()
+    [[1.0, 0.0]]
+    >>> back = CapabilityModel.from_json(model.to_json())
+    >>> back.tasks, np.array_equal(back.A, model.A)
+    (('look', 'fetch'), True)
+    """
 
     agent_types: tuple[str, ...]
     capabilities: tuple[str, ...]
@@ -118,11 +171,33 @@ class CapabilityModel:
         cls,
         capability_table: pd.DataFrame,
         requirement_table: pd.DataFrame,
+        *,
         agent_types: Sequence[str] | None = None,
         capabilities: Sequence[str] | None = None,
         tasks: Sequence[str] | None = None,
     ) -> CapabilityModel:
-        """Rebuild from the long-form tables; name order is taken from first appearance."""
+        """Rebuild from the long-form tables; name order is taken from first appearance.
+
+        Parameters
+        ----------
+        capability_table : DataFrame
+            Columns capability, agent_type, value (as `capability_table` writes them).
+        requirement_table : DataFrame
+            Columns task, capability, value (as `requirement_table` writes them).
+        agent_types, capabilities, tasks : sequence of str, optional
+            The name orders to use; by default the order of first appearance in the tables.
+            Pairs missing from a table are 0.
+
+        Returns
+        -------
+        CapabilityModel
+            The model (default tol, empty meta).
+
+        Raises
+        ------
+        DataError
+            When a table lacks one of its columns.
+        """
         for name, df, cols in (
             ("capability table", capability_table, ["capability", "agent_type", "value"]),
             ("requirement table", requirement_table, ["task", "capability", "value"]),

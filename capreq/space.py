@@ -12,10 +12,47 @@ from capreq.errors import ConfigError
 
 @dataclass(frozen=True)
 class TeamSpace:
-    """Teams y in {0..max_per_type[k]}^K over the allowed types, optionally size-capped.
+    """A task's configuration space: teams y in {0..max_per_type[k]}^K over the allowed types.
 
-    `required_any` holds groups of type indices: a team needs at least one agent of each group
-    ("at least one largebot 3" is the group (4,)). The empty team is never included.
+    Only the allowed agent types may appear, a team may be capped in size, and `required_any` holds
+    groups of type indices of which a team needs at least one agent each ("at least one largebot 3"
+    is the group (4,)). The empty team is never included. `from_names` builds a space from
+    agent-type names.
+
+    Parameters
+    ----------
+    max_per_type : tuple of int
+        The most agents of each type, one entry (>= 0) per agent type.
+    allowed : tuple of bool, optional
+        Which agent types may appear; None (default) allows every type and is stored as all True.
+    max_team_size : int, optional
+        The most agents in a team (>= 1); None (default) caps only the counts per type.
+    required_any : tuple of tuple of int, default ()
+        Groups of agent-type indices; a team holds at least one agent of every group.
+
+    Attributes
+    ----------
+    n_types : int
+        Number of agent types K, the width of every team vector.
+
+    Raises
+    ------
+    ConfigError
+        When the fields disagree: `allowed` of another length than `max_per_type`, a negative
+        limit, ``max_team_size < 1``, or a `required_any` group with no valid or no allowed type.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> space = TeamSpace((2, 1), max_team_size=2)
+    >>> space.enumerate().tolist()
+    [[0, 1], [1, 0], [1, 1], [2, 0]]
+    >>> space.count(), space.contains(np.array([[1, 1], [2, 1], [0, 0]])).tolist()
+    (4, [True, False, False])
+    >>> space.sample(2, np.random.default_rng(0)).shape
+    (2, 2)
+    >>> TeamSpace.from_names(["scout", "lifter"], 2, required_any=[["lifter"]]).count()
+    6
     """
 
     max_per_type: tuple[int, ...]
@@ -49,11 +86,35 @@ class TeamSpace:
         cls,
         agent_types: Sequence[str],
         max_per_type: int | Sequence[int],
+        *,
         allowed_types: Sequence[str] | None = None,
         max_team_size: int | None = None,
         required_any: Sequence[Sequence[str]] = (),
     ) -> TeamSpace:
-        """Build from agent-type names, naming any unknown type."""
+        """Build a space from agent-type names, naming any unknown type.
+
+        Parameters
+        ----------
+        agent_types : sequence of str
+            Every agent type, in config order (the columns of the team vectors).
+        max_per_type : int or sequence of int
+            The most agents of each type: one limit for all, or one per type.
+        allowed_types : sequence of str, optional
+            The types that may appear; None (default) allows every type.
+        max_team_size : int, optional
+            The most agents in a team; None (default): no cap.
+        required_any : sequence of sequence of str, default ()
+            Groups of type names; a team holds at least one agent of every group.
+
+        Returns
+        -------
+        TeamSpace
+
+        Raises
+        ------
+        ConfigError
+            When a name is not one of `agent_types`, or the fields disagree (see TeamSpace).
+        """
         index = {name: k for k, name in enumerate(agent_types)}
 
         def lookup(name: str, field: str) -> int:
@@ -76,9 +137,14 @@ class TeamSpace:
         """Number of agent types K (the width of every team vector)."""
         return len(self.max_per_type)
 
+    def _allowed_types(self) -> tuple[bool, ...]:
+        """`allowed` as __post_init__ leaves it: a tuple (None became every type allowed)."""
+        return (True,) * self.n_types if self.allowed is None else self.allowed
+
     def enumerate(self) -> np.ndarray:
         """All teams in the space, (n, K) int64, in lexicographic order."""
-        free = [k for k in range(self.n_types) if self.allowed[k] and self.max_per_type[k] > 0]
+        allowed = self._allowed_types()
+        free = [k for k in range(self.n_types) if allowed[k] and self.max_per_type[k] > 0]
         if not free:
             return np.zeros((0, self.n_types), dtype=np.int64)
         grids = np.indices([self.max_per_type[k] + 1 for k in free]).reshape(len(free), -1).T

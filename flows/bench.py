@@ -21,9 +21,9 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
+from capreq.bench._record import write_result
 from capreq.config import load_config
 from capreq.errors import CapreqError
-from capreq.io import write_json
 from flows.local_server import LocalServer
 
 TARGET_WARM_ONLY_LEARN_S = 15.0
@@ -107,7 +107,7 @@ def run_pipeline_bench(config: Path, out: Path, repeats: int = 2) -> dict[str, A
     probe = [_timed([sys.executable, "-c", PROBE], env) for _ in range(repeats)]
     result = _result(config, runs, probe)
     result["machine"]["load_average_at_start"] = load_at_start
-    write_json(result, out)
+    write_result(result, out)
     console.print(_table(result))
     machine = result["machine"]
     console.print(

@@ -132,6 +132,9 @@ def _run(
     summary = read_json(summary_path)
     summary["experiment_dir"] = str(config.experiment_dir())
     summary["config_path"] = str(config_path)
+    # `capreq view -c CONFIG` finds this run's artifacts only if --set did not move them
+    as_configured = absolute_data_dir(load_config(config_path), Path.cwd()).experiment_dir()
+    summary["views_find_it"] = as_configured == config.experiment_dir()
     if error is not None:
         summary["error"] = f"{type(error).__name__}: {error}"
     return summary
@@ -177,26 +180,29 @@ def print_where_to_look(summary: dict[str, Any], console: Console) -> None:
     """The closing lines: the report figures, the rerun recordings, the Prefect UI on these runs."""
     exp_dir = Path(summary["experiment_dir"])
     config = summary.get("config_path") or "CONFIG"
-    figures = sorted(artifact_path(exp_dir, "report").glob("*.png"))
     lines = ["where to look:"]
+    figures = sorted(p.name for p in artifact_path(exp_dir, "report").glob("*.png"))
     if figures:
-        lines.append(
-            f"  figures     {_short(str(figures[0].parent))}/ ({', '.join(f.name for f in figures)})"
-        )
+        lines.append(f"  figures     {_short(str(artifact_path(exp_dir, 'report')))}/ ({', '.join(figures)})")
     recordings = artifact_path(exp_dir, "recordings")
-    if (recordings / "plan.rrd").exists():
-        lines.append(f"  the plan    capreq view plan -c {config} --web   (rerun's web viewer on 127.0.0.1)")
-    if (recordings / "model.rrd").exists():
-        lines.append(f"  the model   capreq view model -c {config} --web")
-    if (recordings / "trials.rrd").exists():
-        lines.append(f"  a trial     capreq view trial -c {config} TASK   (lists the teams with traces)")
+    rrd = sorted(p.name for p in recordings.glob("*.rrd"))
+    if rrd:
+        lines.append(f"  recordings  {_short(str(recordings))}/ ({', '.join(rrd)}; `rerun FILE` opens one)")
+    if summary.get("views_find_it", True):  # after --set data_dir=..., `-c CONFIG` would look elsewhere
+        if "plan.rrd" in rrd:
+            lines.append(
+                f"  the plan    capreq view plan -c {config} --web   (rerun's web viewer, 127.0.0.1)"
+            )
+        if "model.rrd" in rrd:
+            lines.append(f"  the model   capreq view model -c {config} --web")
+        if "trials.rrd" in rrd:
+            lines.append(f"  a trial     capreq view trial -c {config} TASK   (lists the teams with traces)")
     lines.append("  Prefect UI  make ui   (this project's runs, offline)")
     console.print("\n".join(lines), highlight=False)
 
 
 def print_results(exp_dir: Path, console: Console, stages: set[str]) -> None:
     """The learned A and b side by side, and the plan's outcome, for the stages this run went through."""
-
     caps, reqs = artifact_path(exp_dir, "capabilities"), artifact_path(exp_dir, "requirements")
     if "learn" in stages and caps.exists() and reqs.exists():
         console.print("learned A (capability x agent type) and b (capability x task):")

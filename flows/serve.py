@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+from collections.abc import Coroutine
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -59,32 +60,39 @@ def build_deployments(configs_dir: Path, data_root: Path) -> list[RunnerDeployme
     from flows.stages import STAGE_FLOWS
     from tasks.evaluation import EvaluationConfig
 
-    deployments = []
+    deployments: list[RunnerDeployment] = []
     for name, config in load_configs(configs_dir, data_root).items():
         params = {"config": config.model_dump(mode="json")}
         for flow_obj in (capreq_pipeline, *STAGE_FLOWS.values()):
-            deployments.append(
-                flow_obj.to_deployment(
-                    name=name,
-                    parameters=params,
-                    tags=["capreq", name],
-                    entrypoint_type=EntrypointType.MODULE_PATH,
-                    description=f"{flow_obj.name} on {config.experiment}; artifacts in "
-                    f"{config.experiment_dir()}",
-                )
+            made = flow_obj.to_deployment(
+                name=name,
+                parameters=params,
+                tags=["capreq", name],
+                entrypoint_type=EntrypointType.MODULE_PATH,
+                description=f"{flow_obj.name} on {config.experiment}; artifacts in {config.experiment_dir()}",
             )
+            deployments.append(_built(made))
     for preset, options in EVALUATION_PRESETS.items():
         evaluation = EvaluationConfig(data_dir=(data_root / "data").resolve(), **options)
-        deployments.append(
-            capreq_evaluation.to_deployment(
-                name=preset,
-                parameters={"config": evaluation.model_dump(mode="json")},
-                tags=["capreq", "evaluation"],
-                entrypoint_type=EntrypointType.MODULE_PATH,
-                description=f"computational evaluation ({preset}); results in {evaluation.out_dir()}",
-            )
+        made = capreq_evaluation.to_deployment(
+            name=preset,
+            parameters={"config": evaluation.model_dump(mode="json")},
+            tags=["capreq", "evaluation"],
+            entrypoint_type=EntrypointType.MODULE_PATH,
+            description=f"computational evaluation ({preset}); results in {evaluation.out_dir()}",
         )
+        deployments.append(_built(made))
     return deployments
+
+
+def _built(made: RunnerDeployment | Coroutine[Any, Any, RunnerDeployment]) -> RunnerDeployment:
+    """`to_deployment`'s deployment: Prefect types it deployment-or-coroutine (its async_dispatch);
+    called outside an event loop, as build_deployments is, it is always the deployment."""
+    from prefect.deployments.runner import RunnerDeployment
+
+    if not isinstance(made, RunnerDeployment):
+        raise TypeError("to_deployment returned a coroutine: build the deployments outside an event loop")
+    return made
 
 
 def serve_all(
@@ -99,7 +107,6 @@ def serve_all(
 
 def main(argv: list[str] | None = None) -> None:
     """`python flows/serve.py [--configs DIR] [--data-root DIR]`."""
-
     prefect_environment()  # before Prefect is imported: offline, PREFECT_HOME in the project
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter

@@ -4,7 +4,7 @@ under data/<experiment>/ and returns its paths and content digests (see capreq.p
 from __future__ import annotations
 
 from importlib import import_module
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from capreq.environment import offline_environment
 
@@ -14,6 +14,6 @@ if TYPE_CHECKING:
     from prefect import Task
 
 
-def stage_task(stage: str) -> Task:
+def stage_task(stage: str) -> Task[..., Any]:
     """The Prefect task of a pipeline stage (module tasks.<stage>, task of the same name)."""
     return getattr(import_module(f"tasks.{stage}"), stage)

@@ -7,7 +7,7 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ParamSpec, TypeVar
 
 from prefect import Task
 from prefect.cache_policies import INPUTS, TASK_SOURCE, CachePolicy
@@ -22,6 +22,8 @@ CACHE_DIRNAME = ".cache"  # Prefect result storage (the cache records) inside ea
 
 ProgressHook = Callable[[str, int, int], None]  # (stage, done, total)
 _progress_hooks: list[ProgressHook] = []
+P = ParamSpec("P")
+R = TypeVar("R")
 
 
 @dataclass
@@ -55,7 +57,7 @@ def stage_policy(stage: str) -> CachePolicy:
     return StageConfigKey(stage=stage) + (INPUTS - "config") + TASK_SOURCE
 
 
-def configured(task: Task, exp_dir: str | Path, force: bool = False) -> Task:
+def configured(task: Task[P, R], exp_dir: str | Path, force: bool = False) -> Task[P, R]:
     """The task with its results stored under the experiment dir; `force` skips the cache lookup."""
     return task.with_options(
         result_storage=Path(exp_dir) / CACHE_DIRNAME, persist_result=True, refresh_cache=force

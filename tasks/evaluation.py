@@ -2,8 +2,8 @@
 
 The ground-truth oracle (paper eq. 13) stands in for simulate + label: each case task draws the truth
 of every seed, trains on the entire space or a random subset and scores on the entire space
-(capreq.experiment.evaluate). Each case is one cached task writing cases/case_<k>.parquet; the report task joins
-them into evaluation.parquet, the error figure and the timing table.
+(capreq.experiment.evaluate). Each case is one cached task writing cases/case_<k>.parquet; the report
+task joins them into evaluation.parquet, the error figure and the timing table.
 """
 
 from __future__ import annotations

@@ -13,9 +13,50 @@ REL = 1e-5  # relative tolerance on times, energies and the objective (solver ro
 
 
 def check_plan(problem: AllocationProblem, result: AllocationResult) -> list[str]:
-    """Violations of the plan in `result`; [] when teams, routes, times, energy and objective agree."""
+    """Violations of the plan in `result`; [] when teams, routes, times, energy and objective agree.
+
+    The checker reads only the problem and the result, never a solver's model: every route runs
+    from s to u through known tasks at most once within the fleet; the teams are what the routes
+    bring and meet the requirements and the team cap; every leg arrives before its task starts
+    (and before the makespan at u); every agent (or type) stays within its energy limit; and the
+    reported makespan and objective are what the routes give. Times, energies and the objective are
+    compared with a relative tolerance of 1e-5.
+
+    Parameters
+    ----------
+    problem : AllocationProblem
+        The problem the plan was made for.
+    result : AllocationResult
+        The plan to check (from `solve_allocation`, allocation_report.json or anywhere else).
+
+    Returns
+    -------
+    list of str
+        One sentence per violation, naming the route, task or agent type; [] for a valid plan. A
+        result without a plan gives a single sentence naming its status.
+
+    Examples
+    --------
+    Two agents serve a task 10 m from the depot that needs both (nodes: task, s, u):
+
+    >>> import dataclasses
+    >>> import numpy as np
+    >>> from capreq.allocate import AllocationProblem, AllocationResult
+    >>> legs = np.array([[[0.0, 10.0, 10.0], [10.0, 0.0, 0.0], [10.0, 0.0, 0.0]]])
+    >>> problem = AllocationProblem(
+    ...     [[1.0]], [[2.0]], [3], legs, [[5.0]], legs, [100.0], agent_types=("scout",), task_names=("look",)
+    ... )
+    >>> result = AllocationResult(
+    ...     "optimal", 65.0, 65.0, 0.0, 0.03, np.array([[2]]), [(0, [1, 0, 2]), (0, [1, 0, 2])],
+    ...     np.array([10.0]), 25.0, energy=40.0,
+    ... )
+    >>> check_plan(problem, result)
+    []
+    >>> check_plan(problem, dataclasses.replace(result, routes=[(0, [1, 0, 2])]))
+    ['task look: team says 2 scout, routes bring 1', 'objective 65 but the routes give 45']
+    """
     if not result.has_plan:
-        return [f"result has status {result.status!r} and no plan"]
+        return [f"result has status {result.status.value!r} and no plan"]
     issues: list[str] = []
     teams = np.asarray(result.teams)
     start = np.asarray(result.start_times, dtype=float)
@@ -56,7 +97,7 @@ def _check_routes(problem: AllocationProblem, routes: list) -> list[str]:
             issues.append(f"route {n}: visits a node that is not a task: {path}")
         elif len(set(inner)) != len(inner):
             issues.append(f"route {n}: visits a task twice: {path}")
-    for k in np.flatnonzero(used > problem.fleet):
+    for k in map(int, np.flatnonzero(used > problem.fleet)):
         issues.append(f"{used[k]} routes of {problem.type_name(k)} but the fleet has {problem.fleet[k]}")
     return issues
 
@@ -75,7 +116,7 @@ def _check_teams(problem: AllocationProblem, routes: list, teams: np.ndarray) ->
         )
     for i in range(problem.n_tasks):
         have = problem.capabilities @ teams[:, i]
-        for c in np.flatnonzero(have < problem.requirements[:, i] - problem.tol):
+        for c in map(int, np.flatnonzero(have < problem.requirements[:, i] - problem.tol)):
             issues.append(
                 f"task {problem.task_name(i)}: {problem.capability_name(c)} {have[c]:g} "
                 f"< required {problem.requirements[c, i]:g}"

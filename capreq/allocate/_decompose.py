@@ -25,7 +25,7 @@ from capreq.allocate._cuts import add_subtour_cuts
 from capreq.allocate._decode import Route, Schedule, over_energy, schedule
 from capreq.allocate._energy_bound import energy_lower_bound
 from capreq.allocate._labels import dominant_routes, dominant_routes_within
-from capreq.allocate._milp import Bounds, edges, make_bounds, milp_routes, set_start
+from capreq.allocate._milp import Bounds, Milp, edges, make_bounds, milp_routes, set_start
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._repair import repair
 from capreq.allocate._routes import RouteColumn, add_route_columns
@@ -278,7 +278,7 @@ def _solve_window(
     if value is not None:
         m.lp += m.lp.objective <= value * (1 + 1e-9) + 1e-9, "cutoff_incumbent"
     warm = best is not None and window.low <= best[1].makespan <= bounds.horizon
-    if warm:
+    if warm and best is not None:  # warm implies best
         _start(problem, pre, m, best)
     outcome = run(m.lp, solver, seconds - (time.perf_counter() - built), threads, warm)
     window.bound = max(window.bound, _window_bound(outcome, value))
@@ -303,7 +303,7 @@ def _window_bound(outcome: SolveOutcome, incumbent: float | None) -> float:
     return min(outcome.bound, cap) if np.isfinite(outcome.bound) else -np.inf
 
 
-def _start(problem: AllocationProblem, pre: Preprocessed, m, plan: Plan) -> None:
+def _start(problem: AllocationProblem, pre: Preprocessed, m: Milp, plan: Plan) -> None:
     """The incumbent as MIP start, its routes on their columns."""
     routes, sched = plan
     set_start(problem, pre, m, routes, sched)

@@ -82,7 +82,7 @@ def heuristic_plan(
         worse = found[0] - current_cost
         if worse < 0 or (heat > 0 and rng.random() < np.exp(-worse / heat)):
             current, current_cost = order, found[0]
-            if found[0] < best[0] - TOL:
+            if best is None or found[0] < best[0] - TOL:  # best is set once current is
                 best = (found[0], list(order), found[1], found[2])
     if best is None:
         return None

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field
 from typing import Any, Literal
 
 import numpy as np
@@ -20,9 +20,76 @@ TOL = 1e-6
 class AllocationProblem:
     """Teaming, routing and scheduling over tasks 0..M-1, start depot s = M and terminal u = M+1.
 
-    energy_model "agent" (default) bounds every single agent's route energy by energy_limit[k] (exact);
-    "type" is the paper's printed row: all agents of type k together within energy_limit[k].
-    horizon_s, when given, is a mission deadline t_u <= horizon_s; otherwise a safe horizon is derived.
+    Every agent used runs one route from s through some tasks to u. A task's team (the agents whose
+    routes visit it) must meet ``capabilities @ team >= requirements[:, task] - tol``; its members
+    start the task together and each stays its `task_time`. A plan costs
+    ``energy_weight * total route energy + time_weight * makespan``. The arrays are converted to
+    float (`fleet` to int) and checked on construction; the options after `energy_limit` are
+    keyword-only.
+
+    Parameters
+    ----------
+    capabilities : (C, K) array-like
+        A: how much of each capability one agent of each of the K types holds.
+    requirements : (C, M) array-like
+        b: how much of each capability each of the M tasks requires.
+    fleet : (K,) array-like of int
+        Agents available per type.
+    travel_time : (K, M+2, M+2) array-like
+        Seconds an agent of type k takes from node i to node j (tasks, then s and u).
+    task_time : (K, M) array-like
+        Seconds an agent of type k stays at task i.
+    travel_energy : (K, M+2, M+2) array-like
+        Energy an agent of type k spends from node i to node j.
+    energy_limit : (K,) array-like
+        Energy budget of type k (per agent or per type, see `energy_model`).
+    energy_weight : float, default 1.0
+        C_d, the weight of the total route energy in the objective (finite, >= 0).
+    time_weight : float, default 1.0
+        C_t, the weight of the makespan t_u in the objective (finite, >= 0).
+    max_team_size : int, optional
+        Most agents in one task's team (>= 1); None: no cap.
+    horizon_s : float, optional
+        A mission deadline t_u <= horizon_s (> 0); None: a safe horizon is derived.
+    energy_model : {"agent", "type"}, default "agent"
+        "agent": every single agent's route energy within energy_limit[k] (exact); "type": all
+        agents of type k together within energy_limit[k] (the paper's printed row).
+    agent_types, task_names, capability_names : tuple of str, optional
+        Display names (K, M and C of them); None: "type0", "task0", "capability0", ...
+    tol : float, default 1e-7
+        Slack on ``A @ y >= b``, as in CapabilityModel.
+
+    Attributes
+    ----------
+    n_types : int
+        K, the number of agent types.
+    n_tasks : int
+        M, the number of tasks.
+    start, terminal : int
+        The node indices of the depots s (M) and u (M+1).
+
+    Raises
+    ------
+    DataError
+        When an array has the wrong shape, a negative or non-finite entry, the fleet is not whole
+        numbers, or a weight, the team cap, the horizon, the energy model or a list of names is
+        invalid.
+
+    Examples
+    --------
+    One agent type and one task 10 m from the depot that needs two agents (nodes: task, s, u):
+
+    >>> import numpy as np
+    >>> legs = np.array([[[0.0, 10.0, 10.0], [10.0, 0.0, 0.0], [10.0, 0.0, 0.0]]])
+    >>> problem = AllocationProblem([[1.0]], [[2.0]], [3], legs, [[5.0]], legs, [100.0])
+    >>> problem.n_types, problem.n_tasks, problem.start, problem.terminal
+    (1, 1, 1, 2)
+    >>> problem.team_valid(np.array([2]), task=0), problem.team_valid(np.array([1]), task=0)
+    (True, False)
+    >>> AllocationProblem([[1.0]], [[2.0]], [3], legs, [[5.0]], legs, [-1.0])
+    Traceback (most recent call last):
+    ...
+    capreq.errors.DataError: energy_limit must be non-negative; energy_limit[0] = -1.0
     """
 
     capabilities: np.ndarray  # (C, K)
@@ -32,6 +99,7 @@ class AllocationProblem:
     task_time: np.ndarray  # (K, M)
     travel_energy: np.ndarray  # (K, M+2, M+2)
     energy_limit: np.ndarray  # (K,)
+    _: KW_ONLY  # the options below are keyword-only
     energy_weight: float = 1.0
     time_weight: float = 1.0
     max_team_size: int | None = None
@@ -140,7 +208,60 @@ class AllocationProblem:
 
 @dataclass
 class AllocationResult:
-    """A solver-neutral plan: teams, one route per agent, start times, and how good it is."""
+    """A solver-neutral plan: teams, one route per agent, start times, and how good it is.
+
+    `solve_allocation` returns one whichever formulation and solver ran; `to_dict` and `from_dict`
+    write and read it as allocation_report.json.
+
+    Attributes
+    ----------
+    status : SolverStatus
+        OPTIMAL (proved), FEASIBLE (a plan, not proved optimal), INFEASIBLE or NO_SOLUTION; a plain
+        word is converted on construction.
+    objective : float
+        ``energy_weight * energy + time_weight * makespan`` of the plan (NaN without one).
+    bound : float
+        The best proved lower bound on the objective (NaN when unknown).
+    gap : float
+        ``(objective - bound) / |objective|`` (see `relative_gap`).
+    solve_seconds : float
+        Wall time of the solve.
+    teams : (K, M) int array
+        Agents of each type in each task's team.
+    routes : list of (int, list of int)
+        One (agent type, [s, task, ..., u]) per agent used.
+    start_times : (M,) float array
+        When each task starts (s); NaN for a task no agent serves (it needs none).
+    makespan : float
+        t_u, when the last agent reaches u.
+    energy : float, default 0.0
+        Total route energy.
+    formulation, solver : str, default ""
+        What produced the result ("strong", "arc" or "paper"; "highs" or "cbc").
+    source : str, default ""
+        "milp", "heuristic" (the fallback plan won) or "".
+    message : str, default ""
+        Why there is no plan, or where a heuristic plan came from.
+    info : dict
+        Diagnostics of the solve (heuristic objective, model size, solver states, seconds).
+    has_plan : bool
+        Whether the result carries a plan (status optimal or feasible).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> result = AllocationResult(
+    ...     "optimal", 65.0, 65.0, 0.0, 0.03, np.array([[2]]), [(0, [1, 0, 2]), (0, [1, 0, 2])],
+    ...     np.array([10.0]), 25.0, energy=40.0,
+    ... )
+    >>> result.status, result.has_plan
+    (<SolverStatus.OPTIMAL: 'optimal'>, True)
+    >>> report = result.to_dict()
+    >>> report["routes"], report["start_times"]
+    ([[0, [1, 0, 2]], [0, [1, 0, 2]]], [10.0])
+    >>> AllocationResult.from_dict(report).makespan
+    25.0
+    """
 
     status: SolverStatus  # OPTIMAL, FEASIBLE, INFEASIBLE or NO_SOLUTION
     objective: float
@@ -204,7 +325,28 @@ class AllocationResult:
 
 
 def relative_gap(objective: float, bound: float) -> float:
-    """(objective - bound) / |objective|, 0 when both vanish, NaN when either is unknown."""
+    """(objective - bound) / |objective|, 0 when both vanish, NaN when either is unknown.
+
+    Parameters
+    ----------
+    objective : float
+        The objective of a plan.
+    bound : float
+        A proved lower bound on the optimum.
+
+    Returns
+    -------
+    float
+        The relative optimality gap, at least 0; NaN when either number is not finite, or the
+        objective is 0 and the bound is not.
+
+    Examples
+    --------
+    >>> relative_gap(100.0, 95.0)
+    0.05
+    >>> relative_gap(0.0, 0.0), relative_gap(100.0, float("nan"))
+    (0.0, nan)
+    """
     if not (np.isfinite(objective) and np.isfinite(bound)):
         return float("nan")
     if abs(objective) < 1e-9:

@@ -67,7 +67,44 @@ class Scenario:
 
 
 def scenario_config(config: ExperimentConfig) -> ScenarioConfig:
-    """Validate config.allocation, naming the field at fault and any unknown task or agent type."""
+    """Validate config.allocation, naming the field at fault and any unknown task or agent type.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        An experiment config with an `allocation:` section.
+
+    Returns
+    -------
+    ScenarioConfig
+        The section with its defaults filled in (depot (15, 0) in a 30 m area, 4 agents per type,
+        HiGHS, the "strong" formulation, 60 s).
+
+    Raises
+    ------
+    ConfigError
+        When the config has no `allocation` section, a field is invalid (a place outside the area,
+        a negative count or limit), a task or agent type is unknown, or a task has no place.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config({
+    ...     "experiment": "demo",
+    ...     "agent_types": [{"name": "scout", "speed_mps": 0.5, "perception_range_m": 1.0}],
+    ...     "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
+    ...     "learning": {"capabilities": ["P"], "capability_mask": {"P": ["scout"]},
+    ...                  "requirement_mask": {"look": ["P"]}},
+    ...     "allocation": {"task_locations": {"look": [15.0, 10.0]}},
+    ... })
+    >>> scen = scenario_config(config)
+    >>> scen.depot, scen.task_locations, scen.fleet, scen.solver, scen.formulation
+    ((15.0, 0.0), {'look': (15.0, 10.0)}, 4, 'highs', 'strong')
+    >>> scenario_config(config.model_copy(update={"allocation": {"task_locations": {"lift": [1, 1]}}}))
+    Traceback (most recent call last):
+    ...
+    capreq.errors.ConfigError: allocation.task_locations: unknown task(s) ['lift']; known: ['look']
+    """
     if config.allocation is None:
         raise ConfigError("the config has no `allocation` section")
     try:
@@ -92,7 +129,52 @@ def scenario_config(config: ExperimentConfig) -> ScenarioConfig:
 
 
 def build_problem(config: ExperimentConfig, model: CapabilityModel) -> tuple[AllocationProblem, Scenario]:
-    """The AllocationProblem of a config's scenario with a learned (or the paper's) model."""
+    """The AllocationProblem of a config's scenario with a learned (or the paper's) model.
+
+    Travel times and energies come from the straight-line distances between the places of
+    `allocation:` and each agent type's `speed_mps` and `energy_per_m`; every agent stays a task's
+    `threshold_s` at it; the team cap is `allocation.max_team_size`, else `sampling.max_team_size`.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        An experiment config with an `allocation:` section (see `scenario_config`).
+    model : CapabilityModel
+        A and b, with the config's agent types and tasks in the config's order.
+
+    Returns
+    -------
+    problem : AllocationProblem
+        The problem, named after the config's agent types, tasks and the model's capabilities.
+    scenario : Scenario
+        Node names (tasks, "s", "u"), places, area and distances, for maps.
+
+    Raises
+    ------
+    ConfigError
+        When the allocation section is invalid (see `scenario_config`) or misses a type's value.
+    DataError
+        When the model's agent types or tasks differ from the config's.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config({
+    ...     "experiment": "demo",
+    ...     "agent_types": [{"name": "scout", "speed_mps": 0.5, "perception_range_m": 1.0}],
+    ...     "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
+    ...     "learning": {"capabilities": ["P"], "capability_mask": {"P": ["scout"]},
+    ...                  "requirement_mask": {"look": ["P"]}},
+    ...     "allocation": {"task_locations": {"look": [15.0, 10.0]}},
+    ... })
+    >>> from capreq.model import CapabilityModel
+    >>> model = CapabilityModel(("scout",), ("P",), ("look",), [[1.0]], [[2.0]])
+    >>> problem, scenario = build_problem(config, model)
+    >>> scenario.node_names, scenario.distances[1].tolist()  # 10 m from the depot to the task
+    (('look', 's', 'u'), [10.0, 0.0, 0.0])
+    >>> problem.travel_time[0, 1].tolist(), problem.task_time.tolist(), problem.fleet.tolist()
+    ([20.0, 0.0, 0.0], [[60.0]], [4])
+    """
     scen = scenario_config(config)
     types, tasks = config.agent_type_names, config.task_names
     if list(model.agent_types) != types:
@@ -138,7 +220,24 @@ def _per_type(value: dict[str, Any] | float, types: list[str], field: str) -> np
 
 
 def paper_model(config: ExperimentConfig) -> CapabilityModel:
-    """The paper's Tables IV-V as a CapabilityModel named after the config's 5 agent types and tasks."""
+    """The paper's Tables IV-V as a CapabilityModel named after the config's 5 agent types and tasks.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        A config with exactly 5 agent types and 5 tasks, in the paper's order.
+
+    Returns
+    -------
+    CapabilityModel
+        A (5 capabilities x 5 types) and b (5 capabilities x 5 tasks) of Fu et al., capabilities
+        named as in PAPER_CAPABILITIES.
+
+    Raises
+    ------
+    ConfigError
+        When the config does not have 5 agent types and 5 tasks.
+    """
     types, tasks = config.agent_type_names, config.task_names
     if len(types) != 5 or len(tasks) != 5:
         raise ConfigError(
@@ -158,7 +257,48 @@ def paper_model(config: ExperimentConfig) -> CapabilityModel:
 def plan_tables(
     result: AllocationResult, problem: AllocationProblem, config: ExperimentConfig | None = None
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """(plan: task, agent_type, count) and (routes: agent, agent_type, leg, from, to, depart_s, arrive_s)."""
+    """(plan: task, agent_type, count) and (routes: agent, agent_type, leg, from, to, depart_s, arrive_s).
+
+    The allocate stage writes them as plan.parquet and routes.parquet.
+
+    Parameters
+    ----------
+    result : AllocationResult
+        A result with a plan.
+    problem : AllocationProblem
+        Its problem, whose names label the rows.
+    config : ExperimentConfig, optional
+        Unused (the names come from the problem); accepted for the callers that pass it.
+
+    Returns
+    -------
+    plan : DataFrame
+        One row per task and agent type in its team: task, agent_type, count.
+    routes : DataFrame
+        One row per leg of every agent ("scout#1", "scout#2", ... per type): agent, agent_type,
+        leg, from, to (node names; "s" and "u" are the depots), depart_s, arrive_s. An agent
+        leaves a task when the task's start time plus its task time has passed.
+
+    Examples
+    --------
+    Two scouts on a task 10 m from the depot, 20 s away, that starts at 20 s and lasts 60 s:
+
+    >>> import numpy as np
+    >>> from capreq.allocate import AllocationProblem, AllocationResult
+    >>> legs = np.array([[[0.0, 20.0, 20.0], [20.0, 0.0, 0.0], [20.0, 0.0, 0.0]]])
+    >>> problem = AllocationProblem(
+    ...     [[1.0]], [[2.0]], [4], legs, [[60.0]], legs, [300.0], agent_types=("scout",), task_names=("look",)
+    ... )
+    >>> result = AllocationResult(
+    ...     "optimal", 140.0, 140.0, 0.0, 0.03, np.array([[2]]), [(0, [1, 0, 2]), (0, [1, 0, 2])],
+    ...     np.array([20.0]), 100.0, energy=40.0,
+    ... )
+    >>> plan, routes = plan_tables(result, problem)
+    >>> plan.to_dict("records")
+    [{'task': 'look', 'agent_type': 'scout', 'count': 2}]
+    >>> routes[routes["agent"] == "scout#1"].values.tolist()
+    [['scout#1', 'scout', 0, 's', 'look', 0.0, 20.0], ['scout#1', 'scout', 1, 'look', 'u', 80.0, 100.0]]
+    """
     del config  # names come from the problem (build_problem copies them from the config)
     plan_rows = [
         {"task": problem.task_name(i), "agent_type": problem.type_name(k), "count": int(result.teams[k, i])}
@@ -192,7 +332,20 @@ def plan_tables(
 
 
 def schedule_table(result: AllocationResult, problem: AllocationProblem) -> pd.DataFrame:
-    """task, start_s, end_s (start + longest task time of its team), team as text."""
+    """task, start_s, end_s (start + longest task time of its team), team as text.
+
+    Parameters
+    ----------
+    result : AllocationResult
+        A result with a plan.
+    problem : AllocationProblem
+        Its problem, whose names label the rows.
+
+    Returns
+    -------
+    DataFrame
+        One row per task: task, start_s, end_s and team (e.g. "2 scout"; "-" for no team).
+    """
     rows = []
     for i in range(problem.n_tasks):
         team = result.teams[:, i]

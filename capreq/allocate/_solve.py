@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 import time
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -23,12 +23,13 @@ from capreq.allocate._teams import Preprocessed, preprocess
 from capreq.status import SolverStatus
 
 Formulation = Literal["strong", "arc", "paper"]
-FORMULATIONS = ("strong", "arc", "paper")
+FORMULATIONS: tuple[Formulation, ...] = ("strong", "arc", "paper")
 DEFAULT_FORMULATION: Formulation = "strong"
 
 
 def solve_allocation(
     problem: AllocationProblem,
+    *,
     solver: str = "highs",
     time_limit_s: float = 60.0,
     formulation: Formulation = DEFAULT_FORMULATION,
@@ -39,11 +40,68 @@ def solve_allocation(
 ) -> AllocationResult:
     """Teams, routes and schedule for `problem`; never raises on a time limit (heuristic fallback).
 
-    formulation "strong" (default) is capreq's makespan sweep with exact windows (capreq.allocate.
-    decompose) where it applies, else the tightened arc model; "arc" is that tightened arc model alone
-    (one MILP started from the heuristic plan); "paper" is the paper's model with only the corrections
-    (the baseline; no MIP start unless warm_start=True). Raises InfeasibleError before solving when a
-    task has no valid team.
+    A seeded heuristic plan comes first (greedy insertion, then annealing on the task order); the
+    MILP of the chosen formulation then improves on it or proves it optimal. The better plan is
+    returned (a tie goes to the heuristic); when the time limit stops the MILP, the result is the
+    best plan found with status FEASIBLE and the best proved bound.
+
+    Parameters
+    ----------
+    problem : AllocationProblem
+        The fleet, tasks, learned requirements, times and energies.
+    solver : {"highs", "cbc"}, default "highs"
+        The MILP solver (see `available_solvers`).
+    time_limit_s : float, default 60.0
+        Wall-clock budget of the solve, heuristic included (each MILP still gets at least 1 s).
+    formulation : {"strong", "arc", "paper"}, default "strong"
+        "strong": capreq's makespan sweep with exact windows (capreq.allocate._decompose) where it
+        applies, else the tightened arc model; "arc": that tightened arc model alone (one MILP
+        started from the heuristic plan); "paper": the paper's model with only the corrections (the
+        baseline).
+    threads : int, optional
+        Solver threads (default: at most 2). HiGHS keeps the first count a process used.
+    warm_start : bool, optional
+        Start the MILP from the heuristic plan (default: yes, except for "paper").
+    heuristic_seconds : float, optional
+        Time guard of the heuristic (default: a quarter of `time_limit_s`).
+    seed : int, default 0
+        Seed of the heuristic's and the sweep's random choices: the same seed gives the same plan.
+
+    Returns
+    -------
+    AllocationResult
+        The plan (status OPTIMAL or FEASIBLE), or none (INFEASIBLE, NO_SOLUTION) with the reason in
+        `message`; `info` holds the diagnostics of the solve.
+
+    Raises
+    ------
+    InfeasibleError
+        Before solving, when a task has no valid team within the fleet, the team cap and the
+        energy limits; the message names the task and what it falls short on.
+    ValueError
+        For an unknown `solver` or `formulation`.
+
+    Examples
+    --------
+    One agent type and one task 10 m from the depot that needs two agents (nodes: task, s, u):
+
+    >>> import numpy as np
+    >>> from capreq.allocate import AllocationProblem
+    >>> legs = np.array([[[0.0, 10.0, 10.0], [10.0, 0.0, 0.0], [10.0, 0.0, 0.0]]])
+    >>> problem = AllocationProblem([[1.0]], [[2.0]], [3], legs, [[5.0]], legs, [100.0])
+    >>> result = solve_allocation(problem, time_limit_s=5)
+    >>> result.status, result.teams.tolist(), result.to_dict()["routes"]
+    (<SolverStatus.OPTIMAL: 'optimal'>, [[2]], [[0, [1, 0, 2]], [0, [1, 0, 2]]])
+    >>> result.energy, result.makespan, result.objective  # 2 agents x 20 m; 10 s + 5 s + 10 s
+    (40.0, 25.0, 65.0)
+
+    With a single agent the task cannot be served:
+
+    >>> import dataclasses
+    >>> solve_allocation(dataclasses.replace(problem, fleet=[1]))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    capreq.errors.InfeasibleError: task 'task0': ... falls short on capability0 (needs 2, best team reaches 1)
     """
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; choose from {SOLVERS}")
@@ -182,7 +240,7 @@ def _result(
     info: dict,
 ) -> AllocationResult:
     """Pick the better plan, name the status and the gap."""
-    base = {"formulation": formulation, "solver": solver, "info": info}
+    base: dict[str, Any] = {"formulation": formulation, "solver": solver, "info": info}
     if milp_plan is not None and problem.energy_model == "agent" and over_energy(problem, milp_plan[1]):
         milp_plan = None  # cannot happen with the agent layer; never return an over-budget plan
     candidates = [(p, "milp") for p in [milp_plan] if p is not None] + [
@@ -230,7 +288,7 @@ def _result(
 
 
 def _empty(
-    problem: AllocationProblem, status: SolverStatus, bound: float, seconds: float, message: str, **base
+    problem: AllocationProblem, status: SolverStatus, bound: float, seconds: float, message: str, **base: Any
 ) -> AllocationResult:
     """A result without a plan."""
     return AllocationResult(

@@ -33,7 +33,13 @@ class SolveOutcome:
 
 
 def available_solvers() -> list[str]:
-    """The solvers of SOLVERS that PuLP can run here."""
+    """The solvers of SOLVERS that PuLP can run here.
+
+    Returns
+    -------
+    list of str
+        "cbc" and/or "highs", in that order: the values `solve_allocation` accepts as `solver`.
+    """
     pulp = import_pulp()
     names = set(pulp.listSolvers(onlyAvailable=True))
     out = []

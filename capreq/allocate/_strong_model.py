@@ -19,6 +19,8 @@ What it adds (each row is valid for at least one optimal plan, so the optimum is
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from capreq.allocate._milp import Bounds, Milp, add_agent_layer, core, edges, energy_type_rows, step
@@ -171,7 +173,7 @@ def _agents_and_order(problem: AllocationProblem, m: Milp) -> None:
         for i in range(problem.n_tasks):
             if m.y[k, i].upBound and m.y[k, i].upBound > 0:
                 m.lp += used >= m.y[k, i], f"agents_cover_team_{k}_{i}"
-    order: dict[tuple[int, int], object] = {}
+    order: dict[tuple[int, int], Any] = {}  # PuLP variables
     for (k, i, j), r in m.r.items():
         if i < problem.n_tasks and j < problem.n_tasks:
             if (i, j) not in order:

@@ -103,16 +103,17 @@ class RouteRelaxation:
             for i in column.tasks:
                 cover.setdefault((column.agent_type, i), ([], []))[0].append(n)
                 cover[column.agent_type, i][1].append(1.0)
-        choice_rows, team_needs = [], []
-        for i in np.flatnonzero(problem.needs_team()):
+        choice_rows: list[list[int]] = []
+        team_needs: list[float] = []
+        for i in map(int, np.flatnonzero(problem.needs_team())):
             members = []
             for n, team in enumerate(pre.teams[i]):
                 col = n_routes + len(team_needs)
                 team_needs.append(float(bounds.team_start[i][n] + bounds.team_tail[i][n]))
                 members.append(col)
-                for k in np.flatnonzero(team):
-                    cover.setdefault((int(k), int(i)), ([], []))[0].append(col)
-                    cover[int(k), int(i)][1].append(-float(team[k]))
+                for k in map(int, np.flatnonzero(team)):
+                    cover.setdefault((k, i), ([], []))[0].append(col)
+                    cover[k, i][1].append(-float(team[k]))
             choice_rows.append(members)
         total = n_routes + len(team_needs)
         h.addVars(total, np.zeros(total), np.concatenate([self.route_ub, np.ones(len(team_needs))]))
@@ -251,7 +252,9 @@ def sweep(
     problem = relaxation.problem
     cd, ct = problem.energy_weight, problem.time_weight
     ends = time.perf_counter() + seconds
-    deadline, intervals, proposals, steps = horizon, [], [], 0
+    deadline, steps = horizon, 0
+    intervals: list[Interval] = []
+    proposals: list[list[Route]] = []
     last = 0.0  # E never shrinks as the deadline does, so the last bound holds for the rest
     while deadline >= floor:
         left = ends - time.perf_counter()

@@ -7,5 +7,6 @@ runs as `python -m capreq.bench.negatives`.
 from __future__ import annotations
 
 from capreq.bench import allocate, learn, negatives, sim
+from capreq.bench._record import write_result
 
-__all__ = ["allocate", "learn", "negatives", "sim"]
+__all__ = ["allocate", "learn", "negatives", "sim", "write_result"]

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TypedDict
 
 import numpy as np
 import pandas as pd
@@ -14,17 +15,27 @@ from capreq.allocate import (
     PAPER_A_T,
     PAPER_B_T,
     AllocationProblem,
+    EnergyModel,
+    Formulation,
     check_plan,
     solve_allocation,
 )
-from capreq.io import write_json
+from capreq.bench._record import write_result
 from capreq.status import SolverStatus
+
+
+class _Layout(TypedDict):
+    """Where the depot and the tasks are (m)."""
+
+    depot: tuple[float, float]
+    tasks: list[tuple[float, float]]
+
 
 # The case study's agent physics (configs/paper_case_study.yaml): speed m/s and energy per metre.
 CASE_SPEED = np.array([0.25, 0.25, 0.25, 0.25, 0.25])
 CASE_ENERGY_PER_M = np.array([0.6, 0.7, 1.0, 1.2, 1.5])
 CASE_THRESHOLDS = np.array([190.0, 110.0, 130.0, 140.0, 90.0])  # the paper's Table III
-CASE_LAYOUT = {
+CASE_LAYOUT: _Layout = {
     "depot": (15.0, 0.0),
     "tasks": [(4.0, 24.0), (26.0, 22.0), (24.0, 8.0), (10.0, 10.0), (16.0, 27.0)],
 }
@@ -32,7 +43,7 @@ ENERGY_LIMIT = 150.0
 
 
 def layout_problem(
-    points: np.ndarray, depot: tuple[float, float], kinds: np.ndarray, energy_model: str = "agent"
+    points: np.ndarray, depot: tuple[float, float], kinds: np.ndarray, energy_model: EnergyModel = "agent"
 ) -> AllocationProblem:
     """A problem on the paper's learned model: tasks of the given kinds (0-4) at the given points."""
     nodes = np.vstack([points, [depot], [depot]])
@@ -77,10 +88,45 @@ def run_bench(
     seeds: int,
     time_limit_s: float,
     solvers: list[str],
-    formulations: list[str] | None = None,
+    formulations: Sequence[Formulation] | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> pd.DataFrame:
-    """Solve every instance with every formulation and solver; one row per solve."""
+    """Solve every instance with every formulation and solver; one row per solve.
+
+    The instances are the paper's case study (5 tasks, one of each kind) and `seeds` seeded random
+    instances of each size, all on the paper's learned model with the case study's agents.
+
+    Parameters
+    ----------
+    sizes : list of int
+        Task counts of the random instances.
+    seeds : int
+        Random instances per size.
+    time_limit_s : float
+        Seconds per solve.
+    solvers : list of str
+        "highs" and/or "cbc".
+    formulations : sequence of {"strong", "arc", "paper"}, optional
+        Default: the paper's model and capreq's default ("strong").
+    progress : callable, optional
+        Called with one line per solve.
+
+    Returns
+    -------
+    DataFrame
+        One row per instance, solver and formulation: tasks, status, source, objective, bound, gap,
+        seconds, the MILP's own state, the heuristic's objective, and whether `check_plan` passed.
+
+    Examples
+    --------
+    A few seconds per instance and formulation, so the whole run is skipped here:
+
+    >>> [name for name, _ in instances([5], seeds=2)]
+    ['case_study', 'random5_s0', 'random5_s1']
+    >>> table = run_bench([5], 1, 20.0, ["highs"])  # doctest: +SKIP
+    >>> table[["instance", "formulation", "status"]].values.tolist()  # doctest: +SKIP
+    [['case_study', 'paper', 'optimal'], ['case_study', 'strong', 'optimal'], ...]
+    """
     formulations = formulations or ["paper", DEFAULT_FORMULATION]
     rows = []
     for name, problem in instances(sizes, seeds):
@@ -147,4 +193,4 @@ def write_bench(df: pd.DataFrame, path: Path, meta: dict) -> None:
     """data/bench/allocate.json: every solve and the summary."""
     records = df.replace({np.nan: None}).to_dict(orient="records")
     table = summary(df).replace({np.nan: None}).to_dict(orient="records")
-    write_json({"meta": meta, "runs": records, "summary": table}, path)
+    write_result({"meta": meta, "runs": records, "summary": table}, path)

@@ -17,19 +17,24 @@ import time
 import tracemalloc
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from capreq.bench._record import write_result
 from capreq.experiment import CASES, GroundTruth, case_data
-from capreq.io import write_json
 from capreq.learn import CapabilityLearner
 
 TARGETS = {"case7_entire_s": 0.3, "case7_speedup": 100.0, "random_s": 0.2, "peak_mb": 1024.0}
 
 
 def time_fits(
-    truth: GroundTruth, train: tuple[np.ndarray, ...], test: tuple[np.ndarray, ...], repeats: int, **options
-) -> dict:
+    truth: GroundTruth,
+    train: tuple[np.ndarray, ...],
+    test: tuple[np.ndarray, ...],
+    repeats: int,
+    **options: Any,
+) -> dict[str, Any]:
     """Median fit time over `repeats` fits, the error on `test` and the objectives of the last fit."""
     times, cpu = [], []
     learner = CapabilityLearner(truth.capability_mask, truth.requirement_mask, **options)
@@ -147,6 +152,7 @@ def _memory_probe(case: int, seed: int) -> None:
 
 
 def run_bench(
+    *,
     cases: list[int] | None = None,
     naive_cases: list[int] | None = None,
     repeats: int = 5,
@@ -158,7 +164,56 @@ def run_bench(
     progress: Callable[[str], None] | None = None,
     negatives: bool = True,
 ) -> dict:
-    """Run the benchmark; write the JSON to `out` when given and return it."""
+    """Run the benchmark; write the JSON to `out` when given and return it.
+
+    Per synthetic case and training mode (entire space, random subset): the median fit time and
+    error of the reduced HiGHS learner, of the learner with negatives, and of the naive cvxpy
+    formulation, the speedup and the largest objective difference; then the peak memory of a
+    case-7 fit in a fresh interpreter, and which speed and memory targets were met. One tiny fit
+    per backend runs first so that one-off imports are not timed.
+
+    Parameters
+    ----------
+    cases : list of int, optional
+        Synthetic cases 0-7 to run (default: all).
+    naive_cases : list of int, optional
+        Cases on which the naive cvxpy formulation is also timed (default: all).
+    repeats : int, default 5
+        Timed fits of the learner per case and mode.
+    naive_repeats : int, default 1
+        Timed fits of the naive formulation.
+    naive_max_rows : int, default 400000
+        Skip the naive formulation on training sets with more teams than this.
+    seed : int, default 0
+        Seed of the ground truth and the random subsets.
+    memory : bool, default True
+        Measure the peak memory (a subprocess of a few seconds).
+    out : str or Path, optional
+        Write the result as JSON here (data/bench/learn.json for `capreq bench learn`).
+    progress : callable, optional
+        Called with one line per finished case.
+    negatives : bool, default True
+        Also time the learner that learns from the invalid teams.
+
+    Returns
+    -------
+    dict
+        "machine" (platform, CPUs, load), "seed", "repeats", "naive_repeats", "rows" (one dict per
+        case and mode), "memory" (None when not measured) and "targets".
+
+    Examples
+    --------
+    A few seconds (the warm-up loads cvxpy):
+
+    >>> result = run_bench(cases=[0], naive_cases=[], repeats=1, memory=False)  # doctest: +SKIP
+    >>> [(row["case"], row["mode"]) for row in result["rows"]]  # doctest: +SKIP
+    [(0, 'entire'), (0, 'random')]
+
+    Targets a run did not measure (no case 7, no memory probe) are None:
+
+    >>> check_targets({"rows": [], "memory": None})
+    {'case7_entire_s': None, 'case7_speedup': None, 'random_s': None, 'peak_mb': None}
+    """
     cases = list(CASES) if cases is None else cases
     naive_cases = list(CASES) if naive_cases is None else naive_cases
     load_before = os.getloadavg()
@@ -188,7 +243,7 @@ def run_bench(
     }
     result["targets"] = check_targets(result)
     if out is not None:
-        write_json(result, out)
+        write_result(result, out)
     return result
 
 
@@ -201,7 +256,7 @@ def _warm_up() -> None:
 
 
 def check_targets(result: dict) -> dict:
-    """Which of the issue's speed/memory targets this run met (None when not measured)."""
+    """Which of the speed and memory targets (TARGETS) this run met (None when not measured)."""
     rows = {(r["case"], r["mode"]): r for r in result["rows"]}
     entire7, random7 = rows.get((7, "entire")), rows.get((7, "random"))
     random_rows = [r["learner_s"] for r in result["rows"] if r["mode"] == "random"]

@@ -14,18 +14,21 @@ data/bench/negatives/results.parquet and summary.json.
 
 from __future__ import annotations
 
-import json
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from capreq.allocate import build_problem, plan_tables, solve_allocation
-from capreq.config import load_config
-from capreq.experiment import make_ground_truth
-from capreq.io import read_parquet, write_bytes_atomic, write_parquet
+from capreq.bench._record import write_result
+from capreq.config import ExperimentConfig, load_config
+from capreq.experiment import GroundTruth, make_ground_truth
+from capreq.io import read_parquet, write_parquet
 from capreq.learn import CapabilityLearner, learn_from_labels
+from capreq.model import CapabilityModel
 
 NOISES = {"clean": None, "bad-luck 2%": "valid_to_invalid", "symmetric 2%": "both"}
 
@@ -41,7 +44,12 @@ def _noisy(valid: np.ndarray, kind: str | None, share: float, rng: np.random.Gen
     return flipped
 
 
-def _one(truth, train, test, method: str) -> dict:
+def _one(
+    truth: GroundTruth,
+    train: tuple[np.ndarray, np.ndarray, np.ndarray],
+    test: tuple[np.ndarray, np.ndarray, np.ndarray],
+    method: str,
+) -> dict[str, Any]:
     """Fit one method, test on the entire space; the metric columns."""
     learner = CapabilityLearner(
         truth.capability_mask,
@@ -67,7 +75,12 @@ def _one(truth, train, test, method: str) -> dict:
 
 
 def run(
-    cases: list[int], seeds: int, noise_seeds: int, share: float = 0.02, per_task: int = 200, progress=print
+    cases: list[int],
+    seeds: int,
+    noise_seeds: int,
+    share: float = 0.02,
+    per_task: int = 200,
+    progress: Callable[[str], None] = print,
 ) -> pd.DataFrame:
     """One row per (case, seed, mode, noise, method)."""
     rows = []
@@ -178,7 +191,7 @@ def case_study(config_path: Path, labels_path: Path, plan: bool = False) -> dict
     return out
 
 
-def _plan(config, model) -> dict:
+def _plan(config: ExperimentConfig, model: CapabilityModel) -> dict[str, Any]:
     """Solve the config's allocation with `model`; print and return teams per task and objective."""
     problem, _ = build_problem(config, model)
     result = solve_allocation(problem)
@@ -189,25 +202,61 @@ def _plan(config, model) -> dict:
 
 
 def run_bench(cases: list[int], seeds: int, noise_seeds: int, out: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Both methods on the synthetic cases; writes results.parquet and summary.json under `out`."""
+    """Both methods on the synthetic cases; writes results.parquet and summary.json under `out`.
+
+    For every case and seed the ground truth is drawn as `capreq evaluate` draws it; the paper's LP
+    and the learner with negatives train on the entire space and on 200 random teams per task, and
+    are tested on the entire space against the clean truth. The first `noise_seeds` seeds also train
+    on noisy labels ("bad-luck 2%": valid labels flipped to invalid; "symmetric 2%": either way).
+    Prints one line per finished case and seed.
+
+    Parameters
+    ----------
+    cases : list of int
+        Synthetic cases 0-7.
+    seeds : int
+        Seeds per case.
+    noise_seeds : int
+        Of those, how many also train on noisy labels.
+    out : Path
+        The folder for results.parquet and summary.json (created).
+
+    Returns
+    -------
+    results : DataFrame
+        One row per case, seed, mode, noise and method: error, false positives and negatives, fit
+        seconds, negatives accepted, ...
+    summary : DataFrame
+        Mean and largest error, median and largest fit time per noise, mode and method.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     results, table = run_bench([0], seeds=1, noise_seeds=0, out=Path(tmp))
+    ...     written = sorted(path.name for path in Path(tmp).iterdir())
+    case 0 seed 0 done
+    >>> written, len(results)
+    (['results.parquet', 'summary.json'], 4)
+    >>> table[["mode", "method", "runs"]].values.tolist()
+    [['entire', 'paper', 1], ['entire', 'negatives', 1], ['random', 'paper', 1], ['random', 'negatives', 1]]
+    """
     started = time.perf_counter()
     df = run(cases, seeds, noise_seeds)
     table = summary(df)
     write_parquet(df, out / "results.parquet")
-    text = json.dumps(
-        {
-            "summary": table.to_dict(orient="records"),
-            "seconds": time.perf_counter() - started,
-            "note": "fit times on a shared 2-core machine; compare ratios",
-        },
-        indent=2,
-    )
-    write_bytes_atomic(out / "summary.json", text.encode())
+    summary_record = {
+        "summary": table.to_dict(orient="records"),
+        "seconds": time.perf_counter() - started,
+        "note": "fit times on a shared 2-core machine; compare ratios",
+    }
+    write_result(summary_record, out / "summary.json")
     return df, table
 
 
 def run_case_study_bench(config_path: Path, labels_path: Path, plan: bool, out: Path) -> dict:
     """Both methods on a case study's labels (and, with `plan`, their plans); writes case_study.json."""
     result = case_study(config_path, labels_path, plan)
-    write_bytes_atomic(out / "case_study.json", json.dumps(result, indent=2, default=str).encode())
+    write_result(result, out / "case_study.json")
     return result

@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
+from capreq.bench._record import write_result
 from capreq.config import ExperimentConfig
-from capreq.io import write_json
 from capreq.sim import run_sweep, simulate_trial, trial_seed
 from capreq.trials import sample_teams
 from capreq.trials.trace import write_trial_mcap
@@ -20,12 +20,53 @@ from capreq.trials.trace import write_trial_mcap
 
 def run_bench(
     config: ExperimentConfig,
+    *,
     n_trials: int = 60,
     workers: int | None = None,
     sweep: bool = True,
     out: Path | None = None,
 ) -> dict[str, Any]:
-    """Measure trials/s (in-process, logs off vs on), bytes per MCAP, and whole sweeps across processes."""
+    """Measure trials/s (in-process, logs off vs on), bytes per MCAP, and whole sweeps across processes.
+
+    Up to `n_trials` teams of the config's sampled space are each simulated once without and once
+    with an in-memory MCAP log; with `sweep`, the config's whole sweep (every team, every trial)
+    also runs three times: one process without logs, one with, and `workers` processes with logs.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment whose teams and simulator settings are measured.
+    n_trials : int, default 60
+        Teams simulated one trial each (fewer when the space is smaller).
+    workers : int, optional
+        Processes of the parallel sweep (default: `sim.workers`).
+    sweep : bool, default True
+        Also time the whole sweep (minutes for the case study).
+    out : Path, optional
+        Write the result as JSON here (data/bench/sim.json for `capreq bench sim`).
+
+    Returns
+    -------
+    dict
+        n_trials, trials_per_s_no_log, trials_per_s_log, ms_per_trial_*, log_overhead_ratio,
+        bytes_per_trial_mean/_max, sim_steps_mean, and with `sweep` the sweep_* times and speedups.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config({
+    ...     "experiment": "demo",
+    ...     "agent_types": [{"name": "scout", "speed_mps": 0.5, "perception_range_m": 1.0}],
+    ...     "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
+    ...     "sampling": {"max_per_type": 2},
+    ...     "sim": {"region_m": 3.0},
+    ...     "learning": {"capabilities": ["P"], "capability_mask": {"P": ["scout"]},
+    ...                  "requirement_mask": {"look": ["P"]}},
+    ... })
+    >>> result = run_bench(config, n_trials=2, sweep=False)
+    >>> result["n_trials"], result["trials_per_s_log"] > 0, "sweep_trials" in result
+    (2, True, False)
+    """
     teams = sample_teams(config, np.random.default_rng(config.seed))
     rows = teams.sample(n=min(n_trials, len(teams)), random_state=0, replace=False)
     jobs = [
@@ -68,7 +109,7 @@ def run_bench(
     if sweep:
         result.update(_sweeps(config, teams, workers))
     if out is not None:
-        write_json(result, out)
+        write_result(result, out)
     return result
 
 

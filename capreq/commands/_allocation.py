@@ -63,10 +63,26 @@ def _plan(
 ) -> tuple[Any, Any, Any, str]:
     """Load config and model, build the problem, solve it."""
     # the library loads when the command runs, so `capreq --help` stays light (no pandas)
-    from capreq.allocate import build_problem, paper_model, scenario_config, solve_allocation
+    from capreq.allocate import (
+        FORMULATIONS,
+        SOLVERS,
+        build_problem,
+        paper_model,
+        scenario_config,
+        solve_allocation,
+    )
     from capreq.config import load_config
     from capreq.model import CapabilityModel
 
+    if solver is not None and solver not in SOLVERS:
+        raise typer.BadParameter(
+            f"unknown solver {solver!r}; choose from {list(SOLVERS)}", param_hint="--solver"
+        )
+    if formulation is not None and formulation not in FORMULATIONS:
+        raise typer.BadParameter(
+            f"unknown formulation {formulation!r}; choose from {list(FORMULATIONS)}",
+            param_hint="--formulation",
+        )
     config = load_config(config_path)
     scen = scenario_config(config)
     if paper_tables and model_path is not None:
@@ -82,11 +98,14 @@ def _plan(
             )
         model, source = CapabilityModel.from_json(path), str(path)
     problem, _ = build_problem(config, model)
+    chosen = formulation or scen.formulation
+    if chosen not in FORMULATIONS:  # the config's is validated already: this narrows the type
+        raise ValueError(f"unknown formulation {chosen!r}; choose from {FORMULATIONS}")
     result = solve_allocation(
         problem,
         solver=solver or scen.solver,
         time_limit_s=time_limit or scen.time_limit_s,
-        formulation=formulation or scen.formulation,
+        formulation=chosen,
     )
     return config, problem, result, source
 
@@ -161,7 +180,8 @@ def bench_allocate_command(
         raise typer.BadParameter(
             f"unknown formulation(s) {unknown}; choose from {list(FORMULATIONS)}", param_hint="--formulations"
         )
-    df = run_bench(size_list, seeds, time_limit, solver_list, form_list, progress=console.print)
+    chosen = [f for f in form_list if f in FORMULATIONS]  # all of them (checked above), as Formulations
+    df = run_bench(size_list, seeds, time_limit, solver_list, chosen, progress=console.print)
     table = summary(df)
     console.print(to_markdown(table))
     write_bench(

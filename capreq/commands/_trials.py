@@ -36,7 +36,7 @@ def _progress_bar(label: str) -> Iterator[Callable[[int, int], None]]:
         yield update
 
 
-def _load(config_path: Path, sets: list[str] | None = None, logs: bool | None = None):
+def _load(config_path: Path, sets: list[str] | None = None, logs: bool | None = None) -> ExperimentConfig:
     """Load a config with --set key=value overrides (YAML values) and an optional --logs/--no-logs."""
     # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.config import load_config, parse_assignments

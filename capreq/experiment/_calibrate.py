@@ -34,7 +34,18 @@ MAX_CANDIDATES = 30  # thresholds tried per task and pass (spread over its disti
 
 @dataclass(frozen=True)
 class Calibration:
-    """Suggested thresholds with the per-task statistics behind them."""
+    """Suggested thresholds with the per-task statistics behind them (what `calibrate` returns).
+
+    Attributes
+    ----------
+    thresholds : dict of str to float
+        Task name -> suggested threshold_s (on the simulator clock's half-second grid).
+    table : DataFrame
+        Per task: teams, valid_share, error_space, error_samples, halves_disagree, the min /
+        median / max of the per-team median times, threshold_s.
+    trials : DataFrame
+        Every calibration trial of every team.
+    """
 
     thresholds: dict[str, float]
     table: pd.DataFrame  # task, teams, valid_share, error, min/median/max of per-team medians, threshold
@@ -83,6 +94,7 @@ def masks(config: ExperimentConfig) -> tuple[np.ndarray, np.ndarray]:
 def calibrate(
     config: ExperimentConfig,
     out_dir: Path,
+    *,
     workers: int | None = None,
     share_range: tuple[float, float] = (0.2, 0.9),
     target_error: float = 0.05,
@@ -90,7 +102,67 @@ def calibrate(
     passes: int = 2,
     progress: Progress | None = None,
 ) -> Calibration:
-    """Simulate every team (resumably, under out_dir) and suggest one threshold per task."""
+    """Simulate every team (resumably, under out_dir) and suggest one threshold per task.
+
+    The calibration trials are 2 x ``sim.trials`` per team of every task's whole space, seeded
+    by `calibration_seed` (independent of the experiment's own trials) and without MCAP logs; the
+    candidates and their order of preference are described in the module docstring.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment config (its labeling rule, masks, learner weights and n_samples).
+    out_dir : Path
+        Where the calibration sweep keeps its trial rows (a rerun resumes).
+    workers : int, optional
+        Worker processes of the sweep (default ``sim.workers``).
+    share_range : (float, float), default (0.2, 0.9)
+        Preferred range of a task's valid share.
+    target_error : float, default 0.05
+        Learned-model error (and share of teams the two halves label differently) that counts
+        as good enough.
+    n_draws : int, default 6
+        Random samples of ``n_samples`` teams per task to score each candidate on (0: the
+        whole space only).
+    passes : int, default 2
+        Coordinate-descent passes over the tasks (stops early when nothing changes).
+    progress : callable, optional
+        ``progress(done, total)`` after every trial.
+
+    Returns
+    -------
+    Calibration
+        The thresholds, the per-task table and the trials.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 3}],
+    ...         "sampling": {"max_per_type": 1},
+    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
+    ...         "learning": {
+    ...             "capabilities": ["P"],
+    ...             "capability_mask": {"P": ["scout", "lifter"]},
+    ...             "requirement_mask": {"look": ["P"]},
+    ...         },
+    ...     }
+    ... )
+    >>> import pathlib
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     result = calibrate(config, pathlib.Path(tmp), n_draws=0, passes=1)
+    >>> result.thresholds, len(result.trials)
+    ({'look': 6.0}, 12)
+    >>> result.table[["valid_share", "error_space"]].round(2).to_dict("records")
+    [{'valid_share': 0.67, 'error_space': 0.0}]
+    """
     # Independent trials: calibrating on the very trials the experiment later labels would tune the
     # thresholds to that one realisation of the noise.
     # Twice the trials, split in halves: a threshold whose labels differ between two independent

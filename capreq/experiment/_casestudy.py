@@ -20,7 +20,25 @@ from capreq.trials import label_table, label_trials, sample_teams
 
 @dataclass
 class CaseStudy:
-    """Everything one case-study run produced (also written under the experiment folder)."""
+    """Everything one case-study run produced (also written under the experiment folder).
+
+    Attributes
+    ----------
+    teams : DataFrame
+        The sampled teams (teams.parquet).
+    trials : DataFrame
+        Every trial (trials.parquet).
+    labels : DataFrame
+        The validity labels (labels.parquet).
+    model : CapabilityModel
+        The learned A and b (model.json, capabilities.parquet, requirements.parquet).
+    report : dict
+        The learn report (learn_report.json).
+    label_table : DataFrame
+        The paper's Table III (label_table.parquet).
+    story : dict of str to bool
+        The outcome of `story_checks`.
+    """
 
     teams: pd.DataFrame
     trials: pd.DataFrame
@@ -37,7 +55,53 @@ def sample_and_simulate(
     workers: int | None = None,
     progress: Progress | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The sample and simulate stages: teams.parquet and trials.parquet (+ trials.d/, traces/)."""
+    """The sample and simulate stages: teams.parquet and trials.parquet (+ trials.d/, traces/).
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment config; the teams are drawn with ``numpy.random.default_rng(config.seed)``.
+    out_dir : Path, optional
+        Where the artifacts go (default ``config.experiment_dir()``).
+    workers : int, optional
+        Worker processes of the sweep (default ``sim.workers``).
+    progress : callable, optional
+        ``progress(done, total)`` after every trial.
+
+    Returns
+    -------
+    teams : DataFrame
+        The teams table (`capreq.trials.sample_teams`).
+    trials : DataFrame
+        The trials table (`capreq.sim.run_sweep`).
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 3}],
+    ...         "sampling": {"max_per_type": 1},
+    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
+    ...         "learning": {
+    ...             "capabilities": ["P"],
+    ...             "capability_mask": {"P": ["scout", "lifter"]},
+    ...             "requirement_mask": {"look": ["P"]},
+    ...         },
+    ...     }
+    ... )
+    >>> import pathlib
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     teams, trials = sample_and_simulate(config, pathlib.Path(tmp))
+    >>> teams["team_id"].tolist(), len(trials)
+    (['0-1', '1-0', '1-1'], 6)
+    """
     out_dir = Path(out_dir) if out_dir is not None else config.experiment_dir()
     teams = sample_teams(config, np.random.default_rng(config.seed))
     write_parquet(teams, out_dir / "teams.parquet")
@@ -48,11 +112,71 @@ def sample_and_simulate(
 
 def run_case_study(
     config: ExperimentConfig,
+    *,
     out_dir: Path | None = None,
     workers: int | None = None,
     progress: Progress | None = None,
 ) -> CaseStudy:
-    """Sample, simulate, label and learn; write every stage's artifact; check the paper's story."""
+    """The paper's case study without Prefect: sample, simulate, label and learn, then the story checks.
+
+    Every stage's artifact is written under `out_dir`: teams.parquet, trials.parquet (with
+    trials.d/ and, with ``sim.log_traces``, traces/), labels.parquet, capabilities.parquet,
+    requirements.parquet, model.json, learn_report.json and label_table.parquet.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment config.
+    out_dir : Path, optional
+        Where the artifacts go (default ``config.experiment_dir()``).
+    workers : int, optional
+        Worker processes of the sweep (default ``sim.workers``).
+    progress : callable, optional
+        ``progress(done, total)`` after every trial.
+
+    Returns
+    -------
+    CaseStudy
+        The tables, the model, the learn report and the story checks.
+
+    Raises
+    ------
+    DataError, ConfigError
+        From the stages (bad teams, labels that leave a required capability unbounded, ...).
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 3}],
+    ...         "sampling": {"max_per_type": 1},
+    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
+    ...         "learning": {
+    ...             "capabilities": ["P"],
+    ...             "capability_mask": {"P": ["scout", "lifter"]},
+    ...             "requirement_mask": {"look": ["P"]},
+    ...         },
+    ...     }
+    ... )
+    >>> import pathlib
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     study = run_case_study(config, out_dir=pathlib.Path(tmp))
+    ...     written = sorted(path.name for path in pathlib.Path(tmp).iterdir())
+    >>> study.labels[["team_id", "n_success", "valid"]].to_dict("list")
+    {'team_id': ['0-1', '1-0', '1-1'], 'n_success': [0, 2, 2], 'valid': [False, True, True]}
+    >>> study.model.A.tolist(), study.model.b.tolist(), study.story
+    ([[1.0, 0.0]], [[1.0]], {'perception': True})
+    >>> written  # doctest: +NORMALIZE_WHITESPACE
+    ['capabilities.parquet', 'label_table.parquet', 'labels.parquet', 'learn_report.json',
+     'model.json', 'requirements.parquet', 'teams.parquet', 'trials.d', 'trials.parquet']
+    """
     out_dir = Path(out_dir) if out_dir is not None else config.experiment_dir()
     teams, trials = sample_and_simulate(config, out_dir, workers, progress)
     labels = label_trials(trials, config)
@@ -68,7 +192,7 @@ def run_case_study(
 
 
 def story_checks(
-    model: CapabilityModel, config: ExperimentConfig, perception: str = "P", light: str = "ML"
+    model: CapabilityModel, config: ExperimentConfig, *, perception: str = "P", light: str = "ML"
 ) -> dict[str, bool]:
     """The paper's qualitative findings, stated in terms of the agent types' physics (not their names).
 
@@ -76,6 +200,51 @@ def story_checks(
       type with the shortest range (paper: smallbot 2 and largebot 3 over smallbot 1 and largebot 1);
     - light: among the types that lift light blocks, the fastest light picker learns more `light`
       manipulation than the slowest (paper: largebot 2 over largebot 3).
+
+    Parameters
+    ----------
+    model : CapabilityModel
+        The learned model.
+    config : ExperimentConfig
+        The agent types' physics (perception ranges, manipulation, pick times).
+    perception : str, default "P"
+        Name of the perception capability.
+    light : str, default "ML"
+        Name of the light-manipulation capability.
+
+    Returns
+    -------
+    dict of str to bool
+        "perception" and "light" for the capabilities the model has; a check is False when the
+        types do not differ in that physics at all, and "light" is left out when fewer than two
+        types lift light blocks or their pick times are equal.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 3}],
+    ...         "sampling": {"max_per_type": 1},
+    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
+    ...         "learning": {
+    ...             "capabilities": ["P"],
+    ...             "capability_mask": {"P": ["scout", "lifter"]},
+    ...             "requirement_mask": {"look": ["P"]},
+    ...         },
+    ...     }
+    ... )
+    >>> import numpy as np
+    >>> from capreq.model import CapabilityModel
+    >>> A, b = np.array([[0.8, 0.2]]), np.array([[1.0]])
+    >>> model = CapabilityModel(("scout", "lifter"), ("P",), ("look",), A, b)
+    >>> story_checks(model, config)  # the scout sees farther and learned more P
+    {'perception': True}
     """
     out: dict[str, bool] = {}
     types = list(model.agent_types)
@@ -96,7 +265,30 @@ def story_checks(
 
 
 def matrix_tables(model: CapabilityModel) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """(A^T: agent types x capabilities, b^T: tasks x capabilities), like the paper's Tables IV-V."""
+    """(A^T: agent types x capabilities, b^T: tasks x capabilities), like the paper's Tables IV-V.
+
+    Parameters
+    ----------
+    model : CapabilityModel
+        The learned model.
+
+    Returns
+    -------
+    a_table : DataFrame
+        A transposed, indexed by agent type, one column per capability.
+    b_table : DataFrame
+        b transposed, indexed by task, one column per capability.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from capreq.model import CapabilityModel
+    >>> A, b = np.array([[0.8, 0.2]]), np.array([[1.0]])
+    >>> model = CapabilityModel(("scout", "lifter"), ("P",), ("look",), A, b)
+    >>> a_table, b_table = matrix_tables(model)
+    >>> a_table.to_dict(), b_table.to_dict()
+    ({'P': {'scout': 0.8, 'lifter': 0.2}}, {'P': {'look': 1.0}})
+    """
     a_table = pd.DataFrame(model.A.T, index=list(model.agent_types), columns=list(model.capabilities))
     b_table = pd.DataFrame(model.b.T, index=list(model.tasks), columns=list(model.capabilities))
     return a_table, b_table
@@ -105,8 +297,68 @@ def matrix_tables(model: CapabilityModel) -> tuple[pd.DataFrame, pd.DataFrame]:
 def label_and_learn(
     trials: pd.DataFrame, config: ExperimentConfig, exp_dir: str | Path
 ) -> tuple[pd.DataFrame, CapabilityModel, dict[str, Any], pd.DataFrame]:
-    """The label and learn stages without Prefect: write their artifacts under exp_dir (atomically)
-    and return (labels, model, report, label_table)."""
+    """The label and learn stages without Prefect, writing their artifacts under exp_dir (atomically).
+
+    Parameters
+    ----------
+    trials : DataFrame
+        The trials table (simulated or imported).
+    config : ExperimentConfig
+        The experiment config.
+    exp_dir : str or Path
+        The experiment's folder: labels.parquet, capabilities.parquet, requirements.parquet,
+        model.json, learn_report.json and label_table.parquet are written there.
+
+    Returns
+    -------
+    labels : DataFrame
+        The labels (`capreq.trials.label_trials`).
+    model : CapabilityModel
+        The learned model.
+    report : dict
+        The learn report.
+    label_table : DataFrame
+        The paper's Table III (`capreq.trials.label_table`).
+
+    Raises
+    ------
+    DataError, ConfigError
+        From labelling and learning.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 3}],
+    ...         "sampling": {"max_per_type": 1},
+    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
+    ...         "learning": {
+    ...             "capabilities": ["P"],
+    ...             "capability_mask": {"P": ["scout", "lifter"]},
+    ...             "requirement_mask": {"look": ["P"]},
+    ...         },
+    ...     }
+    ... )
+    >>> import pathlib
+    >>> import tempfile
+    >>> import pandas as pd
+    >>> trials = pd.DataFrame(
+    ...     {"task": "look", "team_id": ["1-0", "1-0", "0-1", "0-1"], "trial": [0, 1, 0, 1],
+    ...      "completion_s": [2.5, 3.0, 13.5, 14.0]}
+    ... )
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     labels, model, report, table = label_and_learn(trials, config, tmp)
+    >>> labels[["team_id", "valid"]].to_dict("list")
+    {'team_id': ['1-0', '0-1'], 'valid': [True, False]}
+    >>> model.A.tolist(), table["n_valid"].tolist()
+    ([[1.0, 0.0]], [1])
+    """
     labels = label_trials(trials, config)
     write_parquet(labels, artifact_path(exp_dir, "labels"))
     model, report = learn_from_labels(labels, config)

@@ -1,16 +1,17 @@
 """The computational evaluation of the paper (Sec. V): cases x modes x seeds x methods.
 
-For every case and seed a ground truth is drawn (capreq.experiment._synthetic); the learner trains on the entire
-configuration space ("entire") or on at most `per_task` random teams per task ("random") and is always
-tested on the entire space. Prediction error = share of all configurations whose predicted label
-differs from the truth. With pattern_error > 0 the learner gets sparsity patterns with that share of
-entries flipped (the paper's sparsity-error experiment).
+For every case and seed a ground truth is drawn (capreq.experiment._synthetic); the learner trains on
+the entire configuration space ("entire") or on at most `per_task` random teams per task ("random")
+and is always tested on the entire space. Prediction error = share of all configurations whose
+predicted label differs from the truth. With pattern_error > 0 the learner gets sparsity patterns
+with that share of entries flipped (the paper's sparsity-error experiment).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -22,7 +23,7 @@ from capreq.learn import CapabilityLearner
 from capreq.status import SolverStatus
 from capreq.viz import error_distribution
 
-MODES = ("entire", "random")
+MODES = ("entire", "random")  # train on the entire space, or on `per_task` random teams per task
 # Method name -> CapabilityLearner options.
 METHODS: dict[str, dict] = {"paper": {}, "negatives": {"use_negatives": True}, "naive": {"backend": "cvxpy"}}
 COLUMNS = [
@@ -46,6 +47,7 @@ COLUMNS = [
     "mean_space",
     "valid_share",
 ]
+# Named option sets of evaluate() (the CLI's --preset).
 PRESETS: dict[str, dict] = {
     "small": {"cases": [0, 1], "seeds": [0, 1], "modes": list(MODES), "methods": ["paper"]},
     "paper": {"cases": list(CASES), "seeds": list(range(10)), "modes": list(MODES), "methods": ["paper"]},
@@ -53,6 +55,7 @@ PRESETS: dict[str, dict] = {
 
 
 def evaluate(
+    *,
     cases: Iterable[int] = tuple(CASES),
     modes: Sequence[str] = MODES,
     seeds: Iterable[int] = range(3),
@@ -63,7 +66,53 @@ def evaluate(
     alpha_a: float = 0.25,
     progress: Callable[[str], None] | None = None,
 ) -> pd.DataFrame:
-    """One row per (case, seed, mode, method, pattern_error); columns as in COLUMNS."""
+    """The paper's computational evaluation: learn each synthetic case, test on its entire space.
+
+    For every case and seed a ground truth is drawn (`case_data`); each method learns from the
+    "entire" space or a "random" subset, with the true sparsity patterns or ones with a share
+    `pattern_errors` of entries flipped, and is tested on the entire space.
+
+    Parameters
+    ----------
+    cases : iterable of int, default every key of CASES
+        The cases of the paper's Table.
+    modes : sequence of {"entire", "random"}, default both
+        What the learner trains on.
+    seeds : iterable of int, default range(3)
+        Seeds of the ground truths (and of the random subsets).
+    methods : sequence of str, default ("paper",)
+        Keys of `METHODS`: "paper" (the LP), "negatives" (learning from invalid teams too),
+        "naive" (the cvxpy reference).
+    pattern_errors : sequence of float, default (0.0,)
+        Shares of flipped entries in the patterns given to the learner.
+    per_task : int, default 200
+        Teams per task in "random" mode.
+    alpha_b, alpha_a : float, default 1.0 and 0.25
+        The learner's objective weights.
+    progress : callable, optional
+        Called with a line of text after each (case, seed).
+
+    Returns
+    -------
+    DataFrame
+        One row per (case, seed, mode, method, pattern_error), columns as in COLUMNS: the
+        prediction error and its false positive / negative shares, fit_s, sample counts,
+        negatives accepted, LP statuses and rows, mean space size, valid share. A fit that raises
+        a CapreqError gives NaN errors and ``status`` "error: <message>".
+
+    Raises
+    ------
+    DataError
+        When a case, mode or method is unknown or a pattern error is outside [0, 1].
+
+    Examples
+    --------
+    >>> df = evaluate(cases=[0], seeds=[0], modes=["random"], per_task=20)
+    >>> df[["case", "mode", "method", "n_train", "n_test", "status"]].to_dict("records")
+    [{'case': 0, 'mode': 'random', 'method': 'paper', 'n_train': 160, 'n_test': 10360, 'status': 'optimal:8'}]
+    >>> round(float(df["error"].iloc[0]), 4)
+    0.0996
+    """
     cases, seeds = list(cases), list(seeds)
     _check_choices(cases, modes, methods, pattern_errors)
     _warm_up(methods)
@@ -104,7 +153,31 @@ def evaluate(
 def case_data(
     case: int, seed: int, per_task: int = 200
 ) -> tuple[GroundTruth, dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]]:
-    """The ground truth of (case, seed) and its training sets {"entire": ..., "random": ...}."""
+    """The ground truth of (case, seed) and its training sets {"entire": ..., "random": ...}.
+
+    Parameters
+    ----------
+    case : int
+        A key of `CASES`.
+    seed : int
+        Seeds the ground truth and the random subset (independent streams).
+    per_task : int, default 200
+        Teams per task of the random subset.
+
+    Returns
+    -------
+    truth : GroundTruth
+        The drawn ground truth.
+    trains : dict of str to (teams, tasks, valid)
+        "entire": every team of every task's space; "random": at most `per_task` random teams per
+        task; both with their true labels.
+
+    Examples
+    --------
+    >>> truth, trains = case_data(0, 0, per_task=20)
+    >>> {mode: len(teams) for mode, (teams, tasks, valid) in trains.items()}
+    {'entire': 10360, 'random': 160}
+    """
     gt_seq, subset_seq = np.random.SeedSequence([seed, case]).spawn(2)
     truth = make_ground_truth(case, np.random.default_rng(gt_seq))
     return truth, {
@@ -203,7 +276,25 @@ def _groups(df: pd.DataFrame) -> list[tuple[str, str, float]]:
 
 
 def timing_markdown(df: pd.DataFrame) -> str:
-    """The paper's Table of cases with our median fit times (s) next to the paper's (Apple M1)."""
+    """The paper's Table of cases with our median fit times (s) next to the paper's (Apple M1).
+
+    Parameters
+    ----------
+    df : DataFrame
+        The result of `evaluate` (rows with pattern error 0 are used when there are any).
+
+    Returns
+    -------
+    str
+        A Markdown table: one row per case, one fit-time column per (mode, method).
+
+    Examples
+    --------
+    >>> df = evaluate(cases=[0], seeds=[0], modes=["random"], per_task=20)
+    >>> print(timing_markdown(df).splitlines()[0])  # doctest: +NORMALIZE_WHITESPACE
+    | case | M | K | C | n_s | mean space (paper) | mean space (ours) | sum n_L (ours) |
+      random paper fit s | paper entire s | paper random s |
+    """
     base = df[df["pattern_error"] == 0] if (df["pattern_error"] == 0).any() else df
     groups = [(mode, method) for mode, method, _ in _groups(base)]
     groups = list(dict.fromkeys(groups))
@@ -243,7 +334,25 @@ def timing_markdown(df: pd.DataFrame) -> str:
 
 
 def error_markdown(df: pd.DataFrame) -> str:
-    """Prediction error (%) per case, mode, method and pattern error: mean, median, max over seeds."""
+    """Prediction error (%) per case, mode, method and pattern error: mean, median, max over seeds.
+
+    Parameters
+    ----------
+    df : DataFrame
+        The result of `evaluate`.
+
+    Returns
+    -------
+    str
+        A Markdown table, one row per (case, mode, method, pattern error), with the mean valid
+        share and the mean number of negatives accepted.
+
+    Examples
+    --------
+    >>> df = evaluate(cases=[0], seeds=[0], modes=["random"], per_task=20)
+    >>> print(error_markdown(df).splitlines()[2])
+    | 0 | random | paper | 0% | 1 | 9.96 | 9.96 | 9.96 | 46 | 1 |
+    """
     header = [
         "case",
         "mode",
@@ -273,9 +382,32 @@ def error_markdown(df: pd.DataFrame) -> str:
 
 
 def run_evaluation(
-    out_dir: str | Path, progress: Callable[[str], None] | None = None, **options
+    out_dir: str | Path, progress: Callable[[str], None] | None = None, **options: Any
 ) -> tuple[pd.DataFrame, dict[str, Path]]:
-    """evaluate(**options), then write evaluation.parquet, error_distribution.png, timing.md."""
+    """`evaluate` (options by keyword), then write evaluation.parquet, error_distribution.png, timing.md.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Where the three files go.
+    progress : callable, optional
+        Passed to `evaluate`.
+    **options
+        The options of `evaluate` (cases, modes, seeds, methods, pattern_errors, per_task,
+        alpha_b, alpha_a).
+
+    Returns
+    -------
+    df : DataFrame
+        The result of `evaluate`.
+    paths : dict of str to Path
+        "table", "figure" and "timing": the files written (timing.md holds both Markdown tables).
+
+    Raises
+    ------
+    DataError
+        When an option is unknown to `evaluate` (see there).
+    """
     out = Path(out_dir)
     df = evaluate(progress=progress, **options)
     paths = {

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Sequence
+from typing import Protocol
 
 import numpy as np
 import pandas as pd
@@ -14,8 +15,19 @@ from capreq.errors import DataError
 from capreq.sim import simulate_trial, trial_seed
 from capreq.space import team_id
 
-# (agent_types, task, team_counts, seed, sim, trial) -> TrialRecord with .completion_s / .completed
-Simulate = Callable[..., object]
+
+class TrialOutcome(Protocol):
+    """What `execute_plan` reads of a simulated trial: a TrialRecord, or anything with these."""
+
+    @property
+    def completion_s(self) -> float:
+        """Seconds until the task was done (NaN when not completed)."""
+        ...
+
+
+# (agent_types, task, team_counts, seed, sim, trial) -> TrialRecord (or another TrialOutcome; an
+# outcome without `completed` counts as not completed)
+Simulate = Callable[..., TrialOutcome]
 COLUMNS = [
     "task",
     "team_id",
@@ -41,9 +53,75 @@ def execute_plan(
     A task starts when the last agent of its team arrives (travel along the planned legs at the
     planned travel times), lasts what the simulator says, and its agents leave when it ends. A trial
     that does not complete lasts sim.time_cap_s and counts as a missed threshold.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The agent types, tasks (thresholds) and sim settings.
+    problem : AllocationProblem
+        The problem the plan solves (its tasks must be tasks of `config`).
+    result : AllocationResult
+        The plan: teams, routes and planned start times.
+    seed : int
+        Base seed of the trials (one trial per task, seeded by `capreq.sim.trial_seed`).
+    simulate : callable, optional
+        ``simulate(agent_types, task, team_counts, seed, sim, trial)`` returning a record with
+        ``completion_s`` (and ``completed``); default `capreq.sim.simulate_trial`.
+
+    Returns
+    -------
+    table : DataFrame
+        One row per served task in execution order: task, team_id, planned_start_s, start_s,
+        finish_s, duration_s, threshold_s, met, completed.
+    mission_s : float
+        When the last agent reaches the terminal depot.
+
+    Raises
+    ------
+    DataError
+        When the result carries no plan, a planned task is not a task of `config`, or the routes
+        visit tasks in a cycle.
+
+    Examples
+    --------
+    One walker serves "near" (10 m from the depot) and then "far"; a stand-in simulator says
+    near takes 25 s and far 45 s (over its 40 s threshold):
+
+    >>> from types import SimpleNamespace
+    >>> import numpy as np
+    >>> from capreq.allocate import AllocationProblem, AllocationResult
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [{"name": "walker", "speed_mps": 1.0, "perception_range_m": 1.0}],
+    ...         "tasks": [
+    ...             {"name": "near", "kind": "explore", "threshold_s": 30},
+    ...             {"name": "far", "kind": "explore", "threshold_s": 40},
+    ...         ],
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> nodes = np.array([10.0, 20.0, 0.0, 0.0])  # near, far, start depot, terminal depot (metres)
+    >>> travel = np.abs(nodes[:, None] - nodes[None])[None]  # (K, M + 2, M + 2) seconds at 1 m/s
+    >>> problem = AllocationProblem(
+    ...     np.ones((1, 1)), np.ones((1, 2)), np.array([1]), travel, np.array([[30.0, 40.0]]), travel,
+    ...     np.array([1e3]), task_names=("near", "far"), agent_types=("walker",),
+    ... )
+    >>> result = AllocationResult(
+    ...     status="optimal", objective=0.0, bound=0.0, gap=0.0, solve_seconds=0.0, teams=np.array([[1, 1]]),
+    ...     routes=[(0, [2, 0, 1, 3])], start_times=np.array([10.0, 50.0]), makespan=110.0,
+    ... )
+    >>> def simulate(agent_types, task, team_counts, seed, sim, trial):
+    ...     return SimpleNamespace(completed=True, completion_s={"near": 25.0, "far": 45.0}[task.name])
+    >>> table, mission_s = execute_plan(config, problem, result, seed=0, simulate=simulate)
+    >>> table[["task", "start_s", "finish_s", "met"]].to_dict("list")
+    {'task': ['near', 'far'], 'start_s': [10.0, 45.0], 'finish_s': [35.0, 90.0], 'met': [True, False]}
+    >>> mission_s
+    110.0
     """
     if not result.has_plan:
-        raise DataError(f"cannot execute a result with status {result.status!r}")
+        raise DataError(f"cannot execute a result with status {result.status.value!r}")
     simulate = simulate_trial if simulate is None else simulate
 
     n_tasks, s, u = problem.n_tasks, problem.start, problem.terminal

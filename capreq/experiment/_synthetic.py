@@ -38,7 +38,29 @@ VALID_SHARE_RANGE = (0.25, 0.6)
 
 @dataclass(frozen=True)
 class CaseSpec:
-    """One row of the paper's Table of test cases, plus the relevant-type rule that sizes its spaces."""
+    """One row of the paper's Table of test cases, plus the relevant-type rule that sizes its spaces.
+
+    Attributes
+    ----------
+    case : int
+        The case number (0-7).
+    n_tasks, n_types, n_capabilities : int
+        M, K and C.
+    n_s : int
+        The most agents of each type in a team.
+    relevant_types : tuple of (int, int)
+        (types per task, number of such tasks) pairs.
+    paper_mean_space : float
+        The paper's mean configuration-space size.
+    paper_entire_s, paper_random_s : float
+        The paper's fit times (s) on the entire space and on random samples.
+
+    Examples
+    --------
+    >>> spec = CASES[1]
+    >>> spec.type_counts(), spec.mean_space()
+    ([4, 4, 5, 5, 5, 5, 5, 5], 6155.0)
+    """
 
     case: int
     n_tasks: int
@@ -72,6 +94,7 @@ def _spec(
     return CaseSpec(case, n_tasks, 6, n_caps, N_PER_TYPE, relevant, paper_mean, entire_s, random_s)
 
 
+# The paper's Table of test cases 0-7 (fit times in s on the paper's Apple M1).
 CASES: dict[int, CaseSpec] = {
     0: _spec(0, 8, 8, ((4, 8),), 1500, 5.8, 0.6),
     1: _spec(1, 8, 8, ((4, 2), (5, 6)), 6000, 20.7, 0.5),
@@ -86,7 +109,29 @@ CASES: dict[int, CaseSpec] = {
 
 @dataclass
 class GroundTruth:
-    """A^g, b^g, their sparsity patterns and every task's configuration space."""
+    """A^g, b^g, their sparsity patterns and every task's configuration space.
+
+    Attributes
+    ----------
+    spec : CaseSpec
+        The case it was drawn for.
+    A : (C, K) float array
+        The true capabilities; each row sums to 1.
+    b : (C, M) float array
+        The true requirements.
+    spaces : list of TeamSpace
+        Each task's configuration space.
+    capability_mask, requirement_mask : bool array
+        The true patterns ``A > 0`` and ``b > 0`` (the paper's A1 and B1).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> truth = make_ground_truth(0, np.random.default_rng(0))
+    >>> teams, tasks, valid = truth.dataset()
+    >>> teams.shape, truth.space_sizes()[:3].tolist(), bool(np.all(truth.labels(teams, tasks) == valid))
+    ((10360, 6), [1295, 1295, 1295], True)
+    """
 
     spec: CaseSpec
     A: np.ndarray  # (C, K)
@@ -140,7 +185,34 @@ class GroundTruth:
 
 
 def make_ground_truth(case: int | CaseSpec, rng: np.random.Generator) -> GroundTruth:
-    """Draw a ground truth for a case of the paper's Table (see the module docstring for the rule)."""
+    """Draw a ground truth for a case of the paper's Table (see the module docstring for the rule).
+
+    Parameters
+    ----------
+    case : int or CaseSpec
+        A key of `CASES`, or a spec of one's own.
+    rng : numpy.random.Generator
+        Every random draw (relevant types, patterns, values, thresholds).
+
+    Returns
+    -------
+    GroundTruth
+
+    Raises
+    ------
+    DataError
+        When the case is unknown, or a spec's relevant types disagree with its task and type
+        counts.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> truth = make_ground_truth(0, np.random.default_rng(0))
+    >>> truth.A.shape, truth.b.shape, (truth.A > 0).sum(axis=1).tolist()
+    ((8, 6), (8, 8), [3, 2, 3, 3, 3, 2, 2, 2])
+    >>> truth.valid_share().round(2).tolist()
+    [0.44, 0.49, 0.56, 0.35, 0.64, 0.33, 0.47, 0.45]
+    """
     if isinstance(case, int) and case not in CASES:
         raise DataError(f"unknown case {case}; known: {sorted(CASES)}")
     spec = CASES[case] if isinstance(case, int) else case
@@ -172,7 +244,7 @@ def _capabilities(spec: CaseSpec, rng: np.random.Generator) -> np.ndarray:
     """A^g: 2-3 holders per capability, every type holds one, U(0.2, 1) values, rows sum to 1."""
     pattern = np.zeros((spec.n_capabilities, spec.n_types), dtype=bool)
     for cap in range(spec.n_capabilities):
-        holders = rng.integers(HOLDERS_PER_CAPABILITY[0], HOLDERS_PER_CAPABILITY[1] + 1)
+        holders = int(rng.integers(HOLDERS_PER_CAPABILITY[0], HOLDERS_PER_CAPABILITY[1] + 1))
         pattern[cap, rng.choice(spec.n_types, size=min(holders, spec.n_types), replace=False)] = True
     for agent in np.flatnonzero(~pattern.any(axis=0)):
         pattern[rng.integers(spec.n_capabilities), agent] = True
@@ -187,7 +259,7 @@ def _requirement_pattern(
     required = np.zeros((spec.n_capabilities, spec.n_tasks), dtype=bool)
     for task in range(spec.n_tasks):
         usable = np.flatnonzero((pattern & relevant[task]).any(axis=1))
-        count = rng.integers(REQUIREMENTS_PER_TASK[0], REQUIREMENTS_PER_TASK[1] + 1)
+        count = int(rng.integers(REQUIREMENTS_PER_TASK[0], REQUIREMENTS_PER_TASK[1] + 1))
         required[rng.choice(usable, size=min(count, len(usable)), replace=False), task] = True
     return required
 
@@ -219,6 +291,34 @@ def flip_pattern(
     Every entry is eligible, except (with keep_rows_nonempty) one whose flip would leave its row all
     False: for the A pattern that would make the capability's LP infeasible (sum_k a_ck = 1), so such
     an entry is skipped and the next random entry is flipped instead.
+
+    Parameters
+    ----------
+    mask : bool array-like
+        The pattern.
+    share : float
+        Share of the entries to flip, in [0, 1].
+    rng : numpy.random.Generator
+        Chooses the entries.
+    keep_rows_nonempty : bool, default False
+        Never empty a row (see above).
+
+    Returns
+    -------
+    bool array
+        The flipped copy.
+
+    Raises
+    ------
+    DataError
+        When `share` is outside [0, 1].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> mask = np.array([[True, False, True], [False, True, False]])
+    >>> flip_pattern(mask, 0.5, np.random.default_rng(0)).astype(int).tolist()
+    [[1, 0, 0], [1, 1, 1]]
     """
     if not 0 <= share <= 1:
         raise DataError(f"share must be in [0, 1], got {share}")

@@ -12,8 +12,8 @@ from capreq.learn._learner import (
     CapabilityLearner,
     NoCapableTypeError,
     NoPositiveTeamError,
-    predict_sparse,
 )
+from capreq.learn._samples import predict_sparse
 from capreq.learn._stage import labelled_samples, learn_from_labels, masks_from_config
 from capreq.learn.negatives import NegativeFit, fit_with_negatives
 

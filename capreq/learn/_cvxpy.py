@@ -35,7 +35,7 @@ def solve_capability_naive(
     alpha_b: float,
     alpha_a: float,
     solver: str | None = None,
-) -> tuple[np.ndarray, np.ndarray, float, str]:
+) -> tuple[np.ndarray, np.ndarray, float, SolverStatus]:
     """Solve one capability LP over all positive teams; (a (K,), b (M,), objective, status).
 
     teams (n, K) and tasks (n,) are the positive samples only; support (K,) and required (M,) are the

@@ -21,11 +21,12 @@ import numpy as np
 from capreq.errors import CapreqError, DataError, InfeasibleError, NotFittedError, UnboundedError
 from capreq.learn._cvxpy import solve_capability_naive
 from capreq.learn._reduce import reduced_block, solve_blocks
+from capreq.learn._samples import _bool_matrix, check_samples, group_positives, predict_sparse
 from capreq.learn.negatives import fit_with_negatives
-from capreq.model import DEFAULT_TOL, CapabilityModel, predict_valid
+from capreq.model import DEFAULT_TOL, CapabilityModel
 from capreq.status import SolverStatus
 
-BACKENDS = ("highs", "cvxpy")
+BACKENDS = ("highs", "cvxpy")  # CapabilityLearner(backend=...): reduced LP on HiGHS, naive cvxpy LP
 
 
 class NoCapableTypeError(InfeasibleError, DataError):
@@ -204,7 +205,7 @@ class CapabilityLearner:
         positives: list[np.ndarray],
         pos_teams: np.ndarray,
         pos_tasks: np.ndarray,
-    ) -> list[tuple[np.ndarray, str, int]]:
+    ) -> list[tuple[np.ndarray, SolverStatus, int]]:
         """Solve the LPs of `caps` with the chosen backend; (a, status, sample rows) per capability."""
         n_types, n_tasks = cap_mask.shape[1], len(positives)
         if self.backend == "highs":
@@ -381,95 +382,6 @@ class CapabilityLearner:
             self.tol,
             meta,
         )
-
-
-def check_samples(
-    teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray | None, n_types: int, n_tasks: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Validate and convert (teams (n, K) counts, tasks (n,) indices, valid (n,) bool)."""
-    teams = np.asarray(teams)
-    if teams.ndim != 2 or teams.shape[1] != n_types:
-        raise DataError(
-            f"teams must have shape (n, {n_types}) (one column per agent type), got {teams.shape}"
-        )
-    if teams.dtype == bool or not np.issubdtype(teams.dtype, np.number):
-        raise DataError(f"teams must hold numeric counts, got dtype {teams.dtype}")
-    if not np.all(np.isfinite(teams)):
-        raise DataError("teams hold non-finite counts")
-    negative = np.flatnonzero((teams < 0).any(axis=1))
-    if len(negative):
-        raise DataError(f"teams hold negative counts (first rows: {negative[:5].tolist()})")
-    tasks = np.asarray(tasks)
-    if tasks.shape != (len(teams),):
-        raise DataError(f"tasks must have shape ({len(teams)},), got {tasks.shape}")
-    if len(tasks) and (not np.issubdtype(tasks.dtype, np.number) or np.any(tasks != np.round(tasks))):
-        raise DataError("tasks must be integer task indices")
-    tasks = tasks.astype(np.int64)
-    bad = np.flatnonzero((tasks < 0) | (tasks >= n_tasks))
-    if len(bad):
-        raise DataError(f"task index out of range [0, {n_tasks}) at rows {bad[:5].tolist()}")
-    if valid is not None:
-        valid = np.asarray(valid)
-        if valid.shape != (len(teams),):
-            raise DataError(f"valid must have shape ({len(teams)},), got {valid.shape}")
-        if valid.dtype != bool:
-            if not np.all(np.isin(valid, (0, 1))):
-                raise DataError("valid must be boolean (or 0/1)")
-            valid = valid.astype(bool)
-    return teams, tasks, valid
-
-
-def predict_sparse(
-    capability_matrix: np.ndarray,
-    requirement_matrix: np.ndarray,
-    teams: np.ndarray,
-    task_idx: np.ndarray,
-    tol: float = DEFAULT_TOL,
-) -> np.ndarray:
-    """Same answer as capreq.model.predict_valid for counts >= 0, checking only rows with b_ci != 0.
-
-    A row with b_ci = 0 holds for every team since A >= 0 and y >= 0, so task by task only the
-    required rows are multiplied out (about C / 3 times less work on the synthetic cases).
-    """
-    capability_matrix = np.asarray(capability_matrix, dtype=float)
-    if np.any(capability_matrix < 0):
-        return predict_valid(capability_matrix, requirement_matrix, teams, task_idx, tol)
-    teams = np.asarray(teams, dtype=float)
-    task_idx = np.asarray(task_idx)
-    accepted = np.ones(len(teams), dtype=bool)
-    order = np.argsort(task_idx, kind="stable")
-    bounds = np.searchsorted(task_idx[order], np.arange(requirement_matrix.shape[1] + 1))
-    for task in range(requirement_matrix.shape[1]):
-        rows = order[bounds[task] : bounds[task + 1]]
-        needed = requirement_matrix[:, task]
-        caps = np.flatnonzero(needed != 0)
-        if len(rows) and len(caps):
-            totals = teams[rows] @ capability_matrix[caps].T
-            accepted[rows] = np.all(totals >= needed[caps] - tol, axis=1)
-    return accepted
-
-
-def group_positives(
-    teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray, n_tasks: int
-) -> list[np.ndarray]:
-    """The positive teams of every task, one (n_i, K) array per task index."""
-    pos_teams, pos_tasks = teams[valid], tasks[valid]
-    order = np.argsort(pos_tasks, kind="stable")
-    bounds = np.searchsorted(pos_tasks[order], np.arange(n_tasks + 1))
-    sorted_teams = pos_teams[order]
-    return [sorted_teams[bounds[i] : bounds[i + 1]] for i in range(n_tasks)]
-
-
-def _bool_matrix(mask: np.ndarray, name: str) -> np.ndarray:
-    """A 2-D bool pattern (0/1 accepted)."""
-    arr = np.asarray(mask)
-    if arr.ndim != 2:
-        raise DataError(f"{name} must be 2-D (capabilities x ...), got shape {arr.shape}")
-    if arr.dtype != bool:
-        if not np.all(np.isin(arr, (0, 1))):
-            raise DataError(f"{name} must be boolean (or 0/1)")
-        arr = arr.astype(bool)
-    return arr
 
 
 def _no_type_message(cap: int) -> str:

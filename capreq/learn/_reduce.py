@@ -143,11 +143,12 @@ def reduced_block(
         a_ub[len(rows) :, -1] = 1.0
     a_eq = np.zeros((1, n_var))
     a_eq[0, :n_a] = 1.0
-    bounds = [(0.0, None)] * (n_a + n_b) + [(None, None)] * int(use_floor)
+    bounds: list[tuple[float | None, float | None]] = [(0.0, None)] * (n_a + n_b)
+    bounds += [(None, None)] * int(use_floor)
     return LPBlock(cols, cost, sparse.csr_matrix(a_ub), sparse.csr_matrix(a_eq), bounds, len(rows))
 
 
-def solve_blocks(blocks: list[LPBlock], n_types: int) -> list[tuple[np.ndarray, str]]:
+def solve_blocks(blocks: list[LPBlock], n_types: int) -> list[tuple[np.ndarray, SolverStatus]]:
     """Solve the independent capability LPs; per block (a (K,), status).
 
     They go to HiGHS as one block-diagonal LP (one solver call instead of C: the per-call overhead
@@ -157,22 +158,26 @@ def solve_blocks(blocks: list[LPBlock], n_types: int) -> list[tuple[np.ndarray, 
     """
     if not blocks:
         return []
-    joint = _linprog(
+    joint_x, joint_status = _linprog(
         np.concatenate([blk.cost for blk in blocks]),
         sparse.block_diag([blk.a_ub for blk in blocks], format="csr"),
         sparse.block_diag([blk.a_eq for blk in blocks], format="csr"),
         [bound for blk in blocks for bound in blk.bounds],
     )
-    if joint[1] is not SolverStatus.OPTIMAL:
+    if joint_status is not SolverStatus.OPTIMAL or joint_x is None:
         return [_split(blk, *_linprog(blk.cost, blk.a_ub, blk.a_eq, blk.bounds), n_types) for blk in blocks]
     offsets = np.cumsum([0] + [len(blk.cost) for blk in blocks])
     return [
-        _split(blk, joint[0][offsets[i] : offsets[i + 1]], joint[1], n_types) for i, blk in enumerate(blocks)
+        _split(blk, joint_x[offsets[i] : offsets[i + 1]], joint_status, n_types)
+        for i, blk in enumerate(blocks)
     ]
 
 
 def _linprog(
-    cost: np.ndarray, a_ub: sparse.csr_matrix, a_eq: sparse.csr_matrix, bounds: list
+    cost: np.ndarray,
+    a_ub: sparse.csr_matrix,
+    a_eq: sparse.csr_matrix,
+    bounds: list[tuple[float | None, float | None]],
 ) -> tuple[np.ndarray | None, SolverStatus]:
     """scipy's HiGHS on one LP; (x or None, status)."""
     from scipy.optimize import linprog

@@ -15,10 +15,58 @@ from capreq.model import CapabilityModel
 
 
 def masks_from_config(config: ExperimentConfig) -> tuple[np.ndarray, np.ndarray]:
-    """(capability_mask (C, K), requirement_mask (C, M)) bool from learning.capability_mask /
-    requirement_mask. A capability missing from capability_mask may be held by every agent type, a
-    task missing from requirement_mask may require every capability (no prior); an empty list means
-    none."""
+    """The sparsity patterns (the paper's A1 and B1) from the config's learning section.
+
+    A capability missing from ``learning.capability_mask`` may be held by every agent type, a task
+    missing from ``learning.requirement_mask`` may require every capability (no prior); an empty
+    list means none.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment config.
+
+    Returns
+    -------
+    capability_mask : (C, K) bool array
+        Which agent types may hold each capability (rows in ``learning.capabilities`` order,
+        columns in agent-type order).
+    requirement_mask : (C, M) bool array
+        Which capabilities each task may require (columns in task order).
+
+    Raises
+    ------
+    ConfigError
+        When a capability is given no agent type (its LP would be infeasible), or a mask names an
+        unknown agent type or capability (which a validated config never does).
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0},
+    ...         ],
+    ...         "tasks": [
+    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
+    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90},
+    ...         ],
+    ...         "learning": {
+    ...             "capabilities": ["P", "M"],
+    ...             "capability_mask": {"M": ["lifter"]},
+    ...             "requirement_mask": {"look": ["P"]},
+    ...         },
+    ...     }
+    ... )
+    >>> capability_mask, requirement_mask = masks_from_config(config)
+    >>> capability_mask.tolist()  # P: no prior, M: lifters only
+    [[True, True], [False, True]]
+    >>> requirement_mask.tolist()  # look: P only, fetch: no prior
+    [[True, True], [False, True]]
+    """
     learning = config.learning
     types, tasks, caps = config.agent_type_names, config.task_names, learning.capabilities
     type_index = {name: k for k, name in enumerate(types)}
@@ -47,7 +95,47 @@ def masks_from_config(config: ExperimentConfig) -> tuple[np.ndarray, np.ndarray]
 def labelled_samples(
     labels: pd.DataFrame, config: ExperimentConfig
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(teams (n, K) int, task indices (n,), valid (n,) bool) from a labels table."""
+    """The learner's arrays (teams, task indices, valid) from a labels table.
+
+    Parameters
+    ----------
+    labels : DataFrame
+        Columns task, valid and one count column per agent type (as `label_trials` writes them).
+    config : ExperimentConfig
+        Gives the agent-type columns and the task order.
+
+    Returns
+    -------
+    teams : (n, K) int64 array
+        Agents per type of each labelled team.
+    tasks : (n,) int64 array
+        Index of each row's task in the config's task order.
+    valid : (n,) bool array
+        The labels.
+
+    Raises
+    ------
+    DataError
+        When a column is missing, a task is unknown, the table is empty, a count is not a
+        non-negative integer or `valid` is not boolean (or 0/1).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [{"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5}],
+    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> labels = pd.DataFrame({"task": ["look", "look"], "scout": [2, 1], "valid": [True, False]})
+    >>> teams, tasks, valid = labelled_samples(labels, config)
+    >>> teams.tolist(), tasks.tolist(), valid.tolist()
+    ([[2], [1]], [0, 0], [True, False])
+    """
     types = config.agent_type_names
     missing = [c for c in ("task", "valid", *types) if c not in labels.columns]
     if missing:
@@ -73,7 +161,60 @@ def labelled_samples(
 def learn_from_labels(
     labels: pd.DataFrame, config: ExperimentConfig
 ) -> tuple[CapabilityModel, dict[str, Any]]:
-    """Fit A and b to the labels with the config's learner settings; (model, JSON-ready report)."""
+    """The learn stage: fit A and b to the validity labels with the config's learner settings.
+
+    The masks come from `masks_from_config`, the options (alpha_b, alpha_a, backend,
+    use_negatives, negative_options) from ``config.learning``; `CapabilityLearner` does the fit.
+
+    Parameters
+    ----------
+    labels : DataFrame
+        The labels table (`capreq.trials.label_trials`): task, valid and one count column per
+        agent type.
+    config : ExperimentConfig
+        The experiment config.
+
+    Returns
+    -------
+    model : CapabilityModel
+        The learned, named A and b (fit settings and LP statuses in ``meta``).
+    report : dict
+        JSON-ready summary (learn_report.json): settings, fit_seconds, label counts,
+        negatives_accepted, training_error, per capability its status, objective and LP rows, per
+        task its team counts and errors.
+
+    Raises
+    ------
+    DataError
+        When the labels table is malformed (see `labelled_samples`), or a task that requires a
+        capability has no valid team (its requirement would be unbounded).
+    ConfigError
+        When the masks are unusable (see `masks_from_config`).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0},
+    ...         ],
+    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> labels = pd.DataFrame(
+    ...     {"task": ["look"] * 3, "scout": [2, 0, 1], "lifter": [0, 1, 0], "valid": [True, True, False]}
+    ... )
+    >>> model, report = learn_from_labels(labels, config)
+    >>> model.predict(labels[["scout", "lifter"]].to_numpy(), list(labels["task"])).tolist()
+    [True, True, False]
+    >>> report["training_error"], report["capabilities"][0]["status"]
+    (0.0, 'optimal')
+    """
     capability_mask, requirement_mask = masks_from_config(config)
     teams, tasks, valid = labelled_samples(labels, config)
     _check_positives(tasks, valid, requirement_mask, config)

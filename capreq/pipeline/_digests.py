@@ -63,7 +63,30 @@ def stage_config(config: ExperimentConfig, stage: str) -> dict[str, Any]:
 
 
 def code_digest(modules: Sequence[str]) -> str:
-    """Digest of the source of library modules (a package: all its .py files); absent ones count too."""
+    """Digest of the source of library modules (a package: all its .py files); absent ones count too.
+
+    The modules are found without being imported. The digest covers each name and the file names
+    and bytes of its sources, so an edit, a new module in a package, or a module that appears or
+    vanishes all change it.
+
+    Parameters
+    ----------
+    modules : sequence of str
+        Dotted module or package names ("capreq.sim", "capreq.trials._labels"), in a fixed order.
+
+    Returns
+    -------
+    str
+        A SHA-256 hex digest (64 characters).
+
+    Examples
+    --------
+    >>> digest = code_digest(["capreq.space"])
+    >>> len(digest), digest == code_digest(["capreq.space"])
+    (64, True)
+    >>> code_digest(["no_such_module"]) == code_digest([])  # the name of an absent module counts
+    False
+    """
     digest = hashlib.sha256()
     for name in modules:
         digest.update(name.encode())
@@ -88,7 +111,46 @@ def _module_sources(name: str) -> list[Path]:
 
 
 def stage_key_parts(config: ExperimentConfig, stage: str) -> dict[str, Any]:
-    """Config sections and library-code digest that, with input digests, key a stage's cache."""
+    """Config sections and library-code digest that, with input digests, key a stage's cache.
+
+    Only what the stage reads is in it: changing `learning` leaves the sample, simulate and label
+    keys alone, and the simulate key holds each task's name and kind only (not its threshold) and
+    no `sim.workers`.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment's config.
+    stage : str
+        A stage name (see STAGES).
+
+    Returns
+    -------
+    dict
+        "stage" (the name), "config" (the JSON-ready sections of `stage_config`) and "code" (the
+        `code_digest` of the stage's library code).
+
+    Raises
+    ------
+    ConfigError
+        When the stage name is unknown.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config({
+    ...     "experiment": "demo",
+    ...     "agent_types": [{"name": "scout", "speed_mps": 0.5, "perception_range_m": 1.0}],
+    ...     "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
+    ...     "learning": {"capabilities": ["P"], "capability_mask": {"P": ["scout"]},
+    ...                  "requirement_mask": {"look": ["P"]}},
+    ... })
+    >>> parts = stage_key_parts(config, "learn")
+    >>> sorted(parts), list(parts["config"])
+    (['code', 'config', 'stage'], ['agent_types', 'tasks', 'labeling', 'learning'])
+    >>> stage_key_parts(config, "simulate")["config"]["tasks"]
+    [{'name': 'look', 'kind': 'explore'}]
+    """
     return {
         "stage": stage,
         "config": stage_config(config, stage),

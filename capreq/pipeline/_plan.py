@@ -13,7 +13,17 @@ from capreq.pipeline._stages import STAGE_SPECS, stage_spec
 
 @dataclass(frozen=True)
 class StagePlan:
-    """What a run does with one stage: 'cache' (rerun only if stale), 'force', or 'skip'."""
+    """What a run does with one stage: 'cache' (rerun only if stale), 'force', or 'skip'.
+
+    Attributes
+    ----------
+    stage : str
+        The stage's name (see STAGES).
+    action : {"cache", "force", "skip"}
+        "cache": run unless its cached result is still valid; "force": run; "skip": do not run.
+    reason : str
+        Why it is forced or skipped ("--from learn", "no allocation section", ...); "" for cache.
+    """
 
     stage: str
     action: str
@@ -23,7 +33,49 @@ class StagePlan:
 def plan_run(
     config: ExperimentConfig, from_stage: str | None = None, only: str | None = None
 ) -> list[StagePlan]:
-    """Plan a pipeline run: `from_stage` forces it and what follows; `only` forces one stage, no later."""
+    """Plan a pipeline run: `from_stage` forces it and what follows; `only` forces one stage, no later.
+
+    Stages before the forced one come from their cache (rerunning when stale); `allocate` and
+    `execute` are skipped when the config has no `allocation` section.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment's config.
+    from_stage : str, optional
+        Force this stage and every later one (`capreq run --from`).
+    only : str, optional
+        Force this stage and skip every later one (`capreq run --only`).
+
+    Returns
+    -------
+    list of StagePlan
+        One plan per stage, in pipeline order (STAGES).
+
+    Raises
+    ------
+    ConfigError
+        When both `from_stage` and `only` are given, a stage name is unknown, or the named stage
+        needs an `allocation` section the config lacks.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config({
+    ...     "experiment": "demo",
+    ...     "agent_types": [{"name": "scout", "speed_mps": 0.5, "perception_range_m": 1.0}],
+    ...     "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
+    ...     "learning": {"capabilities": ["P"], "capability_mask": {"P": ["scout"]},
+    ...                  "requirement_mask": {"look": ["P"]}},
+    ... })
+    >>> [(p.stage, p.action) for p in plan_run(config, from_stage="learn")]  # doctest: +NORMALIZE_WHITESPACE
+    [('sample', 'cache'), ('simulate', 'cache'), ('label', 'cache'), ('learn', 'force'),
+     ('allocate', 'skip'), ('execute', 'skip'), ('visualize', 'force')]
+    >>> plan_run(config, only="allocate")
+    Traceback (most recent call last):
+    ...
+    capreq.errors.ConfigError: stage 'allocate' needs an `allocation` section in the config
+    """
     if from_stage and only:
         raise ConfigError("--from and --only exclude each other: pick one")
     for name in (from_stage, only):

@@ -31,7 +31,21 @@ ARTIFACTS: dict[str, str] = {
 
 @dataclass(frozen=True)
 class StageSpec:
-    """What a stage reads and writes, which config sections and library code its result depends on."""
+    """What a stage reads and writes, which config sections and library code its result depends on.
+
+    Attributes
+    ----------
+    name : str
+        The stage ("sample", "simulate", "label", "learn", "allocate", "execute", "visualize").
+    reads, writes : tuple of str
+        The artifacts (keys of ARTIFACTS) it reads and writes.
+    sections : tuple of str
+        The top-level config sections in its cache key.
+    code : tuple of str
+        The library modules or packages whose source is in its cache key.
+    needs_allocation : bool
+        Skipped when the config has no `allocation` section.
+    """
 
     name: str
     reads: tuple[str, ...]
@@ -94,7 +108,33 @@ STAGES: tuple[str, ...] = tuple(spec.name for spec in STAGE_SPECS)
 
 
 def stage_spec(stage: str) -> StageSpec:
-    """The spec of a stage, or a ConfigError listing the known stages."""
+    """The spec of a stage, or a ConfigError listing the known stages.
+
+    Parameters
+    ----------
+    stage : str
+        A stage name (see STAGES).
+
+    Returns
+    -------
+    StageSpec
+        Its entry in STAGE_SPECS.
+
+    Raises
+    ------
+    ConfigError
+        When no stage has that name.
+
+    Examples
+    --------
+    >>> spec = stage_spec("learn")
+    >>> spec.reads, spec.sections
+    (('trials', 'labels'), ('agent_types', 'tasks', 'labeling', 'learning'))
+    >>> stage_spec("lern")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    capreq.errors.ConfigError: unknown stage 'lern'; stages: sample, simulate, label, learn, ...
+    """
     for spec in STAGE_SPECS:
         if spec.name == stage:
             return spec
@@ -102,7 +142,32 @@ def stage_spec(stage: str) -> StageSpec:
 
 
 def artifact_path(exp_dir: str | Path, name: str) -> Path:
-    """Where artifact `name` lives under an experiment dir."""
+    """Where artifact `name` lives under an experiment dir.
+
+    Parameters
+    ----------
+    exp_dir : str or Path
+        The experiment's folder (``config.experiment_dir()``: data_dir / experiment).
+    name : str
+        An artifact name, a key of ARTIFACTS ("trials", "model", "recordings", ...).
+
+    Returns
+    -------
+    Path
+        The file, or the folder for "recordings" and "report"; it need not exist.
+
+    Raises
+    ------
+    KeyError
+        When `name` is not an artifact; the message lists the known ones.
+
+    Examples
+    --------
+    >>> artifact_path("data/demo", "model").as_posix()
+    'data/demo/model.json'
+    >>> artifact_path("data/demo", "recordings").as_posix()
+    'data/demo/recordings'
+    """
     if name not in ARTIFACTS:
         raise KeyError(f"unknown artifact {name!r}; known: {sorted(ARTIFACTS)}")
     return Path(exp_dir) / ARTIFACTS[name].rstrip("/")

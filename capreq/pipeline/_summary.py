@@ -65,7 +65,7 @@ def _plain(value: Any) -> Any:
 
 
 def matrix_markdown(
-    long: pd.DataFrame, index: str, columns: str, values: str = "value", title: str = "", digits: int = 3
+    long: pd.DataFrame, index: str, columns: str, *, values: str = "value", title: str = "", digits: int = 3
 ) -> str:
     """A long table (e.g. capability, agent_type, value) as a markdown matrix."""
     wide = long.pivot_table(index=index, columns=columns, values=values, aggfunc="first", sort=False)

@@ -26,7 +26,56 @@ def simulate_trial(
     sim: SimConfig,
     trial: int = 0,
 ) -> TrialRecord:
-    """Run one trial of `team_counts` (agents per type, config order) at `task`; seeded, deterministic."""
+    """Run one trial of `team_counts` (agents per type, config order) at `task`; seeded, deterministic.
+
+    The robots start side by side on the region's bottom edge and follow the greedy team strategy
+    over the lossy team radio until the task is done (explore: the coverage share reached; pick
+    tasks: every block picked), impossible (a block no robot lifts) or the time cap is hit.
+
+    Parameters
+    ----------
+    agent_types : list of AgentTypeConfig
+        Every agent type, in config order.
+    task : TaskConfig
+        The task (its kind sets the blocks and the goal).
+    team_counts : sequence of int
+        Agents per type (>= 0, at least one robot).
+    seed : int
+        Seeds the trial's one random generator (see `trial_seed`).
+    sim : SimConfig
+        Region, clock, time cap, noise and radio settings.
+    trial : int, default 0
+        The trial's number, stored in the record.
+
+    Returns
+    -------
+    TrialRecord
+        The outcome, the (subsampled) trajectory, the blocks, the events and meta (distances,
+        energy, messages, pick attempts, blocks picked, final coverage).
+
+    Raises
+    ------
+    ValueError
+        When `team_counts` has the wrong length, a negative count, or no robot.
+
+    Examples
+    --------
+    >>> from capreq.config import AgentTypeConfig, SimConfig, TaskConfig
+    >>> scout = AgentTypeConfig(name="scout", speed_mps=1.0, perception_range_m=1.5)
+    >>> lifter = AgentTypeConfig(
+    ...     name="lifter", speed_mps=0.5, perception_range_m=1.0, manipulation="light",
+    ...     pick_time_s={"light": 4.0},
+    ... )
+    >>> fetch = TaskConfig(name="fetch", kind="pick_light", threshold_s=90)
+    >>> sim = SimConfig(region_m=3.0, n_blocks=2)
+    >>> record = simulate_trial([scout, lifter], fetch, [1, 1], seed=7, sim=sim)
+    >>> record.completed, record.completion_s, [event.kind for event in record.events]
+    (True, 13.5, ['claimed', 'picked', 'claimed', 'picked', 'done'])
+    >>> simulate_trial([scout, lifter], fetch, [1, 1], seed=7, sim=sim).completion_s  # same seed
+    13.5
+    >>> simulate_trial([scout, lifter], fetch, [1, 0], seed=7, sim=sim).failure
+    'no robot in the team can lift a light block'
+    """
     if len(team_counts) != len(agent_types):
         raise ValueError(f"team has {len(team_counts)} counts for {len(agent_types)} agent types")
     if any(int(c) < 0 for c in team_counts) or sum(int(c) for c in team_counts) == 0:
@@ -111,7 +160,9 @@ class _Trial:
         """Step until the task is done, impossible, or the time cap is hit."""
         sim = self.sim
         stride = max(1, round(1.0 / (sim.pose_hz * sim.dt_s)))
-        times, poses, coverage = [], [], []
+        times: list[float] = []
+        poses: list[np.ndarray] = []
+        coverage: list[float] = []
         self._observe()
         failure = self._impossible()
         completion = np.nan
@@ -140,7 +191,7 @@ class _Trial:
             self.events.append(TrialEvent(self.now, -1, "not_completed", failure))
         return self._result(completion, failure, times, poses, coverage)
 
-    def _record(self, times: list, poses: list, coverage: list) -> None:
+    def _record(self, times: list[float], poses: list[np.ndarray], coverage: list[float]) -> None:
         """Append the current poses and coverage to the (subsampled) trajectory."""
         times.append(self.now)
         poses.append(np.column_stack([self.pos, self.yaw]))
@@ -376,7 +427,12 @@ class _Trial:
         return float(share * base * np.exp(robot.pick_time_noise * self.rng.standard_normal()))
 
     def _result(
-        self, completion: float, failure: str | None, times: list, poses: list, coverage: list
+        self,
+        completion: float,
+        failure: str | None,
+        times: list[float],
+        poses: list[np.ndarray],
+        coverage: list[float],
     ) -> TrialRecord:
         """Pack the outcome and the trajectory into a TrialRecord."""
         blocks = tuple(

@@ -22,17 +22,54 @@ from dataclasses import dataclass
 from capreq.config import TaskConfig
 from capreq.errors import ConfigError
 
+# (task, team: agent type -> count, seed) -> completion time in seconds, or None when not completed
 Evaluator = Callable[["TaskConfig", dict[str, int], int], "float | None"]
 _CALLABLE = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
 COMMAND_PREFIX = "cmd:"
 
 
 class EvaluatorError(RuntimeError):
-    """An evaluator ran but gave no usable answer (bad output, non-zero exit, timeout)."""
+    """An evaluator ran but gave no usable answer (bad output, non-zero exit, timeout).
+
+    The sweep records it as a crashed trial (its failure starts with `CRASH_PREFIX`).
+    """
 
 
 def load_evaluator(spec: str, timeout_s: float = 60.0) -> Evaluator:
-    """Turn a config spelling into an evaluator; a ConfigError names what is wrong with it."""
+    """Turn a config spelling (``sim.evaluator``) into an evaluator; a ConfigError names what is wrong.
+
+    Parameters
+    ----------
+    spec : str
+        ``"package.module:function"`` (imported now) or ``"cmd: <command template>"`` with
+        ``{task} {team} {seed} {kind} {threshold}`` placeholders (see the module docstring).
+    timeout_s : float, default 60.0
+        Time limit of each command run.
+
+    Returns
+    -------
+    Evaluator
+        The function, or a `CommandEvaluator`: (task, team, seed) -> completion time or None.
+
+    Raises
+    ------
+    ConfigError
+        When the spelling is neither form, the command template is empty, the module cannot be
+        imported or has no such callable.
+
+    Examples
+    --------
+    >>> from capreq.config import TaskConfig
+    >>> evaluator = load_evaluator("cmd: echo {threshold}")
+    >>> evaluator
+    CommandEvaluator(template='echo {threshold}', timeout_s=60.0)
+    >>> evaluator(TaskConfig(name="look", kind="explore", threshold_s=60), {"scout": 1}, 0)
+    60.0
+    >>> load_evaluator("my_rig")
+    Traceback (most recent call last):
+    ...
+    capreq.errors.ConfigError: sim.evaluator: 'my_rig' is neither 'module:function' nor 'cmd: <command>'
+    """
     spec = spec.strip()
     if spec.startswith(COMMAND_PREFIX):
         template = spec[len(COMMAND_PREFIX) :].strip()
@@ -54,7 +91,35 @@ def load_evaluator(spec: str, timeout_s: float = 60.0) -> Evaluator:
 
 @dataclass(frozen=True)
 class CommandEvaluator:
-    """Runs an external command per trial and parses the completion time it prints."""
+    """Runs an external command per trial and parses the completion time it prints.
+
+    The template is split like a shell would (but run without one) and each part formatted with
+    task, kind, team (the team id), seed and threshold. The last line of stdout is the completion
+    time; "nan", "none", "null", "inf" or nothing means not completed.
+
+    Parameters
+    ----------
+    template : str
+        The command, e.g. ``"./my_sim --task {task} --team {team} --seed {seed}"``.
+    timeout_s : float, default 60.0
+        Time limit of each run.
+
+    Raises
+    ------
+    ConfigError
+        (on call) When the template names an unknown placeholder.
+    EvaluatorError
+        (on call) When the command times out, cannot start, exits non-zero or prints no time.
+
+    Examples
+    --------
+    >>> from capreq.config import TaskConfig
+    >>> look = TaskConfig(name="look", kind="explore", threshold_s=60)
+    >>> CommandEvaluator("echo {seed}")(look, {"scout": 2, "lifter": 1}, 42)
+    42.0
+    >>> CommandEvaluator("echo none")(look, {"scout": 2, "lifter": 1}, 42) is None
+    True
+    """
 
     template: str
     timeout_s: float = 60.0

@@ -32,13 +32,38 @@ from capreq.trials.trace import write_trial_mcap
 SIM_VERSION = "1"  # bump when trial semantics change outside the physics modules
 # Their code is in the digest (the settings are in it as values: see sim_digest).
 PHYSICS_MODULES = ("_engine.py", "_behaviours.py", "_world.py")
+# The trials table's columns (the agent-type count columns follow team_id).
 TRIAL_COLUMNS = ("task", "team_id", "trial", "seed", "completion_s", "completed", "failure", "trace")
-CRASH_PREFIX = "crash: "
-Progress = Callable[[int, int], None]
+CRASH_PREFIX = "crash: "  # starts the failure of a trial that raised (such rows are rerun on resume)
+Progress = Callable[[int, int], None]  # progress(trials done, trials in total)
 
 
 def trial_seed(base_seed: int, task: str, team_id: str, trial: int) -> int:
-    """Stable per-trial seed from (base seed, task, team, trial): same inputs, same seed, any machine."""
+    """Stable per-trial seed from (base seed, task, team, trial): same inputs, same seed, any machine.
+
+    Parameters
+    ----------
+    base_seed : int
+        The experiment's seed.
+    task : str
+        The task's name.
+    team_id : str
+        The team's id, e.g. "0-1-0-2-1".
+    trial : int
+        The trial's number.
+
+    Returns
+    -------
+    int
+        A non-negative seed below 2**63 (from numpy's SeedSequence).
+
+    Examples
+    --------
+    >>> trial_seed(0, "look", "1-0", 0)
+    1530133854673364100
+    >>> trial_seed(0, "look", "1-0", 1) == trial_seed(0, "look", "1-0", 1)
+    True
+    """
     words = [
         int(base_seed) & 0xFFFFFFFF,
         (int(base_seed) >> 32) & 0xFFFFFFFF,
@@ -51,7 +76,43 @@ def trial_seed(base_seed: int, task: str, team_id: str, trial: int) -> int:
 
 
 def sim_digest(config: ExperimentConfig, evaluator: Any = None) -> str:
-    """What a trial's outcome depends on: physics, sim settings, task kinds, seed (not thresholds)."""
+    """What a trial's outcome depends on: physics, sim settings, task kinds, seed (not thresholds).
+
+    Stored with every finished trial: a trial is reused on resume only while the digest matches.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        Gives the seed, agent types, task kinds and the sim settings (without workers,
+        log_traces and trials, which do not change an outcome).
+    evaluator : Evaluator or str, optional
+        A user evaluator replacing the simulator (its spelling or module:qualname is hashed).
+
+    Returns
+    -------
+    str
+        SHA-256 hex digest; it also covers the source of the physics modules.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
+    ...         "sampling": {"max_per_type": 1},
+    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> fewer = config.model_copy(update={"sim": config.sim.model_copy(update={"trials": 1})})
+    >>> sim_digest(config) == sim_digest(fewer), sim_digest(config) == sim_digest(config, "cmd: ./rig")
+    (True, False)
+    """
     sim = config.sim.model_dump(mode="json")
     for key in ("workers", "log_traces", "trials"):
         sim.pop(key)
@@ -76,7 +137,47 @@ def physics_code_digest() -> str:
 
 
 def validate_teams(config: ExperimentConfig, teams: pd.DataFrame) -> None:
-    """Name every bad row before any trial runs: unknown task, bad counts, a type the task forbids."""
+    """Name every bad row before any trial runs: unknown task, bad counts, a type the task forbids.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The agent types and tasks.
+    teams : DataFrame
+        The teams table: task, team_id and one count column per agent type.
+
+    Raises
+    ------
+    DataError
+        When a column is missing, counts are not non-negative integers with at least one agent,
+        or a team_id disagrees with its counts.
+    ConfigError
+        When a task is unknown or a team holds an agent type its task does not allow.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
+    ...         "sampling": {"max_per_type": 1},
+    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> import pandas as pd
+    >>> teams = pd.DataFrame({"task": ["look"], "team_id": ["1-0"], "scout": [1], "lifter": [0]})
+    >>> validate_teams(config, teams)
+    >>> validate_teams(config, teams.assign(team_id="1-1"))
+    Traceback (most recent call last):
+    ...
+    capreq.errors.DataError: teams row 0: team_id '1-1' does not match counts 1-0
+    """
     types = config.agent_type_names
     missing = [c for c in ("task", "team_id", *types) if c not in teams.columns]
     if missing:
@@ -114,11 +215,77 @@ def run_sweep(
     config: ExperimentConfig,
     teams: pd.DataFrame,
     out_dir: Path,
+    *,
     workers: int | None = None,
     progress: Progress | None = None,
     evaluator: Evaluator | str | None = None,
 ) -> pd.DataFrame:
-    """Run config.sim.trials trials of every (task, team) row; returns the trials table (see module doc)."""
+    """The simulate stage: run ``config.sim.trials`` trials of every (task, team) row, resumably.
+
+    Each trial runs with `trial_seed` and writes its row to ``out_dir/trials.d/<task>/<team>/
+    <trial>.json`` (and, with ``sim.log_traces``, its MCAP under ``out_dir/traces/``) as soon as it
+    finishes; a rerun reuses every row whose `sim_digest` still matches and runs only the rest.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment config.
+    teams : DataFrame
+        The teams table (`capreq.trials.sample_teams`); repeated (task, team_id) rows run once.
+    out_dir : Path
+        The experiment's folder.
+    workers : int, optional
+        Worker processes (default ``sim.workers``; 1, a single job or an unpicklable evaluator
+        run in-process).
+    progress : callable, optional
+        Called as ``progress(done, total)`` after every trial (and once at the start).
+    evaluator : Evaluator or str, optional
+        Replaces the simulator (default ``sim.evaluator``); no MCAPs are written then.
+
+    Returns
+    -------
+    DataFrame
+        The trials table (`trials_frame`).
+
+    Raises
+    ------
+    DataError, ConfigError
+        When a team row is bad (see `validate_teams`) or the evaluator spelling is (see
+        `load_evaluator`), before any trial runs. A trial that raises does not stop the sweep: its
+        failure starts with `CRASH_PREFIX`.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
+    ...         "sampling": {"max_per_type": 1},
+    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> import pathlib
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from capreq.trials import sample_teams
+    >>> teams = sample_teams(config, np.random.default_rng(0))
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     trials = run_sweep(config, teams, pathlib.Path(tmp))
+    ...     again = run_sweep(config, teams, pathlib.Path(tmp), progress=print)
+    6 6
+    >>> trials[["team_id", "trial", "completed"]].to_dict("list")
+    ... # doctest: +NORMALIZE_WHITESPACE
+    {'team_id': ['0-1', '0-1', '1-0', '1-0', '1-1', '1-1'], 'trial': [0, 1, 0, 1, 0, 1],
+     'completed': [True, True, True, True, True, True]}
+    >>> again.equals(trials)
+    True
+    """
     validate_teams(config, teams)
     out_dir = Path(out_dir)
     spec = evaluator if evaluator is not None else config.sim.evaluator
@@ -151,7 +318,45 @@ def run_sweep(
 
 
 def trials_frame(config: ExperimentConfig, rows: list[dict]) -> pd.DataFrame:
-    """The trials table in config task order, then team, then trial."""
+    """The trials table in config task order, then team, then trial.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The agent types and the task order.
+    rows : list of dict
+        Trial rows as the sweep stores them: task, team_id, counts, trial, seed, completion_s
+        (None when not completed), completed, failure, trace.
+
+    Returns
+    -------
+    DataFrame
+        Columns task, team_id, one count column per agent type, then trial, seed, completion_s
+        (NaN when not completed), completed, failure, trace (`TRIAL_COLUMNS`).
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
+    ...         "sampling": {"max_per_type": 1},
+    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> row = {"task": "look", "team_id": "1-0", "counts": [1, 0], "trial": 0, "seed": 5,
+    ...        "completion_s": None, "completed": False, "failure": "time cap", "trace": ""}
+    >>> trials_frame(config, [row]).to_dict("records")
+    ... # doctest: +NORMALIZE_WHITESPACE
+    [{'task': 'look', 'team_id': '1-0', 'scout': 1, 'lifter': 0, 'trial': 0, 'seed': 5,
+      'completion_s': nan, 'completed': False, 'failure': 'time cap', 'trace': ''}]
+    """
     types = config.agent_type_names
     order = {name: i for i, name in enumerate(config.task_names)}
     records = []

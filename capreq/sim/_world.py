@@ -124,7 +124,26 @@ def _placement_boxes(n: int, sim: SimConfig, rng: np.random.Generator) -> list[t
 
 
 def can_lift(agent_type: AgentTypeConfig, block_kind: str) -> bool:
-    """Whether an agent type's manipulator lifts blocks of `block_kind` ("heavy" lifts both kinds)."""
+    """Whether an agent type's manipulator lifts blocks of `block_kind` ("heavy" lifts both kinds).
+
+    Parameters
+    ----------
+    agent_type : AgentTypeConfig
+        Its ``manipulation`` is "none", "light" or "heavy".
+    block_kind : str
+        "light" or "heavy" (any other kind counts as heavy).
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> from capreq.config import AgentTypeConfig
+    >>> lifter = AgentTypeConfig(name="lifter", speed_mps=0.5, perception_range_m=1.0, manipulation="light")
+    >>> can_lift(lifter, "light"), can_lift(lifter, "heavy")
+    (True, False)
+    """
     if block_kind == "light":
         return agent_type.manipulation in ("light", "heavy")
     return agent_type.manipulation == "heavy"

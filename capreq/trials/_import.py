@@ -15,14 +15,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from capreq.config import ExperimentConfig
+from capreq.config import ExperimentConfig, TaskConfig
 from capreq.errors import DataError
 from capreq.space import parse_team, team_id
 from capreq.trials._labels import repeated_trial
 from capreq.trials._sampling import task_space
-
-# numpy, pandas and the config are imported inside the functions: the CLI registers import-trials at
-# start-up, and `capreq --help` must not pay ~1.5 s for pandas.
 
 REQUIRED = ("task", "trial", "completion_s")
 TEAM_COLUMNS = ("team", "team_id")
@@ -48,7 +45,33 @@ class _Where:
 
 
 def read_table(path: str | Path) -> pd.DataFrame:
-    """Read a CSV/TSV or Parquet table, naming the file on any failure."""
+    """Read a CSV/TSV or Parquet table, naming the file on any failure.
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``.csv``/``.txt`` (comma-separated), ``.tsv`` or ``.parquet``/``.pq`` file. Text tables
+        are read as strings, blanks kept as "".
+
+    Returns
+    -------
+    DataFrame
+
+    Raises
+    ------
+    DataError
+        When the file is missing, cannot be parsed or has another suffix.
+
+    Examples
+    --------
+    >>> import pathlib
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = pathlib.Path(tmp) / "trials.csv"
+    ...     _ = path.write_text("task,trial\\nlook,0\\n")
+    ...     read_table(path).to_dict("list")
+    {'task': ['look'], 'trial': ['0']}
+    """
     path = Path(path)
     if not path.exists():
         raise DataError(f"{path}: trial table not found")
@@ -68,7 +91,65 @@ def read_table(path: str | Path) -> pd.DataFrame:
 def import_trials(
     path: str | Path, config: ExperimentConfig, extra_columns: Sequence[str] = ()
 ) -> pd.DataFrame:
-    """Read, check and convert a table of real trials to the simulator's trials table (seed -1)."""
+    """Read, check and convert a table of real trials to the simulator's trials table (seed -1).
+
+    The input columns are described in the module docstring (task, the team, trial,
+    completion_s; optional completed, failure, seed and trace). Every team must lie in its task's
+    configuration space.
+
+    Parameters
+    ----------
+    path : str or Path
+        A CSV, TSV or Parquet file (see `read_table`).
+    config : ExperimentConfig
+        The agent types (the team's columns), tasks and sampling limits.
+    extra_columns : sequence of str, default ()
+        Further columns to require and carry through unchanged (any other unknown column is an
+        error).
+
+    Returns
+    -------
+    DataFrame
+        The trials table: task, team_id, one count column per agent type, trial, seed (-1 unless
+        given), completion_s (NaN when not completed), completed, failure, trace, then
+        `extra_columns`.
+
+    Raises
+    ------
+    DataError
+        Naming the file, the 1-based data row (CSV: and line) and the column: a missing or
+        unknown column, an unknown task, a bad count, team, number or boolean, a team outside its
+        task's space, or a (task, team, trial) seen twice.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [
+    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
+    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
+    ...         ],
+    ...         "sampling": {"max_per_type": 2},
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> import pathlib
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = pathlib.Path(tmp) / "rig.csv"
+    ...     _ = path.write_text("task,team,trial,completion_s\\nlook,1-0,0,41.5\\nfetch,0-2,0,\\n")
+    ...     trials = import_trials(path, config)
+    >>> trials[["task", "team_id", "lifter", "completion_s", "completed", "seed"]].to_dict("list")
+    ... # doctest: +NORMALIZE_WHITESPACE
+    {'task': ['look', 'fetch'], 'team_id': ['1-0', '0-2'], 'lifter': [0, 2],
+     'completion_s': [41.5, nan], 'completed': [True, False], 'seed': [-1, -1]}
+    """
     path = Path(path)
     raw = read_table(path)
     where = _Where(path)
@@ -117,7 +198,7 @@ def _team_counts(
             f"{where.path}: column(s) {unknown}: unknown agent type; the config defines "
             f"{types} (pass extra_columns / --keep to carry other columns through)"
         )
-    if len(present) == len(types):
+    if team_column is None or len(present) == len(types):  # no team column: every count column is there
         counts = np.column_stack([_integers(raw[name], where, name) for name in types])
         if team_column is not None:
             _check_team_column(raw[team_column], counts, where, team_column)
@@ -254,7 +335,7 @@ def _check_spaces(table: pd.DataFrame, counts: np.ndarray, config: ExperimentCon
         )
 
 
-def _space_reason(team: np.ndarray, task, config: ExperimentConfig) -> str:
+def _space_reason(team: np.ndarray, task: TaskConfig, config: ExperimentConfig) -> str:
     """Why a team lies outside a task's configuration space."""
     types = config.agent_type_names
     allowed = set(task.allowed_types or types)

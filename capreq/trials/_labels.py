@@ -29,7 +29,38 @@ EPS = 1e-9
 def success_lower_bound(
     n_success: np.ndarray, n_trials: np.ndarray, rule: str, confidence: float
 ) -> np.ndarray:
-    """The rule's lower estimate of P(success): the share for k_of_n, else a one-sided lower bound."""
+    """The rule's lower estimate of P(success): the share for k_of_n, else a one-sided lower bound.
+
+    Parameters
+    ----------
+    n_success : array-like of int
+        Successful trials of each team.
+    n_trials : array-like of int
+        Trials of each team (0 gives 0).
+    rule : {"k_of_n", "wilson", "clopper_pearson"}
+        "k_of_n": the success share; "wilson" / "clopper_pearson": that one-sided lower
+        confidence bound on the success probability.
+    confidence : float
+        Confidence level of the bounds (ignored by k_of_n).
+
+    Returns
+    -------
+    float array
+        One estimate in [0, 1] per team.
+
+    Raises
+    ------
+    ConfigError
+        When the rule is unknown.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> success_lower_bound(np.array([4, 5]), np.array([5, 5]), "k_of_n", 0.9).tolist()
+    [0.8, 1.0]
+    >>> success_lower_bound(np.array([4, 5]), np.array([5, 5]), "wilson", 0.9).round(3).tolist()
+    [0.514, 0.753]
+    """
     k = np.asarray(n_success, dtype=float)
     n = np.asarray(n_trials, dtype=float)
     share = np.divide(k, n, out=np.zeros_like(k), where=n > 0)
@@ -54,7 +85,30 @@ def success_lower_bound(
 
 
 def required_successes(n_trials: int, rule: str, min_probability: float, confidence: float) -> int:
-    """Fewest successes out of n_trials that make a team valid (n_trials + 1 if none can)."""
+    """Fewest successes out of n_trials that make a team valid (n_trials + 1 if none can).
+
+    Parameters
+    ----------
+    n_trials : int
+        Trials per team.
+    rule : {"k_of_n", "wilson", "clopper_pearson"}
+        The labeling rule.
+    min_probability : float
+        The success probability a valid team must reach.
+    confidence : float
+        Confidence level of the bounds (ignored by k_of_n).
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> required_successes(5, "k_of_n", 0.8, 0.9)  # the paper's "at least 4 of 5"
+    4
+    >>> required_successes(5, "wilson", 0.8, 0.9)  # unreachable: 5 trials cannot show P >= 0.8
+    6
+    """
     if rule == "k_of_n":
         return math.ceil(min_probability * n_trials - EPS)
     k = np.arange(n_trials + 1)
@@ -63,8 +117,70 @@ def required_successes(n_trials: int, rule: str, min_probability: float, confide
 
 
 def label_trials(trials: pd.DataFrame, config: ExperimentConfig) -> pd.DataFrame:
-    """One row per (task, team): task, team_id, counts..., n_trials, n_success, success_share,
-    lower_bound, valid, plus n_completed, n_failed, failures, threshold_s, required_successes, rule."""
+    """The label stage: one validity label per (task, team) from its trials and ``config.labeling``.
+
+    A trial succeeds when it completed within its task's threshold_s; a team is valid when the
+    rule's `success_lower_bound` of its successes reaches ``labeling.min_probability``.
+
+    Parameters
+    ----------
+    trials : DataFrame
+        The trials table (simulated or imported): task, trial, completion_s and the team (team_id
+        or one count column per agent type); optional completed and failure.
+    config : ExperimentConfig
+        The agent types, the tasks' thresholds and the labeling rule.
+
+    Returns
+    -------
+    DataFrame
+        One row per (task, team), tasks in config order: task, team_id, the count columns,
+        n_trials, n_success, success_share, lower_bound, valid, n_completed, n_failed, failures
+        (the distinct reasons), threshold_s, required_successes, rule.
+
+    Raises
+    ------
+    DataError
+        When the trials table is malformed (see `normalise_trials`).
+    ConfigError
+        When a task has no positive threshold or the rule is unknown.
+
+    Warns
+    -----
+    UserWarning
+        When the number of trials is too small for the rule ever to label a team valid.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [
+    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
+    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
+    ...         ],
+    ...         "sampling": {"max_per_type": 2},
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> import numpy as np
+    >>> import pandas as pd
+    >>> trials = pd.DataFrame(
+    ...     {
+    ...         "task": ["look"] * 10,
+    ...         "team_id": ["1-0"] * 5 + ["2-0"] * 5,
+    ...         "trial": list(range(5)) * 2,
+    ...         "completion_s": [30, 40, 50, 55, 70, 20, 25, np.nan, np.nan, 30],
+    ...     }
+    ... )
+    >>> labels = label_trials(trials, config)
+    >>> labels[["team_id", "n_success", "required_successes", "valid"]].to_dict("list")
+    {'team_id': ['1-0', '2-0'], 'n_success': [4, 3], 'required_successes': [4, 4], 'valid': [True, False]}
+    """
     rule = config.labeling.rule
     p_min, confidence = config.labeling.min_probability, config.labeling.confidence
     table = normalise_trials(trials, config)
@@ -112,7 +228,44 @@ def label_trials(trials: pd.DataFrame, config: ExperimentConfig) -> pd.DataFrame
 
 
 def task_thresholds(config: ExperimentConfig) -> dict[str, float]:
-    """Each task's completion-time threshold, or a ConfigError naming a missing/non-positive one."""
+    """Each task's completion-time threshold, or a ConfigError naming a missing/non-positive one.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The tasks.
+
+    Returns
+    -------
+    dict of str to float
+        Task name -> threshold_s.
+
+    Raises
+    ------
+    ConfigError
+        When a task's threshold is missing, not finite or not positive.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [
+    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
+    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
+    ...         ],
+    ...         "sampling": {"max_per_type": 2},
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> task_thresholds(config)
+    {'look': 60.0, 'fetch': 90.0}
+    """
     thresholds = {}
     for index, task in enumerate(config.tasks):
         value = getattr(task, "threshold_s", None)
@@ -130,7 +283,63 @@ def task_thresholds(config: ExperimentConfig) -> dict[str, float]:
 def normalise_trials(
     trials: pd.DataFrame, config: ExperimentConfig, source: str = "trials table"
 ) -> pd.DataFrame:
-    """A checked copy with team_id, count columns, completed (bool) and failure (str) filled in."""
+    """A checked copy of a trials table with team_id, count columns, completed and failure filled in.
+
+    Parameters
+    ----------
+    trials : DataFrame
+        Columns task, trial, completion_s and team_id or one count column per agent type (both:
+        they must agree); optional completed (default: completion_s is finite) and failure.
+    config : ExperimentConfig
+        The agent types and tasks.
+    source : str, default "trials table"
+        Names the table in error messages.
+
+    Returns
+    -------
+    DataFrame
+        A copy with both team_id and the count columns (int64), completion_s (float), completed
+        (bool) and failure (str, "" for none).
+
+    Raises
+    ------
+    DataError
+        Naming the row and column: a missing column, an unknown task, a bad team id or count,
+        a negative completion time, a completed trial without one, or a (task, team, trial)
+        seen twice.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [
+    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
+    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
+    ...         ],
+    ...         "sampling": {"max_per_type": 2},
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> import numpy as np
+    >>> import pandas as pd
+    >>> trials = pd.DataFrame(
+    ...     {
+    ...         "task": ["look"] * 10,
+    ...         "team_id": ["1-0"] * 5 + ["2-0"] * 5,
+    ...         "trial": list(range(5)) * 2,
+    ...         "completion_s": [30, 40, 50, 55, 70, 20, 25, np.nan, np.nan, 30],
+    ...     }
+    ... )
+    >>> table = normalise_trials(trials, config)
+    >>> table[["team_id", "scout", "lifter", "completed", "failure"]].to_dict("records")[7]
+    {'team_id': '2-0', 'scout': 2, 'lifter': 0, 'completed': False, 'failure': ''}
+    """
     missing = [c for c in REQUIRED_TRIAL_COLUMNS if c not in trials.columns]
     types = config.agent_type_names
     missing_counts = [c for c in types if c not in trials.columns]
@@ -202,7 +411,27 @@ def _check_times(table: pd.DataFrame, source: str) -> None:
 
 
 def repeated_trial(table: pd.DataFrame) -> tuple[int, str] | None:
-    """(row, description) of the first (task, team, trial) seen twice, which would count double; else None."""
+    """The first (task, team, trial) seen twice, which would count double, or None.
+
+    Parameters
+    ----------
+    table : DataFrame
+        Columns task, team_id and trial.
+
+    Returns
+    -------
+    (int, str) or None
+        The row of the repeat and a description of it.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> table = pd.DataFrame({"task": ["look"] * 3, "team_id": ["1-0"] * 3, "trial": [0, 1, 0]})
+    >>> repeated_trial(table)
+    (2, "trial 0 of team 1-0 at task 'look' appears twice")
+    >>> repeated_trial(table.iloc[:2]) is None
+    True
+    """
     dupes = table.duplicated(["task", "team_id", "trial"], keep="first").to_numpy()
     if not dupes.any():
         return None
@@ -240,8 +469,64 @@ def _warn_unreachable(need: dict[int, int], rule: str, p_min: float, confidence:
 def label_table(
     trials: pd.DataFrame, labels: pd.DataFrame, config: ExperimentConfig, model: CapabilityModel | None = None
 ) -> pd.DataFrame:
-    """The paper's Table III: per task teams sampled, min/max/mean completion time, threshold,
-    valid teams and (given a model) its error rate on that task's labelled teams."""
+    """The paper's Table III: per task its teams, completion times, threshold, valid teams, errors.
+
+    Parameters
+    ----------
+    trials : DataFrame
+        The trials table.
+    labels : DataFrame
+        The labels table (`label_trials`).
+    config : ExperimentConfig
+        The agent types, tasks and thresholds.
+    model : CapabilityModel, optional
+        When given, its error count and rate on each task's labelled teams are added.
+
+    Returns
+    -------
+    DataFrame
+        One row per task: task, n_teams, n_trials, n_completed, n_failed, min_s, max_s, mean_s
+        (NaN when no trial completed), threshold_s, n_valid and, with a model, n_errors and error.
+
+    Raises
+    ------
+    DataError
+        When a table is malformed, or the model's agent types or tasks do not match the config.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [
+    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
+    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
+    ...         ],
+    ...         "sampling": {"max_per_type": 2},
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> import numpy as np
+    >>> import pandas as pd
+    >>> trials = pd.DataFrame(
+    ...     {
+    ...         "task": ["look"] * 10,
+    ...         "team_id": ["1-0"] * 5 + ["2-0"] * 5,
+    ...         "trial": list(range(5)) * 2,
+    ...         "completion_s": [30, 40, 50, 55, 70, 20, 25, np.nan, np.nan, 30],
+    ...     }
+    ... )
+    >>> table = label_table(trials, label_trials(trials, config), config)
+    >>> columns = ["task", "n_teams", "n_trials", "n_completed", "min_s", "max_s", "n_valid"]
+    >>> table[columns].to_dict("records")[0]  # doctest: +NORMALIZE_WHITESPACE
+    {'task': 'look', 'n_teams': 2, 'n_trials': 10, 'n_completed': 8, 'min_s': 20.0, 'max_s': 70.0,
+     'n_valid': 1}
+    """
     table = normalise_trials(trials, config)
     thresholds = task_thresholds(config)
     missing = [c for c in ("task", "valid", *config.agent_type_names) if c not in labels.columns]

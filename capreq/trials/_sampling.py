@@ -10,7 +10,40 @@ from capreq.space import TeamSpace, team_id
 
 
 def task_space(config: ExperimentConfig, task: TaskConfig) -> TeamSpace:
-    """The configuration space a task admits under the config's sampling limits."""
+    """The configuration space a task admits under the config's sampling limits.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        Gives the agent types and ``sampling.max_per_type`` / ``max_team_size``.
+    task : TaskConfig
+        Gives ``allowed_types`` and ``required_any``.
+
+    Returns
+    -------
+    TeamSpace
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [
+    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
+    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
+    ...         ],
+    ...         "sampling": {"max_per_type": 2},
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> task_space(config, config.task("fetch")).enumerate().tolist()
+    [[0, 1], [0, 2]]
+    """
     return TeamSpace.from_names(
         config.agent_type_names,
         config.sampling.max_per_type,
@@ -21,7 +54,46 @@ def task_space(config: ExperimentConfig, task: TaskConfig) -> TeamSpace:
 
 
 def sample_teams(config: ExperimentConfig, rng: np.random.Generator) -> pd.DataFrame:
-    """Teams to try: columns task, team_id, then one count column per agent type."""
+    """The sample stage: the teams to try, per task all of its space or `n_samples` random teams.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The tasks (with their ``n_samples``) and the sampling limits.
+    rng : numpy.random.Generator
+        Draws the random subsets (tasks without ``n_samples`` take their whole space).
+
+    Returns
+    -------
+    DataFrame
+        Columns task, team_id, then one count column per agent type; tasks in config order,
+        teams of a task in lexicographic order.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [
+    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
+    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
+    ...         ],
+    ...         "sampling": {"max_per_type": 2},
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> import numpy as np
+    >>> teams = sample_teams(config, np.random.default_rng(0))
+    >>> teams[teams["task"] == "fetch"].to_dict("list")
+    {'task': ['fetch', 'fetch'], 'team_id': ['0-1', '0-2'], 'scout': [0, 0], 'lifter': [1, 2]}
+    >>> len(teams)
+    10
+    """
     frames = []
     for task in config.tasks:
         space = task_space(config, task)
@@ -35,5 +107,37 @@ def sample_teams(config: ExperimentConfig, rng: np.random.Generator) -> pd.DataF
 
 
 def space_sizes(config: ExperimentConfig) -> dict[str, int]:
-    """Number of teams in each task's configuration space."""
+    """Number of teams in each task's configuration space.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The tasks and the sampling limits.
+
+    Returns
+    -------
+    dict of str to int
+        Task name -> size of its space.
+
+    Examples
+    --------
+    >>> from capreq.config import parse_config
+    >>> config = parse_config(
+    ...     {
+    ...         "experiment": "demo",
+    ...         "agent_types": [
+    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
+    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
+    ...         ],
+    ...         "tasks": [
+    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
+    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
+    ...         ],
+    ...         "sampling": {"max_per_type": 2},
+    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
+    ...     }
+    ... )
+    >>> space_sizes(config)
+    {'look': 8, 'fetch': 2}
+    """
     return {task.name: task_space(config, task).count() for task in config.tasks}

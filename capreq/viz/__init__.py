@@ -6,7 +6,8 @@ rerun.RecordingStream) and the report's matplotlib figures.
 - the plan: `plan_scene` (the scene as data) and `log_plan` (map, routes, agents moving on
   `mission_time`, schedule vs thresholds)
 - the evaluation: `log_evaluation` (error and fit time per case)
-- an experiment's artifacts: `record_trial`, `record_model`, `record_plan`, `record_evaluation`
+- an experiment's artifacts: `record_experiment` (every recording they allow), `record_model`,
+  `record_plan`, `record_showcase` (a few trials per task), `record_trial`, `record_evaluation`
 - figures: `write_figures` (model heatmaps, learned boundaries, plan map, error distribution)
 
 `save_recording(path, builder)` runs a builder against a stream saved atomically as .rrd; the
@@ -19,8 +20,10 @@ from __future__ import annotations
 from capreq.viz._evaluation import evaluation_blueprint, log_evaluation
 from capreq.viz._experiment import (
     record_evaluation,
+    record_experiment,
     record_model,
     record_plan,
+    record_showcase,
     record_trial,
     showcase_trials,
     traced_teams,
@@ -55,8 +58,10 @@ __all__ = [
     "plan_scene",
     "read_recording",
     "record_evaluation",
+    "record_experiment",
     "record_model",
     "record_plan",
+    "record_showcase",
     "record_trial",
     "save_recording",
     "serve_web",

@@ -1,4 +1,4 @@
-"""Recordings of an experiment's artifacts under data/<experiment>/recordings/ (what `capreq view` writes)."""
+"""Recordings of an experiment's artifacts under data/<experiment>/recordings/ (`capreq view`, visualize)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from capreq.viz._plan import log_plan_scene, plan_blueprint
 from capreq.viz._plan_scene import plan_scene, playback_speed
 from capreq.viz._recording import save_recording
 from capreq.viz._style import type_colors
-from capreq.viz._trial import log_mcap_native, log_trials, trial_blueprint
+from capreq.viz._trial import log_mcap_native, log_trial_mcap, log_trials, trial_blueprint
 
 RECORDINGS = "recordings"
 
@@ -184,7 +184,7 @@ def record_evaluation(path: str | Path, out: str | Path | None = None) -> Path:
 
 
 def showcase_trials(
-    trials: pd.DataFrame, teams_per_task: int = 1, max_trials: int = 3
+    trials: pd.DataFrame, *, teams_per_task: int = 1, max_trials: int = 3
 ) -> list[tuple[str, list[str]]]:
     """Trials worth a recording: per task the first teams that have traces -> (entity prefix, traces)."""
     if "trace" not in trials.columns:
@@ -196,3 +196,39 @@ def showcase_trials(
             traces = team_rows["trace"].astype(str).tolist()[:max_trials]
             picks.append((f"trials/{task}/{team}", traces))
     return picks
+
+
+def record_showcase(config: ExperimentConfig, out: str | Path | None = None) -> Path | None:
+    """A few trials per task side by side, from their MCAP logs (None when no trace was logged)."""
+    exp_dir = config.experiment_dir()
+    trials = pd.read_parquet(exp_dir / "trials.parquet")
+    if "trace" in trials.columns:  # a trace deleted by hand is skipped, not an error
+        trials = trials[[bool(t) and (exp_dir / str(t)).is_file() for t in trials["trace"]]]
+    picks = showcase_trials(trials)
+    if not picks:
+        return None
+
+    def build(rec: Any) -> Any:
+        prefixes = []
+        for prefix, traces in picks:
+            for i, trace in enumerate(traces):
+                prefixes.append(f"{prefix}/{i}")
+                log_trial_mcap(rec, exp_dir / trace, prefixes[-1])
+        return trial_blueprint(prefixes)
+
+    return save_recording(Path(out) if out else recordings_dir(config) / "trials.rrd", build)
+
+
+def record_experiment(config: ExperimentConfig) -> list[Path]:
+    """Every recording the experiment's artifacts allow: model.rrd, trials.rrd (when traces were
+    logged), plan.rrd (when planned); a recording this config no longer makes is removed."""
+    written = [record_model(config)]
+    showcase = record_showcase(config)
+    if showcase is not None:
+        written.append(showcase)
+    if config.allocation is not None and (config.experiment_dir() / "allocation_report.json").exists():
+        written.append(record_plan(config))
+    for old in recordings_dir(config).glob("*.rrd"):
+        if old not in written:
+            old.unlink()
+    return written

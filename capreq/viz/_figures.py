@@ -198,7 +198,8 @@ def plan_map(scene: Any, path: str | Path, execution: pd.DataFrame | None = None
     half = scene.region_m / 2
     met = _met_by_task(execution, scene.tasks)
     for i, (x, y) in enumerate(scene.node_xy[:n_tasks]):
-        edge = {True: "tab:green", False: "tab:red"}.get(met.get(scene.tasks[i]), "0.35")
+        held = met.get(scene.tasks[i])
+        edge = "0.35" if held is None else ("tab:green" if held else "tab:red")
         ax.add_patch(
             Rectangle(
                 (x - half, y - half),
@@ -283,7 +284,47 @@ def _met_by_task(execution: pd.DataFrame | None, tasks: Sequence[str]) -> dict[s
 def write_figures(
     exp_dir: str | Path, config: Any | None = None, evaluation: str | Path | None = None
 ) -> dict[str, Path]:
-    """Every figure the artifacts of an experiment folder allow, into <exp_dir>/report/."""
+    """Every figure the artifacts of an experiment folder allow, into <exp_dir>/report/.
+
+    - error_distribution.png: from evaluation.parquet (or `evaluation`);
+    - model_heatmaps.png: learned A and b (the paper's Tables IV-V) from model.json or the
+      capability/requirement tables, the config's sparsity prior greying the fixed entries;
+    - model_boundaries.png: also needs labels.parquet;
+    - plan_map.png (the paper's Fig. 6): also needs `config` and allocation_report.json (and uses
+      execution.parquet when present).
+
+    Parameters
+    ----------
+    exp_dir : str or Path
+        An experiment folder (``config.experiment_dir()``).
+    config : ExperimentConfig, optional
+        Its config, for the sparsity prior and the plan map.
+    evaluation : str or Path, optional
+        An evaluation.parquet, or a folder holding one (default: the experiment folder's).
+
+    Returns
+    -------
+    dict of str to Path
+        The figures written, by name ("model_heatmaps", ...).
+
+    Raises
+    ------
+    DataError
+        When the folder does not exist or holds nothing to draw.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from capreq.model import CapabilityModel
+    >>> model = CapabilityModel(("scout",), ("P",), ("look",), [[1.0]], [[2.0]])
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     _ = (Path(tmp) / "model.json").write_text(model.to_json())
+    ...     written = write_figures(tmp)
+    ...     names = {name: path.relative_to(tmp).as_posix() for name, path in written.items()}
+    >>> names
+    {'model_heatmaps': 'report/model_heatmaps.png'}
+    """
     exp_dir = Path(exp_dir)
     if not exp_dir.is_dir():
         raise DataError(f"{exp_dir}: experiment folder not found")

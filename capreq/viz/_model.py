@@ -155,10 +155,60 @@ def log_model(
     rec: Any,
     model: CapabilityModel,
     labels: pd.DataFrame | None = None,
+    *,
     entity_prefix: str = "model",
     label_table: pd.DataFrame | None = None,
 ) -> list[TaskPlot]:
-    """Log A, b, the teams of every labelled task against the learned boundary, and the errors."""
+    """Log A, b, the teams of every labelled task against the learned boundary, and the errors.
+
+    A and b go in as tensors and as one bar chart per capability; with `labels`, every task gets a
+    plane of its teams placed at their total capability on the task's (at most two) main required
+    capabilities, coloured by label and ringed by the model's prediction, with the learned
+    threshold drawn in; a markdown document holds the tables.
+
+    Parameters
+    ----------
+    rec : rerun.RecordingStream
+        The stream to log into (see `save_recording`).
+    model : CapabilityModel
+        The learned model.
+    labels : DataFrame, optional
+        A labels table: task, valid, one count column per agent type, optionally team_id.
+    entity_prefix : str, default "model"
+        Where under the recording the model goes ("model/A", "model/teams/<task>", ...).
+    label_table : DataFrame, optional
+        The learn stage's label_table.parquet, shown in the tables document.
+
+    Returns
+    -------
+    list of TaskPlot
+        One per labelled task (none without `labels`), for `model_blueprint`.
+
+    Raises
+    ------
+    DataError
+        When `labels` misses a column or names a task the model lacks.
+
+    Examples
+    --------
+    One capability a scout holds once; the task needs two:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import pandas as pd
+    >>> from capreq.model import CapabilityModel
+    >>> from capreq.viz import save_recording
+    >>> model = CapabilityModel(("scout",), ("P",), ("look",), [[1.0]], [[2.0]])
+    >>> labels = pd.DataFrame({"task": ["look"] * 3, "scout": [1, 2, 3], "valid": [False, True, True]})
+    >>> logged = []
+    >>> def build(rec):
+    ...     logged.extend(log_model(rec, model, labels))
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = save_recording(Path(tmp) / "model.rrd", build)
+    >>> plot = logged[0]
+    >>> plot.task, plot.x_name, plot.y_name, plot.predicted.tolist()
+    ('look', 'P', 'team size', [False, True, True])
+    """
     import rerun as rr
 
     prefix = entity_prefix.strip("/")
@@ -284,7 +334,7 @@ def model_blueprint(model: CapabilityModel, plots: list[TaskPlot], entity_prefix
         for p in plots
     ]
     tables = rrb.TextDocumentView(origin=f"{prefix}/tables", name="A, b and errors")
-    tabs = []
+    tabs: list[rrb.Container | rrb.View] = []
     if task_views:
         side = rrb.Vertical(
             tables,

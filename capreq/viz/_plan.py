@@ -106,7 +106,63 @@ def log_plan(
     execution: pd.DataFrame | None = None,
     entity_prefix: str = "plan",
 ) -> PlanScene:
-    """Log an allocation plan (see log_plan_scene); returns the scene that was logged."""
+    """Log an allocation plan (see log_plan_scene); returns the scene that was logged.
+
+    Logs the scenario map (area, task regions with their teams, the depot), every agent's route
+    and the agents moving along them on the `mission_time` timeline, the schedule against the task
+    thresholds, the events and a markdown summary; with `execution`, the agents as executed too.
+
+    Parameters
+    ----------
+    rec : rerun.RecordingStream
+        The stream to log into (see `save_recording`).
+    scenario : Scenario or mapping
+        Node places (tasks, s, u) and optionally area_m and region_m (see `plan_scene`).
+    problem : AllocationProblem
+        The allocation problem.
+    result : AllocationResult
+        Its plan.
+    execution : DataFrame, optional
+        The execute stage's table (task, start_s, finish_s, ...).
+    entity_prefix : str, default "plan"
+        Where under the recording the plan goes ("plan/map", "plan/schedule", ...).
+
+    Returns
+    -------
+    PlanScene
+        The scene that was logged, for `plan_blueprint`.
+
+    Raises
+    ------
+    DataError
+        When the result has no plan, or the scenario or the execution table does not fit it.
+
+    Examples
+    --------
+    Two scouts on a task 10 m north of the depot (nodes: task, s, u):
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from capreq.allocate import AllocationProblem, AllocationResult
+    >>> from capreq.viz import save_recording
+    >>> legs = np.array([[[0.0, 10.0, 10.0], [10.0, 0.0, 0.0], [10.0, 0.0, 0.0]]])
+    >>> problem = AllocationProblem(
+    ...     [[1.0]], [[2.0]], [3], legs, [[5.0]], legs, [100.0], agent_types=("scout",), task_names=("look",)
+    ... )
+    >>> result = AllocationResult(
+    ...     "optimal", 65.0, 65.0, 0.0, 0.03, np.array([[2]]), [(0, [1, 0, 2]), (0, [1, 0, 2])],
+    ...     np.array([10.0]), 25.0, energy=40.0,
+    ... )
+    >>> scenario = {"locations": [[15.0, 10.0], [15.0, 0.0], [15.0, 0.0]], "area_m": 30.0}
+    >>> scenes = []
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = save_recording(
+    ...         Path(tmp) / "plan.rrd", lambda rec: scenes.append(log_plan(rec, scenario, problem, result))
+    ...     )
+    >>> [agent.name for agent in scenes[0].agents], scenes[0].makespan
+    (['scout #1', 'scout #2'], 25.0)
+    """
     scene = plan_scene(scenario, problem, result, execution=execution)
     log_plan_scene(rec, scene, execution, entity_prefix)
     return scene

@@ -113,8 +113,8 @@ def agents_from_result(
     """Time each route: leave s at 0, wait for the task's start, work, move on.
 
     Planned (executed=None): a task starts at result.start_times and each agent stays its task time.
-    Executed ({task index: (start_s, finish_s)}, as capreq.experiment.execute_plan runs a plan): every agent of the
-    team waits for the actual start and leaves at the actual finish.
+    Executed ({task index: (start_s, finish_s)}, as capreq.experiment.execute_plan runs a plan): every
+    agent of the team waits for the actual start and leaves at the actual finish.
     """
     n_tasks = problem.requirements.shape[1]
     starts = np.asarray(result.start_times, dtype=float)
@@ -152,11 +152,64 @@ def plan_scene(
     scenario: Any,
     problem: Any,
     result: Any,
+    *,
     title: str = "",
     region_m: float | None = None,
     execution: pd.DataFrame | None = None,
 ) -> PlanScene:
-    """A PlanScene from a scenario, an AllocationProblem, its AllocationResult (and its execution)."""
+    """A PlanScene from a scenario, an AllocationProblem, its AllocationResult (and its execution).
+
+    Each agent leaves s at 0, waits at a task for its planned start, stays its task time and moves
+    on; with `execution`, the same routes are also timed by the actual starts and finishes.
+
+    Parameters
+    ----------
+    scenario : Scenario or mapping
+        The node places: a Scenario from `build_problem`, or a mapping with "locations" (or
+        "node_xy", "positions", "node_positions"): (M+2, 2) places of the tasks, s and u (or
+        (M+1, 2) with one depot), and optionally "area_m" and "region_m".
+    problem : AllocationProblem
+        The allocation problem (its names label the scene).
+    result : AllocationResult
+        Its plan.
+    title : str, default ""
+        The scene's title.
+    region_m : float, optional
+        Side of a task's square region (default: the scenario's, else 6 m).
+    execution : DataFrame, optional
+        The execute stage's table (task, start_s, finish_s, ...).
+
+    Returns
+    -------
+    PlanScene
+        Node names and places, teams, start times, each agent's timed legs and the makespan.
+
+    Raises
+    ------
+    DataError
+        When the result has no plan, the scenario has no places or places of the wrong shape, or
+        the execution table misses a column or names an unknown task.
+
+    Examples
+    --------
+    Two scouts on a task 10 m north of the depot, 10 s away, staying 5 s (nodes: task, s, u):
+
+    >>> import numpy as np
+    >>> from capreq.allocate import AllocationProblem, AllocationResult
+    >>> legs = np.array([[[0.0, 10.0, 10.0], [10.0, 0.0, 0.0], [10.0, 0.0, 0.0]]])
+    >>> problem = AllocationProblem(
+    ...     [[1.0]], [[2.0]], [3], legs, [[5.0]], legs, [100.0], agent_types=("scout",), task_names=("look",)
+    ... )
+    >>> result = AllocationResult(
+    ...     "optimal", 65.0, 65.0, 0.0, 0.03, np.array([[2]]), [(0, [1, 0, 2]), (0, [1, 0, 2])],
+    ...     np.array([10.0]), 25.0, energy=40.0,
+    ... )
+    >>> scene = plan_scene({"locations": [[15.0, 10.0], [15.0, 0.0]]}, problem, result, title="demo")
+    >>> scene.node_names, [agent.name for agent in scene.agents]
+    (['look', 's', 'u'], ['scout #1', 'scout #2'])
+    >>> [(leg.depart_s, leg.arrive_s) for leg in scene.agents[0].legs]
+    [(0.0, 10.0), (15.0, 25.0)]
+    """
     if not getattr(result, "has_plan", True):
         raise DataError(f"the allocation has no plan to show (status {result.status})")
     n_types, n_tasks = np.asarray(result.teams).shape

@@ -40,7 +40,42 @@ def save_recording(
     recording_id: str | None = None,
     application_id: str = APPLICATION_ID,
 ) -> Path:
-    """Run `builder(rec)` against a new stream saved to `path` (.rrd), atomically; send its blueprint."""
+    """Run `builder(rec)` against a new stream saved to `path` (.rrd), atomically; send its blueprint.
+
+    The stream logs only the timelines the builder sets (no wall-clock log time). The file is
+    written beside `path` and renamed into place once the recording is complete, so a failing
+    builder leaves the previous file, if any, untouched.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        Where the recording goes (its folder is created).
+    builder : callable
+        ``builder(rec)`` logs into the rerun.RecordingStream `rec` (e.g. with `log_trial`) and
+        returns a blueprint for the viewer's first layout, or None.
+    recording_id : str, optional
+        The recording's id (default: the file's stem).
+    application_id : str, default "capreq"
+        The rerun application id.
+
+    Returns
+    -------
+    Path
+        `path`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import rerun as rr
+    >>> def build(rec):
+    ...     rec.log("note", rr.TextDocument("hello"), static=True)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = save_recording(Path(tmp) / "note.rrd", build)
+    ...     rows = read_recording(path)
+    >>> path.name, rows["/note"][0].values
+    ('note.rrd', {'TextDocument:text': ['hello']})
+    """
     target = Path(path)
     with atomic_path(target, ".rrd") as tmp:
         rec = new_stream(recording_id or target.stem, application_id)
@@ -65,7 +100,43 @@ class LoggedRow:
 
 
 def read_recording(path: str | os.PathLike[str]) -> dict[str, list[LoggedRow]]:
-    """Everything an .rrd holds, per entity path: rows in time order, components by 'Archetype:field'."""
+    """Everything an .rrd holds, per entity path: rows in time order, components by 'Archetype:field'.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        An .rrd file (e.g. one `save_recording` wrote).
+
+    Returns
+    -------
+    dict of str to list of LoggedRow
+        Per entity path ("/trial/map/robots", ...): its rows, static ones first, then by time. Each
+        row holds its time points (`times`, by timeline) and its non-null component values
+        (`values`, by "Archetype:field"). rerun's own entities ("/__properties") are included.
+
+    Raises
+    ------
+    DataError
+        When the file does not exist.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import rerun as rr
+    >>> def build(rec):
+    ...     for step in range(3):
+    ...         rec.set_time("step", sequence=step)
+    ...         rec.log("value", rr.Scalars(step * 0.5))
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     rows = read_recording(save_recording(Path(tmp) / "values.rrd", build))
+    >>> [(row.times["step"], row.values["Scalars:scalars"]) for row in rows["/value"]]
+    [(0, [0.0]), (1, [0.5]), (2, [1.0])]
+    >>> read_recording("missing.rrd")
+    Traceback (most recent call last):
+    ...
+    capreq.errors.DataError: missing.rrd: recording not found
+    """
     path = Path(path)
     if not path.exists():
         raise DataError(f"{path}: recording not found")

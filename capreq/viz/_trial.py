@@ -52,7 +52,57 @@ def team_text(record: TrialRecord) -> str:
 def log_trial(
     rec: Any, record: TrialRecord, entity_prefix: str = "trial", colors: Mapping[str, RGB] | None = None
 ) -> str:
-    """Log one trial under `entity_prefix` on the `trial_time` timeline; returns the prefix used."""
+    """Log one trial under `entity_prefix` on the `trial_time` timeline; returns the prefix used.
+
+    Logs the region as a map (y up), the robots moving with their headings and whole paths
+    (coloured by agent type), the blocks (hidden ones dim until found, picked ones vanish), the
+    coverage curve, the event log and a markdown summary.
+
+    Parameters
+    ----------
+    rec : rerun.RecordingStream
+        The stream to log into (see `save_recording`).
+    record : TrialRecord
+        The trial: its team, poses over time, coverage, blocks and events.
+    entity_prefix : str, default "trial"
+        Where under the recording the trial goes ("trial/map/robots", ...).
+    colors : mapping of str to RGB, optional
+        Colours of agent types; the others get the next palette colour, the same one for a type
+        throughout a recording.
+
+    Returns
+    -------
+    str
+        The prefix used (`entity_prefix` without surrounding slashes), for `trial_blueprint`.
+
+    Raises
+    ------
+    DataError
+        When the poses' shape disagrees with the times and the robots.
+
+    Examples
+    --------
+    One scout crossing a 3 m region in 2 s:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from capreq.trials import TrialRecord
+    >>> from capreq.viz import read_recording, save_recording
+    >>> record = TrialRecord(
+    ...     "look", "explore", (1,), ("scout",), trial=0, seed=0, completed=True, completion_s=2.0,
+    ...     region_m=(3.0, 3.0), times=np.array([0.0, 1.0, 2.0]),
+    ...     poses=np.array([[[0.5, 1.5, 0.0]], [[1.5, 1.5, 0.0]], [[2.5, 1.5, 0.0]]]),
+    ...     coverage=np.array([0.3, 0.6, 0.96]),
+    ... )
+    >>> def build(rec):
+    ...     log_trial(rec, record)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     rows = read_recording(save_recording(Path(tmp) / "trial.rrd", build))
+    >>> sorted(entity for entity in rows if entity.startswith("/trial"))  # doctest: +NORMALIZE_WHITESPACE
+    ['/trial/coverage', '/trial/map', '/trial/map/headings', '/trial/map/paths', '/trial/map/region',
+     '/trial/map/robots', '/trial/summary']
+    """
     import rerun as rr
 
     prefix = entity_prefix.strip("/")
@@ -318,6 +368,7 @@ def _as_child(entity_path: str) -> str:
 
 def trial_blueprint(
     prefixes: Sequence[str],
+    *,
     title: str = "trials",
     with_mcap: bool = True,
     region_m: tuple[float, float] = (6.0, 6.0),
@@ -339,7 +390,7 @@ def trial_blueprint(
     summaries = rrb.Tabs(
         *[rrb.TextDocumentView(origin=f"{p}/summary", name=_trial_name(p)) for p in prefixes], name="summary"
     )
-    tabs = [
+    tabs: list[rrb.Container | rrb.View] = [
         rrb.Horizontal(
             rrb.Grid(*maps), rrb.Vertical(summaries, coverage, events), column_shares=[3, 2], name=title
         )

@@ -82,7 +82,48 @@ def serve_web(
     open_browser: bool = False,
     startup_s: float = 15.0,
 ) -> WebViewer:
-    """Serve .rrd files with rerun's web viewer on 127.0.0.1; returns once both ports answer."""
+    """Serve .rrd files with rerun's web viewer on 127.0.0.1; returns once both ports answer.
+
+    Starts rerun's viewer process, which serves the web viewer on `web_port` and the recordings on
+    a gRPC proxy at `grpc_port`, both bound to 127.0.0.1 only; open the returned `url` in a
+    browser, and call `stop()` to end the process.
+
+    Parameters
+    ----------
+    paths : iterable of str or PathLike
+        The .rrd files to serve.
+    web_port : int, default 9090
+        Port of the web viewer (the page).
+    grpc_port : int, default 9876
+        Port of rerun's gRPC proxy that streams the recordings.
+    open_browser : bool, default False
+        Let rerun open a browser on the page.
+    startup_s : float, default 15.0
+        How long to wait for both ports to answer.
+
+    Returns
+    -------
+    WebViewer
+        The running viewer: its process, `url`, ports and `stop()`.
+
+    Raises
+    ------
+    DataError
+        When a recording does not exist.
+    ViewerError
+        When the viewer exits while starting, or does not listen within `startup_s`.
+
+    Examples
+    --------
+    >>> viewer = serve_web(["data/demo/recordings/model.rrd"])  # doctest: +SKIP
+    >>> viewer.url  # doctest: +SKIP
+    'http://127.0.0.1:9090/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A9876%2Fproxy'
+    >>> viewer.stop()  # doctest: +SKIP
+    >>> serve_web(["missing.rrd"])
+    Traceback (most recent call last):
+    ...
+    capreq.errors.DataError: missing.rrd: recording not found
+    """
     files = [str(Path(p)) for p in paths]
     for name in files:
         if not Path(name).exists():

@@ -88,7 +88,6 @@ def test_model_must_match_the_config() -> None:
 
 def test_plan_tables_follow_the_routes() -> None:
     """Plan rows per team member and one route row per leg with depart/arrive times."""
-
     problem, _ = build_problem(parse_config(small_config()), tiny_model())
     result = solve_allocation(problem, solver="cbc", time_limit_s=10)
     plan, routes = plan_tables(result, problem)
@@ -132,7 +131,6 @@ allocation:
 
 def test_allocate_cli_with_paper_tables(tmp_path) -> None:
     """`capreq allocate CONFIG --paper-tables` prints teams, schedule and routes and a checked plan."""
-
     path = tmp_path / "paper_like.yaml"
     path.write_text(PAPER_LIKE)
     out = CliRunner().invoke(

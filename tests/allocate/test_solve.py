@@ -173,7 +173,6 @@ def test_decode_round_trip() -> None:
 
 def test_heuristic_plan_passes_the_checker() -> None:
     """The greedy + local-search plan of a 12-task bench instance is sound."""
-
     problem = random_instance(12, 0)
     plan = heuristic_plan(problem, preprocess(problem), seconds=0.5)
     assert plan is not None
@@ -196,7 +195,6 @@ def test_heuristic_plan_passes_the_checker() -> None:
 @pytest.mark.parametrize("seed", [0, 1])
 def test_paper_and_default_agree_on_small_instances(solver: str, seed: int) -> None:
     """3-task bench instances: both formulations prove the same optimum, and both plans check."""
-
     problem = random_instance(3, seed)
     strong = solve_allocation(problem, solver=solver, time_limit_s=30)
     paper = solve_allocation(problem, solver=solver, time_limit_s=30, formulation="paper")
@@ -207,7 +205,6 @@ def test_paper_and_default_agree_on_small_instances(solver: str, seed: int) -> N
 
 def test_energy_bound_lies_between_the_single_task_floor_and_the_optimal_plan() -> None:
     """The energy-only solve bounds every plan's energy from below, and beats the one-task floor."""
-
     problem = random_instance(4, 0)
     pre = preprocess(problem)
     info: dict = {}
@@ -220,7 +217,6 @@ def test_energy_bound_lies_between_the_single_task_floor_and_the_optimal_plan() 
 
 def test_time_limit_without_solution_returns_heuristic_plan() -> None:
     """A 1 s limit on a 20-task instance still returns a checked plan with status feasible."""
-
     problem = random_instance(20, 0)
     result = solve_allocation(problem, solver="cbc", time_limit_s=1.0, formulation="paper")
     assert result.status in ("feasible", "optimal")
@@ -253,7 +249,6 @@ def test_agent_layer_when_the_relaxed_energy_row_is_not_enough() -> None:
 
 def test_heuristic_plan_over_the_type_energy_limit_is_not_returned() -> None:
     """The paper's type-level energy on a 4-task instance is infeasible: say so, return no plan."""
-
     problem = dataclasses.replace(random_instance(4, 0), energy_model="type")
     result = solve_allocation(problem, time_limit_s=10)
     assert result.status == "infeasible" and not result.routes

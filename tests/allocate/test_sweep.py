@@ -162,7 +162,6 @@ def _two_type_problem():
 
 def test_repair_untangles_crossing_routes() -> None:
     """Agents visiting the two shared tasks in opposite orders deadlock; the repair orders both alike."""
-
     problem = _two_type_problem()
     crossing = [(0, [2, 0, 1, 3]), (1, [2, 1, 0, 3])]
     with pytest.raises(ValueError):
@@ -186,7 +185,6 @@ def test_same_problem_and_seed_give_the_same_plan() -> None:
 
 def test_bench_command_writes_every_formulation_it_was_asked_for(tmp_path) -> None:
     """`capreq bench allocate --formulations arc,strong` writes both, checked; an unknown one is named."""
-
     out = tmp_path / "allocate.json"
     args = [
         "bench",
@@ -215,7 +213,6 @@ def test_bench_command_writes_every_formulation_it_was_asked_for(tmp_path) -> No
 
 def test_arc_only_window_decodes_its_flow(monkeypatch: pytest.MonkeyPatch) -> None:
     """With no listable routes a window is the arc model alone; its plan comes from the arc flow."""
-
     monkeypatch.setattr(decompose, "add_route_columns", lambda *args, **kwargs: False)
     problem = random_instance(7, 0)
     result = solve_allocation(problem, time_limit_s=60)

@@ -82,7 +82,6 @@ def trial(counts: tuple[int, int], index: int, steps: int = 6) -> TrialRecord:
 @pytest.fixture()
 def experiment(tmp_path: Path) -> Path:
     """A config file whose experiment folder holds two traces, labels, a model and a plan report."""
-
     path = tmp_path / "tiny.yaml"
     path.write_text(yaml.safe_dump({**CONFIG, "data_dir": str(tmp_path / "data")}))
     config = load_config(path)

@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 
 from capreq.io import write_json
 from flows.cli import app
-from flows.console import StageProgress, print_summary
+from flows.console import StageProgress, print_summary, print_where_to_look
 from tests.helpers import raw_config
 
 
@@ -141,3 +141,22 @@ def test_capreq_run_end_to_end_with_its_own_temporary_server(tmp_path: Path) -> 
     assert "learned A (capability x agent type) and b (capability x task)" in out
     assert (tmp_path / ".prefect").is_dir()  # PREFECT_HOME defaults to the working directory
     assert (tmp_path / "data" / "tiny" / "recordings" / "model.rrd").is_file()
+
+
+def test_the_closing_lines_say_where_to_look(tmp_path: Path) -> None:
+    (tmp_path / "report").mkdir()
+    (tmp_path / "report" / "plan_map.png").write_bytes(b"png")
+    (tmp_path / "recordings").mkdir()
+    for name in ("model.rrd", "plan.rrd"):
+        (tmp_path / "recordings" / name).write_bytes(b"rrd")
+    summary = {"experiment_dir": str(tmp_path), "config_path": "configs/x.yaml"}
+    console = Console(record=True, width=200, force_terminal=False)
+    print_where_to_look(summary, console)
+    text = console.export_text()
+    assert "report/ (plan_map.png)" in text and "recordings/ (model.rrd, plan.rrd;" in text
+    assert "capreq view plan -c configs/x.yaml --web" in text and "capreq view model" in text
+    assert "capreq view trial" not in text and "make ui" in text
+    moved = Console(record=True, width=200, force_terminal=False)
+    print_where_to_look({**summary, "views_find_it": False}, moved)
+    moved_text = moved.export_text()
+    assert "capreq view" not in moved_text and "plan.rrd" in moved_text

@@ -95,7 +95,6 @@ def wide_record() -> TrialRecord:
 
 def colour_pixels(png: bytes, rgb: tuple[int, int, int], tolerance: int = 40) -> int:
     """How many pixels of a PNG are within `tolerance` of `rgb` on every channel."""
-
     image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=int)
     return int(np.all(np.abs(image - np.array(rgb)) <= tolerance, axis=-1).sum())
 

@@ -26,7 +26,6 @@ from capreq.viz._style import type_colors
 
 def pixels(path: Path) -> np.ndarray:
     """(H, W, 3) uint8 of a PNG."""
-
     return np.asarray(Image.open(path).convert("RGB"))
 
 

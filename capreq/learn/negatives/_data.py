@@ -34,7 +34,13 @@ class NegativeData:
     candidate: np.ndarray  # (R, C) bool: capability c can cut negative r
 
 
-def validate(teams, tasks, valid, capability_mask, requirement_mask):
+def validate(
+    teams: np.ndarray,
+    tasks: np.ndarray,
+    valid: np.ndarray,
+    capability_mask: np.ndarray,
+    requirement_mask: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Coerce and check shapes and values; raise DataError naming what is wrong."""
     cap_mask = np.asarray(capability_mask, dtype=bool)
     req_mask = np.asarray(requirement_mask, dtype=bool)
@@ -74,7 +80,9 @@ def by_task(tasks: np.ndarray, n_tasks: int) -> list[np.ndarray]:
     return [order[bounds[i] : bounds[i + 1]] for i in range(n_tasks)]
 
 
-def prepare(teams, tasks, valid, cap_mask, req_mask) -> NegativeData:
+def prepare(
+    teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray, cap_mask: np.ndarray, req_mask: np.ndarray
+) -> NegativeData:
     """Reduce positives/negatives and find which capabilities can cut which negative."""
     n_caps, n_tasks = req_mask.shape
     supports = [np.flatnonzero(cap_mask[c]) for c in range(n_caps)]
@@ -91,7 +99,7 @@ def prepare(teams, tasks, valid, cap_mask, req_mask) -> NegativeData:
             )
         neg = maximal_points(teams[rows[~valid[rows]]])
         cand = np.zeros((len(neg), n_caps), dtype=bool)
-        for c in caps:
+        for c in caps.tolist():
             min_pos[(c, i)] = minimal_points(pos[:, supports[c]])
             cand[:, c] = ~dominates_any(neg[:, supports[c]], min_pos[(c, i)])
         neg_points.append(neg)

@@ -70,7 +70,25 @@ def _pairwise_dominated(points: np.ndarray, refs: np.ndarray, strict: bool) -> n
 
 
 def minimal_points(points: np.ndarray) -> np.ndarray:
-    """Distinct Pareto-minimal rows (no other row is <= them componentwise), lexicographically sorted."""
+    """Distinct Pareto-minimal rows (no other row is <= them componentwise), lexicographically sorted.
+
+    Parameters
+    ----------
+    points : (n, d) int array-like
+        Team counts (or any integers).
+
+    Returns
+    -------
+    (m, d) int64 array
+        The rows no other row is componentwise <=, each once.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> points = np.array([[2, 0], [1, 1], [2, 1], [0, 3], [1, 1]])
+    >>> minimal_points(points).tolist()
+    [[0, 3], [1, 1], [2, 0]]
+    """
     points = np.asarray(points, dtype=np.int64)
     if len(points) <= 1 or points.shape[1] == 0:
         return unique_rows(points)
@@ -86,13 +104,50 @@ def minimal_points(points: np.ndarray) -> np.ndarray:
 
 
 def maximal_points(points: np.ndarray) -> np.ndarray:
-    """Distinct Pareto-maximal rows: no other row is >= them componentwise."""
+    """Distinct Pareto-maximal rows: no other row is >= them componentwise.
+
+    Parameters
+    ----------
+    points : (n, d) int array-like
+        Team counts (or any integers).
+
+    Returns
+    -------
+    (m, d) int64 array
+        The rows no other row is componentwise >=, each once (in reverse lexicographic order).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> points = np.array([[2, 0], [1, 1], [2, 1], [0, 3], [1, 1]])
+    >>> maximal_points(points).tolist()
+    [[2, 1], [0, 3]]
+    """
     points = np.asarray(points, dtype=np.int64)
     return -minimal_points(-points)
 
 
 def dominates_any(points: np.ndarray, refs: np.ndarray) -> np.ndarray:
-    """(n,) bool: each row of `points` is >= (componentwise) at least one row of `refs`."""
+    """Whether each row of `points` is >= (componentwise) at least one row of `refs`.
+
+    Parameters
+    ----------
+    points : (n, d) int array-like
+        The rows to test.
+    refs : (r, d) int array-like
+        The reference rows (none: nothing is dominated).
+
+    Returns
+    -------
+    (n,) bool array
+        True where some reference row is <= the point in every coordinate.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> dominates_any(np.array([[2, 2], [0, 1], [1, 1]]), np.array([[1, 1], [3, 0]])).tolist()
+    [True, False, True]
+    """
     points = np.asarray(points, dtype=np.int64)
     refs = np.asarray(refs, dtype=np.int64)
     if len(refs) == 0 or len(points) == 0:

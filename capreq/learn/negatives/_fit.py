@@ -24,7 +24,9 @@ cut is given up, and the MILP pays give_up_penalty per negative it leaves accept
 from __future__ import annotations
 
 import time
+from collections.abc import Collection
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -43,13 +45,31 @@ from capreq.learn.negatives._lp import CapabilityLP
 from capreq.learn.negatives._milp import cuttable_alone, solve_neighbourhood
 from capreq.status import SolverStatus
 
-PLACEMENTS = ("tight", "midpoint")
-POLISHES = ("milp", "none")
+PLACEMENTS = ("tight", "midpoint")  # fit_with_negatives(placement=...)
+POLISHES = ("milp", "none")  # fit_with_negatives(polish=...)
 
 
 @dataclass
 class NegativeFit:
-    """Result of fit_with_negatives: the model, per-capability objective/status and diagnostics."""
+    """Result of `fit_with_negatives`: the model, per-capability objective and status, diagnostics.
+
+    Attributes
+    ----------
+    capabilities : (C, K) float array
+        The learned A; each row sums to 1, zero off the capability mask.
+    requirements : (C, M) float array
+        The learned b, zero off the requirement mask.
+    objective : (C,) float array
+        The paper's objective (eq. 6) of each capability at the returned solution.
+    status : list of SolverStatus
+        Per capability, the status of its last LP solve.
+    negatives_accepted : int
+        Training teams labelled invalid that the returned model still accepts.
+    info : dict
+        Diagnostics: method, rounds, LP solves, active and given-up negatives, reduced row
+        counts, the paper solution's accepted negatives and objective, MILP neighbourhoods and
+        timings.
+    """
 
     capabilities: np.ndarray  # (C, K), rows sum to 1, zero off the mask
     requirements: np.ndarray  # (C, M), zero off the mask
@@ -123,7 +143,7 @@ class _Assignment:
         secured[held] = gaps[np.flatnonzero(held), owner[held]] >= self.margin * (1 - 1e-6) - 1e-9
         need = (owner != self.GIVEN_UP) & ~secured & np.isfinite(best)
         moves = 0
-        for r in np.flatnonzero(need):
+        for r in np.flatnonzero(need).tolist():
             if best[r] >= self.margin / 2:  # already cut elsewhere: keep it there, free its old LP
                 if owner[r] >= 0 and best_cap[r] != owner[r]:
                     self.move(r, int(best_cap[r]))
@@ -161,7 +181,13 @@ def _drop_hopeless(data: NegativeData, cap: np.ndarray, req: np.ndarray, margin:
 
 
 def _polish(
-    data: NegativeData, cap: np.ndarray, req: np.ndarray, *, rounds: int, max_binaries: int, **milp_options
+    data: NegativeData,
+    cap: np.ndarray,
+    req: np.ndarray,
+    *,
+    rounds: int,
+    max_binaries: int,
+    **milp_options: Any,
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Large-neighbourhood MILP search on the tasks that still accept negatives (see negatives_milp)."""
     margin = milp_options["margin"]
@@ -238,26 +264,92 @@ def fit_with_negatives(
 ) -> NegativeFit:
     """Fit A, b accepting every valid team and excluding as many invalid ones as possible.
 
-    teams (n, K) int counts, tasks (n,) task indices, valid (n,) bool; the masks are the paper's A1, B1.
-    Options (all keyword):
-      margin: how far below b_ci an excluded team's a_c . z must fall, in capability units (each row
-          a_c sums to 1 and counts are integers, so totals step by >= min a_ck); default 1e-3.
-      slack_penalty: cost per unit of violation of a negative's soft LP row (default 10, against a
-          paper objective of order 1 per capability): high enough that cutting wins whenever it is
-          possible, finite so an uncuttable (e.g. mislabelled) team costs slack instead of forcing A.
-      max_rounds: cap on assign/solve sweeps (default 50; 2-6 are typical);
-      max_attempts: capabilities tried per negative before giving it up (None: all candidates).
-      gap_weight: weight of the gaps u_ci - l_ci in the LP objective (max-margin style; default 0).
-      polish: "milp" (default) or "none"; milp_node_limit, milp_gap (relative MIP gap), milp_rounds
-          (neighbourhoods tried), milp_max_binaries (larger neighbourhoods are skipped; clean
-          synthetic cases need <= 200) and milp_time_limit (s, total over all neighbourhoods; clean
-          data needs < 1 s, so it only bites on heavily noisy labels, where the result then depends
-          on machine speed) bound it; give_up_penalty: the MILP's cost per negative left
-          accepted (default slack_penalty).
-      placement: "midpoint" (default) or "tight" (b_ci at the lowest positive total, the paper's).
-      tol: prediction tolerance (A y >= b - tol) used when counting accepted negatives.
-    Returns a NegativeFit; `info` holds the diagnostics (rounds, LP solves, active/given-up negatives,
-    reduced row counts, MILP neighbourhoods, timings).
+    Every valid team stays accepted (hard rows); an invalid team z of task i is excluded when some
+    capability c that task i requires falls short by `margin`: ``a_c . z <= b_ci - margin``. The
+    steps (alternating LPs, MILP polish, threshold placement) are described in the module
+    docstring of capreq.learn.negatives._fit.
+
+    Parameters
+    ----------
+    teams : (n, K) int array-like
+        Agents per type of each labelled team.
+    tasks : (n,) int array-like
+        Each team's task index.
+    valid : (n,) bool array-like
+        The labels.
+    capability_mask : (C, K) bool array-like
+        Which agent types may hold each capability (the paper's A1).
+    requirement_mask : (C, M) bool array-like
+        Which capabilities each task may require (the paper's B1).
+    alpha_b : float, default 1.0
+        Weight of the requirements in the paper's objective.
+    alpha_a : float, default 0.25
+        Weight of each capability's smallest entry in the paper's objective.
+    margin : float, default 1e-3
+        How far below b_ci an excluded team's ``a_c . z`` must fall, in capability units (each
+        row a_c sums to 1 and counts are integers, so totals step by >= min a_ck).
+    slack_penalty : float, default 10.0
+        Cost per unit of violation of a negative's soft LP row (against a paper objective of
+        order 1 per capability): high enough that cutting wins whenever it is possible, finite so
+        an uncuttable (e.g. mislabelled) team costs slack instead of forcing A.
+    max_rounds : int, default 50
+        Cap on the assign/solve sweeps (2-6 are typical).
+    max_attempts : int, optional
+        Capabilities tried per negative before it is given up (None: all its candidates).
+    gap_weight : float, default 0.0
+        Weight of the gaps u_ci - l_ci in the LP objective (max-margin style); must be below
+        `slack_penalty`.
+    placement : {"midpoint", "tight"}, default "midpoint"
+        "midpoint": each b_ci halfway between the lowest positive total and the highest total of
+        the negatives only capability c excludes; "tight": b_ci at the lowest positive total (the
+        paper's choice).
+    polish : {"milp", "none"}, default "milp"
+        Polish the negatives still accepted with a MILP over the disjunction, or not.
+    milp_node_limit : int, default 500
+        Branch-and-bound nodes per MILP neighbourhood.
+    milp_time_limit : float, default 5.0
+        Seconds, in total over all neighbourhoods (clean data needs < 1 s, so it only bites on
+        heavily noisy labels, where the result then depends on machine speed).
+    milp_gap : float, default 1e-2
+        Relative MIP gap.
+    milp_rounds : int, default 3
+        MILP neighbourhoods tried.
+    milp_max_binaries : int, default 250
+        Larger neighbourhoods are skipped (clean synthetic cases need <= 200).
+    give_up_penalty : float, optional
+        The MILP's cost per negative left accepted (default: `slack_penalty`).
+    tol : float, default 1e-7
+        Prediction slack (``A y >= b - tol``) used when counting accepted negatives.
+
+    Returns
+    -------
+    NegativeFit
+        The model, per-capability objective and status, the negatives still accepted and the
+        diagnostics in ``info``.
+
+    Raises
+    ------
+    DataError
+        When an option is out of range (unknown polish or placement, ``margin <= tol``,
+        ``max_rounds < 0``, gap_weight not in [0, slack_penalty)) or the data are malformed.
+    InfeasibleError
+        When a capability is held by no agent type (its row of capability_mask is empty).
+    UnboundedError
+        When a task requires capabilities but has no valid team.
+
+    Examples
+    --------
+    One capability, two agent types, one task; the paper's LP (b = 1 at a = (0.5, 0.5)) would
+    accept the invalid team (2, 0), learning from it moves a and b so that it is cut:
+
+    >>> import numpy as np
+    >>> teams = np.array([[3, 0], [0, 3], [1, 1], [2, 0]])
+    >>> valid = np.array([True, True, True, False])
+    >>> fit = fit_with_negatives(teams, np.zeros(4, int), valid, np.ones((1, 2), bool), np.ones((1, 1), bool))
+    >>> fit.negatives_accepted, fit.info["paper_negatives_accepted"]
+    (0, 1)
+    >>> fit.status
+    [<SolverStatus.OPTIMAL: 'optimal'>]
     """
     if polish not in POLISHES:
         raise DataError(f"polish must be one of {POLISHES}, got {polish!r}")
@@ -286,7 +378,7 @@ def fit_with_negatives(
     ]
     solve_s, n_solves = 0.0, 0
 
-    def solve(which) -> None:
+    def solve(which: Collection[int]) -> None:
         nonlocal solve_s, n_solves
         tick = time.perf_counter()
         for c in sorted(which):

@@ -17,6 +17,8 @@ re-solves from the previous basis (dual simplex warm start) instead of from scra
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from capreq.status import SolverStatus
@@ -24,7 +26,7 @@ from capreq.status import SolverStatus
 _INF = float("inf")
 
 
-def new_highs():
+def new_highs() -> Any:
     """A silent HiGHS instance (the core class: the Python wrapper prints a banner on construction)."""
     try:
         from highspy._core import _Highs as highs_class

@@ -23,9 +23,11 @@ neighbourhood that does not improve grows to every task sharing a free capabilit
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
+from capreq.learn.negatives._data import NegativeData
 from capreq.learn.negatives._lp import new_highs
 from capreq.status import SolverStatus
 
@@ -72,7 +74,7 @@ class _Rows:
 
 
 def _build(
-    data,
+    data: NegativeData,
     cap: np.ndarray,
     req: np.ndarray,
     free_tasks: set[int],
@@ -81,8 +83,8 @@ def _build(
     alpha_a: float,
     margin: float,
     give_up_penalty: float,
-):
-    """The MILP of one neighbourhood; returns (solver, a_col, u_col, start values, n_binary)."""
+) -> tuple[Any, dict[tuple[int, int], int], dict[tuple[int, int], int], int]:
+    """The MILP of one neighbourhood; returns (solver, a_col, u_col, n_binary)."""
     n_caps, n_tasks = data.requirement_mask.shape
     free_caps = sorted({int(c) for i in free_tasks for c in np.flatnonzero(data.requirement_mask[:, i])})
     cols, rows = _Columns(), _Rows()
@@ -124,7 +126,7 @@ def _build(
         start[g] = 0.0 if cut[r, cands].any() else 1.0
         cover = [g]
         chosen = cands[np.argmax(gaps[r, cands])]
-        for c in cands:
+        for c in cands.tolist():
             z = data.neg_points[r, data.supports[c]]
             big_m = float(z.max()) + margin
             nz = np.flatnonzero(z)
@@ -143,7 +145,7 @@ def _build(
     return _solver(cols, rows, start), a_col, u_col, n_binary
 
 
-def _solver(cols: _Columns, rows: _Rows, start: dict[int, float]):
+def _solver(cols: _Columns, rows: _Rows, start: dict[int, float]) -> Any:
     """A HiGHS instance holding the MILP, with the MIP start set."""
     import highspy
 
@@ -175,7 +177,7 @@ def _solver(cols: _Columns, rows: _Rows, start: dict[int, float]):
 
 
 def solve_neighbourhood(
-    data,
+    data: NegativeData,
     cap: np.ndarray,
     req: np.ndarray,
     free_tasks: set[int],
@@ -237,7 +239,7 @@ def solve_neighbourhood(
     return new_cap, new_req, {**info, "solved": True}
 
 
-def cuttable_alone(data, r: int, c: int, margin: float) -> bool:
+def cuttable_alone(data: NegativeData, r: int, c: int, margin: float) -> bool:
     """Can capability c exclude negative r by `margin` if no other negative mattered?
 
     max w  s.t.  a . (y - z) >= w  for every minimal positive y of r's task,  sum a = 1,  a >= 0.

@@ -1,16 +1,4 @@
-"""Trial logs: one MCAP per trial with Foxglove protobuf schemas (rerun and Foxglove open it), and back.
-
-Topics (all in the frame ``region``; log time = trial time in ns from 0):
-
-- ``/robots/<i>_<type>/pose`` foxglove.PoseInFrame, one per robot per step (rerun: InstancePoses3D);
-- ``/robots/positions`` foxglove.PointCloud of every robot per step, coloured by agent type
-  (rerun: Points3D, so ``rerun trial.mcap`` shows the robots moving);
-- ``/region`` and ``/blocks`` foxglove.PointCloud at t = 0 (region outline; blocks by kind);
-- ``/scene`` foxglove.SceneUpdate at t = 0 (region outline, one cube per block, for Foxglove's 3D panel);
-- ``/coverage`` capreq.Coverage {time_s, share} per step (a numeric, plottable protobuf);
-- ``/events`` foxglove.Log (claimed, picked, found, done, ...): name = robot, message = "kind: detail";
-- MCAP metadata record ``capreq``: task, team, trial, seed, outcome, capreq version + the caller's keys.
-"""
+"""Read a trial's MCAP log back into a TrialRecord, and its metadata (the topics: see the package)."""
 
 from __future__ import annotations
 
@@ -45,13 +33,73 @@ Source = str | os.PathLike[str] | BinaryIO | IO[bytes] | bytes
 
 
 def read_trial_metadata(source: Source) -> dict[str, str]:
-    """The 'capreq' metadata record of a trial MCAP."""
+    """The "capreq" metadata record of a trial MCAP, without reading its messages.
+
+    Parameters
+    ----------
+    source : str, PathLike, binary file object or bytes
+        The MCAP (a file-like source is read from its start).
+
+    Returns
+    -------
+    dict of str to str
+        The record's entries (see `trial_metadata`).
+
+    Raises
+    ------
+    DataError
+        When the file is missing, not a readable MCAP, or has no "capreq" metadata record.
+
+    Examples
+    --------
+    >>> read_trial_metadata(b"not an mcap")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    capreq.errors.DataError: <bytes>: not a readable MCAP file: ...
+    """
     with _open_source(source) as (stream, label):
         return _metadata(_reader(stream, label), label)
 
 
 def read_trial_mcap(source: Source) -> TrialRecord:
-    """Read a trial MCAP back into a TrialRecord (trajectory as arrays; yaw wrapped to (-pi, pi])."""
+    """Read a trial MCAP back into a TrialRecord (trajectory as arrays; yaw wrapped to (-pi, pi]).
+
+    The inverse of `write_trial_mcap`: the outcome and the team come from the metadata record,
+    times, poses, coverage, blocks and events from the messages.
+
+    Parameters
+    ----------
+    source : str, PathLike, binary file object or bytes
+        The MCAP (a file-like source is read from its start).
+
+    Returns
+    -------
+    TrialRecord
+
+    Raises
+    ------
+    DataError
+        When the file is missing, damaged, not a readable MCAP, lacks the "capreq" metadata
+        record or one of its keys, or its pose topics disagree with the robots it lists.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from capreq.trials import TrialRecord
+    >>> record = TrialRecord(
+    ...     "look", "explore", (1, 0), ("scout",), 0, 7, True, 1.0,
+    ...     times=np.array([0.0, 0.5, 1.0]),
+    ...     poses=np.array([[[1.0, 0.3, 0.0]], [[1.0, 0.8, 0.0]], [[1.0, 1.3, 0.0]]]),
+    ...     coverage=np.array([0.1, 0.5, 0.96]),
+    ... )
+    >>> import io
+    >>> from capreq.trials.trace import write_trial_mcap
+    >>> buffer = io.BytesIO()
+    >>> write_trial_mcap(record, buffer)
+    >>> back = read_trial_mcap(buffer)
+    >>> back.completion_s, back.robot_types, back.coverage.tolist()
+    (1.0, ('scout',), [0.1, 0.5, 0.96])
+    """
     with _open_source(source) as (stream, label):
         reader = _reader(stream, label)
         meta = _metadata(reader, label)
@@ -67,7 +115,7 @@ def read_trial_mcap(source: Source) -> TrialRecord:
                 seed=int(meta["seed"]),
                 completed=meta["completed"] == "true",
                 completion_s=float(meta["completion_s"]),
-                region_m=tuple(float(v) for v in json.loads(meta["region_m"])),
+                region_m=_region(meta["region_m"], label),
                 failure=meta["failure"] or None,
                 meta=json.loads(meta.get("trial_meta", "{}")),
                 **fields,
@@ -184,6 +232,14 @@ def _blocks_from_scene(update: Any) -> tuple[Block, ...]:
             )
         )
     return tuple(block for _, block in sorted(found, key=lambda item: item[0]))
+
+
+def _region(text: str, label: str) -> tuple[float, float]:
+    """(width, height) of the metadata's region_m, a JSON list of two numbers."""
+    values = [float(v) for v in json.loads(text)]
+    if len(values) != 2:
+        raise DataError(f"{label}: metadata region_m must hold 2 numbers (width, height), got {text}")
+    return values[0], values[1]
 
 
 def _wrap(angle: float) -> float:

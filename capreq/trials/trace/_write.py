@@ -92,14 +92,7 @@ class _Channels:
         self.coverage = foxglove.Channel(
             COVERAGE_TOPIC, schema=schema, message_encoding="protobuf", context=context
         )
-        self.fields = [
-            fm.PackedElementField(
-                name=name,
-                offset=POINT_DTYPE.fields[name][1],
-                type=_numeric_type(fm, POINT_DTYPE.fields[name][0]),
-            )
-            for name in POINT_DTYPE.names
-        ]
+        self.fields = _packed_fields(fm)
         self.identity = fm.Pose(position=fm.Vector3(), orientation=fm.Quaternion(w=1.0))
 
     def log_static(self, record: TrialRecord) -> None:
@@ -254,6 +247,17 @@ class _Channels:
         self._track_block(event, t_ns)
 
 
+def _packed_fields(fm: Any) -> list[Any]:
+    """One Foxglove PackedElementField (name, byte offset, numeric type) per POINT_DTYPE field."""
+    layout, names = POINT_DTYPE.fields, POINT_DTYPE.names
+    if layout is None or names is None:  # pragma: no cover - POINT_DTYPE is a structured dtype
+        raise TypeError("POINT_DTYPE must be a structured dtype")
+    return [
+        fm.PackedElementField(name=name, offset=layout[name][1], type=_numeric_type(fm, layout[name][0]))
+        for name in names
+    ]
+
+
 def _points(xy: np.ndarray, colours: list[tuple[int, int, int]], alpha: Any, z: float) -> np.ndarray:
     """Packed points (..., N) of POINT_DTYPE from xy (..., N, 2) and one RGB colour per point."""
     points = np.zeros(xy.shape[:-1], dtype=POINT_DTYPE)
@@ -311,7 +315,47 @@ Sink = str | os.PathLike[str] | BinaryIO | IO[bytes]
 
 
 def write_trial_mcap(record: TrialRecord, sink: Sink, metadata: Mapping[str, Any] | None = None) -> None:
-    """Write one trial as an MCAP file (a path, written atomically) or into a binary stream."""
+    """Write one trial as an MCAP file (a path, written atomically) or into a binary stream.
+
+    The topics and the metadata record are described in capreq.trials.trace. A stream gets all
+    bytes in one write, a path is written to a temporary file beside it and renamed into place,
+    so neither ever holds half a log.
+
+    Parameters
+    ----------
+    record : TrialRecord
+        The trial (its times, poses and coverage must agree, see `check_record`).
+    sink : str, PathLike or binary file object
+        Where to write.
+    metadata : mapping, optional
+        Extra keys of the "capreq" metadata record (values are stored as str), e.g. digests;
+        a key the record also sets must agree with it.
+
+    Raises
+    ------
+    DataError
+        When the record's arrays are inconsistent, or `metadata` contradicts the record.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from capreq.trials import TrialRecord
+    >>> record = TrialRecord(
+    ...     "look", "explore", (1, 0), ("scout",), 0, 7, True, 1.0,
+    ...     times=np.array([0.0, 0.5, 1.0]),
+    ...     poses=np.array([[[1.0, 0.3, 0.0]], [[1.0, 0.8, 0.0]], [[1.0, 1.3, 0.0]]]),
+    ...     coverage=np.array([0.1, 0.5, 0.96]),
+    ... )
+    >>> import io
+    >>> buffer = io.BytesIO()
+    >>> write_trial_mcap(record, buffer, {"experiment": "demo"})
+    >>> from capreq.trials.trace import read_trial_mcap, read_trial_metadata
+    >>> back = read_trial_mcap(buffer.getvalue())
+    >>> back.task, back.team_counts, back.times.tolist(), back.poses[-1].tolist()
+    ('look', (1, 0), [0.0, 0.5, 1.0], [[1.0, 1.3, 0.0]])
+    >>> read_trial_metadata(buffer)["experiment"]
+    'demo'
+    """
     check_record(record)
     entries = trial_metadata(record, metadata or {})
     if isinstance(sink, (str, os.PathLike)):
@@ -326,7 +370,38 @@ def write_trial_mcap(record: TrialRecord, sink: Sink, metadata: Mapping[str, Any
 
 
 def check_record(record: TrialRecord) -> None:
-    """Raise DataError unless times, poses and coverage have consistent shapes."""
+    """Raise DataError unless times, poses and coverage have consistent shapes.
+
+    Times must be finite, >= 0 and strictly increasing; poses (T, R, 3) for T times and R robots;
+    coverage empty or one value per time; and steps need robots or coverage to carry them.
+
+    Parameters
+    ----------
+    record : TrialRecord
+        The trial to check.
+
+    Raises
+    ------
+    DataError
+        Naming the trial (task/team/trial) and what is inconsistent.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from capreq.trials import TrialRecord
+    >>> record = TrialRecord(
+    ...     "look", "explore", (1, 0), ("scout",), 0, 7, True, 1.0,
+    ...     times=np.array([0.0, 0.5, 1.0]),
+    ...     poses=np.array([[[1.0, 0.3, 0.0]], [[1.0, 0.8, 0.0]], [[1.0, 1.3, 0.0]]]),
+    ...     coverage=np.array([0.1, 0.5, 0.96]),
+    ... )
+    >>> check_record(record)
+    >>> record.coverage = np.array([0.5])
+    >>> check_record(record)
+    Traceback (most recent call last):
+    ...
+    capreq.errors.DataError: trial look/1-0/0: coverage has 1 values for 3 steps
+    """
     times = np.asarray(record.times, dtype=float)
     poses = np.asarray(record.poses, dtype=float)
     coverage = np.asarray(record.coverage, dtype=float)
@@ -349,7 +424,41 @@ def check_record(record: TrialRecord) -> None:
 
 
 def trial_metadata(record: TrialRecord, metadata: Mapping[str, Any]) -> dict[str, str]:
-    """The 'capreq' metadata record: the caller's keys plus what the record says about itself."""
+    """The "capreq" metadata record: the caller's keys plus what the record says about itself.
+
+    Parameters
+    ----------
+    record : TrialRecord
+        The trial.
+    metadata : mapping
+        The caller's keys (values are stored as str).
+
+    Returns
+    -------
+    dict of str to str
+        The caller's keys, then task, kind, team, team_counts, robot_types, trial, seed,
+        completed, completion_s, failure, region_m, n_steps, n_events, trial_meta (JSON where not
+        a plain word) and capreq_version.
+
+    Raises
+    ------
+    DataError
+        When a caller's key contradicts the record.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from capreq.trials import TrialRecord
+    >>> record = TrialRecord(
+    ...     "look", "explore", (1, 0), ("scout",), 0, 7, True, 1.0,
+    ...     times=np.array([0.0, 0.5, 1.0]),
+    ...     poses=np.array([[[1.0, 0.3, 0.0]], [[1.0, 0.8, 0.0]], [[1.0, 1.3, 0.0]]]),
+    ...     coverage=np.array([0.1, 0.5, 0.96]),
+    ... )
+    >>> entries = trial_metadata(record, {"experiment": "demo"})
+    >>> entries["experiment"], entries["team"], entries["completion_s"], entries["n_steps"]
+    ('demo', '1-0', '1.0', '3')
+    """
     own = {
         "task": record.task,
         "kind": record.kind,
