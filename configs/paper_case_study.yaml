@@ -4,7 +4,7 @@
 # Thresholds are calibrated for this simulator by `capreq calibrate configs/paper_case_study.yaml`:
 # every team of every task run 2 x 5 times on seeds independent of the experiment's, thresholds picked
 # where the learned model fits the labels (whole space and random samples of 20/14/10/4/25) and both
-# halves of the calibration trials agree (see the README section "trials"). Physics below are data:
+# halves of the calibration trials agree (see docs/trials.md). Physics below are data:
 # range 1.5 m sees a ~2x wider swath than 1 m (a 6 s sensor dwell at 0.25 m/s), largebot 2 picks a
 # light block in 20 s, largebot 3 in 45 s (and is the only one to lift heavy blocks).
 experiment: paper_case_study
@@ -118,7 +118,7 @@ learning:
   alpha_a: 0.1
 
 runner:
-  kind: threads   # measured: 8.8 s vs 14.2 s with processes for this sweep (README, orchestration)
+  kind: threads   # the sweep's own worker processes; other runners: docs/pipeline.md
   workers: 2
 
 # Allocation: the paper's 30 x 30 m outdoor area. Travel time = distance / speed_mps,
@@ -134,7 +134,7 @@ allocation:
     find_and_pick: [16.0, 27.0]
   fleet: 4                # agents per type (paper: four of each)
   max_team_size: 4
-  energy_weight: 3.0      # C_d (3: the paper's agent set comes out, see README "allocation")
+  energy_weight: 3.0      # C_d (3: the paper's agent set comes out, see docs/allocation.md)
   time_weight: 1.0        # C_t
   energy_limit: 150.0     # one agent's battery
   energy_model: agent     # exact per-agent energy; "type" is the paper's printed row
