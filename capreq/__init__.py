@@ -20,6 +20,7 @@ _EXPORTS = {
     "check_plan": "capreq.allocate",
     "ExperimentConfig": "capreq.config",
     "load_config": "capreq.config",
+    "example_config": "capreq.config",
     "SolverStatus": "capreq.status",
 }
 

@@ -88,22 +88,15 @@ def scenario_config(config: ExperimentConfig) -> ScenarioConfig:
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config({
-    ...     "experiment": "demo",
-    ...     "agent_types": [{"name": "scout", "speed_mps": 0.5, "perception_range_m": 1.0}],
-    ...     "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
-    ...     "learning": {"capabilities": ["P"], "capability_mask": {"P": ["scout"]},
-    ...                  "requirement_mask": {"look": ["P"]}},
-    ...     "allocation": {"task_locations": {"look": [15.0, 10.0]}},
-    ... })
+    >>> from capreq.config import example_config
+    >>> config = example_config(allocation={"task_locations": {"look": [15.0, 10.0], "fetch": [15.0, 20.0]}})
     >>> scen = scenario_config(config)
     >>> scen.depot, scen.task_locations, scen.fleet, scen.solver, scen.formulation
-    ((15.0, 0.0), {'look': (15.0, 10.0)}, 4, 'highs', 'strong')
+    ((15.0, 0.0), {'look': (15.0, 10.0), 'fetch': (15.0, 20.0)}, 4, 'highs', 'strong')
     >>> scenario_config(config.model_copy(update={"allocation": {"task_locations": {"lift": [1, 1]}}}))
     Traceback (most recent call last):
     ...
-    capreq.errors.ConfigError: allocation.task_locations: unknown task(s) ['lift']; known: ['look']
+    capreq.errors.ConfigError: allocation.task_locations: unknown task(s) ['lift']; known: ['fetch', 'look']
     """
     if config.allocation is None:
         raise ConfigError("the config has no `allocation` section")
@@ -158,22 +151,18 @@ def build_problem(config: ExperimentConfig, model: CapabilityModel) -> tuple[All
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config({
-    ...     "experiment": "demo",
-    ...     "agent_types": [{"name": "scout", "speed_mps": 0.5, "perception_range_m": 1.0}],
-    ...     "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
-    ...     "learning": {"capabilities": ["P"], "capability_mask": {"P": ["scout"]},
-    ...                  "requirement_mask": {"look": ["P"]}},
-    ...     "allocation": {"task_locations": {"look": [15.0, 10.0]}},
-    ... })
+    >>> from capreq.config import example_config
+    >>> config = example_config(allocation={"task_locations": {"look": [15.0, 10.0], "fetch": [15.0, 20.0]}})
     >>> from capreq.model import CapabilityModel
-    >>> model = CapabilityModel(("scout",), ("P",), ("look",), [[1.0]], [[2.0]])
+    >>> A, b = [[1.0, 0.0], [0.0, 1.0]], [[1.0, 0.0], [0.0, 2.0]]
+    >>> model = CapabilityModel(("scout", "lifter"), ("P", "ML"), ("look", "fetch"), A, b)
     >>> problem, scenario = build_problem(config, model)
-    >>> scenario.node_names, scenario.distances[1].tolist()  # 10 m from the depot to the task
-    (('look', 's', 'u'), [10.0, 0.0, 0.0])
-    >>> problem.travel_time[0, 1].tolist(), problem.task_time.tolist(), problem.fleet.tolist()
-    ([20.0, 0.0, 0.0], [[60.0]], [4])
+    >>> scenario.node_names, scenario.distances[2].tolist()  # 10 m from the depot to look, 20 m to fetch
+    (('look', 'fetch', 's', 'u'), [10.0, 20.0, 0.0, 0.0])
+    >>> problem.travel_time[:, 2].tolist()  # from the depot: the scout at 1 m/s, the lifter at 0.5 m/s
+    [[10.0, 20.0, 0.0, 0.0], [20.0, 40.0, 0.0, 0.0]]
+    >>> problem.task_time.tolist(), problem.fleet.tolist()
+    ([[3.5, 15.0], [3.5, 15.0]], [4, 4])
     """
     scen = scenario_config(config)
     types, tasks = config.agent_type_names, config.task_names

@@ -53,16 +53,8 @@ def run_bench(
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config({
-    ...     "experiment": "demo",
-    ...     "agent_types": [{"name": "scout", "speed_mps": 0.5, "perception_range_m": 1.0}],
-    ...     "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
-    ...     "sampling": {"max_per_type": 2},
-    ...     "sim": {"region_m": 3.0},
-    ...     "learning": {"capabilities": ["P"], "capability_mask": {"P": ["scout"]},
-    ...                  "requirement_mask": {"look": ["P"]}},
-    ... })
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> result = run_bench(config, n_trials=2, sweep=False)
     >>> result["n_trials"], result["trials_per_s_log"] > 0, "sweep_trials" in result
     (2, True, False)

@@ -136,32 +136,18 @@ def calibrate(
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 3}],
-    ...         "sampling": {"max_per_type": 1},
-    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
-    ...         "learning": {
-    ...             "capabilities": ["P"],
-    ...             "capability_mask": {"P": ["scout", "lifter"]},
-    ...             "requirement_mask": {"look": ["P"]},
-    ...         },
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> import pathlib
     >>> import tempfile
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     result = calibrate(config, pathlib.Path(tmp), n_draws=0, passes=1)
     >>> result.thresholds, len(result.trials)
-    ({'look': 6.0}, 12)
-    >>> result.table[["valid_share", "error_space"]].round(2).to_dict("records")
-    [{'valid_share': 0.67, 'error_space': 0.0}]
+    ({'look': 3.5, 'fetch': 12.5}, 40)
+    >>> result.table[["task", "valid_share", "error_space"]].round(2).to_dict("records")
+    ... # doctest: +NORMALIZE_WHITESPACE
+    [{'task': 'look', 'valid_share': 0.75, 'error_space': 0.0},
+     {'task': 'fetch', 'valid_share': 0.5, 'error_space': 0.0}]
     """
     # Independent trials: calibrating on the very trials the experiment later labels would tune the
     # thresholds to that one realisation of the noise.

@@ -77,30 +77,14 @@ def sample_and_simulate(
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 3}],
-    ...         "sampling": {"max_per_type": 1},
-    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
-    ...         "learning": {
-    ...             "capabilities": ["P"],
-    ...             "capability_mask": {"P": ["scout", "lifter"]},
-    ...             "requirement_mask": {"look": ["P"]},
-    ...         },
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> import pathlib
     >>> import tempfile
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     teams, trials = sample_and_simulate(config, pathlib.Path(tmp))
     >>> teams["team_id"].tolist(), len(trials)
-    (['0-1', '1-0', '1-1'], 6)
+    (['0-1', '0-2', '1-0', '1-1', '1-2', '2-0', '2-1', '2-2', '0-1', '0-2'], 20)
     """
     out_dir = Path(out_dir) if out_dir is not None else config.experiment_dir()
     teams = sample_teams(config, np.random.default_rng(config.seed))
@@ -146,33 +130,18 @@ def run_case_study(
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 3}],
-    ...         "sampling": {"max_per_type": 1},
-    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
-    ...         "learning": {
-    ...             "capabilities": ["P"],
-    ...             "capability_mask": {"P": ["scout", "lifter"]},
-    ...             "requirement_mask": {"look": ["P"]},
-    ...         },
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> import pathlib
     >>> import tempfile
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     study = run_case_study(config, out_dir=pathlib.Path(tmp))
     ...     written = sorted(path.name for path in pathlib.Path(tmp).iterdir())
-    >>> study.labels[["team_id", "n_success", "valid"]].to_dict("list")
-    {'team_id': ['0-1', '1-0', '1-1'], 'n_success': [0, 2, 2], 'valid': [False, True, True]}
+    >>> invalid = study.labels[~study.labels["valid"]]  # every other team is valid
+    >>> invalid[["task", "team_id", "n_success"]].to_dict("list")
+    {'task': ['look', 'look', 'fetch'], 'team_id': ['0-1', '0-2', '0-1'], 'n_success': [0, 0, 0]}
     >>> study.model.A.tolist(), study.model.b.tolist(), study.story
-    ([[1.0, 0.0]], [[1.0]], {'perception': True})
+    ([[1.0, 0.0], [0.0, 1.0]], [[1.0, 0.0], [0.0, 2.0]], {'perception': True})
     >>> written  # doctest: +NORMALIZE_WHITESPACE
     ['capabilities.parquet', 'label_table.parquet', 'labels.parquet', 'learn_report.json',
      'model.json', 'requirements.parquet', 'teams.parquet', 'trials.d', 'trials.parquet']
@@ -221,29 +190,13 @@ def story_checks(
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 3}],
-    ...         "sampling": {"max_per_type": 1},
-    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
-    ...         "learning": {
-    ...             "capabilities": ["P"],
-    ...             "capability_mask": {"P": ["scout", "lifter"]},
-    ...             "requirement_mask": {"look": ["P"]},
-    ...         },
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> import numpy as np
     >>> from capreq.model import CapabilityModel
-    >>> A, b = np.array([[0.8, 0.2]]), np.array([[1.0]])
-    >>> model = CapabilityModel(("scout", "lifter"), ("P",), ("look",), A, b)
-    >>> story_checks(model, config)  # the scout sees farther and learned more P
+    >>> A, b = np.array([[0.8, 0.2], [0.0, 1.0]]), np.array([[1.0, 0.0], [0.0, 2.0]])
+    >>> model = CapabilityModel(("scout", "lifter"), ("P", "ML"), ("look", "fetch"), A, b)
+    >>> story_checks(model, config)  # the scout sees farther and learned more P; no "light": one light lifter
     {'perception': True}
     """
     out: dict[str, bool] = {}
@@ -327,37 +280,26 @@ def label_and_learn(
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 3}],
-    ...         "sampling": {"max_per_type": 1},
-    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
-    ...         "learning": {
-    ...             "capabilities": ["P"],
-    ...             "capability_mask": {"P": ["scout", "lifter"]},
-    ...             "requirement_mask": {"look": ["P"]},
-    ...         },
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> import pathlib
     >>> import tempfile
     >>> import pandas as pd
     >>> trials = pd.DataFrame(
-    ...     {"task": "look", "team_id": ["1-0", "1-0", "0-1", "0-1"], "trial": [0, 1, 0, 1],
-    ...      "completion_s": [2.5, 3.0, 13.5, 14.0]}
+    ...     {
+    ...         "task": ["look"] * 4 + ["fetch"] * 4,
+    ...         "team_id": ["1-0", "1-0", "0-1", "0-1", "0-1", "0-1", "0-2", "0-2"],
+    ...         "trial": [0, 1] * 4,
+    ...         "completion_s": [2.5, 3.0, 13.5, 14.0, 19.0, 18.5, 10.0, 8.5],
+    ...     }
     ... )
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     labels, model, report, table = label_and_learn(trials, config, tmp)
-    >>> labels[["team_id", "valid"]].to_dict("list")
-    {'team_id': ['1-0', '0-1'], 'valid': [True, False]}
+    >>> labels[["task", "team_id", "valid"]].to_dict("list")  # doctest: +NORMALIZE_WHITESPACE
+    {'task': ['look', 'look', 'fetch', 'fetch'], 'team_id': ['1-0', '0-1', '0-1', '0-2'],
+     'valid': [True, False, False, True]}
     >>> model.A.tolist(), table["n_valid"].tolist()
-    ([[1.0, 0.0]], [1])
+    ([[1.0, 0.0], [0.0, 1.0]], [1, 1])
     """
     labels = label_trials(trials, config)
     write_parquet(labels, artifact_path(exp_dir, "labels"))

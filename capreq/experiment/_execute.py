@@ -84,41 +84,35 @@ def execute_plan(
 
     Examples
     --------
-    One walker serves "near" (10 m from the depot) and then "far"; a stand-in simulator says
-    near takes 25 s and far 45 s (over its 40 s threshold):
+    One lifter serves "look" (10 m from the depot) and then "fetch" (20 m); a stand-in simulator
+    says look takes 2.5 s and fetch 18.5 s (over its 15 s threshold):
 
     >>> from types import SimpleNamespace
     >>> import numpy as np
     >>> from capreq.allocate import AllocationProblem, AllocationResult
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [{"name": "walker", "speed_mps": 1.0, "perception_range_m": 1.0}],
-    ...         "tasks": [
-    ...             {"name": "near", "kind": "explore", "threshold_s": 30},
-    ...             {"name": "far", "kind": "explore", "threshold_s": 40},
-    ...         ],
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
-    ... )
-    >>> nodes = np.array([10.0, 20.0, 0.0, 0.0])  # near, far, start depot, terminal depot (metres)
-    >>> travel = np.abs(nodes[:, None] - nodes[None])[None]  # (K, M + 2, M + 2) seconds at 1 m/s
+    >>> from capreq.config import example_config
+    >>> config = example_config()
+    >>> nodes = np.array([10.0, 20.0, 0.0, 0.0])  # look, fetch, start depot, terminal depot (metres)
+    >>> metres = np.abs(nodes[:, None] - nodes[None])
+    >>> travel = np.stack([metres / 1.0, metres / 0.5])  # (K, M + 2, M + 2) seconds: scout, lifter
     >>> problem = AllocationProblem(
-    ...     np.ones((1, 1)), np.ones((1, 2)), np.array([1]), travel, np.array([[30.0, 40.0]]), travel,
-    ...     np.array([1e3]), task_names=("near", "far"), agent_types=("walker",),
+    ...     np.eye(2), np.eye(2), np.array([0, 1]), travel, np.array([[3.5, 15.0]] * 2), travel,
+    ...     np.array([1e3, 1e3]), task_names=("look", "fetch"), agent_types=("scout", "lifter"),
     ... )
     >>> result = AllocationResult(
-    ...     status="optimal", objective=0.0, bound=0.0, gap=0.0, solve_seconds=0.0, teams=np.array([[1, 1]]),
-    ...     routes=[(0, [2, 0, 1, 3])], start_times=np.array([10.0, 50.0]), makespan=110.0,
+    ...     status="optimal", objective=0.0, bound=0.0, gap=0.0, solve_seconds=0.0,
+    ...     teams=np.array([[0, 0], [1, 1]]), routes=[(1, [2, 0, 1, 3])], start_times=np.array([20.0, 43.5]),
+    ...     makespan=98.5,
     ... )
     >>> def simulate(agent_types, task, team_counts, seed, sim, trial):
-    ...     return SimpleNamespace(completed=True, completion_s={"near": 25.0, "far": 45.0}[task.name])
+    ...     return SimpleNamespace(completed=True, completion_s={"look": 2.5, "fetch": 18.5}[task.name])
     >>> table, mission_s = execute_plan(config, problem, result, seed=0, simulate=simulate)
-    >>> table[["task", "start_s", "finish_s", "met"]].to_dict("list")
-    {'task': ['near', 'far'], 'start_s': [10.0, 45.0], 'finish_s': [35.0, 90.0], 'met': [True, False]}
-    >>> mission_s
-    110.0
+    >>> table[["task", "team_id", "start_s", "finish_s", "met"]].to_dict("list")
+    ... # doctest: +NORMALIZE_WHITESPACE
+    {'task': ['look', 'fetch'], 'team_id': ['0-1', '0-1'], 'start_s': [20.0, 42.5], 'finish_s': [22.5, 61.0],
+     'met': [True, False]}
+    >>> mission_s  # 40 s back from fetch
+    101.0
     """
     if not result.has_plan:
         raise DataError(f"cannot execute a result with status {result.status.value!r}")

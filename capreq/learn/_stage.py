@@ -42,27 +42,16 @@ def masks_from_config(config: ExperimentConfig) -> tuple[np.ndarray, np.ndarray]
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0},
-    ...         ],
-    ...         "tasks": [
-    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
-    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90},
-    ...         ],
-    ...         "learning": {
-    ...             "capabilities": ["P", "M"],
-    ...             "capability_mask": {"M": ["lifter"]},
-    ...             "requirement_mask": {"look": ["P"]},
-    ...         },
+    >>> from capreq.config import example_config
+    >>> config = example_config(
+    ...     learning={
+    ...         "capabilities": ["P", "ML"],
+    ...         "capability_mask": {"ML": ["lifter"]},
+    ...         "requirement_mask": {"look": ["P"]},
     ...     }
     ... )
     >>> capability_mask, requirement_mask = masks_from_config(config)
-    >>> capability_mask.tolist()  # P: no prior, M: lifters only
+    >>> capability_mask.tolist()  # P: no prior, ML: lifters only
     [[True, True], [False, True]]
     >>> requirement_mask.tolist()  # look: P only, fetch: no prior
     [[True, True], [False, True]]
@@ -122,19 +111,15 @@ def labelled_samples(
     Examples
     --------
     >>> import pandas as pd
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [{"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5}],
-    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
+    >>> from capreq.config import example_config
+    >>> config = example_config()
+    >>> labels = pd.DataFrame(
+    ...     {"task": ["look", "look", "fetch"], "scout": [2, 1, 0], "lifter": [0, 0, 1],
+    ...      "valid": [True, False, False]}
     ... )
-    >>> labels = pd.DataFrame({"task": ["look", "look"], "scout": [2, 1], "valid": [True, False]})
     >>> teams, tasks, valid = labelled_samples(labels, config)
     >>> teams.tolist(), tasks.tolist(), valid.tolist()
-    ([[2], [1]], [0, 0], [True, False])
+    ([[2, 0], [1, 0], [0, 1]], [0, 0, 1], [True, False, False])
     """
     types = config.agent_type_names
     missing = [c for c in ("task", "valid", *types) if c not in labels.columns]
@@ -194,26 +179,21 @@ def learn_from_labels(
     Examples
     --------
     >>> import pandas as pd
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0},
-    ...         ],
-    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> labels = pd.DataFrame(
-    ...     {"task": ["look"] * 3, "scout": [2, 0, 1], "lifter": [0, 1, 0], "valid": [True, True, False]}
+    ...     {
+    ...         "task": ["look"] * 3 + ["fetch"] * 2,
+    ...         "scout": [2, 0, 1, 0, 0],
+    ...         "lifter": [0, 1, 0, 1, 2],
+    ...         "valid": [True, True, False, False, True],
+    ...     }
     ... )
     >>> model, report = learn_from_labels(labels, config)
     >>> model.predict(labels[["scout", "lifter"]].to_numpy(), list(labels["task"])).tolist()
-    [True, True, False]
-    >>> report["training_error"], report["capabilities"][0]["status"]
-    (0.0, 'optimal')
+    [True, True, False, False, True]
+    >>> report["training_error"], [c["status"] for c in report["capabilities"]]
+    (0.0, ['optimal', 'optimal'])
     """
     capability_mask, requirement_mask = masks_from_config(config)
     teams, tasks, valid = labelled_samples(labels, config)

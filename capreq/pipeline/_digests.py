@@ -137,19 +137,13 @@ def stage_key_parts(config: ExperimentConfig, stage: str) -> dict[str, Any]:
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config({
-    ...     "experiment": "demo",
-    ...     "agent_types": [{"name": "scout", "speed_mps": 0.5, "perception_range_m": 1.0}],
-    ...     "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
-    ...     "learning": {"capabilities": ["P"], "capability_mask": {"P": ["scout"]},
-    ...                  "requirement_mask": {"look": ["P"]}},
-    ... })
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> parts = stage_key_parts(config, "learn")
     >>> sorted(parts), list(parts["config"])
     (['code', 'config', 'stage'], ['agent_types', 'tasks', 'labeling', 'learning'])
     >>> stage_key_parts(config, "simulate")["config"]["tasks"]
-    [{'name': 'look', 'kind': 'explore'}]
+    [{'name': 'look', 'kind': 'explore'}, {'name': 'fetch', 'kind': 'pick_light'}]
     """
     return {
         "stage": stage,

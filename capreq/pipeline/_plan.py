@@ -60,14 +60,8 @@ def plan_run(
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config({
-    ...     "experiment": "demo",
-    ...     "agent_types": [{"name": "scout", "speed_mps": 0.5, "perception_range_m": 1.0}],
-    ...     "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
-    ...     "learning": {"capabilities": ["P"], "capability_mask": {"P": ["scout"]},
-    ...                  "requirement_mask": {"look": ["P"]}},
-    ... })
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> [(p.stage, p.action) for p in plan_run(config, from_stage="learn")]  # doctest: +NORMALIZE_WHITESPACE
     [('sample', 'cache'), ('simulate', 'cache'), ('label', 'cache'), ('learn', 'force'),
      ('allocate', 'skip'), ('execute', 'skip'), ('visualize', 'force')]

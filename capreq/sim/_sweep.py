@@ -95,20 +95,8 @@ def sim_digest(config: ExperimentConfig, evaluator: Any = None) -> str:
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
-    ...         "sampling": {"max_per_type": 1},
-    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> fewer = config.model_copy(update={"sim": config.sim.model_copy(update={"trials": 1})})
     >>> sim_digest(config) == sim_digest(fewer), sim_digest(config) == sim_digest(config, "cmd: ./rig")
     (True, False)
@@ -156,20 +144,8 @@ def validate_teams(config: ExperimentConfig, teams: pd.DataFrame) -> None:
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
-    ...         "sampling": {"max_per_type": 1},
-    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> import pandas as pd
     >>> teams = pd.DataFrame({"task": ["look"], "team_id": ["1-0"], "scout": [1], "lifter": [0]})
     >>> validate_teams(config, teams)
@@ -256,20 +232,8 @@ def run_sweep(
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
-    ...         "sampling": {"max_per_type": 1},
-    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> import pathlib
     >>> import tempfile
     >>> import numpy as np
@@ -278,11 +242,11 @@ def run_sweep(
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     trials = run_sweep(config, teams, pathlib.Path(tmp))
     ...     again = run_sweep(config, teams, pathlib.Path(tmp), progress=print)
-    6 6
-    >>> trials[["team_id", "trial", "completed"]].to_dict("list")
+    20 20
+    >>> len(trials), trials[["task", "team_id", "trial", "completed"]].tail(4).to_dict("list")
     ... # doctest: +NORMALIZE_WHITESPACE
-    {'team_id': ['0-1', '0-1', '1-0', '1-0', '1-1', '1-1'], 'trial': [0, 1, 0, 1, 0, 1],
-     'completed': [True, True, True, True, True, True]}
+    (20, {'task': ['fetch', 'fetch', 'fetch', 'fetch'], 'team_id': ['0-1', '0-1', '0-2', '0-2'],
+          'trial': [0, 1, 0, 1], 'completed': [True, True, True, True]})
     >>> again.equals(trials)
     True
     """
@@ -336,20 +300,8 @@ def trials_frame(config: ExperimentConfig, rows: list[dict]) -> pd.DataFrame:
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [{"name": "look", "kind": "explore", "threshold_s": 60}],
-    ...         "sampling": {"max_per_type": 1},
-    ...         "sim": {"trials": 2, "region_m": 3.0, "log_traces": False, "workers": 1},
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> row = {"task": "look", "team_id": "1-0", "counts": [1, 0], "trial": 0, "seed": 5,
     ...        "completion_s": None, "completed": False, "failure": "time cap", "trace": ""}
     >>> trials_frame(config, [row]).to_dict("records")

@@ -123,22 +123,8 @@ def import_trials(
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [
-    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
-    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
-    ...         ],
-    ...         "sampling": {"max_per_type": 2},
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> import pathlib
     >>> import tempfile
     >>> with tempfile.TemporaryDirectory() as tmp:

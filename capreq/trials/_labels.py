@@ -151,22 +151,8 @@ def label_trials(trials: pd.DataFrame, config: ExperimentConfig) -> pd.DataFrame
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [
-    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
-    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
-    ...         ],
-    ...         "sampling": {"max_per_type": 2},
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> import numpy as np
     >>> import pandas as pd
     >>> trials = pd.DataFrame(
@@ -174,7 +160,7 @@ def label_trials(trials: pd.DataFrame, config: ExperimentConfig) -> pd.DataFrame
     ...         "task": ["look"] * 10,
     ...         "team_id": ["1-0"] * 5 + ["2-0"] * 5,
     ...         "trial": list(range(5)) * 2,
-    ...         "completion_s": [30, 40, 50, 55, 70, 20, 25, np.nan, np.nan, 30],
+    ...         "completion_s": [1.5, 2.0, 2.5, 3.0, 4.0, 1.0, 1.5, np.nan, np.nan, 2.0],
     ...     }
     ... )
     >>> labels = label_trials(trials, config)
@@ -247,24 +233,10 @@ def task_thresholds(config: ExperimentConfig) -> dict[str, float]:
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [
-    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
-    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
-    ...         ],
-    ...         "sampling": {"max_per_type": 2},
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> task_thresholds(config)
-    {'look': 60.0, 'fetch': 90.0}
+    {'look': 3.5, 'fetch': 15.0}
     """
     thresholds = {}
     for index, task in enumerate(config.tasks):
@@ -310,22 +282,8 @@ def normalise_trials(
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [
-    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
-    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
-    ...         ],
-    ...         "sampling": {"max_per_type": 2},
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> import numpy as np
     >>> import pandas as pd
     >>> trials = pd.DataFrame(
@@ -333,7 +291,7 @@ def normalise_trials(
     ...         "task": ["look"] * 10,
     ...         "team_id": ["1-0"] * 5 + ["2-0"] * 5,
     ...         "trial": list(range(5)) * 2,
-    ...         "completion_s": [30, 40, 50, 55, 70, 20, 25, np.nan, np.nan, 30],
+    ...         "completion_s": [1.5, 2.0, 2.5, 3.0, 4.0, 1.0, 1.5, np.nan, np.nan, 2.0],
     ...     }
     ... )
     >>> table = normalise_trials(trials, config)
@@ -495,22 +453,8 @@ def label_table(
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [
-    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
-    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
-    ...         ],
-    ...         "sampling": {"max_per_type": 2},
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> import numpy as np
     >>> import pandas as pd
     >>> trials = pd.DataFrame(
@@ -518,13 +462,13 @@ def label_table(
     ...         "task": ["look"] * 10,
     ...         "team_id": ["1-0"] * 5 + ["2-0"] * 5,
     ...         "trial": list(range(5)) * 2,
-    ...         "completion_s": [30, 40, 50, 55, 70, 20, 25, np.nan, np.nan, 30],
+    ...         "completion_s": [1.5, 2.0, 2.5, 3.0, 4.0, 1.0, 1.5, np.nan, np.nan, 2.0],
     ...     }
     ... )
     >>> table = label_table(trials, label_trials(trials, config), config)
     >>> columns = ["task", "n_teams", "n_trials", "n_completed", "min_s", "max_s", "n_valid"]
     >>> table[columns].to_dict("records")[0]  # doctest: +NORMALIZE_WHITESPACE
-    {'task': 'look', 'n_teams': 2, 'n_trials': 10, 'n_completed': 8, 'min_s': 20.0, 'max_s': 70.0,
+    {'task': 'look', 'n_teams': 2, 'n_trials': 10, 'n_completed': 8, 'min_s': 1.0, 'max_s': 4.0,
      'n_valid': 1}
     """
     table = normalise_trials(trials, config)

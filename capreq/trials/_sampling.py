@@ -25,22 +25,8 @@ def task_space(config: ExperimentConfig, task: TaskConfig) -> TeamSpace:
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [
-    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
-    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
-    ...         ],
-    ...         "sampling": {"max_per_type": 2},
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> task_space(config, config.task("fetch")).enumerate().tolist()
     [[0, 1], [0, 2]]
     """
@@ -71,22 +57,8 @@ def sample_teams(config: ExperimentConfig, rng: np.random.Generator) -> pd.DataF
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [
-    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
-    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
-    ...         ],
-    ...         "sampling": {"max_per_type": 2},
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> import numpy as np
     >>> teams = sample_teams(config, np.random.default_rng(0))
     >>> teams[teams["task"] == "fetch"].to_dict("list")
@@ -121,22 +93,8 @@ def space_sizes(config: ExperimentConfig) -> dict[str, int]:
 
     Examples
     --------
-    >>> from capreq.config import parse_config
-    >>> config = parse_config(
-    ...     {
-    ...         "experiment": "demo",
-    ...         "agent_types": [
-    ...             {"name": "scout", "speed_mps": 1.0, "perception_range_m": 1.5},
-    ...             {"name": "lifter", "speed_mps": 0.5, "perception_range_m": 1.0, "manipulation": "light"},
-    ...         ],
-    ...         "tasks": [
-    ...             {"name": "look", "kind": "explore", "threshold_s": 60},
-    ...             {"name": "fetch", "kind": "pick_light", "threshold_s": 90, "allowed_types": ["lifter"]},
-    ...         ],
-    ...         "sampling": {"max_per_type": 2},
-    ...         "learning": {"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}},
-    ...     }
-    ... )
+    >>> from capreq.config import example_config
+    >>> config = example_config()
     >>> space_sizes(config)
     {'look': 8, 'fetch': 2}
     """

@@ -5,8 +5,10 @@ Topics (all in the frame ``region``; log time = trial time in ns from 0):
 - ``/robots/<i>_<type>/pose`` foxglove.PoseInFrame, one per robot per step (rerun: InstancePoses3D);
 - ``/robots/positions`` foxglove.PointCloud of every robot per step, coloured by agent type
   (rerun: Points3D, so ``rerun trial.mcap`` shows the robots moving);
-- ``/region`` and ``/blocks`` foxglove.PointCloud at t = 0 (region outline; blocks by kind);
-- ``/scene`` foxglove.SceneUpdate at t = 0 (region outline, one cube per block, for Foxglove's 3D panel);
+- ``/region`` foxglove.PointCloud at t = 0 (the region outline); ``/blocks`` foxglove.PointCloud of the
+  blocks still in the region by kind, at t = 0 and again whenever one is found or picked;
+- ``/scene`` foxglove.SceneUpdate at t = 0 (region outline, one cube per block, for Foxglove's 3D panel),
+  and a deletion whenever a block is picked;
 - ``/coverage`` capreq.Coverage {time_s, share} per step (a numeric, plottable protobuf);
 - ``/events`` foxglove.Log (claimed, picked, found, done, ...): name = robot, message = "kind: detail";
 - MCAP metadata record ``capreq``: task, team, trial, seed, outcome, capreq version + the caller's keys.
