@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import functools
 import graphlib
 from pathlib import Path
 
@@ -89,6 +90,19 @@ def graph(root: Path = REPO) -> dict[str, set[str]]:
     return edges
 
 
+@functools.cache
+def repo_imports() -> dict[str, set[str]]:
+    """Every module of this repository's capreq and what it imports (read once per session)."""
+    modules = library_modules()
+    return {name: imports_of(path, set(modules)) for name, path in modules.items()}
+
+
+@functools.cache
+def repo_graph() -> dict[str, set[str]]:
+    """The import graph of this repository's capreq (read once per session)."""
+    return graph()
+
+
 def cycle(edges: dict[str, set[str]]) -> list[str]:
     """One import cycle of the graph, or []."""
     try:
@@ -99,16 +113,15 @@ def cycle(edges: dict[str, set[str]]) -> list[str]:
 
 
 def test_there_is_no_import_cycle_in_capreq() -> None:
-    assert cycle(graph()) == []
+    assert cycle(repo_graph()) == []
 
 
 @pytest.mark.parametrize("forbidden", ["prefect", "tasks", "flows", "dask", "distributed"])
 def test_the_library_never_imports_orchestration(forbidden: str) -> None:
-    modules = library_modules()
     offenders = [
         name
-        for name, path in modules.items()
-        if any(m == forbidden or m.startswith(forbidden + ".") for m in imports_of(path, set(modules)))
+        for name, imported in repo_imports().items()
+        if any(m == forbidden or m.startswith(forbidden + ".") for m in imported)
     ]
     assert offenders == [], f"{forbidden} imported by {offenders}"
 
@@ -117,7 +130,7 @@ def test_every_part_imports_only_the_parts_below_it() -> None:
     parts_seen = {part_of(name) for name in library_modules()} - {""}
     assert parts_seen <= set(ALLOWED), f"parts without a rule: {sorted(parts_seen - set(ALLOWED))}"
     violations = []
-    for name, targets in graph().items():
+    for name, targets in repo_graph().items():
         part = part_of(name)
         if not part:
             continue  # the lazy capreq/__init__ names the public API of every part
@@ -131,7 +144,7 @@ def test_every_part_imports_only_the_parts_below_it() -> None:
 def test_the_simulator_knows_nothing_of_learning_or_planning() -> None:
     offenders = sorted(
         f"{name} -> {target}"
-        for name, targets in graph().items()
+        for name, targets in repo_graph().items()
         if part_of(name) == "sim"
         for target in targets
         if part_of(target) in ("learn", "allocate")
@@ -140,15 +153,18 @@ def test_the_simulator_knows_nothing_of_learning_or_planning() -> None:
 
 
 def test_only_the_viewing_package_draws() -> None:
-    modules = library_modules()
     offenders = sorted(
         name
-        for name, path in modules.items()
+        for name, imports in repo_imports().items()
         if part_of(name) not in MAY_DRAW
-        for imported in imports_of(path, set(modules))
+        for imported in imports
         if imported.split(".")[0] in DRAWING
     )
     assert offenders == []
+
+
+# Packages whose modules are public on purpose: one module per benchmark, each its own API.
+PUBLIC_MODULES = {"bench"}
 
 
 def test_private_modules_start_with_an_underscore_and_packages_name_their_api() -> None:
@@ -158,9 +174,14 @@ def test_private_modules_start_with_an_underscore_and_packages_name_their_api() 
             n for n in init.body if isinstance(n, ast.Assign) and ast.unparse(n.targets[0]) == "__all__"
         ]
         assert exported, f"{package.relative_to(REPO)}/__init__.py has no __all__"
-    top_level = sorted(p.stem for p in LIBRARY.glob("*.py") if p.stem != "__init__")
-    families = {stem.split("_")[0] for stem in top_level if top_level.count(stem) and "_" in stem.strip("_")}
-    assert not families, f"prefix families at capreq/'s top level: {sorted(families)}"
+        if package.name not in PUBLIC_MODULES:
+            public = sorted(p.name for p in package.glob("*.py") if not p.name.startswith("_"))
+            assert public == [], f"{package.relative_to(REPO)}: modules behind the API must be private"
+    top_level = [p.stem for p in LIBRARY.glob("*.py") if p.stem != "__init__"]
+    prefixes = [stem.split("_")[0] for stem in top_level]
+    families = sorted({prefix for prefix in prefixes if prefixes.count(prefix) > 1})
+    assert families == [], f"prefix families at capreq/'s top level (make them a subpackage): {families}"
+    assert len(top_level) <= 15
 
 
 def test_the_checks_see_a_cycle_closed_by_a_function_level_import(tmp_path: Path) -> None:
