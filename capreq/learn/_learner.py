@@ -21,7 +21,7 @@ import numpy as np
 from capreq.errors import CapreqError, DataError, InfeasibleError, NotFittedError, UnboundedError
 from capreq.learn._cvxpy import solve_capability_naive
 from capreq.learn._reduce import reduced_block, solve_blocks
-from capreq.learn._samples import _bool_matrix, check_samples, group_positives, predict_sparse
+from capreq.learn._samples import bool_matrix, check_samples, group_positives, predict_sparse
 from capreq.learn.negatives import fit_with_negatives
 from capreq.model import DEFAULT_TOL, CapabilityModel
 from capreq.status import SolverStatus
@@ -326,8 +326,8 @@ class CapabilityLearner:
 
     def _checked_masks(self) -> tuple[np.ndarray, np.ndarray]:
         """The two sparsity patterns as bool arrays with matching capability counts."""
-        cap_mask = _bool_matrix(self.capability_mask, "capability_mask")
-        req_mask = _bool_matrix(self.requirement_mask, "requirement_mask")
+        cap_mask = bool_matrix(self.capability_mask, "capability_mask")
+        req_mask = bool_matrix(self.requirement_mask, "requirement_mask")
         if cap_mask.shape[0] != req_mask.shape[0]:
             raise DataError(
                 f"capability_mask has {cap_mask.shape[0]} capabilities (rows), "

@@ -127,7 +127,7 @@ def group_positives(
     return [sorted_teams[bounds[i] : bounds[i + 1]] for i in range(n_tasks)]
 
 
-def _bool_matrix(mask: np.ndarray, name: str) -> np.ndarray:
+def bool_matrix(mask: np.ndarray, name: str) -> np.ndarray:
     """A 2-D bool pattern (0/1 accepted)."""
     arr = np.asarray(mask)
     if arr.ndim != 2:
