@@ -19,6 +19,7 @@ from capreq.config import ExperimentConfig
 from capreq.io import read_parquet, write_parquet
 from capreq.pipeline import artifact_path, stage_outputs, team_batches
 from capreq.sim import run_sweep
+from capreq.trials import kept_imported_trials, record_trials_source
 from tasks.common import log, report_progress, stage_policy
 from tasks.runners import batch_count, make_task_runner
 
@@ -46,6 +47,10 @@ def simulate_batches(config: ExperimentConfig, exp_dir: str, batches: list[list[
 @task(name="simulate", cache_policy=stage_policy("simulate"), persist_result=True)
 def simulate(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> dict[str, Any]:
     """Run config.sim.trials trials of every sampled team (resuming from trials.d/); write trials.parquet."""
+    imported = kept_imported_trials(config, exp_dir)  # imported trials are never simulated over
+    if imported is not None:
+        log(f"kept {len(imported)} imported trials (trials_source.json): nothing simulated")
+        return stage_outputs(exp_dir, "simulate")
     teams = read_parquet(artifact_path(exp_dir, "teams"), columns=["task", "team_id"])
     if config.runner.kind != "threads":
         batches = [b.to_dict(orient="records") for b in team_batches(teams, batch_count(config.runner))]
@@ -60,5 +65,6 @@ def simulate(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> 
         progress=lambda done, total: report_progress("simulate", done, total),
     )
     write_parquet(trials, artifact_path(exp_dir, "trials"))
+    record_trials_source(exp_dir, "simulated", config=config)
     log(f"{len(trials)} trials, {int(trials['completed'].sum())} completed")
     return stage_outputs(exp_dir, "simulate")

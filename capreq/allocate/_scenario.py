@@ -11,7 +11,7 @@ import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from capreq.allocate._problem import AllocationProblem, AllocationResult
-from capreq.config import ExperimentConfig
+from capreq.config import ExperimentConfig, require_plan_fields
 from capreq.errors import ConfigError, DataError
 from capreq.model import CapabilityModel
 
@@ -145,7 +145,8 @@ def build_problem(config: ExperimentConfig, model: CapabilityModel) -> tuple[All
     Raises
     ------
     ConfigError
-        When the allocation section is invalid (see `scenario_config`) or misses a type's value.
+        When the allocation section is invalid (see `scenario_config`) or misses a type's value, or
+        an agent type has no `speed_mps`.
     DataError
         When the model's agent types or tasks differ from the config's.
 
@@ -165,6 +166,7 @@ def build_problem(config: ExperimentConfig, model: CapabilityModel) -> tuple[All
     ([[3.5, 15.0], [3.5, 15.0]], [4, 4])
     """
     scen = scenario_config(config)
+    require_plan_fields(config)  # travel times need every type's speed_mps
     types, tasks = config.agent_type_names, config.task_names
     if list(model.agent_types) != types:
         raise DataError(f"model agent types {list(model.agent_types)} differ from the config's {types}")

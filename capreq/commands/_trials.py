@@ -199,7 +199,7 @@ def import_trials_command(
     # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.config import load_config
     from capreq.io import write_parquet
-    from capreq.trials import import_trials
+    from capreq.trials import import_trials, record_trials_source
 
     try:
         config = load_config(config_path)
@@ -208,6 +208,8 @@ def import_trials_command(
         if target.exists() and not force:
             raise DataError(f"{target}: already exists (pass --force to replace it)")
         write_parquet(table, target)
+        if target.name == "trials.parquet":  # an experiment folder: runs keep these, never simulate
+            record_trials_source(target.parent, "imported", config=config, input_file=file)
         summary = table.groupby("task", sort=False).agg(
             teams=("team_id", "nunique"), trials=("trial", "size"), completed=("completed", "sum")
         )

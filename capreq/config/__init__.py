@@ -2,11 +2,24 @@
 
 `load_config(path)` reads and validates a config (`--set` style overrides included); the models
 (`ExperimentConfig` and one per section) say what every field means and allows; `example_config()`
-is a tiny valid experiment for examples and quick tries.
+is a tiny valid experiment for examples and quick tries. A real rig's config may leave out the
+simulator's fields (`require_simulator_fields` names them when something must simulate), and work
+too large to run is refused when the config is read (`check_sizes`).
 """
 
 from __future__ import annotations
 
+from capreq.config._checks import (
+    MAX_CANDIDATE_TEAMS,
+    MAX_TRIALS,
+    PLAN_AGENT_FIELDS,
+    SIMULATOR_AGENT_FIELDS,
+    SIMULATOR_TASK_FIELDS,
+    check_sizes,
+    missing_fields,
+    require_plan_fields,
+    require_simulator_fields,
+)
 from capreq.config._example import example_config
 from capreq.config._load import (
     absolute_data_dir,
@@ -29,6 +42,11 @@ from capreq.config._schema import (
 )
 
 __all__ = [
+    "MAX_CANDIDATE_TEAMS",
+    "MAX_TRIALS",
+    "PLAN_AGENT_FIELDS",
+    "SIMULATOR_AGENT_FIELDS",
+    "SIMULATOR_TASK_FIELDS",
     "AgentTypeConfig",
     "ExperimentConfig",
     "LabelConfig",
@@ -41,8 +59,12 @@ __all__ = [
     "TaskKind",
     "absolute_data_dir",
     "apply_overrides",
+    "check_sizes",
     "example_config",
     "load_config",
+    "missing_fields",
     "parse_assignments",
     "parse_config",
+    "require_plan_fields",
+    "require_simulator_fields",
 ]

@@ -9,6 +9,7 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
+from capreq.config._checks import check_sizes
 from capreq.config._schema import ExperimentConfig
 from capreq.errors import ConfigError
 
@@ -93,7 +94,8 @@ def parse_config(raw: dict[str, Any], source: str = "<config>") -> ExperimentCon
     Raises
     ------
     ConfigError
-        One line per invalid field: ``source: field.path: message``.
+        One line per invalid field: ``source: field.path: message``; or work too large to run
+        (`check_sizes`: the field, the size and the limit).
 
     Examples
     --------
@@ -105,13 +107,15 @@ def parse_config(raw: dict[str, Any], source: str = "<config>") -> ExperimentCon
     demo.yaml: learning: Field required
     """
     try:
-        return ExperimentConfig.model_validate(raw)
+        config = ExperimentConfig.model_validate(raw)
     except ValidationError as exc:
         lines = []
         for err in exc.errors():
             field = ".".join(str(p) for p in err["loc"]) or "<root>"
             lines.append(f"{source}: {field}: {err['msg']}")
         raise ConfigError("\n".join(lines)) from None
+    check_sizes(config, source)  # before any stage enumerates a space or builds a to-do list
+    return config
 
 
 def _set_dotted(raw: dict[str, Any], dotted: str, value: Any) -> None:

@@ -14,13 +14,17 @@ TaskKind = Literal["explore", "pick_light", "pick_mixed", "pick_heavy", "find_an
 
 
 class AgentTypeConfig(BaseModel):
-    """One agent type's physical parameters (data, not code)."""
+    """One agent type's physical parameters (data, not code).
+
+    `speed_mps` and `perception_range_m` are needed by the simulator (and `speed_mps` by the plan's
+    travel times); a real rig's config that only imports trials and learns may leave them out.
+    """
 
     model_config = ConfigDict(extra="forbid")
 
     name: str
-    speed_mps: float = Field(gt=0)
-    perception_range_m: float = Field(gt=0)
+    speed_mps: float | None = Field(default=None, gt=0)  # the simulator and the plan's travel times
+    perception_range_m: float | None = Field(default=None, gt=0)  # the simulator only
     manipulation: Manipulation = "none"
     pick_time_s: dict[str, float] = Field(default_factory=dict)  # per block kind
     energy_per_m: float = Field(default=1.0, ge=0)
@@ -63,12 +67,15 @@ class SimConfig(BaseModel):
 
 
 class TaskConfig(BaseModel):
-    """One task: its kind, completion-time threshold and which teams it admits."""
+    """One task: its kind, completion-time threshold and which teams it admits.
+
+    `kind` says what the simulator runs; a real rig's task may leave it out.
+    """
 
     model_config = ConfigDict(extra="forbid")
 
     name: str
-    kind: TaskKind
+    kind: TaskKind | None = None  # the simulator only
     threshold_s: float = Field(gt=0)
     allowed_types: list[str] | None = None  # None: every agent type
     required_any: list[list[str]] = Field(default_factory=list)
@@ -205,6 +212,10 @@ class ExperimentConfig(BaseModel):
         for cap, holders in self.learning.capability_mask.items():
             if cap not in caps:
                 raise ValueError(f"learning.capability_mask: unknown capability {cap!r}")
+            if not holders:  # no agent type could hold it: every task requiring it is unreachable
+                raise ValueError(
+                    f"learning.capability_mask[{cap}]: empty; name the agent types that hold {cap}"
+                )
             for name in holders:
                 if name not in types:
                     raise ValueError(f"learning.capability_mask[{cap}]: unknown agent type {name!r}")

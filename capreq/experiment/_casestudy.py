@@ -15,7 +15,7 @@ from capreq.learn import learn_from_labels
 from capreq.model import CapabilityModel
 from capreq.pipeline import artifact_path
 from capreq.sim import Progress, can_lift, run_sweep
-from capreq.trials import label_table, label_trials, sample_teams
+from capreq.trials import label_table, label_trials, record_trials_source, refuse_imported, sample_teams
 
 
 @dataclass
@@ -87,10 +87,12 @@ def sample_and_simulate(
     (['0-1', '0-2', '1-0', '1-1', '1-2', '2-0', '2-1', '2-2', '0-1', '0-2'], 20)
     """
     out_dir = Path(out_dir) if out_dir is not None else config.experiment_dir()
+    refuse_imported(out_dir, "sampling and simulating")
     teams = sample_teams(config, np.random.default_rng(config.seed))
     write_parquet(teams, out_dir / "teams.parquet")
     trials = run_sweep(config, teams, out_dir, workers=workers, progress=progress)
     write_parquet(trials, out_dir / "trials.parquet")
+    record_trials_source(out_dir, "simulated", config=config)
     return teams, trials
 
 
@@ -144,7 +146,8 @@ def run_case_study(
     ([[1.0, 0.0], [0.0, 1.0]], [[1.0, 0.0], [0.0, 2.0]], {'perception': True})
     >>> written  # doctest: +NORMALIZE_WHITESPACE
     ['capabilities.parquet', 'label_table.parquet', 'labels.parquet', 'learn_report.json',
-     'model.json', 'requirements.parquet', 'teams.parquet', 'trials.d', 'trials.parquet']
+     'model.json', 'requirements.parquet', 'teams.parquet', 'trials.d', 'trials.parquet',
+     'trials_source.json']
     """
     out_dir = Path(out_dir) if out_dir is not None else config.experiment_dir()
     teams, trials = sample_and_simulate(config, out_dir, workers, progress)

@@ -8,7 +8,7 @@ import pandas as pd
 
 from capreq.config import ExperimentConfig
 from capreq.errors import ConfigError
-from capreq.pipeline._stages import STAGE_SPECS, stage_spec
+from capreq.pipeline._stages import STAGE_SPECS, skip_reason, stage_spec
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,8 @@ def plan_run(
     """Plan a pipeline run: `from_stage` forces it and what follows; `only` forces one stage, no later.
 
     Stages before the forced one come from their cache (rerunning when stale); `allocate` and
-    `execute` are skipped when the config has no `allocation` section.
+    `execute` are skipped when the config has no `allocation` section, `execute` also when the
+    config leaves out the simulator's fields (a real rig's config).
 
     Parameters
     ----------
@@ -82,8 +83,8 @@ def plan_run(
     plans, forcing = [], False
     for spec in STAGE_SPECS:
         forcing = forcing or spec.name == target
-        if spec.needs_allocation and not has_allocation:
-            plans.append(StagePlan(spec.name, "skip", "no allocation section"))
+        if skip_reason(config, spec):
+            plans.append(StagePlan(spec.name, "skip", skip_reason(config, spec)))
         elif only and forcing and spec.name != only:
             plans.append(StagePlan(spec.name, "skip", f"--only {only}"))
         elif forcing:

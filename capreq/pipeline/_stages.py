@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from capreq.config import ExperimentConfig
+from capreq.config import SIMULATOR_AGENT_FIELDS, SIMULATOR_TASK_FIELDS, ExperimentConfig, missing_fields
 from capreq.errors import ConfigError
 
 # Artifact name -> path relative to the experiment dir (docs/architecture.md has the table). Names
@@ -180,13 +180,17 @@ def missing_outputs(exp_dir: str | Path, stage: str) -> list[str]:
 
 def required_inputs(config: ExperimentConfig, stage: str) -> list[str]:
     """The artifacts `stage` reads that some stage of this config produces (others are optional)."""
-    produced = {
-        name
-        for spec in STAGE_SPECS
-        if not (spec.needs_allocation and config.allocation is None)
-        for name in spec.writes
-    }
+    produced = {name for spec in STAGE_SPECS if not skip_reason(config, spec) for name in spec.writes}
     return [name for name in stage_spec(stage).reads if name in produced]
+
+
+def skip_reason(config: ExperimentConfig, spec: StageSpec) -> str:
+    """Why a run of this config skips the stage ("" when it runs)."""
+    if spec.needs_allocation and config.allocation is None:
+        return "no allocation section"
+    if spec.name == "execute" and missing_fields(config, SIMULATOR_AGENT_FIELDS, SIMULATOR_TASK_FIELDS):
+        return "no simulator fields (a rig's config)"  # executing a plan runs it in the simulator
+    return ""
 
 
 def producer(artifact: str) -> str:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from capreq.sim._engine import simulate_trial
 from capreq.sim._evaluators import CommandEvaluator, Evaluator, EvaluatorError, load_evaluator
+from capreq.sim._preflight import check_simulation
 from capreq.sim._sweep import (
     CRASH_PREFIX,
     TRIAL_COLUMNS,
@@ -29,6 +30,7 @@ __all__ = [
     "EvaluatorError",
     "Progress",
     "can_lift",
+    "check_simulation",
     "load_evaluator",
     "run_sweep",
     "sim_digest",

@@ -6,7 +6,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from capreq.config import AgentTypeConfig, SimConfig, TaskConfig
+from capreq.config import AgentTypeConfig, SimConfig, TaskConfig, TaskKind
+from capreq.errors import ConfigError
 from capreq.sim import _behaviours as bh
 from capreq.sim._world import CoverageGrid, block_kinds, can_lift, in_view, place_blocks, start_poses
 from capreq.trials import Block, TrialEvent, TrialRecord
@@ -84,6 +85,19 @@ def simulate_trial(
     return _Trial(robots, task, tuple(int(c) for c in team_counts), seed, sim, trial).run()
 
 
+def _simulated_kind(task: TaskConfig, robots: list[AgentTypeConfig]) -> TaskKind:
+    """The task's kind, once the fields a real rig's config may leave out are known to be set."""
+    # run_sweep names every missing field before the first trial; this guards direct calls
+    for robot in robots:
+        if robot.speed_mps is None or robot.perception_range_m is None:
+            raise ConfigError(
+                f"agent_types[{robot.name}]: the simulator needs speed_mps and perception_range_m"
+            )
+    if task.kind is None:
+        raise ConfigError(f"tasks[{task.name}].kind: the simulator needs the task's kind")
+    return task.kind
+
+
 class _Trial:
     """Mutable state of one running trial (arrays over robots; Python loops only where R is tiny)."""
 
@@ -98,6 +112,7 @@ class _Trial:
     ) -> None:
         """Place blocks and robots; everything random comes from one Generator seeded by `seed`."""
         self.task, self.sim, self.counts, self.seed, self.trial = task, sim, counts, seed, trial
+        self.kind = _simulated_kind(task, robots)
         self.rng = np.random.default_rng(seed)
         self.robots = robots
         n = self.n = len(robots)
@@ -115,9 +130,9 @@ class _Trial:
         self.err = np.zeros((n, 2))
         self.distance = np.zeros(n)
         self.grid = CoverageGrid.over(sim.region_m, sim.cell_m)
-        self.explores = task.kind in ("explore", "find_and_pick")
-        kinds = block_kinds(task.kind, sim.n_blocks)
-        hidden = task.kind == "find_and_pick"
+        self.explores = self.kind in ("explore", "find_and_pick")
+        kinds = block_kinds(self.kind, sim.n_blocks)
+        hidden = self.kind == "find_and_pick"
         self.block_xy = place_blocks(
             kinds, sim, self.rng, avoid=self.pos if hidden else None, avoid_m=sim.hidden_min_dist_m
         )
@@ -182,7 +197,7 @@ class _Trial:
                 self._record(times, poses, coverage)
             if done:
                 completion = self.now
-                self.events.append(TrialEvent(self.now, -1, "done", self.task.kind))
+                self.events.append(TrialEvent(self.now, -1, "done", self.kind))
                 break
         else:
             if failure is None:
@@ -450,7 +465,7 @@ class _Trial:
         }
         return TrialRecord(
             task=self.task.name,
-            kind=self.task.kind,
+            kind=self.kind,
             team_counts=self.counts,
             robot_types=tuple(r.name for r in self.robots),
             trial=self.trial,

@@ -26,6 +26,7 @@ from capreq.errors import ConfigError, DataError
 from capreq.io import file_digest, object_digest, read_json, write_json
 from capreq.sim._engine import simulate_trial
 from capreq.sim._evaluators import Evaluator, check_time, load_evaluator
+from capreq.sim._preflight import check_simulation
 from capreq.space import team_id as make_team_id
 from capreq.trials.trace import write_trial_mcap
 
@@ -253,6 +254,7 @@ def run_sweep(
     validate_teams(config, teams)
     out_dir = Path(out_dir)
     spec = evaluator if evaluator is not None else config.sim.evaluator
+    check_simulation(config, spec)  # missing simulator fields, lifts nobody can do: before any trial
     if isinstance(spec, str):
         load_evaluator(spec, config.sim.evaluator_timeout_s)  # a bad spelling fails before any trial
     digest = sim_digest(config, spec)

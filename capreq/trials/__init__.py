@@ -1,7 +1,8 @@
 """Trials as data: the teams to try, one trial's record and its MCAP log, validity labels, imports.
 
 Nothing here knows the simulator: simulated trials (capreq.sim) and a real rig's trials
-(`import_trials`) become the same tables and are labelled by the same rule. See docs/trials.md.
+(`import_trials`) become the same tables and are labelled by the same rule; `trials_source.json`
+records which it was, so imported trials are never simulated over. See docs/trials.md.
 """
 
 from __future__ import annotations
@@ -18,16 +19,28 @@ from capreq.trials._labels import (
 )
 from capreq.trials._record import Block, TrialEvent, TrialRecord
 from capreq.trials._sampling import sample_teams, space_sizes, task_space
+from capreq.trials._source import (
+    SOURCE_FILE,
+    kept_imported_trials,
+    read_trials_source,
+    record_trials_source,
+    refuse_imported,
+)
 
 __all__ = [
+    "SOURCE_FILE",
     "Block",
     "TrialEvent",
     "TrialRecord",
     "import_trials",
+    "kept_imported_trials",
     "label_table",
     "label_trials",
     "normalise_trials",
     "read_table",
+    "read_trials_source",
+    "record_trials_source",
+    "refuse_imported",
     "repeated_trial",
     "required_successes",
     "sample_teams",
