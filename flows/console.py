@@ -23,6 +23,7 @@ from rich.table import Table
 from capreq.config import ExperimentConfig, absolute_data_dir, load_config, parse_assignments
 from capreq.io import read_json, read_parquet
 from capreq.pipeline import STAGES, StagePlan, artifact_path, plan_run
+from capreq.sim import check_simulation
 from flows.local_server import LocalServer
 
 STATUS_STYLE = {"ran": "green", "cached": "cyan", "skipped": "dim", "failed": "bold red"}
@@ -95,6 +96,7 @@ def run_with_progress(
     """Validate the config and stage names, run the pipeline flow with a live display; the run summary."""
     config = absolute_data_dir(load_config(config_path, parse_assignments(set_pairs)), Path.cwd())
     plans = plan_run(config, from_stage, only)  # bad stage names fail before Prefect starts
+    check_simulation(config, exp_dir=config.experiment_dir())  # so does what the config shows (rc 2)
     with LocalServer() as server:  # starts now; imports below overlap its start-up
         return _run(config, config_path, plans, server, from_stage, only, show_progress)
 
