@@ -173,13 +173,13 @@ def kept_imported_trials(config: ExperimentConfig, exp_dir: str | Path) -> pd.Da
     if not path.exists():
         raise DataError(f"{path}: missing, but {origin}; {advice}")
     if file_digest(path) != record.get("trials_digest"):
-        raise DataError(f"{path}: changed since {origin[4:]}; {advice}")
+        raise DataError(f"{path}: changed since it was imported ({origin}); {advice}")
     if config.sim.evaluator is not None:
         raise ConfigError(f"sim.evaluator: set, but {origin}; they are never simulated over: {advice}")
     if list(config.agent_type_names) != record.get("agent_types"):
         raise ConfigError(
             f"agent_types: {config.agent_type_names} differ from the {record.get('agent_types')} "
-            f"{origin[4:]}; {advice}"
+            f"recorded when {origin[4:]}; {advice}"
         )
     trials = read_parquet(path)
     extra = sorted(set(trials["task"]) - set(config.task_names))
@@ -189,5 +189,5 @@ def kept_imported_trials(config: ExperimentConfig, exp_dir: str | Path) -> pd.Da
         )
     uncovered = [t for t in config.task_names if t not in set(trials["task"])]
     if uncovered:
-        raise ConfigError(f"tasks[{uncovered[0]}]: no imported trial, and {origin[4:]}; {advice}")
+        raise ConfigError(f"tasks[{uncovered[0]}]: no imported trial, and {origin}; {advice}")
     return trials

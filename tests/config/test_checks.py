@@ -63,7 +63,8 @@ def test_sizes_at_the_limit_pass_and_the_memory_is_estimated() -> None:
     check_sizes(config)  # 51^2 candidates: fine
     huge = config.model_copy(update={"sampling": config.sampling.model_copy(update={"max_per_type": 10**6})})
     with pytest.raises(
-        ConfigError, match=r"1000001\^2 .* candidate teams to enumerate \(about 58.2 TiB\); the limit is 2,000,000"
+        ConfigError,
+        match=r"1000001\^2 .* candidate teams to enumerate \(about 58.2 TiB\); the limit is 2,000,000",
     ):
         check_sizes(huge)
 
