@@ -119,6 +119,10 @@ class AllocationProblem:
             raise DataError(
                 f"requirements has {self.requirements.shape[0]} capability rows, capabilities has {n_caps}"
             )
+        if np.any(self.requirements < 0):  # a negative need is met by nothing: it is a sign slip
+            cap, task = (int(i) for i in np.argwhere(self.requirements < 0)[0])
+            value = self.requirements[cap, task]
+            raise DataError(f"requirements must be non-negative; requirements[{cap}, {task}] = {value}")
         n_tasks = self.requirements.shape[1]
         fleet = np.asarray(self.fleet)
         if fleet.shape != (n_types,):

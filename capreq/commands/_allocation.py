@@ -83,6 +83,8 @@ def _plan(
             f"unknown formulation {formulation!r}; choose from {list(FORMULATIONS)}",
             param_hint="--formulation",
         )
+    if time_limit is not None and not time_limit > 0:
+        raise typer.BadParameter(f"must be > 0 seconds, got {time_limit:g}", param_hint="--time-limit")
     config = load_config(config_path)
     scen = scenario_config(config)
     if paper_tables and model_path is not None:
@@ -104,7 +106,7 @@ def _plan(
     result = solve_allocation(
         problem,
         solver=solver or scen.solver,
-        time_limit_s=time_limit or scen.time_limit_s,
+        time_limit_s=time_limit if time_limit is not None else scen.time_limit_s,
         formulation=chosen,
     )
     return config, problem, result, source

@@ -268,6 +268,11 @@ class CapabilityLearner:
         for cap in range(cap_mask.shape[0]):
             if not cap_mask[cap].any():
                 self._raise_or_report(NoCapableTypeError, _no_type_message(cap))
+        positives = group_positives(teams, tasks, valid, req_mask.shape[1])
+        no_positive = np.array([len(p) == 0 for p in positives], dtype=bool)
+        # "report": as the plain learner, fit without the tasks no valid team reaches; their b is +inf
+        unbounded = req_mask & no_positive[None, :] & (self.on_degenerate == "report")
+        req_mask = req_mask & ~unbounded
         options = {"tol": self.tol, **(self.negative_options or {})}
         result = fit_with_negatives(
             teams, tasks, valid, cap_mask, req_mask, alpha_b=self.alpha_b, alpha_a=self.alpha_a, **options
@@ -276,6 +281,9 @@ class CapabilityLearner:
         self.requirements_ = np.asarray(result.requirements, dtype=float)
         self.objective_ = np.asarray(result.objective, dtype=float)
         self.status_ = list(result.status)
+        for cap in np.flatnonzero(unbounded.any(axis=1)).tolist():
+            self.requirements_[cap, unbounded[cap]] = np.inf
+            self.objective_[cap], self.status_[cap] = np.inf, SolverStatus.UNBOUNDED
         self.info_["negatives"] = dict(result.info)
         self.info_["negatives_accepted_reported"] = int(result.negatives_accepted)
 

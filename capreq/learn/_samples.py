@@ -38,6 +38,13 @@ def check_samples(
     negative = np.flatnonzero((teams < 0).any(axis=1))
     if len(negative):
         raise DataError(f"teams hold negative counts (first rows: {negative[:5].tolist()})")
+    fractional = np.flatnonzero((teams != np.round(teams)).any(axis=1))
+    if len(fractional):  # a team is a count of agents: 1.5 agents is a typo or a unit slip
+        row = int(fractional[0])
+        raise DataError(
+            f"teams hold non-integer agent counts (first rows: {fractional[:5].tolist()}; "
+            f"row {row} is {teams[row].tolist()})"
+        )
     tasks = np.asarray(tasks)
     if tasks.shape != (len(teams),):
         raise DataError(f"tasks must have shape ({len(teams)},), got {tasks.shape}")
