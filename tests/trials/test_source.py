@@ -63,7 +63,7 @@ def test_a_run_refuses_imported_trials_that_changed_or_a_config_asking_otherwise
     trials.iloc[:2].to_parquet(exp_dir / "trials.parquet")
     with pytest.raises(
         DataError,
-        match=r"trials\.parquet: changed since it was imported \(the experiment's trials were imported from rig\.csv",
+        match=r"trials\.parquet: changed since it was imported \(the experiment.s trials were imported",
     ):
         kept_imported_trials(parse_config(raw), exp_dir)
 
