@@ -23,6 +23,7 @@ PLAN_AGENT_FIELDS = ("speed_mps",)
 MAX_CANDIDATE_TEAMS = 2_000_000  # boxes this large take ~0.5 s and ~200 MB to enumerate
 MAX_TRIALS = 1_000_000  # sweep trials (teams x sim.trials): ~14 h of the case study on 2 cores
 BYTES_PER_CANDIDATE_COUNT = 8  # one int64 per agent type and candidate team, twice (grid and teams)
+BYTES_PER_TRIAL = 1_000  # a trial's to-do entry and its row (a dict) while the sweep gathers them
 
 
 def missing_fields(
@@ -203,8 +204,8 @@ def check_sizes(config: ExperimentConfig, source: str = "<config>") -> None:
     if trials > MAX_TRIALS:
         raise ConfigError(
             f"{source}: sim.trials: {config.sim.trials} trials of up to {teams:,} teams is "
-            f"{_big(trials)} trials; the limit is {MAX_TRIALS:,} (lower sim.trials or sample fewer "
-            "teams with tasks[*].n_samples)"
+            f"{_big(trials)} trials (about {_bytes(trials * BYTES_PER_TRIAL)} of trial rows); the limit "
+            f"is {MAX_TRIALS:,} (lower sim.trials or sample fewer teams with tasks[*].n_samples)"
         )
 
 

@@ -111,7 +111,10 @@ def parse_config(raw: dict[str, Any], source: str = "<config>") -> ExperimentCon
     except ValidationError as exc:
         lines = []
         for err in exc.errors():
-            field = ".".join(str(p) for p in err["loc"]) or "<root>"
+            field = ".".join(str(p) for p in err["loc"])
+            if not field:  # a cross-field check: its message starts with the field it names
+                lines.append(f"{source}: {err['msg'].removeprefix('Value error, ')}")
+                continue
             lines.append(f"{source}: {field}: {err['msg']}")
         raise ConfigError("\n".join(lines)) from None
     check_sizes(config, source)  # before any stage enumerates a space or builds a to-do list
