@@ -17,6 +17,7 @@ from capreq.config._load import (
 )
 from capreq.config._schema import (
     AgentTypeConfig,
+    ExecutionConfig,
     ExperimentConfig,
     LabelConfig,
     LearnConfig,
@@ -30,6 +31,7 @@ from capreq.config._schema import (
 
 __all__ = [
     "AgentTypeConfig",
+    "ExecutionConfig",
     "ExperimentConfig",
     "LabelConfig",
     "LearnConfig",

@@ -108,6 +108,8 @@ class LearnConfig(BaseModel):
     use_negatives: bool = False
     # options of capreq.learn.fit_with_negatives (margin, penalties, MILP budget), see its docs
     negative_options: dict[str, Any] = Field(default_factory=dict)
+    # refits of the learn stage's bootstrap (capreq.learn.ModelBootstrap); 0: none
+    bootstrap: int = Field(default=0, ge=0)
 
 
 class RunnerConfig(BaseModel):
@@ -125,6 +127,14 @@ class RunnerConfig(BaseModel):
     workers: int = Field(default=2, ge=1)  # processes or local Dask workers
     address: str | None = None  # an existing Dask scheduler; None starts a local cluster
     batches_per_worker: int = Field(default=2, ge=1)  # more batches balance load, each costs ~0.2 s
+
+
+class ExecutionConfig(BaseModel):
+    """How often the execute stage runs the plan in the simulator (seeds seed + 1 ... seed + seeds)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    seeds: int = Field(default=1, ge=1)
 
 
 class ExperimentConfig(BaseModel):
@@ -159,6 +169,8 @@ class ExperimentConfig(BaseModel):
         allocate and execute stages.
     runner : RunnerConfig
         Which Prefect task runner executes the trials.
+    execution : ExecutionConfig
+        How many seeds the execute stage runs the plan under.
     agent_type_names, task_names : list of str
         The names in config order.
 
@@ -187,6 +199,7 @@ class ExperimentConfig(BaseModel):
     learning: LearnConfig
     allocation: dict[str, Any] | None = None  # validated by capreq.allocate.ScenarioConfig
     runner: RunnerConfig = Field(default_factory=RunnerConfig)
+    execution: ExecutionConfig = Field(default_factory=ExecutionConfig)
 
     @model_validator(mode="after")
     def _names_agree(self) -> ExperimentConfig:

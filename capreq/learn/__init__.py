@@ -2,11 +2,13 @@
 
 `CapabilityLearner` is the estimator (scikit-learn style: options in `__init__`, `fit` returns
 self, learned attributes end in `_`); `learn_from_labels` is the learn stage (masks from the
-config, then the learner); `negatives/` also learns from the invalid teams. See docs/learning.md.
+config, then the learner); `ModelBootstrap` refits on bootstrap replicates (docs/uncertainty.md);
+`negatives/` also learns from the invalid teams. See docs/learning.md.
 """
 
 from __future__ import annotations
 
+from capreq.learn._bootstrap import ModelBootstrap, acceptance, agents_alone, bootstrap_tables
 from capreq.learn._learner import (
     BACKENDS,
     CapabilityLearner,
@@ -14,15 +16,27 @@ from capreq.learn._learner import (
     NoPositiveTeamError,
 )
 from capreq.learn._samples import predict_sparse
-from capreq.learn._stage import labelled_samples, learn_from_labels, masks_from_config
+from capreq.learn._stage import (
+    bootstrap_from_labels,
+    bootstrap_samples,
+    labelled_samples,
+    learn_from_labels,
+    masks_from_config,
+)
 from capreq.learn.negatives import NegativeFit, fit_with_negatives
 
 __all__ = [
     "BACKENDS",
     "CapabilityLearner",
+    "ModelBootstrap",
     "NegativeFit",
     "NoCapableTypeError",
     "NoPositiveTeamError",
+    "acceptance",
+    "agents_alone",
+    "bootstrap_from_labels",
+    "bootstrap_samples",
+    "bootstrap_tables",
     "fit_with_negatives",
     "labelled_samples",
     "learn_from_labels",
