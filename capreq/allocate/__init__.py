@@ -11,6 +11,14 @@ from __future__ import annotations
 
 from capreq.allocate._check import check_plan
 from capreq.allocate._decode import next_legs, precedence_order
+from capreq.allocate._policy import (
+    POLICIES,
+    PolicyInfeasibleError,
+    TeamPolicy,
+    apply_team_policy,
+    policy_report,
+    team_policy,
+)
 from capreq.allocate._problem import AllocationProblem, AllocationResult, EnergyModel, relative_gap
 from capreq.allocate._scenario import (
     PAPER_A_T,
@@ -33,23 +41,29 @@ __all__ = [
     "PAPER_A_T",
     "PAPER_B_T",
     "PAPER_CAPABILITIES",
+    "POLICIES",
     "SOLVERS",
     "AllocationProblem",
     "AllocationResult",
     "EnergyModel",
+    "PolicyInfeasibleError",
     "Formulation",
     "Scenario",
     "ScenarioConfig",
     "SolveOutcome",
+    "TeamPolicy",
+    "apply_team_policy",
     "available_solvers",
     "build_problem",
     "check_plan",
     "next_legs",
     "paper_model",
     "plan_tables",
+    "policy_report",
     "precedence_order",
     "relative_gap",
     "scenario_config",
     "schedule_table",
     "solve_allocation",
+    "team_policy",
 ]

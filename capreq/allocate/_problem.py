@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import KW_ONLY, dataclass, field
 from typing import Any, Literal
 
@@ -109,6 +109,8 @@ class AllocationProblem:
     task_names: tuple[str, ...] | None = None
     capability_names: tuple[str, ...] | None = None
     tol: float = 1e-7  # slack on A y >= b, as in CapabilityModel
+    # (teams (n, K), task) -> (n,) bool: a team policy's extra test on the listed teams (TeamPolicy)
+    team_filter: Callable[[np.ndarray, int], np.ndarray] | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         """Coerce arrays and name any disagreeing shape, negative time/energy or bad weight."""

@@ -39,10 +39,15 @@ class ScenarioConfig(BaseModel):
     solver: Literal["cbc", "highs"] = "highs"
     formulation: Literal["strong", "arc", "paper"] = "strong"
     time_limit_s: float = Field(default=60.0, gt=0)
+    # which teams a plan may use (capreq.allocate.TeamPolicy, docs/uncertainty.md)
+    teams: Literal["nominal", "evidence", "robust"] = "nominal"
+    robust_level: float = Field(default=0.05, gt=0, lt=1)  # robust: pi(y) >= 1 - robust_level
 
     @model_validator(mode="after")
     def _inside(self) -> ScenarioConfig:
         """Depot and tasks lie in the area; counts and limits are not negative."""
+        if self.teams != "nominal" and self.formulation == "paper":
+            raise ValueError(f"teams: {self.teams} needs formulation strong or arc (paper ignores team lists)")
         for name, (x, y) in [("depot", self.depot), *self.task_locations.items()]:
             if not (0 <= x <= self.area_m and 0 <= y <= self.area_m):
                 raise ValueError(f"{name} at ({x}, {y}) lies outside the {self.area_m:g} m area")

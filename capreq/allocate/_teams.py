@@ -10,7 +10,7 @@ import numpy as np
 from capreq.allocate._problem import TOL, AllocationProblem
 from capreq.allocate._pulp import import_pulp
 from capreq.allocate._solvers import cbc_command
-from capreq.errors import InfeasibleError
+from capreq.errors import DataError, InfeasibleError
 
 MAX_ENUMERATED = 200_000  # team vectors per task beyond which the team-set layer is skipped
 
@@ -43,6 +43,8 @@ def preprocess(problem: AllocationProblem) -> Preprocessed:
     caps = _per_type_cap(problem, reach)
     listed = _enumerate_minimal(problem, caps) if upward else None
     team_set = listed is not None
+    if problem.team_filter is not None and not team_set:
+        raise DataError("a team policy needs every minimal team listed: the team space is too large to list")
     teams = listed if listed is not None else [_smallest_team(problem, caps[:, i], int(i)) for i in tasks]
     for i in tasks:
         if len(teams[i]) == 0:
@@ -79,6 +81,8 @@ def _enumerate_minimal(problem: AllocationProblem, caps: np.ndarray) -> list[np.
         if problem.max_team_size is not None:
             grid = grid[grid.sum(axis=1) <= problem.max_team_size]
         ok = np.all(grid @ problem.capabilities.T >= problem.requirements[:, i] - problem.tol, axis=1)
+        if problem.team_filter is not None:  # a team policy (capreq.allocate.TeamPolicy)
+            ok &= np.asarray(problem.team_filter(grid, i), dtype=bool)
         valid = grid[ok]
         out.append(_minimal_rows(valid))
     return out

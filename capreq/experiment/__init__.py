@@ -23,7 +23,14 @@ from capreq.experiment._evaluate import (
     run_evaluation,
     timing_markdown,
 )
-from capreq.experiment._execute import execute_plan
+from capreq.experiment._execute import (
+    execute_plan,
+    execute_seeds,
+    execution_seeds,
+    rate_table,
+    wilson_interval,
+)
+from capreq.experiment._plans import experiment_inputs, plan_with_policy
 from capreq.experiment._synthetic import CASES, CaseSpec, GroundTruth, flip_pattern, make_ground_truth
 
 __all__ = [
@@ -40,13 +47,19 @@ __all__ = [
     "error_markdown",
     "evaluate",
     "execute_plan",
+    "execute_seeds",
+    "execution_seeds",
+    "experiment_inputs",
     "flip_pattern",
     "label_and_learn",
     "make_ground_truth",
     "matrix_tables",
+    "plan_with_policy",
+    "rate_table",
     "run_case_study",
     "run_evaluation",
     "sample_and_simulate",
     "story_checks",
     "timing_markdown",
+    "wilson_interval",
 ]

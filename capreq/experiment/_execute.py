@@ -1,10 +1,16 @@
-"""Run an allocation plan back through the simulator: tasks start when their team is there, agents move on."""
+"""Run an allocation plan back through the simulator: tasks start when their team is there, agents move on.
+
+`execute_seeds` repeats the execution under many seeds and `rate_table` turns the runs into each
+task's success rate with an interval (docs/uncertainty.md).
+"""
 
 from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Sequence
-from typing import Protocol
+from concurrent.futures import Executor, ProcessPoolExecutor
+from statistics import NormalDist
+from typing import Any, Protocol
 
 import numpy as np
 import pandas as pd
@@ -179,3 +185,107 @@ def _route_order(problem: AllocationProblem, routes: Sequence[tuple[int, list[in
         return precedence_order(preds)
     except ValueError as exc:
         raise DataError(f"plan {exc}") from exc
+
+
+def execution_seeds(config: ExperimentConfig, n_seeds: int) -> list[int]:
+    """The seeds of `n_seeds` executions: seed + 1 ... seed + n (the trials themselves used seed)."""
+    return [int(config.seed) + 1 + j for j in range(int(n_seeds))]
+
+
+def execute_seeds(
+    config: ExperimentConfig,
+    problem: AllocationProblem,
+    result: AllocationResult,
+    seeds: Sequence[int],
+    *,
+    workers: int = 1,
+    executor: Executor | None = None,
+    simulate: Simulate | None = None,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Execute the plan once per seed: every run's table, and per task its success rate.
+
+    Parameters
+    ----------
+    config, problem, result
+        As for `execute_plan`.
+    seeds : sequence of int
+        One execution per seed (`execution_seeds` gives seed + 1 ... seed + n).
+    workers : int, default 1
+        Processes when no `executor` is given (1: in this process).
+    executor : concurrent.futures.Executor, optional
+        Where the executions run (each is independent; results come back in seed order).
+    simulate : callable, optional
+        As for `execute_plan` (must be picklable for a process pool).
+
+    Returns
+    -------
+    runs : DataFrame
+        The execution tables of all runs with a ``seed`` column first and ``mission_s``.
+    rates : DataFrame
+        One row per task: task, team_id, runs, met, rate, low, high (the 95 % Wilson interval of
+        the rate), and a last row ``all`` for the runs that met every threshold.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> runs = pd.DataFrame({"seed": [1, 1, 2, 2], "task": ["a", "b", "a", "b"], "team_id": ["1"] * 4,
+    ...                      "met": [True, True, True, False]})
+    >>> rate_table(runs)[["task", "runs", "met", "rate"]].to_dict("list")
+    {'task': ['a', 'b', 'all'], 'runs': [2, 2, 2], 'met': [2, 1, 1], 'rate': [1.0, 0.5, 0.5]}
+    """
+    jobs = [(config, problem, result, int(seed), simulate) for seed in seeds]
+    if executor is not None:
+        outcomes = list(executor.map(_execute_one, jobs))
+    elif workers > 1 and len(jobs) > 1:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            outcomes = list(pool.map(_execute_one, jobs))
+    else:
+        outcomes = [_execute_one(job) for job in jobs]
+    frames = []
+    for seed, (table, mission) in zip(seeds, outcomes, strict=True):
+        table = table.assign(mission_s=mission)
+        table.insert(0, "seed", int(seed))
+        frames.append(table)
+    runs = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["seed", *COLUMNS])
+    return runs, rate_table(runs)
+
+
+def _execute_one(job: tuple[Any, ...]) -> tuple[pd.DataFrame, float]:
+    """One execution (a module-level function, so a process pool can run it)."""
+    config, problem, result, seed, simulate = job
+    return execute_plan(config, problem, result, seed, simulate)
+
+
+def rate_table(runs: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
+    """Per task (and ``all``: every threshold of a run) runs, met, rate and the Wilson interval."""
+    rows = []
+    for task, group in runs.groupby("task", sort=False):
+        team = str(group["team_id"].iloc[0])
+        rows.append({"task": task, "team_id": team, "runs": len(group), "met": int(group["met"].sum())})
+    per_run = runs.groupby("seed", sort=False)["met"].all()
+    rows.append({"task": "all", "team_id": "", "runs": len(per_run), "met": int(per_run.sum())})
+    table = pd.DataFrame(rows, columns=["task", "team_id", "runs", "met"])
+    table["rate"] = table["met"] / table["runs"].where(table["runs"] > 0)
+    low, high = wilson_interval(table["met"].to_numpy(), table["runs"].to_numpy(), confidence)
+    table["low"], table["high"] = low, high
+    return table
+
+
+def wilson_interval(
+    successes: np.ndarray, trials: np.ndarray, confidence: float = 0.95
+) -> tuple[np.ndarray, np.ndarray]:
+    """The Wilson score interval of success rates (two-sided, at `confidence`).
+
+    Examples
+    --------
+    >>> low, high = wilson_interval(np.array([50]), np.array([50]))
+    >>> round(float(low[0]), 3), float(high[0])
+    (0.929, 1.0)
+    """
+    z = float(NormalDist().inv_cdf(0.5 + confidence / 2))
+    k, n = np.asarray(successes, float), np.asarray(trials, float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = k / n
+        centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+        half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)

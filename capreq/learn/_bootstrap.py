@@ -23,6 +23,7 @@ from capreq.errors import DataError, NotFittedError
 from capreq.learn._learner import CapabilityLearner
 
 DEFAULT_TOL = 1e-7
+CHUNK = 8192  # teams per block in `acceptance`
 
 
 class ModelBootstrap:
@@ -186,10 +187,13 @@ def acceptance(
     """pi(y) from stacked samples: (S, C, K) A, (S, C, M) b, (n, K) teams, (n,) task indices."""
     teams = np.asarray(teams, dtype=float).reshape(-1, capabilities.shape[2])
     tasks = np.asarray(tasks, dtype=np.int64).reshape(-1)
-    have = np.einsum("sck,nk->snc", capabilities, teams)  # (S, n, C)
-    need = np.transpose(requirements[:, :, tasks], (0, 2, 1))  # (S, n, C)
-    accepted = np.all(have >= need - tol, axis=2)
-    return np.asarray(accepted.mean(axis=0), dtype=float)
+    out = np.empty(len(teams))
+    for lo in range(0, len(teams), CHUNK):  # chunks keep the (S, n, C) arrays small
+        part = slice(lo, lo + CHUNK)
+        have = np.einsum("sck,nk->snc", capabilities, teams[part])
+        need = np.transpose(requirements[:, :, tasks[part]], (0, 2, 1))
+        out[part] = np.all(have >= need - tol, axis=2).mean(axis=0)
+    return out
 
 
 def agents_alone(capabilities: np.ndarray, requirements: np.ndarray) -> np.ndarray:

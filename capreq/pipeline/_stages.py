@@ -19,6 +19,7 @@ ARTIFACTS: dict[str, str] = {
     "model": "model.json",
     "learn_report": "learn_report.json",
     "label_table": "label_table.parquet",
+    "bootstrap": "bootstrap.json",
     "plan": "plan.parquet",
     "routes": "routes.parquet",
     "allocation_report": "allocation_report.json",
@@ -76,13 +77,13 @@ STAGE_SPECS: tuple[StageSpec, ...] = (
     StageSpec(
         "learn",
         ("trials", "labels"),
-        ("capabilities", "requirements", "model", "learn_report", "label_table"),
+        ("capabilities", "requirements", "model", "learn_report", "label_table", "bootstrap"),
         ("agent_types", "tasks", "labeling", "learning"),
         ("capreq.learn", "capreq.model", "capreq.status", "capreq.trials._labels"),
     ),
     StageSpec(
         "allocate",
-        ("model",),
+        ("model", "labels", "bootstrap"),  # labels, bootstrap: the evidence and robust team policies
         ("plan", "routes", "allocation_report"),
         ("agent_types", "tasks", "sampling", "allocation"),  # sampling: the default team-size cap
         ("capreq.allocate", "capreq.model", "capreq.status"),

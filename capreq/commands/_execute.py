@@ -1,0 +1,120 @@
+"""CLI command of the plan-reliability area: `capreq execute CONFIG --seeds N`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from capreq.errors import CapreqError
+
+
+def execute_command(
+    config_path: Path = typer.Argument(..., metavar="CONFIG", help="Experiment YAML with an `allocation:` block."),
+    seeds: int = typer.Option(50, "--seeds", min=1, help="Executions, under seeds seed+1 ... seed+N."),
+    sets: list[str] = typer.Option([], "--set", help="Override a config field: key.path=value."),
+    workers: int = typer.Option(None, "--workers", min=1, help="Processes (default: sim.workers)."),
+    time_limit: float = typer.Option(None, "--time-limit", help="Seconds for the solve (default: the config's)."),
+) -> None:
+    """Plan with the learned model and the config's team policy, then run the plan under many seeds.
+
+    Prints the plan's teams with their evidence, each task's success rate with a 95 % interval,
+    and last `all thresholds met in X of N runs`.
+    """
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from rich.console import Console
+
+    from capreq.config import load_config, parse_assignments
+    from capreq.experiment import execute_seeds, execution_seeds, experiment_inputs, plan_with_policy
+
+    console = Console()
+    try:
+        config = load_config(config_path, parse_assignments(sets))
+        model, labels, bootstrap = experiment_inputs(config)
+        problem, result, report = plan_with_policy(
+            config, model, labels=labels, bootstrap=bootstrap, time_limit_s=time_limit
+        )
+    except CapreqError as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from None
+    _print_policy(console, report, result)
+    if not result.has_plan:
+        console.print(f"no plan: status {result.status}; {result.message}")
+        raise typer.Exit(1)
+    runs, rates = execute_seeds(
+        config, problem, result, execution_seeds(config, seeds), workers=workers or config.sim.workers
+    )
+    _print_rates(console, rates)
+    total = rates.iloc[-1]
+    console.print(f"all thresholds met in {int(total['met'])} of {int(total['runs'])} runs")
+
+
+def _print_policy(console: Any, report: dict[str, Any], result: Any) -> None:
+    """The policy, whether it held, each team's evidence, and the plan's cost."""
+    from rich.table import Table
+
+    table = Table(title=f"Teams under policy {report['description']}")
+    for col in ("task", "team", "pi", "evidence"):
+        table.add_column(col)
+    for row in report["teams"]:
+        pi = "-" if row["pi"] is None else f"{row['pi']:.2f}"
+        table.add_row(row["task"], row["team_id"], pi, row["evidence"])
+    console.print(table)
+    console.print(
+        f"policy {report['policy']} {'held' if report['held'] else 'did NOT hold'}; status {result.status}: "
+        f"objective {result.objective:.2f}, makespan {result.makespan:.1f} s, energy {result.energy:.1f}"
+    )
+
+
+def _print_rates(console: Any, rates: Any) -> None:
+    """Per task its success rate and the 95 % Wilson interval."""
+    from rich.table import Table
+
+    table = Table(title="Success rate per task (95 % Wilson interval)")
+    for col in ("task", "team", "met", "rate", "interval"):
+        table.add_column(col)
+    for row in rates.itertuples(index=False):
+        table.add_row(
+            str(row.task), str(row.team_id), f"{row.met}/{row.runs}", f"{row.rate:.2f}", f"{row.low:.2f}-{row.high:.2f}"
+        )
+    console.print(table)
+
+
+def bench_uncertainty_command(
+    config_path: Path = typer.Argument(
+        Path("configs/paper_case_study.yaml"), metavar="CONFIG", help="The case study (with its labels)."
+    ),
+    refits: int = typer.Option(200, help="Bootstrap refits of the case study."),
+    case_refits: int = typer.Option(100, "--case-refits", help="Refits per synthetic case."),
+    cases: str = typer.Option("0,1,2,3,4,5,6,7", help="Synthetic cases of the calibration table."),
+    seeds: int = typer.Option(50, "--seeds", min=1, help="Executions per policy."),
+    workers: int = typer.Option(2, min=1, help="Processes."),
+    out: Path = typer.Option(Path("data/bench/uncertainty.json"), help="Where the numbers go."),
+) -> None:
+    """Bootstrap refits (serial vs parallel), pi calibration on synthetic cases, plan reliability per policy."""
+    from capreq.bench.uncertainty import run_bench
+    from capreq.config import load_config
+
+    try:
+        config = load_config(config_path)
+        run_bench(
+            config,
+            n_boot=refits,
+            cases=[int(c) for c in cases.split(",") if c.strip()],
+            case_boot=case_refits,
+            n_seeds=seeds,
+            workers=workers,
+            out=out,
+            progress=print,
+        )
+    except CapreqError as exc:
+        typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
+        raise typer.Exit(2) from None
+    print(f"wrote {out}")
+
+
+def register(app: typer.Typer, bench_app: typer.Typer) -> None:
+    """Add this area's commands to the CLI."""
+    app.command("execute")(execute_command)
+    bench_app.command("uncertainty")(bench_uncertainty_command)
