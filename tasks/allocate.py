@@ -12,10 +12,9 @@ from capreq.allocate import (
     build_problem,
     check_plan,
     plan_tables,
-    scenario_config,
-    solve_allocation,
 )
 from capreq.config import ExperimentConfig
+from capreq.experiment import experiment_inputs, plan_with_policy
 from capreq.io import read_json, write_json, write_parquet
 from capreq.model import CapabilityModel
 from capreq.pipeline import artifact_path, stage_outputs
@@ -25,16 +24,9 @@ from tasks.common import log, stage_policy
 @task(name="allocate", cache_policy=stage_policy("allocate"), persist_result=True)
 def allocate(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> dict[str, Any]:
     """Plan teams, routes and a schedule with the learned model; write the plan, routes and report."""
-    model = CapabilityModel.from_json(artifact_path(exp_dir, "model"))
-    problem, _ = build_problem(config, model)
-    scen = scenario_config(config)
-    result = solve_allocation(
-        problem,
-        solver=scen.solver,
-        time_limit_s=scen.time_limit_s,
-        formulation=scen.formulation,
-        seed=config.seed,
-    )
+    # allocation.teams: the team policy, with the labels and bootstrap refits it needs
+    model, labels, bootstrap = experiment_inputs(config, exp_dir)
+    problem, result, _ = plan_with_policy(config, model, labels=labels, bootstrap=bootstrap)
     plan, routes = plan_tables(result, problem, config)
     violations = check_plan(problem, result) if result.has_plan else []
     write_parquet(plan, artifact_path(exp_dir, "plan"))

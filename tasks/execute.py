@@ -7,7 +7,7 @@ from typing import Any
 from prefect import task
 
 from capreq.config import ExperimentConfig
-from capreq.experiment import execute_plan
+from capreq.experiment import execute_plan, execute_seeds, execution_seeds, rate_table
 from capreq.io import write_json, write_parquet
 from capreq.pipeline import artifact_path, stage_outputs
 from tasks.allocate import load_plan
@@ -21,6 +21,14 @@ def execute(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> d
     table, mission_s = execute_plan(config, problem, result, seed=config.seed)
     write_parquet(table, artifact_path(exp_dir, "execution"))
     n_met = int(table["met"].sum())
+    # execution.seeds > 1: the plan again under seeds seed+1 ... seed+N, each task's success rate
+    seeds = config.execution.seeds
+    runs = table.assign(seed=config.seed)
+    if seeds > 1:
+        runs, _ = execute_seeds(
+            config, problem, result, execution_seeds(config, seeds), workers=config.sim.workers
+        )
+    rates = rate_table(runs)
     write_json(
         {
             "mission_s": mission_s,
@@ -28,6 +36,9 @@ def execute(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> d
             "n_tasks": len(table),
             "n_met": n_met,
             "all_met": n_met == len(table),
+            "seeds": seeds,
+            "runs_all_met": int(rates["met"].iloc[-1]),
+            "rates": rates.to_dict("records"),
         },
         artifact_path(exp_dir, "execution_report"),
     )

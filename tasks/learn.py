@@ -8,7 +8,7 @@ from prefect import task
 
 from capreq.config import ExperimentConfig
 from capreq.io import read_parquet, write_bytes_atomic, write_json, write_parquet
-from capreq.learn import learn_from_labels
+from capreq.learn import bootstrap_from_labels, learn_from_labels
 from capreq.pipeline import artifact_path, stage_outputs
 from capreq.trials import label_table
 from tasks.common import log, stage_policy
@@ -25,5 +25,8 @@ def learn(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> dic
     write_bytes_atomic(artifact_path(exp_dir, "model"), model.to_json().encode())
     write_json(report, artifact_path(exp_dir, "learn_report"))
     write_parquet(label_table(trials, labels, config, model), artifact_path(exp_dir, "label_table"))
+    # learning.bootstrap refits on the runner's worker count (n_boot 0 and empty tables when unset)
+    boot = bootstrap_from_labels(labels, config, workers=config.runner.workers)
+    write_json(boot, artifact_path(exp_dir, "bootstrap"))
     log(f"learned A {model.A.shape} and b {model.b.shape}")
     return stage_outputs(exp_dir, "learn")

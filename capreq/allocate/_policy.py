@@ -179,14 +179,16 @@ def apply_team_policy(problem: AllocationProblem, policy: TeamPolicy) -> Allocat
         return problem
     grid = _grid(problem)
     for i in np.flatnonzero(problem.needs_team()):
-        valid = grid[np.all(grid @ problem.capabilities.T >= problem.requirements[:, i] - problem.tol, axis=1)]
+        valid = grid[
+            np.all(grid @ problem.capabilities.T >= problem.requirements[:, i] - problem.tol, axis=1)
+        ]
         if len(valid) and policy.admits(valid, int(i)).any():
             continue
         best = ""
         if policy.samples is not None and len(valid):
             pi = policy.acceptance(valid, int(i))
             j = int(np.argmax(pi))
-            best = f"; the best valid team, {team_id(valid[j])}, has pi = {pi[j]:.2f}"
+            best = f"; the best valid team, {team_id(valid[j].tolist())}, has pi = {pi[j]:.2f}"
         raise PolicyInfeasibleError(
             f"task {problem.task_name(int(i))!r}: no team within the fleet and size cap "
             f"{problem.max_team_size} meets the team policy {policy.describe()}{best}"
@@ -214,9 +216,9 @@ def policy_report(problem: AllocationProblem, result: AllocationResult, policy: 
             rows.append(
                 {
                     "task": problem.task_name(int(i)),
-                    "team_id": team_id(team),
+                    "team_id": team_id(team.tolist()),
                     "pi": None if np.isnan(pi) else pi,
-                    "trialled_witness": None if witness is None else team_id(witness),
+                    "trialled_witness": None if witness is None else team_id(witness.tolist()),
                     "admitted": admitted,
                     "evidence": _evidence(pi, witness, policy),
                 }
@@ -233,10 +235,13 @@ def policy_report(problem: AllocationProblem, result: AllocationResult, policy: 
 def _evidence(pi: float, witness: np.ndarray | None, policy: TeamPolicy) -> str:
     """One sentence: the trialled team it dominates and its bootstrap acceptance."""
     parts = [
-        "dominates trialled valid team " + team_id(witness) if witness is not None else "no trialled valid team below it"
+        "dominates trialled valid team " + team_id(witness.tolist())
+        if witness is not None
+        else "no trialled valid team below it"
     ]
-    if not np.isnan(pi):
-        parts.append(f"accepted by {pi:.0%} of {len(policy.samples[0]) if policy.samples else 0} refits")
+    if not np.isnan(pi) and policy.samples is not None:
+        n = len(policy.samples[0])
+        parts.append(f"accepted by {round(pi * n)} of {n} refits")
     return "; ".join(parts)
 
 

@@ -110,7 +110,9 @@ class AllocationProblem:
     capability_names: tuple[str, ...] | None = None
     tol: float = 1e-7  # slack on A y >= b, as in CapabilityModel
     # (teams (n, K), task) -> (n,) bool: a team policy's extra test on the listed teams (TeamPolicy)
-    team_filter: Callable[[np.ndarray, int], np.ndarray] | None = field(default=None, repr=False, compare=False)
+    team_filter: Callable[[np.ndarray, int], np.ndarray] | None = field(
+        default=None, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         """Coerce arrays and name any disagreeing shape, negative time/energy or bad weight."""

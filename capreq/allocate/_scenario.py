@@ -47,7 +47,9 @@ class ScenarioConfig(BaseModel):
     def _inside(self) -> ScenarioConfig:
         """Depot and tasks lie in the area; counts and limits are not negative."""
         if self.teams != "nominal" and self.formulation == "paper":
-            raise ValueError(f"teams: {self.teams} needs formulation strong or arc (paper ignores team lists)")
+            raise ValueError(
+                f"teams: {self.teams} needs formulation strong or arc (paper ignores team lists)"
+            )
         for name, (x, y) in [("depot", self.depot), *self.task_locations.items()]:
             if not (0 <= x <= self.area_m and 0 <= y <= self.area_m):
                 raise ValueError(f"{name} at ({x}, {y}) lies outside the {self.area_m:g} m area")

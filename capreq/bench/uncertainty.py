@@ -18,7 +18,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
 from capreq.allocate import PolicyInfeasibleError
@@ -64,7 +63,9 @@ def bench_calibration(
         truth, trains = case_data(case, seed, per_task=per_task)
         teams, tasks, valid = trains["random"]
         masks = (truth.capability_mask, truth.requirement_mask)
-        boot = ModelBootstrap(*masks, n_boot=n_boot, workers=workers, random_state=seed).fit(teams, tasks, valid)
+        boot = ModelBootstrap(*masks, n_boot=n_boot, workers=workers, random_state=seed).fit(
+            teams, tasks, valid
+        )
         nominal = CapabilityLearner(*masks, on_degenerate="report").fit(teams, tasks, valid)
         all_teams, all_tasks, truly = trains["entire"]
         pi = boot.acceptance(all_teams, all_tasks)
@@ -94,7 +95,8 @@ def bench_calibration(
         "sure_precision": float(table["sure_valid"].sum() / max(1, table["sure"].sum())),
         "nominal_accepted": int(table["nominal_accepted"].sum()),
         "nominal_precision": float(
-            (table["nominal_precision"] * table["nominal_accepted"]).sum() / max(1, table["nominal_accepted"].sum())
+            (table["nominal_precision"] * table["nominal_accepted"]).sum()
+            / max(1, table["nominal_accepted"].sum())
         ),
         "sure_recall": float(table["sure_valid"].sum() / max(1, table["truly_valid"].sum())),
         "seconds": float(table["seconds"].sum()),
@@ -112,7 +114,8 @@ def bench_policies(
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Each policy's plan executed under `n_seeds` seeds: (summary per policy, per-task rates)."""
     model, labels, bootstrap = experiment_inputs(config)
-    summary, rates_all = [], []
+    summary: list[dict[str, Any]] = []
+    rates_all = []
     nominal_cost = None
     for name in policies:
         cfg = apply_overrides(config, {"allocation.teams": name, "allocation.robust_level": robust_level})
@@ -124,7 +127,7 @@ def bench_policies(
             continue
         solve_s = time.perf_counter() - started
         started = time.perf_counter()
-        runs, rates = execute_seeds(cfg, problem, result, execution_seeds(cfg, n_seeds), workers=workers)
+        _runs, rates = execute_seeds(cfg, problem, result, execution_seeds(cfg, n_seeds), workers=workers)
         exec_s = time.perf_counter() - started
         nominal_cost = result.objective if name == "nominal" else nominal_cost
         total = rates.iloc[-1]

@@ -11,11 +11,15 @@ from capreq.errors import CapreqError
 
 
 def execute_command(
-    config_path: Path = typer.Argument(..., metavar="CONFIG", help="Experiment YAML with an `allocation:` block."),
+    config_path: Path = typer.Argument(
+        ..., metavar="CONFIG", help="Experiment YAML with an `allocation:` block."
+    ),
     seeds: int = typer.Option(50, "--seeds", min=1, help="Executions, under seeds seed+1 ... seed+N."),
     sets: list[str] = typer.Option([], "--set", help="Override a config field: key.path=value."),
     workers: int = typer.Option(None, "--workers", min=1, help="Processes (default: sim.workers)."),
-    time_limit: float = typer.Option(None, "--time-limit", help="Seconds for the solve (default: the config's)."),
+    time_limit: float = typer.Option(
+        None, "--time-limit", help="Seconds for the solve (default: the config's)."
+    ),
 ) -> None:
     """Plan with the learned model and the config's team policy, then run the plan under many seeds.
 
@@ -36,13 +40,13 @@ def execute_command(
             config, model, labels=labels, bootstrap=bootstrap, time_limit_s=time_limit
         )
     except CapreqError as exc:
-        console.print(f"[red]error:[/red] {exc}")
+        typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
         raise typer.Exit(2) from None
     _print_policy(console, report, result)
     if not result.has_plan:
         console.print(f"no plan: status {result.status}; {result.message}")
         raise typer.Exit(1)
-    runs, rates = execute_seeds(
+    _runs, rates = execute_seeds(
         config, problem, result, execution_seeds(config, seeds), workers=workers or config.sim.workers
     )
     _print_rates(console, rates)
@@ -58,7 +62,7 @@ def _print_policy(console: Any, report: dict[str, Any], result: Any) -> None:
     for col in ("task", "team", "pi", "evidence"):
         table.add_column(col)
     for row in report["teams"]:
-        pi = "-" if row["pi"] is None else f"{row['pi']:.2f}"
+        pi = "-" if row["pi"] is None else f"{row['pi']:.3f}"
         table.add_row(row["task"], row["team_id"], pi, row["evidence"])
     console.print(table)
     console.print(
@@ -76,7 +80,11 @@ def _print_rates(console: Any, rates: Any) -> None:
         table.add_column(col)
     for row in rates.itertuples(index=False):
         table.add_row(
-            str(row.task), str(row.team_id), f"{row.met}/{row.runs}", f"{row.rate:.2f}", f"{row.low:.2f}-{row.high:.2f}"
+            str(row.task),
+            str(row.team_id),
+            f"{row.met}/{row.runs}",
+            f"{row.rate:.2f}",
+            f"{row.low:.2f}-{row.high:.2f}",
         )
     console.print(table)
 
@@ -92,7 +100,7 @@ def bench_uncertainty_command(
     workers: int = typer.Option(2, min=1, help="Processes."),
     out: Path = typer.Option(Path("data/bench/uncertainty.json"), help="Where the numbers go."),
 ) -> None:
-    """Bootstrap refits (serial vs parallel), pi calibration on synthetic cases, plan reliability per policy."""
+    """Bootstrap refits (serial, parallel), pi calibration (synthetic cases), plan reliability per policy."""
     from capreq.bench.uncertainty import run_bench
     from capreq.config import load_config
 

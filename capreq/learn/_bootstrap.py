@@ -244,7 +244,9 @@ class _Data:
             raise DataError("n_trials, n_success and required: give all three or none")
         if not all(given):
             return cls(teams, tasks, valid, None)
-        counts = np.stack([np.asarray(v, dtype=np.int64).reshape(-1) for v in (n_trials, n_success, required)])
+        counts = np.stack(
+            [np.asarray(v, dtype=np.int64).reshape(-1) for v in (n_trials, n_success, required)]
+        )
         if counts.shape[1] != len(teams):
             raise DataError(f"trial counts have {counts.shape[1]} rows, teams has {len(teams)}")
         if np.any(counts[0] < 1) or np.any(counts[1] < 0) or np.any(counts[1] > counts[0]):
@@ -295,6 +297,7 @@ def bootstrap_tables(
     tasks: np.ndarray,
     names: tuple[Sequence[str], Sequence[str], Sequence[str]],
     level: float = 0.9,
+    labels: np.ndarray | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The two summaries: per (task, team) its pi(y), per (capability, task, type) b/a intervals.
 
@@ -308,11 +311,13 @@ def bootstrap_tables(
         The names of the model's axes.
     level : float, default 0.9
         Coverage of the percentile intervals.
+    labels : (n,) bool array, optional
+        The teams' labels, kept as a column ``valid``.
 
     Returns
     -------
     acceptance : DataFrame
-        task, team (agents per type as a dash-joined id) and pi.
+        task, team_id (agents per type joined by dashes), pi (and valid with `labels`).
     agents : DataFrame
         capability, task, agent_type, median, low, high of b_ci / a_ck over the refits (only
         pairs the masks allow).
@@ -326,19 +331,21 @@ def bootstrap_tables(
             "pi": pi,
         }
     )
+    if labels is not None:
+        accept["valid"] = np.asarray(labels, dtype=bool)
     ratio = boot.agents_alone()
     low, high = interval(ratio, level)
     median = np.median(ratio, axis=0)
     rows = []
     cap_mask = np.asarray(boot.capability_mask, bool)
     req_mask = np.asarray(boot.requirement_mask, bool)
-    for c, k in zip(*np.nonzero(cap_mask), strict=True):
-        for m in np.flatnonzero(req_mask[c]):
+    for c, k in zip(*map(list, np.nonzero(cap_mask)), strict=True):
+        for m in map(int, np.flatnonzero(req_mask[c])):
             rows.append(
                 {
-                    "capability": capabilities[c],
+                    "capability": capabilities[int(c)],
                     "task": task_names[m],
-                    "agent_type": agent_types[k],
+                    "agent_type": agent_types[int(k)],
                     "median": float(median[c, m, k]),
                     "low": float(low[c, m, k]),
                     "high": float(high[c, m, k]),

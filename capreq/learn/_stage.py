@@ -240,7 +240,7 @@ def bootstrap_from_labels(
     dict
         JSON-ready: n_boot, level, tol, the samples ``A`` (n_boot, C, K) and ``b``
         (n_boot, C, M) (inf as None), per task the replicates that kept no valid team
-        (``degenerate``), ``acceptance`` (task, team_id, pi of every labelled team) and
+        (``degenerate``), ``acceptance`` (task, team_id, pi, valid of every labelled team) and
         ``agents_alone`` (capability, task, agent_type, median, low, high of b_ci / a_ck). With
         ``learning.bootstrap: 0`` only n_boot = 0 and empty tables.
 
@@ -291,7 +291,7 @@ def bootstrap_from_labels(
         required=labels["required_successes"].to_numpy(),
     )
     names = (config.agent_type_names, learning.capabilities, config.task_names)
-    accept, agents = bootstrap_tables(boot, teams, tasks, names)
+    accept, agents = bootstrap_tables(boot, teams, tasks, names, labels=valid)
     return {
         "n_boot": n_boot,
         "level": 0.9,
@@ -309,7 +309,9 @@ def bootstrap_from_labels(
 
 def _finite_lists(values: np.ndarray) -> list[Any]:
     """Nested lists for JSON with None for inf/NaN (read back as inf by `bootstrap_samples`)."""
-    return np.where(np.isfinite(values), values, None).tolist()
+    out = np.asarray(values, dtype=float).astype(object)
+    out[~np.isfinite(np.asarray(values, dtype=float))] = None
+    return list(out.tolist())
 
 
 def bootstrap_samples(report: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, float]:

@@ -86,20 +86,30 @@ STAGE_SPECS: tuple[StageSpec, ...] = (
         ("model", "labels", "bootstrap"),  # labels, bootstrap: the evidence and robust team policies
         ("plan", "routes", "allocation_report"),
         ("agent_types", "tasks", "sampling", "allocation"),  # sampling: the default team-size cap
-        ("capreq.allocate", "capreq.model", "capreq.status"),
+        ("capreq.allocate", "capreq.experiment._plans", "capreq.model", "capreq.status"),
         needs_allocation=True,
     ),
     StageSpec(
         "execute",
         ("model", "plan", "routes", "allocation_report"),
         ("execution", "execution_report"),
-        ("seed", "agent_types", "tasks", "sampling", "sim", "allocation"),
+        ("seed", "agent_types", "tasks", "sampling", "sim", "allocation", "execution"),
         ("capreq.experiment._execute", "capreq.allocate", "capreq.sim"),
         needs_allocation=True,
     ),
     StageSpec(
         "visualize",
-        ("trials", "labels", "model", "label_table", "plan", "routes", "allocation_report", "execution"),
+        (
+            "trials",
+            "labels",
+            "model",
+            "label_table",
+            "bootstrap",
+            "plan",
+            "routes",
+            "allocation_report",
+            "execution",
+        ),
         ("recordings", "report"),
         ("experiment", "agent_types", "tasks", "learning", "allocation"),  # learning: the figures' masks
         ("capreq.viz",),

@@ -8,7 +8,8 @@ rerun.RecordingStream) and the report's matplotlib figures.
 - the evaluation: `log_evaluation` (error and fit time per case)
 - an experiment's artifacts: `record_experiment` (every recording they allow), `record_model`,
   `record_plan`, `record_showcase` (a few trials per task), `record_trial`, `record_evaluation`
-- figures: `write_figures` (model heatmaps, learned boundaries, plan map, error distribution)
+- figures: `write_figures` (model heatmaps, learned boundaries, plan map, error distribution,
+  the bootstrap's `bootstrap_figure`); the bootstrap in the model view: `log_bootstrap`, `bootstrap_tab`
 
 `save_recording(path, builder)` runs a builder against a stream saved atomically as .rrd; the
 `*_blueprint` functions give each recording a useful first layout; `serve_web` and `spawn_viewer`
@@ -17,6 +18,7 @@ open recordings. See docs/viewing.md.
 
 from __future__ import annotations
 
+from capreq.viz._bootstrap import bootstrap_figure, bootstrap_tab, log_bootstrap
 from capreq.viz._evaluation import evaluation_blueprint, log_evaluation
 from capreq.viz._experiment import (
     record_evaluation,
@@ -41,8 +43,11 @@ __all__ = [
     "ViewerError",
     "WebViewer",
     "analytics_off",
+    "bootstrap_figure",
+    "bootstrap_tab",
     "error_distribution",
     "evaluation_blueprint",
+    "log_bootstrap",
     "log_evaluation",
     "log_model",
     "log_plan",

@@ -13,6 +13,7 @@ from capreq.errors import DataError
 from capreq.io import read_json
 from capreq.model import CapabilityModel
 from capreq.trials.trace import read_trial_mcap
+from capreq.viz._bootstrap import bootstrap_tab, log_bootstrap
 from capreq.viz._evaluation import evaluation_blueprint, log_evaluation
 from capreq.viz._model import log_model, model_blueprint
 from capreq.viz._plan import log_plan_scene, plan_blueprint
@@ -131,8 +132,15 @@ def record_model(config: ExperimentConfig, out: str | Path | None = None) -> Pat
     labels = _optional_parquet(exp_dir / "labels.parquet")
     table = _optional_parquet(exp_dir / "label_table.parquet")
 
+    boot = exp_dir / "bootstrap.json"  # the learn stage's bootstrap, when learning.bootstrap is set
+    boot_report = read_json(boot) if boot.exists() else None
+
     def build(rec: Any) -> Any:
-        return model_blueprint(model, log_model(rec, model, labels, label_table=table))
+        plots = log_model(rec, model, labels, label_table=table)
+        if boot_report and boot_report.get("n_boot"):
+            log_bootstrap(rec, boot_report)
+            return model_blueprint(model, plots, extra_tabs=[bootstrap_tab(boot_report)])
+        return model_blueprint(model, plots)
 
     return save_recording(Path(out) if out else recordings_dir(config) / "model.rrd", build)
 

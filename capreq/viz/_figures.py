@@ -11,9 +11,10 @@ import numpy as np
 import pandas as pd
 
 from capreq.errors import DataError
-from capreq.io import write_with
+from capreq.io import read_json, write_with
 from capreq.learn import masks_from_config
 from capreq.model import CapabilityModel
+from capreq.viz._bootstrap import bootstrap_figure
 from capreq.viz._experiment import load_model, plan_inputs
 from capreq.viz._model import TEAM_SIZE_AXIS, task_plot, teams_from_labels
 from capreq.viz._plan_scene import lane_offsets, map_extent, plan_scene, team_labels
@@ -346,6 +347,9 @@ def write_figures(
             written["model_boundaries"] = model_boundaries(
                 model, pd.read_parquet(exp_dir / "labels.parquet"), report / "model_boundaries.png"
             )
+    boot = exp_dir / "bootstrap.json"  # drawn when the learn stage ran learning.bootstrap refits
+    if boot.exists() and (boot_report := read_json(boot)).get("n_boot"):
+        written["bootstrap"] = bootstrap_figure(boot_report, report / "bootstrap.png")
     if config is not None and model is not None and (exp_dir / "allocation_report.json").exists():
         scenario, problem, result, execution = plan_inputs(config)
         scene = plan_scene(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -320,8 +321,13 @@ def _safe(name: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name)
 
 
-def model_blueprint(model: CapabilityModel, plots: list[TaskPlot], entity_prefix: str = "model") -> Any:
-    """Tabs: teams per task with the tables; A and b as tensors; A and b per capability as bars."""
+def model_blueprint(
+    model: CapabilityModel,
+    plots: list[TaskPlot],
+    entity_prefix: str = "model",
+    extra_tabs: Sequence[Any] = (),
+) -> Any:
+    """Tabs: teams per task with the tables; A and b as tensors; A and b per capability as bars; extras."""
     import rerun.blueprint as rrb
 
     prefix = entity_prefix.strip("/")
@@ -376,6 +382,7 @@ def model_blueprint(model: CapabilityModel, plots: list[TaskPlot], entity_prefix
             name="b per capability",
         )
     )
+    tabs.extend(extra_tabs)  # e.g. the bootstrap's tab (capreq.viz.bootstrap_tab)
     return rrb.Blueprint(
         rrb.Tabs(*tabs),
         rrb.BlueprintPanel(state="collapsed"),

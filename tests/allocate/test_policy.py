@@ -77,7 +77,7 @@ def test_no_team_meeting_the_policy_is_a_named_error() -> None:
 def test_missing_inputs_and_bad_config_are_named() -> None:
     with pytest.raises(DataError, match="labels"):
         TeamPolicy("evidence")
-    with pytest.raises(DataError, match="learning.bootstrap"):
+    with pytest.raises(DataError, match=r"learning\.bootstrap"):
         TeamPolicy("robust")
     with pytest.raises(DataError, match="unknown policy"):
         TeamPolicy("lucky")
@@ -90,7 +90,12 @@ def test_missing_inputs_and_bad_config_are_named() -> None:
 
 def test_team_policy_reads_the_labels_table_per_task() -> None:
     labels = pd.DataFrame(
-        {"task": ["look", "look", "fetch"], "scout": [1, 2, 0], "lifter": [0, 0, 1], "valid": [False, True, True]}
+        {
+            "task": ["look", "look", "fetch"],
+            "scout": [1, 2, 0],
+            "lifter": [0, 0, 1],
+            "valid": [False, True, True],
+        }
     )
     policy = team_policy("evidence", ["scout", "lifter"], ["look", "fetch"], labels=labels)
     assert policy.evidence is not None

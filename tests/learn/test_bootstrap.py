@@ -91,7 +91,7 @@ def _labels() -> pd.DataFrame:
 def test_the_stage_writes_samples_that_read_back_and_tables_per_team() -> None:
     config = example_config(learning={"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}})
     assert bootstrap_from_labels(_labels(), config)["n_boot"] == 0
-    with pytest.raises(DataError, match="learning.bootstrap"):
+    with pytest.raises(DataError, match=r"learning\.bootstrap"):
         bootstrap_samples({"n_boot": 0})
     config = config.model_copy(update={"learning": config.learning.model_copy(update={"bootstrap": 15})})
     report = bootstrap_from_labels(_labels(), config)
