@@ -254,8 +254,10 @@ def bootstrap_from_labels(
     ...     "valid": [False, True, True], "n_trials": [5] * 3, "n_success": [1, 5, 5],
     ...     "required_successes": [4] * 3})
     >>> report = bootstrap_from_labels(labels, config)
-    >>> report["n_boot"], [row["pi"] for row in report["acceptance"]][:2]
-    (10, [0.0, 1.0])
+    >>> report["degenerate"]  # 3 of 10 replicates drew the invalid look team twice
+    {'look': 3, 'fetch': 0}
+    >>> [row["pi"] for row in report["acceptance"]]  # (2, 0) is accepted by the other 7
+    [0.0, 0.7, 1.0]
     """
     n_boot = int(config.learning.bootstrap)
     empty: dict[str, Any] = {"n_boot": 0, "A": [], "b": [], "acceptance": [], "agents_alone": []}

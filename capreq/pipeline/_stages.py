@@ -99,19 +99,10 @@ STAGE_SPECS: tuple[StageSpec, ...] = (
     ),
     StageSpec(
         "visualize",
-        (
-            "trials",
-            "labels",
-            "model",
-            "label_table",
-            "bootstrap",
-            "plan",
-            "routes",
-            "allocation_report",
-            "execution",
-        ),
+        ("trials", "labels", "model", "label_table", "plan", "routes", "allocation_report", "execution"),
         ("recordings", "report"),
-        ("experiment", "agent_types", "tasks", "learning", "allocation"),  # learning: the figures' masks
+        # learning: the figures' masks, and learning.bootstrap for bootstrap.png and the model view's tab
+        ("experiment", "agent_types", "tasks", "learning", "allocation"),
         ("capreq.viz",),
     ),
 )
