@@ -95,8 +95,9 @@ def bootstrap_figure(report: dict[str, Any], path: str | Path) -> Path:
 def _agents_panel(ax: Any, agents: pd.DataFrame, level: float) -> None:
     """b_ci / a_ck: median and interval per (capability, task, type); an open end is drawn as an arrow."""
     finite = agents[np.isfinite(agents["median"])].reset_index(drop=True)
-    top = float(np.nanmax(finite["high"].replace(np.inf, np.nan))) if len(finite) else 1.0
-    top = 1.0 if not math.isfinite(top) else top
+    ends = finite[["low", "median", "high"]].to_numpy(float).ravel()
+    ends = ends[np.isfinite(ends)]
+    top = float(ends.max()) if len(ends) and ends.max() > 0 else 1.0
     for y, row in finite.iterrows():
         high = row["high"] if math.isfinite(row["high"]) else top * 1.15
         ax.plot([row["low"], high], [y, y], color="tab:blue", lw=2)

@@ -100,3 +100,23 @@ def test_the_stage_writes_samples_that_read_back_and_tables_per_team() -> None:
     assert a.shape == (15, 1, 2) and b.shape == (15, 1, 2) and tol > 0
     assert [row["team_id"] for row in report["acceptance"]] == ["1-0", "2-0", "0-1", "0-2"]
     assert {row["agent_type"] for row in report["agents_alone"]} == {"scout", "lifter"}
+
+
+def test_the_report_logs_into_a_model_view_tab(tmp_path) -> None:
+    import rerun.blueprint as rrb
+
+    from capreq.viz import bootstrap_tab, log_bootstrap, save_recording
+
+    config = example_config(
+        learning={"capabilities": ["P"], "capability_mask": {}, "requirement_mask": {}, "bootstrap": 8}
+    )
+    report = bootstrap_from_labels(_labels(), config)
+    assert [row["valid"] for row in report["acceptance"]] == [False, True, False, True]
+
+    def build(rec):
+        log_bootstrap(rec, report)
+        return rrb.Blueprint(rrb.Tabs(bootstrap_tab(report)))
+
+    assert save_recording(tmp_path / "model.rrd", build).stat().st_size > 0
+    with pytest.raises(DataError, match="no refits"):
+        bootstrap_tab({"n_boot": 0})
