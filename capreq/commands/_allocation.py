@@ -98,9 +98,17 @@ def _plan(
             )
         model, source = CapabilityModel.from_json(path), str(path)
     problem, _ = build_problem(config, model)
+    if scen.teams != "nominal":  # allocation.teams: a team policy (docs/uncertainty.md)
+        from capreq.allocate import apply_team_policy
+        from capreq.experiment import config_policy, policy_inputs
+
+        policy = config_policy(config, *policy_inputs(config))
+        problem, source = apply_team_policy(problem, policy), f"{source}; teams {policy.describe()}"
     chosen = formulation or scen.formulation
     if chosen not in FORMULATIONS:  # the config's is validated already: this narrows the type
         raise ValueError(f"unknown formulation {chosen!r}; choose from {FORMULATIONS}")
+    if chosen == "paper" and scen.teams != "nominal":
+        raise ConfigError(f"allocation.teams: {scen.teams} needs formulation strong or arc, not paper")
     result = solve_allocation(
         problem,
         solver=solver or scen.solver,

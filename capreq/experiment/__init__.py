@@ -30,7 +30,7 @@ from capreq.experiment._execute import (
     rate_table,
     wilson_interval,
 )
-from capreq.experiment._plans import experiment_inputs, plan_with_policy
+from capreq.experiment._plans import config_policy, experiment_inputs, plan_with_policy, policy_inputs
 from capreq.experiment._synthetic import CASES, CaseSpec, GroundTruth, flip_pattern, make_ground_truth
 
 __all__ = [
@@ -44,6 +44,7 @@ __all__ = [
     "GroundTruth",
     "calibrate",
     "case_data",
+    "config_policy",
     "error_markdown",
     "evaluate",
     "execute_plan",
@@ -55,6 +56,7 @@ __all__ = [
     "make_ground_truth",
     "matrix_tables",
     "plan_with_policy",
+    "policy_inputs",
     "rate_table",
     "run_case_study",
     "run_evaluation",

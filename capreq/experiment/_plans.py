@@ -10,6 +10,7 @@ import pandas as pd
 from capreq.allocate import (
     AllocationProblem,
     AllocationResult,
+    TeamPolicy,
     apply_team_policy,
     build_problem,
     policy_report,
@@ -65,15 +66,7 @@ def plan_with_policy(
         When the policy needs labels or refits that were not given.
     """
     scen = scenario_config(config)
-    samples = bootstrap_samples(bootstrap) if bootstrap and bootstrap.get("n_boot") else None
-    policy = team_policy(
-        scen.teams,
-        config.agent_type_names,
-        config.task_names,
-        robust_level=scen.robust_level,
-        labels=labels,
-        samples=samples,
-    )
+    policy = config_policy(config, labels, bootstrap)
     problem, _ = build_problem(config, model)
     problem = apply_team_policy(problem, policy)
     result = solve_allocation(
@@ -86,6 +79,39 @@ def plan_with_policy(
     report = policy_report(problem, result, policy)
     result.info["team_policy"] = report
     return problem, result, report
+
+
+def config_policy(
+    config: ExperimentConfig, labels: pd.DataFrame | None, bootstrap: dict[str, Any] | None
+) -> TeamPolicy:
+    """The TeamPolicy of ``allocation.teams`` / ``robust_level`` with the labels and refits given.
+
+    Raises
+    ------
+    DataError
+        When the policy needs labels or refits that are None (the message says which and why).
+    """
+    scen = scenario_config(config)
+    samples = bootstrap_samples(bootstrap) if bootstrap and bootstrap.get("n_boot") else None
+    return team_policy(
+        scen.teams,
+        config.agent_type_names,
+        config.task_names,
+        robust_level=scen.robust_level,
+        labels=labels,
+        samples=samples,
+    )
+
+
+def policy_inputs(
+    config: ExperimentConfig, exp_dir: str | Path | None = None
+) -> tuple[pd.DataFrame | None, dict[str, Any] | None]:
+    """The labels and the bootstrap refits of an experiment dir (None when absent)."""
+    exp_dir = Path(exp_dir) if exp_dir is not None else config.experiment_dir()
+    labels_path, boot_path = artifact_path(exp_dir, "labels"), artifact_path(exp_dir, "bootstrap")
+    labels = read_parquet(labels_path) if labels_path.exists() else None
+    bootstrap = read_json(boot_path) if boot_path.exists() else None
+    return labels, bootstrap
 
 
 def experiment_inputs(
@@ -102,7 +128,4 @@ def experiment_inputs(
     model_path = artifact_path(exp_dir, "model")
     if not model_path.exists():
         raise DataError(f"{model_path}: no learned model; run `capreq run CONFIG` first")
-    labels_path, boot_path = artifact_path(exp_dir, "labels"), artifact_path(exp_dir, "bootstrap")
-    labels = read_parquet(labels_path) if labels_path.exists() else None
-    bootstrap = read_json(boot_path) if boot_path.exists() else None
-    return CapabilityModel.from_json(model_path), labels, bootstrap
+    return (CapabilityModel.from_json(model_path), *policy_inputs(config, exp_dir))
