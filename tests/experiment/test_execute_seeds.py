@@ -13,7 +13,8 @@ from typer.testing import CliRunner
 from capreq.allocate import AllocationProblem, AllocationResult
 from capreq.cli import app
 from capreq.config import example_config
-from capreq.experiment import execute_seeds, execution_seeds, wilson_interval
+from capreq.errors import DataError
+from capreq.experiment import config_policy, execute_seeds, execution_seeds, policy_inputs, wilson_interval
 from capreq.sim import trial_seed
 
 
@@ -86,3 +87,13 @@ def test_execute_without_a_model_is_a_named_error(tmp_path: Path) -> None:
     assert result.exit_code == 2
     assert "model.json: no learned model" in " ".join(result.output.split())
     assert "Traceback" not in result.output
+
+
+def test_a_policy_without_its_inputs_says_what_to_run(tmp_path: Path) -> None:
+    places = {"task_locations": {"look": [15.0, 10.0], "fetch": [15.0, 20.0]}}
+    config = example_config(allocation={**places, "teams": "robust"})
+    assert policy_inputs(config, tmp_path) == (None, None)
+    with pytest.raises(DataError, match=r"set learning\.bootstrap"):
+        config_policy(config, None, None)
+    with pytest.raises(DataError, match=r"set learning\.bootstrap"):  # bootstrap.json of n_boot 0
+        config_policy(config, None, {"n_boot": 0, "A": [], "b": []})
