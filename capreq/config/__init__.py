@@ -30,6 +30,7 @@ from capreq.config._load import (
 )
 from capreq.config._schema import (
     AgentTypeConfig,
+    ExecutionConfig,
     ExperimentConfig,
     LabelConfig,
     LearnConfig,
@@ -48,6 +49,7 @@ __all__ = [
     "SIMULATOR_AGENT_FIELDS",
     "SIMULATOR_TASK_FIELDS",
     "AgentTypeConfig",
+    "ExecutionConfig",
     "ExperimentConfig",
     "LabelConfig",
     "LearnConfig",

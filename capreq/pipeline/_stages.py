@@ -19,6 +19,7 @@ ARTIFACTS: dict[str, str] = {
     "model": "model.json",
     "learn_report": "learn_report.json",
     "label_table": "label_table.parquet",
+    "bootstrap": "bootstrap.json",
     "plan": "plan.parquet",
     "routes": "routes.parquet",
     "allocation_report": "allocation_report.json",
@@ -76,23 +77,23 @@ STAGE_SPECS: tuple[StageSpec, ...] = (
     StageSpec(
         "learn",
         ("trials", "labels"),
-        ("capabilities", "requirements", "model", "learn_report", "label_table"),
+        ("capabilities", "requirements", "model", "learn_report", "label_table", "bootstrap"),
         ("agent_types", "tasks", "labeling", "learning"),
         ("capreq.learn", "capreq.model", "capreq.status", "capreq.trials._labels"),
     ),
     StageSpec(
         "allocate",
-        ("model",),
+        ("model", "labels", "bootstrap"),  # labels, bootstrap: the evidence and robust team policies
         ("plan", "routes", "allocation_report"),
         ("agent_types", "tasks", "sampling", "allocation"),  # sampling: the default team-size cap
-        ("capreq.allocate", "capreq.model", "capreq.status"),
+        ("capreq.allocate", "capreq.experiment._plans", "capreq.model", "capreq.status"),
         needs_allocation=True,
     ),
     StageSpec(
         "execute",
         ("model", "plan", "routes", "allocation_report"),
         ("execution", "execution_report"),
-        ("seed", "agent_types", "tasks", "sampling", "sim", "allocation"),
+        ("seed", "agent_types", "tasks", "sampling", "sim", "allocation", "execution"),
         ("capreq.experiment._execute", "capreq.allocate", "capreq.sim"),
         needs_allocation=True,
     ),
@@ -100,7 +101,8 @@ STAGE_SPECS: tuple[StageSpec, ...] = (
         "visualize",
         ("trials", "labels", "model", "label_table", "plan", "routes", "allocation_report", "execution"),
         ("recordings", "report"),
-        ("experiment", "agent_types", "tasks", "learning", "allocation"),  # learning: the figures' masks
+        # learning: the figures' masks, and learning.bootstrap for bootstrap.png and the model view's tab
+        ("experiment", "agent_types", "tasks", "learning", "allocation"),
         ("capreq.viz",),
     ),
 )
