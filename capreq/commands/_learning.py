@@ -65,6 +65,12 @@ def evaluate_command(
     pattern_error: list[str] = typer.Option(
         None, help="Share(s) of sparsity-pattern entries to flip, e.g. '0,0.1' (default 0)."
     ),
+    pattern: list[str] = typer.Option(
+        None,
+        help="How the learner gets its sparsity patterns: 'given' (default), 'unknown' (learned from "
+        "all-True masks), 'flipped' (--flip-share of entries flipped, then repaired); e.g. 'unknown,flipped'.",
+    ),
+    flip_share: float = typer.Option(0.1, min=0.0, max=1.0, help="--pattern flipped: share of entries flipped."),
     per_task: int = typer.Option(200, min=1, help="Random mode: teams drawn per task."),
     alpha_b: float = typer.Option(1.0, help="Weight of the requirements in the objective."),
     alpha_a: float = typer.Option(0.25, help="Weight of the smallest capability in the objective."),
@@ -84,6 +90,7 @@ def evaluate_command(
         "modes": parse_word_list(modes),
         "methods": parse_word_list(methods),
         "pattern_errors": parse_float_list(pattern_error, "--pattern-error"),
+        "patterns": parse_word_list(pattern),
         "seeds": None if seeds is None else list(range(seed_start, seed_start + seeds)),
     }
     chosen.update({k: v for k, v in overrides.items() if v is not None})
@@ -96,6 +103,7 @@ def evaluate_command(
             per_task=per_task,
             alpha_b=alpha_b,
             alpha_a=alpha_a,
+            flip_share=flip_share,
             **chosen,
         )
     except CapreqError as exc:

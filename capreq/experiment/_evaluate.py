@@ -9,6 +9,7 @@ with that share of entries flipped (the paper's sparsity-error experiment).
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -17,6 +18,16 @@ import numpy as np
 import pandas as pd
 
 from capreq.errors import CapreqError, DataError
+from capreq.experiment._pattern_eval import (
+    FLIP_SHARE,
+    PATTERNS,
+    pattern_label,
+    pattern_markdown,
+    pattern_masks,
+    pattern_summary,
+    pattern_f1,
+    projected_f1,
+)
 from capreq.experiment._synthetic import CASES, GroundTruth, flip_pattern, make_ground_truth
 from capreq.io import write_bytes_atomic, write_parquet
 from capreq.learn import CapabilityLearner
@@ -46,6 +57,10 @@ COLUMNS = [
     "lp_rows",
     "mean_space",
     "valid_share",
+    "pattern",
+    "pattern_f1",
+    "projected_f1",
+    "n_learned_capabilities",
 ]
 # Named option sets of evaluate() (the CLI's --preset).
 PRESETS: dict[str, dict] = {
@@ -65,6 +80,8 @@ def evaluate(
     alpha_b: float = 1.0,
     alpha_a: float = 0.25,
     progress: Callable[[str], None] | None = None,
+    patterns: Sequence[str] = ("given",),
+    flip_share: float = FLIP_SHARE,
 ) -> pd.DataFrame:
     """The paper's computational evaluation: learn each synthetic case, test on its entire space.
 
@@ -91,6 +108,12 @@ def evaluate(
         The learner's objective weights.
     progress : callable, optional
         Called with a line of text after each (case, seed).
+    patterns : sequence of {"given", "unknown", "flipped"}, default ("given",)
+        How the learner gets its patterns: "given" trusts them (with `pattern_errors` flips);
+        "unknown" gives all-True masks and "flipped" masks with `flip_share` of the entries
+        flipped, both with ``infer_pattern=True`` (capreq.experiment._pattern_eval).
+    flip_share : float, default 0.1
+        Share of flipped entries in "flipped" mode.
 
     Returns
     -------
@@ -114,17 +137,17 @@ def evaluate(
     0.0996
     """
     cases, seeds = list(cases), list(seeds)
-    _check_choices(cases, modes, methods, pattern_errors)
+    _check_choices(cases, modes, methods, pattern_errors, patterns)
     _warm_up(methods)
     rows = []
     for case in cases:
         for seed in seeds:
             truth, trains = case_data(case, seed, per_task)
             test = trains["entire"]
-            for share in pattern_errors:
+            for pattern, share in _pattern_runs(patterns, pattern_errors, flip_share):
                 # The flip depends on (seed, case, share) only, not on which other shares run.
                 flip_rng = np.random.default_rng([seed, case, round(share * 1_000_000)])
-                masks = _patterns(truth, share, flip_rng)
+                *masks, infer = pattern_masks(truth, pattern, share, flip_rng)
                 for mode in modes:
                     for method in methods:
                         learner = CapabilityLearner(
@@ -132,6 +155,7 @@ def evaluate(
                             alpha_b=alpha_b,
                             alpha_a=alpha_a,
                             on_degenerate="report",
+                            infer_pattern=infer,
                             **METHODS[method],
                         )
                         row = _run_one(learner, trains[mode], test, truth)
@@ -142,6 +166,7 @@ def evaluate(
                                 "mode": mode,
                                 "method": method,
                                 "pattern_error": float(share),
+                                "pattern": pattern,
                                 **row,
                             }
                         )
@@ -196,19 +221,32 @@ def _warm_up(methods: Sequence[str]) -> None:
 
 
 def _check_choices(
-    cases: list[int], modes: Sequence[str], methods: Sequence[str], pattern_errors: Sequence[float]
+    cases: list[int],
+    modes: Sequence[str],
+    methods: Sequence[str],
+    pattern_errors: Sequence[float],
+    patterns: Sequence[str] = ("given",),
 ) -> None:
-    """Name any unknown case, mode or method before the long loop starts."""
+    """Name any unknown case, mode, method or pattern before the long loop starts."""
     for label, chosen, known in (
         ("case", cases, list(CASES)),
         ("mode", modes, list(MODES)),
         ("method", methods, list(METHODS)),
+        ("pattern", patterns, list(PATTERNS)),
     ):
         unknown = [c for c in chosen if c not in known]
         if unknown:
             raise DataError(f"unknown {label}(s) {unknown}; known: {known}")
     if any(not 0 <= p <= 1 for p in pattern_errors):
         raise DataError(f"pattern errors must be shares in [0, 1], got {list(pattern_errors)}")
+
+
+def _pattern_runs(
+    patterns: Sequence[str], pattern_errors: Sequence[float], flip_share: float
+) -> list[tuple[str, float]]:
+    """(pattern mode, share of flipped entries) pairs: "given" at every pattern error, the others once."""
+    shares = {"given": list(pattern_errors), "unknown": [0.0], "flipped": [flip_share]}
+    return [(pattern, float(share)) for pattern in patterns for share in shares[pattern]]
 
 
 def _patterns(truth: GroundTruth, share: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -251,6 +289,9 @@ def _run_one(
             "n_optimal": 0,
             "status": f"error: {exc}",
             "lp_rows": 0,
+            "pattern_f1": np.nan,
+            "projected_f1": np.nan,
+            "n_learned_capabilities": 0,
         }
     predicted = learner.predict(test_teams, test_tasks)
     counts = pd.Series(learner.status_).value_counts()
@@ -264,6 +305,9 @@ def _run_one(
         "n_optimal": int(counts.get(SolverStatus.OPTIMAL, 0)),
         "status": ",".join(f"{name}:{n}" for name, n in counts.items()),
         "lp_rows": int(sum(learner.info_.get("rows", []))),
+        "pattern_f1": pattern_f1(truth, learner.capabilities_, learner.requirements_),
+        "projected_f1": projected_f1(truth, learner.capabilities_, learner.requirements_),
+        "n_learned_capabilities": int(learner.capabilities_.shape[0]),
     }
 
 
@@ -368,13 +412,15 @@ def error_markdown(df: pd.DataFrame) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     order = {m: i for i, m in enumerate(MODES)}
     methods = {m: i for i, m in enumerate(pd.unique(df["method"]))}
-    keys = ["case", "mode", "method", "pattern_error"]
-    for (case, mode, method, share), sel in sorted(
-        df.groupby(keys), key=lambda kv: (kv[0][0], kv[0][3], order.get(kv[0][1], 9), methods[kv[0][2]])
+    kinds = {p: i for i, p in enumerate(PATTERNS)}
+    keys = ["case", "mode", "method", "pattern_error", "pattern"]
+    for (case, mode, method, share, pattern), sel in sorted(
+        df.groupby(keys),
+        key=lambda kv: (kv[0][0], kinds[kv[0][4]], kv[0][3], order.get(kv[0][1], 9), methods[kv[0][2]]),
     ):
         err = 100 * sel["error"]
         lines.append(
-            f"| {case} | {mode} | {method} | {share:.0%} | {len(sel)} | {err.mean():.2f} | "
+            f"| {case} | {mode} | {method} | {pattern_label(pattern, share)} | {len(sel)} | {err.mean():.2f} | "
             f"{err.median():.2f} | {err.max():.2f} | {100 * sel['valid_share'].mean():.0f} | "
             f"{sel['negatives_accepted'].mean():.0f} |"
         )
@@ -420,5 +466,9 @@ def run_evaluation(
         + "\n## Prediction error\n\n"
         + error_markdown(df)
     )
+    if (df["pattern"] != "given").any():  # learned patterns: their error and F1, also as JSON
+        text += "\n## Learned sparsity patterns\n\n" + pattern_markdown(df)
+        summary = json.dumps(pattern_summary(df), indent=2) + "\n"
+        paths["pattern"] = write_bytes_atomic(out / "pattern.json", summary.encode())
     paths["timing"] = write_bytes_atomic(out / "timing.md", text.encode())
     return df, paths

@@ -2,7 +2,8 @@
 
 `CapabilityLearner` is the estimator (scikit-learn style: options in `__init__`, `fit` returns
 self, learned attributes end in `_`); `learn_from_labels` is the learn stage (masks from the
-config, then the learner); `negatives/` also learns from the invalid teams. See docs/learning.md.
+config, then the learner); `negatives/` also learns from the invalid teams; `infer_patterns`
+searches the sparsity patterns when they are unknown or wrong. See docs/learning.md.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from capreq.learn._learner import (
     NoCapableTypeError,
     NoPositiveTeamError,
 )
+from capreq.learn._pattern_search import PatternNotLearnableError, PatternResult, infer_patterns
 from capreq.learn._samples import predict_sparse
 from capreq.learn._stage import labelled_samples, learn_from_labels, masks_from_config
 from capreq.learn.negatives import NegativeFit, fit_with_negatives
@@ -23,7 +25,10 @@ __all__ = [
     "NegativeFit",
     "NoCapableTypeError",
     "NoPositiveTeamError",
+    "PatternNotLearnableError",
+    "PatternResult",
     "fit_with_negatives",
+    "infer_patterns",
     "labelled_samples",
     "learn_from_labels",
     "masks_from_config",

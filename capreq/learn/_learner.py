@@ -20,6 +20,7 @@ import numpy as np
 
 from capreq.errors import CapreqError, DataError, InfeasibleError, NotFittedError, UnboundedError
 from capreq.learn._cvxpy import solve_capability_naive
+from capreq.learn._pattern_search import choose_fit, infer_patterns
 from capreq.learn._reduce import reduced_block, solve_blocks
 from capreq.learn._samples import bool_matrix, check_samples, group_positives, predict_sparse
 from capreq.learn.negatives import fit_with_negatives
@@ -75,6 +76,11 @@ class CapabilityLearner:
         A and b rows 0 (infeasible) or b = +inf (unbounded) and the status in `status_`.
     cvxpy_solver : str, optional
         The cvxpy solver name (default: the first of HIGHS, CLARABEL, SCIPY, SCS installed).
+    infer_pattern : bool, default False
+        Treat the masks as a starting guess (all True = nothing known) and learn the sparsity
+        patterns from the labelled teams, the invalid ones included (capreq.learn._pattern); A and
+        b are then refitted on the inferred patterns, so `capabilities_` may have another number of
+        rows than the masks. See docs/learning.md, "Unknown or wrong sparsity patterns".
 
     Attributes
     ----------
@@ -121,6 +127,7 @@ class CapabilityLearner:
         tol: float = DEFAULT_TOL,
         on_degenerate: str = "raise",
         cvxpy_solver: str | None = None,
+        infer_pattern: bool = False,
     ) -> None:
         """Store the sparsity patterns and options (checked by `fit`)."""
         self.capability_mask = capability_mask
@@ -133,6 +140,7 @@ class CapabilityLearner:
         self.tol = tol
         self.on_degenerate = on_degenerate
         self.cvxpy_solver = cvxpy_solver
+        self.infer_pattern = infer_pattern
 
     # ------------------------------------------------------------------ fitting
     def fit(self, teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray) -> CapabilityLearner:
@@ -146,7 +154,9 @@ class CapabilityLearner:
             "n_samples": len(teams),
             "n_positives": int(valid.sum()),
         }
-        if self.use_negatives:
+        if self.infer_pattern:
+            self._fit_inferred(teams, tasks, valid, cap_mask, req_mask)
+        elif self.use_negatives:
             self._fit_with_negatives(teams, tasks, valid, cap_mask, req_mask)
         else:
             self._fit_paper(teams, tasks, valid, cap_mask, req_mask)
@@ -255,6 +265,41 @@ class CapabilityLearner:
         if unbounded.any():
             self.requirements_[cap, unbounded] = np.inf
             self.objective_[cap], self.status_[cap] = np.inf, SolverStatus.UNBOUNDED
+
+    def _fit_inferred(
+        self,
+        teams: np.ndarray,
+        tasks: np.ndarray,
+        valid: np.ndarray,
+        cap_mask: np.ndarray,
+        req_mask: np.ndarray,
+    ) -> None:
+        """Search the patterns (capreq.learn._pattern), then refit this learner's method on them."""
+        search = infer_patterns(
+            teams, tasks, valid, cap_mask, req_mask, raise_errors=self.on_degenerate == "raise"
+        )
+        options = {**self._options(), "infer_pattern": False, "on_degenerate": "report"}
+        refit = CapabilityLearner(search.capability_mask, search.requirement_mask, **options)
+        refit.fit(teams, tasks, valid)
+        chosen = choose_fit(search, refit, teams, tasks, valid, self.tol)
+        self.capabilities_, self.requirements_ = chosen.capabilities, chosen.requirements
+        self.objective_, self.status_ = chosen.objective, chosen.status
+        self.info_.update(refit.info_)
+        self.info_["pattern"] = chosen.info
+
+    def _options(self) -> dict[str, Any]:
+        """The constructor's options (all but the masks)."""
+        return {
+            "alpha_b": self.alpha_b,
+            "alpha_a": self.alpha_a,
+            "backend": self.backend,
+            "use_negatives": self.use_negatives,
+            "negative_options": self.negative_options,
+            "tol": self.tol,
+            "on_degenerate": self.on_degenerate,
+            "cvxpy_solver": self.cvxpy_solver,
+            "infer_pattern": self.infer_pattern,
+        }
 
     def _fit_with_negatives(
         self,
@@ -369,6 +414,7 @@ class CapabilityLearner:
             "alpha_a": self.alpha_a,
             "backend": self.backend,
             "use_negatives": self.use_negatives,
+            "infer_pattern": self.infer_pattern,
             "status": list(self.status_),
             "objective": [float(v) if np.isfinite(v) else None for v in self.objective_],
             "negatives_accepted": self.negatives_accepted_,

@@ -41,15 +41,27 @@ def error_groups(df: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
     missing = [c for c in ("case", "mode", "error") if c not in df.columns]
     if missing:
         raise DataError(f"evaluation table: missing column(s) {missing}")
-    df = df.assign(method=df.get("method", "paper"), pattern_error=df.get("pattern_error", 0.0))
-    keys = df[["mode", "method", "pattern_error"]].drop_duplicates().itertuples(index=False)
-    order = sorted(keys, key=lambda k: (MODE_ORDER.index(k[0]) if k[0] in MODE_ORDER else 9, str(k[1]), k[2]))
+    df = df.assign(
+        method=df.get("method", "paper"),
+        pattern_error=df.get("pattern_error", 0.0),
+        pattern=df.get("pattern", "given"),
+    )
+    keys = df[["mode", "method", "pattern_error", "pattern"]].drop_duplicates().itertuples(index=False)
+    order = sorted(
+        keys, key=lambda k: (MODE_ORDER.index(k[0]) if k[0] in MODE_ORDER else 9, str(k[1]), k[3], k[2])
+    )
     several_methods = df["method"].nunique() > 1
     groups = []
-    for mode, method, share in order:
-        rows = df[(df["mode"] == mode) & (df["method"] == method) & (df["pattern_error"] == share)]
+    for mode, method, share, pattern in order:
+        rows = df[
+            (df["mode"] == mode)
+            & (df["method"] == method)
+            & (df["pattern_error"] == share)
+            & (df["pattern"] == pattern)
+        ]
         label = mode.capitalize() + (f" ({method})" if several_methods else "")
         label += f", {share:.0%} pattern error" if share else ""
+        label += {"unknown": ", pattern learned", "flipped": " repaired"}.get(pattern, "")
         groups.append((label, rows))
     return groups
 
