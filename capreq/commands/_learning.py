@@ -68,9 +68,11 @@ def evaluate_command(
     pattern: list[str] = typer.Option(
         None,
         help="How the learner gets its sparsity patterns: 'given' (default), 'unknown' (learned from "
-        "all-True masks), 'flipped' (--flip-share of entries flipped, then repaired); e.g. 'unknown,flipped'.",
+        "all-True masks), 'flipped' (--flip-share of entries flipped, then repaired), 'unknown,flipped'.",
     ),
-    flip_share: float = typer.Option(0.1, min=0.0, max=1.0, help="--pattern flipped: share of entries flipped."),
+    flip_share: float = typer.Option(
+        0.1, min=0.0, max=1.0, help="--pattern flipped: share of entries flipped."
+    ),
     per_task: int = typer.Option(200, min=1, help="Random mode: teams drawn per task."),
     alpha_b: float = typer.Option(1.0, help="Weight of the requirements in the objective."),
     alpha_a: float = typer.Option(0.25, help="Weight of the smallest capability in the objective."),

@@ -21,18 +21,18 @@ from capreq.errors import CapreqError, DataError
 from capreq.experiment._pattern_eval import (
     FLIP_SHARE,
     PATTERNS,
+    pattern_f1,
     pattern_label,
     pattern_markdown,
     pattern_masks,
     pattern_summary,
-    pattern_f1,
     projected_f1,
 )
 from capreq.experiment._synthetic import CASES, GroundTruth, flip_pattern, make_ground_truth
 from capreq.io import write_bytes_atomic, write_parquet
 from capreq.learn import CapabilityLearner
 from capreq.status import SolverStatus
-from capreq.viz import error_distribution
+from capreq.viz import error_distribution, pattern_figure
 
 MODES = ("entire", "random")  # train on the entire space, or on `per_task` random teams per task
 # Method name -> CapabilityLearner options.
@@ -420,9 +420,9 @@ def error_markdown(df: pd.DataFrame) -> str:
     ):
         err = 100 * sel["error"]
         lines.append(
-            f"| {case} | {mode} | {method} | {pattern_label(pattern, share)} | {len(sel)} | {err.mean():.2f} | "
-            f"{err.median():.2f} | {err.max():.2f} | {100 * sel['valid_share'].mean():.0f} | "
-            f"{sel['negatives_accepted'].mean():.0f} |"
+            f"| {case} | {mode} | {method} | {pattern_label(pattern, share)} | {len(sel)} | "
+            f"{err.mean():.2f} | {err.median():.2f} | {err.max():.2f} | "
+            f"{100 * sel['valid_share'].mean():.0f} | {sel['negatives_accepted'].mean():.0f} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -470,5 +470,6 @@ def run_evaluation(
         text += "\n## Learned sparsity patterns\n\n" + pattern_markdown(df)
         summary = json.dumps(pattern_summary(df), indent=2) + "\n"
         paths["pattern"] = write_bytes_atomic(out / "pattern.json", summary.encode())
+        paths["pattern_figure"] = pattern_figure(df, out / "pattern.png")
     paths["timing"] = write_bytes_atomic(out / "timing.md", text.encode())
     return df, paths

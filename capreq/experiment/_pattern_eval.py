@@ -142,12 +142,33 @@ def pattern_markdown(df: pd.DataFrame) -> str:
     summary = pattern_summary(df)
     if not summary:
         return ""
-    header = "| case | mode | method | pattern | runs | mean error % | max error % | pattern F1 | projected F1 | capabilities learned | median fit s |"
-    lines = [header, "|" + "---|" * 11]
+    header = [
+        "case",
+        "mode",
+        "method",
+        "pattern",
+        "runs",
+        "mean error %",
+        "max error %",
+        "pattern F1",
+        "projected F1",
+        "capabilities learned",
+        "median fit s",
+    ]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for r in summary:
-        lines.append(
-            f"| {r['case']} | {r['mode']} | {r['method']} | {pattern_label(r['pattern'], r['pattern_error'])} | "
-            f"{r['runs']} | {r['mean_error_pct']:.2f} | {r['max_error_pct']:.2f} | {r['mean_pattern_f1']:.2f} | "
-            f"{r['mean_projected_f1']:.2f} | {r['mean_learned_capabilities']:.1f} | {r['median_fit_s']:.1f} |"
-        )
+        cells = [
+            r["case"],
+            r["mode"],
+            r["method"],
+            pattern_label(r["pattern"], r["pattern_error"]),
+            r["runs"],
+            f"{r['mean_error_pct']:.2f}",
+            f"{r['max_error_pct']:.2f}",
+            f"{r['mean_pattern_f1']:.2f}",
+            f"{r['mean_projected_f1']:.2f}",
+            f"{r['mean_learned_capabilities']:.1f}",
+            f"{r['median_fit_s']:.1f}",
+        ]
+        lines.append("| " + " | ".join(map(str, cells)) + " |")
     return "\n".join(lines) + "\n"

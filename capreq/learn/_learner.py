@@ -274,7 +274,15 @@ class CapabilityLearner:
         cap_mask: np.ndarray,
         req_mask: np.ndarray,
     ) -> None:
-        """Search the patterns (capreq.learn._pattern), then refit this learner's method on them."""
+        """Search the patterns (capreq.learn._pattern_search), then refit this learner's method on them."""
+        labelled = np.bincount(tasks, minlength=req_mask.shape[1]) > 0
+        empty = np.flatnonzero(labelled & (np.bincount(tasks[valid], minlength=req_mask.shape[1]) == 0))
+        if len(empty):
+            self._raise_or_report(
+                NoPositiveTeamError,
+                f"task(s) {empty[:10].tolist()} have labelled teams but no valid one, so their "
+                "requirements are unbounded; add valid teams for these tasks",
+            )
         search = infer_patterns(
             teams, tasks, valid, cap_mask, req_mask, raise_errors=self.on_degenerate == "raise"
         )

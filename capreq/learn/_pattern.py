@@ -16,7 +16,9 @@ import numpy as np
 
 from capreq.learn.negatives import dominates_any, maximal_points, minimal_points
 
-SEARCH_MARGIN = 0.02  # how far below its threshold a cut negative must be during the search (capability units)
+SEARCH_MARGIN = (
+    0.02  # how far below its threshold a cut negative must be during the search (capability units)
+)
 GROW_ROUNDS = 6  # truncated-hinge re-solves per candidate row
 
 
@@ -47,8 +49,14 @@ def reduce_samples(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray, n_ta
     n_types = teams.shape[1]
     for task in range(n_tasks):
         mine = tasks == task
-        pos = minimal_points(teams[mine & valid]) if np.any(mine & valid) else np.zeros((0, n_types), np.int64)
-        neg = maximal_points(teams[mine & ~valid]) if np.any(mine & ~valid) else np.zeros((0, n_types), np.int64)
+        pos = (
+            minimal_points(teams[mine & valid]) if np.any(mine & valid) else np.zeros((0, n_types), np.int64)
+        )
+        neg = (
+            maximal_points(teams[mine & ~valid])
+            if np.any(mine & ~valid)
+            else np.zeros((0, n_types), np.int64)
+        )
         bad = dominates_any(neg, pos)
         positives.append(pos)
         negatives.append(neg[~bad])
@@ -151,21 +159,21 @@ def sparsify(
     tasks = [i for i in range(data.n_tasks) if cut[i].any()]
     n_b = len(tasks)
     n_var = 2 * n_types + n_b  # a, z, b
-    rows = []
-    rhs_hi = []
+    rows: list[np.ndarray] = []
+    rhs_hi: list[float] = []
     for j, task in enumerate(tasks):
-        for y in data.positives[task]:
-            row = np.zeros(n_var)
-            row[:n_types], row[2 * n_types + j] = -y, 1.0
-            rows.append(row), rhs_hi.append(0.0)
-        for z in data.negatives[task][cut[task]]:
-            row = np.zeros(n_var)
-            row[:n_types], row[2 * n_types + j] = z, -1.0
-            rows.append(row), rhs_hi.append(-margin)
+        groups = ((-1.0, data.positives[task], 0.0), (1.0, data.negatives[task][cut[task]], -margin))
+        for sign, points, bound in groups:
+            for point in points:  # -a.y + b <= 0 (positives), a.z - b <= -margin (negatives)
+                row = np.zeros(n_var)
+                row[:n_types], row[2 * n_types + j] = sign * point, -sign
+                rows.append(row)
+                rhs_hi.append(bound)
     for k in range(n_types):  # a_k - z_k <= 0
         row = np.zeros(n_var)
         row[k], row[n_types + k] = 1.0, -1.0
-        rows.append(row), rhs_hi.append(0.0)
+        rows.append(row)
+        rhs_hi.append(0.0)
     simplex = np.zeros(n_var)
     simplex[:n_types] = 1.0
     cost = np.zeros(n_var)
@@ -236,7 +244,9 @@ def merge(
     return rows[alive], requirement[alive]
 
 
-def place_thresholds(data: PatternData, rows: np.ndarray, requirement: np.ndarray, margin: float) -> np.ndarray:
+def place_thresholds(
+    data: PatternData, rows: np.ndarray, requirement: np.ndarray, margin: float
+) -> np.ndarray:
     """(C', M) b: mid-gap between the lowest positive total and the highest negative only this row cuts."""
     b = np.zeros(requirement.shape)
     for task in range(data.n_tasks):

@@ -1,4 +1,4 @@
-"""Structural search for unknown or wrong sparsity patterns (which types hold, which tasks need, each capability).
+"""Structural search for unknown or wrong sparsity patterns (who holds and who needs what).
 
 With the patterns unknown, every capability LP of the paper is the same LP (and an L1 penalty does nothing,
 since sum_k a_ck = 1 fixes it), so the patterns cannot come out of one convex fit. `infer_patterns` searches
@@ -226,7 +226,9 @@ def choose_fit(
             info,
         )
     n_rows = len(search.rows)
-    return ChosenFit(search.rows.copy(), own_b, np.full(n_rows, np.nan), [SolverStatus.FEASIBLE] * n_rows, info)
+    return ChosenFit(
+        search.rows.copy(), own_b, np.full(n_rows, np.nan), [SolverStatus.FEASIBLE] * n_rows, info
+    )
 
 
 def _small_supports(n_types: int, limit: int) -> list[np.ndarray]:

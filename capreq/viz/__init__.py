@@ -8,7 +8,8 @@ rerun.RecordingStream) and the report's matplotlib figures.
 - the evaluation: `log_evaluation` (error and fit time per case)
 - an experiment's artifacts: `record_experiment` (every recording they allow), `record_model`,
   `record_plan`, `record_showcase` (a few trials per task), `record_trial`, `record_evaluation`
-- figures: `write_figures` (model heatmaps, learned boundaries, plan map, error distribution)
+- figures: `write_figures` (model heatmaps, learned boundaries, plan map, error distribution),
+  `pattern_figure` (error and pattern F1 of learned sparsity patterns)
 
 `save_recording(path, builder)` runs a builder against a stream saved atomically as .rrd; the
 `*_blueprint` functions give each recording a useful first layout; `serve_web` and `spawn_viewer`
@@ -30,6 +31,7 @@ from capreq.viz._experiment import (
 )
 from capreq.viz._figures import error_distribution, model_boundaries, model_heatmaps, plan_map, write_figures
 from capreq.viz._model import log_model, model_blueprint
+from capreq.viz._pattern import pattern_figure
 from capreq.viz._plan import log_plan, log_plan_scene, plan_blueprint
 from capreq.viz._plan_scene import PlanScene, plan_scene
 from capreq.viz._recording import analytics_off, read_recording, save_recording
@@ -53,6 +55,7 @@ __all__ = [
     "model_blueprint",
     "model_boundaries",
     "model_heatmaps",
+    "pattern_figure",
     "plan_blueprint",
     "plan_map",
     "plan_scene",

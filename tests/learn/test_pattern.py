@@ -1,0 +1,132 @@
+"""Unknown and wrong sparsity patterns: CapabilityLearner(infer_pattern=True), evaluate(patterns=...)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from capreq.errors import DataError
+from capreq.experiment import evaluate
+from capreq.experiment._pattern_eval import pattern_f1, pattern_masks, projected_f1
+from capreq.experiment._synthetic import flip_pattern
+from capreq.learn import CapabilityLearner, NoPositiveTeamError, PatternNotLearnableError, predict_sparse
+
+# Four agent types, three capabilities of two types each, three tasks needing two capabilities each.
+TRUE_A = np.array([[0.5, 0.5, 0.0, 0.0], [0.0, 0.0, 0.4, 0.6], [0.3, 0.0, 0.0, 0.7]])
+TRUE_B = np.array([[1.4, 0.0, 1.1], [1.5, 1.3, 0.0], [0.0, 1.2, 1.6]])
+
+
+def _space(max_count: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every team of 0..max_count agents per type for each task, labelled by the truth."""
+    teams = np.array([t for t in itertools.product(range(max_count + 1), repeat=4) if any(t)])
+    all_teams = np.tile(teams, (3, 1))
+    tasks = np.repeat(np.arange(3), len(teams))
+    return all_teams, tasks, predict_sparse(TRUE_A, TRUE_B, all_teams, tasks)
+
+
+def _rows(mask_a: np.ndarray, mask_b: np.ndarray) -> set[tuple[tuple[int, ...], tuple[int, ...]]]:
+    """The pattern as a set of rows (support, required tasks), order-free."""
+    return {
+        (tuple(np.flatnonzero(a)), tuple(np.flatnonzero(b)))
+        for a, b in zip(mask_a, mask_b, strict=True)
+        if b.any()
+    }
+
+
+@pytest.fixture(scope="module")
+def space() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return _space()
+
+
+def test_unknown_patterns_are_recovered_and_every_label_fits(space):
+    teams, tasks, valid = space
+    learner = CapabilityLearner(
+        np.ones((5, 4), bool), np.ones((5, 3), bool), infer_pattern=True, use_negatives=True
+    )
+    learner.fit(teams, tasks, valid)
+    # five guessed rows, three learned: the number of capabilities comes from the data
+    assert learner.capabilities_.shape == (3, 4)
+    assert _rows(learner.capabilities_ > 0, learner.requirements_ > 0) == _rows(TRUE_A > 0, TRUE_B > 0)
+    assert np.array_equal(learner.predict(teams, tasks), valid)
+    assert learner.negatives_accepted_ == 0
+    assert learner.info_["pattern"]["hopeless"] == [0, 0, 0]
+
+
+def test_wrong_entries_are_repaired(space):
+    teams, tasks, valid = space
+    guess_a = flip_pattern(TRUE_A > 0, 0.25, np.random.default_rng(3), keep_rows_nonempty=True)
+    guess_b = flip_pattern(TRUE_B > 0, 0.25, np.random.default_rng(4))
+    assert not np.array_equal(guess_a, TRUE_A > 0)
+    trusted = CapabilityLearner(guess_a, guess_b, use_negatives=True).fit(teams, tasks, valid)
+    assert np.any(trusted.predict(teams, tasks) != valid)  # the wrong pattern, trusted, misleads
+    repaired = CapabilityLearner(guess_a, guess_b, infer_pattern=True, use_negatives=True).fit(
+        teams, tasks, valid
+    )
+    assert np.array_equal(repaired.predict(teams, tasks), valid)
+    assert _rows(repaired.capabilities_ > 0, repaired.requirements_ > 0) == _rows(TRUE_A > 0, TRUE_B > 0)
+
+
+def test_paper_refit_keeps_positives_and_the_search_rows_when_they_cut_more(space):
+    teams, tasks, valid = space
+    learner = CapabilityLearner(np.ones((3, 4), bool), np.ones((3, 3), bool), infer_pattern=True)
+    learner.fit(teams, tasks, valid)
+    predicted = learner.predict(teams, tasks)
+    assert predicted[valid].all()  # a valid team is a hard constraint in every model
+    counts = learner.info_["pattern"]["negatives_accepted"]
+    assert learner.negatives_accepted_ == min(counts.values())
+
+
+def test_labels_no_monotone_model_fits_raise_instead_of_a_wrong_model():
+    # the assumption: more agents never hurt. Here a larger team fails where a smaller one succeeds.
+    teams = np.array([[1, 0], [2, 0], [0, 1], [0, 3]])
+    tasks = np.zeros(4, dtype=int)
+    valid = np.array([True, False, False, True])
+    learner = CapabilityLearner(np.ones((1, 2), bool), np.ones((1, 1), bool), infer_pattern=True)
+    with pytest.raises(PatternNotLearnableError, match="task 0: 1"):
+        learner.fit(teams, tasks, valid)
+    assert issubclass(PatternNotLearnableError, DataError)
+    reported = CapabilityLearner(
+        np.ones((1, 2), bool), np.ones((1, 1), bool), infer_pattern=True, on_degenerate="report"
+    ).fit(teams, tasks, valid)
+    assert reported.info_["pattern"]["hopeless"] == [1]
+    assert reported.negatives_accepted_ >= 1  # counted, not hidden
+
+
+def test_a_task_without_valid_teams_is_named_or_predicted_infeasible():
+    teams = np.array([[1, 0], [0, 1], [1, 1]])
+    tasks = np.array([0, 0, 1])
+    valid = np.array([True, False, False])
+    masks = (np.ones((1, 2), bool), np.ones((1, 2), bool))
+    with pytest.raises(NoPositiveTeamError, match=r"task\(s\) \[1\]"):
+        CapabilityLearner(*masks, infer_pattern=True).fit(teams, tasks, valid)
+    learner = CapabilityLearner(*masks, infer_pattern=True, on_degenerate="report").fit(teams, tasks, valid)
+    assert learner.predict(np.array([[5, 5], [1, 0]]), np.array([1, 0])).tolist() == [False, True]
+
+
+def test_pattern_scores_match_rows_and_count_only_identifiable_types():
+    from capreq.experiment import case_data
+
+    truth, _ = case_data(0, 0, per_task=20)
+    assert pattern_f1(truth, truth.A, truth.b) == 1.0
+    assert projected_f1(truth, truth.A[::-1], truth.b[::-1]) == 1.0  # row order does not matter
+    assert pattern_f1(truth, np.ones_like(truth.A), np.ones_like(truth.b)) < 0.6
+
+
+def test_evaluation_pattern_modes_hand_the_learner_what_they_say():
+    from capreq.experiment import case_data
+    from capreq.experiment._evaluate import _pattern_runs
+
+    truth, _ = case_data(0, 0, per_task=8)
+    rng = np.random.default_rng(0)
+    cap, req, infer = pattern_masks(truth, "unknown", 0.0, rng)
+    assert infer and cap.all() and req.all()
+    cap, req, infer = pattern_masks(truth, "flipped", 0.1, rng)
+    assert infer and (cap != truth.capability_mask).sum() == round(0.1 * cap.size)
+    cap, req, infer = pattern_masks(truth, "given", 0.0, rng)
+    assert not infer and np.array_equal(cap, truth.capability_mask)
+    runs = _pattern_runs(["given", "unknown", "flipped"], [0.0, 0.2], 0.1)
+    assert runs == [("given", 0.0), ("given", 0.2), ("unknown", 0.0), ("flipped", 0.1)]
+    with pytest.raises(DataError, match="unknown pattern"):
+        evaluate(cases=[0], seeds=[0], patterns=["guessed"])
