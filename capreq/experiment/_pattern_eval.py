@@ -3,10 +3,11 @@
 Three ways to hand the learner its patterns: "given" (the true ones, or with `pattern_error` of their
 entries flipped, trusted as they are), "unknown" (all True, inferred by the learner) and "flipped"
 (`flip_share` of the entries flipped, then repaired by the learner). An inferred pattern is scored
-against the truth by F1 over pattern entries after matching rows (`pattern_f1`), and per task over the
-agent types each required capability has among the task's own types (`projected_f1`): a task's
-data cannot tell anything about the types it never involves, so that score counts only what the
-labels can identify.
+against the identifiable part of the truth by F1 over pattern entries after matching rows
+(`pattern_f1`): the capabilities some task requires, with the agent types some task requiring them
+involves (no label says anything about a capability no task needs, or about a type that never
+appears in a task needing it). `projected_f1` scores per task instead, over the agent types each
+required capability has among the task's own types: the most the labels of each task can tell.
 """
 
 from __future__ import annotations
@@ -45,8 +46,20 @@ def _matched_f1(true: np.ndarray, found: np.ndarray) -> float:
     return 0.0 if hits == 0 else 2 * precision * recall / (precision + recall)
 
 
+def identifiable_pattern(
+    truth: GroundTruth, capability_mask: np.ndarray, requirement_mask: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The part of a pattern the labels can identify: required rows, on types their tasks involve."""
+    involved = np.array([space.allowed for space in truth.spaces], dtype=bool)  # (M, K)
+    reachable = (requirement_mask.astype(np.int64) @ involved.astype(np.int64)) > 0  # (C, K)
+    used = requirement_mask.any(axis=1)
+    return (capability_mask & reachable)[used], requirement_mask[used]
+
+
 def pattern_f1(truth: GroundTruth, capabilities: np.ndarray, requirements: np.ndarray) -> float:
     """F1 of the learned patterns (A and b entries of each row side by side) after matching rows.
+
+    Both patterns are cut to their identifiable part (`identifiable_pattern`).
 
     Parameters
     ----------
@@ -68,9 +81,8 @@ def pattern_f1(truth: GroundTruth, capabilities: np.ndarray, requirements: np.nd
     >>> pattern_f1(truth, truth.A, truth.b)
     1.0
     """
-    used = np.asarray(requirements > 0).any(axis=1)
-    true = np.hstack([truth.capability_mask, truth.requirement_mask])
-    found = np.hstack([capabilities[used] > 0, requirements[used] > 0])
+    true = np.hstack(identifiable_pattern(truth, truth.capability_mask, truth.requirement_mask))
+    found = np.hstack(identifiable_pattern(truth, capabilities > 0, requirements > 0))
     return _matched_f1(true, found)
 
 
@@ -126,8 +138,8 @@ def pattern_summary(df: pd.DataFrame) -> list[dict]:
                 "pattern": pattern,
                 "pattern_error": float(share),
                 "runs": len(sel),
-                "mean_error_pct": round(100 * float(sel["error"].mean()), 3),
-                "max_error_pct": round(100 * float(sel["error"].max()), 3),
+                "mean_error_pct": round(100 * float(sel["error"].mean()), 4),
+                "max_error_pct": round(100 * float(sel["error"].max()), 4),
                 "mean_pattern_f1": round(float(sel["pattern_f1"].mean()), 3),
                 "mean_projected_f1": round(float(sel["projected_f1"].mean()), 3),
                 "mean_learned_capabilities": round(float(sel["n_learned_capabilities"].mean()), 2),

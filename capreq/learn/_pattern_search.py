@@ -36,7 +36,6 @@ from capreq.learn._pattern import (
     merge,
     place_thresholds,
     reduce_samples,
-    require,
     row_lp,
     sparsify,
 )
@@ -128,7 +127,8 @@ def infer_patterns(
     Raises
     ------
     PatternNotLearnableError
-        With `raise_errors`, when a task's labels are not monotone (named in the message).
+        When no labelled team is invalid, or, with `raise_errors`, when a task's labels are not
+        monotone (named in the message).
 
     Examples
     --------
@@ -140,30 +140,45 @@ def infer_patterns(
     ([[True, False]], [[True]])
     """
     n_tasks, n_types = guess_requirement.shape[1], teams.shape[1]
+    if valid.all():
+        raise PatternNotLearnableError(
+            "every labelled team is valid, so nothing tells which capabilities a task needs: the "
+            "sparsity patterns can only be learned from invalid teams too; label some that failed, or "
+            "give the patterns (infer_pattern=False)"
+        )
     data = reduce_samples(teams, tasks, valid, n_tasks)
     _check_monotone(data, raise_errors)
     weights = np.where(np.asarray(guess_capability, bool), GUESS_DISCOUNT, 1.0)
-    small = _small_supports(n_types, max_enumerated)
-    limit = max_rows if max_rows is not None else 4 * (n_types + n_tasks) + len(guess_capability)
-    starts = _starts(data, small, weights, guess_requirement)
-    enumerated_size = max((int(x.sum()) for x in small), default=0)
-    rows, uncut, log = _lazy_greedy(data, starts, weights, enumerated_size, margin, limit)
+    limit = max_rows if max_rows is not None else 4 * n_types + len(guess_capability)
+    rows, requirement, log = [], [], []
+    uncut = 0
+    for task in range(n_tasks):  # each task alone: a row shared too early blends two capabilities
+        present = teams[tasks == task].max(axis=0, initial=0) > 0
+        if not len(data.negatives[task]) or not present.any():
+            continue
+        alone = _only(data, task)
+        small = _small_supports(present, max_enumerated)
+        starts = _starts(alone, small, present, weights, guess_requirement)
+        enumerated_size = max((int(x.sum()) for x in small), default=0)
+        found, left, found_log = _lazy_greedy(alone, starts, weights, enumerated_size, margin, limit)
+        rows.extend(found)
+        requirement.extend(np.arange(n_tasks) == task for _ in found)
+        log.extend({"task": task, **entry} for entry in found_log)
+        uncut += int(sum(u.sum() for u in left))
     rows_arr = np.array(rows).reshape(-1, n_types)
-    requirement = require(data, rows_arr, margin / 4)
-    rows_arr, requirement = merge(data, rows_arr, requirement, margin / 4)
-    keep = requirement.any(axis=1)
-    rows_arr, requirement = rows_arr[keep], requirement[keep]
+    required = np.array(requirement, dtype=bool).reshape(-1, n_tasks)
+    rows_arr, required = merge(data, rows_arr, required, margin / 4)  # now share what one row can do
     no_positive = [i for i in range(n_tasks) if len(data.positives[i]) == 0 and np.any(tasks == i)]
     if no_positive:  # the data says no team does these tasks: one full row with b = inf says so too
         rows_arr = np.vstack([rows_arr, np.full(n_types, 1.0 / n_types)])
-        requirement = np.vstack([requirement, np.isin(np.arange(n_tasks), no_positive)])
+        required = np.vstack([required, np.isin(np.arange(n_tasks), no_positive)])
     return PatternResult(
         capability_mask=rows_arr > 0,
-        requirement_mask=requirement,
+        requirement_mask=required,
         rows=rows_arr,
         hopeless=data.hopeless,
         no_positive=no_positive,
-        uncut=int(sum(u.sum() for u in uncut)),
+        uncut=uncut,
         log=log,
     )
 
@@ -231,18 +246,30 @@ def choose_fit(
     )
 
 
-def _small_supports(n_types: int, limit: int) -> list[np.ndarray]:
-    """Every support of 1, 2, 3, ... agent types, as long as the total stays within `limit`."""
+def _small_supports(present: np.ndarray, limit: int) -> list[np.ndarray]:
+    """Every support of 1, 2, 3, ... of the `present` agent types while the total stays within `limit`."""
+    types = np.flatnonzero(present)
     out: list[np.ndarray] = []
-    for size in range(1, n_types + 1):
-        group = list(combinations(range(n_types), size))
+    for size in range(1, len(types) + 1):
+        group = list(combinations(types, size))
         if len(out) + len(group) > limit:
             break
         for combo in group:
-            mask = np.zeros(n_types, dtype=bool)
+            mask = np.zeros(len(present), dtype=bool)
             mask[list(combo)] = True
             out.append(mask)
     return out
+
+
+def _only(data: PatternData, task: int) -> PatternData:
+    """The reduced samples of one task (the others empty)."""
+    n_types = data.positives[task].shape[1]
+    empty = np.zeros((0, n_types), dtype=np.int64)
+    return PatternData(
+        [p if i == task else empty for i, p in enumerate(data.positives)],
+        [n if i == task else empty for i, n in enumerate(data.negatives)],
+        data.hopeless,
+    )
 
 
 def _cost(support: np.ndarray, weights: np.ndarray) -> tuple[float, np.ndarray]:
@@ -253,19 +280,19 @@ def _cost(support: np.ndarray, weights: np.ndarray) -> tuple[float, np.ndarray]:
 
 
 def _starts(
-    data: PatternData, small: list[np.ndarray], weights: np.ndarray, guess_requirement: np.ndarray
+    data: PatternData,
+    small: list[np.ndarray],
+    present: np.ndarray,
+    weights: np.ndarray,
+    guess_requirement: np.ndarray,
 ) -> list[tuple[np.ndarray, np.ndarray | None]]:
     """Candidate starts: (support, tasks whose uncut negatives start active; None = every task)."""
-    n_types = weights.shape[1]
     starts: list[tuple[np.ndarray, np.ndarray | None]] = [(s, None) for s in small]
-    full = np.ones(n_types, dtype=bool)
-    for task in range(data.n_tasks):
-        only = np.zeros(data.n_tasks, dtype=bool)
-        only[task] = True
-        starts.append((full, only))
+    starts.append((present.copy(), None))
     for cap_row, req_row in zip(weights < 1, guess_requirement, strict=True):
-        if cap_row.any() and not cap_row.all():
-            starts.append((cap_row, np.asarray(req_row, bool)))
+        row = cap_row & present
+        if row.any() and not row.all() and np.any(req_row):
+            starts.append((row, np.asarray(req_row, bool)))
     return starts
 
 

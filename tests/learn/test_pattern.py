@@ -68,8 +68,8 @@ def test_wrong_entries_are_repaired(space):
     assert _rows(repaired.capabilities_ > 0, repaired.requirements_ > 0) == _rows(TRUE_A > 0, TRUE_B > 0)
 
 
-def test_paper_refit_keeps_positives_and_the_search_rows_when_they_cut_more(space):
-    teams, tasks, valid = space
+def test_paper_refit_keeps_positives_and_the_search_rows_when_they_cut_more():
+    teams, tasks, valid = _space(max_count=2)
     learner = CapabilityLearner(np.ones((3, 4), bool), np.ones((3, 3), bool), infer_pattern=True)
     learner.fit(teams, tasks, valid)
     predicted = learner.predict(teams, tasks)
@@ -92,6 +92,13 @@ def test_labels_no_monotone_model_fits_raise_instead_of_a_wrong_model():
     ).fit(teams, tasks, valid)
     assert reported.info_["pattern"]["hopeless"] == [1]
     assert reported.negatives_accepted_ >= 1  # counted, not hidden
+
+
+def test_without_invalid_teams_nothing_can_be_learned_and_it_says_so(space):
+    teams, tasks, valid = space
+    learner = CapabilityLearner(np.ones((3, 4), bool), np.ones((3, 3), bool), infer_pattern=True)
+    with pytest.raises(PatternNotLearnableError, match="every labelled team is valid"):
+        learner.fit(teams[valid], tasks[valid], valid[valid])
 
 
 def test_a_task_without_valid_teams_is_named_or_predicted_infeasible():
