@@ -43,7 +43,7 @@ def _matched_f1(true: np.ndarray, found: np.ndarray) -> float:
     rows, cols = linear_sum_assignment(-overlap)
     hits = float(overlap[rows, cols].sum())
     precision, recall = hits / max(found.sum(), 1), hits / max(true.sum(), 1)
-    return 0.0 if hits == 0 else 2 * precision * recall / (precision + recall)
+    return 0.0 if hits == 0 else float(2 * precision * recall / (precision + recall))
 
 
 def identifiable_pattern(
@@ -113,7 +113,7 @@ def projected_f1(truth: GroundTruth, capabilities: np.ndarray, requirements: np.
     if hits == 0:
         return 1.0 if found_total == true_total == 0 else 0.0
     precision, recall = hits / found_total, hits / true_total
-    return 2 * precision * recall / (precision + recall)
+    return float(2 * precision * recall / (precision + recall))
 
 
 def pattern_label(pattern: str, share: float) -> str:

@@ -296,18 +296,9 @@ class CapabilityLearner:
         self.info_["pattern"] = chosen.info
 
     def _options(self) -> dict[str, Any]:
-        """The constructor's options (all but the masks)."""
-        return {
-            "alpha_b": self.alpha_b,
-            "alpha_a": self.alpha_a,
-            "backend": self.backend,
-            "use_negatives": self.use_negatives,
-            "negative_options": self.negative_options,
-            "tol": self.tol,
-            "on_degenerate": self.on_degenerate,
-            "cvxpy_solver": self.cvxpy_solver,
-            "infer_pattern": self.infer_pattern,
-        }
+        """The constructor's options (all but the masks; learned attributes end in _)."""
+        skip = ("capability_mask", "requirement_mask")
+        return {k: v for k, v in vars(self).items() if k not in skip and not k.endswith("_")}
 
     def _fit_with_negatives(
         self,

@@ -4,8 +4,8 @@ A capability row is a in the simplex (on a support of agent types) with one thre
 every valid team at or above its task's threshold and *cuts* an invalid team that falls below it by a
 margin. The search (see capreq.learn._pattern_search) adds such rows one at a time; here are the reduction
 of the samples, the row LP (a truncated hinge: `grow`), the cardinality MILP that sparsifies a row
-(`sparsify`: a_k <= z_k is exact on the simplex), the per-task choice of rows (`require`, an exact set
-cover), merging rows (`merge`) and the mid-gap thresholds of the search's own model (`place_thresholds`).
+(`sparsify`: a_k <= z_k is exact on the simplex), merging rows (`merge`) and the mid-gap thresholds of
+the search's own model (`place_thresholds`).
 """
 
 from __future__ import annotations
@@ -138,9 +138,10 @@ def grow(
     for _ in range(GROW_ROUNDS):
         if not any(len(x) for x in active):
             break
-        a = row_lp(data, support, active, margin)
-        if a is None:
+        solved = row_lp(data, support, active, margin)
+        if solved is None:
             break
+        a = solved
         cut = cuts(data, a, margin / 2)
         gain = int(sum((c & u).sum() for c, u in zip(cut, uncut, strict=True)))
         if gain > best_gain:
@@ -198,42 +199,6 @@ def sparsify(
     if res.x is None:
         return a > 0
     return res.x[n_types : 2 * n_types] > 0.5
-
-
-def require(data: PatternData, rows: np.ndarray, margin: float) -> np.ndarray:
-    """(C', M): per task the fewest rows that cut all the invalid teams the rows can cut (exact cover).
-
-    A blend of two capabilities cuts many of a task's invalid teams but rarely all, so a greedy cover
-    would take it first and still need both; the exact cover (a small MILP per task, ties going to
-    the fewest agent types) takes the two.
-    """
-    required = np.zeros((len(rows), data.n_tasks), dtype=bool)
-    if len(rows) == 0:
-        return required
-    row_cuts = [cuts(data, a, margin) for a in rows]
-    sizes = (rows > 0).sum(axis=1)
-    for task in range(data.n_tasks):
-        table = np.array([cut[task] for cut in row_cuts]).T.reshape(-1, len(rows))  # (negatives, rows)
-        table = table[table.any(axis=1)]
-        if len(table):
-            required[:, task] = _exact_cover(table, 1.0 + 0.01 * sizes)
-    return required
-
-
-def _exact_cover(table: np.ndarray, costs: np.ndarray) -> np.ndarray:
-    """Cheapest set of columns of a bool (items, columns) table covering every item (a MILP)."""
-    from scipy.optimize import Bounds, LinearConstraint, milp
-
-    res = milp(
-        costs,
-        constraints=[LinearConstraint(table.astype(float), 1.0, np.inf)],
-        integrality=np.ones(len(costs)),
-        bounds=Bounds(0.0, 1.0),
-        options={"time_limit": 10.0},
-    )
-    if res.x is None:  # the time limit without a solution: every column that covers something
-        return table.any(axis=0)
-    return res.x > 0.5
 
 
 def merge(

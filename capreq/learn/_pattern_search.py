@@ -8,15 +8,17 @@ capreq.learn._pattern):
 1. reduce: per task the Pareto-minimal valid teams and the Pareto-maximal invalid ones. An invalid team
    with at least as many agents of every type as a valid team of its task can be rejected by no model
    with A, b >= 0: it is counted as *hopeless* and the learner raises rather than pretend to fit it;
-2. add capability rows one at a time, as a greedy weighted set cover of the invalid teams: every
-   candidate is a row LP over every task (a truncated hinge that keeps the valid teams and cuts the
-   invalid teams it can); candidates start from every support of 1, 2, 3 agent types, from each task
-   alone on every type (then sparsified by a cardinality MILP) and from each row of the starting guess;
-   the candidate cutting most uncut invalid teams per unit of support cost is kept. A support cost
-   counts its agent types, those of the starting guess at a discount, so a right guess is kept and a
-   wrong one repaired. Scores only fall as teams get cut, so candidates are re-evaluated lazily;
-3. per task, require the fewest rows that cut its invalid teams; merge a row into one whose support holds
-   its own when the larger row can still do both jobs;
+2. per task, add capability rows one at a time, as a greedy weighted set cover of its invalid teams: every
+   candidate is a row LP (a truncated hinge that keeps the valid teams and cuts the invalid teams it can);
+   candidates start from every support of 1, 2, 3 of the task's agent types, from all of them (then
+   sparsified by a cardinality MILP) and from each row of the starting guess the task may require; the
+   candidate cutting most uncut invalid teams per unit of support cost is kept. A support cost counts its
+   agent types, those of the starting guess at half, so a right guess is kept and a wrong one repaired.
+   Scores only fall as teams get cut, so candidates are re-evaluated lazily. Tasks are searched alone
+   because a row shared across tasks too early blends two capabilities (a blend of two rows keeps every
+   valid team too, and cuts the deeply invalid teams of both);
+3. merge a row into one whose support holds its own when the larger row can still do both jobs: rows
+   of different tasks that describe the same capability become one;
 4. the learner then refits A and b on the inferred masks with its own method (`use_negatives` and so on).
 """
 
@@ -133,7 +135,7 @@ def infer_patterns(
     Examples
     --------
     >>> import numpy as np
-    >>> teams = np.array([[2, 0], [0, 2], [1, 0], [0, 1]])
+    >>> teams = np.array([[2, 0], [1, 0], [0, 3], [3, 1]])  # valid iff at least 2 of type 0
     >>> valid = np.array([True, False, False, True])
     >>> result = infer_patterns(teams, np.zeros(4, int), valid, np.ones((2, 2), bool), np.ones((2, 1), bool))
     >>> result.capability_mask.tolist(), result.requirement_mask.tolist()
@@ -150,7 +152,9 @@ def infer_patterns(
     _check_monotone(data, raise_errors)
     weights = np.where(np.asarray(guess_capability, bool), GUESS_DISCOUNT, 1.0)
     limit = max_rows if max_rows is not None else 4 * n_types + len(guess_capability)
-    rows, requirement, log = [], [], []
+    rows: list[np.ndarray] = []
+    requirement: list[np.ndarray] = []
+    log: list[dict] = []
     uncut = 0
     for task in range(n_tasks):  # each task alone: a row shared too early blends two capabilities
         present = teams[tasks == task].max(axis=0, initial=0) > 0
@@ -166,7 +170,7 @@ def infer_patterns(
         log.extend({"task": task, **entry} for entry in found_log)
         uncut += int(sum(u.sum() for u in left))
     rows_arr = np.array(rows).reshape(-1, n_types)
-    required = np.array(requirement, dtype=bool).reshape(-1, n_tasks)
+    required = np.asarray(requirement).astype(bool).reshape(-1, n_tasks)
     rows_arr, required = merge(data, rows_arr, required, margin / 4)  # now share what one row can do
     no_positive = [i for i in range(n_tasks) if len(data.positives[i]) == 0 and np.any(tasks == i)]
     if no_positive:  # the data says no team does these tasks: one full row with b = inf says so too
