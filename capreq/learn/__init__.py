@@ -3,7 +3,8 @@
 `CapabilityLearner` is the estimator (scikit-learn style: options in `__init__`, `fit` returns
 self, learned attributes end in `_`); `learn_from_labels` is the learn stage (masks from the
 config, then the learner); `ModelBootstrap` refits on bootstrap replicates (docs/uncertainty.md);
-`negatives/` also learns from the invalid teams. See docs/learning.md.
+`negatives/` also learns from the invalid teams; `infer_patterns` searches the sparsity patterns
+when they are unknown or wrong. See docs/learning.md.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from capreq.learn._learner import (
     NoCapableTypeError,
     NoPositiveTeamError,
 )
+from capreq.learn._pattern_search import PatternNotLearnableError, PatternResult, infer_patterns
 from capreq.learn._samples import predict_sparse
 from capreq.learn._stage import (
     bootstrap_from_labels,
@@ -32,12 +34,15 @@ __all__ = [
     "NegativeFit",
     "NoCapableTypeError",
     "NoPositiveTeamError",
+    "PatternNotLearnableError",
+    "PatternResult",
     "acceptance",
     "agents_alone",
     "bootstrap_from_labels",
     "bootstrap_samples",
     "bootstrap_tables",
     "fit_with_negatives",
+    "infer_patterns",
     "labelled_samples",
     "learn_from_labels",
     "masks_from_config",
