@@ -44,10 +44,12 @@ def run_command(
     from flows.console import print_summary, run_with_progress
 
     try:
-        summary = run_with_progress(config, from_stage, only, list(set_), show_progress=not no_progress)
+        summary = run_with_progress(
+            config, from_stage, only, list(set_), show_progress=not no_progress, verbose=verbose
+        )
     except CapreqError as exc:
         _fail(exc)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # before any stage started (while Prefect's server was starting)
         typer.secho(
             "interrupted: finished stages and trials are kept; run the same command to resume",
             fg=typer.colors.YELLOW,
@@ -55,7 +57,9 @@ def run_command(
         )
         raise typer.Exit(130) from None
     print_summary(summary)
-    if any(row["status"] == "failed" for row in summary["stages"]):
+    if summary.get("interrupted"):
+        raise typer.Exit(130)
+    if "error" in summary or any(row["status"] == "failed" for row in summary["stages"]):
         raise typer.Exit(1)
 
 

@@ -10,6 +10,7 @@ from capreq.config import ExperimentConfig
 from capreq.errors import DataError
 from capreq.io import write_json
 from capreq.pipeline import (
+    ARTIFACTS,
     StagePlan,
     StageRecord,
     artifact_path,
@@ -20,7 +21,9 @@ from capreq.pipeline import (
     required_inputs,
     stage_spec,
     stale_outputs,
+    write_history,
 )
+from flows.logs import run_logger
 from tasks import stage_task
 from tasks.common import configured, report_progress
 
@@ -44,20 +47,37 @@ def run_stage(config: ExperimentConfig, exp_dir: Path, plan: StagePlan) -> tuple
     force = plan.action == "force" or bool(missing)
     note = plan.reason if plan.action == "force" else _missing_note(stage, missing)
     report_progress(stage, 0, 0)
+    logger = run_logger()
+    inputs = current_digests(exp_dir, stage_spec(stage).reads)
+    logger.info(f"{stage}: reads {_listing(inputs) or 'the config only'}")
     started = time.perf_counter()
-    state = _call(config, exp_dir, stage, force)
+    state = _call(config, exp_dir, stage, force, inputs)
     result = state.result()
     if state.name == "Cached":
         changed = stale_outputs(exp_dir, result["digests"])
         if changed:  # someone edited or replaced an artifact: make it again from its inputs
             note = f"changed {', '.join(changed)}"
-            state = _call(config, exp_dir, stage, True)
+            logger.info(f"{stage}: the cached result does not match {note[8:]} on disk; remaking")
+            state = _call(config, exp_dir, stage, True, inputs, remake=True)
             result = state.result()
     status = "cached" if state.name == "Cached" else "ran"
     if status == "ran" and not note:
         note = "config, inputs or code changed"
     record = StageRecord(stage, status, time.perf_counter() - started, main_artifact(exp_dir, stage), note)
+    why = f" ({note})" if note else " (config, inputs and code unchanged)"
+    logger.info(
+        f"{stage}: {status}{why} in {record.seconds:.1f} s; "
+        f"{'wrote' if status == 'ran' else 'kept'} {_listing(result.get('digests', {}))}"
+    )
     return record, result
+
+
+def _listing(digests: dict[str, str | None]) -> str:
+    """Artifacts as 'trials.parquet (3f2a9c1b), ...' with the first digits of their digests."""
+    return ", ".join(
+        ARTIFACTS.get(name, name) + (f" ({digest[:8]})" if digest else " (not on disk)")
+        for name, digest in digests.items()
+    )
 
 
 def _missing_note(stage: str, missing: list[str]) -> str:
@@ -69,13 +89,28 @@ def _missing_note(stage: str, missing: list[str]) -> str:
     return f"missing {', '.join(missing)}"
 
 
-def _call(config: ExperimentConfig, exp_dir: Path, stage: str, force: bool) -> Any:
-    """Call the stage's task with its input digests; returns its final Prefect state."""
-    inputs = current_digests(exp_dir, stage_spec(stage).reads)
+def _call(
+    config: ExperimentConfig,
+    exp_dir: Path,
+    stage: str,
+    force: bool,
+    inputs: dict[str, str | None],
+    remake: bool = False,
+) -> Any:
+    """Call the stage's task with its input digests; returns its final Prefect state.
+
+    A remake (the cached result's artifacts were changed on disk) is a second task run of the same
+    stage; its name, `<stage>-remake`, tells the two apart in the UI's task graph.
+    """
     task = configured(stage_task(stage), exp_dir, force)
+    if remake:
+        task = task.with_options(task_run_name=f"{stage}-remake")
     return task(config, str(exp_dir), inputs, return_state=True)
 
 
 def write_summary(exp_dir: Path, rows: list[dict[str, Any]], total_s: float, **extra: Any) -> Path:
-    """Write the run summary (what the CLI prints and deployments leave behind) atomically."""
-    return write_json({"stages": rows, "total_s": total_s, **extra}, exp_dir / SUMMARY_FILE)
+    """Write the run summary (what the CLI prints and deployments leave behind) atomically, and keep
+    a copy in the run history (runs/<stamp>.json)."""
+    summary = {"stages": rows, "total_s": total_s, **extra}
+    write_history(exp_dir, summary)
+    return write_json(summary, exp_dir / SUMMARY_FILE)

@@ -19,13 +19,22 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 from rich.table import Table
+from rich.text import Text
 
 from capreq.config import ExperimentConfig, absolute_data_dir, load_config, parse_assignments
 from capreq.io import read_json, read_parquet
-from capreq.pipeline import STAGES, StagePlan, artifact_path, plan_run
+from capreq.pipeline import STAGES, StagePlan, artifact_path, fmt_number, plan_run
+from flows.interrupt import StopOnSignal, interrupted
 from flows.local_server import LocalServer
+from flows.lock import experiment_lock
 
-STATUS_STYLE = {"ran": "green", "cached": "cyan", "skipped": "dim", "failed": "bold red"}
+STATUS_STYLE = {
+    "ran": "green",
+    "cached": "cyan",
+    "skipped": "dim",
+    "failed": "bold red",
+    "interrupted": "bold yellow",
+}
 
 
 class StageProgress:
@@ -91,12 +100,20 @@ def run_with_progress(
     only: str | None,
     set_pairs: list[str],
     show_progress: bool = True,
+    verbose: bool = False,
 ) -> dict[str, Any]:
-    """Validate the config and stage names, run the pipeline flow with a live display; the run summary."""
-    config = absolute_data_dir(load_config(config_path, parse_assignments(set_pairs)), Path.cwd())
+    """Validate the config and stage names, run the pipeline flow with a live display; the run summary.
+
+    A second run on the same experiment fails here (ExperimentBusyError, before Prefect starts). Ctrl-C
+    stops the workers and the server; the summary then says where the run stopped (`interrupted`).
+    """
+    overrides = parse_assignments(set_pairs)
+    config = absolute_data_dir(load_config(config_path, overrides), Path.cwd())
     plans = plan_run(config, from_stage, only)  # bad stage names fail before Prefect starts
-    with LocalServer() as server:  # starts now; imports below overlap its start-up
-        return _run(config, config_path, plans, server, from_stage, only, show_progress)
+    run = {"from_stage": from_stage, "only": only, "overrides": overrides, "verbose": verbose}
+    # The server starts now (the imports in _run overlap its start-up); it is stopped first on exit.
+    with experiment_lock(config.experiment_dir()), StopOnSignal(), LocalServer() as server:
+        return _run(config, config_path, plans, server, run, show_progress)
 
 
 def _run(
@@ -104,15 +121,16 @@ def _run(
     config_path: Path,
     plans: list[StagePlan],
     server: LocalServer,
-    from_stage: str | None,
-    only: str | None,
+    run: dict[str, Any],
     show_progress: bool,
 ) -> dict[str, Any]:
     """Import Prefect and the flows, wait for the server, run the pipeline; the run summary."""
     from flows.common import SUMMARY_FILE
+    from flows.logs import quiet_console
     from flows.pipeline import capreq_pipeline
     from tasks.common import add_progress_hook, remove_progress_hook
 
+    quiet_console(not run["verbose"])  # the summary says what failed; the traceback is in the run log
     server.wait_ready()
     summary_path = config.experiment_dir() / SUMMARY_FILE
     summary_path.unlink(missing_ok=True)  # never show a previous run's summary for this one
@@ -122,8 +140,10 @@ def _run(
     error: BaseException | None = None
     try:
         with display:
-            capreq_pipeline(config, from_stage=from_stage, only=only)
-    except Exception as exc:  # the summary names the failed stage; the error is shown below it
+            capreq_pipeline(
+                config, from_stage=run["from_stage"], only=run["only"], overrides=run["overrides"] or None
+            )
+    except (Exception, KeyboardInterrupt) as exc:  # the summary names the stage; the error follows it
         error = exc
     finally:
         remove_progress_hook(display.update)
@@ -135,9 +155,22 @@ def _run(
     # `capreq view -c CONFIG` finds this run's artifacts only if --set did not move them
     as_configured = absolute_data_dir(load_config(config_path), Path.cwd()).experiment_dir()
     summary["views_find_it"] = as_configured == config.experiment_dir()
-    if error is not None:
+    if isinstance(error, KeyboardInterrupt) or (error is not None and interrupted()):
+        summary["interrupted"] = True
+        summary["error"] = _stopped_where(summary, config.experiment_dir())
+    elif error is not None:
         summary["error"] = f"{type(error).__name__}: {error}"
     return summary
+
+
+def _stopped_where(summary: dict[str, Any], exp_dir: Path) -> str:
+    """The interrupted line: which stage, how many trials are kept, how to resume."""
+    stage = next((r["stage"] for r in summary["stages"] if r["status"] == "interrupted"), "start-up")
+    kept = sum(1 for _ in (exp_dir / "trials.d").rglob("*.json")) if (exp_dir / "trials.d").is_dir() else 0
+    return (
+        f"interrupted during {stage}: earlier stages and {kept} finished trials are kept in "
+        f"{_short(str(exp_dir))}/; run the same command to resume"
+    )
 
 
 def print_summary(summary: dict[str, Any], console: Console | None = None) -> None:
@@ -160,16 +193,35 @@ def print_summary(summary: dict[str, Any], console: Console | None = None) -> No
         seconds = f"{row['seconds']:.1f} s" if row["status"] in ("ran", "cached", "failed") else ""
         artifact = Path(row["artifact"]).name if row["artifact"] else ""
         table.add_row(
-            row["stage"], f"[{style}]{row['status']}[/]", seconds, artifact, _clip(row.get("note", ""), 48)
+            row["stage"],
+            Text(row["status"], style=style),
+            seconds,
+            Text(artifact),
+            Text(_clip(row.get("note", ""), 48)),  # Text: brackets in a note are not markup
         )
     console.print(table)
     console.print(
         f"total {summary.get('total_s', 0.0):.1f} s in the flow; artifacts in "
         f"{_short(summary.get('experiment_dir', ''))}/ ; Prefect runs in "
-        f"{_short(os.environ.get('PREFECT_HOME', '~/.prefect'))}/"
+        f"{_short(os.environ.get('PREFECT_HOME', '~/.prefect'))}/",
+        markup=False,
+        highlight=False,
     )
+    if summary.get("runner"):
+        console.print(f"runner: {summary['runner']}", markup=False, highlight=False)
     if "error" in summary:
-        console.print(f"[bold red]error:[/] {summary['error']}")
+        label = "stopped: " if summary.get("interrupted") else "error: "
+        console.print(
+            Text.assemble(
+                (label, "bold yellow" if summary.get("interrupted") else "bold red"), summary["error"]
+            )
+        )
+        if summary.get("log") and not summary.get("interrupted"):
+            console.print(
+                f"the traceback and the run's log: {_short(summary['log'])} (or run again with --verbose)",
+                markup=False,
+                highlight=False,
+            )
     elif summary.get("experiment_dir"):
         done = {r["stage"] for r in summary["stages"] if r["status"] in ("ran", "cached")}
         print_results(Path(summary["experiment_dir"]), console, done)
@@ -197,8 +249,9 @@ def print_where_to_look(summary: dict[str, Any], console: Console) -> None:
             lines.append(f"  the model   capreq view model -c {config} --web")
         if "trials.rrd" in rrd:
             lines.append(f"  a trial     capreq view trial -c {config} TASK   (lists the teams with traces)")
-    lines.append("  Prefect UI  make ui   (this project's runs, offline)")
-    console.print("\n".join(lines), highlight=False)
+    lines.append("  past runs   capreq runs " + str(config))
+    lines.append("  Prefect UI  capreq ui   (this project's runs, offline, http://127.0.0.1:4200)")
+    console.print("\n".join(lines), highlight=False, markup=False)
 
 
 def print_results(exp_dir: Path, console: Console, stages: set[str]) -> None:
@@ -215,22 +268,17 @@ def print_results(exp_dir: Path, console: Console, stages: set[str]) -> None:
     if "allocate" in stages and report.exists():
         plan = read_json(report)
         line = (
-            f"plan: {plan.get('status')}, objective {_num(plan.get('objective'))}, planned makespan "
-            f"{_num(plan.get('makespan'))} s, {len(plan.get('routes', []))} agents"
+            f"plan: {plan.get('status')}, objective {fmt_number(plan.get('objective'))}, planned makespan "
+            f"{fmt_number(plan.get('makespan'))} s, {len(plan.get('routes', []))} agents"
         )
         executed = artifact_path(exp_dir, "execution_report")
         if "execute" in stages and executed.exists():
             run = read_json(executed)
             line += (
-                f"; executed: mission {run.get('mission_s', 0):.1f} s, "
+                f"; executed: mission {fmt_number(run.get('mission_s', 0))} s, "
                 f"{run.get('n_met')}/{run.get('n_tasks')} thresholds met"
             )
-        console.print(line)
-
-
-def _num(value: Any) -> str:
-    """A report number with one decimal ('-' when missing)."""
-    return "-" if value is None else f"{float(value):.1f}"
+        console.print(line, markup=False)
 
 
 def _matrix(long: Any, columns: str, title: str) -> Table:

@@ -19,6 +19,7 @@ from pathlib import Path
 from types import TracebackType
 
 from capreq.errors import CapreqError
+from flows.interrupt import interrupted
 
 HOST = "127.0.0.1"
 
@@ -78,6 +79,9 @@ class LocalServer:
                 env=env,
                 stdout=log,
                 stderr=log,
+                # Its own session: a Ctrl-C to the run's process group must not stop the server
+                # before the run has recorded where it stopped; __exit__ (or our death) stops it.
+                start_new_session=True,
                 preexec_fn=_die_with_parent,
             )
         os.environ["PREFECT_API_URL"] = self.api_url  # read when Prefect is imported next
@@ -113,7 +117,8 @@ class LocalServer:
         """Stop the server by its PID and forget its URL."""
         if self.process is None:
             return
-        _flush_prefect()  # logs and events still queued would otherwise go to a stopped server
+        # Logs and events still queued would otherwise go to a stopped server; after Ctrl-C, briefly.
+        _flush_prefect(timeout_s=1.0 if interrupted() else 5.0)
         if os.environ.get("PREFECT_API_URL") == self.api_url:
             del os.environ["PREFECT_API_URL"]
         self.process.terminate()
@@ -135,7 +140,7 @@ def _die_with_parent() -> None:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(pr_set_pdeathsig, signal.SIGTERM)
 
 
-def _flush_prefect() -> None:
+def _flush_prefect(timeout_s: float = 5.0) -> None:
     """Send the run logs and events Prefect still queues in this process."""
     if "prefect" not in sys.modules:
         return
@@ -143,7 +148,7 @@ def _flush_prefect() -> None:
         from prefect.events.worker import EventsWorker
         from prefect.logging.handlers import APILogWorker
 
-        APILogWorker.drain_all(timeout=5)
-        EventsWorker.drain_all(timeout=5)
+        APILogWorker.drain_all(timeout=timeout_s)
+        EventsWorker.drain_all(timeout=timeout_s)
     except Exception:  # flushing is best effort; the run's result is already on disk
         pass

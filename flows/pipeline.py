@@ -8,8 +8,11 @@ from typing import Any
 from prefect import flow
 
 from capreq.config import ExperimentConfig, absolute_data_dir, apply_overrides
-from capreq.pipeline import RunSummary, StageRecord, plan_run
+from capreq.pipeline import RUNS_DIRNAME, RunSummary, StageRecord, headline, plan_run, utc_stamp
 from flows.common import run_stage, write_summary
+from flows.interrupt import interrupted
+from flows.lock import experiment_lock
+from flows.logs import run_log, run_logger
 from flows.publish import publish_stage
 
 
@@ -20,10 +23,12 @@ def pipeline_run_name() -> str:
     params = flow_run.parameters
     config = params.get("config")
     name = getattr(config, "experiment", None) or (config or {}).get("experiment", "capreq")
+    words = [str(name)]
     for flag, key in (("--from", "from_stage"), ("--only", "only")):
         if params.get(key):
-            return f"{name} {flag} {params[key]}"
-    return str(name)
+            words.append(f"{flag} {params[key]}")
+    words += [f"--set {key}={value}" for key, value in (params.get("overrides") or {}).items()]
+    return " ".join(words)
 
 
 @flow(name="capreq-pipeline", flow_run_name=pipeline_run_name)
@@ -40,15 +45,52 @@ def capreq_pipeline(
     {"learning.alpha_a": 0.5}. Artifacts land under config.data_dir / config.experiment.
     """
     config = absolute_data_dir(apply_overrides(config, overrides), Path.cwd())
-    return run_pipeline(config, from_stage=from_stage, only=only)
+    return run_pipeline(config, from_stage=from_stage, only=only, overrides=overrides)
 
 
 def run_pipeline(
-    config: ExperimentConfig, from_stage: str | None = None, only: str | None = None
+    config: ExperimentConfig,
+    from_stage: str | None = None,
+    only: str | None = None,
+    overrides: dict[str, Any] | None = None,
 ) -> list[dict[str, Any]]:
-    """The pipeline's body (inside a flow run): run the planned stages, write run_summary.json."""
+    """The pipeline's body (inside a flow run): run the planned stages under the experiment's lock,
+    log to runs/<stamp>.log, write run_summary.json and keep it as runs/<stamp>.json."""
     exp_dir = config.experiment_dir()
+    stamp = utc_stamp()
     summary = RunSummary()
+    extra: dict[str, Any] = {}
+    with experiment_lock(exp_dir), run_log(exp_dir / RUNS_DIRNAME / f"{stamp}.log") as log_path:
+        try:
+            _run_stages(config, exp_dir, summary, from_stage, only, extra)
+        finally:
+            done = {r.stage for r in summary.records if r.status in ("ran", "cached")}
+            write_summary(
+                exp_dir,
+                summary.rows(),
+                summary.total_seconds(),
+                experiment=config.experiment,
+                from_stage=from_stage,
+                only=only,
+                overrides=overrides or {},
+                stamp=stamp,
+                started_utc=stamp,
+                log=str(log_path),
+                headline=headline(exp_dir, done),
+                **extra,
+            )
+    return summary.rows()
+
+
+def _run_stages(
+    config: ExperimentConfig,
+    exp_dir: Path,
+    summary: RunSummary,
+    from_stage: str | None,
+    only: str | None,
+    extra: dict[str, Any],
+) -> None:
+    """Run the planned stages into `summary`; a failure or Ctrl-C is recorded against its stage."""
     stage = ""
     try:
         for plan in plan_run(config, from_stage, only):
@@ -56,19 +98,16 @@ def run_pipeline(
             if plan.action == "skip":
                 summary.add(StageRecord(stage, "skipped", note=plan.reason))
                 continue
-            record, _ = run_stage(config, exp_dir, plan)
+            record, result = run_stage(config, exp_dir, plan)
             summary.add(record)
+            if record.status == "ran" and result.get("runner"):
+                extra["runner"] = result["runner"]
             publish_stage(config.experiment, exp_dir, stage)
-    except Exception as exc:
-        summary.add(StageRecord(stage, "failed", note=f"{type(exc).__name__}: {exc}"[:300]))
+    except BaseException as exc:
+        if isinstance(exc, KeyboardInterrupt) or interrupted():
+            summary.add(StageRecord(stage, "interrupted", note="stopped by Ctrl-C"))
+            run_logger().warning(f"{stage}: stopped by Ctrl-C; finished trials and stages are kept")
+        else:
+            summary.add(StageRecord(stage, "failed", note=f"{type(exc).__name__}: {exc}"[:300]))
+            run_logger().error(f"{stage} failed: {type(exc).__name__}: {exc}", exc_info=exc)
         raise
-    finally:
-        write_summary(
-            exp_dir,
-            summary.rows(),
-            summary.total_seconds(),
-            experiment=config.experiment,
-            from_stage=from_stage,
-            only=only,
-        )
-    return summary.rows()

@@ -9,6 +9,7 @@ from prefect.task_runners import ProcessPoolTaskRunner, TaskRunner, ThreadPoolTa
 from capreq.config import RunnerConfig
 
 DASK_ADDRESS_ENV = "CAPREQ_DASK_ADDRESS"
+DASK_DASHBOARD_ENV = "CAPREQ_DASK_DASHBOARD"  # e.g. 127.0.0.1:8787: a local cluster's dashboard
 
 
 def dask_address(runner: RunnerConfig) -> str | None:
@@ -27,15 +28,36 @@ def make_task_runner(runner: RunnerConfig) -> TaskRunner:
     address = dask_address(runner)
     if address:
         return DaskTaskRunner(address=address)
-    return DaskTaskRunner(
-        cluster_kwargs={
-            "n_workers": runner.workers,
-            "threads_per_worker": 1,
-            "processes": True,
-            "host": "127.0.0.1",
-            "dashboard_address": None,
-        }
-    )
+    return DaskTaskRunner(cluster_kwargs=local_cluster_kwargs(runner))
+
+
+def local_cluster_kwargs(runner: RunnerConfig) -> dict[str, object]:
+    """LocalCluster options: `workers` processes on 127.0.0.1, a dashboard only when asked for.
+
+    A Dask scheduler always serves HTTP (health, metrics); given no address it takes port 8787
+    and, with bokeh installed, the dashboard. Without $CAPREQ_DASK_DASHBOARD it gets a free
+    loopback port and no dashboard routes.
+    """
+    dashboard = os.environ.get(DASK_DASHBOARD_ENV)
+    return {
+        "n_workers": runner.workers,
+        "threads_per_worker": 1,
+        "processes": True,
+        "host": "127.0.0.1",
+        "dashboard_address": dashboard or "127.0.0.1:0",
+        "scheduler_kwargs": {"dashboard": bool(dashboard)},
+    }
+
+
+def runner_label(runner: RunnerConfig, scheduler: str | None = None) -> str:
+    """What the summary says about the runner, e.g. 'dask, scheduler tcp://127.0.0.1:8786'."""
+    if runner.kind == "dask":
+        where = scheduler or dask_address(runner) or "a local cluster"
+        local = "" if dask_address(runner) else f" (local cluster of {runner.workers} workers)"
+        return f"dask, scheduler {where}{local}"
+    if runner.kind == "processes":
+        return f"processes ({runner.workers} workers)"
+    return "threads"
 
 
 def batch_count(runner: RunnerConfig) -> int:

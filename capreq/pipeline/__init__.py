@@ -27,10 +27,24 @@ from capreq.pipeline._stages import (
     required_inputs,
     stage_spec,
 )
-from capreq.pipeline._summary import RunSummary, StageRecord, artifact_key, matrix_markdown, table_rows
+from capreq.pipeline._summary import (
+    RUNS_DIRNAME,
+    RunSummary,
+    StageRecord,
+    artifact_key,
+    fmt_number,
+    headline,
+    history_rows,
+    matrix_markdown,
+    read_history,
+    table_rows,
+    utc_stamp,
+    write_history,
+)
 
 __all__ = [
     "ARTIFACTS",
+    "RUNS_DIRNAME",
     "STAGES",
     "STAGE_SPECS",
     "RunSummary",
@@ -42,11 +56,15 @@ __all__ = [
     "artifact_path",
     "code_digest",
     "current_digests",
+    "fmt_number",
+    "headline",
+    "history_rows",
     "main_artifact",
     "matrix_markdown",
     "missing_outputs",
     "plan_run",
     "producer",
+    "read_history",
     "required_inputs",
     "stage_config",
     "stage_key_parts",
@@ -55,4 +73,6 @@ __all__ = [
     "stale_outputs",
     "table_rows",
     "team_batches",
+    "utc_stamp",
+    "write_history",
 ]

@@ -1,0 +1,97 @@
+"""Ctrl-C for `capreq run`: stop the run's worker processes at once, then unwind the pipeline.
+
+Without this, SIGINT reaches the sweep's pool workers too; a worker catches it as a job's exception and
+takes the next job, and the pool's shutdown waits for every queued trial. Here the first SIGINT (or
+SIGTERM) kills the direct children that share this process's group (the pool workers, a local Dask
+cluster; the temporary Prefect server has its own session and is stopped by `LocalServer` after its
+last logs), then raises KeyboardInterrupt in the main thread. Forked workers inherit the handler and
+exit quietly, so no worker prints a traceback. A second signal exits at once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import sys
+import threading
+from pathlib import Path
+from types import FrameType, TracebackType
+from typing import Any
+
+_state = {"interrupted": False}
+
+
+def interrupted() -> bool:
+    """Whether this process got the stopping signal (an error raised afterwards is part of the stop)."""
+    return _state["interrupted"]
+
+
+def group_children(pid: int | None = None) -> list[int]:
+    """PIDs of the direct children of `pid` (default: this process) in its process group (Linux /proc)."""
+    pid = os.getpid() if pid is None else pid
+    group = os.getpgid(pid)
+    found = []
+    for entry in Path("/proc").glob("[0-9]*"):
+        try:
+            # /proc/PID/stat: "pid (comm) state ppid pgrp ..."; comm may hold spaces, so split after ')'
+            fields = entry.joinpath("stat").read_text().rpartition(")")[2].split()
+        except OSError:
+            continue  # the process ended while we looked
+        if int(fields[1]) == pid and int(fields[2]) == group:
+            found.append(int(entry.name))
+    return found
+
+
+def kill_children(sig: int = signal.SIGKILL) -> list[int]:
+    """Send `sig` to the direct children in this process group; the PIDs signalled."""
+    pids = group_children() if sys.platform.startswith("linux") else []
+    for child in pids:
+        with contextlib.suppress(ProcessLookupError):  # it ended meanwhile
+            os.kill(child, sig)
+    return pids
+
+
+class StopOnSignal:
+    """Context manager: SIGINT and SIGTERM stop the run's workers and raise KeyboardInterrupt.
+
+    Examples
+    --------
+    >>> with StopOnSignal():
+    ...     pass  # the pipeline runs here
+    >>> interrupted()
+    False
+    """
+
+    def __init__(self) -> None:
+        """Remember nothing yet; the handlers are installed on entry (main thread only)."""
+        self.owner = os.getpid()
+        self.previous: dict[int, Any] = {}
+
+    def __enter__(self) -> StopOnSignal:
+        """Install the handlers (and forget an earlier run's stop)."""
+        _state["interrupted"] = False
+        self.owner = os.getpid()
+        if threading.current_thread() is not threading.main_thread():
+            return self  # only the main thread may set handlers (a test's CliRunner thread)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self.previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        """Put the previous handlers back."""
+        for sig, handler in self.previous.items():
+            signal.signal(sig, handler)
+        self.previous.clear()
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        """Stop the workers and unwind; in a forked worker, just exit."""
+        if os.getpid() != self.owner:
+            os._exit(128 + signum)  # a pool worker: its finished trials are on disk already
+        kill_children()
+        if _state["interrupted"]:  # a second Ctrl-C: do not wait for the clean-up
+            os._exit(128 + signum)
+        _state["interrupted"] = True
+        raise KeyboardInterrupt
