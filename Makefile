@@ -49,7 +49,7 @@ bench: $(STAMP)
 
 # The Prefect UI on this project's runs (.prefect/), offline, at http://127.0.0.1:4200.
 ui: $(STAMP)
-	$(BIN)/prefect server start --host 127.0.0.1
+	$(BIN)/capreq ui
 
 # The README's picture: the case study's plan map, redrawn from a `make run`.
 picture: $(STAMP)

@@ -7,6 +7,8 @@ environment is set, so `capreq --help` stays fast.
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 from typing import NoReturn
 
@@ -25,8 +27,10 @@ def _fail(exc: CapreqError) -> NoReturn:
 
 
 def register(app: typer.Typer, bench_app: typer.Typer) -> None:
-    """Add `run`, `serve` and `bench pipeline` to the CLI."""
+    """Add `run`, `runs`, `ui`, `serve` and `bench pipeline` to the CLI."""
     app.command("run")(run_command)
+    app.command("runs")(runs_command)
+    app.command("ui")(ui_command)
     app.command("serve")(serve_command)
     bench_app.command("pipeline")(bench_pipeline_command)
 
@@ -61,6 +65,44 @@ def run_command(
         raise typer.Exit(130)
     if "error" in summary or any(row["status"] == "failed" for row in summary["stages"]):
         raise typer.Exit(1)
+
+
+def runs_command(
+    config: Path = typer.Argument(..., help="Experiment config (YAML) whose past runs to list."),
+    set_: list[str] = typer.Option([], "--set", help="Only to find the folder, e.g. --set data_dir=scratch."),
+) -> None:
+    """List an experiment's past runs: flags and --set overrides beside their headline numbers."""
+    # The library is imported here, not at the top: building the command line must load no pandas.
+    from flows.console import print_history
+
+    try:
+        print_history(config, list(set_))
+    except CapreqError as exc:
+        _fail(exc)
+
+
+def ui_invocation(host: str, port: int) -> tuple[list[str], dict[str, str]]:
+    """The command and environment of `capreq ui`: Prefect's server and UI on ./.prefect, offline."""
+    prefect_environment()
+    env = {k: v for k, v in os.environ.items() if k != "PREFECT_API_URL"}  # the UI talks to this server
+    env.update(
+        PREFECT_SERVER_ANALYTICS_ENABLED="false",
+        DO_NOT_TRACK="1",
+        PREFECT_SERVER_UI_SHOW_PROMOTIONAL_CONTENT="false",
+        PREFECT_UI_ENABLED="true",
+    )
+    argv = [sys.executable, "-m", "prefect", "server", "start", "--host", host, "--port", str(port)]
+    return argv, env
+
+
+def ui_command(
+    host: str = typer.Option("127.0.0.1", help="Interface to listen on (loopback by default)."),
+    port: int = typer.Option(4200, help="Port of the UI and its API."),
+) -> None:
+    """Start the Prefect UI on this project's runs (.prefect/ here), offline; Ctrl-C stops it."""
+    argv, env = ui_invocation(host, port)
+    typer.echo(f"Prefect UI on {env['PREFECT_HOME']}: http://{host}:{port} (Ctrl-C stops it)")
+    os.execve(argv[0], argv, env)  # the server gets the terminal and its signals directly
 
 
 def serve_command(
