@@ -7,7 +7,7 @@ from pathlib import Path
 from prefect.artifacts import create_markdown_artifact, create_table_artifact
 
 from capreq.io import read_json, read_parquet
-from capreq.pipeline import artifact_key, artifact_path, matrix_markdown, table_rows
+from capreq.pipeline import artifact_key, artifact_path, fmt_number, matrix_markdown, table_rows
 
 
 def publish_stage(experiment: str, exp_dir: Path, stage: str) -> None:
@@ -46,8 +46,7 @@ def _allocate(experiment: str, exp_dir: Path) -> None:
     create_table_artifact(
         table_rows(plan),
         key=artifact_key(experiment, "plan"),
-        description=f"{experiment}: plan ({report.get('status')}, objective "
-        f"{report.get('objective')}, makespan {report.get('makespan')} s)",
+        description=plan_description(experiment, report),
     )
     routes = read_parquet(artifact_path(exp_dir, "routes"))
     create_table_artifact(
@@ -64,7 +63,23 @@ def _execute(experiment: str, exp_dir: Path) -> None:
     create_table_artifact(
         table_rows(execution),
         key=artifact_key(experiment, "execution"),
-        description=f"{experiment}: executed plan, mission {report.get('mission_s')} s",
+        description=execution_description(experiment, report),
+    )
+
+
+def plan_description(experiment: str, report: dict) -> str:
+    """The plan artifact's line, numbers rounded: 'x: plan (optimal, objective 1557.41, makespan 386.7 s)'."""
+    return (
+        f"{experiment}: plan ({report.get('status')}, objective {fmt_number(report.get('objective'), 2)}, "
+        f"makespan {fmt_number(report.get('makespan'))} s)"
+    )
+
+
+def execution_description(experiment: str, report: dict) -> str:
+    """The executed plan's line: 'x: executed plan, mission 386.7 s, 5/5 thresholds met'."""
+    return (
+        f"{experiment}: executed plan, mission {fmt_number(report.get('mission_s'))} s, "
+        f"{report.get('n_met')}/{report.get('n_tasks')} thresholds met"
     )
 
 

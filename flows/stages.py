@@ -10,6 +10,7 @@ from prefect import Flow, flow
 from capreq.config import ExperimentConfig, absolute_data_dir
 from capreq.pipeline import StagePlan
 from flows.common import check_inputs, run_stage
+from flows.lock import experiment_lock
 from flows.publish import publish_stage
 
 
@@ -19,7 +20,8 @@ def run_single_stage(config: ExperimentConfig, stage: str, force: bool = False) 
     exp_dir = config.experiment_dir()
     check_inputs(config, exp_dir, stage)
     plan = StagePlan(stage, "force" if force else "cache", "forced" if force else "")
-    record, _ = run_stage(config, exp_dir, plan)
+    with experiment_lock(exp_dir):  # not while a pipeline run writes the same folder
+        record, _ = run_stage(config, exp_dir, plan)
     publish_stage(config.experiment, exp_dir, stage)
     return vars(record)
 

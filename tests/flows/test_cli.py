@@ -155,7 +155,8 @@ def test_the_closing_lines_say_where_to_look(tmp_path: Path) -> None:
     text = console.export_text()
     assert "report/ (plan_map.png)" in text and "recordings/ (model.rrd, plan.rrd;" in text
     assert "capreq view plan -c configs/x.yaml --web" in text and "capreq view model" in text
-    assert "capreq view trial" not in text and "make ui" in text
+    assert "capreq view trial" not in text and "capreq ui" in text and "prefect server start" not in text
+    assert "capreq runs configs/x.yaml" in text
     moved = Console(record=True, width=200, force_terminal=False)
     print_where_to_look({**summary, "views_find_it": False}, moved)
     moved_text = moved.export_text()

@@ -130,3 +130,27 @@ def test_simulate_on_prefect_process_pool_matches_the_default_runner(
     )
     threads_again = apply_overrides(pooled, {"runner": {"kind": "threads"}})
     assert simulate_flow(threads_again)["status"] == "cached"  # the runner is no part of the cache key
+
+
+def test_a_local_cluster_opens_no_dashboard_unless_asked(monkeypatch: pytest.MonkeyPatch) -> None:
+    import urllib.error
+    import urllib.request
+
+    from distributed import LocalCluster
+
+    from capreq.config import RunnerConfig
+    from tasks.runners import DASK_DASHBOARD_ENV, local_cluster_kwargs, runner_label
+
+    monkeypatch.delenv(DASK_DASHBOARD_ENV, raising=False)
+    monkeypatch.delenv("CAPREQ_DASK_ADDRESS", raising=False)
+    runner = RunnerConfig(kind="dask", workers=2)
+    with LocalCluster(**{**local_cluster_kwargs(runner), "n_workers": 0}) as cluster:
+        port = cluster.scheduler.services["dashboard"].port  # the scheduler's HTTP server, whatever it serves
+        assert port != 8787
+        with pytest.raises(urllib.error.HTTPError, match="404"):
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/status", timeout=10)
+        assert runner_label(runner, cluster.scheduler_address).startswith(
+            f"dask, scheduler {cluster.scheduler_address} (local cluster of 2 workers)"
+        )
+    monkeypatch.setenv(DASK_DASHBOARD_ENV, "127.0.0.1:0")
+    assert local_cluster_kwargs(runner)["scheduler_kwargs"] == {"dashboard": True}

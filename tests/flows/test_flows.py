@@ -59,6 +59,14 @@ def test_pipeline_reruns_only_what_changed(tmp_path: Path, prefect_harness: None
     # Back to the first weights: learn's cache entry is older than the files on disk, so it runs.
     back = capreq_pipeline(config)
     assert statuses(back)["learn"] == "ran" and "changed" in back[3]["note"]
+    from prefect.client.orchestration import get_client
+    from prefect.client.schemas.filters import TaskRunFilter, TaskRunFilterName
+
+    with get_client(sync_client=True) as client:  # the UI tells the remake from the cached run
+        remakes = client.read_task_runs(
+            task_run_filter=TaskRunFilter(name=TaskRunFilterName(any_=["learn-remake"]))
+        )
+    assert remakes and all(run.state_name == "Completed" for run in remakes)
 
     # An edited artifact is made again too (its digest no longer matches the cached result).
     teams = artifact_path(exp, "teams")

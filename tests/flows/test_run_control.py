@@ -53,7 +53,13 @@ def test_ctrl_c_stops_workers_and_server_keeps_trials_and_a_second_run_is_refuse
     env.update(COLUMNS="160", PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS="600")  # a loaded machine
     command = [str(BIN / "capreq"), "run", "tiny.yaml", "--no-progress"]
     run = subprocess.Popen(
-        command, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
+        command,
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
     )
     rows = tmp_path / "scratch" / "tiny" / "trials.d"
     try:
@@ -124,11 +130,12 @@ def test_summary_prints_errors_and_notes_literally() -> None:
         "stages": [{"stage": "learn", "status": "failed", "seconds": 0.1, "artifact": "", "note": message}],
         "error": message,
         "log": "/data/tiny/runs/20261216T183012Z.log",
+        "runner": "dask, scheduler tcp://127.0.0.1:8786",
     }
     print_summary(summary, console)
     text = console.export_text()
     assert "error: " + message in text and "requirement_mask[pick_heavy]" in text.split("error:")[0]
-    assert "runs/20261216T183012Z.log" in text
+    assert "runs/20261216T183012Z.log" in text and "runner: dask, scheduler tcp://127.0.0.1:8786" in text
 
 
 def test_capreq_ui_serves_this_projects_runs_offline(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -191,3 +198,12 @@ def test_failed_stage_one_line_traceback_in_log_logs_in_api_and_history(
     assert "--set learning.alpha_a=0.5" in lines[0] and " ok " in lines[0]
     assert "failed" in lines[1] and "sample" not in lines[1]  # sample and simulate came from cache
     assert len(list((tmp_path / "data" / "tiny" / "runs").glob("*.json"))) == 2
+
+
+def test_artifact_descriptions_round_their_numbers() -> None:
+    from flows.publish import execution_description, plan_description
+
+    report = {"status": "optimal", "objective": 1557.414932, "makespan": 386.68239924883693}
+    assert plan_description("x", report) == "x: plan (optimal, objective 1557.41, makespan 386.7 s)"
+    executed = {"mission_s": 386.68239924883693, "n_met": 5, "n_tasks": 5}
+    assert execution_description("x", executed) == "x: executed plan, mission 386.7 s, 5/5 thresholds met"
