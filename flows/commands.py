@@ -33,6 +33,7 @@ def register(app: typer.Typer, bench_app: typer.Typer) -> None:
     app.command("ui")(ui_command)
     app.command("serve")(serve_command)
     bench_app.command("pipeline")(bench_pipeline_command)
+    bench_app.command("interrupt")(bench_interrupt_command)
 
 
 def run_command(
@@ -131,5 +132,19 @@ def bench_pipeline_command(
 
     try:
         run_pipeline_bench(config, out, repeats)
+    except CapreqError as exc:
+        _fail(exc)
+
+
+def bench_interrupt_command(
+    out: Path = typer.Option(Path("data/bench/interrupt.json"), help="Where to write the numbers."),
+    repeats: int = typer.Option(1, min=1, help="Interrupted runs (the median is reported)."),
+) -> None:
+    """Ctrl-C during simulate: seconds until `capreq run` and every process it started are gone."""
+    prefect_environment()
+    from flows.bench_interrupt import run_interrupt_bench
+
+    try:
+        run_interrupt_bench(out, repeats)
     except CapreqError as exc:
         _fail(exc)
