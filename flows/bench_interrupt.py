@@ -74,7 +74,8 @@ def _one(folder: Path) -> dict[str, Any]:
     rows = folder / "scratch" / "interrupt_bench" / "trials.d"
     while len(list(rows.rglob("*.json"))) < 4:
         if run.poll() is not None:
-            raise CapreqError(f"the run ended before it could be stopped: {run.stderr.read()[-1500:]!r}")
+            _, err = run.communicate()
+            raise CapreqError(f"the run ended before it could be stopped: {err[-1500:]!r}")
         time.sleep(0.1)
     spawned = _children(run.pid)
     started = time.perf_counter()

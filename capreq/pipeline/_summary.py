@@ -118,11 +118,13 @@ def headline(exp_dir: str | Path, stages: set[str]) -> dict[str, Any]:
         "allocate": "allocation_report.json",
         "execute": "execution_report.json",
     }
-    found = {
-        stage: read_json(exp_dir / name)
-        for stage, name in reports.items()
-        if stage in stages and (exp_dir / name).exists()
-    }
+    found = {}
+    for stage, name in reports.items():
+        if stage in stages and (exp_dir / name).exists():
+            try:
+                found[stage] = read_json(exp_dir / name)
+            except (OSError, ValueError):  # a torn report: the summary is still written without it
+                continue
     if "learn" in found:
         learned = found["learn"]
         out.update(
