@@ -71,7 +71,7 @@ def test_masks_from_config() -> None:
     capability_mask, requirement_mask = masks_from_config(open_prior)
     np.testing.assert_array_equal(capability_mask, [[True, True, True], [False, False, True]])
     np.testing.assert_array_equal(requirement_mask, [[True, False], [True, False]])
-    with pytest.raises(ConfigError, match=r"capability_mask\[M\]: no agent type holds"):
+    with pytest.raises(ConfigError, match=r"capability_mask\[M\]: empty"):  # refused when the config is read
         masks_from_config(make_config(capability_mask={"P": TYPES, "M": []}))
 
 
