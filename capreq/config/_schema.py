@@ -92,6 +92,12 @@ class LabelConfig(BaseModel):
     rule: Literal["k_of_n", "wilson", "clopper_pearson"] = "k_of_n"
     min_probability: float = Field(default=0.8, gt=0, le=1)
     confidence: float = Field(default=0.9, gt=0, lt=1)
+    # when a team's trials may stop early (capreq.trials.StoppingRule, docs/trials.md "Labels")
+    sequential: Literal["none", "curtail", "sprt"] = "curtail"
+    sprt_p0: float = Field(default=0.65, gt=0, lt=1)  # sprt: success rate of an invalid team
+    sprt_p1: float = Field(default=0.9, gt=0, lt=1)  # sprt: success rate of a valid team
+    sprt_alpha: float = Field(default=0.1, gt=0, lt=0.5)  # sprt: P(valid | p0)
+    sprt_beta: float = Field(default=0.1, gt=0, lt=0.5)  # sprt: P(invalid | p1)
 
 
 class LearnConfig(BaseModel):

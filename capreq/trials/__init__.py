@@ -18,19 +18,31 @@ from capreq.trials._labels import (
 )
 from capreq.trials._record import Block, TrialEvent, TrialRecord
 from capreq.trials._sampling import sample_teams, space_sizes, task_space
+from capreq.trials._sequential import (
+    SEQUENTIAL_MODES,
+    StoppingRule,
+    operating_characteristic,
+    replay_sequential,
+    sequential_decision,
+)
 
 __all__ = [
+    "SEQUENTIAL_MODES",
     "Block",
+    "StoppingRule",
     "TrialEvent",
     "TrialRecord",
     "import_trials",
     "label_table",
     "label_trials",
     "normalise_trials",
+    "operating_characteristic",
     "read_table",
     "repeated_trial",
+    "replay_sequential",
     "required_successes",
     "sample_teams",
+    "sequential_decision",
     "space_sizes",
     "success_lower_bound",
     "task_space",

@@ -20,6 +20,7 @@ from capreq.config import ExperimentConfig
 from capreq.errors import ConfigError, DataError
 from capreq.model import CapabilityModel
 from capreq.space import parse_team, team_id
+from capreq.trials._sequential import StoppingRule, team_decisions
 
 REQUIRED_TRIAL_COLUMNS = ("task", "trial", "completion_s")
 # Float slack for ceil(p * n) and bound comparisons: 0.7 * 10 is 7.000000000000001 in floating point.
@@ -134,7 +135,8 @@ def label_trials(trials: pd.DataFrame, config: ExperimentConfig) -> pd.DataFrame
     -------
     DataFrame
         One row per (task, team), tasks in config order: task, team_id, the count columns,
-        n_trials, n_success, success_share, lower_bound, valid, n_completed, n_failed, failures
+        n_trials, n_success, success_share, lower_bound, valid, decided (the rule settled the label:
+        see `StoppingRule`), n_completed, n_failed, failures
         (the distinct reasons), threshold_s, required_successes, rule.
 
     Raises
@@ -188,7 +190,9 @@ def label_trials(trials: pd.DataFrame, config: ExperimentConfig) -> pd.DataFrame
     labels["lower_bound"] = success_lower_bound(
         labels["n_success"].to_numpy(), labels["n_trials"].to_numpy(), rule, confidence
     )
-    labels["valid"] = labels["lower_bound"].to_numpy() >= p_min - EPS
+    labels["valid"], labels["decided"] = team_decisions(
+        table, keys, StoppingRule.from_config(config), labels["lower_bound"].to_numpy() >= p_min - EPS
+    )
     labels["threshold_s"] = labels["task"].map(thresholds)
     need = {n: required_successes(n, rule, p_min, confidence) for n in labels["n_trials"].unique()}
     labels["required_successes"] = labels["n_trials"].map(need).astype(int)
@@ -203,6 +207,7 @@ def label_trials(trials: pd.DataFrame, config: ExperimentConfig) -> pd.DataFrame
         "success_share",
         "lower_bound",
         "valid",
+        "decided",
         "n_completed",
         "n_failed",
         "failures",
