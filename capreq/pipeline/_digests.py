@@ -55,10 +55,17 @@ def stage_config(config: ExperimentConfig, stage: str) -> dict[str, Any]:
             {k: v for k, v in t.items() if k not in ("kind", "threshold_s")} for t in dump["tasks"]
         ]
     if stage == "simulate":
-        # Trials depend on each task's kind, not on its threshold or sampling rules (the teams digest
-        # covers those), and not on how many worker processes ran them.
-        dump["tasks"] = [{"name": t["name"], "kind": t["kind"]} for t in dump["tasks"]]
+        # Trials depend on each task's kind, not on its sampling rules (the teams digest covers
+        # those), and not on how many worker processes ran them; on its threshold and the labeling
+        # rule only when teams stop once decided (labeling.sequential).
+        sequential = config.labeling.sequential != "none"
+        keep = ("name", "kind", "threshold_s") if sequential else ("name", "kind")
+        dump["tasks"] = [{k: t[k] for k in keep} for t in dump["tasks"]]
         dump["sim"] = {k: v for k, v in dump["sim"].items() if k != "workers"}
+        if not sequential:
+            dump.pop("labeling")
+    if stage == "label":  # a sequential rule's N is sim.trials
+        dump["sim_trials"] = config.sim.trials
     return dump
 
 

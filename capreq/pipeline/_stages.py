@@ -67,11 +67,15 @@ STAGE_SPECS: tuple[StageSpec, ...] = (
         "simulate",
         ("teams",),
         ("trials",),
-        ("seed", "agent_types", "tasks", "sim"),
-        ("capreq.sim", "capreq.trials.trace", "capreq.trials._record"),
+        ("seed", "agent_types", "tasks", "sim", "labeling"),  # labeling: when a team stops early
+        ("capreq.sim", "capreq.trials.trace", "capreq.trials._record", "capreq.trials._sequential"),
     ),
     StageSpec(
-        "label", ("trials",), ("labels",), ("agent_types", "tasks", "labeling"), ("capreq.trials._labels",)
+        "label",
+        ("trials",),
+        ("labels",),
+        ("agent_types", "tasks", "labeling"),
+        ("capreq.trials._labels", "capreq.trials._sequential"),
     ),
     StageSpec(
         "learn",

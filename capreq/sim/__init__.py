@@ -10,15 +10,14 @@ from __future__ import annotations
 from capreq.sim._engine import simulate_trial
 from capreq.sim._evaluators import CommandEvaluator, Evaluator, EvaluatorError, load_evaluator
 from capreq.sim._sweep import (
-    CRASH_PREFIX,
     TRIAL_COLUMNS,
     Progress,
     run_sweep,
     sim_digest,
-    trial_seed,
     trials_frame,
     validate_teams,
 )
+from capreq.sim._worker import CRASH_PREFIX, trial_seed
 from capreq.sim._world import can_lift
 
 __all__ = [

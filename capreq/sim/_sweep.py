@@ -7,72 +7,26 @@ atomically; a restart reuses every row whose digest still matches, so only missi
 from __future__ import annotations
 
 import functools
-import json
-import math
-import pickle
-import time
-import traceback
-import zlib
 from collections.abc import Callable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from capreq.config import ExperimentConfig, TaskConfig
+from capreq.config import ExperimentConfig
 from capreq.errors import ConfigError, DataError
-from capreq.io import file_digest, object_digest, read_json, write_json
-from capreq.sim._engine import simulate_trial
-from capreq.sim._evaluators import Evaluator, check_time, load_evaluator
+from capreq.io import file_digest, object_digest
+from capreq.sim._evaluators import Evaluator, load_evaluator
+from capreq.sim._rounds import Sweep, TeamState, execute
 from capreq.space import team_id as make_team_id
-from capreq.trials.trace import write_trial_mcap
 
 SIM_VERSION = "1"  # bump when trial semantics change outside the physics modules
 # Their code is in the digest (the settings are in it as values: see sim_digest).
 PHYSICS_MODULES = ("_engine.py", "_behaviours.py", "_world.py")
 # The trials table's columns (the agent-type count columns follow team_id).
 TRIAL_COLUMNS = ("task", "team_id", "trial", "seed", "completion_s", "completed", "failure", "trace")
-CRASH_PREFIX = "crash: "  # starts the failure of a trial that raised (such rows are rerun on resume)
 Progress = Callable[[int, int], None]  # progress(trials done, trials in total)
-
-
-def trial_seed(base_seed: int, task: str, team_id: str, trial: int) -> int:
-    """Stable per-trial seed from (base seed, task, team, trial): same inputs, same seed, any machine.
-
-    Parameters
-    ----------
-    base_seed : int
-        The experiment's seed.
-    task : str
-        The task's name.
-    team_id : str
-        The team's id, e.g. "0-1-0-2-1".
-    trial : int
-        The trial's number.
-
-    Returns
-    -------
-    int
-        A non-negative seed below 2**63 (from numpy's SeedSequence).
-
-    Examples
-    --------
-    >>> trial_seed(0, "look", "1-0", 0)
-    1530133854673364100
-    >>> trial_seed(0, "look", "1-0", 1) == trial_seed(0, "look", "1-0", 1)
-    True
-    """
-    words = [
-        int(base_seed) & 0xFFFFFFFF,
-        (int(base_seed) >> 32) & 0xFFFFFFFF,
-        zlib.crc32(task.encode()),
-        zlib.crc32(team_id.encode()),
-        int(trial),
-    ]
-    state = np.random.SeedSequence(words).generate_state(2, dtype=np.uint32)
-    return int((int(state[0]) << 31) ^ int(state[1]))
 
 
 def sim_digest(config: ExperimentConfig, evaluator: Any = None) -> str:
@@ -196,7 +150,11 @@ def run_sweep(
     progress: Progress | None = None,
     evaluator: Evaluator | str | None = None,
 ) -> pd.DataFrame:
-    """The simulate stage: run ``config.sim.trials`` trials of every (task, team) row, resumably.
+    """The simulate stage: up to ``config.sim.trials`` trials of every (task, team) row, resumably.
+
+    Each team runs in rounds of the fewest trials that could decide its label
+    (``labeling.sequential``, `capreq.trials.StoppingRule`) and stops once decided; with ``none`` it
+    runs all of them. Teams start lazily as workers free up, so nothing is built per trial up front.
 
     Each trial runs with `trial_seed` and writes its row to ``out_dir/trials.d/<task>/<team>/
     <trial>.json`` (and, with ``sim.log_traces``, its MCAP under ``out_dir/traces/``) as soon as it
@@ -214,7 +172,9 @@ def run_sweep(
         Worker processes (default ``sim.workers``; 1, a single job or an unpicklable evaluator
         run in-process).
     progress : callable, optional
-        Called as ``progress(done, total)`` after every trial (and once at the start).
+        Called as ``progress(done, total)`` after every trial (and once at the start); total is
+        the most trials the teams could need, and when teams were decided early a last call
+        reports (trials run, trials run).
     evaluator : Evaluator or str, optional
         Replaces the simulator (default ``sim.evaluator``); no MCAPs are written then.
 
@@ -241,12 +201,14 @@ def run_sweep(
     >>> teams = sample_teams(config, np.random.default_rng(0))
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     trials = run_sweep(config, teams, pathlib.Path(tmp))
-    ...     again = run_sweep(config, teams, pathlib.Path(tmp), progress=print)
-    20 20
+    ...     calls = []
+    ...     again = run_sweep(config, teams, pathlib.Path(tmp), progress=lambda *c: calls.append(c))
+    >>> calls[0], calls[-1]  # 10 teams x 2 trials at most; a first failure decides (curtail)
+    ((0, 20), (17, 17))
     >>> len(trials), trials[["task", "team_id", "trial", "completed"]].tail(4).to_dict("list")
     ... # doctest: +NORMALIZE_WHITESPACE
-    (20, {'task': ['fetch', 'fetch', 'fetch', 'fetch'], 'team_id': ['0-1', '0-1', '0-2', '0-2'],
-          'trial': [0, 1, 0, 1], 'completed': [True, True, True, True]})
+    (17, {'task': ['look', 'fetch', 'fetch', 'fetch'], 'team_id': ['2-2', '0-1', '0-2', '0-2'],
+          'trial': [1, 0, 0, 1], 'completed': [True, True, True, True]})
     >>> again.equals(trials)
     True
     """
@@ -255,30 +217,20 @@ def run_sweep(
     spec = evaluator if evaluator is not None else config.sim.evaluator
     if isinstance(spec, str):
         load_evaluator(spec, config.sim.evaluator_timeout_s)  # a bad spelling fails before any trial
-    digest = sim_digest(config, spec)
-    log = config.sim.log_traces and spec is None
-    rows: dict[tuple[str, str, int], dict] = {}
-    jobs: list[tuple[str, tuple[int, ...], list[int]]] = []
-    for task_name, team, counts in _unique_teams(config, teams):
-        todo = []
-        for trial in range(config.sim.trials):
-            old = _reusable(out_dir, task_name, team, trial, digest, log)
-            if old is None:
-                todo.append(trial)
-            else:
-                rows[(task_name, team, trial)] = old
-        if todo:
-            jobs.append((task_name, counts, todo))
+    sweep = Sweep(config, out_dir, sim_digest(config, spec), config.sim.log_traces and spec is None)
     total = len(teams.drop_duplicates(["task", "team_id"])) * config.sim.trials
-    done = len(rows)
+    states = (TeamState(task, team, counts) for task, team, counts in _unique_teams(config, teams))
+    done = 0
     if progress:
         progress(done, total)
-    for row in _execute(config, jobs, out_dir, digest, log, spec, workers):
-        rows[(row["task"], row["team_id"], row["trial"])] = row
+    for _ in execute(config, sweep, states, spec, workers):
         done += 1
         if progress:
             progress(done, total)
-    return trials_frame(config, list(rows.values()))
+    rows = [row for state in sweep.finished for row in state.rows]
+    if progress and len(rows) != total:
+        progress(len(rows), len(rows))  # the teams decided early: the trials that ran in all
+    return trials_frame(config, rows)
 
 
 def trials_frame(config: ExperimentConfig, rows: list[dict]) -> pd.DataFrame:
@@ -340,155 +292,6 @@ def _unique_teams(config: ExperimentConfig, teams: pd.DataFrame) -> Iterator[tup
     counts = unique[config.agent_type_names].to_numpy(dtype=int)
     for task, team, row in zip(unique["task"], unique["team_id"], counts, strict=True):
         yield str(task), str(team), tuple(int(c) for c in row)
-
-
-def _row_path(out_dir: Path, task: str, team: str, trial: int) -> Path:
-    """Where one trial's result row lives."""
-    return out_dir / "trials.d" / task / team / f"{trial}.json"
-
-
-def _trace_rel(task: str, team: str, trial: int) -> str:
-    """One trial's MCAP path, relative to out_dir."""
-    return f"traces/{task}/{team}/{trial}.mcap"
-
-
-def _reusable(out_dir: Path, task: str, team: str, trial: int, digest: str, log: bool) -> dict | None:
-    """The stored row of a trial if it is still valid for this sweep (digest, trace, not a crash)."""
-    path = _row_path(out_dir, task, team, trial)
-    if not path.exists():
-        return None
-    try:
-        row = read_json(path)
-    except (json.JSONDecodeError, OSError, DataError):
-        return None  # a torn or foreign file: run the trial again
-    if row.get("digest") != digest or str(row.get("failure", "")).startswith(CRASH_PREFIX):
-        return None
-    if log and not (row.get("trace") and (out_dir / row["trace"]).exists()):
-        return None
-    return row
-
-
-def _execute(
-    config: ExperimentConfig,
-    jobs: list,
-    out_dir: Path,
-    digest: str,
-    log: bool,
-    spec: Any,
-    workers: int | None,
-) -> Iterator[dict]:
-    """Run the jobs in-process (1 worker or an unpicklable evaluator) or in a process pool."""
-    workers = config.sim.workers if workers is None else workers
-    in_process = workers <= 1 or len(jobs) <= 1 or not _picklable(spec)
-    if in_process:
-        _init_worker(config.model_dump(mode="json"), str(out_dir), digest, log, spec)
-        for job in jobs:
-            yield from _run_job(*job)
-        return
-    args = (config.model_dump(mode="json"), str(out_dir), digest, log, spec)
-    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=args) as pool:
-        pending: set[Future] = {pool.submit(_run_job, *job) for job in jobs}
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in finished:
-                yield from future.result()
-
-
-_WORKER: dict[str, Any] = {}
-
-
-def _init_worker(config_dump: dict, out_dir: str, digest: str, log: bool, spec: Any) -> None:
-    """Per-process state: the config, output folder, and the evaluator (built once per process)."""
-    config = ExperimentConfig.model_validate(config_dump)
-    evaluator = load_evaluator(spec, config.sim.evaluator_timeout_s) if isinstance(spec, str) else spec
-    _WORKER.update(
-        config=config,
-        out_dir=Path(out_dir),
-        digest=digest,
-        log=log,
-        evaluator=evaluator,
-        config_digest=object_digest(config_dump),
-    )
-
-
-def _run_job(task_name: str, counts: tuple[int, ...], trials: list[int]) -> list[dict]:
-    """Run some trials of one (task, team) and write each row (and MCAP) as it finishes."""
-    config: ExperimentConfig = _WORKER["config"]
-    task = config.task(task_name)
-    team = make_team_id(counts)
-    rows = []
-    for trial in trials:
-        seed = trial_seed(config.seed, task_name, team, trial)
-        start = time.perf_counter()
-        try:
-            completion, failure, trace = _one_trial(config, task, counts, trial, seed)
-        except Exception as exc:  # a crashing trial is a result, the sweep goes on
-            completion, trace = None, ""
-            failure = f"{CRASH_PREFIX}{type(exc).__name__}: {exc}"
-            tb = traceback.format_exc(limit=3).strip().splitlines()
-            failure += f" ({tb[-2].strip()})" if len(tb) >= 2 else ""
-        row = {
-            "task": task_name,
-            "team_id": team,
-            "counts": list(counts),
-            "trial": trial,
-            "seed": seed,
-            "completion_s": completion,
-            "completed": completion is not None,
-            "failure": failure,
-            "trace": trace,
-            "digest": _WORKER["digest"],
-            "wall_s": round(time.perf_counter() - start, 4),
-        }
-        write_json(row, _row_path(_WORKER["out_dir"], task_name, team, trial))
-        rows.append(row)
-    return rows
-
-
-def _one_trial(
-    config: ExperimentConfig, task: TaskConfig, counts: tuple[int, ...], trial: int, seed: int
-) -> tuple[float | None, str, str]:
-    """(completion_s or None, failure, trace) of one trial, by the evaluator or the simulator."""
-    evaluator = _WORKER["evaluator"]
-    if evaluator is not None:
-        team = dict(zip(config.agent_type_names, (int(c) for c in counts), strict=True))
-        completion = check_time(evaluator(task, team, seed))
-        failure = "" if completion is not None else "evaluator: not completed"
-        return completion, failure, ""
-
-    record = simulate_trial(config.agent_types, task, counts, seed, config.sim, trial)
-    trace = ""
-    if _WORKER["log"]:
-        trace = _trace_rel(task.name, make_team_id(counts), trial)
-        _write_trace(record, _WORKER["out_dir"] / trace, config)
-    completion = float(record.completion_s) if record.completed else None
-    if completion is not None and not math.isfinite(completion):
-        completion = None
-    return completion, record.failure or "", trace
-
-
-def _write_trace(record: Any, path: Path, config: ExperimentConfig) -> None:
-    """Write a trial's MCAP log (the digests say which simulator and config produced it)."""
-    write_trial_mcap(
-        record,
-        path,
-        {
-            "experiment": config.experiment,
-            "sim_digest": _WORKER["digest"],
-            "config_digest": _WORKER["config_digest"],
-        },
-    )
-
-
-def _picklable(spec: Any) -> bool:
-    """Whether an evaluator can be shipped to worker processes."""
-    if spec is None or isinstance(spec, str):
-        return True
-    try:
-        pickle.dumps(spec)
-    except Exception:
-        return False
-    return True
 
 
 def _evaluator_name(spec: Any) -> str | None:

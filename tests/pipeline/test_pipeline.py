@@ -74,12 +74,15 @@ def test_learning_weights_change_learn_key_but_never_the_trials_key() -> None:
 
 
 def test_thresholds_and_worker_count_leave_the_trials_key_alone_physics_do_not() -> None:
-    base = parse_config(raw_config())
+    base = parse_config(raw_config(labeling={"sequential": "none"}))
     key = pipeline.stage_config(base, "simulate")
     more_workers = apply_overrides(base, {"sim.workers": 2})
-    raw = raw_config()
+    raw = raw_config(labeling={"sequential": "none"})
     raw["tasks"][0]["threshold_s"] = 99
     assert pipeline.stage_config(parse_config(raw), "simulate") == key
+    # teams that stop once decided (the default, curtail) stop where the threshold says
+    curtail = apply_overrides(base, {"labeling.sequential": "curtail"})
+    assert pipeline.stage_config(curtail, "simulate") != key
     assert pipeline.stage_config(parse_config(raw), "sample") == pipeline.stage_config(base, "sample")
     assert pipeline.stage_config(more_workers, "simulate") == key
     assert pipeline.stage_config(parse_config(raw), "label") != pipeline.stage_config(base, "label")

@@ -15,7 +15,9 @@ from capreq.config import TaskConfig, parse_config
 from capreq.errors import ConfigError, DataError
 from capreq.sim import _sweep as sweep
 from capreq.sim._evaluators import EvaluatorError, load_evaluator, parse_time
-from capreq.sim._sweep import run_sweep, trial_seed
+from capreq.sim._rounds import JOB_TRIALS
+from capreq.sim._sweep import run_sweep
+from capreq.sim._worker import trial_seed
 from capreq.space import team_id
 
 CALLS: list[tuple[str, str, int]] = []
@@ -157,7 +159,8 @@ def test_crashing_evaluator_is_recorded_and_the_sweep_goes_on(tmp_path: Path) ->
     config = parse_config(raw_config(evaluator=f"{__name__}:crashing_eval"))
     trials = run_sweep(config, TEAMS, tmp_path)
     crashed = trials[trials["team_id"] != "1-0"]
-    assert len(crashed) == 4 and not crashed["completed"].any()
+    # a crash is a failed trial: under curtail (2 of 2 needed) the first one decides its team
+    assert len(crashed) == 2 and not crashed["completed"].any()
     assert crashed["failure"].str.startswith("crash: RuntimeError: boom").all()
     assert trials.loc[trials["team_id"] == "1-0", "completed"].all()
     # Crashes are results but not final: a rerun tries them again.
@@ -229,3 +232,141 @@ def test_torn_row_file_is_rerun(tmp_path: Path) -> None:
     assert np.isfinite(first["completion_s"]).all()
     stored = json.loads((tmp_path / "trials.d/look/1-0/1.json").read_text())
     assert sweep.sim_digest(config) == stored["digest"]
+
+
+def seeded_eval(task: TaskConfig, team: dict[str, int], seed: int) -> float:
+    """A user evaluator whose time comes from the seed: P(time <= 60) grows with the team's size."""
+    CALLS.append((task.name, team_id(team.values()), seed))
+    return float(seed % 100) * (1.0 - 0.15 * sum(team.values()))
+
+
+MANY = teams_table([("look", (a, b)) for a in range(3) for b in range(3) if a + b])
+
+
+def sequential_config(mode: str, trials: int = 5, **sim) -> object:
+    """raw_config with a sequential mode and a seed-driven evaluator."""
+    raw = raw_config(evaluator=f"{__name__}:seeded_eval", trials=trials, **sim)
+    raw["labeling"] = {"sequential": mode}
+    return parse_config(raw)
+
+
+def test_curtailed_sweep_stops_decided_teams_with_the_fixed_rules_labels(tmp_path: Path) -> None:
+    from capreq.trials import label_trials
+
+    fixed_config, curtail_config = sequential_config("none"), sequential_config("curtail")
+    fixed = run_sweep(fixed_config, MANY, tmp_path / "fixed")
+    CALLS.clear()
+    curtailed = run_sweep(curtail_config, MANY, tmp_path / "curtail", workers=2)
+    assert len(fixed) == 5 * len(MANY) and len(curtailed) < len(fixed)
+    assert label_trials(fixed, fixed_config)["valid"].tolist() == (
+        label_trials(curtailed, curtail_config)["valid"].tolist()
+    )
+    # each team's trials are its first ones, and no team ran a trial after its decision
+    assert (curtailed.groupby("team_id")["trial"].agg(lambda t: list(t) == list(range(len(t))))).all()
+    from capreq.trials import replay_sequential
+
+    pd.testing.assert_frame_equal(
+        replay_sequential(fixed, curtail_config).reset_index(drop=True), curtailed, check_dtype=False
+    )
+    # resuming a fixed sweep under curtail reuses every stored row: no evaluator call
+    CALLS.clear()
+    again = run_sweep(curtail_config, MANY, tmp_path / "fixed")
+    assert CALLS == [] and again.equals(curtailed)
+
+
+class StopSweep(Exception):
+    """Raised by a progress callback to stop a sweep."""
+
+
+def test_work_is_built_lazily_even_for_a_billion_trials(tmp_path: Path) -> None:
+    config = sequential_config("none", trials=1_000_000_000)
+    seen: list[tuple[int, int]] = []
+
+    def progress(done: int, total: int) -> None:
+        seen.append((done, total))
+        if done >= 3:
+            raise StopSweep
+
+    with pytest.raises(StopSweep):
+        run_sweep(config, MANY, tmp_path, workers=1, progress=progress)
+    assert seen[-1] == (3, 1_000_000_000 * len(MANY))
+    assert len(list((tmp_path / "trials.d").rglob("*.json"))) <= JOB_TRIALS  # one job ran
+    # an SPRT needs only a few of the billion allowed trials to decide each team
+    sprt = run_sweep(sequential_config("sprt", trials=1_000_000_000), MANY, tmp_path / "sprt")
+    assert len(sprt) < 40 * len(MANY)
+
+
+def test_resume_removes_stale_temporaries_and_reruns_a_truncated_trace(tmp_path: Path) -> None:
+    from capreq.trials.trace import read_trial_metadata
+
+    config = parse_config(raw_config(log_traces=True))
+    teams = TEAMS.iloc[:1]
+    first = run_sweep(config, teams, tmp_path)
+    folder = tmp_path / "traces/look/1-0"
+    stale = folder / ".0.mcap.0123456789ab.mcap.tmp"
+    stale.write_bytes(b"half a log")
+    trace = folder / "0.mcap"
+    whole = trace.read_bytes()
+    trace.write_bytes(whole[: len(whole) // 2])  # what a kill during a copy could leave
+    again = run_sweep(config, teams, tmp_path)
+    assert not stale.exists()
+    assert read_trial_metadata(trace)["task"] == "look"
+    pd.testing.assert_frame_equal(first, again)
+
+
+WORKER_SCRIPT = """
+import os, sys, pathlib
+import pandas as pd
+from capreq.config import parse_config
+from capreq.sim import run_sweep
+raw = {raw!r}
+teams = pd.read_json({teams!r})
+run_sweep(parse_config(raw), teams, pathlib.Path({out!r}), workers=2)
+"""
+
+SLOW_EVALUATOR = """
+import os, pathlib, time
+def slow(task, team, seed):
+    pathlib.Path({pids!r}, str(os.getpid())).touch()
+    time.sleep(0.2)
+    return 1.0
+"""
+
+
+def _gone(pid: int) -> bool:
+    """Whether a process has exited (a zombie counts as gone)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return True
+    return state in ("Z", "X")
+
+
+def test_pool_workers_exit_when_the_sweep_process_is_killed(tmp_path: Path) -> None:
+    import os
+    import signal
+    import subprocess
+    import time
+
+    pids = tmp_path / "pids"
+    pids.mkdir()
+    (tmp_path / "slow_eval.py").write_text(SLOW_EVALUATOR.format(pids=str(pids)))
+    raw = raw_config(evaluator="slow_eval:slow", trials=50)
+    teams = tmp_path / "teams.json"
+    MANY.to_json(teams)
+    script = WORKER_SCRIPT.format(raw=raw, teams=str(teams), out=str(tmp_path / "out"))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), *sys.path])}
+    proc = subprocess.Popen([sys.executable, "-c", script], env=env)
+    try:
+        deadline = time.monotonic() + 60
+        while len(list(pids.iterdir())) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.1)
+        workers = [int(p.name) for p in pids.iterdir()]
+        assert len(workers) >= 2, "the pool never started"
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    deadline = time.monotonic() + 20
+    while not all(_gone(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert all(_gone(pid) for pid in workers)
