@@ -13,6 +13,7 @@ _EXPORTS = {
     "CapabilityModel": "capreq.model",
     "TeamSpace": "capreq.space",
     "CapabilityLearner": "capreq.learn",
+    "ActiveSampler": "capreq.learn",
     "fit_with_negatives": "capreq.learn",
     "AllocationProblem": "capreq.allocate",
     "AllocationResult": "capreq.allocate",

@@ -7,6 +7,7 @@ config, then the learner); `negatives/` also learns from the invalid teams. See 
 
 from __future__ import annotations
 
+from capreq.learn._active import ActiveSampler
 from capreq.learn._learner import (
     BACKENDS,
     CapabilityLearner,
@@ -19,6 +20,7 @@ from capreq.learn.negatives import NegativeFit, fit_with_negatives
 
 __all__ = [
     "BACKENDS",
+    "ActiveSampler",
     "CapabilityLearner",
     "NegativeFit",
     "NoCapableTypeError",

@@ -124,7 +124,7 @@ def test_sprt_label_stage_and_named_errors() -> None:
     config = case_study(sequential="sprt")
     labels = label_trials(trials, config)
     assert len(labels) == 73 and labels["decided"].dtype == bool
-    with pytest.raises(ConfigError, match="labeling.sequential"):
+    with pytest.raises(ConfigError, match=r"labeling\.sequential"):
         label_trials(trials, case_study(sequential="sprt", rule="wilson"))
     with pytest.raises(ConfigError, match="sprt_p0"):
         StoppingRule("sprt", 10, 0, p0=0.9, p1=0.8)

@@ -1,0 +1,343 @@
+"""Active team selection in the ask/tell style: which teams to try next, and what their labels imply.
+
+Validity is monotone in agent counts (capabilities are non-negative and add up), so within a task a
+team at or above a valid team is valid and one at or below an invalid team is invalid: those teams
+are *implied* and never asked. The sampler asks for teams that split the undecided part of each
+task's lattice (labelling one decides many others either way) and for undecided teams nearest the
+boundary the learner (with negatives) currently draws. A label told as uncertain (few trials, a
+split vote) trains the learner but implies nothing, and is asked again first.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from capreq.errors import DataError, NotFittedError
+from capreq.learn._learner import CapabilityLearner
+from capreq.learn._samples import bool_matrix
+from capreq.learn.negatives._dominance import dominates_any
+from capreq.space import TeamSpace
+
+UNKNOWN, TOLD, IMPLIED, TENTATIVE = 0, 1, 2, 3  # a team's state in its task's space
+
+
+class _TaskLattice:
+    """One task's space on a dense grid over its allowed types: states, labels and dominance counts."""
+
+    def __init__(self, space: TeamSpace) -> None:
+        self.teams = space.enumerate()
+        self.axes = np.flatnonzero(np.asarray(space.max_per_type) > 0)
+        self.shape = tuple(int(space.max_per_type[k]) + 1 for k in self.axes)
+        self.cells = tuple(self.teams[:, self.axes].T)
+        self.index = {tuple(t): i for i, t in enumerate(self.teams.tolist())}
+        self.state = np.full(len(self.teams), UNKNOWN, dtype=np.int8)
+        self.label = np.zeros(len(self.teams), dtype=bool)
+
+    def undecided(self) -> np.ndarray:
+        """Teams neither told with certainty nor implied (tentative ones included)."""
+        return (self.state == UNKNOWN) | (self.state == TENTATIVE)
+
+    def imply(self) -> None:
+        """Label by dominance every unknown team above a certain valid or below a certain invalid one."""
+        told = self.state == TOLD
+        above = dominates_any(self.teams, self.teams[told & self.label])
+        below = dominates_any(-self.teams, -self.teams[told & ~self.label])
+        if np.any(above & below & told):
+            bad = self.teams[above & below & told][0].tolist()
+            raise DataError(
+                f"labels contradict monotonicity at team {bad}: "
+                "it lies above a valid and below an invalid team"
+            )
+        free = self.state != TOLD
+        for mask, value in ((above, True), (below, False)):
+            hit = free & mask
+            self.state[hit], self.label[hit] = IMPLIED, value
+
+    def split_scores(self) -> np.ndarray:
+        """min(undecided teams at or above, undecided teams at or below) of each team (0 if decided)."""
+        grid = np.zeros(self.shape, dtype=np.int64)
+        undecided = self.undecided()
+        grid[tuple(c[undecided] for c in self.cells)] = 1
+        up, down = grid.copy(), grid.copy()
+        for axis in range(grid.ndim):
+            up = np.flip(np.cumsum(np.flip(up, axis), axis), axis)
+            down = np.cumsum(down, axis)
+        score = np.minimum(up[self.cells], down[self.cells])
+        return np.where(undecided, score, 0)
+
+
+class ActiveSampler:
+    """Choose the teams to try next (ask), take their labels (tell), learn A and b as it goes.
+
+    Parameters
+    ----------
+    spaces : sequence of TeamSpace
+        One configuration space per task (columns of `requirement_mask`), same agent types.
+    capability_mask : (C, K) bool array
+        Which agent types may hold each capability.
+    requirement_mask : (C, M) bool array
+        Which capabilities each task may require.
+    seed : int, default 0
+        Breaks ties between equally good queries (a `numpy.random.Generator` is made from it).
+    boundary_share : float, default 0.5
+        Share of each batch spent on teams nearest the learned boundary once a model exists; the
+        rest splits the undecided lattice.
+    use_negatives : bool, default True
+        Fit the learner with the invalid teams too (`CapabilityLearner(use_negatives=...)`).
+    learner_options : dict, optional
+        Further keyword options of `CapabilityLearner` (alpha_b, alpha_a, negative_options, ...).
+
+    Attributes
+    ----------
+    done_ : bool
+        True once every team of every space is told (with certainty) or implied.
+    n_told_ : int
+        Labelled teams so far (certain and tentative, each team once).
+    learner_ : CapabilityLearner or None
+        The learner fitted on the told labels (None before any task has a valid team); tasks with no
+        valid team yet are fitted without requirements and predicted by dominance only.
+    n_implied_ : int
+        Teams labelled by dominance alone.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from capreq.space import TeamSpace
+    >>> truth = lambda teams: teams.sum(axis=1) >= 3  # a team needs 3 robots, whatever their types
+    >>> sampler = ActiveSampler([TeamSpace((3, 3))], np.ones((1, 2), bool), np.ones((1, 1), bool))
+    >>> while not sampler.done_:
+    ...     tasks, teams = sampler.ask(2)
+    ...     sampler = sampler.tell(tasks, teams, truth(teams))
+    >>> sampler.n_told_ < 15, sampler.predict(np.array([[2, 1], [1, 1]]), np.array([0, 0])).tolist()
+    (True, [True, False])
+    """
+
+    def __init__(
+        self,
+        spaces: Sequence[TeamSpace],
+        capability_mask: np.ndarray,
+        requirement_mask: np.ndarray,
+        *,
+        seed: int = 0,
+        boundary_share: float = 0.5,
+        use_negatives: bool = True,
+        learner_options: dict | None = None,
+    ) -> None:
+        """Store the spaces, patterns and options; the lattices are built on the first call."""
+        self.spaces = spaces
+        self.capability_mask = capability_mask
+        self.requirement_mask = requirement_mask
+        self.seed = seed
+        self.boundary_share = boundary_share
+        self.use_negatives = use_negatives
+        self.learner_options = learner_options
+
+    # ---------------------------------------------------------------- state
+    def _lattices(self) -> list[_TaskLattice]:
+        """The per-task lattices (built once, with the checks)."""
+        if not hasattr(self, "_tasks"):
+            cap = bool_matrix(self.capability_mask, "capability_mask")
+            req = bool_matrix(self.requirement_mask, "requirement_mask")
+            if req.shape[1] != len(self.spaces) or cap.shape[0] != req.shape[0]:
+                raise DataError(
+                    f"{len(self.spaces)} spaces, requirement_mask {req.shape}, capability_mask {cap.shape}: "
+                    "one space per task (requirement_mask column) and one row per capability in both"
+                )
+            if any(space.n_types != cap.shape[1] for space in self.spaces):
+                raise DataError(f"every space must have {cap.shape[1]} agent types (capability_mask columns)")
+            if not 0 <= self.boundary_share <= 1:
+                raise DataError(f"boundary_share must be in [0, 1], got {self.boundary_share}")
+            self._cap, self._req = cap, req
+            self._tasks = [_TaskLattice(space) for space in self.spaces]
+            self._rng = np.random.default_rng(self.seed)
+            self._learner: CapabilityLearner | None = None
+        return self._tasks
+
+    @property
+    def n_told_(self) -> int:
+        """Labelled teams so far (certain and tentative, each team once)."""
+        return int(sum(np.sum((t.state == TOLD) | (t.state == TENTATIVE)) for t in self._lattices()))
+
+    @property
+    def n_implied_(self) -> int:
+        """Teams labelled by dominance alone."""
+        return int(sum(np.sum(t.state == IMPLIED) for t in self._lattices()))
+
+    @property
+    def done_(self) -> bool:
+        """True once every team of every space is told (with certainty) or implied."""
+        return not any(t.undecided().any() for t in self._lattices())
+
+    @property
+    def learner_(self) -> CapabilityLearner | None:
+        """The learner fitted on the told labels (None before any task has a valid team)."""
+        self._lattices()
+        return self._learner
+
+    # ---------------------------------------------------------------- ask
+    def ask(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The next teams to try: (n,) task indices and (n, K) counts (fewer when few are left).
+
+        Tentative teams come first (they need more trials); then, per task in turn (most undecided
+        first), a team nearest the learned boundary or the one that best splits the undecided
+        lattice. Never a team told with certainty or implied, never twice in a batch, and no two
+        comparable teams of a task in one batch (one's label could decide the other).
+        """
+        tasks = self._lattices()
+        if n < 1:
+            raise DataError(f"ask(n): n must be >= 1, got {n}")
+        chosen: list[tuple[int, int]] = []
+        for task, lattice in enumerate(tasks):
+            for i in np.flatnonzero(lattice.state == TENTATIVE)[: n - len(chosen)]:
+                chosen.append((task, int(i)))
+        scores = [lattice.split_scores().astype(float) for lattice in tasks]
+        margins = self._margins()
+        blocked = [np.zeros(len(lattice.teams), dtype=bool) for lattice in tasks]
+        for task, i in chosen:
+            blocked[task][i] = True
+        while len(chosen) < n:
+            open_counts = [int(np.sum(lattice.undecided() & ~blocked[t])) for t, lattice in enumerate(tasks)]
+            if not any(open_counts):
+                break
+            task = int(np.argmax(open_counts))
+            boundary = margins[task] is not None and self._rng.random() < self.boundary_share
+            pick = self._pick(tasks[task], scores[task], margins[task] if boundary else None, blocked[task])
+            chosen.append((task, pick))
+            lattice = tasks[task]
+            team = lattice.teams[pick]
+            comparable = np.all(lattice.teams >= team, axis=1) | np.all(lattice.teams <= team, axis=1)
+            blocked[task] |= comparable
+            if not (lattice.undecided() & ~blocked[task]).any():
+                blocked[task] = np.zeros_like(blocked[task])
+                blocked[task][[i for t, i in chosen if t == task]] = True
+        task_idx = np.array([t for t, _ in chosen], dtype=np.int64)
+        teams = np.array([tasks[t].teams[i] for t, i in chosen], dtype=np.int64).reshape(len(chosen), -1)
+        return task_idx, teams
+
+    def _pick(
+        self, lattice: _TaskLattice, split: np.ndarray, margin: np.ndarray | None, blocked: np.ndarray
+    ) -> int:
+        """The best open team of one task: smallest |margin| (boundary) or largest split score."""
+        open_ = lattice.undecided() & ~blocked
+        if margin is not None:
+            key = np.where(open_, np.abs(margin), np.inf)
+            best = np.flatnonzero(key == key.min())
+            best = best[split[best] == split[best].max()]  # among equals, the better split
+        else:
+            key = np.where(open_, split, -1.0)
+            best = np.flatnonzero(key == key.max())
+        return int(self._rng.choice(best))
+
+    def _margins(self) -> list[np.ndarray | None]:
+        """Per task, the learned model's relative slack min_c (A_c y - b_ci) / b_ci (None: no model)."""
+        if self._learner is None:
+            return [None] * len(self._tasks)
+        a, b = self._learner.capabilities_, self._learner.requirements_
+        out: list[np.ndarray | None] = []
+        for task, lattice in enumerate(self._tasks):
+            caps = np.flatnonzero(self._fit_mask[:, task])
+            if len(caps) == 0:
+                out.append(None)
+                continue
+            need = b[caps, task]
+            slack = (lattice.teams @ a[caps].T - need) / np.maximum(need, 1e-9)
+            out.append(slack.min(axis=1))
+        return out
+
+    # ---------------------------------------------------------------- tell
+    def tell(
+        self, tasks: np.ndarray, teams: np.ndarray, valid: np.ndarray, certain: np.ndarray | None = None
+    ) -> ActiveSampler:
+        """Record labels, imply what dominance implies, refit the learner; returns self.
+
+        Parameters
+        ----------
+        tasks : (n,) int array
+            Task indices.
+        teams : (n, K) int array
+            Teams of those tasks' spaces.
+        valid : (n,) bool array
+            Their labels.
+        certain : (n,) bool array, optional
+            False for a label from few trials or a split vote: it trains the learner but implies
+            nothing, and `ask` returns the team again. Default: every label is certain.
+
+        Raises
+        ------
+        DataError
+            When a team is not in its task's space, the arrays disagree in length, or a certain label
+            contradicts monotonicity (a valid team below an invalid one of the same task).
+        """
+        lattices = self._lattices()
+        tasks = np.asarray(tasks, dtype=np.int64).reshape(-1)
+        teams = np.asarray(teams, dtype=np.int64).reshape(len(tasks), -1)
+        valid = np.asarray(valid, dtype=bool).reshape(-1)
+        certain = np.ones(len(tasks), dtype=bool) if certain is None else np.asarray(certain, dtype=bool)
+        if not len(valid) == len(certain) == len(tasks):
+            raise DataError(f"tell: {len(tasks)} tasks, {len(valid)} labels, {len(certain)} certain flags")
+        for task, team, label, sure in zip(tasks, teams, valid, certain, strict=True):
+            if not 0 <= task < len(lattices):
+                raise DataError(f"tell: task index {task} out of range (0..{len(lattices) - 1})")
+            i = lattices[task].index.get(tuple(team.tolist()))
+            if i is None:
+                raise DataError(f"tell: team {team.tolist()} is not in the space of task {task}")
+            lattice = lattices[task]
+            if lattice.state[i] == TOLD and sure and lattice.label[i] != label:
+                raise DataError(
+                    f"tell: team {team.tolist()} of task {task} was told {bool(lattice.label[i])} before"
+                )
+            lattice.state[i] = TOLD if sure else TENTATIVE
+            lattice.label[i] = label
+        for task in set(tasks.tolist()):
+            lattices[task].imply()
+        self._fit()
+        return self
+
+    def _fit(self) -> None:
+        """Refit the learner on every told label (tasks without a valid team: no requirements yet)."""
+        teams, tasks, valid = self.training_set()
+        has_valid = np.bincount(tasks[valid], minlength=len(self._tasks)) > 0
+        self._fit_mask = self._req & has_valid[None, :]
+        if not has_valid.any():
+            self._learner = None
+            return
+        options = dict(self.learner_options or {})
+        options.setdefault("use_negatives", self.use_negatives)
+        self._learner = CapabilityLearner(self._cap, self._fit_mask, **options).fit(teams, tasks, valid)
+        self._has_valid = has_valid
+
+    def training_set(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(teams, tasks, valid) of every told team (certain and tentative), task by task."""
+        lattices = self._lattices()
+        blocks = []
+        for task, lattice in enumerate(lattices):
+            told = np.flatnonzero((lattice.state == TOLD) | (lattice.state == TENTATIVE))
+            blocks.append((lattice.teams[told], np.full(len(told), task), lattice.label[told]))
+        teams = np.concatenate([b[0] for b in blocks]).reshape(-1, self._cap.shape[1])
+        return (
+            teams,
+            np.concatenate([b[1] for b in blocks]).astype(np.int64),
+            np.concatenate([b[2] for b in blocks]),
+        )
+
+    # ---------------------------------------------------------------- predict
+    def predict(self, teams: np.ndarray, tasks: np.ndarray) -> np.ndarray:
+        """(n,) bool: the told label, else the label implied by dominance, else the learned model's.
+
+        A team of a task with no valid team told yet, and not implied, is predicted invalid.
+        """
+        lattices = self._lattices()
+        teams = np.asarray(teams, dtype=np.int64)
+        tasks = np.asarray(tasks, dtype=np.int64)
+        if self.learner_ is None and not any((lat.state != UNKNOWN).any() for lat in lattices):
+            raise NotFittedError("ActiveSampler has no labels yet: call tell first")
+        out = np.zeros(len(tasks), dtype=bool)
+        if self.learner_ is not None:
+            out = self.learner_.predict(teams, tasks) & self._has_valid[tasks]
+        for n, (task, team) in enumerate(zip(tasks.tolist(), teams.tolist(), strict=True)):
+            i = lattices[task].index.get(tuple(team))
+            if i is not None and lattices[task].state[i] in (TOLD, IMPLIED, TENTATIVE):
+                out[n] = lattices[task].label[i]
+        return out
