@@ -6,7 +6,7 @@ runs as `python -m capreq.bench.negatives`.
 
 from __future__ import annotations
 
-from capreq.bench import allocate, learn, negatives, sim
+from capreq.bench import active, allocate, learn, negatives, sim
 from capreq.bench._record import write_result
 
-__all__ = ["allocate", "learn", "negatives", "sim", "write_result"]
+__all__ = ["active", "allocate", "learn", "negatives", "sim", "write_result"]

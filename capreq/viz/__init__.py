@@ -30,6 +30,7 @@ from capreq.viz._experiment import (
 )
 from capreq.viz._figures import error_distribution, model_boundaries, model_heatmaps, plan_map, write_figures
 from capreq.viz._model import log_model, model_blueprint
+from capreq.viz._operating import plot_operating_characteristic
 from capreq.viz._plan import log_plan, log_plan_scene, plan_blueprint
 from capreq.viz._plan_scene import PlanScene, plan_scene
 from capreq.viz._recording import analytics_off, read_recording, save_recording
@@ -56,6 +57,7 @@ __all__ = [
     "plan_blueprint",
     "plan_map",
     "plan_scene",
+    "plot_operating_characteristic",
     "read_recording",
     "record_evaluation",
     "record_experiment",

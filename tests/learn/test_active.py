@@ -74,7 +74,7 @@ def test_uncertain_labels_imply_nothing_and_are_asked_again_first() -> None:
     sampler.tell([0], team, [True], certain=[False])
     lattice = sampler._tasks[0]
     assert lattice.state[lattice.index[(1, 1, 1)]] == TENTATIVE and sampler.n_implied_ == 0
-    tasks, teams = sampler.ask(3)
+    _, teams = sampler.ask(3)
     assert teams[0].tolist() == [1, 1, 1] and len(set(map(tuple, teams.tolist()))) == 3
     sampler.tell([0], team, [True])  # more trials settled it
     assert sampler.n_implied_ > 0 and sampler.n_told_ == 1

@@ -1,0 +1,181 @@
+"""Benchmark: labelled teams needed to learn A, b to <= 0.5 % error, active selection vs random sampling.
+
+    capreq bench active --cases 0-7 --seeds 1
+
+For every case and seed the ground truth is drawn as `capreq evaluate` draws it. *Active*: an
+`ActiveSampler` asks `batch` teams per task per round and is told their true labels, until its
+learned model (A, b alone, not the implied labels) errs on at most `target` of the entire space.
+*Random*: the same learner (with negatives) on random teams per task, at growing sizes, until the same
+target. Both count labelled teams per task; a strategy that does not get there within `max_per_task`
+is censored at that count (reported with ">"). Prints a markdown table and writes
+data/bench/active.json.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from capreq.bench._record import write_result
+from capreq.experiment import GroundTruth, case_data
+from capreq.learn import ActiveSampler, CapabilityLearner
+
+RANDOM_SIZES = (10, 20, 30, 40, 50, 60, 75, 100, 125, 150, 200, 250, 300, 400)
+
+
+def model_error(
+    learner: CapabilityLearner | None, has_valid: np.ndarray, test: tuple[np.ndarray, np.ndarray, np.ndarray]
+) -> float:
+    """Share of the test teams the learned A, b label wrongly (tasks with no valid team: all invalid)."""
+    teams, tasks, valid = test
+    if learner is None:
+        return float(np.mean(valid))
+    predicted = learner.predict(teams, tasks) & has_valid[tasks]
+    return float(np.mean(predicted != valid))
+
+
+def fit_random(
+    truth: GroundTruth, per_task: int, rng: np.random.Generator
+) -> tuple[CapabilityLearner | None, np.ndarray]:
+    """The learner with negatives on `per_task` random teams per task (no valid team: task unfitted)."""
+    teams, tasks, valid = truth.random_subset(per_task, rng)
+    has_valid = np.bincount(tasks[valid], minlength=len(truth.spaces)) > 0
+    if not has_valid.any():
+        return None, has_valid
+    mask = truth.requirement_mask & has_valid[None, :]
+    learner = CapabilityLearner(truth.capability_mask, mask, use_negatives=True)
+    return learner.fit(teams, tasks, valid), has_valid
+
+
+def active_needed(
+    truth: GroundTruth, seed: int, target: float, batch: int, max_per_task: int
+) -> tuple[float, list[tuple[float, float]]]:
+    """Labelled teams per task the active sampler needs (inf: not within max_per_task) and its curve."""
+    test = truth.dataset()
+    n_tasks = len(truth.spaces)
+    sampler = ActiveSampler(truth.spaces, truth.capability_mask, truth.requirement_mask, seed=seed)
+    curve: list[tuple[float, float]] = []
+    while not sampler.done_ and sampler.n_told_ < max_per_task * n_tasks:
+        tasks, teams = sampler.ask(batch * n_tasks)
+        sampler.tell(tasks, teams, truth.labels(teams, tasks))
+        learner = sampler.learner_
+        has_valid = getattr(sampler, "_has_valid", np.zeros(n_tasks, dtype=bool))
+        error = model_error(learner, has_valid, test)
+        curve.append((sampler.n_told_ / n_tasks, error))
+        if error <= target:
+            return sampler.n_told_ / n_tasks, curve
+    return float("inf"), curve
+
+
+def random_needed(
+    truth: GroundTruth, seed: int, target: float, max_per_task: int
+) -> tuple[float, list[tuple[float, float]]]:
+    """Random teams per task needed (inf: not within max_per_task) and the curve."""
+    test = truth.dataset()
+    rng = np.random.default_rng([seed, 7])
+    curve: list[tuple[float, float]] = []
+    for size in (s for s in RANDOM_SIZES if s <= max_per_task):
+        learner, has_valid = fit_random(truth, size, rng)
+        error = model_error(learner, has_valid, test)
+        curve.append((float(size), error))
+        if error <= target:
+            return float(size), curve
+    return float("inf"), curve
+
+
+def run(
+    cases: list[int],
+    seeds: int = 1,
+    *,
+    target: float = 0.005,
+    batch: int = 5,
+    max_per_task: int = 300,
+    out: str | Path = "data/bench/active.json",
+) -> dict[str, Any]:
+    """Run the benchmark, print its table and write `out`; returns the result.
+
+    Parameters
+    ----------
+    cases : list of int
+        Synthetic cases (0-7).
+    seeds : int, default 1
+        Seeds per case.
+    target : float, default 0.005
+        Error of the learned model over the entire space to reach.
+    batch : int, default 5
+        Teams per task the active sampler asks per round.
+    max_per_task : int, default 300
+        Labelled teams per task at which a strategy is censored.
+    out : str or Path
+        The JSON file.
+
+    Returns
+    -------
+    dict
+        rows (case, seed, active, random, ratio, seconds) and the mean ratio.
+    """
+    rows = []
+    print(table_header())
+    for case in cases:
+        for seed in range(seeds):
+            truth, _ = case_data(case, seed)
+            start = time.perf_counter()
+            active, active_curve = active_needed(truth, seed, target, batch, max_per_task)
+            active_s = time.perf_counter() - start
+            start = time.perf_counter()
+            rand, random_curve = random_needed(truth, seed, target, max_per_task)
+            random_s = time.perf_counter() - start
+            rows.append(
+                {
+                    "case": case,
+                    "seed": seed,
+                    "active_per_task": active,
+                    "random_per_task": rand,
+                    "ratio": active / rand if np.isfinite(rand) else None,
+                    "active_s": round(active_s, 1),
+                    "random_s": round(random_s, 1),
+                    "active_curve": active_curve,
+                    "random_curve": random_curve,
+                }
+            )
+            print(_row_text(rows[-1], max_per_task), flush=True)
+    ratios = [r["ratio"] for r in rows if r["ratio"] is not None and np.isfinite(r["ratio"])]
+    result = {
+        "target_error": target,
+        "batch_per_task": batch,
+        "max_per_task": max_per_task,
+        "rows": [{k: _finite(v) for k, v in r.items()} for r in rows],
+        "mean_ratio": float(np.mean(ratios)) if ratios else None,
+    }
+    write_result(result, out)
+    print(f"mean ratio active / random: {result['mean_ratio']}")
+    return result
+
+
+def _finite(value: Any) -> Any:
+    """JSON-ready: a censored (infinite) count becomes None."""
+    return None if isinstance(value, float) and not np.isfinite(value) else value
+
+
+def table_header() -> str:
+    """The markdown table's header lines."""
+    return (
+        "| case | seed | active (teams/task) | random (teams/task) | ratio | active s | random s |\n"
+        "|---|---|---|---|---|---|---|"
+    )
+
+
+def _row_text(row: dict[str, Any], cap: int) -> str:
+    """One markdown row (censored counts as >cap)."""
+
+    def count(value: float) -> str:
+        return f"{value:.0f}" if np.isfinite(value) else f">{cap}"
+
+    ratio = "" if row["ratio"] is None else f"{row['ratio']:.2f}"
+    return (
+        f"| {row['case']} | {row['seed']} | {count(row['active_per_task'])} "
+        f"| {count(row['random_per_task'])} | {ratio} | {row['active_s']} | {row['random_s']} |"
+    )

@@ -1,0 +1,76 @@
+"""CLI commands of active learning: `capreq labels-oc` (sequential labels) and `capreq bench active`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from capreq.commands._learning import parse_int_list
+from capreq.errors import CapreqError
+
+
+def labels_oc_command(
+    config_path: Path = typer.Argument(..., help="Experiment config (its labeling section and sim.trials)."),
+    modes: str = typer.Option("none,curtail,sprt", help="Sequential modes to compare."),
+    png: Path | None = typer.Option(None, help="Also draw the operating characteristic to this PNG."),
+    set_: list[str] = typer.Option(None, "--set", help="Override a config field: key=value (YAML)."),
+) -> None:
+    """Exact acceptance probability and expected trials of each stopping rule vs the true success rate."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    import numpy as np
+
+    from capreq.config import load_config, parse_assignments
+    from capreq.trials import StoppingRule, operating_characteristic
+
+    try:
+        config = load_config(config_path, parse_assignments(set_ or []))
+        p = np.round(np.arange(0.5, 1.0001, 0.05), 2)
+        tables = {}
+        for mode in [m.strip() for m in modes.split(",") if m.strip()]:
+            labeling = config.labeling.model_copy(update={"sequential": mode})
+            rule = StoppingRule.from_config(config.model_copy(update={"labeling": labeling}))
+            tables[mode] = operating_characteristic(rule, p)
+    except CapreqError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from exc
+    header = " | ".join(f"{m} accept | {m} E[trials]" for m in tables)
+    typer.echo(f"| p | {header} |\n|---|" + "---|---|" * len(tables))
+    for i, value in enumerate(p):
+        cells = " | ".join(f"{t['accept'][i]:.3f} | {t['expected_trials'][i]:.2f}" for t in tables.values())
+        typer.echo(f"| {value:.2f} | {cells} |")
+    if png is not None:
+        from capreq.viz import plot_operating_characteristic
+
+        plot_operating_characteristic(tables, png, config.labeling.min_probability)
+        typer.echo(f"wrote {png}")
+
+
+def bench_active_command(
+    cases: list[str] = typer.Option(None, help="Cases of the paper's Table: '0-7' (default all)."),
+    seeds: int = typer.Option(1, min=1, help="Seeds per case."),
+    batch: int = typer.Option(5, min=1, help="Teams per task the active sampler asks per round."),
+    max_per_task: int = typer.Option(300, min=10, help="Labelled teams per task at which to give up."),
+    out: Path = typer.Option(Path("data/bench/active.json"), help="Output JSON."),
+) -> None:
+    """Labelled teams per task to reach <= 0.5 % error of the learned A, b: active vs random sampling."""
+    from capreq.bench import active
+
+    try:
+        result = active.run(
+            parse_int_list(cases, "--cases") or list(range(8)),
+            seeds,
+            batch=batch,
+            max_per_task=max_per_task,
+            out=out,
+        )
+    except CapreqError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from exc
+    typer.echo(f"wrote {out} (mean ratio {result['mean_ratio']})")
+
+
+def register(app: typer.Typer, bench_app: typer.Typer) -> None:
+    """Add this area's commands to the CLI."""
+    app.command("labels-oc")(labels_oc_command)
+    bench_app.command("active")(bench_active_command)
