@@ -290,8 +290,8 @@ class ActiveSampler:
                 )
             lattice.state[i] = TOLD if sure else TENTATIVE
             lattice.label[i] = label
-        for task in set(tasks.tolist()):
-            lattices[task].imply()
+        for touched in set(tasks.tolist()):
+            lattices[touched].imply()
         self._fit()
         return self
 
