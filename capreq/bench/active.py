@@ -6,9 +6,9 @@ For every case and seed the ground truth is drawn as `capreq evaluate` draws it.
 `ActiveSampler` asks `batch` teams per task per round and is told their true labels, until its
 learned model (A, b alone, not the implied labels) errs on at most `target` of the entire space.
 *Random*: the same learner (with negatives) on random teams per task, at growing sizes, until the same
-target. Both count labelled teams per task; a strategy that does not get there within `max_per_task`
-is censored at that count (reported with ">"). Prints a markdown table and writes
-data/bench/active.json.
+target. Both count labelled teams per task; the active sampler stops at `max_per_task`, random
+sampling at 1000 per task, and a strategy that does not get there is censored (shown as ">").
+Prints a markdown table and writes data/bench/active.json.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from capreq.bench._record import write_result
 from capreq.experiment import GroundTruth, case_data
 from capreq.learn import ActiveSampler, CapabilityLearner
 
-RANDOM_SIZES = (10, 20, 30, 40, 50, 60, 75, 100, 125, 150, 200, 250, 300, 400)
+RANDOM_SIZES = (10, 20, 30, 40, 50, 60, 75, 100, 125, 150, 200, 250, 300, 400, 500, 600, 800, 1000)
 
 
 def model_error(
@@ -77,7 +77,7 @@ def random_needed(
     test = truth.dataset()
     rng = np.random.default_rng([seed, 7])
     curve: list[tuple[float, float]] = []
-    for size in (s for s in RANDOM_SIZES if s <= max_per_task):
+    for size in (s for s in RANDOM_SIZES if s <= max_per_task):  # random fits are cheap: a larger cap
         learner, has_valid = fit_random(truth, size, rng)
         error = model_error(learner, has_valid, test)
         curve.append((float(size), error))
@@ -108,7 +108,8 @@ def run(
     batch : int, default 5
         Teams per task the active sampler asks per round.
     max_per_task : int, default 300
-        Labelled teams per task at which a strategy is censored.
+        Labelled teams per task at which the active sampler is censored (random sampling goes on
+        to 1000 per task, or the whole space).
     out : str or Path
         The JSON file.
 
@@ -126,7 +127,7 @@ def run(
             active, active_curve = active_needed(truth, seed, target, batch, max_per_task)
             active_s = time.perf_counter() - start
             start = time.perf_counter()
-            rand, random_curve = random_needed(truth, seed, target, max_per_task)
+            rand, random_curve = random_needed(truth, seed, target, RANDOM_SIZES[-1])
             random_s = time.perf_counter() - start
             rows.append(
                 {

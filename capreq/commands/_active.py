@@ -50,7 +50,7 @@ def bench_active_command(
     cases: list[str] = typer.Option(None, help="Cases of the paper's Table: '0-7' (default all)."),
     seeds: int = typer.Option(1, min=1, help="Seeds per case."),
     batch: int = typer.Option(5, min=1, help="Teams per task the active sampler asks per round."),
-    max_per_task: int = typer.Option(300, min=10, help="Labelled teams per task at which to give up."),
+    max_per_task: int = typer.Option(300, min=10, help="Labelled teams per task at which active gives up."),
     out: Path = typer.Option(Path("data/bench/active.json"), help="Output JSON."),
 ) -> None:
     """Labelled teams per task to reach <= 0.5 % error of the learned A, b: active vs random sampling."""
@@ -70,7 +70,40 @@ def bench_active_command(
     typer.echo(f"wrote {out} (mean ratio {result['mean_ratio']})")
 
 
+def propose_command(
+    config_path: Path = typer.Argument(..., help="Experiment config; its trials so far are the state."),
+    n: int = typer.Option(10, "--n", min=1, help="Teams to propose."),
+    out: Path | None = typer.Option(None, help="The CSV to write (default data/<experiment>/proposed.csv)."),
+    set_: list[str] = typer.Option(None, "--set", help="Override a config field: key=value (YAML)."),
+) -> None:
+    """Write the next teams to try as a CSV in the import format, results left blank."""
+    from capreq.config import load_config, parse_assignments
+    from capreq.experiment import propose_trials
+    from capreq.io import read_parquet, write_with
+
+    try:
+        config = load_config(config_path, parse_assignments(set_ or []))
+        trials_path = config.experiment_dir() / "trials.parquet"
+        trials = read_parquet(trials_path) if trials_path.exists() else None
+        proposal = propose_trials(config, trials, n)
+    except CapreqError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from exc
+    if proposal.empty:
+        typer.echo("nothing is left to learn: every team of every task is labelled or implied by dominance")
+        return
+    target = out or config.experiment_dir() / "proposed.csv"
+    write_with(target, lambda handle: handle.write(proposal.to_csv(index=False).encode()))
+    typer.echo(proposal.groupby("task", sort=False)["team"].nunique().to_string())
+    typer.echo(
+        f"wrote {len(proposal)} trials of {proposal[['task', 'team']].drop_duplicates().shape[0]} teams "
+        f"to {target}; fill in completed and completion_s, then run "
+        f"capreq import-trials {target} {config_path} --append"
+    )
+
+
 def register(app: typer.Typer, bench_app: typer.Typer) -> None:
     """Add this area's commands to the CLI."""
+    app.command("propose")(propose_command)
     app.command("labels-oc")(labels_oc_command)
     bench_app.command("active")(bench_active_command)

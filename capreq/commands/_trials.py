@@ -189,6 +189,11 @@ def import_trials_command(
     out: Path | None = typer.Option(None, help="Output (default data/<experiment>/trials.parquet)."),
     keep: list[str] = typer.Option([], "--keep", help="Extra input column to carry (repeatable)."),
     force: bool = typer.Option(False, "--force", help="Overwrite an existing trials table."),
+    append: bool = typer.Option(
+        False,
+        "--append",
+        help="Add the rows to the existing trials table (a trial already there is an error).",
+    ),
     learn: bool = typer.Option(
         False,
         "--learn",
@@ -205,8 +210,13 @@ def import_trials_command(
         config = load_config(config_path)
         table = import_trials(file, config, extra_columns=keep)
         target = out or config.experiment_dir() / "trials.parquet"
-        if target.exists() and not force:
-            raise DataError(f"{target}: already exists (pass --force to replace it)")
+        if append and target.exists():
+            from capreq.io import read_parquet
+            from capreq.trials import append_trials
+
+            table = append_trials(read_parquet(target), table, file)
+        elif target.exists() and not force:
+            raise DataError(f"{target}: already exists (pass --append to add to it, --force to replace it)")
         write_parquet(table, target)
         summary = table.groupby("task", sort=False).agg(
             teams=("team_id", "nunique"), trials=("trial", "size"), completed=("completed", "sum")

@@ -24,6 +24,7 @@ from capreq.experiment._evaluate import (
     timing_markdown,
 )
 from capreq.experiment._execute import execute_plan
+from capreq.experiment._propose import PROPOSAL_COLUMNS, propose_trials
 from capreq.experiment._synthetic import CASES, CaseSpec, GroundTruth, flip_pattern, make_ground_truth
 
 __all__ = [
@@ -31,6 +32,7 @@ __all__ = [
     "METHODS",
     "MODES",
     "PRESETS",
+    "PROPOSAL_COLUMNS",
     "Calibration",
     "CaseSpec",
     "CaseStudy",
@@ -44,6 +46,7 @@ __all__ = [
     "label_and_learn",
     "make_ground_truth",
     "matrix_tables",
+    "propose_trials",
     "run_case_study",
     "run_evaluation",
     "sample_and_simulate",

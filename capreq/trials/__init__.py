@@ -6,7 +6,7 @@ Nothing here knows the simulator: simulated trials (capreq.sim) and a real rig's
 
 from __future__ import annotations
 
-from capreq.trials._import import import_trials, read_table
+from capreq.trials._import import append_trials, import_trials, read_table
 from capreq.trials._labels import (
     label_table,
     label_trials,
@@ -32,6 +32,7 @@ __all__ = [
     "StoppingRule",
     "TrialEvent",
     "TrialRecord",
+    "append_trials",
     "import_trials",
     "label_table",
     "label_trials",

@@ -344,3 +344,47 @@ def _check_unique(table: pd.DataFrame, where: _Where) -> None:
     repeat = repeated_trial(table)
     if repeat is not None:
         raise DataError(f"{where.row(repeat[0], 'trial')}: {repeat[1]}")
+
+
+def append_trials(existing: pd.DataFrame, new: pd.DataFrame, source: str | Path) -> pd.DataFrame:
+    """The trials imported so far with a new file's rows after them; a trial already there is an error.
+
+    Parameters
+    ----------
+    existing : DataFrame
+        The experiment's trials table.
+    new : DataFrame
+        The new file's trials (`import_trials`).
+    source : str or Path
+        The new file, named in errors.
+
+    Returns
+    -------
+    DataFrame
+        Both tables, existing rows first (nothing is written here, so nothing is lost on error).
+
+    Raises
+    ------
+    DataError
+        Naming the new file's row (and CSV line) whose (task, team, trial) was imported before.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> old = pd.DataFrame({"task": ["look"], "team_id": ["1-0"], "trial": [0]})
+    >>> append_trials(old, old.assign(trial=1), "more.csv")["trial"].tolist()
+    [0, 1]
+    >>> append_trials(old, old, "more.csv")
+    Traceback (most recent call last):
+    ...
+    capreq.errors.DataError: more.csv: row 1 (line 2): trial 0 of team 1-0 at task 'look' was imported before
+    """
+    before = existing.set_index(["task", "team_id", "trial"]).index
+    seen = new.set_index(["task", "team_id", "trial"]).index.isin(before)
+    if seen.any():
+        row = int(np.flatnonzero(seen)[0])
+        raise DataError(
+            f"{source}: row {row + 1} (line {row + 2}): trial {new['trial'].iloc[row]} of team "
+            f"{new['team_id'].iloc[row]} at task {new['task'].iloc[row]!r} was imported before"
+        )
+    return pd.concat([existing, new], ignore_index=True)
