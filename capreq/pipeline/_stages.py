@@ -68,21 +68,27 @@ STAGE_SPECS: tuple[StageSpec, ...] = (
         ("teams",),
         ("trials",),
         ("seed", "agent_types", "tasks", "sim", "labeling"),  # labeling: when a team stops early
-        ("capreq.sim", "capreq.trials.trace", "capreq.trials._record", "capreq.trials._sequential"),
+        (
+            "capreq.sim",
+            "capreq.trials.trace",
+            "capreq.trials._record",
+            "capreq.trials._sequential",
+            "capreq.trials._rules",
+        ),
     ),
     StageSpec(
         "label",
         ("trials",),
         ("labels",),
         ("agent_types", "tasks", "labeling"),
-        ("capreq.trials._labels", "capreq.trials._sequential"),
+        ("capreq.trials._labels", "capreq.trials._rules", "capreq.trials._sequential"),
     ),
     StageSpec(
         "learn",
         ("trials", "labels"),
         ("capabilities", "requirements", "model", "learn_report", "label_table"),
         ("agent_types", "tasks", "labeling", "learning"),
-        ("capreq.learn", "capreq.model", "capreq.status", "capreq.trials._labels"),
+        ("capreq.learn", "capreq.model", "capreq.status", "capreq.trials._labels", "capreq.trials._rules"),
     ),
     StageSpec(
         "allocate",

@@ -12,17 +12,16 @@ from capreq.trials._labels import (
     label_trials,
     normalise_trials,
     repeated_trial,
-    required_successes,
-    success_lower_bound,
+    replay_sequential,
     task_thresholds,
 )
 from capreq.trials._record import Block, TrialEvent, TrialRecord
+from capreq.trials._rules import required_successes, success_lower_bound
 from capreq.trials._sampling import sample_teams, space_sizes, task_space
 from capreq.trials._sequential import (
     SEQUENTIAL_MODES,
     StoppingRule,
     operating_characteristic,
-    replay_sequential,
     sequential_decision,
 )
 

@@ -25,6 +25,7 @@ import pandas as pd
 
 from capreq.config import ExperimentConfig
 from capreq.errors import ConfigError
+from capreq.trials._rules import required_successes
 
 SEQUENTIAL_MODES = ("none", "curtail", "sprt")
 
@@ -87,8 +88,6 @@ class StoppingRule:
             a Wilson or Clopper-Pearson bound crosses is repeated testing, whose error exceeds the
             stated confidence (curtail is the sound sequential form of those rules).
         """
-        from capreq.trials._labels import required_successes
-
         lab = config.labeling
         mode = lab.sequential
         if mode == "sprt" and lab.rule != "k_of_n":
@@ -272,49 +271,6 @@ def sequential_decision(rule: StoppingRule, successes: np.ndarray) -> tuple[bool
         if label is not None:
             return label, n
     return None, len(successes)
-
-
-def replay_sequential(trials: pd.DataFrame, config: ExperimentConfig) -> pd.DataFrame:
-    """The trials a sequential rule would have run: each team's first trials up to its decision.
-
-    Replays a recorded trials table (e.g. one run with ``sequential: none``) under the config's
-    ``labeling.sequential``: labelling the result gives the labels the sweep would have produced.
-
-    Parameters
-    ----------
-    trials : DataFrame
-        A trials table (see `capreq.trials.normalise_trials`).
-    config : ExperimentConfig
-        The tasks' thresholds, the labeling rule and N = ``sim.trials``.
-
-    Returns
-    -------
-    DataFrame
-        The kept rows of `trials` (same columns), in their order.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> import pandas as pd
-    >>> from capreq.config import example_config
-    >>> config = example_config()  # 2 trials, 0.8: both must succeed
-    >>> trials = pd.DataFrame({"task": ["look"] * 2, "team_id": ["1-0"] * 2, "trial": [0, 1],
-    ...                        "completion_s": [np.nan, 1.0]})
-    >>> replay_sequential(trials, config)["trial"].tolist()  # the first failure decides
-    [0]
-    """
-    from capreq.trials._labels import normalise_trials, task_thresholds
-
-    rule = StoppingRule.from_config(config)
-    table = normalise_trials(trials, config)
-    thresholds = task_thresholds(config)
-    success = (table["completed"] & (table["completion_s"] <= table["task"].map(thresholds))).to_numpy()
-    keep = np.zeros(len(table), dtype=bool)
-    for _, rows in table.groupby(["task", "team_id"], sort=False).indices.items():
-        order = rows[np.argsort(table["trial"].to_numpy()[rows], kind="stable")]
-        _, used = sequential_decision(rule, success[order])
-        keep[order[:used]] = True
-    return trials.reset_index(drop=True)[keep]
 
 
 def team_decisions(
