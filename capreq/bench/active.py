@@ -21,33 +21,10 @@ import numpy as np
 
 from capreq.bench._record import write_result
 from capreq.experiment import GroundTruth, case_data
-from capreq.learn import ActiveSampler, CapabilityLearner
+from capreq.experiment._sampling import fit_random, model_error
+from capreq.learn import ActiveSampler
 
 RANDOM_SIZES = (10, 20, 30, 40, 50, 60, 75, 100, 125, 150, 200, 250, 300, 400, 500, 600, 800, 1000)
-
-
-def model_error(
-    learner: CapabilityLearner | None, has_valid: np.ndarray, test: tuple[np.ndarray, np.ndarray, np.ndarray]
-) -> float:
-    """Share of the test teams the learned A, b label wrongly (tasks with no valid team: all invalid)."""
-    teams, tasks, valid = test
-    if learner is None:
-        return float(np.mean(valid))
-    predicted = learner.predict(teams, tasks) & has_valid[tasks]
-    return float(np.mean(predicted != valid))
-
-
-def fit_random(
-    truth: GroundTruth, per_task: int, rng: np.random.Generator
-) -> tuple[CapabilityLearner | None, np.ndarray]:
-    """The learner with negatives on `per_task` random teams per task (no valid team: task unfitted)."""
-    teams, tasks, valid = truth.random_subset(per_task, rng)
-    has_valid = np.bincount(tasks[valid], minlength=len(truth.spaces)) > 0
-    if not has_valid.any():
-        return None, has_valid
-    mask = truth.requirement_mask & has_valid[None, :]
-    learner = CapabilityLearner(truth.capability_mask, mask, use_negatives=True)
-    return learner.fit(teams, tasks, valid), has_valid
 
 
 def active_needed(

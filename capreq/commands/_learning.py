@@ -69,8 +69,18 @@ def evaluate_command(
     alpha_b: float = typer.Option(1.0, help="Weight of the requirements in the objective."),
     alpha_a: float = typer.Option(0.25, help="Weight of the smallest capability in the objective."),
     out: Path = typer.Option(Path("data/evaluation"), help="Output folder."),
+    sampling: list[str] = typer.Option(
+        None, help="Instead compare team selection: 'random,active' (error vs labelled teams per task)."
+    ),
 ) -> None:
     """Run the computational evaluation (paper Sec. V): Parquet table, error figure, timing table."""
+    if sampling:
+        from capreq.commands._active import evaluate_sampling
+
+        evaluate_sampling(
+            parse_word_list(sampling) or [], parse_int_list(cases, "--cases"), seeds, seed_start, out
+        )
+        return
     # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.experiment import PRESETS, run_evaluation
 

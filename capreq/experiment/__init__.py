@@ -25,6 +25,7 @@ from capreq.experiment._evaluate import (
 )
 from capreq.experiment._execute import execute_plan
 from capreq.experiment._propose import PROPOSAL_COLUMNS, propose_trials
+from capreq.experiment._sampling import run_sampling_evaluation, sampling_curves, sampling_markdown
 from capreq.experiment._synthetic import CASES, CaseSpec, GroundTruth, flip_pattern, make_ground_truth
 
 __all__ = [
@@ -49,7 +50,10 @@ __all__ = [
     "propose_trials",
     "run_case_study",
     "run_evaluation",
+    "run_sampling_evaluation",
     "sample_and_simulate",
+    "sampling_curves",
+    "sampling_markdown",
     "story_checks",
     "timing_markdown",
 ]

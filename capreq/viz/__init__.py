@@ -17,6 +17,7 @@ open recordings. See docs/viewing.md.
 
 from __future__ import annotations
 
+from capreq.viz._active import plot_operating_characteristic, plot_sampling_curves
 from capreq.viz._evaluation import evaluation_blueprint, log_evaluation
 from capreq.viz._experiment import (
     record_evaluation,
@@ -30,7 +31,6 @@ from capreq.viz._experiment import (
 )
 from capreq.viz._figures import error_distribution, model_boundaries, model_heatmaps, plan_map, write_figures
 from capreq.viz._model import log_model, model_blueprint
-from capreq.viz._operating import plot_operating_characteristic
 from capreq.viz._plan import log_plan, log_plan_scene, plan_blueprint
 from capreq.viz._plan_scene import PlanScene, plan_scene
 from capreq.viz._recording import analytics_off, read_recording, save_recording
@@ -58,6 +58,7 @@ __all__ = [
     "plan_map",
     "plan_scene",
     "plot_operating_characteristic",
+    "plot_sampling_curves",
     "read_recording",
     "record_evaluation",
     "record_experiment",

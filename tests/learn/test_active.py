@@ -105,3 +105,13 @@ def test_ask_tell_on_a_synthetic_oracle_reaches_the_true_model() -> None:
     learner = sampler.learner_
     assert learner is not None and learner.negatives_accepted_ == 0
     np.testing.assert_array_equal(learner.predict(teams, tasks), valid)
+
+
+def test_sampling_curves_measure_both_strategies_on_the_same_truth() -> None:
+    from capreq.experiment import sampling_curves
+
+    curves = sampling_curves([0], [0], ["random", "active"], sizes=(5,))
+    assert curves[["strategy", "per_task"]].values.tolist() == [["random", 5], ["active", 5]]
+    assert curves["error"].between(0, 1).all()
+    with pytest.raises(DataError, match="unknown strateg"):
+        sampling_curves([0], [0], ["greedy"])
