@@ -13,6 +13,7 @@ Prints a markdown table and writes data/bench/active.json.
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 from typing import Any
@@ -22,7 +23,7 @@ import numpy as np
 from capreq.bench._record import write_result
 from capreq.experiment import GroundTruth, case_data
 from capreq.experiment._sampling import fit_random, model_error
-from capreq.learn import ActiveSampler
+from capreq.learn import ActiveSampler, CapabilityLearner
 
 RANDOM_SIZES = (10, 20, 30, 40, 50, 60, 75, 100, 125, 150, 200, 250, 300, 400, 500, 600, 800, 1000)
 
@@ -157,3 +158,111 @@ def _row_text(row: dict[str, Any], cap: int) -> str:
         f"| {row['case']} | {row['seed']} | {count(row['active_per_task'])} "
         f"| {count(row['random_per_task'])} | {ratio} | {row['active_s']} | {row['random_s']} |"
     )
+
+
+def run_case_study(
+    config_path: str | Path,
+    store: str | Path = "data/active_case_study",
+    out: str | Path = "data/bench/active_case_study.json",
+    batch: int = 2,
+) -> dict[str, Any]:
+    """The case study: the paper's scheme vs active selection with curtailed labels, on one trial store.
+
+    Every team of every task's space is simulated N = ``sim.trials`` times (no logs; resumable in
+    the trial store `store`), and labelled by the fixed rule: the reference (computed once: a rerun
+    reads the stored trials). The paper's scheme is the config's
+    sampled teams with all N trials each; active + sequential asks `batch` teams per task per round
+    and gives each the first trials that decide it under curtail (trials are seeded by number, so
+    these are exactly the trials a curtailed sweep would run). Both learn with the config's learner;
+    the error is over every team of every space against the reference labels.
+    """
+    from capreq.config import load_config
+    from capreq.learn import masks_from_config
+    from capreq.sim import run_sweep
+    from capreq.trials import StoppingRule, label_trials, sample_teams, sequential_decision, task_space
+
+    config = load_config(config_path)
+    config = config.model_copy(
+        update={
+            "labeling": config.labeling.model_copy(update={"sequential": "none"}),
+            "sim": config.sim.model_copy(update={"log_traces": False}),
+        }
+    )
+    types = config.agent_type_names
+    spaces = [task_space(config, task) for task in config.tasks]
+    every = _teams_table(config, spaces)
+    trials = run_sweep(config, every, Path(store))
+    reference = label_trials(trials, config)
+    index = {name: i for i, name in enumerate(config.task_names)}
+    ref_tasks = reference["task"].map(index).to_numpy()
+    ref_teams = reference[types].to_numpy()
+    ref_valid = reference["valid"].to_numpy()
+    cap_mask, req_mask = masks_from_config(config)
+    options: dict[str, Any] = {"alpha_b": config.learning.alpha_b, "alpha_a": config.learning.alpha_a}
+
+    sampled = sample_teams(config, np.random.default_rng(config.seed))
+    paper = reference.merge(sampled[["task", "team_id"]], on=["task", "team_id"])
+    learner = CapabilityLearner(cap_mask, req_mask, use_negatives=config.learning.use_negatives, **options)
+    learner.fit(paper[types].to_numpy(), paper["task"].map(index).to_numpy(), paper["valid"].to_numpy())
+    paper_error = float(np.mean(learner.predict(ref_teams, ref_tasks) != ref_valid))
+
+    curtail = StoppingRule("curtail", config.sim.trials, int(reference["required_successes"].iloc[0]))
+    success = (
+        trials.assign(
+            ok=trials["completed"]
+            & (trials["completion_s"] <= trials["task"].map({t.name: t.threshold_s for t in config.tasks}))
+        )
+        .sort_values("trial")
+        .groupby(["task", "team_id"])["ok"]
+        .apply(np.array)
+        .to_dict()
+    )
+    sampler = ActiveSampler(spaces, cap_mask, req_mask, seed=config.seed, learner_options=options)
+    used, curve = 0, []
+    while not sampler.done_:
+        tasks, teams = sampler.ask(batch * len(spaces))
+        labels = []
+        for task, team in zip(tasks, teams, strict=True):
+            label, n = sequential_decision(
+                curtail, success[(config.task_names[task], "-".join(map(str, team)))]
+            )
+            labels.append(bool(label))
+            used += n
+        sampler.tell(tasks, teams, np.array(labels))
+        error = (
+            float(
+                np.mean(
+                    sampler.learner_.predict(ref_teams, ref_tasks) & sampler._has_valid[ref_tasks]
+                    != ref_valid
+                )
+            )
+            if sampler.learner_ is not None
+            else 1.0
+        )
+        curve.append({"trials": used, "teams": sampler.n_told_, "error": error})
+    matched = next((point for point in curve if point["error"] <= paper_error), None)
+    result = {
+        "config": str(config_path),
+        "teams_in_spaces": len(reference),
+        "reference_trials": len(trials),
+        "paper": {"teams": len(paper), "trials": len(paper) * config.sim.trials, "error": paper_error},
+        "active_curtail": {"final": curve[-1], "first_at_paper_error": matched, "curve": curve},
+    }
+    write_result(result, out)
+    print(json.dumps({k: v for k, v in result.items() if k != "active_curtail"}, indent=1))
+    print("active + curtail, first round with error <= paper's:", matched, "final:", curve[-1])
+    return result
+
+
+def _teams_table(config: Any, spaces: list[Any]) -> Any:
+    """Every team of every task's space as a teams table."""
+    import pandas as pd
+
+    frames = []
+    for task, space in zip(config.tasks, spaces, strict=True):
+        teams = space.enumerate()
+        frame = pd.DataFrame(teams, columns=config.agent_type_names)
+        frame.insert(0, "team_id", ["-".join(map(str, t)) for t in teams])
+        frame.insert(0, "task", task.name)
+        frames.append(frame)
+    return pd.concat(frames, ignore_index=True)

@@ -52,11 +52,17 @@ def bench_active_command(
     batch: int = typer.Option(5, min=1, help="Teams per task the active sampler asks per round."),
     max_per_task: int = typer.Option(300, min=10, help="Labelled teams per task at which active gives up."),
     out: Path = typer.Option(Path("data/bench/active.json"), help="Output JSON."),
+    case_study: Path | None = typer.Option(
+        None, "--case-study", help="Instead: this config's paper scheme vs active + curtail, on every team."
+    ),
 ) -> None:
     """Labelled teams per task to reach <= 0.5 % error of the learned A, b: active vs random sampling."""
     from capreq.bench import active
 
     try:
+        if case_study is not None:
+            active.run_case_study(case_study)
+            return
         result = active.run(
             parse_int_list(cases, "--cases") or list(range(8)),
             seeds,
