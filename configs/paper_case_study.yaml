@@ -96,6 +96,7 @@ sim:
 labeling:
   rule: k_of_n
   min_probability: 0.8
+  sequential: none  # the paper's scheme: every sampled team gets all sim.trials trials
 
 learning:
   capabilities: [P, ML, MH, P2, ML2]

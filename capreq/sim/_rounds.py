@@ -37,6 +37,7 @@ class TeamState:
     rows: list[dict] = field(default_factory=list)
     n_success: int = 0
     step_end: int = 0  # the trial numbers below this are done or in flight
+    next_job: tuple | None = None  # found by `Sweep.start`, handed out by the next `advance`
 
 
 class Sweep:
@@ -60,6 +61,9 @@ class Sweep:
 
     def advance(self, state: TeamState) -> tuple[list[dict], tuple | None]:
         """(stored rows reused, the next job or None when the team is finished)."""
+        if state.next_job is not None:
+            job, state.next_job = state.next_job, None
+            return [], job
         reused: list[dict] = []
         if not state.rows and state.step_end == 0:
             _remove_stale_temporaries(self.out_dir, state.task, state.team)
@@ -81,6 +85,20 @@ class Sweep:
             state.step_end = n + step
             if todo:
                 return reused, (state.task, state.counts, todo)
+
+    def start(self, states: Iterator[TeamState]) -> tuple[int, list[TeamState]]:
+        """Reuse every team's stored rows up to its first missing trial: (rows reused, teams with work).
+
+        One probe per team beyond its stored rows, so this costs what is on disk, not ``sim.trials``;
+        the progress then starts at what a killed run had finished.
+        """
+        reused, open_teams = 0, []
+        for state in states:
+            rows, state.next_job = self.advance(state)
+            reused += len(rows)
+            if state.next_job is not None:
+                open_teams.append(state)
+        return reused, open_teams
 
     def done_with_step(self, state: TeamState) -> bool:
         """Whether every trial of the team's current step has come back."""

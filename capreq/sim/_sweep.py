@@ -203,8 +203,8 @@ def run_sweep(
     ...     trials = run_sweep(config, teams, pathlib.Path(tmp))
     ...     calls = []
     ...     again = run_sweep(config, teams, pathlib.Path(tmp), progress=lambda *c: calls.append(c))
-    >>> calls[0], calls[-1]  # 10 teams x 2 trials at most; a first failure decides (curtail)
-    ((0, 20), (17, 17))
+    >>> calls[0], calls[-1]  # all 17 reused; 10 teams x 2 at most, a first failure decides (curtail)
+    ((17, 20), (17, 17))
     >>> len(trials), trials[["task", "team_id", "trial", "completed"]].tail(4).to_dict("list")
     ... # doctest: +NORMALIZE_WHITESPACE
     (17, {'task': ['look', 'fetch', 'fetch', 'fetch'], 'team_id': ['2-2', '0-1', '0-2', '0-2'],
@@ -220,10 +220,10 @@ def run_sweep(
     sweep = Sweep(config, out_dir, sim_digest(config, spec), config.sim.log_traces and spec is None)
     total = len(teams.drop_duplicates(["task", "team_id"])) * config.sim.trials
     states = (TeamState(task, team, counts) for task, team, counts in _unique_teams(config, teams))
-    done = 0
+    done, open_teams = sweep.start(states)
     if progress:
         progress(done, total)
-    for _ in execute(config, sweep, states, spec, workers):
+    for _ in execute(config, sweep, iter(open_teams), spec, workers):
         done += 1
         if progress:
             progress(done, total)

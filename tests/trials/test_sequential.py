@@ -26,7 +26,8 @@ RECORDED = Path(__file__).with_name("paper_case_study_trials.csv")
 
 
 def case_study(**labeling: object):
-    """The case-study config with labeling overrides."""
+    """The case-study config with labeling overrides (sequential: curtail unless given)."""
+    labeling = {"sequential": "curtail", **labeling}
     config = load_config(ROOT / "configs" / "paper_case_study.yaml")
     return config.model_copy(update={"labeling": config.labeling.model_copy(update=labeling)})
 
