@@ -108,23 +108,6 @@ def propose_command(
     )
 
 
-def evaluate_sampling(
-    strategies: list[str], cases: list[int] | None, seeds: int | None, seed_start: int, out: Path
-) -> None:
-    """`capreq evaluate --sampling random,active`: the table, the figure and the Parquet file."""
-    from capreq.experiment import run_sampling_evaluation
-
-    chosen = list(range(seed_start, seed_start + (seeds or 1)))
-    try:
-        paths = run_sampling_evaluation(out, cases or list(range(8)), chosen, strategies)
-    except CapreqError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from exc
-    typer.echo(paths["markdown"].read_text())
-    for name, path in paths.items():
-        typer.echo(f"wrote {name}: {path}")
-
-
 def register(app: typer.Typer, bench_app: typer.Typer) -> None:
     """Add this area's commands to the CLI."""
     app.command("propose")(propose_command)

@@ -75,9 +75,7 @@ def evaluate_command(
 ) -> None:
     """Run the computational evaluation (paper Sec. V): Parquet table, error figure, timing table."""
     if sampling:
-        from capreq.commands._active import evaluate_sampling
-
-        evaluate_sampling(
+        _evaluate_sampling(
             parse_word_list(sampling) or [], parse_int_list(cases, "--cases"), seeds, seed_start, out
         )
         return
@@ -188,6 +186,23 @@ def bench_negatives_command(
         typer.echo(f"\n### {noise} training labels\n\n{negatives.error_table(df, noise)}")
     typer.echo("\n" + negatives.summary_markdown(table))
     typer.echo(f"wrote {out / 'results.parquet'} and {out / 'summary.json'}")
+
+
+def _evaluate_sampling(
+    strategies: list[str], cases: list[int] | None, seeds: int | None, seed_start: int, out: Path
+) -> None:
+    """`capreq evaluate --sampling random,active`: the table, the figure and the Parquet file."""
+    from capreq.experiment import run_sampling_evaluation
+
+    chosen = list(range(seed_start, seed_start + (seeds or 1)))
+    try:
+        paths = run_sampling_evaluation(out, cases or list(range(8)), chosen, strategies)
+    except CapreqError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from exc
+    typer.echo(paths["markdown"].read_text())
+    for name, path in paths.items():
+        typer.echo(f"wrote {name}: {path}")
 
 
 def register(app: typer.Typer, bench_app: typer.Typer) -> None:
