@@ -31,6 +31,8 @@ from capreq.experiment._execute import (
     wilson_interval,
 )
 from capreq.experiment._plans import config_policy, experiment_inputs, plan_with_policy, policy_inputs
+from capreq.experiment._propose import PROPOSAL_COLUMNS, propose_trials
+from capreq.experiment._sampling import run_sampling_evaluation, sampling_curves, sampling_markdown
 from capreq.experiment._synthetic import CASES, CaseSpec, GroundTruth, flip_pattern, make_ground_truth
 
 __all__ = [
@@ -38,6 +40,7 @@ __all__ = [
     "METHODS",
     "MODES",
     "PRESETS",
+    "PROPOSAL_COLUMNS",
     "Calibration",
     "CaseSpec",
     "CaseStudy",
@@ -57,10 +60,14 @@ __all__ = [
     "matrix_tables",
     "plan_with_policy",
     "policy_inputs",
+    "propose_trials",
     "rate_table",
     "run_case_study",
     "run_evaluation",
+    "run_sampling_evaluation",
     "sample_and_simulate",
+    "sampling_curves",
+    "sampling_markdown",
     "story_checks",
     "timing_markdown",
     "wilson_interval",

@@ -9,6 +9,7 @@ when they are unknown or wrong. See docs/learning.md.
 
 from __future__ import annotations
 
+from capreq.learn._active import ActiveSampler
 from capreq.learn._bootstrap import ModelBootstrap, acceptance, agents_alone, bootstrap_tables
 from capreq.learn._learner import (
     BACKENDS,
@@ -29,6 +30,7 @@ from capreq.learn.negatives import NegativeFit, fit_with_negatives
 
 __all__ = [
     "BACKENDS",
+    "ActiveSampler",
     "CapabilityLearner",
     "ModelBootstrap",
     "NegativeFit",

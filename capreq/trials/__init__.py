@@ -7,18 +7,24 @@ records which it was, so imported trials are never simulated over. See docs/tria
 
 from __future__ import annotations
 
-from capreq.trials._import import import_trials, read_table
+from capreq.trials._import import append_trials, import_trials, read_table
 from capreq.trials._labels import (
     label_table,
     label_trials,
     normalise_trials,
     repeated_trial,
-    required_successes,
-    success_lower_bound,
+    replay_sequential,
     task_thresholds,
 )
 from capreq.trials._record import Block, TrialEvent, TrialRecord
+from capreq.trials._rules import required_successes, success_lower_bound
 from capreq.trials._sampling import sample_teams, space_sizes, task_space
+from capreq.trials._sequential import (
+    SEQUENTIAL_MODES,
+    StoppingRule,
+    operating_characteristic,
+    sequential_decision,
+)
 from capreq.trials._source import (
     SOURCE_FILE,
     kept_imported_trials,
@@ -28,22 +34,28 @@ from capreq.trials._source import (
 )
 
 __all__ = [
+    "SEQUENTIAL_MODES",
     "SOURCE_FILE",
     "Block",
+    "StoppingRule",
     "TrialEvent",
     "TrialRecord",
+    "append_trials",
     "import_trials",
     "kept_imported_trials",
     "label_table",
     "label_trials",
     "normalise_trials",
+    "operating_characteristic",
     "read_table",
     "read_trials_source",
     "record_trials_source",
     "refuse_imported",
     "repeated_trial",
+    "replay_sequential",
     "required_successes",
     "sample_teams",
+    "sequential_decision",
     "space_sizes",
     "success_lower_bound",
     "task_space",

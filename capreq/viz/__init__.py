@@ -19,6 +19,7 @@ open recordings. See docs/viewing.md.
 
 from __future__ import annotations
 
+from capreq.viz._active import plot_operating_characteristic, plot_sampling_curves
 from capreq.viz._bootstrap import bootstrap_figure, bootstrap_tab, log_bootstrap
 from capreq.viz._evaluation import evaluation_blueprint, log_evaluation
 from capreq.viz._experiment import (
@@ -64,6 +65,8 @@ __all__ = [
     "plan_blueprint",
     "plan_map",
     "plan_scene",
+    "plot_operating_characteristic",
+    "plot_sampling_curves",
     "read_recording",
     "record_evaluation",
     "record_experiment",
