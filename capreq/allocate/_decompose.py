@@ -40,6 +40,7 @@ SWEEP_SHARE = 0.4  # of the time limit the sweep may use before windows start
 STRIDE = 1e-3  # sweep steps at least this share of the incumbent (as makespan) below each fit
 RELAXATION_LABELS = 1_500_000  # labels the relaxation's route listing may grow before a shorter horizon
 FIRST_LABELS = 100_000  # the same before the energy bound has shrunk the horizon: fail fast
+LABEL_SHARE = 0.25  # of the time limit the route listing may take before the arc model takes over
 LOWEST_SHARE = 0.2  # the sweep starts no lower than this share of the way from the floor to the horizon
 
 
@@ -71,9 +72,12 @@ def solve_decomposed(
         return None
     began = time.perf_counter()
     incumbent = start[1].objective if start is not None else np.inf
-    built = _relaxation(problem, pre, incumbent, solver, threads, 0.1 * seconds, info)
+    built = _relaxation(
+        problem, pre, incumbent, solver, threads, 0.1 * seconds, info, began + LABEL_SHARE * seconds
+    )
+    info["labelling_seconds"] = time.perf_counter() - began
     if built is None:
-        info["decomposition"] = "skipped: too many routes"
+        info["decomposition"] = "skipped: too many routes to list in time"
         return None
     bounds, columns = built.bounds, built.columns
     floor = makespan_floor(problem, bounds)
@@ -150,6 +154,7 @@ def _relaxation(
     threads: int,
     seconds: float,
     info: dict,
+    deadline: float,
 ) -> Relaxed | None:
     """Route columns and their relaxation over the longest horizon whose routes can be listed.
 
@@ -160,7 +165,7 @@ def _relaxation(
     starts there and the makespans above it are bounded by C_d E + C_t * (where the sweep starts).
     """
     bounds = make_bounds(problem, pre, incumbent if np.isfinite(incumbent) else None)
-    columns = _columns(problem, pre, bounds, FIRST_LABELS)
+    columns = _columns(problem, pre, bounds, FIRST_LABELS, deadline)
     if not np.isfinite(incumbent):
         if columns is None:
             return None
@@ -176,11 +181,18 @@ def _relaxation(
             return Relaxed(bounds, columns, relaxation, None)
     else:
         least = energy_lower_bound(problem, pre, solver, threads, 10 * seconds, info) or 0.0
-    return _shrunk(problem, pre, incumbent, least, threads)
+    if time.perf_counter() > deadline:
+        return None
+    return _shrunk(problem, pre, incumbent, least, threads, deadline)
 
 
 def _shrunk(
-    problem: AllocationProblem, pre: Preprocessed, incumbent: float, least: float, threads: int
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    incumbent: float,
+    least: float,
+    threads: int,
+    deadline: float,
 ) -> Relaxed | None:
     """The relaxation over the horizon a least energy leaves, or the longest part of it whose labels fit.
 
@@ -199,6 +211,7 @@ def _shrunk(
         allowed,
         RELAXATION_LABELS,
         lowest=floor + LOWEST_SHARE * (full - floor),
+        deadline=deadline,
     )
     if found is None:
         return None
@@ -213,11 +226,13 @@ def _shrunk(
 
 
 def _columns(
-    problem: AllocationProblem, pre: Preprocessed, bounds: Bounds, limit: int
+    problem: AllocationProblem, pre: Preprocessed, bounds: Bounds, limit: int, deadline: float
 ) -> list[RouteColumn] | None:
     """The routes within the bounds' horizon, orders that another order of the same tasks beats dropped."""
     allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
-    return dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed, limit=limit)
+    return dominant_routes(
+        problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed, limit=limit, deadline=deadline
+    )
 
 
 def _bound(intervals: list[Interval], incumbent: float) -> float:

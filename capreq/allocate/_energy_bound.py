@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 
+from capreq.allocate._clock import BUILD_SECONDS_PER_ARC, model_arcs, note_build
 from capreq.allocate._cuts import add_subtour_cuts
 from capreq.allocate._milp import make_bounds
 from capreq.allocate._problem import AllocationProblem
@@ -30,8 +31,12 @@ def energy_lower_bound(
     if "energy_lower_bound" in info:  # the agent-layer re-solve reuses the first solve's bound
         return info["energy_lower_bound"]
     began = time.perf_counter()
+    if info.get("seconds_per_arc", BUILD_SECONDS_PER_ARC) * model_arcs(pre) > 0.3 * seconds:
+        info["energy_bound"] = "skipped: the model would take too long to build"
+        return None
     energy_only = dataclasses.replace(problem, time_weight=0.0)
     m = build_strong(energy_only, pre, make_bounds(energy_only, pre, None), agent_layer=False)
+    note_build(pre, time.perf_counter() - began, info)
     budget = min(0.1 * seconds, 6.0)
     add_subtour_cuts(energy_only, m, threads, 0.3 * budget)
     outcome = run(m.lp, solver, max(1.0, budget - (time.perf_counter() - began)), threads, warm=False)

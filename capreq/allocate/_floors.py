@@ -16,6 +16,7 @@ from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._teams import Preprocessed
 
 MAX_CLIQUE = 12
+MAX_CHAINS = 2  # distinct cliques whose chain is solved (each a Held-Karp over up to 2^12 sets)
 
 
 def conflicts(problem: AllocationProblem, pre: Preprocessed) -> np.ndarray:
@@ -36,17 +37,28 @@ def makespan_floor(
     problem: AllocationProblem, pre: Preprocessed, earliest: np.ndarray, tail: np.ndarray
 ) -> float:
     """Largest chain bound over greedy cliques of the conflict graph (0 when nothing conflicts)."""
+    key = (earliest.tobytes(), tail.tobytes())  # make_bounds asks again for every window: solve once
+    if key not in pre.floor_cache:
+        pre.floor_cache[key] = _floor(problem, pre, earliest, tail)
+    return pre.floor_cache[key]
+
+
+def _floor(problem: AllocationProblem, pre: Preprocessed, earliest: np.ndarray, tail: np.ndarray) -> float:
+    """The chain bound itself."""
     clash = conflicts(problem, pre)
     if not clash.any():
         return 0.0
     gap = _least_steps(problem, pre)
-    best = 0.0
+    best, seen = 0.0, set[frozenset[int]]()
     for seed in np.flatnonzero(clash.any(axis=1)):
         clique = [int(seed)]
         for other in np.argsort(-problem.task_time.max(axis=0)):
             if other not in clique and all(clash[other, c] for c in clique) and len(clique) < MAX_CLIQUE:
                 clique.append(int(other))
-        best = max(best, _chain(clique, gap, earliest, tail))
+        key = frozenset(clique)
+        if key not in seen and len(seen) < MAX_CHAINS:  # seeds of one clique give the same chain
+            seen.add(key)
+            best = max(best, _chain(clique, gap, earliest, tail))
     return best
 
 
@@ -67,16 +79,14 @@ def _chain(clique: list[int], gap: np.ndarray, earliest: np.ndarray, tail: np.nd
     cost = np.full((full, size), np.inf)
     for a in range(size):
         cost[1 << a, a] = earliest[idx[a]]
-    for mask in range(full):
-        for last in range(size):
-            here = cost[mask, last]
-            if not np.isfinite(here):
-                continue
-            for nxt in range(size):
-                if not mask & (1 << nxt):
-                    bigger = mask | (1 << nxt)
-                    value = here + step[last, nxt]
-                    if value < cost[bigger, nxt]:
-                        cost[bigger, nxt] = value
+    bits = 1 << np.arange(size)
+    for mask in range(1, full):  # masks grow, so every subset is final before its supersets
+        here = cost[mask]
+        if not np.isfinite(here).any():
+            continue
+        reach = (here[:, None] + step).min(axis=0)  # best arrival at each next task from this set
+        nxt = np.flatnonzero((mask & bits) == 0)
+        bigger = mask | bits[nxt]
+        cost[bigger, nxt] = np.minimum(cost[bigger, nxt], reach[nxt])
     finish = cost[full - 1] + tail[idx]
     return float(finish.min())

@@ -13,6 +13,8 @@ seconds. Task sets are bit masks, so up to 56 tasks.
 from __future__ import annotations
 
 import dataclasses
+import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,9 +49,15 @@ def dominant_routes(
     tail: np.ndarray,
     allowed: list[set[tuple[int, int]]],
     limit: int = MAX_LABELS,
+    deadline: float = math.inf,
 ) -> list[RouteColumn] | None:
-    """The routes `dominant_orders(enumerate_routes(...))` keeps, by labelling; None past `limit` labels."""
-    found = dominant_routes_within(problem, pre, horizon, earliest, tail, allowed, limit, lowest=horizon)
+    """The routes `dominant_orders(enumerate_routes(...))` keeps, by labelling; None past `limit` labels.
+
+    None also when the clock passes `deadline` (a `time.perf_counter()` value) first.
+    """
+    found = dominant_routes_within(
+        problem, pre, horizon, earliest, tail, allowed, limit, lowest=horizon, deadline=deadline
+    )
     return None if found is None else found[0]
 
 
@@ -62,6 +70,7 @@ def dominant_routes_within(
     allowed: list[set[tuple[int, int]]],
     limit: int,
     lowest: float,
+    deadline: float = math.inf,
 ) -> tuple[list[RouteColumn], float] | None:
     """The dominant routes of the longest horizon in [lowest, horizon] whose labels stay within `limit`.
 
@@ -72,7 +81,7 @@ def dominant_routes_within(
     """
     if problem.n_tasks > MAX_MASK_TASKS:
         return None
-    state = _Budget(horizon + TOL * (1 + horizon), limit, lowest)
+    state = _Budget(horizon + TOL * (1 + horizon), limit, lowest, deadline)
     out: list[RouteColumn] = []
     for k in range(problem.n_types):
         columns = _routes_of_type(problem, pre, k, earliest, tail, allowed[k], state)
@@ -90,6 +99,7 @@ class _Budget:
     horizon: float
     limit: int
     lowest: float
+    deadline: float  # time.perf_counter() past which the labelling gives up
     needs: list[np.ndarray] = dataclasses.field(default_factory=list)  # finished types' label needs
 
     def held(self, layers: list[_Layer]) -> int:
@@ -152,6 +162,8 @@ def _routes_of_type(
     home = pre.energy_sp[k, :m, problem.terminal]  # least energy from a task back to u
     layers = [_first_layer(problem, k, edge, state.horizon, budget, earliest, tail, home)]
     while len(layers[-1].mask):
+        if time.perf_counter() > state.deadline:
+            return None
         layers.append(_extend(problem, k, layers[-1], edge, state.horizon, budget, earliest, tail, home))
         while state.held(layers) > state.limit:
             if not state.lower(layers):

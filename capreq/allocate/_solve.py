@@ -2,18 +2,22 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from typing import Any, Literal
 
 import numpy as np
 
+from capreq.allocate._clock import BUILD_SECONDS_PER_ARC, model_arcs, note_build
 from capreq.allocate._cuts import add_subtour_cuts
 from capreq.allocate._decode import Route, Schedule, over_energy, schedule
 from capreq.allocate._decompose import solve_decomposed
 from capreq.allocate._diagnose import binding_limit
 from capreq.allocate._energy_bound import energy_lower_bound
 from capreq.allocate._heuristic import heuristic_plan
+from capreq.allocate._local import improve
+from capreq.allocate._lower import floor_parts
 from capreq.allocate._milp import build_paper, make_bounds, milp_routes, set_start
 from capreq.allocate._problem import TOL, AllocationProblem, AllocationResult, relative_gap
 from capreq.allocate._pulp import import_pulp
@@ -25,6 +29,7 @@ from capreq.status import SolverStatus
 Formulation = Literal["strong", "arc", "paper"]
 FORMULATIONS: tuple[Formulation, ...] = ("strong", "arc", "paper")
 DEFAULT_FORMULATION: Formulation = "strong"
+LOCAL_SHARE = 0.3  # of the time limit the plan-level search may use (it stops earlier on small plans)
 
 
 def solve_allocation(
@@ -112,15 +117,21 @@ def solve_allocation(
     threads = threads or min(2, os.cpu_count() or 1)
     warm = (formulation != "paper") if warm_start is None else warm_start
     pre = preprocess(problem)
+    info: dict = {"preprocess_seconds": time.perf_counter() - began, "threads": threads}
     budget = heuristic_seconds if heuristic_seconds is not None else 0.25 * time_limit_s
     heur = heuristic_plan(problem, pre, seconds=budget, rng=np.random.default_rng(seed))
     best = _admissible(problem, heur.routes, heur.plan) if heur is not None else None
-    info: dict = {
-        "heuristic_objective": best[1].objective if best else None,
-        "heuristic_seconds": time.perf_counter() - began,
-        "threads": threads,
-    }
+    info["heuristic_objective"] = best[1].objective if best else None
+    info["heuristic_seconds"] = time.perf_counter() - began - info["preprocess_seconds"]
+    best = _local_search(problem, pre, best, began + LOCAL_SHARE * time_limit_s, seed, info)
+    info["floor_energy"], info["floor_makespan"] = floor_parts(problem, pre)
+    info["floor_bound"] = (
+        problem.energy_weight * info["floor_energy"] + problem.time_weight * info["floor_makespan"]
+    )
     incumbent = best[1].objective if best else None
+    if not _fits(problem, pre, began, time_limit_s, info):
+        outcome = SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), info["floor_bound"], 0.0)
+        return _result(problem, solver, formulation, outcome, None, best, began, info)
     if formulation == "strong":
         decomposed = solve_decomposed(
             problem,
@@ -134,6 +145,9 @@ def solve_allocation(
         )
         if decomposed is not None:
             return _result(problem, solver, formulation, *decomposed, best, began, info)
+    if not _fits(problem, pre, began, time_limit_s, info):
+        outcome = SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), float("nan"), 0.0)
+        return _result(problem, solver, formulation, outcome, None, best, began, info)
     agent_layer = formulation == "paper" and problem.energy_model == "agent"
     outcome, milp_plan = _solve_once(
         problem,
@@ -169,6 +183,37 @@ def solve_allocation(
             info,
         )
     return _result(problem, solver, formulation, outcome, milp_plan, best, began, info)
+
+
+def _local_search(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    best: tuple[list[Route], Schedule] | None,
+    deadline: float,
+    seed: int,
+    info: dict,
+) -> tuple[list[Route], Schedule] | None:
+    """The heuristic plan improved by ruin and recreate (capreq.allocate._local), when it is better."""
+    began = time.perf_counter()
+    if best is not None:
+        found = improve(problem, pre, best[0], deadline, np.random.default_rng([seed, 2]))
+        found = _admissible(problem, *found) if found is not None else None
+        if found is not None and found[1].objective < best[1].objective:
+            best = found
+    info["local_objective"] = best[1].objective if best else None
+    info["local_seconds"] = time.perf_counter() - began
+    return best
+
+
+def _fits(problem: AllocationProblem, pre: Preprocessed, began: float, limit: float, info: dict) -> bool:
+    """Is there time left to build an exact model at all (else the plan stands, with the floor bound)?"""
+    arcs = model_arcs(pre)
+    needed = info.get("seconds_per_arc", BUILD_SECONDS_PER_ARC) * arcs
+    left = limit - (time.perf_counter() - began)
+    if needed <= 0.5 * left:
+        return True
+    info["exact"] = f"skipped: building {arcs} arcs takes about {needed:.0f} s, {left:.0f} s left"
+    return False
 
 
 def _left(began: float, limit: float) -> float:
@@ -211,7 +256,13 @@ def _solve_once(
         m = build_paper(problem, agent_layer)
     else:
         energy_lb = energy_lower_bound(problem, pre, solver, threads, seconds, info)
+        left = seconds - (time.perf_counter() - built)
+        if info.get("seconds_per_arc", BUILD_SECONDS_PER_ARC) * model_arcs(pre) > 0.5 * left:
+            info["exact"] = "skipped: the arc model would take longer to build than the time left"
+            return SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), float("nan"), 0.0), None
+        building = time.perf_counter()
         m = build_strong(problem, pre, make_bounds(problem, pre, incumbent, energy_lb), agent_layer)
+        note_build(pre, time.perf_counter() - building, info)
         info.update(add_subtour_cuts(problem, m, threads, min(0.15 * seconds, 10.0)))
     if warm and start is not None:
         set_start(problem, pre, m, *start)
@@ -248,6 +299,8 @@ def _result(
     ]
     if not candidates:
         seconds = time.perf_counter() - began
+        if outcome.state != SolverStatus.INFEASIBLE:
+            outcome = dataclasses.replace(outcome, bound=_floor_or(outcome.bound, problem, info))
         if outcome.state == SolverStatus.INFEASIBLE:
             return _empty(
                 problem, SolverStatus.INFEASIBLE, outcome.bound, seconds, binding_limit(problem), **base
@@ -262,13 +315,14 @@ def _result(
         )
     # a tie goes to the heuristic: the solver then only confirmed (or restated) its plan
     (routes, plan), source = min(candidates, key=lambda c: (round(c[0][1].objective, 9), c[1] == "milp"))
-    bound = outcome.bound if np.isfinite(outcome.bound) else float("nan")
+    floor = _floor(problem, info)
+    bound = max(outcome.bound, floor) if np.isfinite(outcome.bound) else floor
     proved = outcome.state == SolverStatus.OPTIMAL and plan.objective <= outcome.objective + 1e-6 * max(
         1, abs(outcome.objective)
     )
     status = SolverStatus.OPTIMAL if proved else SolverStatus.FEASIBLE
     if proved:
-        bound = min(outcome.objective, plan.objective) if not np.isfinite(bound) else bound
+        bound = min(outcome.objective, plan.objective) if not np.isfinite(outcome.bound) else bound
     message = "" if source == "milp" else f"heuristic plan (solver state {outcome.state})"
     return AllocationResult(
         status,
@@ -285,6 +339,18 @@ def _result(
         message=message,
         **base,
     )
+
+
+def _floor(problem: AllocationProblem, info: dict) -> float:
+    """The always-finite floor bound, raised by the energy-only solve's energy when that ran."""
+    energy = max(info.get("floor_energy", 0.0), info.get("energy_lower_bound") or 0.0)
+    return problem.energy_weight * energy + problem.time_weight * info.get("floor_makespan", 0.0)
+
+
+def _floor_or(bound: float, problem: AllocationProblem, info: dict) -> float:
+    """A finite bound: the solver's when finite (and higher), else the floor."""
+    floor = _floor(problem, info)
+    return max(bound, floor) if np.isfinite(bound) else floor
 
 
 def _empty(

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -27,6 +27,7 @@ class Preprocessed:
     upward_closed: bool  # A >= 0: adding agents keeps a team valid
     energy_sp: np.ndarray  # (K, N, N) shortest energy paths
     time_sp: np.ndarray  # (K, N, N) shortest travel-time paths
+    floor_cache: dict = field(default_factory=dict)  # makespan floors by (earliest, tail), see _floors
 
 
 def preprocess(problem: AllocationProblem) -> Preprocessed:

@@ -189,8 +189,126 @@ def to_markdown(table: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
-def write_bench(df: pd.DataFrame, path: Path, meta: dict) -> None:
-    """data/bench/allocate.json: every solve and the summary."""
+def write_bench(
+    df: pd.DataFrame,
+    path: Path,
+    meta: dict,
+    peers: pd.DataFrame | None = None,
+    peer_names: Sequence[str] = (),
+) -> None:
+    """data/bench/allocate.json: every solve and the summary (and the peer runs, when there are any)."""
     records = df.replace({np.nan: None}).to_dict(orient="records")
     table = summary(df).replace({np.nan: None}).to_dict(orient="records")
-    write_result({"meta": meta, "runs": records, "summary": table}, path)
+    out: dict = {"meta": meta, "runs": records, "summary": table}
+    if peers is not None and len(peers):
+        out["peer_runs"] = peers.replace({np.nan: None}).to_dict(orient="records")
+        out["peer_summary"] = (
+            peer_summary(peers, peer_names).replace({np.nan: None}).to_dict(orient="records")
+        )
+    write_result(out, path)
+
+
+def run_peers(
+    families: Sequence[str],
+    sizes: list[int],
+    seeds: int,
+    time_limit_s: float,
+    peers: Sequence[str],
+    progress: Callable[[str], None] | None = None,
+) -> pd.DataFrame:
+    """capreq against routing peers on instances they apply to; one row per instance.
+
+    Every plan, capreq's and each peer's, is costed by capreq (C_d * energy + C_t * makespan of its
+    earliest schedule) and checked by `check_plan`; see `capreq.bench._peers` for how each peer
+    gets the objective.
+
+    Parameters
+    ----------
+    families : sequence of str
+        Routing families (`capreq.bench._peers.FAMILIES`: tsp, minsum, minmax, mixed, mixed_energy).
+    sizes : list of int
+        Task counts.
+    seeds : int
+        Instances per family and size.
+    time_limit_s : float
+        Seconds per solve, the same for capreq and every peer.
+    peers : sequence of {"ortools", "pyvrp"}
+        The peers (the `[bench]` extra).
+    progress : callable, optional
+        Called with one line per instance.
+
+    Returns
+    -------
+    DataFrame
+        Per instance: capreq's status, objective, bound, gap, seconds and check; per peer its
+        objective under capreq's objective, seconds, check, whether it optimised that objective
+        exactly, and capreq / peer.
+
+    Examples
+    --------
+    >>> from capreq.bench._peers import routing_instance
+    >>> routing_instance("tsp", 8, seed=0).fleet.tolist()
+    [1]
+    >>> table = run_peers(["tsp"], [8], 1, 5.0, ["ortools"])  # doctest: +SKIP
+    """
+    from capreq.bench._peers import PEERS, routing_instance
+
+    unknown = sorted(set(peers) - set(PEERS))
+    if unknown:
+        raise ValueError(f"unknown peer(s) {unknown}; choose from {sorted(PEERS)}")
+    rows = []
+    for family in families:
+        for m in sizes:
+            for seed in range(seeds):
+                problem = routing_instance(family, m, seed)
+                row = _capreq_row(problem, time_limit_s) | {"instance": f"{family}{m}_s{seed}"}
+                row |= {"family": family, "tasks": m}
+                for name in peers:
+                    plan = PEERS[name](problem, time_limit_s, seed)
+                    value = plan.objective if plan is not None else float("nan")
+                    row |= {
+                        f"{name}_objective": value,
+                        f"{name}_seconds": plan.seconds if plan is not None else float("nan"),
+                        f"{name}_checked": bool(plan is not None and plan.checked),
+                        f"{name}_exact": bool(plan is not None and plan.exact),
+                        f"{name}_ratio": row["objective"] / value if value > 0 else float("nan"),
+                    }
+                rows.append(row)
+                if progress:
+                    ratios = " ".join(f"{p} {row[f'{p}_ratio']:.4f}" for p in peers)
+                    progress(
+                        f"{row['instance']:>18} capreq {row['objective']:10.2f} gap {row['gap']:.4f} "
+                        f"{row['seconds']:5.1f} s | capreq/peer: {ratios}"
+                    )
+    return pd.DataFrame(rows)
+
+
+def _capreq_row(problem: AllocationProblem, time_limit_s: float) -> dict:
+    """capreq's default solve of one instance, timed from outside."""
+    began = time.perf_counter()
+    result = solve_allocation(problem, time_limit_s=time_limit_s)
+    return {
+        "status": result.status,
+        "objective": result.objective,
+        "bound": result.bound,
+        "gap": result.gap,
+        "seconds": time.perf_counter() - began,
+        "checked": not check_plan(problem, result) if result.has_plan else False,
+        "over_limit": (time.perf_counter() - began) / time_limit_s,
+    }
+
+
+def peer_summary(df: pd.DataFrame, peers: Sequence[str]) -> pd.DataFrame:
+    """Per family and size: capreq / the better peer (median and worst), capreq's gap, time over limit."""
+    better = df[[f"{p}_objective" for p in peers]].min(axis=1)
+    df = df.assign(vs_best=df["objective"] / better)
+    grouped = df.groupby(["family", "tasks"], sort=False)
+    return grouped.agg(
+        instances=("instance", "count"),
+        vs_best_median=("vs_best", "median"),
+        vs_best_max=("vs_best", "max"),
+        gap_max=("gap", "max"),
+        seconds_max=("seconds", "max"),
+        over_limit_max=("over_limit", "max"),
+        checked=("checked", "sum"),
+    ).reset_index()

@@ -161,13 +161,22 @@ def bench_allocate_command(
         "arc (capreq's single tightened MILP), strong (capreq's default).",
     ),
     out: Path = typer.Option(Path("data/bench/allocate.json"), help="Where the numbers go."),
+    peers: str = typer.Option(
+        "", help="Comma-separated routing peers on routing instances: ortools, pyvrp (the [bench] extra)."
+    ),
+    peer_sizes: str = typer.Option("20,50", "--peer-sizes", help="Task counts of the routing instances."),
+    peer_families: str = typer.Option(
+        "tsp,minsum,minmax,mixed,mixed_energy",
+        "--peer-families",
+        help="Routing families to run the peers on.",
+    ),
 ) -> None:
     """Time to optimal / gap at the limit: the plain paper model vs capreq's default, same run."""
     # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from rich.console import Console
 
     from capreq.allocate import FORMULATIONS
-    from capreq.bench.allocate import run_bench, summary, to_markdown, write_bench
+    from capreq.bench.allocate import peer_summary, run_bench, run_peers, summary, to_markdown, write_bench
 
     console = Console()
     size_list = [int(s) for s in sizes.split(",") if s.strip()]
@@ -181,9 +190,17 @@ def bench_allocate_command(
             f"unknown formulation(s) {unknown}; choose from {list(FORMULATIONS)}", param_hint="--formulations"
         )
     chosen = [f for f in form_list if f in FORMULATIONS]  # all of them (checked above), as Formulations
+    peer_list, peer_table = [p.strip() for p in peers.split(",") if p.strip()], None
+    family_list = [f.strip() for f in peer_families.split(",") if f.strip()]
+    if peer_list:
+        _check_peers(peer_list, family_list)
     df = run_bench(size_list, seeds, time_limit, solver_list, chosen, progress=console.print)
     table = summary(df)
     console.print(to_markdown(table))
+    if peer_list:
+        peer_size_list = [int(s) for s in peer_sizes.split(",") if s.strip()]
+        peer_table = run_peers(family_list, peer_size_list, seeds, time_limit, peer_list, console.print)
+        console.print(to_markdown(peer_summary(peer_table, peer_list)))
     write_bench(
         df,
         out,
@@ -196,9 +213,34 @@ def bench_allocate_command(
             "cpus": os.cpu_count(),
             "machine": platform.platform(),
             "note": "shared machine: absolute times are noisy",
+            "peers": peer_list,
+            "peer_families": family_list if peer_list else [],
         },
+        peer_table,
+        peer_list,
     )
     console.print(f"wrote {out}")
+
+
+def _check_peers(peer_list: list[str], family_list: list[str]) -> None:
+    """Name an unknown peer or family, or a peer that is not installed, before any solve."""
+    import importlib.util
+
+    from capreq.bench._peers import FAMILIES, PEERS
+
+    unknown = sorted(set(peer_list) - set(PEERS))
+    if unknown:
+        raise typer.BadParameter(
+            f"unknown peer(s) {unknown}; choose from {sorted(PEERS)}", param_hint="--peers"
+        )
+    bad = sorted(set(family_list) - set(FAMILIES))
+    if bad:
+        raise typer.BadParameter(
+            f"unknown famil(ies) {bad}; choose from {list(FAMILIES)}", param_hint="--peer-families"
+        )
+    missing = [p for p in peer_list if importlib.util.find_spec(p) is None]
+    if missing:
+        raise typer.BadParameter(f"{missing} not installed: pip install -e '.[bench]'", param_hint="--peers")
 
 
 def register(app: typer.Typer, bench_app: typer.Typer) -> None:
