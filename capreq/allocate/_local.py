@@ -363,7 +363,10 @@ class _Team(_Engine):
             x, y = nodes[p], nodes[p + 1]
             added = self.spend[k][x][task] + self.spend[k][task][y] - (self.spend[k][x][y] if tour else 0.0)
             leave = 0.0 if x == self.s else starts[x] + self.stay[k][x]
-            price = self.cd * added + self.ct * (leave + self.travel[k][x][task])
+            arrive = leave + self.travel[k][x][task]
+            onward = arrive + self.stay[k][task] + self.travel[k][task][y]  # at y, if nobody waits here
+            was = starts[y] if y != self.u else onward  # a later start of y delays y's whole team
+            price = self.cd * added + self.ct * (arrive + 2.0 * max(0.0, onward - was))
             if best is None or price < best[0]:
                 best = (price, a, p)
         return best

@@ -29,7 +29,8 @@ from capreq.status import SolverStatus
 Formulation = Literal["strong", "arc", "paper"]
 FORMULATIONS: tuple[Formulation, ...] = ("strong", "arc", "paper")
 DEFAULT_FORMULATION: Formulation = "strong"
-LOCAL_SHARE = 0.3  # of the time limit the plan-level search may use (it stops earlier on small plans)
+HEURISTIC_SHARE = 0.1  # of the time limit the greedy and annealing may use (small plans stop earlier)
+LOCAL_SHARE = 0.4  # the plan-level search may run until this share of the time limit has passed
 
 
 def solve_allocation(
@@ -68,7 +69,8 @@ def solve_allocation(
     warm_start : bool, optional
         Start the MILP from the heuristic plan (default: yes, except for "paper").
     heuristic_seconds : float, optional
-        Time guard of the heuristic (default: a quarter of `time_limit_s`).
+        Time guard of the heuristic (default: a tenth of `time_limit_s`); the plan search after it
+        runs until 40 % of `time_limit_s` has passed at most.
     seed : int, default 0
         Seed of the heuristic's and the sweep's random choices: the same seed gives the same plan.
 
@@ -118,7 +120,7 @@ def solve_allocation(
     warm = (formulation != "paper") if warm_start is None else warm_start
     pre = preprocess(problem)
     info: dict = {"preprocess_seconds": time.perf_counter() - began, "threads": threads}
-    budget = heuristic_seconds if heuristic_seconds is not None else 0.25 * time_limit_s
+    budget = heuristic_seconds if heuristic_seconds is not None else HEURISTIC_SHARE * time_limit_s
     heur = heuristic_plan(problem, pre, seconds=budget, rng=np.random.default_rng(seed))
     best = _admissible(problem, heur.routes, heur.plan) if heur is not None else None
     info["heuristic_objective"] = best[1].objective if best else None

@@ -15,6 +15,7 @@ duration cost (exact for one agent, the sum of route durations for several), the
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -85,25 +86,29 @@ def _nearest_tour(dist: np.ndarray, n_tasks: int) -> float:
 
 
 def evaluate(problem: AllocationProblem, tours: list[list[int]], seconds: float, exact: bool) -> PeerPlan:
-    """Cost task tours (no depots) under capreq's objective and run `check_plan` on them."""
-    from capreq.allocate._decode import schedule  # the same earliest schedule solve_allocation uses
+    """Cost task tours (no depots) under capreq's objective and run `check_plan` on them.
 
-    routes = [(0, [problem.start, *tour, problem.terminal]) for tour in tours if tour]
-    plan = schedule(problem, routes)
+    One agent per task means nobody waits: each task starts when its agent arrives.
+    """
+    k, s, u = 0, problem.start, problem.terminal
+    routes = [(k, [s, *tour, u]) for tour in tours if tour]
+    starts = np.full(problem.n_tasks, np.nan)
+    teams = np.zeros((1, problem.n_tasks), dtype=np.int64)
+    energy, makespan = 0.0, 0.0
+    for _, path in routes:
+        clock = 0.0
+        for a, b in itertools.pairwise(path):
+            clock += problem.travel_time[k, a, b] + (problem.task_time[k, a] if a != s else 0.0)
+            energy += problem.travel_energy[k, a, b]
+            if b != u:
+                starts[b], teams[k, b] = clock, teams[k, b] + 1
+        makespan = max(makespan, clock)
+    objective = problem.energy_weight * energy + problem.time_weight * makespan
     result = AllocationResult(
-        SolverStatus.FEASIBLE,
-        plan.objective,
-        float("nan"),
-        float("nan"),
-        seconds,
-        plan.teams,
-        routes,
-        plan.start_times,
-        plan.makespan,
-        plan.energy,
+        SolverStatus.FEASIBLE, objective, np.nan, np.nan, seconds, teams, routes, starts, makespan, energy
     )
     checked = not check_plan(problem, result)
-    return PeerPlan(plan.objective if checked else float("nan"), seconds, checked, exact, routes)
+    return PeerPlan(objective if checked else float("nan"), seconds, checked, exact, routes)
 
 
 def _limited(problem: AllocationProblem) -> bool:

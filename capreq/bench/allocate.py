@@ -128,6 +128,7 @@ def run_bench(
     [['case_study', 'paper', 'optimal'], ['case_study', 'strong', 'optimal'], ...]
     """
     formulations = formulations or ["paper", DEFAULT_FORMULATION]
+    _load_solvers()
     rows = []
     for name, problem in instances(sizes, seeds):
         for solver in solvers:
@@ -160,6 +161,12 @@ def run_bench(
                         f"obj {row['objective']:9.2f} gap {row['gap']:.4f} {row['seconds']:6.1f} s"
                     )
     return pd.DataFrame(rows)
+
+
+def _load_solvers() -> None:
+    """Import cvxpy then PuLP once, so the first solve timed does not carry their import."""
+    import cvxpy  # noqa: F401  # before pulp, as capreq.allocate does (else OSQP segfaults)
+    import pulp  # noqa: F401
 
 
 def summary(df: pd.DataFrame) -> pd.DataFrame:
@@ -256,6 +263,7 @@ def run_peers(
     unknown = sorted(set(peers) - set(PEERS))
     if unknown:
         raise ValueError(f"unknown peer(s) {unknown}; choose from {sorted(PEERS)}")
+    _load_solvers()
     rows = []
     for family in families:
         for m in sizes:
