@@ -122,6 +122,9 @@ def solve_allocation(
     info: dict = {"preprocess_seconds": time.perf_counter() - began, "threads": threads}
     budget = heuristic_seconds if heuristic_seconds is not None else HEURISTIC_SHARE * time_limit_s
     heur = heuristic_plan(problem, pre, seconds=budget, rng=np.random.default_rng(seed))
+    if heur is None:  # tight batteries: keep drawing orders until the plan search's share is spent
+        more = LOCAL_SHARE * time_limit_s - (time.perf_counter() - began)
+        heur = heuristic_plan(problem, pre, seconds=more, rng=np.random.default_rng([seed, 3]))
     best = _admissible(problem, heur.routes, heur.plan) if heur is not None else None
     info["heuristic_objective"] = best[1].objective if best else None
     info["heuristic_seconds"] = time.perf_counter() - began - info["preprocess_seconds"]

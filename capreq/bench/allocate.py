@@ -176,7 +176,10 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     out = grouped.agg(
         instances=("instance", "count"),
         optimal=("status", lambda s: int((s == SolverStatus.OPTIMAL).sum())),
-        milp_found_plan=("milp_state", lambda s: int(s.map(lambda v: SolverStatus(v).has_solution).sum())),
+        milp_found_plan=(
+            "milp_state",
+            lambda s: int(s.map(lambda v: bool(v) and SolverStatus(v).has_solution).sum()),
+        ),
         beat_heuristic=("source", lambda s: int((s == "milp").sum())),  # strictly better
         median_s=("seconds", "median"),
         mean_gap=("gap", "mean"),
