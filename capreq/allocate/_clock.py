@@ -2,7 +2,8 @@
 
 PuLP builds models in Python, row by row, so on a 50-task fleet building the arc model alone can take
 longer than the whole time limit. Before a build the solve compares its expected seconds with the
-time left; after a build the measured rate replaces the prior for the rest of the call.
+time left; a probe at the start of the call measures the machine's current speed, and after a
+build the measured rate replaces the estimate when it is slower.
 """
 
 from __future__ import annotations
@@ -10,6 +11,8 @@ from __future__ import annotations
 from capreq.allocate._teams import Preprocessed
 
 BUILD_SECONDS_PER_ARC = 2e-3  # a prior: 30 tasks and 1,000 arcs took 2-6 s on a loaded 2-core machine
+PROBE_SHARE = 0.1  # seconds per arc of a build / seconds of the calibration probe
+MIN_SECONDS_PER_ARC = 3e-4  # no faster than this, whatever the probe says
 
 
 def model_arcs(pre: Preprocessed) -> int:
@@ -22,3 +25,23 @@ def note_build(pre: Preprocessed, seconds: float, info: dict) -> None:
     if seconds > 0:
         rate = seconds / max(1, model_arcs(pre))
         info["seconds_per_arc"] = max(rate, info.get("seconds_per_arc", 0.0))
+
+
+def calibrate(info: dict) -> None:
+    """Measure this machine's current PuLP speed: 50 rows of a tiny model, scaled to a per-arc rate.
+
+    A model build costs about a tenth of this probe per arc (measured for the arc model at 10 and
+    20 tasks); on a shared machine the probe sees the load of the moment, which a fixed prior cannot.
+    """
+    import time
+
+    from capreq.allocate._pulp import import_pulp
+
+    pulp = import_pulp()
+    began = time.perf_counter()
+    lp = pulp.LpProblem("probe", pulp.LpMinimize)
+    x = [lp.add_variable(f"x{i}", 0, 1) for i in range(25)]
+    for i in range(50):
+        lp += pulp.lpSum(x[(i + j) % 25] * (j + 1.0) for j in range(5)) <= 3, f"r{i}"
+    probe = time.perf_counter() - began
+    info["seconds_per_arc"] = max(PROBE_SHARE * probe, MIN_SECONDS_PER_ARC, info.get("seconds_per_arc", 0.0))

@@ -180,7 +180,10 @@ def _relaxation(
         ):
             return Relaxed(bounds, columns, relaxation, None)
     else:
-        least = energy_lower_bound(problem, pre, solver, threads, 10 * seconds, info) or 0.0
+        if time.perf_counter() > deadline:
+            return None
+        left = deadline - time.perf_counter()  # the energy-only model is built only if it fits this
+        least = energy_lower_bound(problem, pre, solver, threads, left, info) or 0.0
     if time.perf_counter() > deadline:
         return None
     return _shrunk(problem, pre, incumbent, least, threads, deadline)

@@ -31,7 +31,7 @@ def energy_lower_bound(
     if "energy_lower_bound" in info:  # the agent-layer re-solve reuses the first solve's bound
         return info["energy_lower_bound"]
     began = time.perf_counter()
-    if info.get("seconds_per_arc", BUILD_SECONDS_PER_ARC) * model_arcs(pre) > 0.3 * seconds:
+    if info.get("seconds_per_arc", BUILD_SECONDS_PER_ARC) * model_arcs(pre) > 0.5 * seconds:
         info["energy_bound"] = "skipped: the model would take too long to build"
         return None
     energy_only = dataclasses.replace(problem, time_weight=0.0)

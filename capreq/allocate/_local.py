@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterator
 
 import numpy as np
 
@@ -28,7 +27,7 @@ from capreq.allocate._problem import TOL, AllocationProblem
 from capreq.allocate._teams import Preprocessed
 
 STEPS_PER_TASK = 400  # ruin-and-recreate steps per task (50 tasks: 20,000 steps)
-TEAM_STEPS_PER_TASK = 40  # the team engine schedules every candidate, so it takes fewer
+TEAM_STEPS_PER_TASK = 20  # the team engine schedules every candidate, so it takes fewer
 MAX_RUIN = 12  # most tasks removed in one step
 TEMPERATURE = 0.005  # starting temperature, a share of the start plan's cost, cooling to zero
 
@@ -47,7 +46,7 @@ def improve(
     if problem.n_tasks < 2 or not routes:
         return None
     types = [k for k, n in enumerate(problem.fleet) for _ in range(int(n))]
-    solo = _solo_types(problem, pre)
+    solo = solo_types(problem, pre)
     engine: _Engine = (_Solo if solo is not None else _Team)(problem, pre, types, solo)
     tours = engine.assign(routes)
     if tours is None:
@@ -60,7 +59,7 @@ def improve(
     return out, schedule(problem, out)
 
 
-def _solo_types(problem: AllocationProblem, pre: Preprocessed) -> list[set[int]] | None:
+def solo_types(problem: AllocationProblem, pre: Preprocessed) -> list[set[int]] | None:
     """Per task the types one agent of which serves it alone, if every minimal team is one agent."""
     needs = problem.needs_team()
     out: list[set[int]] = []
@@ -165,6 +164,17 @@ class _Engine:
 class _Solo(_Engine):
     """One agent per task: routes are independent, their energy and duration additive over legs."""
 
+    def __init__(
+        self, problem: AllocationProblem, pre: Preprocessed, types: list[int], solo: list[set[int]] | None
+    ) -> None:
+        """The shared tables, and per type whether task-to-task legs are symmetric (for 2-opt)."""
+        super().__init__(problem, pre, types, solo)
+        m = problem.n_tasks
+        self.symmetric = [
+            bool(np.allclose(e[:m, :m], e[:m, :m].T) and np.allclose(t[:m, :m], t[:m, :m].T))
+            for e, t in zip(problem.travel_energy, problem.travel_time, strict=True)
+        ]
+
     def leg(self, k: int, a: int, b: int) -> tuple[float, float]:
         """Energy and time of going a -> b and serving b (if b is a task)."""
         t = self.travel[k][a][b] + (self.stay[k][b] if b != self.u else 0.0)
@@ -225,42 +235,63 @@ class _Solo(_Engine):
         return True
 
     def polish(self, tours: Tours, deadline: float) -> Tours:
-        """2-opt and or-opt (segments of 1-3 tasks) inside each tour until nothing improves it."""
-        for a, tour in enumerate(tours):
-            k = self.types[a]
-            value = self._tour_cost(a, tour)
+        """2-opt (symmetric legs) and or-opt (segments of 1-3 tasks) in each tour until neither helps.
+
+        Each move is priced in O(1) from the legs it adds and removes (task times do not change).
+        """
+        for a in range(len(tours)):
             improved = True
-            while improved and len(tour) > 2 and time.perf_counter() < deadline:
-                improved = False
-                for cand in self._neighbours(tour):
-                    e, t = self.totals(a, cand)
-                    if e > self.limit[k] or t > self.horizon:
-                        continue
-                    v = self._tour_cost(a, cand)
-                    if v < value - TOL * max(1.0, abs(value)):
-                        tour, value, improved = cand, v, True
-                        break
-            tours[a] = tour
+            while improved and len(tours[a]) > 2 and time.perf_counter() < deadline:
+                improved = self._two_opt(a, tours) or self._or_opt(a, tours)
         return tours
 
-    def _tour_cost(self, a: int, tour: list[int]) -> float:
-        """The tour's own C_d * energy + C_t * duration (makespan is the longest: shorter never hurts)."""
-        e, t = self.totals(a, tour)
-        return self.cd * e + self.ct * t
+    def _fits(self, k: int, energy: float, duration: float) -> bool:
+        """Within the battery and the deadline?"""
+        return energy <= self.limit[k] and duration <= self.horizon
 
-    @staticmethod
-    def _neighbours(tour: list[int]) -> Iterator[list[int]]:
-        """Every 2-opt reversal, then every move of a segment of 1-3 tasks elsewhere (lazily)."""
-        n = len(tour)
-        for i in range(n - 1):
-            for j in range(i + 2, n + 1):
-                yield tour[:i] + tour[i:j][::-1] + tour[j:]
+    def _two_opt(self, a: int, tours: Tours) -> bool:
+        """Apply the first improving reversal of tours[a] (symmetric task-to-task legs only)."""
+        k = self.types[a]
+        if not self.symmetric[k]:
+            return False
+        e, t, cd, ct = self.spend[k], self.travel[k], self.cd, self.ct
+        nodes = [self.s, *tours[a], self.u]
+        energy, duration = self.totals(a, tours[a])
+        n = len(tours[a])
+        for i in range(1, n):
+            a0, a1 = nodes[i - 1], nodes[i]
+            for j in range(i + 1, n + 1):
+                b0, b1 = nodes[j], nodes[j + 1]
+                de = e[a0][b0] + e[a1][b1] - e[a0][a1] - e[b0][b1]
+                dt = t[a0][b0] + t[a1][b1] - t[a0][a1] - t[b0][b1]
+                if cd * de + ct * dt < -1e-9 and self._fits(k, energy + de, duration + dt):
+                    tours[a] = nodes[1:i] + nodes[i : j + 1][::-1] + nodes[j + 1 : -1]
+                    return True
+        return False
+
+    def _or_opt(self, a: int, tours: Tours) -> bool:
+        """Apply the first improving move of a segment of 1-3 tasks elsewhere in tours[a]."""
+        k = self.types[a]
+        e, t, cd, ct = self.spend[k], self.travel[k], self.cd, self.ct
+        nodes = [self.s, *tours[a], self.u]
+        energy, duration = self.totals(a, tours[a])
+        n = len(tours[a])
         for length in (1, 2, 3):
-            for i in range(n - length + 1):
-                seg, rest = tour[i : i + length], tour[:i] + tour[i + length :]
-                for p in range(len(rest) + 1):
-                    if p != i:
-                        yield rest[:p] + seg + rest[p:]
+            for i in range(1, n - length + 2):
+                first, last = nodes[i], nodes[i + length - 1]
+                prev, nxt = nodes[i - 1], nodes[i + length]
+                de0 = e[prev][nxt] - e[prev][first] - e[last][nxt]
+                dt0 = t[prev][nxt] - t[prev][first] - t[last][nxt]
+                for p in [*range(0, i - 1), *range(i + length, n + 1)]:
+                    x, y = nodes[p], nodes[p + 1]
+                    de = de0 + e[x][first] + e[last][y] - e[x][y]
+                    dt = dt0 + t[x][first] + t[last][y] - t[x][y]
+                    if cd * de + ct * dt < -1e-9 and self._fits(k, energy + de, duration + dt):
+                        seg, rest = nodes[i : i + length], nodes[:i] + nodes[i + length :]
+                        at = p + 1 if p < i else p + 1 - length
+                        tours[a] = (rest[:at] + seg + rest[at:])[1:-1]
+                        return True
+        return False
 
 
 class _Team(_Engine):

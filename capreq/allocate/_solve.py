@@ -9,14 +9,14 @@ from typing import Any, Literal
 
 import numpy as np
 
-from capreq.allocate._clock import BUILD_SECONDS_PER_ARC, model_arcs, note_build
+from capreq.allocate._clock import BUILD_SECONDS_PER_ARC, calibrate, model_arcs, note_build
 from capreq.allocate._cuts import add_subtour_cuts
 from capreq.allocate._decode import Route, Schedule, over_energy, schedule
 from capreq.allocate._decompose import solve_decomposed
 from capreq.allocate._diagnose import binding_limit
 from capreq.allocate._energy_bound import energy_lower_bound
 from capreq.allocate._heuristic import heuristic_plan
-from capreq.allocate._local import improve
+from capreq.allocate._local import improve, solo_types
 from capreq.allocate._lower import floor_parts
 from capreq.allocate._milp import build_paper, make_bounds, milp_routes, set_start
 from capreq.allocate._problem import TOL, AllocationProblem, AllocationResult, relative_gap
@@ -30,7 +30,8 @@ Formulation = Literal["strong", "arc", "paper"]
 FORMULATIONS: tuple[Formulation, ...] = ("strong", "arc", "paper")
 DEFAULT_FORMULATION: Formulation = "strong"
 HEURISTIC_SHARE = 0.1  # of the time limit the greedy and annealing may use (small plans stop earlier)
-LOCAL_SHARE = 0.4  # the plan-level search may run until this share of the time limit has passed
+LOCAL_SHARE = 0.7  # one agent per task: the plan search runs until this share of the limit has passed
+TEAM_LOCAL_SHARE = 0.3  # synchronised teams: the exact side proves more there, so the search stops sooner
 
 
 def solve_allocation(
@@ -70,7 +71,7 @@ def solve_allocation(
         Start the MILP from the heuristic plan (default: yes, except for "paper").
     heuristic_seconds : float, optional
         Time guard of the heuristic (default: a tenth of `time_limit_s`); the plan search after it
-        runs until 40 % of `time_limit_s` has passed at most.
+        runs until 70 % (one agent per task) or 30 % (teams) of `time_limit_s` has passed at most.
     seed : int, default 0
         Seed of the heuristic's and the sweep's random choices: the same seed gives the same plan.
 
@@ -120,15 +121,17 @@ def solve_allocation(
     warm = (formulation != "paper") if warm_start is None else warm_start
     pre = preprocess(problem)
     info: dict = {"preprocess_seconds": time.perf_counter() - began, "threads": threads}
+    calibrate(info)
     budget = heuristic_seconds if heuristic_seconds is not None else HEURISTIC_SHARE * time_limit_s
     heur = heuristic_plan(problem, pre, seconds=budget, rng=np.random.default_rng(seed))
     if heur is None:  # tight batteries: keep drawing orders until the plan search's share is spent
-        more = LOCAL_SHARE * time_limit_s - (time.perf_counter() - began)
+        more = TEAM_LOCAL_SHARE * time_limit_s - (time.perf_counter() - began)
         heur = heuristic_plan(problem, pre, seconds=more, rng=np.random.default_rng([seed, 3]))
     best = _admissible(problem, heur.routes, heur.plan) if heur is not None else None
     info["heuristic_objective"] = best[1].objective if best else None
     info["heuristic_seconds"] = time.perf_counter() - began - info["preprocess_seconds"]
-    best = _local_search(problem, pre, best, began + LOCAL_SHARE * time_limit_s, seed, info)
+    share = LOCAL_SHARE if solo_types(problem, pre) is not None else TEAM_LOCAL_SHARE
+    best = _local_search(problem, pre, best, began + share * time_limit_s, seed, info)
     info["floor_energy"], info["floor_makespan"] = floor_parts(problem, pre)
     info["floor_bound"] = (
         problem.energy_weight * info["floor_energy"] + problem.time_weight * info["floor_makespan"]
