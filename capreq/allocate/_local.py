@@ -43,16 +43,20 @@ def improve(
     steps: int | None = None,
 ) -> tuple[list[Route], Schedule] | None:
     """A plan at least as good as `routes` (None when `routes` cannot be improved on or is empty)."""
-    if problem.n_tasks < 2 or not routes:
-        return None
     types = [k for k, n in enumerate(problem.fleet) for _ in range(int(n))]
     solo = solo_types(problem, pre)
+    if problem.n_tasks < 2 or (not routes and solo is None):
+        return None
     engine: _Engine = (_Solo if solo is not None else _Team)(problem, pre, types, solo)
     tours = engine.assign(routes)
     if tours is None:
         return None
+    built = not routes  # no plan to start from (tight batteries): insert every task into empty tours
+    if built and not engine.recreate(tours, [int(i) for i in np.flatnonzero(problem.needs_team())], rng):
+        return None
     per = STEPS_PER_TASK if solo is not None else TEAM_STEPS_PER_TASK
     best = _search(engine, tours, steps if steps is not None else per * problem.n_tasks, deadline, rng)
+    best = tours if best is None and built else best
     if best is None:
         return None
     out = [(types[a], [problem.start, *tour, problem.terminal]) for a, tour in enumerate(best) if tour]

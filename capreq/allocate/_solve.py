@@ -203,11 +203,10 @@ def _local_search(
 ) -> tuple[list[Route], Schedule] | None:
     """The heuristic plan improved by ruin and recreate (capreq.allocate._local), when it is better."""
     began = time.perf_counter()
-    if best is not None:
-        found = improve(problem, pre, best[0], deadline, np.random.default_rng([seed, 2]))
-        found = _admissible(problem, *found) if found is not None else None
-        if found is not None and found[1].objective < best[1].objective:
-            best = found
+    found = improve(problem, pre, best[0] if best else [], deadline, np.random.default_rng([seed, 2]))
+    found = _admissible(problem, *found) if found is not None else None
+    if found is not None and (best is None or found[1].objective < best[1].objective):
+        best = found
     info["local_objective"] = best[1].objective if best else None
     info["local_seconds"] = time.perf_counter() - began
     return best
