@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import math
 import time
 from collections import Counter
 from dataclasses import dataclass
@@ -154,7 +155,7 @@ def _relaxation(
     threads: int,
     seconds: float,
     info: dict,
-    deadline: float,
+    deadline: float = math.inf,
 ) -> Relaxed | None:
     """Route columns and their relaxation over the longest horizon whose routes can be listed.
 
