@@ -58,6 +58,7 @@ def stage_config(config: ExperimentConfig, stage: str) -> dict[str, Any]:
         # Trials depend on each task's kind, not on its threshold or sampling rules (the teams digest
         # covers those), and not on how many worker processes ran them.
         dump["tasks"] = [{"name": t["name"], "kind": t["kind"]} for t in dump["tasks"]]
+    if "sim" in dump:  # simulate and execute: the worker count changes no outcome
         dump["sim"] = {k: v for k, v in dump["sim"].items() if k != "workers"}
     return dump
 

@@ -7,8 +7,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from capreq.allocate import AllocationProblem, solve_allocation
-from capreq.config import parse_config
+from capreq.allocate import AllocationProblem, AllocationResult, check_plan, solve_allocation
+from capreq.config import example_config, parse_config
 from capreq.experiment._execute import execute_plan
 
 
@@ -87,3 +87,70 @@ def test_real_simulator_runs_the_plan() -> None:
     config, problem, result = chain_setup()
     table, mission = execute_plan(config, problem, result, seed=0)
     assert len(table) == 2 and np.isfinite(mission) and mission > 30.0
+
+
+def team_setup(slow_first: bool):
+    """'look' (10 m) needs the scout (1 m/s) and the lifter (0.5 m/s); the lifter then does 'fetch' (20 m).
+
+    The scout reaches look at 10 s, the lifter at 20 s; the plan (valid by check_plan) starts look at
+    20 s and fetch at 20 + 3.5 + 20 = 43.5 s. `slow_first` lists the lifter's route first.
+    """
+    config = example_config()
+    nodes = np.array([10.0, 20.0, 0.0, 0.0])  # look, fetch, s, u
+    metres = np.abs(nodes[:, None] - nodes[None])
+    travel = np.stack([metres / 1.0, metres / 0.5])
+    problem = AllocationProblem(
+        np.array([[1.0, 1.0], [0.0, 1.0]]),  # P: both types; ML: the lifter
+        np.array([[2.0, 0.0], [0.0, 1.0]]),  # look needs P 2 (both), fetch ML 1
+        np.array([1, 1]),
+        travel,
+        np.array([[3.5, 15.0], [3.5, 15.0]]),
+        travel,
+        np.array([1e3, 1e3]),
+        task_names=("look", "fetch"),
+        agent_types=("scout", "lifter"),
+    )
+    routes = [(0, [2, 0, 3]), (1, [2, 0, 1, 3])]
+    plan = AllocationResult(
+        "optimal", 198.5, 198.5, 0.0, 0.0, np.array([[1, 0], [1, 1]]), routes[::-1] if slow_first else routes,
+        np.array([20.0, 43.5]), 98.5, energy=100.0,
+    )  # fmt: skip
+    assert check_plan(problem, plan) == []
+    return config, problem, plan
+
+
+@pytest.mark.parametrize("slow_first", [False, True])
+def test_a_team_task_starts_at_its_last_arrival(slow_first: bool) -> None:
+    """look starts at 20 s (the lifter), not 10 s (the scout); by hand with look 2.5 s and fetch 18.5 s:
+    look ends 22.5, the scout is home at 32.5; the lifter reaches fetch at 42.5, ends it at 61 and
+    is home at 61 + 40 = 101 s."""
+    config, problem, plan = team_setup(slow_first)
+    table, mission = execute_plan(config, problem, plan, seed=0, simulate=stub({"look": 2.5, "fetch": 18.5}))
+    assert table["task"].tolist() == ["look", "fetch"]
+    assert table["team_id"].tolist() == ["1-1", "0-1"]
+    assert table["start_s"].tolist() == pytest.approx([20.0, 42.5])
+    assert table["finish_s"].tolist() == pytest.approx([22.5, 61.0])
+    assert table["planned_start_s"].tolist() == [20.0, 43.5]
+    assert table["met"].tolist() == [True, False]  # thresholds 3.5 s and 15 s
+    assert mission == pytest.approx(101.0)
+
+
+def test_the_last_agent_home_sets_the_mission_time() -> None:
+    """With a long look (50 s) and a quick fetch (1 s) the lifter is still last: 70 + 20 + 1 + 40 = 131 s;
+    the scout alone would be home at 80 s."""
+    config, problem, plan = team_setup(slow_first=False)
+    _, mission = execute_plan(config, problem, plan, seed=0, simulate=stub({"look": 50.0, "fetch": 1.0}))
+    assert mission == pytest.approx(131.0)
+
+
+def test_a_team_plan_on_the_real_simulator() -> None:
+    """The simulator's own durations, chained by hand: look at 20 s, fetch 20 s after look ends,
+    home 40 s after fetch ends (or after the 60 s time cap for a trial that does not finish)."""
+    config, problem, plan = team_setup(slow_first=False)
+    table, mission = execute_plan(config, problem, plan, seed=1)
+    look, fetch = table.set_index("task").loc["look"], table.set_index("task").loc["fetch"]
+    assert look.start_s == 20.0 and look.finish_s == 20.0 + look.duration_s
+    assert fetch.start_s == pytest.approx(look.finish_s + 20.0)
+    assert fetch.finish_s == pytest.approx(fetch.start_s + fetch.duration_s)
+    assert mission == pytest.approx(max(fetch.finish_s + 40.0, look.finish_s + 10.0))
+    assert 0 < look.duration_s <= config.sim.time_cap_s and 0 < fetch.duration_s <= config.sim.time_cap_s
