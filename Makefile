@@ -15,7 +15,7 @@ export PREFECT_LOGGING_LEVEL ?= WARNING
 export RERUN_ANALYTICS := 0
 export MPLBACKEND := Agg
 
-.PHONY: run test lint format bench ui picture clean
+.PHONY: run test lint format bench ui picture clean mutation
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -46,6 +46,12 @@ bench: $(STAMP)
 	$(BIN)/capreq bench sim
 	$(BIN)/capreq bench allocate --quick
 	$(BIN)/capreq bench pipeline
+
+# Mutation testing of the checker, labels, the reduction, execution and the stage keys, one module at
+# a time (CPU-heavy: tens of minutes); kill rates to data/bench/mutation.json (docs/development.md).
+mutation: $(STAMP)
+	rm -rf mutants
+	$(BIN)/python -m tests.mutation
 
 # The Prefect UI on this project's runs (.prefect/), offline, at http://127.0.0.1:4200.
 ui: $(STAMP)

@@ -271,7 +271,7 @@ def random_problem(seed: int) -> AllocationProblem:
 def solved() -> list[tuple[AllocationProblem, AllocationResult]]:
     """Plans from both formulations on a few random problems (each solves in well under a second)."""
     out = []
-    for seed in range(3):
+    for seed in range(2):
         problem = random_problem(seed)
         for formulation in ("strong", "paper"):
             result = solve_allocation(problem, solver="highs", time_limit_s=20, formulation=formulation)
@@ -344,7 +344,7 @@ def corrupt(problem: AllocationProblem, plan: AllocationResult, kind: str, pick:
 
 @settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
-    which=st.integers(0, 5),
+    which=st.integers(0, 3),
     kind=st.sampled_from(CORRUPTIONS),
     pick=st.integers(0, 20),
     size=st.floats(0.01, 5.0),

@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
 import pytest
 from PIL import Image
 
+from capreq.allocate import AllocationProblem, AllocationResult
 from capreq.errors import DataError
 from capreq.model import CapabilityModel
 from capreq.viz._figures import (
@@ -90,16 +91,23 @@ def test_plan_map_draws_each_agent_type_route_in_its_colour(tmp_path: Path) -> N
     xy = np.array([[10.0, 10.0], [20.0, 20.0], [0.0, 0.0]])
     nodes = np.vstack([xy, xy[-1:]])
     travel = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1)[None].repeat(2, axis=0)
-    problem = SimpleNamespace(
-        requirements=np.zeros((1, 2)),
-        travel_time=travel,
-        task_time=np.ones((2, 2)),
+    problem = AllocationProblem(
+        np.ones((1, 2)),
+        np.zeros((1, 2)),
+        [1, 1],
+        travel,
+        np.ones((2, 2)),
+        travel_energy=travel,
+        energy_limit=[1e3, 1e3],
         agent_types=("walker", "runner"),
         task_names=("near", "far"),
     )
-    result = SimpleNamespace(
-        has_plan=True,
-        status="optimal",
+    result = AllocationResult(
+        "optimal",
+        0.0,
+        0.0,
+        0.0,
+        0.0,
         teams=np.array([[1, 0], [0, 1]]),
         routes=[(0, [2, 0, 3]), (1, [2, 1, 3])],
         start_times=np.array([14.0, 28.0]),
@@ -110,9 +118,7 @@ def test_plan_map_draws_each_agent_type_route_in_its_colour(tmp_path: Path) -> N
     palette = type_colors(("walker", "runner"))
     assert count_colour(image, palette["walker"], 30) > 100
     assert count_colour(image, palette["runner"], 30) > 100
-    only_walker = plan_scene(
-        {"locations": xy}, problem, SimpleNamespace(**{**result.__dict__, "routes": [(0, [2, 0, 3])]})
-    )
+    only_walker = plan_scene({"locations": xy}, problem, dataclasses.replace(result, routes=[(0, [2, 0, 3])]))
     image = pixels(plan_map(only_walker, tmp_path / "walker.png"))
     assert count_colour(image, palette["runner"], 30) < 20
 

@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from capreq.allocate import AllocationProblem, AllocationResult
 from capreq.errors import DataError
 from capreq.model import CapabilityModel
+from capreq.status import SolverStatus
 from capreq.trials._record import Block, TrialEvent, TrialRecord
+from capreq.trials.trace import write_trial_mcap
 from capreq.viz import (
     log_evaluation,
     log_model,
@@ -146,10 +148,8 @@ def test_trials_side_by_side_get_their_own_prefix_and_a_blueprint(tmp_path: Path
 
 
 def test_mcap_import_lands_on_the_trial_time_line(tmp_path: Path) -> None:
-    trace = pytest.importorskip("capreq.trials.trace")
-
     record = make_record()
-    trace.write_trial_mcap(record, tmp_path / "t.mcap", {"task": "pick"})
+    write_trial_mcap(record, tmp_path / "t.mcap", {"task": "pick"})
     path = save_recording(
         tmp_path / "m.rrd", lambda rec: log_trial_mcap(rec, tmp_path / "t.mcap", "trial") and None
     )
@@ -239,16 +239,23 @@ def plan_standins():
     nodes = np.vstack([xy, xy[-1:]])
     dist = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1)
     travel = np.stack([dist / 1.0, dist / 2.0])  # type 0 at 1 m/s, type 1 at 2 m/s
-    problem = SimpleNamespace(
-        requirements=np.zeros((1, 2)),
-        travel_time=travel,
-        task_time=np.array([[5.0, 5.0], [5.0, 5.0]]),
+    problem = AllocationProblem(
+        np.ones((1, 2)),
+        np.zeros((1, 2)),
+        [1, 1],
+        travel,
+        np.array([[5.0, 5.0], [5.0, 5.0]]),
+        travel_energy=travel,
+        energy_limit=[1e3, 1e3],
         agent_types=("walker", "runner"),
         task_names=("near", "far"),
     )
-    result = SimpleNamespace(
-        has_plan=True,
-        status="optimal",
+    result = AllocationResult(
+        "optimal",
+        0.0,
+        0.0,
+        0.0,
+        0.0,
         teams=np.array([[1, 1], [0, 1]]),
         routes=[(0, [2, 0, 1, 3]), (1, [2, 1, 3])],
         start_times=np.array([10.0, 25.0]),
@@ -315,7 +322,7 @@ def test_plan_recording_holds_routes_moving_agents_and_schedule(tmp_path: Path) 
 
 def test_plan_without_a_plan_is_refused(tmp_path: Path) -> None:
     scenario, problem, result, _ = plan_standins()
-    result.has_plan, result.status = False, "infeasible"
+    result.status = SolverStatus.INFEASIBLE  # has_plan follows the status
     with pytest.raises(DataError, match="infeasible"):
         save_recording(tmp_path / "p.rrd", lambda rec: log_plan(rec, scenario, problem, result))
 

@@ -10,6 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from capreq.errors import DataError, InfeasibleError, UnboundedError
+from capreq.learn import CapabilityLearner
 from capreq.learn.negatives._fit import NegativeFit, fit_with_negatives
 from capreq.model import predict_valid
 
@@ -71,15 +72,18 @@ def test_known_answer_paper_accepts_negatives_ours_rejects_them():
     assert ours.negatives_accepted == 0
     assert np.array_equal(predict_valid(ours.capabilities, ours.requirements, teams, tasks), valid)
     assert ours.info["paper_negatives_accepted"] == 2
+    for fit in (paper, ours):  # a flipped slack sign makes every LP unbounded: both would show it
+        assert fit.status == ["optimal", "optimal"]
+        assert np.all(np.isfinite(fit.objective)) and np.all(np.isfinite(fit.info["penalised_objective"]))
+    np.testing.assert_allclose(paper.objective, paper.info["paper_objective"])
 
 
 def test_paper_baseline_matches_the_learner_objective():
     """With no negatives used, the start point is exactly the paper's LP (same optimum as capreq.learn)."""
-    learn = pytest.importorskip("capreq.learn")
     cap, req = random_truth(np.random.default_rng(3))
     teams, tasks, valid = truth_dataset(cap, req, 4)
     paper = fit_with_negatives(teams, tasks, valid, cap > 0, req > 0, **PAPER_ONLY)
-    learner = learn.CapabilityLearner(cap > 0, req > 0).fit(teams, tasks, valid)
+    learner = CapabilityLearner(cap > 0, req > 0).fit(teams, tasks, valid)
     np.testing.assert_allclose(paper.objective, learner.objective_, atol=1e-6)
     np.testing.assert_allclose(paper.info["paper_objective"], learner.objective_, atol=1e-6)
 
@@ -123,7 +127,8 @@ def test_every_training_positive_is_accepted_whatever_the_labels(seed, share, n_
     np.testing.assert_allclose(fit.capabilities.sum(axis=1), 1.0)
     assert np.all(fit.capabilities[~cap_mask] == 0) and np.all(fit.capabilities >= 0)
     assert np.all(fit.requirements[~req_mask] == 0) and np.all(fit.requirements >= 0)
-    assert isinstance(fit, NegativeFit) and len(fit.status) == n_caps
+    assert isinstance(fit, NegativeFit) and fit.status == ["optimal"] * n_caps
+    assert np.all(np.isfinite(fit.objective)) and np.all(np.isfinite(fit.info["penalised_objective"]))
 
 
 def test_two_percent_flipped_labels_give_a_sane_model_and_both_errors():
@@ -218,11 +223,10 @@ def test_named_errors():
 
 def test_capability_learner_end_to_end():
     """CapabilityLearner(use_negatives=True) goes through fit_with_negatives and predicts with it."""
-    learn = pytest.importorskip("capreq.learn")
     teams, tasks, valid = truth_dataset(KNOWN_A, KNOWN_B, 3)
     masks = (np.ones((2, 2), bool), np.ones((2, 1), bool))
-    paper = learn.CapabilityLearner(*masks).fit(teams, tasks, valid)
-    ours = learn.CapabilityLearner(*masks, use_negatives=True, negative_options={"margin": 1e-3}).fit(
+    paper = CapabilityLearner(*masks).fit(teams, tasks, valid)
+    ours = CapabilityLearner(*masks, use_negatives=True, negative_options={"margin": 1e-3}).fit(
         teams, tasks, valid
     )
     assert paper.negatives_accepted_ == 2
