@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -11,10 +12,17 @@ import pytest
 from capreq.environment import offline_environment
 from tests.helpers import REPO
 
+# An empty Prefect home per session, whatever the shell set (a repo's .prefect would carry old runs
+# and settings into the tests); removed when the session ends.
 _PREFECT_HOME = Path(tempfile.mkdtemp(prefix="capreq-prefect-"))
-os.environ.setdefault("PREFECT_HOME", str(_PREFECT_HOME))
+os.environ["PREFECT_HOME"] = str(_PREFECT_HOME)
 os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
 offline_environment()  # the same defaults the CLI and the flows use
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    """Remove the session's Prefect home (its database and settings) at the end of the session."""
+    shutil.rmtree(_PREFECT_HOME, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

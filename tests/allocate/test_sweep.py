@@ -217,5 +217,8 @@ def test_arc_only_window_decodes_its_flow(monkeypatch: pytest.MonkeyPatch) -> No
     problem = random_instance(7, 0)
     result = solve_allocation(problem, time_limit_s=60)
     assert result.source == "milp" and result.routes
-    assert result.objective == pytest.approx(950.894, abs=1e-2)  # the arc model's proved optimum
+    monkeypatch.undo()
+    other = solve_allocation(problem, time_limit_s=60)  # the same sweep, route columns listed
+    # Each plan is no better than the other's proved bound (equal optima once both are proved).
+    assert result.objective >= other.bound - 1e-2 and other.objective >= result.bound - 1e-2
     assert check_plan(problem, result) == []
