@@ -1,9 +1,10 @@
 """`make mutation`: mutmut over the modules the suite must judge well, one module at a time.
 
 Run ``python -m tests.mutation`` (all modules), ``python -m tests.mutation checker labels`` (some),
-or ``python -m tests.mutation --report`` (only rewrite the report from the mutants/ folder of earlier
-runs). Each module's mutants run against the fast tests in ``[tool.mutmut]`` of pyproject.toml that
-reach the mutated function (mutmut records which tests call what). The kill rate per module goes to
+``python -m tests.mutation --report`` (only re-summarise data/bench/mutation.json) or
+``python -m tests.mutation --log FILE reduce`` (read the verdicts from a saved mutmut output).
+Each module's mutants run against the fast tests in ``[tool.mutmut]`` of pyproject.toml that reach
+the mutated function (mutmut records which tests call what). The kill rate per module goes to
 data/bench/mutation.json; survivors listed in tests/mutation_equivalent.json with a reason are
 equivalent mutants (no test can tell them apart) and count separately. docs/development.md says
 how to read the report.
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import subprocess
 import sys
 from datetime import UTC, datetime
@@ -32,55 +34,74 @@ MODULES = {
     "stages": "capreq/pipeline/_stages.py",
     "digests": "capreq/pipeline/_digests.py",
 }
-KILLED = {1, 3, 36, -24, 24, 152, 255}  # a failing test, a pytest error or a timeout kills a mutant
-SURVIVED = {0}
+# mutmut's last lines list each mutant it ran with an emoji for its verdict.
+VERDICTS = {"🎉": "killed", "⏰": "timeout", "🙁": "survived", "🫥": "no tests", "🤔": "suspicious"}
+RESULT_LINE = re.compile(r"^(\S+) (capreq\.\S+__mutmut_\d+)$")
 
 
-def run_module(source: str, children: int) -> int:
-    """Run mutmut on one source file's mutants; its exit status."""
-    pattern = source.removesuffix(".py").replace("/", ".") + ".*"
+def run_module(source: str, children: int) -> dict[str, str]:
+    """Run mutmut on one source file's mutants, echoing its output; mutant name -> verdict."""
     env = {**os.environ, "DO_NOT_TRACK": "1", "RERUN_ANALYTICS": "0", "MPLBACKEND": "Agg"}
     env.pop("PYTHONPATH", None)  # mutmut puts mutants/ first; the source tree must not shadow it
-    command = [sys.executable, "-m", "mutmut", "run", "--max-children", str(children), pattern]
-    return subprocess.run(command, cwd=REPO, env=env, check=False).returncode
+    command = [sys.executable, "-m", "mutmut", "run", "--max-children", str(children), pattern_of(source)]
+    done = subprocess.run(command, cwd=REPO, env=env, check=False, capture_output=True, text=True)
+    sys.stdout.write(done.stdout[-2000:])
+    return verdicts(done.stdout, source)
 
 
-def module_report(source: str, equivalent: dict[str, str]) -> dict:
-    """Counts, kill rate and survivors of one module from mutmut's record beside its mutated copy."""
-    meta = MUTANTS / f"{source}.meta"
-    if not meta.exists():
-        return {"source": source, "mutants": 0, "note": "not run"}
-    codes = json.loads(meta.read_text())["exit_code_by_key"]
-    killed = sorted(name for name, code in codes.items() if code in KILLED)
-    survived = sorted(name for name, code in codes.items() if code in SURVIVED)
+def pattern_of(source: str) -> str:
+    """The mutant-name pattern of a source file (its dotted module path)."""
+    return source.removesuffix(".py").replace("/", ".") + ".*"
+
+
+def verdicts(output: str, source: str) -> dict[str, str]:
+    """The verdicts mutmut printed for the mutants of one source file."""
+    prefix = pattern_of(source)[:-1]
+    found = {}
+    for line in output.replace("\r", "\n").splitlines():
+        match = RESULT_LINE.match(line.strip())
+        if match and match.group(2).startswith(prefix):
+            found[match.group(2)] = VERDICTS.get(match.group(1), "other")
+    return found
+
+
+def module_report(source: str, results: dict[str, str], equivalent: dict[str, str]) -> dict:
+    """Counts, kill rate and survivors of one module."""
+    count = {v: sum(1 for r in results.values() if r == v) for v in ("killed", "timeout", "survived")}
+    survived = sorted(name for name, verdict in results.items() if verdict == "survived")
     explained = [name for name in survived if name in equivalent]
-    other = sorted(set(codes) - set(killed) - set(survived))  # no tests, not checked, segfault
-    judged = len(killed) + len(survived)
+    killed = count["killed"] + count["timeout"]  # a mutant that makes the tests hang is caught too
+    judged = killed + count["survived"]
     return {
         "source": source,
-        "mutants": len(codes),
-        "killed": len(killed),
-        "survived": len(survived),
+        "mutants": len(results),
+        **count,
+        "unjudged": len(results) - judged,
+        "kill_rate": round(killed / judged, 4) if judged else None,
         "equivalent": len(explained),
-        "unjudged": len(other),
-        "kill_rate": round(len(killed) / judged, 4) if judged else None,
         "kill_rate_without_equivalent": (
-            round(len(killed) / (judged - len(explained)), 4) if judged > len(explained) else None
+            round(killed / (judged - len(explained)), 4) if judged > len(explained) else None
         ),
         "unexplained_survivors": [name for name in survived if name not in equivalent],
+        "verdicts": dict(sorted(results.items())),
     }
 
 
-def write_report() -> dict:
-    """data/bench/mutation.json from the mutants/ folder; returns what it wrote."""
+def write_report(new: dict[str, dict[str, str]]) -> dict:
+    """Merge the new verdicts (module -> mutant -> verdict) into data/bench/mutation.json."""
     equivalent = json.loads(EQUIVALENT.read_text()) if EQUIVALENT.exists() else {}
-    result = {
-        "date": datetime.now(UTC).strftime("%Y-%m-%d"),
-        "tool": "mutmut " + _mutmut_version(),
-        "modules": {name: module_report(source, equivalent) for name, source in MODULES.items()},
-    }
+    old = json.loads(REPORT.read_text())["modules"] if REPORT.exists() else {}
+    modules = {}
+    for name, source in MODULES.items():
+        results = new.get(name) or old.get(name, {}).get("verdicts", {})
+        modules[name] = module_report(source, results, equivalent)
+        if name in new:
+            modules[name]["date"] = datetime.now(UTC).strftime("%Y-%m-%d")
+        elif name in old and "date" in old[name]:
+            modules[name]["date"] = old[name]["date"]
+    result = {"tool": "mutmut " + _mutmut_version(), "modules": modules}
     REPORT.parent.mkdir(parents=True, exist_ok=True)
-    REPORT.write_text(json.dumps(result, indent=2) + "\n")
+    REPORT.write_text(json.dumps(result, indent=2, ensure_ascii=False) + "\n")
     return result
 
 
@@ -91,27 +112,31 @@ def _mutmut_version() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the named modules (default all), then write and print the report."""
+    """Run the named modules (default all), then merge their verdicts into the report and print it."""
     parser = argparse.ArgumentParser(prog="python -m tests.mutation", description=__doc__.splitlines()[0])
     parser.add_argument("modules", nargs="*", help=f"some of {', '.join(MODULES)} (default: all)")
-    parser.add_argument("--report", action="store_true", help="only rewrite the report from mutants/")
+    parser.add_argument("--report", action="store_true", help="only rewrite the report from mutation.json")
+    parser.add_argument("--log", type=Path, help="read the verdicts from a saved mutmut output instead")
     parser.add_argument("--children", type=int, default=2, help="mutants tested at once (default 2)")
     args = parser.parse_args(argv)
     unknown = sorted(set(args.modules) - set(MODULES))
     if unknown:
         parser.error(f"unknown module(s) {', '.join(unknown)}; known: {', '.join(MODULES)}")
-    if not args.report:
-        for name in args.modules or MODULES:
+    new: dict[str, dict[str, str]] = {}
+    for name in args.modules or MODULES:
+        if args.log:
+            new[name] = verdicts(args.log.read_text(), MODULES[name])
+        elif not args.report:
             print(f"== {name}: {MODULES[name]}", flush=True)
-            run_module(MODULES[name], args.children)
-    result = write_report()
+            new[name] = run_module(MODULES[name], args.children)
+    result = write_report({name: found for name, found in new.items() if found})
     print(f"{'module':10} {'mutants':>8} {'killed':>7} {'survived':>9} {'equiv.':>7} {'kill rate':>10}")
     for name, row in result["modules"].items():
         rate = row.get("kill_rate")
         shown = "-" if rate is None else f"{100 * rate:.1f} %"
         print(
-            f"{name:10} {row['mutants']:>8} {row.get('killed', 0):>7} {row.get('survived', 0):>9} "
-            f"{row.get('equivalent', 0):>7} {shown:>10}"
+            f"{name:10} {row['mutants']:>8} {row['killed'] + row['timeout']:>7} {row['survived']:>9} "
+            f"{row['equivalent']:>7} {shown:>10}"
         )
     print(f"wrote {REPORT.relative_to(REPO)}")
     return 0
