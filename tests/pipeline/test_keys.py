@@ -14,7 +14,13 @@ from capreq.config import ExperimentConfig, apply_overrides, parse_config
 from capreq.pipeline import STAGE_SPECS, STAGES, stage_key_parts
 from tests.helpers import raw_config, tiny_config
 
-ALLOCATION = {"depot": [0.0, 0.0], "area_m": 4.0, "time_limit_s": 10.0, "fleet": 2}
+ALLOCATION = {
+    "depot": [0.0, 0.0],
+    "area_m": 4.0,
+    "task_locations": {"explore": [1.0, 1.0], "pick_light": [2.0, 2.0]},
+    "time_limit_s": 10.0,
+    "fleet": 2,
+}
 
 
 def base_raw() -> dict:
