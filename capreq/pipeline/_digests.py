@@ -56,14 +56,15 @@ def stage_config(config: ExperimentConfig, stage: str) -> dict[str, Any]:
         ]
     if stage == "simulate":
         # Trials depend on each task's kind, not on its sampling rules (the teams digest covers
-        # those), and not on how many worker processes ran them; on its threshold and the labeling
-        # rule only when teams stop once decided (labeling.sequential).
+        # those); on its threshold and the labeling rule only when teams stop once decided
+        # (labeling.sequential).
         sequential = config.labeling.sequential != "none"
         keep = ("name", "kind", "threshold_s") if sequential else ("name", "kind")
         dump["tasks"] = [{k: t[k] for k in keep} for t in dump["tasks"]]
-        dump["sim"] = {k: v for k, v in dump["sim"].items() if k != "workers"}
         if not sequential:
             dump.pop("labeling")
+    if "sim" in dump:  # simulate and execute: the worker count changes no outcome
+        dump["sim"] = {k: v for k, v in dump["sim"].items() if k != "workers"}
     if stage == "label":  # a sequential rule's N is sim.trials
         dump["sim_trials"] = config.sim.trials
     return dump
