@@ -247,7 +247,12 @@ def sequential_config(mode: str, trials: int = 5, **sim) -> object:
     """raw_config with a sequential mode and a seed-driven evaluator."""
     raw = raw_config(evaluator=f"{__name__}:seeded_eval", trials=trials, **sim)
     raw["labeling"] = {"sequential": mode}
-    return parse_config(raw)
+    if trials <= 1000:
+        return parse_config(raw)
+    # Loading refuses this many trials (capreq.config.check_sizes); the sweep itself must stay lazy
+    # whatever it is handed, so the test builds the config around that check.
+    config = parse_config({**raw, "sim": {**raw["sim"], "trials": 5}})
+    return config.model_copy(update={"sim": config.sim.model_copy(update={"trials": trials})})
 
 
 def test_curtailed_sweep_stops_decided_teams_with_the_fixed_rules_labels(tmp_path: Path) -> None:
