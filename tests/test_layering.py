@@ -23,10 +23,12 @@ ALLOWED: dict[str, set[str]] = {
     "learn": GROUND,
     "allocate": GROUND,
     "pipeline": GROUND,
+    "export": GROUND | {"allocate"},
     "viz": GROUND | {"trials", "learn", "allocate"},
     "experiment": GROUND | {"trials", "sim", "learn", "allocate", "pipeline", "viz"},
     "bench": GROUND | {"trials", "sim", "learn", "allocate", "experiment"},
-    "commands": GROUND | {"trials", "sim", "learn", "allocate", "experiment", "pipeline", "viz", "bench"},
+    "commands": GROUND
+    | {"trials", "sim", "learn", "allocate", "experiment", "pipeline", "viz", "bench", "export"},
     "cli": GROUND | {"commands"},
 }
 # Only these parts draw; the solvers and learners never import a plotting or logging stack.

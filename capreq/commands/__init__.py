@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import typer
 
-from capreq.commands import _allocation, _learning, _trials, _viewing
+from capreq.commands import _allocation, _export, _learning, _trials, _viewing
 
-AREAS = (_learning, _trials, _allocation, _viewing)
+AREAS = (_learning, _trials, _allocation, _viewing, _export)
 
 
 def register(app: typer.Typer, bench_app: typer.Typer) -> None:

@@ -1,0 +1,89 @@
+"""CLI command of the export area: `capreq export` (the learned model for other planners)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import typer
+
+from capreq.errors import CapreqError, DataError
+
+if TYPE_CHECKING:
+    from capreq.config import ExperimentConfig
+    from capreq.model import CapabilityModel
+
+FORMAT_HELP = (
+    "itags (ITAGS-style trait JSON) | strata (STRATA's Q, Y* as .npz) | "
+    "lp (A y >= b as .lp, or MPS when --out ends in .mps) | json (capreq's model JSON)."
+)
+
+
+def export_command(
+    model_json: Path = typer.Argument(..., metavar="MODEL_JSON", help="A learned model.json."),
+    fmt: str = typer.Option(..., "--format", "-f", help=FORMAT_HELP),
+    out: Path = typer.Option(
+        None, "--out", "-o", help="File to write (default: model.<format> beside MODEL_JSON)."
+    ),
+    config: Path = typer.Option(
+        None, "--config", "-c", help="Experiment config: its `allocation:` fleet goes into the export."
+    ),
+    plan: Path = typer.Option(
+        None, "--plan", help="An allocation_report.json: the agents its routes use go in as the fleet."
+    ),
+) -> None:
+    """Write the learned A, b (and the fleet) in a format another planner reads."""
+    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from capreq.export import (
+        DEFAULT_NAMES,
+        FORMATS,
+        PlannerProblem,
+        export_problem,
+        fleet_from_config,
+        fleet_from_plan,
+    )
+
+    if fmt not in FORMATS:
+        raise typer.BadParameter(f"unknown format {fmt!r}; choose from {list(FORMATS)}", param_hint="--format")
+    if config is not None and plan is not None:
+        raise typer.BadParameter("give either --config or --plan for the fleet, not both", param_hint="--plan")
+    try:
+        problem = PlannerProblem(_load_model(model_json))
+        if config is not None:
+            problem = PlannerProblem(problem.model, fleet_from_config(_load_config(config), problem.model))
+        elif plan is not None:
+            problem = PlannerProblem(problem.model, fleet_from_plan(plan, problem.model))
+        path = export_problem(problem, out or model_json.with_name(DEFAULT_NAMES[fmt]), fmt)
+    except CapreqError as exc:
+        typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
+        raise typer.Exit(2) from None
+    fleet = problem.fleet_by_type()
+    model = problem.model
+    typer.echo(
+        f"wrote {path} ({fmt}: {len(model.agent_types)} agent types, {len(model.capabilities)} "
+        f"capabilities, {len(model.tasks)} tasks; fleet {fleet if fleet is not None else 'none'})"
+    )
+
+
+def _load_model(path: Path) -> CapabilityModel:
+    """The model.json, its file named in any error."""
+    from capreq.model import CapabilityModel
+
+    if not path.exists():
+        raise DataError(f"{path}: model file not found")
+    try:
+        return CapabilityModel.from_json(path)
+    except (ValueError, KeyError) as exc:
+        raise DataError(f"{path}: not a capreq model.json ({exc})") from None
+
+
+def _load_config(path: Path) -> ExperimentConfig:
+    """The experiment config."""
+    from capreq.config import load_config
+
+    return load_config(path)
+
+
+def register(app: typer.Typer, bench_app: typer.Typer) -> None:
+    """Add this area's command to the CLI."""
+    app.command("export")(export_command)
