@@ -26,7 +26,9 @@ def allocate_command(
         None, help="strong (capreq's default) | arc (one tightened MILP) | paper (the baseline)."
     ),
     execute: bool = typer.Option(False, "--execute", help="Also run the plan in the simulator."),
-    seed: int = typer.Option(None, help="Execution seed (default: the config's seed)."),
+    seed: int = typer.Option(
+        None, help="Seed of the plan's search and of the execution (default: the config's, as the pipeline)."
+    ),
 ) -> None:
     """Plan teams, routes and a schedule with the learned (or the paper's) model and print them."""
     # the library loads when the command runs, so `capreq --help` stays light (no pandas)
@@ -37,7 +39,7 @@ def allocate_command(
     console = Console()
     try:
         config, problem, result, model_source = _plan(
-            config_path, model, paper_tables, solver, time_limit, formulation
+            config_path, model, paper_tables, solver, time_limit, formulation, seed
         )
     except CapreqError as exc:
         console.print(f"[red]error:[/red] {exc}")
@@ -60,8 +62,9 @@ def _plan(
     solver: str | None,
     time_limit: float | None,
     formulation: str | None,
+    seed: int | None = None,
 ) -> tuple[Any, Any, Any, str]:
-    """Load config and model, build the problem, solve it."""
+    """Load config and model, build the problem, solve it with the pipeline's seed unless told otherwise."""
     # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.allocate import (
         FORMULATIONS,
@@ -106,6 +109,9 @@ def _plan(
         solver=solver or scen.solver,
         time_limit_s=time_limit or scen.time_limit_s,
         formulation=chosen,
+        # the allocate stage seeds the search with config.seed: plans tie (the case study has two
+        # at 1557.41), and the seed picks which one, so the same seed gives the pipeline's plan
+        seed=config.seed if seed is None else seed,
     )
     return config, problem, result, source
 
@@ -126,27 +132,58 @@ def _print_plan(console: Any, problem: Any, result: Any, source: str) -> None:
         _print_frame(console, "Routes", routes)
         issues = check_plan(problem, result)
         console.print(f"plan check: {'ok' if not issues else '; '.join(issues)}")
-    console.print(
-        f"status {result.status} ({result.formulation}/{result.solver}, {result.source or '-'}): "
+    for line in status_lines(result):
+        console.print(line, soft_wrap=True)  # one line each, however narrow the console
+
+
+def status_lines(result: Any) -> list[str]:
+    """What the status is and where the plan came from, in words that do not contradict each other.
+
+    The heuristic's plan is kept on a tie, so "optimal" with source "heuristic" means the solver's
+    bound proved the heuristic's plan optimal, not that the heuristic proved anything.
+    """
+    who = f"{result.formulation}/{result.solver}"
+    if not result.has_plan:
+        return [f"status {result.status} ({who}): no plan", *([result.message] if result.message else [])]
+    if result.status == "optimal":
+        origin = (
+            f"the heuristic's plan; the {who} solve proved it optimal"
+            if result.source == "heuristic"
+            else f"the {who} solve's plan, proved optimal"
+        )
+    else:
+        origin = (
+            f"the heuristic's plan; the {who} solve found none better but did not prove it optimal"
+            if result.source == "heuristic"
+            else f"the {who} solve's plan, not proved optimal"
+        )
+    return [
+        f"status {result.status}: {origin}",
         f"objective {result.objective:.2f}, bound {result.bound:.2f}, gap {result.gap:.2%}, "
-        f"makespan {result.makespan:.1f} s, energy {result.energy:.1f}, "
-        f"{result.solve_seconds:.2f} s"
-    )
-    if result.message:
-        console.print(result.message)
+        f"makespan {result.makespan:.1f} s, energy {result.energy:.1f}, {result.solve_seconds:.2f} s",
+    ]
 
 
 def _print_frame(console: Any, title: str, frame: Any) -> None:
-    """A DataFrame as a rich table."""
+    """A DataFrame as a rich table, as wide as its cells need (a narrow console cuts no names)."""
     # the library loads when the command runs, so `capreq --help` stays light (no pandas)
+    from rich.measure import Measurement
     from rich.table import Table
 
     table = Table(title=title)
     for col in frame.columns:
-        table.add_column(str(col))
+        table.add_column(str(col), no_wrap=True)
     for row in frame.itertuples(index=False):
         table.add_row(*[f"{v:.1f}" if isinstance(v, float) else str(v) for v in row])
-    console.print(table)
+    # rich fits a table to the console (80 columns on a pipe) by cutting cells to "smallbot_…";
+    # print it at its natural width instead: a terminal wraps a long line, it does not lose text
+    natural = Measurement.get(console, console.options.update_width(10_000), table).maximum
+    width = console.width
+    console.width = max(width, natural)
+    try:
+        console.print(table)
+    finally:
+        console.width = width
 
 
 def bench_allocate_command(

@@ -44,9 +44,13 @@ def export_command(
     )
 
     if fmt not in FORMATS:
-        raise typer.BadParameter(f"unknown format {fmt!r}; choose from {list(FORMATS)}", param_hint="--format")
+        raise typer.BadParameter(
+            f"unknown format {fmt!r}; choose from {list(FORMATS)}", param_hint="--format"
+        )
     if config is not None and plan is not None:
-        raise typer.BadParameter("give either --config or --plan for the fleet, not both", param_hint="--plan")
+        raise typer.BadParameter(
+            "give either --config or --plan for the fleet, not both", param_hint="--plan"
+        )
     try:
         problem = PlannerProblem(_load_model(model_json))
         if config is not None:
