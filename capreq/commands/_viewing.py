@@ -21,7 +21,7 @@ view_app = typer.Typer(
 
 CONFIG_OPTION = typer.Option(DEFAULT_CONFIG, "--config", "-c", help="Experiment config (YAML).")
 OUT_OPTION = typer.Option(
-    None, "--out", "-o", help="Where to write the .rrd (default: data/<experiment>/recordings/)."
+    None, "--out", "-o", help="Where to write the .rrd (default: data/<experiment>/views/)."
 )
 SPAWN_OPTION = typer.Option(False, "--spawn", help="Open the recording in the desktop viewer.")
 WEB_OPTION = typer.Option(False, "--web", help="Serve the web viewer on 127.0.0.1 until Ctrl-C.")
@@ -29,10 +29,10 @@ WEB_PORT_OPTION = typer.Option(9090, "--web-port", help="HTTP port of the web vi
 GRPC_PORT_OPTION = typer.Option(9876, "--grpc-port", help="gRPC port the web viewer reads from.")
 
 
-def _fail(exc: Exception) -> None:
-    """Print a named error and exit 1 (no traceback for bad input)."""
+def _fail(exc: Exception, status: int = 2) -> None:
+    """Print a named error and exit (2: bad input, the house rule; no traceback)."""
     typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
-    raise typer.Exit(1)
+    raise typer.Exit(status)
 
 
 def _run(make: Callable[[], Path], spawn: bool, web: bool, web_port: int, grpc_port: int) -> None:
@@ -50,8 +50,8 @@ def _run(make: Callable[[], Path], spawn: bool, web: bool, web_port: int, grpc_p
     typer.echo(f"wrote {path}")
     try:
         _open(path, spawn, web, web_port, grpc_port)
-    except CapreqError as exc:
-        _fail(exc)
+    except CapreqError as exc:  # the recording is written; no display or a busy port is not bad input
+        _fail(exc, status=1)
 
 
 def _open(path: Path, spawn: bool, web: bool, web_port: int, grpc_port: int) -> None:
@@ -113,7 +113,7 @@ def view_trial(
     """Watch a team's trial(s) from their MCAP traces: region, blocks, robots by type, coverage, events."""
     # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.space import parse_team, team_id
-    from capreq.viz import record_trial
+    from capreq.viz import record_trial, views_dir
 
     cfg = _config(config)
     if team is None:
@@ -124,7 +124,7 @@ def view_trial(
     except ValueError as exc:
         raise typer.BadParameter(str(exc), param_hint="TEAM") from None
     _run(
-        lambda: record_trial(cfg, task, team_key, trial, out, with_mcap=not no_mcap),
+        lambda: record_trial(cfg, task, team_key, trial, out, with_mcap=not no_mcap, folder=views_dir(cfg)),
         spawn,
         web,
         web_port,
@@ -159,10 +159,10 @@ def view_model(
 ) -> None:
     """See the learned A and b, and which labelled teams the model accepts, per task."""
     # the library loads when the command runs, so `capreq --help` stays light (no pandas)
-    from capreq.viz import record_model
+    from capreq.viz import record_model, views_dir
 
     cfg = _config(config)
-    _run(lambda: record_model(cfg, out), spawn, web, web_port, grpc_port)
+    _run(lambda: record_model(cfg, out, folder=views_dir(cfg)), spawn, web, web_port, grpc_port)
 
 
 @view_app.command("plan")
@@ -176,16 +176,21 @@ def view_plan(
 ) -> None:
     """Follow the plan on the map: routes, agents on mission_time, execution against thresholds."""
     # the library loads when the command runs, so `capreq --help` stays light (no pandas)
-    from capreq.viz import record_plan
+    from capreq.viz import record_plan, views_dir
 
     cfg = _config(config)
-    _run(lambda: record_plan(cfg, out), spawn, web, web_port, grpc_port)
+    _run(lambda: record_plan(cfg, out, folder=views_dir(cfg)), spawn, web, web_port, grpc_port)
 
 
 @view_app.command("evaluation")
 def view_evaluation(
     table: Path = typer.Argument(Path("data/evaluation"), help="evaluation.parquet or its folder."),
-    out: Path = OUT_OPTION,
+    out: Path = typer.Option(
+        None,
+        "--out",
+        "-o",
+        help="Where to write the .rrd (default: recordings/evaluation.rrd beside the table).",
+    ),
     spawn: bool = SPAWN_OPTION,
     web: bool = WEB_OPTION,
     web_port: int = WEB_PORT_OPTION,

@@ -27,6 +27,7 @@ from capreq.viz._experiment import (
     record_trial,
     showcase_trials,
     traced_teams,
+    views_dir,
 )
 from capreq.viz._figures import error_distribution, model_boundaries, model_heatmaps, plan_map, write_figures
 from capreq.viz._model import log_model, model_blueprint
@@ -69,5 +70,6 @@ __all__ = [
     "spawn_viewer",
     "traced_teams",
     "trial_blueprint",
+    "views_dir",
     "write_figures",
 ]

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from capreq.errors import DataError
-from capreq.viz._style import PALETTE, markdown_table
+from capreq.viz._style import markdown_table, series_color
 
 CASE = "case"  # a sequence timeline: the plots' x axis is the case number
 STATS = ("mean", "min", "max")
@@ -44,9 +44,11 @@ def log_evaluation(rec: Any, evaluation: pd.DataFrame, entity_prefix: str = "eva
 
     prefix = entity_prefix.strip("/")
     labels = []
-    for g, (label, rows) in enumerate(evaluation_groups(evaluation)):
+    for label, rows in evaluation_groups(evaluation):
         labels.append(label)
-        color = PALETTE[g % len(PALETTE)]
+        first = rows.iloc[0]
+        # the error figure's colour for the same series (capreq.viz._figures.error_distribution)
+        color = series_color(first["mode"], first["method"], float(first.get("pattern_error", 0.0)))
         for metric, column, scale in (("error_pct", "error", 100.0), ("fit_s", "fit_s", 1.0)):
             stats = case_stats(rows, column) * scale
             entity = f"{prefix}/{metric}/{label}"

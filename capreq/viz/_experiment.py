@@ -1,4 +1,5 @@
-"""Recordings of an experiment's artifacts under data/<experiment>/recordings/ (`capreq view`, visualize)."""
+"""Recordings of an experiment's artifacts: the visualize stage's under data/<experiment>/recordings/,
+`capreq view`'s under data/<experiment>/views/ (the stage removes recordings it did not write)."""
 
 from __future__ import annotations
 
@@ -22,11 +23,17 @@ from capreq.viz._style import type_colors
 from capreq.viz._trial import log_mcap_native, log_trial_mcap, log_trials, trial_blueprint
 
 RECORDINGS = "recordings"
+VIEWS = "views"
 
 
 def recordings_dir(config: ExperimentConfig) -> Path:
-    """data/<experiment>/recordings."""
+    """data/<experiment>/recordings: the visualize stage's recordings (it removes any other there)."""
     return config.experiment_dir() / RECORDINGS
+
+
+def views_dir(config: ExperimentConfig) -> Path:
+    """data/<experiment>/views: where `capreq view` writes, apart from the visualize stage's folder."""
+    return config.experiment_dir() / VIEWS
 
 
 def trace_paths(config: ExperimentConfig, task: str, team_id: str, trial: int | None = None) -> list[Path]:
@@ -82,8 +89,14 @@ def record_trial(
     trial: int | None = None,
     out: str | Path | None = None,
     with_mcap: bool = True,
+    *,
+    folder: str | Path | None = None,
 ) -> Path:
-    """One team's trial(s) from their MCAP traces: our 2-D overlay plus rerun's native MCAP import."""
+    """One team's trial(s) from their MCAP traces: our 2-D overlay plus rerun's native MCAP import.
+
+    Written to `out`, else to ``trial_<task>_<team>[_<trial>].rrd`` in `folder` (default: the
+    experiment's recordings/).
+    """
     paths = trace_paths(config, task, team_id, trial)
     records = [read_trial_mcap(path) for path in paths]
     colors = type_colors(config.agent_type_names)
@@ -103,7 +116,7 @@ def record_trial(
             speed=playback_speed(longest, 20.0),
         )
 
-    return save_recording(Path(out) if out else recordings_dir(config) / f"{name}.rrd", build)
+    return save_recording(Path(out) if out else Path(folder or recordings_dir(config)) / f"{name}.rrd", build)
 
 
 def load_model(exp_dir: Path) -> CapabilityModel:
@@ -124,7 +137,9 @@ def _optional_parquet(path: Path) -> pd.DataFrame | None:
     return pd.read_parquet(path) if path.exists() else None
 
 
-def record_model(config: ExperimentConfig, out: str | Path | None = None) -> Path:
+def record_model(
+    config: ExperimentConfig, out: str | Path | None = None, *, folder: str | Path | None = None
+) -> Path:
     """The learned model against the labels (teams per task, boundary, errors) and the label table."""
     exp_dir = config.experiment_dir()
     model = load_model(exp_dir)
@@ -134,7 +149,7 @@ def record_model(config: ExperimentConfig, out: str | Path | None = None) -> Pat
     def build(rec: Any) -> Any:
         return model_blueprint(model, log_model(rec, model, labels, label_table=table))
 
-    return save_recording(Path(out) if out else recordings_dir(config) / "model.rrd", build)
+    return save_recording(Path(out) if out else Path(folder or recordings_dir(config)) / "model.rrd", build)
 
 
 def plan_inputs(config: ExperimentConfig) -> tuple[Any, Any, Any, pd.DataFrame | None]:
@@ -151,8 +166,13 @@ def plan_inputs(config: ExperimentConfig) -> tuple[Any, Any, Any, pd.DataFrame |
     return scenario, problem, result, _optional_parquet(exp_dir / "execution.parquet")
 
 
-def record_plan(config: ExperimentConfig, out: str | Path | None = None) -> Path:
-    """The plan on the scenario map, agents moving on mission_time, execution against thresholds."""
+def record_plan(
+    config: ExperimentConfig, out: str | Path | None = None, *, folder: str | Path | None = None
+) -> Path:
+    """The plan on the scenario map, agents moving on mission_time, execution against thresholds.
+
+    Written to `out`, else to plan.rrd in `folder` (default: the experiment's recordings/).
+    """
     scenario, problem, result, execution = plan_inputs(config)
     scene = plan_scene(
         scenario, problem, result, title=config.experiment, region_m=config.sim.region_m, execution=execution
@@ -162,7 +182,7 @@ def record_plan(config: ExperimentConfig, out: str | Path | None = None) -> Path
         log_plan_scene(rec, scene, execution)
         return plan_blueprint(scene)
 
-    return save_recording(Path(out) if out else recordings_dir(config) / "plan.rrd", build)
+    return save_recording(Path(out) if out else Path(folder or recordings_dir(config)) / "plan.rrd", build)
 
 
 def evaluation_table(path: str | Path) -> tuple[pd.DataFrame, Path]:

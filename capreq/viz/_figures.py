@@ -17,7 +17,7 @@ from capreq.model import CapabilityModel
 from capreq.viz._experiment import load_model, plan_inputs
 from capreq.viz._model import TEAM_SIZE_AXIS, task_plot, teams_from_labels
 from capreq.viz._plan_scene import lane_offsets, map_extent, plan_scene, team_labels
-from capreq.viz._style import mpl_color, type_colors
+from capreq.viz._style import mpl_color, series_color, type_colors
 
 DPI = 130
 MODE_ORDER = ("entire", "random")
@@ -37,7 +37,10 @@ def _save(fig: Any, path: str | Path) -> Path:
 
 
 def error_groups(df: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
-    """(legend label, rows) per training group, entire before random, then method and flip share."""
+    """(legend label, rows) per training group, entire before random, then method and flip share.
+
+    Each group's rows carry its `method` and `pattern_error` (filled in when the table lacks them).
+    """
     missing = [c for c in ("case", "mode", "error") if c not in df.columns]
     if missing:
         raise DataError(f"evaluation table: missing column(s) {missing}")
@@ -62,10 +65,12 @@ def error_distribution(evaluation: pd.DataFrame, path: str | Path) -> Path:
     fig = _figure(max(6.5, 0.9 * len(cases) + 2.5), 4.0)
     ax = fig.add_subplot()
     handles = []
+    per_box: list[int] = []
     for g, (label, rows) in enumerate(groups):
         data = [100 * rows.loc[rows["case"] == c, "error"].dropna().to_numpy() for c in cases]
         positions = np.arange(len(cases)) + (g - (len(groups) - 1) / 2) * width
         keep = [i for i, d in enumerate(data) if len(d)]
+        per_box += [len(data[i]) for i in keep]
         boxes = ax.boxplot(
             [data[i] for i in keep],
             positions=positions[keep],
@@ -74,7 +79,8 @@ def error_distribution(evaluation: pd.DataFrame, path: str | Path) -> Path:
             manage_ticks=False,
             flierprops={"markersize": 3},
         )
-        color = f"C{g}"
+        first = rows.iloc[0]
+        color = mpl_color(series_color(first["mode"], first["method"], first["pattern_error"]))
         for patch in boxes["boxes"]:
             patch.set_facecolor(color)
             patch.set_alpha(0.7)
@@ -86,12 +92,18 @@ def error_distribution(evaluation: pd.DataFrame, path: str | Path) -> Path:
     ax.set_xticks(np.arange(len(cases)), [str(c) for c in cases])
     ax.set_xlabel("test case")
     ax.set_ylabel("prediction error on the entire space (%)")
-    n_seeds = evaluation.groupby(["case", "mode"]).size().max() if len(evaluation) else 0
-    ax.set_title(f"Prediction error per case ({n_seeds} realisations per box)")
+    ax.set_title(f"Prediction error per case ({_box_count(per_box)} per box)")
     ax.grid(axis="y", alpha=0.3)
     ax.set_ylim(bottom=0)
     ax.legend(handles=handles, fontsize="small", loc="best")
     return _save(fig, path)
+
+
+def _box_count(sizes: list[int]) -> str:
+    """How many realisations a box holds: "2 realisations", or "1-3 realisations" when they differ."""
+    low, high = (min(sizes), max(sizes)) if sizes else (0, 0)
+    count = str(low) if low == high else f"{low}-{high}"
+    return f"{count} realisation{'' if high == 1 else 's'}"
 
 
 def _heatmap(
@@ -286,7 +298,8 @@ def write_figures(
 ) -> dict[str, Path]:
     """Every figure the artifacts of an experiment folder allow, into <exp_dir>/report/.
 
-    - error_distribution.png: from evaluation.parquet (or `evaluation`);
+    - evaluation_errors.png: the error figure of evaluation.parquet (or `evaluation`), named apart
+      from the error_distribution.png an evaluation writes beside its own table;
     - model_heatmaps.png: learned A and b (the paper's Tables IV-V) from model.json or the
       capability/requirement tables, the config's sparsity prior greying the fixed entries;
     - model_boundaries.png: also needs labels.parquet;
@@ -334,8 +347,8 @@ def write_figures(
     if table.is_dir():
         table = table / "evaluation.parquet"
     if table.exists():
-        written["error_distribution"] = error_distribution(
-            pd.read_parquet(table), report / "error_distribution.png"
+        written["evaluation_errors"] = error_distribution(
+            pd.read_parquet(table), report / "evaluation_errors.png"
         )
     model = None
     if (exp_dir / "model.json").exists() or (exp_dir / "capabilities.parquet").exists():

@@ -33,6 +33,20 @@ LATE_RGB: RGB = INVALID_RGB
 ON_TIME_RGB: RGB = VALID_RGB
 
 
+# Series of the evaluation (training mode x method): one colour each, the same in every figure and
+# recording whichever other series a table holds (paper entire blue, paper random orange, ...).
+SERIES_MODES = ("entire", "random")
+SERIES_METHODS = ("paper", "negatives", "naive")
+
+
+def series_color(mode: str, method: str = "paper", pattern_error: float = 0.0) -> RGB:
+    """The fixed colour of an evaluation series; a flipped-pattern series is a lighter shade of it."""
+    m = SERIES_MODES.index(mode) if mode in SERIES_MODES else 0
+    k = SERIES_METHODS.index(method) if method in SERIES_METHODS else len(SERIES_METHODS)
+    base = PALETTE[(2 * k + m) % len(PALETTE)]
+    return lighter(base, min(0.6, 2.0 * float(pattern_error))) if pattern_error else base
+
+
 def type_colors(agent_types: Iterable[str]) -> dict[str, RGB]:
     """A stable colour per agent type, assigned in the given (config) order."""
     return {name: PALETTE[i % len(PALETTE)] for i, name in enumerate(dict.fromkeys(agent_types))}

@@ -125,7 +125,7 @@ def experiment(tmp_path: Path) -> Path:
 def test_view_trial_writes_every_trial_of_the_team_with_its_mcap(experiment: Path) -> None:
     result = runner.invoke(app, ["view", "trial", "explore", "1,1", "--config", str(experiment)])
     assert result.exit_code == 0, result.output
-    out = experiment.parent / "data" / "tiny" / "recordings" / "trial_explore_1-1.rrd"
+    out = experiment.parent / "data" / "tiny" / "views" / "trial_explore_1-1.rrd"
     assert f"wrote {out}" in result.output
     rows = read_recording(out)
     for index in range(2):
@@ -160,17 +160,20 @@ def test_view_trial_names_what_is_missing(experiment: Path) -> None:
     assert "/explore/1-1/trial_1/map/robots" in rows and "/explore/1-1/trial_0/map/robots" not in rows
     assert not any("/mcap" in e for e in rows)
     missing = runner.invoke(app, ["view", "trial", "explore", "2-0", "-c", str(experiment)])
-    assert missing.exit_code == 1 and "teams with traces: 1-1" in missing.output
+    assert missing.exit_code == 2 and "teams with traces: 1-1" in missing.output
     unknown = runner.invoke(app, ["view", "trial", "swim", "1-1", "-c", str(experiment)])
-    assert unknown.exit_code == 1 and "unknown task 'swim'" in unknown.output
+    assert unknown.exit_code == 2 and "unknown task 'swim'" in unknown.output
     listing = runner.invoke(app, ["view", "trial", "explore", "-c", str(experiment)])
     assert listing.exit_code == 0 and "1-1" in listing.output and "traces" in listing.output
     bad_team = runner.invoke(app, ["view", "trial", "explore", "1-1-1", "-c", str(experiment)])
     assert bad_team.exit_code != 0 and "expected 2" in bad_team.output
 
 
-def test_view_model_and_plan_write_their_recordings(experiment: Path) -> None:
-    rec_dir = experiment.parent / "data" / "tiny" / "recordings"
+def test_view_model_and_plan_write_their_recordings_apart_from_the_stages(experiment: Path) -> None:
+    rec_dir = experiment.parent / "data" / "tiny" / "views"
+    stage_dir = experiment.parent / "data" / "tiny" / "recordings"
+    stage_dir.mkdir(exist_ok=True)
+    (stage_dir / "model.rrd").write_bytes(b"the visualize stage's")
     model = runner.invoke(app, ["view", "model", "-c", str(experiment)])
     assert model.exit_code == 0, model.output
     rows = read_recording(rec_dir / "model.rrd")
@@ -189,12 +192,14 @@ def test_view_model_and_plan_write_their_recordings(experiment: Path) -> None:
     labels = latest(rows, "/plan/map/teams", "Points2D:labels")
     assert labels[0].startswith("explore: ") and labels[1].startswith("pick: ")
     assert "lifter" in labels[1]  # only a lifter can pick
+    assert sorted(p.name for p in stage_dir.iterdir()) == ["model.rrd"]  # the stage's, untouched
+    assert (stage_dir / "model.rrd").read_bytes() == b"the visualize stage's"
 
 
 def test_view_plan_without_an_allocation_report_says_so(experiment: Path) -> None:
     (experiment.parent / "data" / "tiny" / "allocation_report.json").unlink()
     result = runner.invoke(app, ["view", "plan", "-c", str(experiment)])
-    assert result.exit_code == 1 and "run the allocate stage first" in result.output
+    assert result.exit_code == 2 and "run the allocate stage first" in result.output
 
 
 def test_view_evaluation_and_refusing_spawn_with_web(tmp_path: Path) -> None:
@@ -216,7 +221,7 @@ def test_view_evaluation_and_refusing_spawn_with_web(tmp_path: Path) -> None:
     both = runner.invoke(app, ["view", "evaluation", str(tmp_path), "--spawn", "--web"])
     assert both.exit_code != 0 and "choose one" in both.output
     missing = runner.invoke(app, ["view", "evaluation", str(tmp_path / "nowhere")])
-    assert missing.exit_code == 1 and "evaluation table not found" in missing.output
+    assert missing.exit_code == 2 and "evaluation table not found" in missing.output
 
 
 def test_figures_command_draws_into_the_report_folder(experiment: Path) -> None:
@@ -228,7 +233,7 @@ def test_figures_command_draws_into_the_report_folder(experiment: Path) -> None:
         assert f"{name}: {path}" in result.output
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     empty = runner.invoke(app, ["figures", str(experiment.parent)])
-    assert empty.exit_code == 1 and "nothing to draw" in empty.output
+    assert empty.exit_code == 2 and "nothing to draw" in empty.output
 
 
 def test_spawn_without_a_display_points_to_web(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -14,6 +14,7 @@ from capreq.errors import DataError
 from capreq.model import CapabilityModel
 from capreq.viz._figures import (
     ZERO_GREY,
+    _box_count,
     error_distribution,
     error_groups,
     model_boundaries,
@@ -72,6 +73,22 @@ def test_error_distribution_draws_one_coloured_box_set_per_mode(tmp_path: Path) 
 
     assert count_colour(image, faded(blue), 8) > 500
     assert count_colour(image, faded(orange), 8) > 500
+
+
+def test_a_series_keeps_its_colour_whichever_others_the_table_holds(tmp_path: Path) -> None:
+    df = evaluation_frame()
+    only_random = pixels(error_distribution(df[df["mode"] == "random"], tmp_path / "random.png"))
+    blue, orange = (31, 119, 180), (255, 127, 14)
+    faded = [tuple(0.7 * np.array(c) + 0.3 * 255) for c in (blue, orange)]
+    assert count_colour(only_random, faded[1], 8) > 500  # Random is orange here as beside Entire
+    assert count_colour(only_random, faded[0], 8) == 0
+
+
+def test_the_title_counts_the_realisations_in_a_box_not_in_a_case() -> None:
+    # two methods x two seeds: each box holds 2, a case and mode 4
+    assert _box_count([2, 2, 2, 2]) == "2 realisations"
+    assert _box_count([1, 3]) == "1-3 realisations"
+    assert _box_count([1]) == "1 realisation"
 
 
 def test_model_heatmaps_grey_exactly_the_entries_the_prior_fixes(tmp_path: Path) -> None:
