@@ -15,7 +15,7 @@ export PREFECT_LOGGING_LEVEL ?= WARNING
 export RERUN_ANALYTICS := 0
 export MPLBACKEND := Agg
 
-.PHONY: run test lint format bench ui picture clean
+.PHONY: run test lint format bench bench-full ui picture clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -40,8 +40,18 @@ format: $(STAMP)
 	$(BIN)/ruff check --fix .
 	$(BIN)/ruff format .
 
-# Every benchmark, each printing its table and writing data/bench/<name>.json (docs/benchmarks.md).
+# A smoke run of the benchmarks (about a minute): small options, numbers into data/bench-smoke/,
+# so the recorded data/bench/ stays as the docs quote it. `bench pipeline` needs full case-study
+# runs, so only bench-full runs it.
+SMOKE := data/bench-smoke
 bench: $(STAMP)
+	$(BIN)/capreq bench learn --cases 0-1 --naive-cases 0 --repeats 1 --no-memory --no-negatives --out $(SMOKE)/learn.json
+	$(BIN)/capreq bench sim --n-trials 10 --no-sweep --out $(SMOKE)/sim.json
+	$(BIN)/capreq bench allocate --seeds 1 --sizes 5 --time-limit 5 --out $(SMOKE)/allocate.json
+
+# Every benchmark as recorded, each printing its table and writing data/bench/<name>.json
+# (docs/benchmarks.md; about 8 minutes on a quiet 2-core machine).
+bench-full: $(STAMP)
 	$(BIN)/capreq bench learn
 	$(BIN)/capreq bench sim
 	$(BIN)/capreq bench allocate --quick

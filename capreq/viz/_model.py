@@ -284,17 +284,64 @@ def _log_task_plot(rec: Any, plot: TaskPlot, entity: str) -> None:
         ),
         static=True,
     )
+    _log_axes(rec, plot, plane)
+
+
+def _log_axes(rec: Any, plot: TaskPlot, plane: str) -> None:
+    """Both axes with tick marks, tick values and the axis names, all inside the view's bounds.
+
+    A 2-D view has no axes of its own, so a scatter plot without these shows dots on a blank plane.
+    """
+    import rerun as rr
+
     x_hi, y_hi = (float(v) for v in _extent(plot))
+    x_ticks, y_ticks = nice_ticks(x_hi), nice_ticks(y_hi)
+    # tick lengths and label offsets in capability units, so they look alike after the stretch
+    dx, dy = 0.02 * x_hi, 0.02 * y_hi
+    strips = [[[0.0, 0.0], [x_hi, 0.0]], [[0.0, 0.0], [0.0, y_hi]]]
+    strips += [[[t, 0.0], [t, -dy]] for t in x_ticks] + [[[0.0, t], [-dx, t]] for t in y_ticks]
+    rec.log(f"{plane}/axes", rr.LineStrips2D(strips, colors=[(160, 160, 160)], radii=-0.75), static=True)
     rec.log(
-        f"{plane}/axes",
-        rr.LineStrips2D(
-            [[[0.0, 0.0], [x_hi, 0.0]], [[0.0, 0.0], [0.0, y_hi]]],
-            colors=[(160, 160, 160)],
-            radii=-0.75,
-            labels=[f"{plot.x_name} → {x_hi:.3g}", f"{plot.y_name} ↑ {y_hi:.3g}"],
+        f"{plane}/ticks",
+        rr.Points2D(
+            [[t, -3.0 * dy] for t in x_ticks] + [[-4.0 * dx, t] for t in y_ticks],
+            radii=0.0,
+            labels=[_tick(t) for t in x_ticks] + [_tick(t) for t in y_ticks],
+            show_labels=True,
+            colors=[(90, 90, 90)],
         ),
         static=True,
     )
+    rec.log(
+        f"{plane}/axis_names",
+        rr.Points2D(
+            [[0.5 * x_hi, -7.0 * dy], [0.12 * x_hi, 1.06 * y_hi]],
+            radii=0.0,
+            labels=[f"{plot.x_name} →", f"↑ {plot.y_name}"],
+            show_labels=True,
+            colors=[(40, 40, 40)],
+        ),
+        static=True,
+    )
+
+
+def nice_ticks(high: float, count: int = 4) -> list[float]:
+    """Round tick values from 0 to `high` (steps of 1, 2 or 5 times a power of ten), about `count`.
+
+    >>> nice_ticks(2.0), nice_ticks(0.47), nice_ticks(4.0)
+    ([0.0, 0.5, 1.0, 1.5, 2.0], [0.0, 0.2, 0.4], [0.0, 1.0, 2.0, 3.0, 4.0])
+    """
+    if not high > 0:
+        return [0.0]
+    raw = high / count
+    power = 10.0 ** np.floor(np.log10(raw))
+    step = next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= raw)
+    return [round(float(v), 10) for v in np.arange(0.0, high + 1e-9 * high, step)]
+
+
+def _tick(value: float) -> str:
+    """A tick value as short as it reads: 0, 0.5, 2."""
+    return f"{value:.3g}"
 
 
 def _extent(plot: TaskPlot) -> np.ndarray:
@@ -310,14 +357,26 @@ def plot_scale(plot: TaskPlot) -> tuple[float, float]:
 
 
 def plot_bounds(plot: TaskPlot) -> tuple[list[float], list[float]]:
-    """The view's x and y ranges (display units, y down) that frame the axes and the boundary."""
+    """The view's x and y ranges (display units, y down) that frame the axes, ticks and names.
+
+    The left and bottom margins are wider: the tick values and the x axis's name sit there.
+    """
     pad = 0.08 * PLOT_SIZE
-    return [-pad, PLOT_SIZE + pad], [-PLOT_SIZE - pad, pad]
+    return [-2.5 * pad, PLOT_SIZE + pad], [-PLOT_SIZE - 1.5 * pad, 2.5 * pad]
 
 
 def _safe(name: str) -> str:
     """An entity-path-safe name (rerun splits on '/' and dislikes spaces in paths)."""
     return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name)
+
+
+def errors_title(plots: list[TaskPlot]) -> str:
+    """The error chart's title; it says so when every error is zero (the chart then shows no bars)."""
+    tasks = ", ".join(p.task for p in plots)
+    errors = [row[-1] for row in error_rows(plots)]
+    if errors and all(e == 0 for e in errors):
+        return f"error per task ({tasks}): 0 for every task, every labelled team predicted right"
+    return f"error share per task ({tasks})"
 
 
 def model_blueprint(model: CapabilityModel, plots: list[TaskPlot], entity_prefix: str = "model") -> Any:
@@ -337,11 +396,7 @@ def model_blueprint(model: CapabilityModel, plots: list[TaskPlot], entity_prefix
     tabs: list[rrb.Container | rrb.View] = []
     if task_views:
         side = rrb.Vertical(
-            tables,
-            rrb.BarChartView(
-                origin=f"{prefix}/errors", name=f"error per task ({', '.join(p.task for p in plots)})"
-            ),
-            row_shares=[3, 1],
+            tables, rrb.BarChartView(origin=f"{prefix}/errors", name=errors_title(plots)), row_shares=[3, 1]
         )
         tabs.append(rrb.Horizontal(rrb.Grid(*task_views), side, column_shares=[3, 2], name="teams"))
     else:

@@ -19,7 +19,7 @@ from capreq.viz._plan_scene import (
     playback_speed,
     team_labels,
 )
-from capreq.viz._schedule import log_plan_events, log_schedule, plan_markdown
+from capreq.viz._schedule import log_plan_events, log_schedule, plan_markdown, schedule_bounds
 from capreq.viz._style import DEPOT_RGB, REGION_RGB, colors_for, type_colors
 
 
@@ -60,7 +60,7 @@ def log_plan_scene(
     # Boxes place labels at a corner, where routes cross them; a point at the centre reads better.
     rec.log(
         f"{prefix}/map/teams",
-        rr.Points2D(task_xy, radii=0.0, labels=team_labels(scene), show_labels=True),
+        rr.Points2D(task_xy, radii=0.0, labels=map_labels(scene), show_labels=True),
         static=True,
     )
     depots = np.unique(scene.node_xy[n_tasks:], axis=0)
@@ -96,6 +96,11 @@ def log_plan_scene(
         static=True,
     )
     return prefix
+
+
+def map_labels(scene: PlanScene) -> list[str]:
+    """Per task its name and one line per agent type of its team: narrow, so no label leaves the map."""
+    return [label.replace(": ", ":\n").replace(", ", "\n") for label in team_labels(scene)]
 
 
 def log_plan(
@@ -199,7 +204,8 @@ def plan_blueprint(scene: PlanScene, entity_prefix: str = "plan") -> Any:
 
     prefix = entity_prefix.strip("/")
     lo, hi = map_extent(scene)
-    bounds = rrb.VisualBounds2D(x_range=[lo[0], hi[0]], y_range=[-hi[1], -lo[1]])
+    pad = 0.1 * float(hi[0] - lo[0])  # a label centred on a task near the edge still fits
+    bounds = rrb.VisualBounds2D(x_range=[lo[0] - pad, hi[0] + pad], y_range=[-hi[1] - pad, -lo[1] + pad])
     everything = f"+ {prefix}/map/**"
     maps = [
         rrb.Spatial2DView(
@@ -218,8 +224,13 @@ def plan_blueprint(scene: PlanScene, entity_prefix: str = "plan") -> Any:
                 visual_bounds=bounds,
             )
         )
+    sched_x, sched_y = schedule_bounds(scene)
     side = rrb.Vertical(
-        rrb.Spatial2DView(origin=f"{prefix}/schedule", name="schedule (s; row = task)"),
+        rrb.Spatial2DView(
+            origin=f"{prefix}/schedule",
+            name="schedule (s; row = task; grey planned, green/red executed, | threshold)",
+            visual_bounds=rrb.VisualBounds2D(x_range=sched_x, y_range=sched_y),
+        ),
         rrb.TextLogView(origin=f"{prefix}/events", name="events"),
         rrb.TextDocumentView(origin=f"{prefix}/summary", name="plan"),
     )

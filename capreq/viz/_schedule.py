@@ -15,15 +15,31 @@ from capreq.viz._style import LATE_RGB, ON_TIME_RGB, REGION_RGB, THRESHOLD_RGB, 
 
 def schedule_row_height(scene: PlanScene) -> float:
     """Seconds per task row, so the 1:1 chart of M rows over the mission is about 2:1 wide."""
-    end = max([scene.makespan, *(leg.arrive_s for a in scene.agents for leg in a.legs), 1.0])
-    return end / (2.0 * max(len(scene.tasks), 1))
+    return schedule_end(scene) / (2.0 * max(len(scene.tasks), 1))
+
+
+def schedule_end(scene: PlanScene) -> float:
+    """The last time the chart shows: the makespan or the last arrival, planned or executed."""
+    legs = [leg.arrive_s for a in [*scene.agents, *(scene.executed_agents or [])] for leg in a.legs]
+    return float(max([scene.makespan, *legs, 1.0]))
+
+
+def schedule_bounds(scene: PlanScene) -> tuple[list[float], list[float]]:
+    """The chart's x and y ranges: room on the left for the task names, on the right for the verdicts."""
+    end, row_h = schedule_end(scene), schedule_row_height(scene)
+    return [-0.3 * end, 1.25 * end], [-0.7 * row_h, (len(scene.tasks) - 0.3) * row_h]
 
 
 def log_schedule(rec: Any, scene: PlanScene, execution: pd.DataFrame | None, entity: str) -> None:
-    """A Gantt chart (x = seconds, one row per task): planned, threshold and executed intervals."""
+    """A Gantt chart (x = seconds, one row per task): planned work above, execution below.
+
+    Each row holds the planned interval (grey, upper half), the executed one (green within its
+    threshold, red over; lower half), a tick where the threshold ends, and the verdict ("90 of
+    100 s") right of both; the task names stand left of the zero line, so no text covers a bar.
+    """
     import rerun as rr
 
-    row_h = schedule_row_height(scene)
+    row_h, end = schedule_row_height(scene), schedule_end(scene)
     rows = np.arange(len(scene.tasks), dtype=float) * row_h
     work = planned_work(scene)
     planned = np.isfinite(scene.start_times)
@@ -31,7 +47,10 @@ def log_schedule(rec: Any, scene: PlanScene, execution: pd.DataFrame | None, ent
     rec.log(
         f"{entity}/tasks",
         rr.Points2D(
-            np.column_stack([np.zeros(len(rows)), rows]), radii=0.0, labels=list(names), show_labels=True
+            np.column_stack([np.full(len(rows), -0.15 * end), rows]),
+            radii=0.0,
+            labels=list(names),
+            show_labels=True,
         ),
         static=True,
     )
@@ -39,7 +58,7 @@ def log_schedule(rec: Any, scene: PlanScene, execution: pd.DataFrame | None, ent
         f"{entity}/planned",
         rr.Boxes2D(
             mins=np.column_stack([scene.start_times[planned], rows[planned] - 0.4 * row_h]),
-            sizes=np.column_stack([work[planned], np.full(planned.sum(), 0.25 * row_h)]),
+            sizes=np.column_stack([work[planned], np.full(planned.sum(), 0.35 * row_h)]),
             colors=[REGION_RGB],
             labels=[f"{t} planned" for t in names[planned]],
             show_labels=False,
@@ -48,16 +67,29 @@ def log_schedule(rec: Any, scene: PlanScene, execution: pd.DataFrame | None, ent
     )
     if execution is None or not len(execution):
         return
-    table = execution_by_task(execution, scene.tasks)
+    _log_executed(rec, execution_by_task(execution, scene.tasks), rows, row_h, end, entity)
+
+
+def _log_executed(
+    rec: Any, table: pd.DataFrame, rows: np.ndarray, row_h: float, end: float, entity: str
+) -> None:
+    """The executed intervals, their threshold ticks and verdicts (see log_schedule)."""
+    import rerun as rr
+
     met = table["met"].to_numpy(dtype=bool)
     y = rows[table.index.to_numpy()]
+    start = table["start_s"].to_numpy(dtype=float)
     duration = (table["finish_s"] - table["start_s"]).to_numpy(dtype=float)
+    threshold = table["threshold_s"].to_numpy(dtype=float)
     rec.log(
         f"{entity}/threshold",
-        rr.Boxes2D(
-            mins=np.column_stack([table["start_s"], y - 0.1 * row_h]),
-            sizes=np.column_stack([table["threshold_s"], np.full(len(table), 0.45 * row_h)]),
+        rr.LineStrips2D(
+            [
+                [[s + t, yy - 0.02 * row_h], [s + t, yy + 0.42 * row_h]]
+                for s, t, yy in zip(start, threshold, y, strict=True)
+            ],
             colors=[THRESHOLD_RGB],
+            radii=-1.5,
             labels=[f"{t} threshold" for t in table["task"]],
             show_labels=False,
         ),
@@ -66,11 +98,23 @@ def log_schedule(rec: Any, scene: PlanScene, execution: pd.DataFrame | None, ent
     rec.log(
         f"{entity}/executed",
         rr.Boxes2D(
-            mins=np.column_stack([table["start_s"], y - 0.05 * row_h]),
+            mins=np.column_stack([start, y + 0.05 * row_h]),
             sizes=np.column_stack([duration, np.full(len(table), 0.35 * row_h)]),
             colors=[ON_TIME_RGB if ok else LATE_RGB for ok in met],
-            labels=[f"{d:.0f} of {th:.0f} s" for d, th in zip(duration, table["threshold_s"], strict=True)],
+            labels=[f"{t} executed" for t in table["task"]],
+            show_labels=False,
+        ),
+        static=True,
+    )
+    right = np.maximum(start + duration, start + threshold) + 0.12 * end
+    rec.log(
+        f"{entity}/verdicts",
+        rr.Points2D(
+            np.column_stack([right, y]),
+            radii=0.0,
+            labels=[f"{d:.0f} of {th:.0f} s" for d, th in zip(duration, threshold, strict=True)],
             show_labels=True,
+            colors=[ON_TIME_RGB if ok else LATE_RGB for ok in met],
         ),
         static=True,
     )
@@ -125,7 +169,8 @@ def log_plan_events(rec: Any, scene: PlanScene, execution: pd.DataFrame | None, 
                 )
             )
     for time_s, level, text in sorted(events):
-        rec.set_time(MISSION_TIME, duration=time_s)
+        # whole tenths: the viewer prints a duration to the nanosecond ("+44.721 36…" for 44.72136 s)
+        rec.set_time(MISSION_TIME, duration=round(time_s, 1))
         rec.log(entity, rr.TextLog(text, level=level))
     rec.reset_time()
 

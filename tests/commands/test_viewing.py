@@ -190,7 +190,7 @@ def test_view_model_and_plan_write_their_recordings_apart_from_the_stages(experi
         strip = latest(rows, entity, "LineStrips2D:strips")[0]
         assert strip[0] == strip[-1] == [15.0, 0.0]  # from the depot, back to it
     labels = latest(rows, "/plan/map/teams", "Points2D:labels")
-    assert labels[0].startswith("explore: ") and labels[1].startswith("pick: ")
+    assert labels[0].startswith("explore:\n") and labels[1].startswith("pick:\n")
     assert "lifter" in labels[1]  # only a lifter can pick
     assert sorted(p.name for p in stage_dir.iterdir()) == ["model.rrd"]  # the stage's, untouched
     assert (stage_dir / "model.rrd").read_bytes() == b"the visualize stage's"

@@ -279,8 +279,8 @@ def test_plan_recording_holds_routes_moving_agents_and_schedule(tmp_path: Path) 
     route1 = latest(rows, "/plan/map/routes/agent_1", "LineStrips2D:strips")[0]
     np.testing.assert_allclose(route1, [[0, 0], [20, 0], [0, 0]])
     assert latest(rows, "/plan/map/teams", "Points2D:labels") == [
-        "near: 1 x walker",
-        "far: 1 x walker, 1 x runner",
+        "near:\n1 x walker",
+        "far:\n1 x walker\n1 x runner",  # one line per type: a label near the map's edge stays on it
     ]
     agents = {
         r.times["mission_time"].total_seconds(): np.array(r.values["Points2D:positions"])
