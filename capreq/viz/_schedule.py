@@ -60,6 +60,7 @@ def log_schedule(rec: Any, scene: PlanScene, execution: pd.DataFrame | None, ent
             mins=np.column_stack([scene.start_times[planned], rows[planned] - 0.4 * row_h]),
             sizes=np.column_stack([work[planned], np.full(planned.sum(), 0.35 * row_h)]),
             colors=[REGION_RGB],
+            radii=-2.5,  # outlines in screen points: the bar reads at any zoom
             labels=[f"{t} planned" for t in names[planned]],
             show_labels=False,
         ),
@@ -101,6 +102,7 @@ def _log_executed(
             mins=np.column_stack([start, y + 0.05 * row_h]),
             sizes=np.column_stack([duration, np.full(len(table), 0.35 * row_h)]),
             colors=[ON_TIME_RGB if ok else LATE_RGB for ok in met],
+            radii=-2.5,
             labels=[f"{t} executed" for t in table["task"]],
             show_labels=False,
         ),
