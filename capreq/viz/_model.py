@@ -372,11 +372,10 @@ def _safe(name: str) -> str:
 
 def errors_title(plots: list[TaskPlot]) -> str:
     """The error chart's title; it says so when every error is zero (the chart then shows no bars)."""
-    tasks = ", ".join(p.task for p in plots)
     errors = [row[-1] for row in error_rows(plots)]
     if errors and all(e == 0 for e in errors):
-        return f"error per task ({tasks}): 0 for every task, every labelled team predicted right"
-    return f"error share per task ({tasks})"
+        return "error per task: all 0 (every labelled team predicted right)"
+    return f"error share per task ({', '.join(p.task for p in plots)})"
 
 
 def model_blueprint(model: CapabilityModel, plots: list[TaskPlot], entity_prefix: str = "model") -> Any:

@@ -224,6 +224,11 @@ def test_model_recording_holds_a_b_teams_and_errors(tmp_path: Path) -> None:
     np.testing.assert_allclose(errors, [0.25, 0.0])
     text = latest(rows, "/model/tables", "TextDocument:text")[0]
     assert "| both | 4 | 3 | 2 | 0 | 1 | 0.25 |" in text
+    # A 2-D view draws no axes: the plot carries its tick values and axis names (x: P up to 3).
+    ticks = latest(rows, "/model/teams/both/plane/ticks", "Points2D:labels")
+    assert ticks[:4] == ["0", "1", "2", "3"]
+    names = latest(rows, "/model/teams/both/plane/axis_names", "Points2D:labels")
+    assert names == ["P →", "↑ M"]
 
 
 def test_model_labels_with_an_unknown_task_are_named(tmp_path: Path) -> None:
@@ -311,6 +316,8 @@ def test_plan_recording_holds_routes_moving_agents_and_schedule(tmp_path: Path) 
     assert "[run] walker #1 arrives at far" in texts
     levels = {r.values["TextLog:text"][0]: r.values["TextLog:level"][0] for r in rows["/plan/events"]}
     assert levels["[run] far finished after 8.0 s, OVER its 6 s threshold"] == "WARN"
+    verdicts = latest(rows, "/plan/schedule/verdicts", "Points2D:labels")
+    assert verdicts == ["4 of 5 s", "8 of 6 s"]
 
 
 def test_plan_without_a_plan_is_refused(tmp_path: Path) -> None:
