@@ -315,7 +315,7 @@ def _log_axes(rec: Any, plot: TaskPlot, plane: str) -> None:
     rec.log(
         f"{plane}/axis_names",
         rr.Points2D(
-            [[0.5 * x_hi, -7.0 * dy], [0.12 * x_hi, 1.06 * y_hi]],
+            [[0.5 * x_hi, -6.0 * dy], [0.12 * x_hi, 1.06 * y_hi]],
             radii=0.0,
             labels=[f"{plot.x_name} →", f"↑ {plot.y_name}"],
             show_labels=True,
@@ -362,7 +362,7 @@ def plot_bounds(plot: TaskPlot) -> tuple[list[float], list[float]]:
     The left and bottom margins are wider: the tick values and the x axis's name sit there.
     """
     pad = 0.08 * PLOT_SIZE
-    return [-2.5 * pad, PLOT_SIZE + pad], [-PLOT_SIZE - 1.5 * pad, 2.5 * pad]
+    return [-2.5 * pad, PLOT_SIZE + pad], [-PLOT_SIZE - 1.5 * pad, 3.5 * pad]
 
 
 def _safe(name: str) -> str:
