@@ -233,6 +233,7 @@ def plan_blueprint(scene: PlanScene, entity_prefix: str = "plan") -> Any:
         ),
         rrb.TextLogView(origin=f"{prefix}/events", name="events"),
         rrb.TextDocumentView(origin=f"{prefix}/summary", name="plan"),
+        row_shares=[2, 1, 1],  # the schedule's rows need the height for their labels
     )
     shares = [3, 2] if len(maps) == 1 else [2, 2, 2]
     return rrb.Blueprint(

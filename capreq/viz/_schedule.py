@@ -112,7 +112,7 @@ def _log_executed(
     rec.log(
         f"{entity}/verdicts",
         rr.Points2D(
-            np.column_stack([right, y]),
+            np.column_stack([right, y + 0.22 * row_h]),  # beside the executed bar, clear of the next row
             radii=0.0,
             labels=[f"{d:.0f} of {th:.0f} s" for d, th in zip(duration, threshold, strict=True)],
             show_labels=True,
