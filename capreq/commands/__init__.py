@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import typer
 
-from capreq.commands import _active, _allocation, _doctor, _execute, _learning, _trials, _viewing
+from capreq.commands import _active, _allocation, _doctor, _execute, _export, _learning, _trials, _viewing
 
-AREAS = (_learning, _trials, _allocation, _viewing, _execute, _doctor, _active)
+AREAS = (_learning, _trials, _allocation, _viewing, _execute, _doctor, _active, _export)
 
 
 def register(app: typer.Typer, bench_app: typer.Typer) -> None:
