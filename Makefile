@@ -50,12 +50,14 @@ bench: $(STAMP)
 	$(BIN)/capreq bench allocate --seeds 1 --sizes 5 --time-limit 5 --out $(SMOKE)/allocate.json
 
 # Every benchmark as recorded, each printing its table and writing data/bench/<name>.json
-# (docs/benchmarks.md; about 8 minutes on a quiet 2-core machine).
+# (docs/benchmarks.md; about an hour on a quiet 2-core machine; the peers need `pip install -e '.[bench]'`).
 bench-full: $(STAMP)
 	$(BIN)/capreq bench learn
 	$(BIN)/capreq bench sim
-	$(BIN)/capreq bench allocate --quick
+	$(BIN)/capreq bench allocate --sizes 10,20,50 --seeds 1 --time-limit 30 --formulations strong --peers ortools,pyvrp --peer-sizes 20,50
 	$(BIN)/capreq bench pipeline
+	$(BIN)/capreq bench active --cases 0-7 --seeds 1 --max-per-task 250
+	$(BIN)/capreq bench uncertainty
 
 # Mutation testing of the checker, labels, the reduction, execution and the stage keys, one module at
 # a time (CPU-heavy: tens of minutes); kill rates to data/bench/mutation.json (docs/development.md).

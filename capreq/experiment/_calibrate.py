@@ -158,6 +158,8 @@ def calibrate(
         update={
             "seed": calibration_seed(config.seed),
             "sim": config.sim.model_copy(update={"log_traces": False, "trials": 2 * n}),
+            # every trial runs: the thresholds are what is being chosen, so no label may stop a team
+            "labeling": config.labeling.model_copy(update={"sequential": "none"}),
         }
     )
     trials = run_sweep(quiet, space_teams(config), out_dir, workers=workers, progress=progress)

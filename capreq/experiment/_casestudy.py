@@ -83,8 +83,8 @@ def sample_and_simulate(
     >>> import tempfile
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     teams, trials = sample_and_simulate(config, pathlib.Path(tmp))
-    >>> teams["team_id"].tolist(), len(trials)
-    (['0-1', '0-2', '1-0', '1-1', '1-2', '2-0', '2-1', '2-2', '0-1', '0-2'], 20)
+    >>> teams["team_id"].tolist(), len(trials)  # 17 of 20 trials: a team stops once its label is decided
+    (['0-1', '0-2', '1-0', '1-1', '1-2', '2-0', '2-1', '2-2', '0-1', '0-2'], 17)
     """
     out_dir = Path(out_dir) if out_dir is not None else config.experiment_dir()
     refuse_imported(out_dir, "sampling and simulating")

@@ -23,9 +23,13 @@ ALLOCATION = {
 }
 
 
-def base_raw() -> dict:
-    """The tiny experiment with an allocation section, so that every stage has a key."""
-    return raw_config(allocation=dict(ALLOCATION))
+def base_raw(sequential: str = "none") -> dict:
+    """The tiny experiment with an allocation section, so that every stage has a key.
+
+    With `sequential: none` every trial runs whatever the label, so the simulate stage reads neither
+    thresholds nor the labeling rule; the sequential modes are checked apart.
+    """
+    return raw_config(allocation=dict(ALLOCATION), labeling={"sequential": sequential})
 
 
 def set_path(*path: object, value: object) -> Callable[[dict], None]:
@@ -47,10 +51,11 @@ CHANGES: dict[str, Callable[[dict], None]] = {
     "seed": set_path("seed", value=4),
     "agent_types": set_path("agent_types", 0, "speed_mps", value=0.6),
     "sampling": set_path("sampling", "max_per_type", value=1),
-    "sim": set_path("sim", "trials", value=3),
-    "labeling": set_path("labeling", value={"min_probability": 0.6}),
+    "sim": set_path("sim", "dt_s", value=0.25),
+    "labeling": set_path("labeling", "min_probability", value=0.6),
     "learning": set_path("learning", "alpha_a", value=0.5),
     "allocation": set_path("allocation", "time_weight", value=2.0),
+    "execution": set_path("execution", value={"seeds": 3}),
 }
 TASK_CHANGES: dict[str, Callable[[dict], None]] = {
     "sample": set_path("tasks", 0, "n_samples", value=2),
@@ -59,9 +64,9 @@ TASK_CHANGES: dict[str, Callable[[dict], None]] = {
 DEFAULT_TASK_CHANGE = set_path("tasks", 0, "threshold_s", value=99)
 
 
-def changed(change: Callable[[dict], None]) -> ExperimentConfig:
+def changed(change: Callable[[dict], None], sequential: str = "none") -> ExperimentConfig:
     """The base config with one change."""
-    raw = base_raw()
+    raw = base_raw(sequential)
     change(raw)
     return parse_config(raw)
 
@@ -84,8 +89,10 @@ def test_every_declared_section_has_a_change() -> None:
 )
 def test_each_declared_section_changes_the_key(stage: str, section: str) -> None:
     """Changing a section a stage declares changes that stage's key."""
-    base = stage_key_parts(parse_config(base_raw()), stage)
-    assert stage_key_parts(changed(change_of(stage, section)), stage) != base
+    # simulate reads the labeling rule only when teams stop once decided
+    sequential = "curtail" if (stage, section) == ("simulate", "labeling") else "none"
+    base = stage_key_parts(parse_config(base_raw(sequential)), stage)
+    assert stage_key_parts(changed(change_of(stage, section), sequential), stage) != base
 
 
 @pytest.mark.parametrize(
@@ -125,6 +132,20 @@ def test_sample_and_simulate_ignore_thresholds_and_simulate_ignores_sampling_rul
     assert stage_key_parts(threshold, "label") != stage_key_parts(base, "label")
 
 
+def test_teams_that_stop_once_decided_make_simulate_read_thresholds_and_the_rule() -> None:
+    """With a sequential mode, how many trials a team gets depends on its threshold and the rule."""
+    base = parse_config(base_raw("curtail"))
+    for change in (DEFAULT_TASK_CHANGE, CHANGES["labeling"]):
+        assert stage_key_parts(changed(change, "curtail"), "simulate") != stage_key_parts(base, "simulate")
+
+
+def test_the_label_key_follows_the_trial_cap() -> None:
+    """sim.trials is a sequential rule's N, so it reaches the label stage's key."""
+    base = parse_config(base_raw())
+    more = changed(set_path("sim", "trials", value=3))
+    assert stage_key_parts(more, "label") != stage_key_parts(base, "label")
+
+
 def test_each_stage_key_covers_its_code() -> None:
     """The code part is the digest of exactly the declared modules, and the stage's name is in it."""
     config = parse_config(base_raw())
@@ -132,7 +153,10 @@ def test_each_stage_key_covers_its_code() -> None:
         parts = stage_key_parts(config, spec.name)
         assert parts["stage"] == spec.name
         assert parts["code"] == pipeline.code_digest(spec.code) != pipeline.code_digest(spec.code[1:])
-        assert list(parts["config"]) == list(spec.sections)
+        extra = ["sim_trials"] if spec.name == "label" else []  # a sequential rule's N
+        # with sequential: none, simulate leaves the labeling rule out (every trial runs)
+        sections = [s for s in spec.sections if (spec.name, s) != ("simulate", "labeling")]
+        assert list(parts["config"]) == [*sections, *extra]
 
 
 def test_key_parts_do_not_touch_the_config() -> None:
@@ -163,7 +187,7 @@ def test_a_set_reruns_its_first_stage_and_keeps_earlier_ones(tmp_path: Path, pre
     """
     from flows.pipeline import capreq_pipeline
 
-    config = tiny_config(tmp_path, allocation=dict(ALLOCATION))
+    config = tiny_config(tmp_path, allocation=dict(ALLOCATION), labeling={"sequential": "none"})
     first = {r["stage"]: r["status"] for r in capreq_pipeline(config)}
     assert set(first.values()) == {"ran"}
     overrides: dict = {}
