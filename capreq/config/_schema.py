@@ -195,8 +195,8 @@ class ExperimentConfig(BaseModel):
     (['scout', 'lifter'], 'pick_light', 0.8)
     >>> str(config.experiment_dir())
     'data/demo'
-    >>> config.section_dump("seed", "labeling")
-    {'seed': 0, 'labeling': {'rule': 'wilson', 'min_probability': 0.8, 'confidence': 0.9}}
+    >>> config.section_dump("seed", "sampling")
+    {'seed': 0, 'sampling': {'max_per_type': 2, 'max_team_size': 4}}
     """
 
     model_config = ConfigDict(extra="forbid")

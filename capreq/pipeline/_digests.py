@@ -150,7 +150,11 @@ def stage_key_parts(config: ExperimentConfig, stage: str) -> dict[str, Any]:
     >>> parts = stage_key_parts(config, "learn")
     >>> sorted(parts), list(parts["config"])
     (['code', 'config', 'stage'], ['agent_types', 'tasks', 'labeling', 'learning'])
-    >>> stage_key_parts(config, "simulate")["config"]["tasks"]
+    >>> tasks = stage_key_parts(config, "simulate")["config"]["tasks"]
+    >>> [sorted(task) for task in tasks]  # teams stop once decided, so the thresholds count
+    [['kind', 'name', 'threshold_s'], ['kind', 'name', 'threshold_s']]
+    >>> fixed = example_config(labeling={"sequential": "none"})
+    >>> stage_key_parts(fixed, "simulate")["config"]["tasks"]  # every trial runs: kinds only
     [{'name': 'look', 'kind': 'explore'}, {'name': 'fetch', 'kind': 'pick_light'}]
     """
     return {
