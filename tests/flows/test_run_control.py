@@ -179,13 +179,27 @@ def test_failed_stage_one_line_traceback_in_log_logs_in_api_and_history(
     assert "Traceback" in Path(failed["log"]).read_text()  # the traceback is in the run's log
 
     # Every stage told Prefect's API what it read, did and wrote (PREFECT_LOGGING_LEVEL is WARNING here).
-    APILogWorker.drain_all(timeout=10)
-    with get_client(sync_client=True) as client:
-        runs = client.read_flow_runs(limit=200)
-        first = next(r for r in runs if r.name == "tiny --set learning.alpha_a=0.5")
-        logs = client.read_logs(log_filter=LogFilter(flow_run_id=LogFilterFlowRunId(any_=[first.id])))
-        assert client.read_flow_runs(flow_run_filter=FlowRunFilter(id=FlowRunFilterId(any_=[first.id])))
-    messages = [log.message for log in logs]
+    expected = [
+        f"{stage}: {what}"
+        for stage in ("sample", "simulate", "label", "learn", "visualize")
+        for what in ("reads", "ran")
+    ]
+    deadline = time.monotonic() + 60  # the API log worker sends in batches: wait for them, not a fixed time
+    while True:
+        APILogWorker.drain_all(timeout=10)
+        with get_client(sync_client=True) as client:
+            runs = client.read_flow_runs(limit=200)
+            first = next(r for r in runs if r.name == "tiny --set learning.alpha_a=0.5")
+            log_filter = LogFilter(flow_run_id=LogFilterFlowRunId(any_=[first.id]))
+            logs, page = [], None
+            while page is None or len(page) == 200:  # the API hands out at most 200 logs per call
+                page = client.read_logs(log_filter=log_filter, limit=200, offset=len(logs))
+                logs += page
+            assert client.read_flow_runs(flow_run_filter=FlowRunFilter(id=FlowRunFilterId(any_=[first.id])))
+        messages = [log.message for log in logs]
+        if all(any(m.startswith(e) for m in messages) for e in expected) or time.monotonic() > deadline:
+            break
+        time.sleep(1)
     for stage in ("sample", "simulate", "label", "learn", "visualize"):
         assert any(m.startswith(f"{stage}: reads") for m in messages), stage
         assert any(m.startswith(f"{stage}: ran") and "wrote" in m for m in messages), stage
