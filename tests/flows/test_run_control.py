@@ -168,7 +168,8 @@ def test_failed_stage_one_line_traceback_in_log_logs_in_api_and_history(
     bad = tmp_path / "strict.yaml"
     bad.write_text(yaml.safe_dump(raw))
 
-    ok = run_with_progress(good, None, None, ["learning.alpha_a=0.5"], show_progress=False)
+    # an override no other test uses: the run is found by its name among the session's runs
+    ok = run_with_progress(good, None, None, ["learning.alpha_a=0.375"], show_progress=False)
     assert "error" not in ok and {r["status"] for r in ok["stages"]} <= {"ran", "skipped"}
     failed = run_with_progress(bad, None, None, [], show_progress=False)
     print_summary(failed, Console(width=200))
@@ -189,7 +190,7 @@ def test_failed_stage_one_line_traceback_in_log_logs_in_api_and_history(
         APILogWorker.drain_all(timeout=10)
         with get_client(sync_client=True) as client:
             runs = client.read_flow_runs(limit=200)
-            first = next(r for r in runs if r.name == "tiny --set learning.alpha_a=0.5")
+            first = next(r for r in runs if r.name == "tiny --set learning.alpha_a=0.375")
             log_filter = LogFilter(flow_run_id=LogFilterFlowRunId(any_=[first.id]))
             logs, page = [], None
             while page is None or len(page) == 200:  # the API hands out at most 200 logs per call
@@ -209,7 +210,7 @@ def test_failed_stage_one_line_traceback_in_log_logs_in_api_and_history(
     assert listing.exit_code == 0, listing.output
     lines = [line for line in listing.output.splitlines() if "│" in line]
     assert len(lines) == 2
-    assert "--set learning.alpha_a=0.5" in lines[0] and " ok " in lines[0]
+    assert "--set learning.alpha_a=0.375" in lines[0] and " ok " in lines[0]
     assert "failed" in lines[1] and "sample" not in lines[1]  # sample and simulate came from cache
     assert len(list((tmp_path / "data" / "tiny" / "runs").glob("*.json"))) == 2
 
