@@ -4,15 +4,18 @@ from __future__ import annotations
 
 import typer
 
-from capreq.commands import register
+from capreq.commands import CommandGroup, register
 from capreq.environment import offline_environment
 
 app = typer.Typer(
+    cls=CommandGroup,  # the one error boundary: a CapreqError is one line and exit 2
     help="Learn agent capabilities and task requirements from trials; plan with them.",
     no_args_is_help=True,
     add_completion=False,
 )
-bench_app = typer.Typer(help="Benchmarks: print a table and write their numbers.", no_args_is_help=True)
+bench_app = typer.Typer(
+    cls=CommandGroup, help="Benchmarks: print a table and write their numbers.", no_args_is_help=True
+)
 app.add_typer(bench_app, name="bench")
 register(app, bench_app)
 

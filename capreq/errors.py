@@ -25,3 +25,7 @@ class UnboundedError(CapreqError):
 
 class NotFittedError(CapreqError, AttributeError):
     """A learner was used before `fit`."""
+
+
+class ExperimentBusyError(CapreqError):
+    """Another capreq process is writing into the same experiment folder (the message names its PID)."""

@@ -23,11 +23,18 @@ from rich.text import Text
 
 from capreq.config import ExperimentConfig, absolute_data_dir, load_config, parse_assignments
 from capreq.io import read_json, read_parquet
-from capreq.pipeline import STAGES, StagePlan, artifact_path, fmt_number, plan_run
+from capreq.pipeline import (
+    STAGES,
+    StagePlan,
+    StopOnSignal,
+    artifact_path,
+    experiment_lock,
+    fmt_number,
+    interrupted,
+    plan_run,
+)
 from capreq.sim import check_simulation
-from flows.interrupt import StopOnSignal, interrupted
 from flows.local_server import LocalServer
-from flows.lock import experiment_lock
 
 STATUS_STYLE = {
     "ran": "green",

@@ -19,7 +19,7 @@ from pathlib import Path
 from types import TracebackType
 
 from capreq.errors import CapreqError
-from flows.interrupt import interrupted
+from capreq.pipeline import interrupted
 
 HOST = "127.0.0.1"
 

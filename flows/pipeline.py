@@ -8,10 +8,17 @@ from typing import Any
 from prefect import flow
 
 from capreq.config import ExperimentConfig, absolute_data_dir, apply_overrides
-from capreq.pipeline import RUNS_DIRNAME, RunSummary, StageRecord, headline, plan_run, utc_stamp
+from capreq.pipeline import (
+    RUNS_DIRNAME,
+    RunSummary,
+    StageRecord,
+    experiment_lock,
+    headline,
+    interrupted,
+    plan_run,
+    utc_stamp,
+)
 from flows.common import run_stage, write_summary
-from flows.interrupt import interrupted
-from flows.lock import experiment_lock
 from flows.logs import run_log, run_logger
 from flows.publish import publish_stage
 

@@ -8,9 +8,8 @@ from typing import Any
 from prefect import Flow, flow
 
 from capreq.config import ExperimentConfig, absolute_data_dir
-from capreq.pipeline import StagePlan
+from capreq.pipeline import StagePlan, experiment_lock
 from flows.common import check_inputs, run_stage
-from flows.lock import experiment_lock
 from flows.publish import publish_stage
 
 

@@ -1,5 +1,6 @@
 """Pipeline bookkeeping without Prefect: the stages and their artifacts, digests and cache keys,
-run plans (--from / --only), the run summary and the tables a run publishes. docs/architecture.md
+run plans (--from / --only), the run summary and the tables a run publishes, the experiment lock and
+the Ctrl-C handling of the commands that write into an experiment. docs/architecture.md
 has the stage/artifact table.
 """
 
@@ -14,7 +15,9 @@ from capreq.pipeline._digests import (
     stage_outputs,
     stale_outputs,
 )
+from capreq.pipeline._lock import LOCK_FILE, experiment_lock
 from capreq.pipeline._plan import StagePlan, plan_run, team_batches
+from capreq.pipeline._signals import StopOnSignal, group_children, interrupted, kill_children
 from capreq.pipeline._stages import (
     ARTIFACTS,
     STAGE_SPECS,
@@ -44,6 +47,7 @@ from capreq.pipeline._summary import (
 
 __all__ = [
     "ARTIFACTS",
+    "LOCK_FILE",
     "RUNS_DIRNAME",
     "STAGES",
     "STAGE_SPECS",
@@ -51,14 +55,19 @@ __all__ = [
     "StagePlan",
     "StageRecord",
     "StageSpec",
+    "StopOnSignal",
     "artifact_digest",
     "artifact_key",
     "artifact_path",
     "code_digest",
     "current_digests",
+    "experiment_lock",
     "fmt_number",
+    "group_children",
     "headline",
     "history_rows",
+    "interrupted",
+    "kill_children",
     "main_artifact",
     "matrix_markdown",
     "missing_outputs",

@@ -15,9 +15,10 @@ import yaml
 from rich.console import Console
 from typer.testing import CliRunner
 
+from capreq.errors import ExperimentBusyError
+from capreq.pipeline import LOCK_FILE, experiment_lock
 from flows.cli import app
 from flows.console import print_summary
-from flows.lock import LOCK_FILE, ExperimentBusyError, experiment_lock
 from tests.helpers import raw_config
 
 BIN = Path(sys.executable).parent

@@ -1,9 +1,10 @@
-"""One pipeline run per experiment folder at a time: an advisory lock file, `.capreq.lock`.
+"""One writer per experiment folder at a time: an advisory lock file, `.capreq.lock`.
 
 The lock is `flock` on the file, so the kernel drops it when its holder dies (also by kill -9): a lock
 file left behind by a dead run is simply taken over. The file holds the holder's PID and command,
-for the error the second run prints. Within one process the lock is re-entrant (the CLI takes it
-before Prefect starts, the flow again inside).
+for the error the second writer prints. Within one process the lock is re-entrant (`capreq run` takes
+it before Prefect starts, the flow again inside). Every command that writes into an experiment folder
+takes it: run, casestudy, simulate, import-trials, propose, calibrate.
 """
 
 from __future__ import annotations
@@ -15,14 +16,10 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from capreq.errors import CapreqError
+from capreq.errors import ExperimentBusyError
 
 LOCK_FILE = ".capreq.lock"
 _held: dict[Path, list[int]] = {}  # lock path -> [fd, depth]
-
-
-class ExperimentBusyError(CapreqError):
-    """Another capreq process is running on the same experiment folder."""
 
 
 @contextmanager

@@ -1,4 +1,4 @@
-"""Ctrl-C for `capreq run`: stop the run's worker processes at once, then unwind the pipeline.
+"""Ctrl-C for the commands that run trials: stop the worker processes at once, then unwind.
 
 Without this, SIGINT reaches the sweep's pool workers too; a worker catches it as a job's exception and
 takes the next job, and the pool's shutdown waits for every queued trial. Here the first SIGINT (or
