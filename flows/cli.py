@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from capreq.cli import app, bench_app
 from capreq.cli import main as _library_main
-from flows.commands import register
+from capreq.commands import register
+from flows import commands
 
-register(app, bench_app)
+register(app, bench_app, areas=(commands,))
 
 
 def main() -> None:

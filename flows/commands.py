@@ -1,39 +1,24 @@
 """`capreq run`, `capreq serve` and `capreq bench pipeline`: the Prefect pipeline from the command line.
 
-These live beside the flows (not in capreq/) because they drive Prefect; flows/cli.py adds them to the
-library's CLI. Prefect and the flows are imported inside the command functions, after the offline
-environment is set, so `capreq --help` stays fast.
+These live beside the flows (not in capreq/) because they drive Prefect; flows/cli.py adds the tables
+at the end of this module to the library's CLI, as `capreq.commands.register` does for the library's
+areas. A `CapreqError` raised here is reported by the CLI's one error boundary (capreq.commands).
+Prefect and the flows are imported inside the command functions, after the offline environment is
+set, so `capreq --help` stays fast.
 """
 
 from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import NoReturn
 
 import typer
 
 from capreq.environment import prefect_environment
-from capreq.errors import CapreqError
 
 DEFAULT_CONFIG = Path("configs/paper_case_study.yaml")
-
-
-def _fail(exc: CapreqError) -> NoReturn:
-    """Report bad input (config, stage name, --set) in one red line and exit 2."""
-    typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
-    raise typer.Exit(2) from None
-
-
-def register(app: typer.Typer, bench_app: typer.Typer) -> None:
-    """Add `run`, `runs`, `ui`, `serve` and `bench pipeline` to the CLI."""
-    app.command("run")(run_command)
-    app.command("runs")(runs_command)
-    app.command("ui")(ui_command)
-    app.command("serve")(serve_command)
-    bench_app.command("pipeline")(bench_pipeline_command)
-    bench_app.command("interrupt")(bench_interrupt_command)
 
 
 def run_command(
@@ -52,8 +37,6 @@ def run_command(
         summary = run_with_progress(
             config, from_stage, only, list(set_), show_progress=not no_progress, verbose=verbose
         )
-    except CapreqError as exc:
-        _fail(exc)
     except KeyboardInterrupt:  # before any stage started (while Prefect's server was starting)
         typer.secho(
             "interrupted: finished stages and trials are kept; run the same command to resume",
@@ -76,10 +59,7 @@ def runs_command(
     # The library is imported here, not at the top: building the command line must load no pandas.
     from flows.console import print_history
 
-    try:
-        print_history(config, list(set_))
-    except CapreqError as exc:
-        _fail(exc)
+    print_history(config, list(set_))
 
 
 def ui_invocation(host: str, port: int) -> tuple[list[str], dict[str, str]]:
@@ -115,10 +95,7 @@ def serve_command(
     prefect_environment()
     from flows.serve import serve_all
 
-    try:
-        serve_all(configs, data_root, limit)
-    except CapreqError as exc:
-        _fail(exc)
+    serve_all(configs, data_root, limit)
 
 
 def bench_pipeline_command(
@@ -130,10 +107,7 @@ def bench_pipeline_command(
     prefect_environment()
     from flows.bench import run_pipeline_bench
 
-    try:
-        run_pipeline_bench(config, out, repeats)
-    except CapreqError as exc:
-        _fail(exc)
+    run_pipeline_bench(config, out, repeats)
 
 
 def bench_interrupt_command(
@@ -144,7 +118,17 @@ def bench_interrupt_command(
     prefect_environment()
     from flows.bench_interrupt import run_interrupt_bench
 
-    try:
-        run_interrupt_bench(out, repeats)
-    except CapreqError as exc:
-        _fail(exc)
+    run_interrupt_bench(out, repeats)
+
+
+# What the Prefect layer adds to the command line (read by capreq.commands.register).
+COMMANDS: dict[str, Callable[..., None]] = {
+    "run": run_command,
+    "runs": runs_command,
+    "ui": ui_command,
+    "serve": serve_command,
+}
+BENCH_COMMANDS: dict[str, Callable[..., None]] = {
+    "pipeline": bench_pipeline_command,
+    "interrupt": bench_interrupt_command,
+}

@@ -7,18 +7,39 @@ inside `CommandGroup`, the one error boundary (capreq/commands/_boundary.py).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from types import ModuleType
+
 import typer
 
 from capreq.commands import _active, _allocation, _doctor, _execute, _export, _learning, _trials, _viewing
 from capreq.commands._boundary import BAD_INPUT, CommandGroup, report_error
 
-AREAS = (_learning, _trials, _allocation, _viewing, _execute, _doctor, _active, _export)
+AREAS: tuple[ModuleType, ...] = (
+    _learning,
+    _trials,
+    _allocation,
+    _viewing,
+    _execute,
+    _doctor,
+    _active,
+    _export,
+)
 
 
-def register(app: typer.Typer, bench_app: typer.Typer) -> None:
-    """Add every area's commands to `app` and its benchmarks to `bench_app`."""
-    for area in AREAS:
-        area.register(app, bench_app)
+def register(app: typer.Typer, bench_app: typer.Typer, areas: Iterable[ModuleType] = AREAS) -> None:
+    """Add each area's tables to the CLI: `COMMANDS` and `GROUPS` to `app`, `BENCH_COMMANDS` to `bench_app`.
+
+    An area is a module with any of those three tables (name -> command function or typer group);
+    flows/cli.py passes flows/commands.py, the Prefect commands, the same way.
+    """
+    for area in areas:
+        for name, command in getattr(area, "COMMANDS", {}).items():
+            app.command(name)(command)
+        for name, group in getattr(area, "GROUPS", {}).items():
+            app.add_typer(group, name=name)
+        for name, command in getattr(area, "BENCH_COMMANDS", {}).items():
+            bench_app.command(name)(command)
 
 
 __all__ = ["BAD_INPUT", "CommandGroup", "register", "report_error"]

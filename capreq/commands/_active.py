@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import typer
@@ -108,8 +109,11 @@ def propose_command(
     )
 
 
-def register(app: typer.Typer, bench_app: typer.Typer) -> None:
-    """Add this area's commands to the CLI."""
-    app.command("propose")(propose_command)
-    app.command("labels-oc")(labels_oc_command)
-    bench_app.command("active")(bench_active_command)
+# What this area adds to the command line (capreq.commands.register reads these tables).
+COMMANDS: dict[str, Callable[..., None]] = {
+    "propose": propose_command,
+    "labels-oc": labels_oc_command,
+}
+BENCH_COMMANDS: dict[str, Callable[..., None]] = {
+    "active": bench_active_command,
+}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import platform
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -290,7 +291,10 @@ def _check_peers(peer_list: list[str], family_list: list[str]) -> None:
         raise typer.BadParameter(f"{missing} not installed: pip install -e '.[bench]'", param_hint="--peers")
 
 
-def register(app: typer.Typer, bench_app: typer.Typer) -> None:
-    """Add this area's commands to the CLI."""
-    app.command("allocate")(allocate_command)
-    bench_app.command("allocate")(bench_allocate_command)
+# What this area adds to the command line (capreq.commands.register reads these tables).
+COMMANDS: dict[str, Callable[..., None]] = {
+    "allocate": allocate_command,
+}
+BENCH_COMMANDS: dict[str, Callable[..., None]] = {
+    "allocate": bench_allocate_command,
+}

@@ -10,6 +10,7 @@ import base64
 import io
 import json
 import pickle
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -292,6 +293,7 @@ def doctor_command(
         raise typer.Exit(1)
 
 
-def register(app: typer.Typer, bench_app: typer.Typer) -> None:
-    """Add `doctor` to the CLI."""
-    app.command("doctor")(doctor_command)
+# What this area adds to the command line (capreq.commands.register reads these tables).
+COMMANDS: dict[str, Callable[..., None]] = {
+    "doctor": doctor_command,
+}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -122,7 +123,10 @@ def bench_uncertainty_command(
     print(f"wrote {out}")
 
 
-def register(app: typer.Typer, bench_app: typer.Typer) -> None:
-    """Add this area's commands to the CLI."""
-    app.command("execute")(execute_command)
-    bench_app.command("uncertainty")(bench_uncertainty_command)
+# What this area adds to the command line (capreq.commands.register reads these tables).
+COMMANDS: dict[str, Callable[..., None]] = {
+    "execute": execute_command,
+}
+BENCH_COMMANDS: dict[str, Callable[..., None]] = {
+    "uncertainty": bench_uncertainty_command,
+}

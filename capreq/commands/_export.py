@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -88,6 +89,7 @@ def _load_config(path: Path) -> ExperimentConfig:
     return load_config(path)
 
 
-def register(app: typer.Typer, bench_app: typer.Typer) -> None:
-    """Add this area's command to the CLI."""
-    app.command("export")(export_command)
+# What this area adds to the command line (capreq.commands.register reads these tables).
+COMMANDS: dict[str, Callable[..., None]] = {
+    "export": export_command,
+}

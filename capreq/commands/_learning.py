@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import typer
@@ -215,10 +216,11 @@ def _evaluate_sampling(
         typer.echo(f"wrote {name}: {path}")
 
 
-def register(app: typer.Typer, bench_app: typer.Typer) -> None:
-    """Add this area's commands to the CLI."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
-
-    app.command("evaluate")(evaluate_command)
-    bench_app.command("learn")(bench_learn_command)
-    bench_app.command("negatives")(bench_negatives_command)
+# What this area adds to the command line (capreq.commands.register reads these tables).
+COMMANDS: dict[str, Callable[..., None]] = {
+    "evaluate": evaluate_command,
+}
+BENCH_COMMANDS: dict[str, Callable[..., None]] = {
+    "learn": bench_learn_command,
+    "negatives": bench_negatives_command,
+}

@@ -257,10 +257,13 @@ def _learn_and_print(trials: pd.DataFrame, config: ExperimentConfig, exp_dir: Pa
     )
 
 
-def register(app: typer.Typer, bench_app: typer.Typer) -> None:
-    """Add this area's commands to the CLI."""
-    app.command("simulate")(simulate_command)
-    app.command("calibrate")(calibrate_command)
-    app.command("casestudy")(casestudy_command)
-    app.command("import-trials")(import_trials_command)
-    bench_app.command("sim")(bench_sim_command)
+# What this area adds to the command line (capreq.commands.register reads these tables).
+COMMANDS: dict[str, Callable[..., None]] = {
+    "simulate": simulate_command,
+    "calibrate": calibrate_command,
+    "casestudy": casestudy_command,
+    "import-trials": import_trials_command,
+}
+BENCH_COMMANDS: dict[str, Callable[..., None]] = {
+    "sim": bench_sim_command,
+}

@@ -240,7 +240,10 @@ def _figures_config(experiment_dir: Path, config: Path | None) -> Any:
     return cfg.model_copy(update={"data_dir": experiment_dir.parent, "experiment": experiment_dir.name})
 
 
-def register(app: typer.Typer, bench_app: typer.Typer) -> None:
-    """Add this area's commands to the CLI."""
-    app.add_typer(view_app, name="view")
-    app.command("figures")(figures_command)
+# What this area adds to the command line (capreq.commands.register reads these tables).
+COMMANDS: dict[str, Callable[..., None]] = {
+    "figures": figures_command,
+}
+GROUPS: dict[str, typer.Typer] = {
+    "view": view_app,
+}
