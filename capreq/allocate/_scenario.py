@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import pandas as pd
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from capreq.allocate._problem import AllocationProblem, AllocationResult
-from capreq.config import ExperimentConfig, require_plan_fields
+from capreq.config import AllocationConfig, ExperimentConfig, require_plan_fields
 from capreq.errors import ConfigError, DataError
 from capreq.model import CapabilityModel
 
@@ -21,45 +20,8 @@ PAPER_A_T = ((1, 0, 0, 1, 0), (2, 0, 0, 1, 0), (1, 0, 0, 1, 0), (1, 2, 0, 1, 1),
 PAPER_B_T = ((2, 0, 0, 0, 0), (0, 4, 0, 0, 0), (0, 3, 1, 0, 0), (0, 0, 3, 0, 0), (0, 0, 0, 2, 1))
 
 
-class ScenarioConfig(BaseModel):
-    """`allocation:` of an experiment config: where things are, the fleet, weights and solver options."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    area_m: float = Field(default=30.0, gt=0)  # the square outdoor area (paper: 30 x 30 m)
-    depot: tuple[float, float] = (15.0, 0.0)  # start s and terminal u
-    task_locations: dict[str, tuple[float, float]]  # task name -> (x, y) m, every task of the config
-    fleet: dict[str, int] | int = 4  # agents per type (one number: the same for every type)
-    energy_weight: float = Field(default=1.0, ge=0)  # C_d
-    time_weight: float = Field(default=1.0, ge=0)  # C_t
-    max_team_size: int | None = Field(default=None, ge=1)  # None: sampling.max_team_size
-    energy_limit: dict[str, float] | float = 300.0  # one agent's budget (per type or one number)
-    energy_model: Literal["agent", "type"] = "agent"
-    horizon_s: float | None = Field(default=None, gt=0)  # mission deadline; None: derived
-    solver: Literal["cbc", "highs"] = "highs"
-    formulation: Literal["strong", "arc", "paper"] = "strong"
-    time_limit_s: float = Field(default=60.0, gt=0)
-    # which teams a plan may use (capreq.allocate.TeamPolicy, docs/uncertainty.md)
-    teams: Literal["nominal", "evidence", "robust"] = "nominal"
-    robust_level: float = Field(default=0.05, gt=0, lt=1)  # robust: pi(y) >= 1 - robust_level
-
-    @model_validator(mode="after")
-    def _inside(self) -> ScenarioConfig:
-        """Depot and tasks lie in the area; counts and limits are not negative."""
-        if self.teams != "nominal" and self.formulation == "paper":
-            raise ValueError(
-                f"teams: {self.teams} needs formulation strong or arc (paper ignores team lists)"
-            )
-        for name, (x, y) in [("depot", self.depot), *self.task_locations.items()]:
-            if not (0 <= x <= self.area_m and 0 <= y <= self.area_m):
-                raise ValueError(f"{name} at ({x}, {y}) lies outside the {self.area_m:g} m area")
-        counts = self.fleet.values() if isinstance(self.fleet, dict) else [self.fleet]
-        if any(int(c) < 0 for c in counts):
-            raise ValueError("fleet counts must be >= 0")
-        limits = self.energy_limit.values() if isinstance(self.energy_limit, dict) else [self.energy_limit]
-        if any(v < 0 for v in limits):
-            raise ValueError("energy_limit must be >= 0")
-        return self
+# The `allocation:` section's old name: it is validated with the config now (capreq.config).
+ScenarioConfig = AllocationConfig
 
 
 @dataclass(frozen=True)
@@ -73,8 +35,8 @@ class Scenario:
     distances: np.ndarray  # (M+2, M+2) m
 
 
-def scenario_config(config: ExperimentConfig) -> ScenarioConfig:
-    """Validate config.allocation, naming the field at fault and any unknown task or agent type.
+def scenario_config(config: ExperimentConfig) -> AllocationConfig:
+    """The config's `allocation:` section, which was validated when the config was read.
 
     Parameters
     ----------
@@ -83,15 +45,14 @@ def scenario_config(config: ExperimentConfig) -> ScenarioConfig:
 
     Returns
     -------
-    ScenarioConfig
-        The section with its defaults filled in (depot (15, 0) in a 30 m area, 4 agents per type,
-        HiGHS, the "strong" formulation, 60 s).
+    AllocationConfig
+        ``config.allocation``: its defaults filled in (depot (15, 0) in a 30 m area, 4 agents per
+        type, HiGHS, the "strong" formulation, 60 s), its names checked against the config's.
 
     Raises
     ------
     ConfigError
-        When the config has no `allocation` section, a field is invalid (a place outside the area,
-        a negative count or limit), a task or agent type is unknown, or a task has no place.
+        When the config has no `allocation` section.
 
     Examples
     --------
@@ -100,32 +61,14 @@ def scenario_config(config: ExperimentConfig) -> ScenarioConfig:
     >>> scen = scenario_config(config)
     >>> scen.depot, scen.task_locations, scen.fleet, scen.solver, scen.formulation
     ((15.0, 0.0), {'look': (15.0, 10.0), 'fetch': (15.0, 20.0)}, 4, 'highs', 'strong')
-    >>> scenario_config(config.model_copy(update={"allocation": {"task_locations": {"lift": [1, 1]}}}))
+    >>> scenario_config(example_config())
     Traceback (most recent call last):
     ...
-    capreq.errors.ConfigError: allocation.task_locations: unknown task(s) ['lift']; known: ['fetch', 'look']
+    capreq.errors.ConfigError: the config has no `allocation` section
     """
     if config.allocation is None:
         raise ConfigError("the config has no `allocation` section")
-    try:
-        scen = ScenarioConfig.model_validate(config.allocation)
-    except ValidationError as exc:
-        lines = [f"allocation.{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors()]
-        raise ConfigError("\n".join(lines)) from None
-    tasks, types = set(config.task_names), set(config.agent_type_names)
-    for field, names, known in (
-        ("task_locations", scen.task_locations, tasks),
-        ("fleet", scen.fleet if isinstance(scen.fleet, dict) else {}, types),
-        ("energy_limit", scen.energy_limit if isinstance(scen.energy_limit, dict) else {}, types),
-    ):
-        unknown = sorted(set(names) - known)
-        if unknown:
-            kind = "task" if field == "task_locations" else "agent type"
-            raise ConfigError(f"allocation.{field}: unknown {kind}(s) {unknown}; known: {sorted(known)}")
-    missing = [t for t in config.task_names if t not in scen.task_locations]
-    if missing:
-        raise ConfigError(f"allocation.task_locations: no place for task(s) {missing}")
-    return scen
+    return config.allocation
 
 
 def build_problem(config: ExperimentConfig, model: CapabilityModel) -> tuple[AllocationProblem, Scenario]:
@@ -152,8 +95,7 @@ def build_problem(config: ExperimentConfig, model: CapabilityModel) -> tuple[All
     Raises
     ------
     ConfigError
-        When the allocation section is invalid (see `scenario_config`) or misses a type's value, or
-        an agent type has no `speed_mps`.
+        When the config has no allocation section, or an agent type has no `speed_mps`.
     DataError
         When the model's agent types or tasks differ from the config's.
 
@@ -188,11 +130,11 @@ def build_problem(config: ExperimentConfig, model: CapabilityModel) -> tuple[All
     problem = AllocationProblem(
         capabilities=model.A,
         requirements=model.b,
-        fleet=_per_type(scen.fleet, types, "fleet"),
+        fleet=_per_type(scen.fleet, types),
         travel_time=dist[None] / speed[:, None, None],
         task_time=np.repeat(threshold[None], len(types), 0),
         travel_energy=dist[None] * per_m[:, None, None],
-        energy_limit=_per_type(scen.energy_limit, types, "energy_limit"),
+        energy_limit=_per_type(scen.energy_limit, types),
         energy_weight=scen.energy_weight,
         time_weight=scen.time_weight,
         max_team_size=cap,
@@ -207,13 +149,10 @@ def build_problem(config: ExperimentConfig, model: CapabilityModel) -> tuple[All
     return problem, Scenario(names, places, scen.area_m, tuple(types), dist)
 
 
-def _per_type(value: dict[str, Any] | float, types: list[str], field: str) -> np.ndarray:
-    """A per-type array from one number or a name -> value mapping covering every type."""
+def _per_type(value: dict[str, Any] | float, types: list[str]) -> np.ndarray:
+    """A per-type array from one number or a name -> value mapping (the config checked it covers every type)."""
     if not isinstance(value, dict):
         return np.full(len(types), value)
-    missing = [t for t in types if t not in value]
-    if missing:
-        raise ConfigError(f"allocation.{field}: no value for agent type(s) {missing}")
     return np.array([value[t] for t in types])
 
 

@@ -9,6 +9,7 @@ too large to run is refused when the config is read (`check_sizes`).
 
 from __future__ import annotations
 
+from capreq.config._allocation import AllocationConfig
 from capreq.config._checks import (
     MAX_CANDIDATE_TEAMS,
     MAX_TRIALS,
@@ -35,12 +36,14 @@ from capreq.config._schema import (
     LabelConfig,
     LearnConfig,
     Manipulation,
+    NegativeOptions,
     RunnerConfig,
     SamplingConfig,
     SimConfig,
     TaskConfig,
     TaskKind,
 )
+from capreq.config._written import WrittenSection
 
 __all__ = [
     "MAX_CANDIDATE_TEAMS",
@@ -49,16 +52,19 @@ __all__ = [
     "SIMULATOR_AGENT_FIELDS",
     "SIMULATOR_TASK_FIELDS",
     "AgentTypeConfig",
+    "AllocationConfig",
     "ExecutionConfig",
     "ExperimentConfig",
     "LabelConfig",
     "LearnConfig",
     "Manipulation",
+    "NegativeOptions",
     "RunnerConfig",
     "SamplingConfig",
     "SimConfig",
     "TaskConfig",
     "TaskKind",
+    "WrittenSection",
     "absolute_data_dir",
     "apply_overrides",
     "check_sizes",

@@ -112,8 +112,12 @@ def parse_config(raw: dict[str, Any], source: str = "<config>") -> ExperimentCon
         lines = []
         for err in exc.errors():
             field = ".".join(str(p) for p in err["loc"])
-            if not field:  # a cross-field check: its message starts with the field it names
-                lines.append(f"{source}: {err['msg'].removeprefix('Value error, ')}")
+            if not field or err["type"] == "value_error":
+                # a cross-field check: its message starts with the field it names, relative to the
+                # model that checks (the config: "learning.capability_mask[P]: ..."; a section,
+                # whose field path comes first: "allocation." + "depot: ...")
+                message = err["msg"].removeprefix("Value error, ")
+                lines.append(f"{source}: {field + '.' if field else ''}{message}")
                 continue
             lines.append(f"{source}: {field}: {err['msg']}")
         raise ConfigError("\n".join(lines)) from None

@@ -7,6 +7,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from capreq.config._allocation import AllocationConfig
+from capreq.config._written import WrittenSection
 from capreq.errors import ConfigError
 
 Manipulation = Literal["none", "light", "heavy"]  # "heavy" lifts light and heavy blocks
@@ -107,6 +109,45 @@ class LabelConfig(BaseModel):
     sprt_beta: float = Field(default=0.1, gt=0, lt=0.5)  # sprt: P(invalid | p1)
 
 
+class NegativeOptions(WrittenSection):
+    """`learning.negative_options`: keyword options of capreq.learn.fit_with_negatives.
+
+    Used with ``learning.use_negatives``. Only the options given reach the learner (`options`); the
+    others keep fit_with_negatives' defaults, which the defaults here repeat (its docstring says
+    what each does). It dumps as written (`WrittenSection`): the learn stage's cache key is the one
+    the options had as a free mapping.
+
+    Examples
+    --------
+    >>> opts = NegativeOptions.model_validate({"margin": 0.01, "polish": "none"})
+    >>> opts.options(), opts.slack_penalty
+    ({'margin': 0.01, 'polish': 'none'}, 10.0)
+    >>> NegativeOptions().options()
+    {}
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    margin: float = 1e-3  # how far below b an excluded team's total falls (> tol)
+    slack_penalty: float = 10.0  # cost per unit of a negative's soft-row violation
+    max_rounds: int = Field(default=50, ge=0)  # assign/solve sweeps
+    max_attempts: int | None = None  # capabilities tried per negative (None: all)
+    gap_weight: float = Field(default=0.0, ge=0)  # weight of the gaps (< slack_penalty)
+    placement: Literal["tight", "midpoint"] = "midpoint"  # capreq.learn.negatives.PLACEMENTS
+    polish: Literal["milp", "none"] = "milp"  # capreq.learn.negatives.POLISHES
+    milp_node_limit: int = 500
+    milp_time_limit: float = 5.0  # seconds over all MILP neighbourhoods
+    milp_gap: float = 1e-2
+    milp_rounds: int = 3
+    milp_max_binaries: int = 250
+    give_up_penalty: float | None = None  # None: slack_penalty
+    tol: float = 1e-7  # prediction slack when counting accepted negatives (default: the learner's)
+
+    def options(self) -> dict[str, Any]:
+        """The options given, as keyword arguments of fit_with_negatives (the others keep its defaults)."""
+        return {name: getattr(self, name) for name in type(self).model_fields if name in self.model_fields_set}
+
+
 class LearnConfig(BaseModel):
     """Capabilities, their sparsity prior and the learner's weights."""
 
@@ -120,7 +161,7 @@ class LearnConfig(BaseModel):
     backend: Literal["highs", "cvxpy"] = "highs"
     use_negatives: bool = False
     # options of capreq.learn.fit_with_negatives (margin, penalties, MILP budget), see its docs
-    negative_options: dict[str, Any] = Field(default_factory=dict)
+    negative_options: NegativeOptions = Field(default_factory=NegativeOptions)
     # refits of the learn stage's bootstrap (capreq.learn.ModelBootstrap); 0: none
     bootstrap: int = Field(default=0, ge=0)
 
@@ -177,9 +218,9 @@ class ExperimentConfig(BaseModel):
         The validity rule applied to each team's trials.
     learning : LearnConfig
         Capabilities, sparsity masks and learner settings.
-    allocation : dict or None
-        The allocation scenario (validated by capreq.allocate.ScenarioConfig); None skips the
-        allocate and execute stages.
+    allocation : AllocationConfig or None
+        The allocation scenario (places, fleet, weights, solver); None skips the allocate and
+        execute stages.
     runner : RunnerConfig
         Which Prefect task runner executes the trials.
     execution : ExecutionConfig
@@ -210,7 +251,7 @@ class ExperimentConfig(BaseModel):
     sim: SimConfig = Field(default_factory=SimConfig)
     labeling: LabelConfig = Field(default_factory=LabelConfig)
     learning: LearnConfig
-    allocation: dict[str, Any] | None = None  # validated by capreq.allocate.ScenarioConfig
+    allocation: AllocationConfig | None = None
     runner: RunnerConfig = Field(default_factory=RunnerConfig)
     execution: ExecutionConfig = Field(default_factory=ExecutionConfig)
 
@@ -244,6 +285,8 @@ class ExperimentConfig(BaseModel):
             for cap in needs:
                 if cap not in caps:
                     raise ValueError(f"learning.requirement_mask[{task_name}]: unknown capability {cap!r}")
+        if self.allocation is not None:
+            self.allocation.check_names(tasks, types)
         return self
 
     @property

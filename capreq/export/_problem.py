@@ -76,16 +76,13 @@ def fleet_from_config(config: ExperimentConfig, model: CapabilityModel) -> tuple
     DataError
         When the config has no `allocation:` section, or its agent types differ from the model's.
     """
-    # the allocation scenario is read here, so only commands that ask for a fleet load it
-    from capreq.allocate import scenario_config
-
     if config.allocation is None:
         raise DataError(f"config {config.experiment!r}: no `allocation:` section, so no fleet")
     if tuple(config.agent_type_names) != model.agent_types:
         raise DataError(
             f"config agent types {config.agent_type_names} differ from the model's {list(model.agent_types)}"
         )
-    fleet = scenario_config(config).fleet
+    fleet = config.allocation.fleet  # validated with the config: a mapping names every agent type
     if isinstance(fleet, Mapping):
         return tuple(int(fleet.get(name, 0)) for name in model.agent_types)
     return (int(fleet),) * len(model.agent_types)

@@ -207,7 +207,7 @@ def learn_from_labels(
         alpha_a=learning.alpha_a,
         backend=learning.backend,
         use_negatives=learning.use_negatives,
-        negative_options=learning.negative_options or None,
+        negative_options=learning.negative_options.options() or None,
     )
     learner.fit(teams, tasks, valid)
     model = learner.to_model(config.agent_type_names, learning.capabilities, config.task_names)
@@ -279,7 +279,7 @@ def bootstrap_from_labels(
             "alpha_a": learning.alpha_a,
             "backend": learning.backend,
             "use_negatives": learning.use_negatives,
-            "negative_options": learning.negative_options or None,
+            "negative_options": learning.negative_options.options() or None,
         },
         workers=workers,
         executor=executor,

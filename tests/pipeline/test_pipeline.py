@@ -20,6 +20,10 @@ def actions(plans: list[pipeline.StagePlan]) -> dict[str, str]:
     return {p.stage: p.action for p in plans}
 
 
+# the smallest valid allocation section of raw_config (every task has a place)
+PLACES = {"task_locations": {"explore": [1.0, 1.0], "pick_light": [2.0, 2.0]}}
+
+
 def test_plan_without_flags_caches_everything_and_skips_allocation_without_a_section() -> None:
     plans = actions(pipeline.plan_run(parse_config(raw_config())))
     assert plans == {
@@ -34,7 +38,7 @@ def test_plan_without_flags_caches_everything_and_skips_allocation_without_a_sec
 
 
 def test_from_forces_that_stage_and_later_ones_only_stops_after_it() -> None:
-    config = parse_config(raw_config(allocation={"depot": [0, 0]}))
+    config = parse_config(raw_config(allocation=PLACES))
     assert actions(pipeline.plan_run(config, from_stage="learn")) == {
         "sample": "cache",
         "simulate": "cache",
@@ -131,7 +135,7 @@ def test_folder_digest_covers_every_file(tmp_path: Path) -> None:
 def test_required_inputs_drop_what_a_config_never_produces() -> None:
     without = parse_config(raw_config())
     assert pipeline.required_inputs(without, "visualize") == ["trials", "labels", "model", "label_table"]
-    with_alloc = parse_config(raw_config(allocation={}))
+    with_alloc = parse_config(raw_config(allocation=PLACES))
     assert "plan" in pipeline.required_inputs(with_alloc, "visualize")
     assert pipeline.producer("model") == "learn"
 
@@ -159,8 +163,11 @@ def test_overrides_are_typed_validated_and_can_open_an_unset_section() -> None:
         apply_overrides(config, {"learning.alpha_b": -1})
     with pytest.raises(ConfigError, match="not a section"):
         apply_overrides(config, {"seed.x": 1})
-    opened = apply_overrides(config, {"allocation.team_cap": 3})
-    assert opened.allocation == {"team_cap": 3} and config.allocation is None
+    opened = apply_overrides(config, {"allocation.task_locations": PLACES["task_locations"]})
+    assert opened.allocation is not None and config.allocation is None
+    assert opened.allocation.model_dump() == PLACES  # the section as written
+    with pytest.raises(ConfigError, match=r"allocation\.team_cap: Extra inputs"):
+        apply_overrides(opened, {"allocation.team_cap": 3})
 
 
 def test_absolute_data_dir_resolves_relative_paths_only(tmp_path: Path) -> None:
