@@ -8,9 +8,10 @@ from typing import Any
 from prefect import flow
 from prefect.futures import as_completed
 
+from capreq.config import EvaluationConfig
 from flows.publish import publish_evaluation
 from tasks.common import configured, report_progress
-from tasks.evaluation import REPORT_FILES, EvaluationConfig, case_path, evaluation_report, oracle_case
+from tasks.evaluation import REPORT_FILES, case_path, evaluation_report, oracle_case
 from tasks.runners import make_task_runner
 
 

@@ -17,7 +17,7 @@ from collections.abc import Coroutine
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from capreq.config import ExperimentConfig, absolute_data_dir, load_config
+from capreq.config import EvaluationConfig, ExperimentConfig, absolute_data_dir, load_config
 from capreq.environment import prefect_environment
 from capreq.errors import ConfigError
 
@@ -58,7 +58,6 @@ def build_deployments(configs_dir: Path, data_root: Path) -> list[RunnerDeployme
     from flows.evaluation import capreq_evaluation
     from flows.pipeline import capreq_pipeline
     from flows.stages import STAGE_FLOWS
-    from tasks.evaluation import EvaluationConfig
 
     deployments: list[RunnerDeployment] = []
     for name, config in load_configs(configs_dir, data_root).items():

@@ -17,10 +17,9 @@ from prefect import task
 from prefect.cache_policies import INPUTS, TASK_SOURCE, CachePolicy
 from prefect.context import TaskRunContext
 from prefect.utilities.hashing import hash_objects
-from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from capreq.config import RunnerConfig
-from capreq.experiment import CASES, METHODS, MODES, error_markdown, evaluate, timing_markdown
+from capreq.config import EvaluationConfig
+from capreq.experiment import error_markdown, evaluate, timing_markdown
 from capreq.io import read_parquet, write_bytes_atomic, write_parquet
 from capreq.pipeline import artifact_digest, code_digest
 from capreq.viz import error_distribution
@@ -34,54 +33,6 @@ EVAL_CODE = (
     "capreq.space",
     "capreq.status",
 )
-
-
-class EvaluationConfig(BaseModel):
-    """Which cases x modes x seeds x methods to evaluate and where the results go."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    name: str = Field(default="evaluation", pattern=r"^[A-Za-z0-9_.-]+$")
-    data_dir: Path = Path("data")
-    cases: list[int] = Field(default_factory=lambda: [0, 1])
-    modes: list[str] = Field(default_factory=lambda: ["entire", "random"])
-    seeds: list[int] = Field(default_factory=lambda: [0, 1])
-    methods: list[str] = Field(default_factory=lambda: ["paper"])
-    pattern_errors: list[float] = Field(default_factory=lambda: [0.0])
-    per_task: int = Field(default=200, ge=1)
-    alpha_b: float = Field(default=1.0, gt=0)
-    alpha_a: float = Field(default=0.25, ge=0)
-    # One case at a time by default: the table reports fit times, and parallel fits disturb them.
-    runner: RunnerConfig = Field(default_factory=lambda: RunnerConfig(kind="threads", workers=1))
-
-    @model_validator(mode="after")
-    def _known_choices(self) -> EvaluationConfig:
-        """Unknown cases, modes or methods fail when the parameters are validated, before any run."""
-        for field, chosen, known in (
-            ("cases", self.cases, list(CASES)),
-            ("modes", self.modes, list(MODES)),
-            ("methods", self.methods, list(METHODS)),
-        ):
-            unknown = [c for c in chosen if c not in known]
-            if unknown or not chosen:
-                raise ValueError(f"{field}: unknown {unknown or 'empty list'}; known: {known}")
-        return self
-
-    def out_dir(self) -> Path:
-        """data_dir / name."""
-        return Path(self.data_dir) / self.name
-
-    def options(self) -> dict[str, Any]:
-        """Keyword arguments of capreq.experiment.evaluate, except the cases."""
-        return {
-            "modes": self.modes,
-            "seeds": self.seeds,
-            "methods": self.methods,
-            "pattern_errors": self.pattern_errors,
-            "per_task": self.per_task,
-            "alpha_b": self.alpha_b,
-            "alpha_a": self.alpha_a,
-        }
 
 
 @dataclass

@@ -2,7 +2,8 @@
 
 `load_config(path)` reads and validates a config (`--set` style overrides included); the models
 (`ExperimentConfig` and one per section) say what every field means and allows; `example_config()`
-is a tiny valid experiment for examples and quick tries. A real rig's config may leave out the
+is a tiny valid experiment for examples and quick tries; `EvaluationConfig` holds the computational
+evaluation's parameters. A real rig's config may leave out the
 simulator's fields (`require_simulator_fields` names them when something must simulate), and work
 too large to run is refused when the config is read (`check_sizes`).
 """
@@ -20,6 +21,12 @@ from capreq.config._checks import (
     missing_fields,
     require_plan_fields,
     require_simulator_fields,
+)
+from capreq.config._evaluation import (
+    EVALUATION_CASES,
+    EVALUATION_METHODS,
+    EVALUATION_MODES,
+    EvaluationConfig,
 )
 from capreq.config._example import example_config
 from capreq.config._load import (
@@ -46,6 +53,9 @@ from capreq.config._schema import (
 from capreq.config._written import WrittenSection
 
 __all__ = [
+    "EVALUATION_CASES",
+    "EVALUATION_METHODS",
+    "EVALUATION_MODES",
     "MAX_CANDIDATE_TEAMS",
     "MAX_TRIALS",
     "PLAN_AGENT_FIELDS",
@@ -53,6 +63,7 @@ __all__ = [
     "SIMULATOR_TASK_FIELDS",
     "AgentTypeConfig",
     "AllocationConfig",
+    "EvaluationConfig",
     "ExecutionConfig",
     "ExperimentConfig",
     "LabelConfig",

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from capreq.config import EVALUATION_MODES
 from capreq.errors import CapreqError, DataError
 from capreq.experiment._pattern_eval import (
     FLIP_SHARE,
@@ -34,8 +35,8 @@ from capreq.learn import CapabilityLearner
 from capreq.status import SolverStatus
 from capreq.viz import error_distribution, pattern_figure
 
-MODES = ("entire", "random")  # train on the entire space, or on `per_task` random teams per task
-# Method name -> CapabilityLearner options.
+MODES = EVALUATION_MODES  # train on the entire space, or on `per_task` random teams per task
+# Method name -> CapabilityLearner options (the names: capreq.config.EVALUATION_METHODS).
 METHODS: dict[str, dict] = {"paper": {}, "negatives": {"use_negatives": True}, "naive": {"backend": "cvxpy"}}
 COLUMNS = [
     "case",

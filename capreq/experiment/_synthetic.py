@@ -94,7 +94,8 @@ def _spec(
     return CaseSpec(case, n_tasks, 6, n_caps, N_PER_TYPE, relevant, paper_mean, entire_s, random_s)
 
 
-# The paper's Table of test cases 0-7 (fit times in s on the paper's Apple M1).
+# The paper's Table of test cases 0-7 (fit times in s on the paper's Apple M1); the keys are
+# capreq.config.EVALUATION_CASES.
 CASES: dict[int, CaseSpec] = {
     0: _spec(0, 8, 8, ((4, 8),), 1500, 5.8, 0.6),
     1: _spec(1, 8, 8, ((4, 2), (5, 6)), 6000, 20.7, 0.5),

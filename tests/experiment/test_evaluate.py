@@ -8,9 +8,10 @@ import pytest
 from typer.testing import CliRunner
 
 from capreq.cli import app
+from capreq.config import EVALUATION_CASES, EVALUATION_METHODS, EVALUATION_MODES, EvaluationConfig
 from capreq.errors import DataError
-from capreq.experiment._evaluate import COLUMNS, case_data, evaluate, run_evaluation
-from capreq.experiment._synthetic import CaseSpec, make_ground_truth
+from capreq.experiment._evaluate import COLUMNS, METHODS, MODES, case_data, evaluate, run_evaluation
+from capreq.experiment._synthetic import CASES, CaseSpec, make_ground_truth
 from capreq.learn._learner import CapabilityLearner
 
 
@@ -60,6 +61,15 @@ def test_unknown_choices_are_named() -> None:
         evaluate(cases=[0], modes=["all"])
     with pytest.raises(DataError, match="unknown method"):
         evaluate(cases=[0], methods=["svm"])
+
+
+def test_the_evaluation_parameters_know_the_evaluations_choices() -> None:
+    """EvaluationConfig (capreq.config, below the experiment layer) names what evaluate() runs."""
+    assert tuple(CASES) == EVALUATION_CASES
+    assert tuple(MODES) == EVALUATION_MODES
+    assert tuple(METHODS) == EVALUATION_METHODS
+    config = EvaluationConfig(cases=[0], modes=["random"], seeds=[0], per_task=20)
+    assert evaluate(cases=config.cases, **config.options())["mode"].unique().tolist() == ["random"]
 
 
 def test_run_evaluation_writes_table_figure_and_markdown(tmp_path) -> None:
