@@ -15,7 +15,7 @@ LIBRARY = REPO / "capreq"
 
 # Which parts of capreq each part may import (a part is a top-level module or subpackage of capreq).
 # Arrows point down only; the ground modules may import each other (acyclically).
-GROUND = {"errors", "status", "config", "io", "environment", "model", "space"}
+GROUND = {"errors", "status", "config", "io", "environment", "model", "space", "artifacts"}
 ALLOWED: dict[str, set[str]] = {
     **{name: GROUND for name in GROUND},
     "trials": GROUND,

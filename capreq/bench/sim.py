@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from capreq.artifacts import TRACES_DIR
 from capreq.bench._record import write_result
 from capreq.config import ExperimentConfig
 from capreq.sim import run_sweep, simulate_trial, trial_seed
@@ -121,7 +122,7 @@ def _sweeps(config: ExperimentConfig, teams: Any, workers: int | None) -> dict[s
         start = time.perf_counter()
         run_sweep(logs, teams, Path(tmp) / "c", workers=workers)
         full = time.perf_counter() - start
-        trace_bytes = sum(p.stat().st_size for p in (Path(tmp) / "c" / "traces").rglob("*.mcap"))
+        trace_bytes = sum(p.stat().st_size for p in (Path(tmp) / "c" / TRACES_DIR).rglob("*.mcap"))
     return {
         "sweep_trials": n,
         "sweep_workers": workers,

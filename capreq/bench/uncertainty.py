@@ -21,6 +21,7 @@ from typing import Any
 import pandas as pd
 
 from capreq.allocate import PolicyInfeasibleError
+from capreq.artifacts import artifact_path
 from capreq.bench._record import write_result
 from capreq.config import ExperimentConfig, apply_overrides
 from capreq.experiment import (
@@ -172,9 +173,9 @@ def run_bench(
 
     say = progress or (lambda _: None)
     exp_dir = config.experiment_dir()
-    labels = read_parquet(exp_dir / "labels.parquet")  # the label stage's artifact
+    labels = read_parquet(artifact_path(exp_dir, "labels"))  # the label stage's artifact
     refits = bench_refits(config, labels, n_boot, workers)
-    write_json(refits.pop("report"), exp_dir / "bootstrap.json")  # the learn stage's artifact
+    write_json(refits.pop("report"), artifact_path(exp_dir, "bootstrap"))  # the learn stage's
     say(pd.DataFrame(refits["rows"]).to_string(index=False))
     calibration = bench_calibration(cases, case_boot, per_task, workers)
     say(calibration.to_string(index=False))

@@ -145,7 +145,8 @@ class NegativeOptions(WrittenSection):
 
     def options(self) -> dict[str, Any]:
         """The options given, as keyword arguments of fit_with_negatives (the others keep its defaults)."""
-        return {name: getattr(self, name) for name in type(self).model_fields if name in self.model_fields_set}
+        given = self.model_fields_set
+        return {name: getattr(self, name) for name in type(self).model_fields if name in given}
 
 
 class LearnConfig(BaseModel):

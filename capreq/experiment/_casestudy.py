@@ -9,11 +9,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from capreq.artifacts import artifact_path
 from capreq.config import ExperimentConfig
 from capreq.io import write_bytes_atomic, write_json, write_parquet
 from capreq.learn import learn_from_labels
 from capreq.model import CapabilityModel
-from capreq.pipeline import artifact_path
 from capreq.sim import Progress, can_lift, run_sweep
 from capreq.trials import label_table, label_trials, record_trials_source, refuse_imported, sample_teams
 
@@ -89,9 +89,9 @@ def sample_and_simulate(
     out_dir = Path(out_dir) if out_dir is not None else config.experiment_dir()
     refuse_imported(out_dir, "sampling and simulating")
     teams = sample_teams(config, np.random.default_rng(config.seed))
-    write_parquet(teams, out_dir / "teams.parquet")
+    write_parquet(teams, artifact_path(out_dir, "teams"))
     trials = run_sweep(config, teams, out_dir, workers=workers, progress=progress)
-    write_parquet(trials, out_dir / "trials.parquet")
+    write_parquet(trials, artifact_path(out_dir, "trials"))
     record_trials_source(out_dir, "simulated", config=config)
     return teams, trials
 
@@ -152,14 +152,14 @@ def run_case_study(
     out_dir = Path(out_dir) if out_dir is not None else config.experiment_dir()
     teams, trials = sample_and_simulate(config, out_dir, workers, progress)
     labels = label_trials(trials, config)
-    write_parquet(labels, out_dir / "labels.parquet")
+    write_parquet(labels, artifact_path(out_dir, "labels"))
     model, report = learn_from_labels(labels, config)
     table = label_table(trials, labels, config, model)
-    write_parquet(model.capability_table(), out_dir / "capabilities.parquet")
-    write_parquet(model.requirement_table(), out_dir / "requirements.parquet")
-    model.to_json(out_dir / "model.json")
-    write_json(report, out_dir / "learn_report.json")
-    write_parquet(table, out_dir / "label_table.parquet")
+    write_parquet(model.capability_table(), artifact_path(out_dir, "capabilities"))
+    write_parquet(model.requirement_table(), artifact_path(out_dir, "requirements"))
+    model.to_json(artifact_path(out_dir, "model"))
+    write_json(report, artifact_path(out_dir, "learn_report"))
+    write_parquet(table, artifact_path(out_dir, "label_table"))
     return CaseStudy(teams, trials, labels, model, report, table, story_checks(model, config))
 
 

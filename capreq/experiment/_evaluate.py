@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from capreq.artifacts import EVALUATION_FILES
 from capreq.config import EVALUATION_MODES
 from capreq.errors import CapreqError, DataError
 from capreq.experiment._pattern_eval import (
@@ -458,8 +459,8 @@ def run_evaluation(
     out = Path(out_dir)
     df = evaluate(progress=progress, **options)
     paths = {
-        "table": write_parquet(df, out / "evaluation.parquet"),
-        "figure": error_distribution(df, out / "error_distribution.png"),
+        "table": write_parquet(df, out / EVALUATION_FILES["table"]),
+        "figure": error_distribution(df, out / EVALUATION_FILES["figure"]),
     }
     text = (
         "# Computational evaluation\n\n## Fit time (median over seeds)\n\n"
@@ -470,7 +471,7 @@ def run_evaluation(
     if (df["pattern"] != "given").any():  # learned patterns: their error and F1, also as JSON
         text += "\n## Learned sparsity patterns\n\n" + pattern_markdown(df)
         summary = json.dumps(pattern_summary(df), indent=2) + "\n"
-        paths["pattern"] = write_bytes_atomic(out / "pattern.json", summary.encode())
+        paths["pattern"] = write_bytes_atomic(out / EVALUATION_FILES["pattern"], summary.encode())
         paths["pattern_figure"] = pattern_figure(df, out / "pattern.png")
-    paths["timing"] = write_bytes_atomic(out / "timing.md", text.encode())
+    paths["timing"] = write_bytes_atomic(out / EVALUATION_FILES["timing"], text.encode())
     return df, paths

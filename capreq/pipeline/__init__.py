@@ -1,10 +1,12 @@
 """Pipeline bookkeeping without Prefect: the stages and their artifacts, digests and cache keys,
 run plans (--from / --only), the run summary and the tables a run publishes. docs/architecture.md
-has the stage/artifact table.
+has the stage/artifact table; the artifacts' names are `capreq.artifacts` (ARTIFACTS and
+artifact_path are re-exported here).
 """
 
 from __future__ import annotations
 
+from capreq.artifacts import ARTIFACTS, artifact_path
 from capreq.pipeline._digests import (
     artifact_digest,
     code_digest,
@@ -16,11 +18,9 @@ from capreq.pipeline._digests import (
 )
 from capreq.pipeline._plan import StagePlan, plan_run, team_batches
 from capreq.pipeline._stages import (
-    ARTIFACTS,
     STAGE_SPECS,
     STAGES,
     StageSpec,
-    artifact_path,
     main_artifact,
     missing_outputs,
     producer,

@@ -1,33 +1,17 @@
-"""The stages and their artifacts: what each stage reads, writes, and which config and code it depends on."""
+"""The stages and their artifacts: what each stage reads, writes, and which config and code it depends on.
+
+The artifacts' names and paths are `capreq.artifacts` (ARTIFACTS, artifact_path), the ground every
+layer reads them from; capreq.pipeline re-exports both.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
 
+from capreq.artifacts import artifact_path
 from capreq.config import SIMULATOR_AGENT_FIELDS, SIMULATOR_TASK_FIELDS, ExperimentConfig, missing_fields
 from capreq.errors import ConfigError
-
-# Artifact name -> path relative to the experiment dir (docs/architecture.md has the table). Names
-# ending in "/" are folders; their digest covers every file below them.
-ARTIFACTS: dict[str, str] = {
-    "teams": "teams.parquet",
-    "trials": "trials.parquet",
-    "labels": "labels.parquet",
-    "capabilities": "capabilities.parquet",
-    "requirements": "requirements.parquet",
-    "model": "model.json",
-    "learn_report": "learn_report.json",
-    "label_table": "label_table.parquet",
-    "bootstrap": "bootstrap.json",
-    "plan": "plan.parquet",
-    "routes": "routes.parquet",
-    "allocation_report": "allocation_report.json",
-    "execution": "execution.parquet",
-    "execution_report": "execution_report.json",
-    "recordings": "recordings/",
-    "report": "report/",
-}
 
 
 @dataclass(frozen=True)
@@ -39,7 +23,7 @@ class StageSpec:
     name : str
         The stage ("sample", "simulate", "label", "learn", "allocate", "execute", "visualize").
     reads, writes : tuple of str
-        The artifacts (keys of ARTIFACTS) it reads and writes.
+        The artifacts (keys of capreq.artifacts.ARTIFACTS) it reads and writes.
     sections : tuple of str
         The top-level config sections in its cache key.
     code : tuple of str
@@ -151,38 +135,6 @@ def stage_spec(stage: str) -> StageSpec:
         if spec.name == stage:
             return spec
     raise ConfigError(f"unknown stage {stage!r}; stages: {', '.join(STAGES)}")
-
-
-def artifact_path(exp_dir: str | Path, name: str) -> Path:
-    """Where artifact `name` lives under an experiment dir.
-
-    Parameters
-    ----------
-    exp_dir : str or Path
-        The experiment's folder (``config.experiment_dir()``: data_dir / experiment).
-    name : str
-        An artifact name, a key of ARTIFACTS ("trials", "model", "recordings", ...).
-
-    Returns
-    -------
-    Path
-        The file, or the folder for "recordings" and "report"; it need not exist.
-
-    Raises
-    ------
-    KeyError
-        When `name` is not an artifact; the message lists the known ones.
-
-    Examples
-    --------
-    >>> artifact_path("data/demo", "model").as_posix()
-    'data/demo/model.json'
-    >>> artifact_path("data/demo", "recordings").as_posix()
-    'data/demo/recordings'
-    """
-    if name not in ARTIFACTS:
-        raise KeyError(f"unknown artifact {name!r}; known: {sorted(ARTIFACTS)}")
-    return Path(exp_dir) / ARTIFACTS[name].rstrip("/")
 
 
 def missing_outputs(exp_dir: str | Path, stage: str) -> list[str]:

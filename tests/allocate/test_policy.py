@@ -82,7 +82,7 @@ def test_missing_inputs_and_bad_config_are_named() -> None:
     with pytest.raises(DataError, match="unknown policy"):
         TeamPolicy("lucky")
     places = {"task_locations": {"look": [15.0, 10.0], "fetch": [15.0, 20.0]}}
-    with pytest.raises(ConfigError, match="allocation.teams: robust needs formulation strong or arc"):
+    with pytest.raises(ConfigError, match=r"allocation\.teams: robust needs formulation strong or arc"):
         example_config(allocation={**places, "teams": "robust", "formulation": "paper"})
     assert scenario_config(example_config(allocation={**places, "teams": "evidence"})).robust_level == 0.05
 

@@ -95,7 +95,10 @@ def test_no_section_is_none_and_the_accessor_says_so() -> None:
             {"task_locations": PLACES, "energy_limit": {"flyer": 1.0}},
             "allocation.energy_limit: unknown agent type(s) ['flyer']; known: ['lifter', 'scout']",
         ),
-        ({"task_locations": {"explore": [1, 1]}}, "allocation.task_locations: no place for task(s) ['pick_light']"),
+        (
+            {"task_locations": {"explore": [1, 1]}},
+            "allocation.task_locations: no place for task(s) ['pick_light']",
+        ),
         (
             {"task_locations": PLACES, "fleet": {"scout": 1}},
             "allocation.fleet: no value for agent type(s) ['lifter']",
@@ -111,7 +114,10 @@ def test_no_section_is_none_and_the_accessor_says_so() -> None:
             {"task_locations": {"explore": [1, 1], "pick_light": [40, 2]}},
             "allocation.task_locations: pick_light at (40.0, 2.0) lies outside the 30 m area",
         ),
-        ({"task_locations": PLACES, "depot": [0, 31]}, "allocation.depot: (0.0, 31.0) lies outside the 30 m area"),
+        (
+            {"task_locations": PLACES, "depot": [0, 31]},
+            "allocation.depot: (0.0, 31.0) lies outside the 30 m area",
+        ),
         ({"task_locations": PLACES, "fleet": -1}, "allocation.fleet: counts must be >= 0"),
         ({"task_locations": PLACES, "energy_limit": -1}, "allocation.energy_limit: must be >= 0"),
         (
@@ -127,8 +133,10 @@ def test_a_bad_section_is_refused_at_load_naming_the_field(allocation: dict, mes
 
 
 def test_the_problem_reads_the_validated_section() -> None:
-    config = parse_config(raw_config(allocation={"task_locations": PLACES, "fleet": {"scout": 1, "lifter": 3}}))
-    model = CapabilityModel(("scout", "lifter"), ("P",), ("explore", "pick_light"), [[1.0, 1.0]], [[1.0, 1.0]])
+    allocation = {"task_locations": PLACES, "fleet": {"scout": 1, "lifter": 3}}
+    config = parse_config(raw_config(allocation=allocation))
+    names = (("scout", "lifter"), ("P",), ("explore", "pick_light"))
+    model = CapabilityModel(*names, [[1.0, 1.0]], [[1.0, 1.0]])
     problem, scenario = build_problem(config, model)
     assert problem.fleet.tolist() == [1, 3] and scenario.locations[1].tolist() == [2.0, 2.0]
 
@@ -148,7 +156,7 @@ def test_negative_options_repeat_the_learners_defaults_and_choices() -> None:
     config = parse_config(raw_config(learning=learning))
     assert config.learning.negative_options.options() == {"milp_time_limit": 5.0}
     assert config.section_dump("learning")["learning"]["negative_options"] == {"milp_time_limit": 5}
-    with pytest.raises(ConfigError, match=r"learning\.negative_options\.polsh: Extra inputs are not permitted"):
+    with pytest.raises(ConfigError, match=r"learning\.negative_options\.polsh: Extra inputs"):
         parse_config(raw_config(learning={**learning, "negative_options": {"polsh": "none"}}))
-    with pytest.raises(ConfigError, match=r"learning\.negative_options\.polish: Input should be 'milp' or 'none'"):
+    with pytest.raises(ConfigError, match=r"learning\.negative_options\.polish: Input should be 'milp'"):
         parse_config(raw_config(learning={**learning, "negative_options": {"polish": "yes"}}))
