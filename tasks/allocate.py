@@ -2,21 +2,17 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 from prefect import task
 
 from capreq.allocate import (
-    AllocationResult,
-    build_problem,
     check_plan,
     plan_tables,
 )
 from capreq.config import ExperimentConfig
 from capreq.experiment import experiment_inputs, plan_with_policy
-from capreq.io import read_json, write_json, write_parquet
-from capreq.model import CapabilityModel
+from capreq.io import write_json, write_parquet
 from capreq.pipeline import artifact_path, stage_outputs
 from tasks.common import log, stage_policy
 
@@ -37,11 +33,3 @@ def allocate(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> 
         f"{len(result.routes)} agents, plan check {violations or 'ok'}"
     )
     return stage_outputs(exp_dir, "allocate")
-
-
-def load_plan(config: ExperimentConfig, exp_dir: str | Path) -> tuple[Any, Any, Any]:
-    """(scenario, problem, result) of the allocate stage's artifacts, for execute and visualize."""
-    model = CapabilityModel.from_json(artifact_path(exp_dir, "model"))
-    problem, scenario = build_problem(config, model)
-    result = AllocationResult.from_dict(read_json(artifact_path(exp_dir, "allocation_report")))
-    return scenario, problem, result

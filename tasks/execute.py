@@ -6,11 +6,11 @@ from typing import Any
 
 from prefect import task
 
+from capreq.allocate import load_plan
 from capreq.config import ExperimentConfig
 from capreq.experiment import execute_plan, execute_seeds, execution_seeds, rate_table
 from capreq.io import write_json, write_parquet
 from capreq.pipeline import artifact_path, stage_outputs
-from tasks.allocate import load_plan
 from tasks.common import log, stage_policy
 
 

@@ -198,3 +198,37 @@ def test_the_checks_see_a_cycle_closed_by_a_function_level_import(tmp_path: Path
     assert set(cycle(edges)) == {"capreq.a", "capreq.sub", "capreq.sub._b"}
     (package / "sub" / "_b.py").write_text("def g():\n    pass\n")
     assert cycle(graph(tmp_path)) == []
+
+
+# The parts that read or write an experiment folder's files by the names of capreq.artifacts
+# (capreq.commands joins them once the command layer is rewritten).
+NAMED_BY_ARTIFACTS = ("viz", "experiment", "bench", "export")
+
+
+def test_experiment_files_are_named_by_the_artifact_table() -> None:
+    """No string literal in those parts spells a file name of capreq.artifacts (docstrings aside)."""
+    from capreq import artifacts
+
+    names = {rel.rstrip("/") for rel in artifacts.ARTIFACTS.values()}
+    names |= {v for k, v in vars(artifacts).items() if k.isupper() and isinstance(v, str)}
+    names |= set(artifacts.RECORDING_FILES.values()) | set(artifacts.EVALUATION_FILES.values())
+    names = {n for n in names if "." in n}  # "traces", "runs", "report": also column names and keys
+    found = []
+    for name, path in library_modules().items():
+        if part_of(name) not in NAMED_BY_ARTIFACTS:
+            continue
+        tree = ast.parse(path.read_text())
+        docstrings = {
+            id(node.body[0].value)
+            for node in ast.walk(tree)
+            if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef)
+            and node.body
+            and isinstance(node.body[0], ast.Expr)
+            and isinstance(node.body[0].value, ast.Constant)
+        }
+        found += [
+            f"{name}:{node.lineno}: {node.value!r}"
+            for node in ast.walk(tree)
+            if isinstance(node, ast.Constant) and node.value in names and id(node) not in docstrings
+        ]
+    assert found == [], "spell these with capreq.artifacts:\n" + "\n".join(found)

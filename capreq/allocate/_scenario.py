@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from capreq.allocate._problem import AllocationProblem, AllocationResult
+from capreq.artifacts import artifact_path, load_model
 from capreq.config import AllocationConfig, ExperimentConfig, require_plan_fields
 from capreq.errors import ConfigError, DataError
+from capreq.io import read_json
 from capreq.model import CapabilityModel
 
 # The paper's learned model (Fu et al., Tables IV-V): A^T rows are agent types 1-5, b^T rows tasks 1-5.
@@ -150,10 +153,61 @@ def build_problem(config: ExperimentConfig, model: CapabilityModel) -> tuple[All
 
 
 def _per_type(value: dict[str, Any] | float, types: list[str]) -> np.ndarray:
-    """A per-type array from one number or a name -> value mapping (the config checked it covers every type)."""
+    """A per-type array from one number or a name -> value mapping (covering every type: checked at load)."""
     if not isinstance(value, dict):
         return np.full(len(types), value)
     return np.array([value[t] for t in types])
+
+
+def load_plan(
+    config: ExperimentConfig, exp_dir: str | Path | None = None
+) -> tuple[Scenario, AllocationProblem, AllocationResult]:
+    """(scenario, problem, result) of an experiment's plan: its learned model and allocation_report.json.
+
+    The problem is rebuilt from the config and the learned model (`build_problem`), the result read
+    from the allocate stage's report; the execute and visualize stages and the viewers use this.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment config, with an `allocation:` section.
+    exp_dir : str or Path, optional
+        The experiment's folder (default ``config.experiment_dir()``).
+
+    Returns
+    -------
+    scenario : Scenario
+        Node names, places and distances, for maps.
+    problem : AllocationProblem
+        The problem the plan solves.
+    result : AllocationResult
+        The plan, as the allocate stage wrote it.
+
+    Raises
+    ------
+    DataError
+        When the config has no `allocation` section, or the folder holds no allocation report or no
+        learned model (model.json, else the capability and requirement tables).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from capreq.config import example_config
+    >>> config = example_config(allocation={"task_locations": {"look": [15.0, 10.0], "fetch": [15.0, 20.0]}})
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     load_plan(config, tmp)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    capreq.errors.DataError: .../allocation_report.json: not found; run the allocate stage first
+    """
+    if config.allocation is None:
+        raise DataError(f"config {config.experiment}: no `allocation` section, so there is no plan")
+    exp_dir = config.experiment_dir() if exp_dir is None else Path(exp_dir)
+    report = artifact_path(exp_dir, "allocation_report")
+    if not report.exists():
+        raise DataError(f"{report}: not found; run the allocate stage first")
+    problem, scenario = build_problem(config, load_model(exp_dir))
+    return scenario, problem, AllocationResult.from_dict(read_json(report))
 
 
 def paper_model(config: ExperimentConfig) -> CapabilityModel:

@@ -8,11 +8,18 @@ from typing import Any
 
 import pandas as pd
 
-from capreq.allocate import AllocationResult, build_problem
+from capreq.allocate import load_plan
+from capreq.artifacts import (
+    EVALUATION_FILES,
+    RECORDING_FILES,
+    TRACES_DIR,
+    VIEWS_DIR,
+    artifact_path,
+    load_model,
+)
 from capreq.config import ExperimentConfig
 from capreq.errors import DataError
 from capreq.io import read_json
-from capreq.model import CapabilityModel
 from capreq.trials.trace import read_trial_mcap
 from capreq.viz._bootstrap import bootstrap_tab, log_bootstrap
 from capreq.viz._evaluation import evaluation_blueprint, log_evaluation
@@ -23,24 +30,21 @@ from capreq.viz._recording import save_recording
 from capreq.viz._style import type_colors
 from capreq.viz._trial import log_mcap_native, log_trial_mcap, log_trials, trial_blueprint
 
-RECORDINGS = "recordings"
-VIEWS = "views"
-
 
 def recordings_dir(config: ExperimentConfig) -> Path:
     """data/<experiment>/recordings: the visualize stage's recordings (it removes any other there)."""
-    return config.experiment_dir() / RECORDINGS
+    return artifact_path(config.experiment_dir(), "recordings")
 
 
 def views_dir(config: ExperimentConfig) -> Path:
     """data/<experiment>/views: where `capreq view` writes, apart from the visualize stage's folder."""
-    return config.experiment_dir() / VIEWS
+    return config.experiment_dir() / VIEWS_DIR
 
 
 def trace_paths(config: ExperimentConfig, task: str, team_id: str, trial: int | None = None) -> list[Path]:
     """The MCAP trace(s) of one team at one task (every trial when `trial` is None), in trial order."""
     config.task(task)  # names an unknown task
-    folder = config.experiment_dir() / "traces" / task / team_id
+    folder = config.experiment_dir() / TRACES_DIR / task / team_id
     if trial is not None:
         paths = [folder / f"{trial}.mcap"]
     else:
@@ -67,14 +71,14 @@ def _teams_with_traces(task_dir: Path, limit: int = 12) -> str:
 def traced_teams(config: ExperimentConfig, task: str) -> pd.DataFrame:
     """The teams of a task that have traces: team_id, traces, and (when labelled) n_success and valid."""
     config.task(task)
-    task_dir = config.experiment_dir() / "traces" / task
+    task_dir = config.experiment_dir() / TRACES_DIR / task
     rows = [
         {"team_id": p.name, "traces": len(list(p.glob("*.mcap")))}
         for p in sorted(task_dir.glob("*"))
         if p.is_dir() and any(p.glob("*.mcap"))
     ]
     table = pd.DataFrame(rows, columns=["team_id", "traces"])
-    labels = _optional_parquet(config.experiment_dir() / "labels.parquet")
+    labels = _optional_parquet(artifact_path(config.experiment_dir(), "labels"))
     if labels is not None and len(table):
         mine = labels.loc[
             labels["task"] == task, [c for c in ("team_id", "n_success", "valid") if c in labels.columns]
@@ -120,19 +124,6 @@ def record_trial(
     return save_recording(Path(out) if out else Path(folder or recordings_dir(config)) / f"{name}.rrd", build)
 
 
-def load_model(exp_dir: Path) -> CapabilityModel:
-    """The learned model of an experiment: model.json, else the capability/requirement tables."""
-    if (exp_dir / "model.json").exists():
-        return CapabilityModel.from_json(exp_dir / "model.json")
-    caps, reqs = exp_dir / "capabilities.parquet", exp_dir / "requirements.parquet"
-    if caps.exists() and reqs.exists():
-        return CapabilityModel.from_tables(pd.read_parquet(caps), pd.read_parquet(reqs))
-    raise DataError(
-        f"{exp_dir}: no learned model (model.json or capabilities/requirements.parquet); "
-        "run the learn stage first"
-    )
-
-
 def _optional_parquet(path: Path) -> pd.DataFrame | None:
     """A Parquet artifact if it exists."""
     return pd.read_parquet(path) if path.exists() else None
@@ -144,10 +135,10 @@ def record_model(
     """The learned model against the labels (teams per task, boundary, errors) and the label table."""
     exp_dir = config.experiment_dir()
     model = load_model(exp_dir)
-    labels = _optional_parquet(exp_dir / "labels.parquet")
-    table = _optional_parquet(exp_dir / "label_table.parquet")
+    labels = _optional_parquet(artifact_path(exp_dir, "labels"))
+    table = _optional_parquet(artifact_path(exp_dir, "label_table"))
 
-    boot = exp_dir / "bootstrap.json"  # the learn stage's bootstrap, when learning.bootstrap is set
+    boot = artifact_path(exp_dir, "bootstrap")  # the learn stage's bootstrap, when learning.bootstrap is set
     boot_report = read_json(boot) if boot.exists() else None
 
     def build(rec: Any) -> Any:
@@ -157,21 +148,21 @@ def record_model(
             return model_blueprint(model, plots, extra_tabs=[bootstrap_tab(boot_report)])
         return model_blueprint(model, plots)
 
-    return save_recording(Path(out) if out else Path(folder or recordings_dir(config)) / "model.rrd", build)
+    return save_recording(
+        Path(out) if out else Path(folder or recordings_dir(config)) / RECORDING_FILES["model"], build
+    )
 
 
-def plan_inputs(config: ExperimentConfig) -> tuple[Any, Any, Any, pd.DataFrame | None]:
-    """(scenario, problem, result, execution) of an experiment's allocate/execute artifacts."""
-    if config.allocation is None:
-        raise DataError(f"config {config.experiment}: no `allocation` section, so there is no plan")
-    exp_dir = config.experiment_dir()
-    report_path = exp_dir / "allocation_report.json"
-    if not report_path.exists():
-        raise DataError(f"{report_path}: not found; run the allocate stage first")
+def plan_inputs(
+    config: ExperimentConfig, exp_dir: str | Path | None = None
+) -> tuple[Any, Any, Any, pd.DataFrame | None]:
+    """(scenario, problem, result, execution) of an experiment's allocate/execute artifacts.
 
-    problem, scenario = build_problem(config, load_model(exp_dir))
-    result = AllocationResult.from_dict(read_json(report_path))
-    return scenario, problem, result, _optional_parquet(exp_dir / "execution.parquet")
+    `capreq.allocate.load_plan` reads the plan; the execution table is there once the execute stage ran.
+    """
+    exp_dir = config.experiment_dir() if exp_dir is None else Path(exp_dir)
+    scenario, problem, result = load_plan(config, exp_dir)
+    return scenario, problem, result, _optional_parquet(artifact_path(exp_dir, "execution"))
 
 
 def record_plan(
@@ -190,13 +181,15 @@ def record_plan(
         log_plan_scene(rec, scene, execution)
         return plan_blueprint(scene)
 
-    return save_recording(Path(out) if out else Path(folder or recordings_dir(config)) / "plan.rrd", build)
+    return save_recording(
+        Path(out) if out else Path(folder or recordings_dir(config)) / RECORDING_FILES["plan"], build
+    )
 
 
 def evaluation_table(path: str | Path) -> tuple[pd.DataFrame, Path]:
     """An evaluation table and its folder, from evaluation.parquet or a folder holding it."""
     path = Path(path)
-    table = path / "evaluation.parquet" if path.is_dir() else path
+    table = path / EVALUATION_FILES["table"] if path.is_dir() else path
     if not table.exists():
         raise DataError(f"{table}: evaluation table not found (run `capreq evaluate` first)")
     return pd.read_parquet(table), table.parent
@@ -206,7 +199,7 @@ def record_evaluation(path: str | Path, out: str | Path | None = None) -> Path:
     """Error and fit time per case from an evaluation table."""
     df, folder = evaluation_table(path)
     return save_recording(
-        Path(out) if out else folder / RECORDINGS / "evaluation.rrd",
+        Path(out) if out else folder / EVALUATION_FILES["recording"],
         lambda rec: evaluation_blueprint(log_evaluation(rec, df)),
     )
 
@@ -229,7 +222,7 @@ def showcase_trials(
 def record_showcase(config: ExperimentConfig, out: str | Path | None = None) -> Path | None:
     """A few trials per task side by side, from their MCAP logs (None when no trace was logged)."""
     exp_dir = config.experiment_dir()
-    trials = pd.read_parquet(exp_dir / "trials.parquet")
+    trials = pd.read_parquet(artifact_path(exp_dir, "trials"))
     if "trace" in trials.columns:  # a trace deleted by hand is skipped, not an error
         trials = trials[[bool(t) and (exp_dir / str(t)).is_file() for t in trials["trace"]]]
     picks = showcase_trials(trials)
@@ -244,7 +237,7 @@ def record_showcase(config: ExperimentConfig, out: str | Path | None = None) -> 
                 log_trial_mcap(rec, exp_dir / trace, prefixes[-1])
         return trial_blueprint(prefixes)
 
-    return save_recording(Path(out) if out else recordings_dir(config) / "trials.rrd", build)
+    return save_recording(Path(out) if out else recordings_dir(config) / RECORDING_FILES["trials"], build)
 
 
 def record_experiment(config: ExperimentConfig) -> list[Path]:
@@ -254,7 +247,7 @@ def record_experiment(config: ExperimentConfig) -> list[Path]:
     showcase = record_showcase(config)
     if showcase is not None:
         written.append(showcase)
-    if config.allocation is not None and (config.experiment_dir() / "allocation_report.json").exists():
+    if config.allocation is not None and artifact_path(config.experiment_dir(), "allocation_report").exists():
         written.append(record_plan(config))
     for old in recordings_dir(config).glob("*.rrd"):
         if old not in written:

@@ -10,12 +10,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from capreq.artifacts import EVALUATION_FILES, artifact_path, has_model, load_model
 from capreq.errors import DataError
 from capreq.io import read_json, write_with
 from capreq.learn import masks_from_config
 from capreq.model import CapabilityModel
 from capreq.viz._bootstrap import bootstrap_figure
-from capreq.viz._experiment import load_model, plan_inputs
+from capreq.viz._experiment import plan_inputs
 from capreq.viz._model import TEAM_SIZE_AXIS, task_plot, teams_from_labels
 from capreq.viz._plan_scene import lane_offsets, map_extent, plan_scene, team_labels
 from capreq.viz._style import mpl_color, series_color, type_colors
@@ -345,7 +346,7 @@ def write_figures(
     >>> from capreq.model import CapabilityModel
     >>> model = CapabilityModel(("scout",), ("P",), ("look",), [[1.0]], [[2.0]])
     >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     _ = (Path(tmp) / "model.json").write_text(model.to_json())
+    ...     _ = artifact_path(tmp, "model").write_text(model.to_json())
     ...     written = write_figures(tmp)
     ...     names = {name: path.relative_to(tmp).as_posix() for name, path in written.items()}
     >>> names
@@ -354,29 +355,29 @@ def write_figures(
     exp_dir = Path(exp_dir)
     if not exp_dir.is_dir():
         raise DataError(f"{exp_dir}: experiment folder not found")
-    report = exp_dir / "report"
+    report = artifact_path(exp_dir, "report")
     written: dict[str, Path] = {}
-    table = Path(evaluation) if evaluation else exp_dir / "evaluation.parquet"
+    table = Path(evaluation) if evaluation else exp_dir / EVALUATION_FILES["table"]
     if table.is_dir():
-        table = table / "evaluation.parquet"
+        table = table / EVALUATION_FILES["table"]
     if table.exists():
         written["evaluation_errors"] = error_distribution(
             pd.read_parquet(table), report / "evaluation_errors.png"
         )
     model = None
-    if (exp_dir / "model.json").exists() or (exp_dir / "capabilities.parquet").exists():
+    if has_model(exp_dir):
         model = load_model(exp_dir)
         masks = _config_masks(config)
         written["model_heatmaps"] = model_heatmaps(model, report / "model_heatmaps.png", *masks)
-        if (exp_dir / "labels.parquet").exists():
+        if (labels := artifact_path(exp_dir, "labels")).exists():
             written["model_boundaries"] = model_boundaries(
-                model, pd.read_parquet(exp_dir / "labels.parquet"), report / "model_boundaries.png"
+                model, pd.read_parquet(labels), report / "model_boundaries.png"
             )
-    boot = exp_dir / "bootstrap.json"  # drawn when the learn stage ran learning.bootstrap refits
+    boot = artifact_path(exp_dir, "bootstrap")  # drawn when the learn stage ran learning.bootstrap refits
     if boot.exists() and (boot_report := read_json(boot)).get("n_boot"):
         written["bootstrap"] = bootstrap_figure(boot_report, report / "bootstrap.png")
-    if config is not None and model is not None and (exp_dir / "allocation_report.json").exists():
-        scenario, problem, result, execution = plan_inputs(config)
+    if config is not None and model is not None and artifact_path(exp_dir, "allocation_report").exists():
+        scenario, problem, result, execution = plan_inputs(config, exp_dir)
         scene = plan_scene(
             scenario,
             problem,
