@@ -30,7 +30,7 @@ from capreq.experiment._pattern_eval import (
     pattern_summary,
     projected_f1,
 )
-from capreq.experiment._synthetic import CASES, GroundTruth, flip_pattern, make_ground_truth
+from capreq.experiment._synthetic import CASES, GroundTruth, make_ground_truth
 from capreq.io import write_bytes_atomic, write_parquet
 from capreq.learn import CapabilityLearner
 from capreq.status import SolverStatus
@@ -249,16 +249,6 @@ def _pattern_runs(
     """(pattern mode, share of flipped entries) pairs: "given" at every pattern error, the others once."""
     shares = {"given": list(pattern_errors), "unknown": [0.0], "flipped": [flip_share]}
     return [(pattern, float(share)) for pattern in patterns for share in shares[pattern]]
-
-
-def _patterns(truth: GroundTruth, share: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """The sparsity patterns given to the learner: the truth, or with `share` of entries flipped."""
-    if share == 0:
-        return truth.capability_mask, truth.requirement_mask
-    return (
-        flip_pattern(truth.capability_mask, share, rng, keep_rows_nonempty=True),
-        flip_pattern(truth.requirement_mask, share, rng),
-    )
 
 
 def _run_one(

@@ -35,13 +35,6 @@ class PatternData:
         """Number of tasks."""
         return len(self.positives)
 
-    def all_negatives(self) -> tuple[np.ndarray, np.ndarray]:
-        """(n, K) stacked negatives and (n,) their tasks."""
-        blocks = [neg for neg in self.negatives]
-        tasks = np.repeat(np.arange(self.n_tasks), [len(b) for b in blocks])
-        n_types = self.positives[0].shape[1] if self.positives else 0
-        return (np.concatenate(blocks) if blocks else np.zeros((0, n_types))), tasks
-
 
 def reduce_samples(teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray, n_tasks: int) -> PatternData:
     """Per-task Pareto reduction of the labelled teams (see the module docstring, step 1)."""

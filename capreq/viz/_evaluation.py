@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
 from capreq.errors import DataError
@@ -114,10 +113,3 @@ def evaluation_blueprint(labels: list[str], entity_prefix: str = "evaluation") -
         rrb.SelectionPanel(state="collapsed"),
         rrb.TimePanel(timeline=CASE, state="collapsed"),
     )
-
-
-def group_means(evaluation: pd.DataFrame) -> dict[str, np.ndarray]:
-    """Per group label: mean error per case (for checks and summaries)."""
-    return {
-        label: case_stats(rows, "error")["mean"].to_numpy() for label, rows in evaluation_groups(evaluation)
-    }
