@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from capreq.artifacts import EVALUATION_FILES
+from capreq.config import EVALUATION_MODES
 from capreq.errors import CapreqError, DataError
 from capreq.experiment._pattern_eval import (
     FLIP_SHARE,
@@ -28,14 +30,14 @@ from capreq.experiment._pattern_eval import (
     pattern_summary,
     projected_f1,
 )
-from capreq.experiment._synthetic import CASES, GroundTruth, flip_pattern, make_ground_truth
+from capreq.experiment._synthetic import CASES, GroundTruth, make_ground_truth
 from capreq.io import write_bytes_atomic, write_parquet
 from capreq.learn import CapabilityLearner
 from capreq.status import SolverStatus
 from capreq.viz import error_distribution, pattern_figure
 
-MODES = ("entire", "random")  # train on the entire space, or on `per_task` random teams per task
-# Method name -> CapabilityLearner options.
+MODES = EVALUATION_MODES  # train on the entire space, or on `per_task` random teams per task
+# Method name -> CapabilityLearner options (the names: capreq.config.EVALUATION_METHODS).
 METHODS: dict[str, dict] = {"paper": {}, "negatives": {"use_negatives": True}, "naive": {"backend": "cvxpy"}}
 COLUMNS = [
     "case",
@@ -249,16 +251,6 @@ def _pattern_runs(
     return [(pattern, float(share)) for pattern in patterns for share in shares[pattern]]
 
 
-def _patterns(truth: GroundTruth, share: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """The sparsity patterns given to the learner: the truth, or with `share` of entries flipped."""
-    if share == 0:
-        return truth.capability_mask, truth.requirement_mask
-    return (
-        flip_pattern(truth.capability_mask, share, rng, keep_rows_nonempty=True),
-        flip_pattern(truth.requirement_mask, share, rng),
-    )
-
-
 def _run_one(
     learner: CapabilityLearner,
     train: tuple[np.ndarray, ...],
@@ -457,8 +449,8 @@ def run_evaluation(
     out = Path(out_dir)
     df = evaluate(progress=progress, **options)
     paths = {
-        "table": write_parquet(df, out / "evaluation.parquet"),
-        "figure": error_distribution(df, out / "error_distribution.png"),
+        "table": write_parquet(df, out / EVALUATION_FILES["table"]),
+        "figure": error_distribution(df, out / EVALUATION_FILES["figure"]),
     }
     text = (
         "# Computational evaluation\n\n## Fit time (median over seeds)\n\n"
@@ -469,7 +461,7 @@ def run_evaluation(
     if (df["pattern"] != "given").any():  # learned patterns: their error and F1, also as JSON
         text += "\n## Learned sparsity patterns\n\n" + pattern_markdown(df)
         summary = json.dumps(pattern_summary(df), indent=2) + "\n"
-        paths["pattern"] = write_bytes_atomic(out / "pattern.json", summary.encode())
+        paths["pattern"] = write_bytes_atomic(out / EVALUATION_FILES["pattern"], summary.encode())
         paths["pattern_figure"] = pattern_figure(df, out / "pattern.png")
-    paths["timing"] = write_bytes_atomic(out / "timing.md", text.encode())
+    paths["timing"] = write_bytes_atomic(out / EVALUATION_FILES["timing"], text.encode())
     return df, paths

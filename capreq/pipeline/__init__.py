@@ -1,11 +1,13 @@
 """Pipeline bookkeeping without Prefect: the stages and their artifacts, digests and cache keys,
 run plans (--from / --only), the run summary and the tables a run publishes, the experiment lock and
-the Ctrl-C handling of the commands that write into an experiment. docs/architecture.md
-has the stage/artifact table.
+the Ctrl-C handling of the commands that write into an experiment. docs/architecture.md has the
+stage/artifact table; the artifacts' names are `capreq.artifacts` (ARTIFACTS and artifact_path are
+re-exported here).
 """
 
 from __future__ import annotations
 
+from capreq.artifacts import ARTIFACTS, artifact_path
 from capreq.pipeline._digests import (
     artifact_digest,
     code_digest,
@@ -19,11 +21,9 @@ from capreq.pipeline._lock import LOCK_FILE, experiment_lock
 from capreq.pipeline._plan import StagePlan, plan_run, team_batches
 from capreq.pipeline._signals import StopOnSignal, group_children, interrupted, kill_children
 from capreq.pipeline._stages import (
-    ARTIFACTS,
     STAGE_SPECS,
     STAGES,
     StageSpec,
-    artifact_path,
     main_artifact,
     missing_outputs,
     producer,

@@ -16,9 +16,9 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from capreq.artifacts import LOCK_FILE
 from capreq.errors import ExperimentBusyError
 
-LOCK_FILE = ".capreq.lock"
 _held: dict[Path, list[int]] = {}  # lock path -> [fd, depth]
 
 
