@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from capreq.artifacts import TRACES_DIR, TRIAL_ROWS_DIR
 from capreq.config import ExperimentConfig
 from capreq.errors import DataError
 from capreq.io import read_json
@@ -107,7 +108,7 @@ class Sweep:
 
 def _remove_stale_temporaries(out_dir: Path, task: str, team: str) -> None:
     """Delete temporaries a killed run left in this team's folders (only this team: batches share out_dir)."""
-    for folder in (out_dir / "traces" / task / team, out_dir / "trials.d" / task / team):
+    for folder in (out_dir / TRACES_DIR / task / team, out_dir / TRIAL_ROWS_DIR / task / team):
         if folder.is_dir():
             for stale in folder.glob(".*.tmp"):
                 stale.unlink(missing_ok=True)

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from capreq.artifacts import TRACES_DIR, TRIAL_ROWS_DIR
 from capreq.config import ExperimentConfig, TaskConfig
 from capreq.io import object_digest, write_json
 from capreq.sim._engine import simulate_trial
@@ -67,12 +68,12 @@ def trial_seed(base_seed: int, task: str, team_id: str, trial: int) -> int:
 
 def row_path(out_dir: Path, task: str, team: str, trial: int) -> Path:
     """Where one trial's result row lives."""
-    return out_dir / "trials.d" / task / team / f"{trial}.json"
+    return out_dir / TRIAL_ROWS_DIR / task / team / f"{trial}.json"
 
 
 def trace_rel(task: str, team: str, trial: int) -> str:
     """One trial's MCAP path, relative to out_dir."""
-    return f"traces/{task}/{team}/{trial}.mcap"
+    return f"{TRACES_DIR}/{task}/{team}/{trial}.mcap"
 
 
 _WORKER: dict[str, Any] = {}

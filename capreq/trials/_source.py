@@ -14,12 +14,13 @@ from typing import Any, Literal
 
 import pandas as pd
 
+from capreq.artifacts import ARTIFACTS, TRIALS_SOURCE_FILE
 from capreq.config import ExperimentConfig
 from capreq.errors import ConfigError, DataError
 from capreq.io import file_digest, read_json, read_parquet, write_json
 
-SOURCE_FILE = "trials_source.json"
-TRIALS_FILE = "trials.parquet"
+SOURCE_FILE = TRIALS_SOURCE_FILE
+TRIALS_FILE = ARTIFACTS["trials"]
 
 
 def record_trials_source(
