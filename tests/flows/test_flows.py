@@ -123,6 +123,17 @@ def test_prefect_ui_artifacts_are_published(tmp_path: Path, prefect_harness: Non
     assert "explore" in str(by_key["ui-check-label-table"].data)
 
 
+def test_every_stage_has_its_task_in_one_table() -> None:
+    from capreq.errors import ConfigError
+    from capreq.pipeline import STAGES
+    from tasks import STAGE_TASKS, stage_task
+
+    assert list(STAGE_TASKS) == list(STAGES)
+    assert all(task.name == stage for stage, task in STAGE_TASKS.items())
+    with pytest.raises(ConfigError, match="unknown stage 'lern'; stages: sample, "):
+        stage_task("lern")
+
+
 def test_stage_flow_names_the_stage_to_run_first(tmp_path: Path, prefect_harness: None) -> None:
     from flows.stages import learn_flow, sample_flow
 
