@@ -16,6 +16,7 @@ from pathlib import Path
 
 import typer
 
+from capreq.commands._options import SET_OPTION
 from capreq.environment import prefect_environment
 
 DEFAULT_CONFIG = Path("configs/paper_case_study.yaml")
@@ -25,18 +26,22 @@ def run_command(
     config: Path = typer.Argument(..., help="Experiment config (YAML), e.g. configs/paper_case_study.yaml."),
     from_stage: str | None = typer.Option(None, "--from", help="Rerun this stage and every later one."),
     only: str | None = typer.Option(None, "--only", help="Rerun only this stage (earlier ones from cache)."),
-    set_: list[str] = typer.Option([], "--set", help="Override a config value: key=value (repeatable)."),
+    set_: list[str] = SET_OPTION,
     verbose: bool = typer.Option(False, "--verbose", "-v", help="Show Prefect's and Dask's INFO logs."),
     no_progress: bool = typer.Option(False, "--no-progress", help="No live progress bar."),
 ) -> None:
     """Run the pipeline (sample, simulate, label, learn, allocate, execute, visualize) through Prefect."""
     prefect_environment(verbose)
+    from capreq.config import parse_assignments
+    from capreq.pipeline import resolve_run
+    from capreq.sim import check_simulation
     from flows.console import print_summary, run_with_progress
 
+    # The run is resolved once, here: a bad config, --set or stage name fails before Prefect starts.
+    plan = resolve_run(config, from_stage, only, parse_assignments(set_))
+    check_simulation(plan.config, exp_dir=plan.experiment_dir)  # so does what the config shows (rc 2)
     try:
-        summary = run_with_progress(
-            config, from_stage, only, list(set_), show_progress=not no_progress, verbose=verbose
-        )
+        summary = run_with_progress(plan, show_progress=not no_progress, verbose=verbose)
     except KeyboardInterrupt:  # before any stage started (while Prefect's server was starting)
         typer.secho(
             "interrupted: finished stages and trials are kept; run the same command to resume",
@@ -45,9 +50,9 @@ def run_command(
         )
         raise typer.Exit(130) from None
     print_summary(summary)
-    if summary.get("interrupted"):
+    if summary.interrupted:
         raise typer.Exit(130)
-    if "error" in summary or any(row["status"] == "failed" for row in summary["stages"]):
+    if summary.error or any(record.status == "failed" for record in summary.records):
         raise typer.Exit(1)
 
 

@@ -8,7 +8,6 @@ from typing import Any
 
 from capreq.config import ExperimentConfig
 from capreq.errors import DataError
-from capreq.io import write_json
 from capreq.pipeline import (
     ARTIFACTS,
     StagePlan,
@@ -21,13 +20,10 @@ from capreq.pipeline import (
     required_inputs,
     stage_spec,
     stale_outputs,
-    write_history,
 )
 from flows.logs import run_logger
 from tasks import stage_task
 from tasks.common import configured, report_progress
-
-SUMMARY_FILE = "run_summary.json"
 
 
 def check_inputs(config: ExperimentConfig, exp_dir: Path, stage: str) -> None:
@@ -106,11 +102,3 @@ def _call(
     if remake:
         task = task.with_options(task_run_name=f"{stage}-remake")
     return task(config, str(exp_dir), inputs, return_state=True)
-
-
-def write_summary(exp_dir: Path, rows: list[dict[str, Any]], total_s: float, **extra: Any) -> Path:
-    """Write the run summary (what the CLI prints and deployments leave behind) atomically, and keep
-    a copy in the run history (runs/<stamp>.json)."""
-    summary = {"stages": rows, "total_s": total_s, **extra}
-    write_history(exp_dir, summary)
-    return write_json(summary, exp_dir / SUMMARY_FILE)

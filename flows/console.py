@@ -21,19 +21,18 @@ from rich.progress import (
 from rich.table import Table
 from rich.text import Text
 
-from capreq.config import ExperimentConfig, absolute_data_dir, load_config, parse_assignments
+from capreq.config import absolute_data_dir, load_config, parse_assignments
 from capreq.io import read_json, read_parquet
 from capreq.pipeline import (
     STAGES,
-    StagePlan,
+    RunPlan,
+    RunSummary,
     StopOnSignal,
     artifact_path,
     experiment_lock,
     fmt_number,
     interrupted,
-    plan_run,
 )
-from capreq.sim import check_simulation
 from flows.local_server import LocalServer
 
 STATUS_STYLE = {
@@ -102,79 +101,56 @@ class StageProgress:
             self.progress.update(self.bars[stage], total=total, completed=done)
 
 
-def run_with_progress(
-    config_path: Path,
-    from_stage: str | None,
-    only: str | None,
-    set_pairs: list[str],
-    show_progress: bool = True,
-    verbose: bool = False,
-) -> dict[str, Any]:
-    """Validate the config and stage names, run the pipeline flow with a live display; the run summary.
+def run_with_progress(plan: RunPlan, show_progress: bool = True, verbose: bool = False) -> RunSummary:
+    """Run a resolved run's pipeline flow under the experiment's lock, with a live display; its summary.
 
     A second run on the same experiment fails here (ExperimentBusyError, before Prefect starts). Ctrl-C
     stops the workers and the server; the summary then says where the run stopped (`interrupted`).
     """
-    overrides = parse_assignments(set_pairs)
-    config = absolute_data_dir(load_config(config_path, overrides), Path.cwd())
-    plans = plan_run(config, from_stage, only)  # bad stage names fail before Prefect starts
-    check_simulation(config, exp_dir=config.experiment_dir())  # so does what the config shows (rc 2)
-    run = {"from_stage": from_stage, "only": only, "overrides": overrides, "verbose": verbose}
     # The server starts now (the imports in _run overlap its start-up); it is stopped first on exit.
-    with experiment_lock(config.experiment_dir()), StopOnSignal(), LocalServer() as server:
-        return _run(config, config_path, plans, server, run, show_progress)
+    with experiment_lock(plan.experiment_dir), StopOnSignal(), LocalServer() as server:
+        return _run(plan, server, show_progress, verbose)
 
 
-def _run(
-    config: ExperimentConfig,
-    config_path: Path,
-    plans: list[StagePlan],
-    server: LocalServer,
-    run: dict[str, Any],
-    show_progress: bool,
-) -> dict[str, Any]:
+def _run(plan: RunPlan, server: LocalServer, show_progress: bool, verbose: bool) -> RunSummary:
     """Import Prefect and the flows, wait for the server, run the pipeline; the run summary."""
-    from flows.common import SUMMARY_FILE
     from flows.logs import quiet_console
-    from flows.pipeline import capreq_pipeline
+    from flows.pipeline import planned_pipeline
     from tasks.common import add_progress_hook, remove_progress_hook
 
-    quiet_console(not run["verbose"])  # the summary says what failed; the traceback is in the run log
+    quiet_console(not verbose)  # the summary says what failed; the traceback is in the run log
     server.wait_ready()
-    summary_path = config.experiment_dir() / SUMMARY_FILE
-    summary_path.unlink(missing_ok=True)  # never show a previous run's summary for this one
-    n_active = sum(p.action != "skip" for p in plans)
+    n_active = sum(p.action != "skip" for p in plan.stages)
     display = StageProgress(n_active, enabled=show_progress and os.environ.get("TERM") != "dumb")
     add_progress_hook(display.update)
+    # The flow fills this summary as it goes, so it is here however the flow ends: a failed stage or
+    # Ctrl-C leaves the flow as its exception (the flow run is Failed or Crashed in the UI) and the
+    # summary already holds every stage up to the one that stopped (planned_pipeline).
+    summary = plan.new_summary()
     error: BaseException | None = None
     try:
         with display:
-            capreq_pipeline(
-                config, from_stage=run["from_stage"], only=run["only"], overrides=run["overrides"] or None
-            )
+            planned_pipeline(summary)(plan)
     except (Exception, KeyboardInterrupt) as exc:  # the summary names the stage; the error follows it
         error = exc
     finally:
         remove_progress_hook(display.update)
-    if not summary_path.exists():
-        raise error if error else RuntimeError("the pipeline wrote no run summary")
-    summary = read_json(summary_path)
-    summary["experiment_dir"] = str(config.experiment_dir())
-    summary["config_path"] = str(config_path)
-    # `capreq view -c CONFIG` finds this run's artifacts only if --set did not move them
-    as_configured = absolute_data_dir(load_config(config_path), Path.cwd()).experiment_dir()
-    summary["views_find_it"] = as_configured == config.experiment_dir()
-    if isinstance(error, KeyboardInterrupt) or (error is not None and interrupted()):
-        summary["interrupted"] = True
-        summary["error"] = _stopped_where(summary, config.experiment_dir())
-    elif error is not None:
-        summary["error"] = f"{type(error).__name__}: {error}"
+    if error is None:
+        return summary
+    if not summary.stamp:  # stopped before the flow's first stage: there is no summary to show
+        raise error
+    if isinstance(error, KeyboardInterrupt) or interrupted():
+        summary.interrupted = True
+        summary.error = _stopped_where(summary)
+    else:
+        summary.error = f"{type(error).__name__}: {error}"
     return summary
 
 
-def _stopped_where(summary: dict[str, Any], exp_dir: Path) -> str:
+def _stopped_where(summary: RunSummary) -> str:
     """The interrupted line: which stage, how many trials are kept, how to resume."""
-    stage = next((r["stage"] for r in summary["stages"] if r["status"] == "interrupted"), "start-up")
+    stage = next((r.stage for r in summary.records if r.status == "interrupted"), "start-up")
+    exp_dir = summary.experiment_dir or Path()
     kept = sum(1 for _ in (exp_dir / "trials.d").rglob("*.json")) if (exp_dir / "trials.d").is_dir() else 0
     return (
         f"interrupted during {stage}: earlier stages and {kept} finished trials are kept in "
@@ -182,10 +158,10 @@ def _stopped_where(summary: dict[str, Any], exp_dir: Path) -> str:
     )
 
 
-def print_summary(summary: dict[str, Any], console: Console | None = None) -> None:
+def print_summary(summary: RunSummary, console: Console | None = None) -> None:
     """One screen: per stage its status (ran / cached / skipped / failed), wall time and artifact."""
     console = console or Console()
-    table = Table(title=f"capreq run: {summary.get('experiment', '')}", title_justify="left")
+    table = Table(title=f"capreq run: {summary.experiment}", title_justify="left")
     for column, justify in (
         ("stage", "left"),
         ("status", "left"),
@@ -194,53 +170,50 @@ def print_summary(summary: dict[str, Any], console: Console | None = None) -> No
         ("note", "left"),
     ):
         table.add_column(column, justify=justify)  # type: ignore[arg-type]
-    rows = sorted(summary["stages"], key=lambda r: STAGES.index(r["stage"]) if r["stage"] in STAGES else 99)
+    rows = sorted(summary.records, key=lambda r: STAGES.index(r.stage) if r.stage in STAGES else 99)
     if not rows:
         console.print("no stage ran")
     for row in rows:
-        style = STATUS_STYLE.get(row["status"], "")
-        seconds = f"{row['seconds']:.1f} s" if row["status"] in ("ran", "cached", "failed") else ""
-        artifact = Path(row["artifact"]).name if row["artifact"] else ""
+        style = STATUS_STYLE.get(row.status, "")
+        seconds = f"{row.seconds:.1f} s" if row.status in ("ran", "cached", "failed") else ""
+        artifact = Path(row.artifact).name if row.artifact else ""
         table.add_row(
-            row["stage"],
-            Text(row["status"], style=style),
+            row.stage,
+            Text(row.status, style=style),
             seconds,
             Text(artifact),
-            Text(_clip(row.get("note", ""), 48)),  # Text: brackets in a note are not markup
+            Text(_clip(row.note, 48)),  # Text: brackets in a note are not markup
         )
     console.print(table)
     console.print(
-        f"total {summary.get('total_s', 0.0):.1f} s in the flow; artifacts in "
-        f"{_short(summary.get('experiment_dir', ''))}/ ; Prefect runs in "
+        f"total {summary.total_s:.1f} s in the flow; artifacts in "
+        f"{_short(str(summary.experiment_dir or ''))}/ ; Prefect runs in "
         f"{_short(os.environ.get('PREFECT_HOME', '~/.prefect'))}/",
         markup=False,
         highlight=False,
     )
-    if summary.get("runner"):
-        console.print(f"runner: {summary['runner']}", markup=False, highlight=False)
-    if "error" in summary:
-        label = "stopped: " if summary.get("interrupted") else "error: "
+    if summary.runner:
+        console.print(f"runner: {summary.runner}", markup=False, highlight=False)
+    if summary.error:
+        label = "stopped: " if summary.interrupted else "error: "
         console.print(
-            Text.assemble(
-                (label, "bold yellow" if summary.get("interrupted") else "bold red"), summary["error"]
-            )
+            Text.assemble((label, "bold yellow" if summary.interrupted else "bold red"), summary.error)
         )
-        if summary.get("log") and not summary.get("interrupted"):
+        if summary.log and not summary.interrupted:
             console.print(
-                f"the traceback and the run's log: {_short(summary['log'])} (or run again with --verbose)",
+                f"the traceback and the run's log: {_short(summary.log)} (or run again with --verbose)",
                 markup=False,
                 highlight=False,
             )
-    elif summary.get("experiment_dir"):
-        done = {r["stage"] for r in summary["stages"] if r["status"] in ("ran", "cached")}
-        print_results(Path(summary["experiment_dir"]), console, done)
+    elif summary.experiment_dir:
+        print_results(summary.experiment_dir, console, summary.done_stages())
         print_where_to_look(summary, console)
 
 
-def print_where_to_look(summary: dict[str, Any], console: Console) -> None:
+def print_where_to_look(summary: RunSummary, console: Console) -> None:
     """The closing lines: the report figures, the rerun recordings, the Prefect UI on these runs."""
-    exp_dir = Path(summary["experiment_dir"])
-    config = summary.get("config_path") or "CONFIG"
+    exp_dir = summary.experiment_dir or Path()
+    config = summary.config_path or "CONFIG"
     lines = ["where to look:"]
     figures = sorted(p.name for p in artifact_path(exp_dir, "report").glob("*.png"))
     if figures:
@@ -249,7 +222,7 @@ def print_where_to_look(summary: dict[str, Any], console: Console) -> None:
     rrd = sorted(p.name for p in recordings.glob("*.rrd"))
     if rrd:
         lines.append(f"  recordings  {_short(str(recordings))}/ ({', '.join(rrd)}; `rerun FILE` opens one)")
-    if summary.get("views_find_it", True):  # after --set data_dir=..., `-c CONFIG` would look elsewhere
+    if summary.views_find_it:  # after --set data_dir=..., `-c CONFIG` would look elsewhere
         if "plan.rrd" in rrd:
             lines.append(
                 f"  the plan    capreq view plan -c {config} --web   (rerun's web viewer, 127.0.0.1)"

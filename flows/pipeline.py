@@ -1,44 +1,52 @@
-"""The case-study pipeline flow: sample -> simulate -> label -> learn -> allocate -> execute -> visualize."""
+"""The case-study pipeline flow: sample -> simulate -> label -> learn -> allocate -> execute -> visualize.
+
+One flow, `capreq-pipeline`, with two ways in and one body (`run_plan`):
+
+- `capreq_pipeline(config, from_stage, only, overrides)` starts from parameters (a deployment's flow
+  run, a call from Python): it resolves the run (`capreq.pipeline.resolve_run`) and takes the
+  experiment's lock itself.
+- `planned_pipeline(summary)` is what `capreq run` calls with the `RunPlan` it resolved, and the lock
+  it took, before Prefect started: the flow runs that plan as it is.
+"""
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
-from prefect import flow
+from prefect import Flow, flow
 
-from capreq.config import ExperimentConfig, absolute_data_dir, apply_overrides
+from capreq.config import ExperimentConfig
 from capreq.pipeline import (
     RUNS_DIRNAME,
+    RunPlan,
     RunSummary,
     StageRecord,
     experiment_lock,
-    headline,
     interrupted,
-    plan_run,
-    utc_stamp,
+    resolve_run,
+    run_name,
 )
-from flows.common import run_stage, write_summary
+from flows.common import run_stage
 from flows.logs import run_log, run_logger
 from flows.publish import publish_stage
 
+FLOW_NAME = "capreq-pipeline"
+
 
 def pipeline_run_name() -> str:
-    """Flow-run name for the UI: 'paper_case_study', '... --from learn' or '... --only label'."""
+    """Flow-run name for the UI: 'paper_case_study', '... --from learn' or '... --only label --set ...'."""
     from prefect.runtime import flow_run
 
     params = flow_run.parameters
+    if params.get("plan") is not None:  # planned_pipeline's flow
+        plan = params["plan"]
+        return (plan if isinstance(plan, RunPlan) else RunPlan.model_validate(plan)).run_name()
     config = params.get("config")
     name = getattr(config, "experiment", None) or (config or {}).get("experiment", "capreq")
-    words = [str(name)]
-    for flag, key in (("--from", "from_stage"), ("--only", "only")):
-        if params.get(key):
-            words.append(f"{flag} {params[key]}")
-    words += [f"--set {key}={value}" for key, value in (params.get("overrides") or {}).items()]
-    return " ".join(words)
+    return run_name(str(name), params.get("from_stage"), params.get("only"), params.get("overrides"))
 
 
-@flow(name="capreq-pipeline", flow_run_name=pipeline_run_name)
+@flow(name=FLOW_NAME, flow_run_name=pipeline_run_name)
 def capreq_pipeline(
     config: ExperimentConfig,
     from_stage: str | None = None,
@@ -49,67 +57,65 @@ def capreq_pipeline(
 
     from_stage: rerun that stage and every later one; only: rerun that one stage and stop after it
     (earlier stages come from their cache). overrides: dotted config keys, e.g.
-    {"learning.alpha_a": 0.5}. Artifacts land under config.data_dir / config.experiment.
+    {"learning.alpha_a": 0.5}. Artifacts land under config.data_dir / config.experiment (a relative
+    data_dir resolves against the working directory). Returns the summary's rows.
     """
-    config = absolute_data_dir(apply_overrides(config, overrides), Path.cwd())
-    return run_pipeline(config, from_stage=from_stage, only=only, overrides=overrides)
-
-
-def run_pipeline(
-    config: ExperimentConfig,
-    from_stage: str | None = None,
-    only: str | None = None,
-    overrides: dict[str, Any] | None = None,
-) -> list[dict[str, Any]]:
-    """The pipeline's body (inside a flow run): run the planned stages under the experiment's lock,
-    log to runs/<stamp>.log, write run_summary.json and keep it as runs/<stamp>.json."""
-    exp_dir = config.experiment_dir()
-    stamp = utc_stamp()
-    summary = RunSummary()
-    extra: dict[str, Any] = {}
-    with experiment_lock(exp_dir), run_log(exp_dir / RUNS_DIRNAME / f"{stamp}.log") as log_path:
-        try:
-            _run_stages(config, exp_dir, summary, from_stage, only, extra)
-        finally:
-            done = {r.stage for r in summary.records if r.status in ("ran", "cached")}
-            write_summary(
-                exp_dir,
-                summary.rows(),
-                summary.total_seconds(),
-                experiment=config.experiment,
-                from_stage=from_stage,
-                only=only,
-                overrides=overrides or {},
-                stamp=stamp,
-                started_utc=stamp,
-                log=str(log_path),
-                headline=headline(exp_dir, done),
-                **extra,
-            )
+    plan = resolve_run(config, from_stage, only, overrides)
+    summary = plan.new_summary()
+    with experiment_lock(plan.experiment_dir):  # this process has not taken it (unlike `capreq run`)
+        run_plan(plan, summary)
     return summary.rows()
 
 
-def _run_stages(
-    config: ExperimentConfig,
-    exp_dir: Path,
-    summary: RunSummary,
-    from_stage: str | None,
-    only: str | None,
-    extra: dict[str, Any],
-) -> None:
+def planned_pipeline(summary: RunSummary) -> Flow[[RunPlan], RunSummary]:
+    """The pipeline flow of a run resolved before Prefect started (`capreq run`); it fills `summary`.
+
+    Call the result with the `RunPlan`, holding the experiment's lock. The caller makes `summary`
+    (`RunPlan.new_summary`) and keeps it, so it has the run's summary in-process however the flow
+    ends: when a stage fails or Ctrl-C stops the run, the exception leaves the flow unchanged (Prefect
+    marks the flow run Failed or Crashed, as for any flow) and `summary` holds every stage up to the
+    one that stopped. That is also why the summary is not a parameter: Prefect would validate a copy
+    and send it to the API.
+    """
+
+    @flow(name=FLOW_NAME, flow_run_name=pipeline_run_name)
+    def capreq_pipeline_planned(plan: RunPlan) -> RunSummary:
+        """Run the stages of a resolved run (see planned_pipeline)."""
+        return run_plan(plan, summary)
+
+    return capreq_pipeline_planned
+
+
+def run_plan(plan: RunPlan, summary: RunSummary) -> RunSummary:
+    """The pipeline's body (inside a flow run, under the experiment's lock): run the planned stages into
+    `summary`, log to runs/<stamp>.log, write run_summary.json and keep it as runs/<stamp>.json."""
+    exp_dir = plan.experiment_dir
+    summary.begin()
+    with run_log(exp_dir / RUNS_DIRNAME / f"{summary.stamp}.log") as log_path:
+        summary.log = str(log_path)
+        try:
+            _run_stages(plan, summary)
+        finally:
+            summary.finish(exp_dir)
+            summary.write(exp_dir)
+    return summary
+
+
+def _run_stages(plan: RunPlan, summary: RunSummary) -> None:
     """Run the planned stages into `summary`; a failure or Ctrl-C is recorded against its stage."""
+    exp_dir = plan.experiment_dir
     stage = ""
     try:
-        for plan in plan_run(config, from_stage, only):
-            stage = plan.stage
-            if plan.action == "skip":
-                summary.add(StageRecord(stage, "skipped", note=plan.reason))
+        for stage_plan in plan.stages:
+            stage = stage_plan.stage
+            if stage_plan.action == "skip":
+                summary.add(StageRecord(stage, "skipped", note=stage_plan.reason))
                 continue
-            record, result = run_stage(config, exp_dir, plan)
+            record, result = run_stage(plan.config, exp_dir, stage_plan)
             summary.add(record)
             if record.status == "ran" and result.get("runner"):
-                extra["runner"] = result["runner"]
-            publish_stage(config.experiment, exp_dir, stage)
+                summary.runner = result["runner"]
+            publish_stage(plan.config.experiment, exp_dir, stage)
     except BaseException as exc:
         if isinstance(exc, KeyboardInterrupt) or interrupted():
             summary.add(StageRecord(stage, "interrupted", note="stopped by Ctrl-C"))

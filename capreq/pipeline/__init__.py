@@ -17,6 +17,7 @@ from capreq.pipeline._digests import (
 )
 from capreq.pipeline._lock import LOCK_FILE, experiment_lock
 from capreq.pipeline._plan import StagePlan, plan_run, team_batches
+from capreq.pipeline._run import RunPlan, resolve_run, run_name
 from capreq.pipeline._signals import StopOnSignal, group_children, interrupted, kill_children
 from capreq.pipeline._stages import (
     ARTIFACTS,
@@ -32,6 +33,7 @@ from capreq.pipeline._stages import (
 )
 from capreq.pipeline._summary import (
     RUNS_DIRNAME,
+    SUMMARY_FILE,
     RunSummary,
     StageRecord,
     artifact_key,
@@ -51,6 +53,8 @@ __all__ = [
     "RUNS_DIRNAME",
     "STAGES",
     "STAGE_SPECS",
+    "SUMMARY_FILE",
+    "RunPlan",
     "RunSummary",
     "StagePlan",
     "StageRecord",
@@ -75,6 +79,8 @@ __all__ = [
     "producer",
     "read_history",
     "required_inputs",
+    "resolve_run",
+    "run_name",
     "stage_config",
     "stage_key_parts",
     "stage_outputs",

@@ -14,6 +14,7 @@ import pandas as pd
 from capreq.io import read_json, write_json
 
 RUNS_DIRNAME = "runs"  # the run history inside an experiment folder: runs/<UTC stamp>.json (and .log)
+SUMMARY_FILE = "run_summary.json"  # the last run's summary, beside the artifacts
 
 
 def artifact_key(experiment: str, what: str) -> str:
@@ -35,10 +36,30 @@ class StageRecord:
 
 @dataclass
 class RunSummary:
-    """Collects StageRecords while a pipeline runs."""
+    """What one pipeline run did: filled stage by stage while it runs, written to disk when it ends.
+
+    The flow fills it (`begin`, `add`, `finish`) and writes it (`write`: run_summary.json and the
+    history's runs/<stamp>.json, the keys of `to_json`). `capreq run` prints the same object; the
+    last five fields are what only the console knows (where the artifacts are, which config it was
+    given, whether the run was stopped and why), so they are never written.
+    """
 
     records: list[StageRecord] = field(default_factory=list)
     started: float = field(default_factory=time.perf_counter)
+    experiment: str = ""
+    from_stage: str | None = None
+    only: str | None = None
+    overrides: dict[str, Any] = field(default_factory=dict)
+    stamp: str = ""  # the UTC start, the run's name in the history; "" until the flow begins
+    log: str = ""  # runs/<stamp>.log
+    headline: dict[str, Any] = field(default_factory=dict)  # the numbers runs are compared by
+    runner: str = ""  # what ran a fanned-out simulate ("" when simulate did not run)
+    total_s: float = 0.0  # the flow's wall time, set by `finish`
+    experiment_dir: Path | None = None
+    config_path: Path | None = None
+    views_find_it: bool = True  # whether `capreq view -c CONFIG` finds this run's artifacts
+    interrupted: bool = False
+    error: str = ""  # the failure or the interrupted line, as `capreq run` prints it
 
     def add(self, record: StageRecord) -> None:
         """Append one stage's record."""
@@ -51,6 +72,53 @@ class RunSummary:
     def total_seconds(self) -> float:
         """Wall time since the summary started."""
         return time.perf_counter() - self.started
+
+    def begin(self, stamp: str | None = None) -> None:
+        """The run starts now: its stamp (the UTC start) and the clock of `total_s`."""
+        self.stamp = stamp or utc_stamp()
+        self.started = time.perf_counter()
+
+    def done_stages(self) -> set[str]:
+        """The stages that ran or came from cache (whose reports are this run's results)."""
+        return {r.stage for r in self.records if r.status in ("ran", "cached")}
+
+    def finish(self, exp_dir: str | Path) -> None:
+        """The run ends: its wall time and the headline numbers of the stages it went through."""
+        self.total_s = self.total_seconds()
+        self.headline = headline(exp_dir, self.done_stages())
+
+    def to_json(self) -> dict[str, Any]:
+        """What run_summary.json and runs/<stamp>.json hold (`runner` only after simulate ran).
+
+        Examples
+        --------
+        >>> summary = RunSummary(experiment="tiny", stamp="20261216T183012Z")
+        >>> summary.add(StageRecord("sample", "cached", 0.1, "data/tiny/teams.parquet"))
+        >>> sorted(summary.to_json())  # doctest: +NORMALIZE_WHITESPACE
+        ['experiment', 'from_stage', 'headline', 'log', 'only', 'overrides', 'stages', 'stamp',
+         'started_utc', 'total_s']
+        """
+        out: dict[str, Any] = {
+            "stages": self.rows(),
+            "total_s": self.total_s,
+            "experiment": self.experiment,
+            "from_stage": self.from_stage,
+            "only": self.only,
+            "overrides": dict(self.overrides),
+            "stamp": self.stamp,
+            "started_utc": self.stamp,
+            "log": self.log,
+            "headline": self.headline,
+        }
+        if self.runner:
+            out["runner"] = self.runner
+        return out
+
+    def write(self, exp_dir: str | Path) -> Path:
+        """Write run_summary.json atomically and keep a copy in the run history (runs/<stamp>.json)."""
+        document = self.to_json()
+        write_history(exp_dir, document)
+        return write_json(document, Path(exp_dir) / SUMMARY_FILE)
 
 
 def table_rows(df: pd.DataFrame, max_rows: int = 500, digits: int = 4) -> list[dict[str, Any]]:

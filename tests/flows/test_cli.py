@@ -14,6 +14,7 @@ from rich.console import Console
 from typer.testing import CliRunner
 
 from capreq.io import write_json
+from capreq.pipeline import RunSummary, StageRecord
 from flows.cli import app
 from flows.console import StageProgress, print_summary, print_where_to_look
 from tests.helpers import raw_config
@@ -21,35 +22,17 @@ from tests.helpers import raw_config
 
 def test_summary_table_shows_status_time_artifact_and_error() -> None:
     console = Console(record=True, width=120)
-    summary = {
-        "experiment": "tiny",
-        "total_s": 3.25,
-        "experiment_dir": "/data/tiny",
-        "stages": [
-            {
-                "stage": "simulate",
-                "status": "cached",
-                "seconds": 0.12,
-                "artifact": "/data/tiny/trials.parquet",
-                "note": "",
-            },
-            {
-                "stage": "sample",
-                "status": "ran",
-                "seconds": 1.5,
-                "artifact": "/data/tiny/teams.parquet",
-                "note": "not made yet",
-            },
-            {
-                "stage": "learn",
-                "status": "failed",
-                "seconds": 0.0,
-                "artifact": "",
-                "note": "DataError: " + "x" * 80,
-            },
+    summary = RunSummary(
+        [
+            StageRecord("simulate", "cached", 0.12, "/data/tiny/trials.parquet"),
+            StageRecord("sample", "ran", 1.5, "/data/tiny/teams.parquet", "not made yet"),
+            StageRecord("learn", "failed", 0.0, "", "DataError: " + "x" * 80),
         ],
-        "error": "DataError: task 'pick' has no valid team",
-    }
+        experiment="tiny",
+        total_s=3.25,
+        experiment_dir=Path("/data/tiny"),
+        error="DataError: task 'pick' has no valid team",
+    )
     print_summary(summary, console)
     text = console.export_text()
     lines = [line for line in text.splitlines() if "│" in line]
@@ -149,7 +132,7 @@ def test_the_closing_lines_say_where_to_look(tmp_path: Path) -> None:
     (tmp_path / "recordings").mkdir()
     for name in ("model.rrd", "plan.rrd"):
         (tmp_path / "recordings" / name).write_bytes(b"rrd")
-    summary = {"experiment_dir": str(tmp_path), "config_path": "configs/x.yaml"}
+    summary = RunSummary(experiment_dir=tmp_path, config_path=Path("configs/x.yaml"))
     console = Console(record=True, width=200, force_terminal=False)
     print_where_to_look(summary, console)
     text = console.export_text()
@@ -158,6 +141,7 @@ def test_the_closing_lines_say_where_to_look(tmp_path: Path) -> None:
     assert "capreq view trial" not in text and "capreq ui" in text and "prefect server start" not in text
     assert "capreq runs configs/x.yaml" in text
     moved = Console(record=True, width=200, force_terminal=False)
-    print_where_to_look({**summary, "views_find_it": False}, moved)
+    summary.views_find_it = False
+    print_where_to_look(summary, moved)
     moved_text = moved.export_text()
     assert "capreq view" not in moved_text and "plan.rrd" in moved_text

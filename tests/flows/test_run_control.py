@@ -16,7 +16,7 @@ from rich.console import Console
 from typer.testing import CliRunner
 
 from capreq.errors import ExperimentBusyError
-from capreq.pipeline import LOCK_FILE, experiment_lock
+from capreq.pipeline import LOCK_FILE, RunSummary, StageRecord, experiment_lock, resolve_run
 from flows.cli import app
 from flows.console import print_summary
 from tests.helpers import raw_config
@@ -125,14 +125,14 @@ def test_a_held_lock_names_its_pid_and_a_dead_runs_lock_is_taken_over(tmp_path: 
 def test_summary_prints_errors_and_notes_literally() -> None:
     console = Console(record=True, width=200)
     message = "ConfigError: requirement_mask[pick_heavy] names [MH], which no agent type has"
-    summary = {
-        "experiment": "tiny",
-        "total_s": 1.0,
-        "stages": [{"stage": "learn", "status": "failed", "seconds": 0.1, "artifact": "", "note": message}],
-        "error": message,
-        "log": "/data/tiny/runs/20261216T183012Z.log",
-        "runner": "dask, scheduler tcp://127.0.0.1:8786",
-    }
+    summary = RunSummary(
+        [StageRecord("learn", "failed", 0.1, "", message)],
+        experiment="tiny",
+        total_s=1.0,
+        error=message,
+        log="/data/tiny/runs/20261216T183012Z.log",
+        runner="dask, scheduler tcp://127.0.0.1:8786",
+    )
     print_summary(summary, console)
     text = console.export_text()
     assert "error: " + message in text and "requirement_mask[pick_heavy]" in text.split("error:")[0]
@@ -170,15 +170,17 @@ def test_failed_stage_one_line_traceback_in_log_logs_in_api_and_history(
     bad.write_text(yaml.safe_dump(raw))
 
     # an override no other test uses: the run is found by its name among the session's runs
-    ok = run_with_progress(good, None, None, ["learning.alpha_a=0.375"], show_progress=False)
-    assert "error" not in ok and {r["status"] for r in ok["stages"]} <= {"ran", "skipped"}
-    failed = run_with_progress(bad, None, None, [], show_progress=False)
+    ok = run_with_progress(resolve_run(good, overrides={"learning.alpha_a": 0.375}), show_progress=False)
+    assert not ok.error and {r.status for r in ok.records} <= {"ran", "skipped"}
+    assert ok.config_path == good and ok.views_find_it and ok.experiment_dir == tmp_path / "data" / "tiny"
+    failed = run_with_progress(resolve_run(bad), show_progress=False)
+    assert failed.error.startswith("DataError: ") and not failed.interrupted
     print_summary(failed, Console(width=200))
     out, err = capfd.readouterr()
     assert "Traceback" not in out + err
     assert len([line for line in out.splitlines() if line.startswith("error: ")]) == 1
     assert "requirement_mask[explore]" in " ".join(out.split())  # printed literally, not as markup
-    assert "Traceback" in Path(failed["log"]).read_text()  # the traceback is in the run's log
+    assert "Traceback" in Path(failed.log).read_text()  # the traceback is in the run's log
 
     # Every stage told Prefect's API what it read, did and wrote (PREFECT_LOGGING_LEVEL is WARNING here).
     expected = [
