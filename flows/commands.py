@@ -56,17 +56,6 @@ def run_command(
         raise typer.Exit(1)
 
 
-def runs_command(
-    config: Path = typer.Argument(..., help="Experiment config (YAML) whose past runs to list."),
-    set_: list[str] = typer.Option([], "--set", help="Only to find the folder, e.g. --set data_dir=scratch."),
-) -> None:
-    """List an experiment's past runs: flags and --set overrides beside their headline numbers."""
-    # The library is imported here, not at the top: building the command line must load no pandas.
-    from flows.console import print_history
-
-    print_history(config, list(set_))
-
-
 def ui_invocation(host: str, port: int) -> tuple[list[str], dict[str, str]]:
     """The command and environment of `capreq ui`: Prefect's server and UI on ./.prefect, offline."""
     prefect_environment()
@@ -129,7 +118,6 @@ def bench_interrupt_command(
 # What the Prefect layer adds to the command line (read by capreq.commands.register).
 COMMANDS: dict[str, Callable[..., None]] = {
     "run": run_command,
-    "runs": runs_command,
     "ui": ui_command,
     "serve": serve_command,
 }

@@ -21,7 +21,6 @@ from rich.progress import (
 from rich.table import Table
 from rich.text import Text
 
-from capreq.config import absolute_data_dir, load_config, parse_assignments
 from capreq.io import read_json, read_parquet
 from capreq.pipeline import (
     STAGES,
@@ -288,24 +287,3 @@ def _short(path: str) -> str:
         return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
     except ValueError:
         return path
-
-
-def print_history(config_path: Path, set_pairs: list[str], console: Console | None = None) -> None:
-    """`capreq runs`: one row per kept run summary of the experiment, oldest first."""
-    from capreq.pipeline import history_rows, read_history
-
-    config = absolute_data_dir(load_config(config_path, parse_assignments(set_pairs)), Path.cwd())
-    console = console or Console()
-    rows = history_rows(read_history(config.experiment_dir()))
-    if not rows:
-        console.print(f"no runs kept in {_short(str(config.experiment_dir()))}/runs/ yet", markup=False)
-        return
-    table = Table(title=f"runs of {config.experiment} ({_short(str(config.experiment_dir()))}/runs/)")
-    for column in rows[0]:
-        table.add_column(column, justify="right" if column in NUMERIC_COLUMNS else "left")
-    for row in rows:
-        table.add_row(*(Text(value) for value in row.values()))
-    console.print(table)
-
-
-NUMERIC_COLUMNS = ("time", "error", "objective", "makespan", "mission", "met")

@@ -12,7 +12,17 @@ from types import ModuleType
 
 import typer
 
-from capreq.commands import _active, _allocation, _doctor, _execute, _export, _learning, _trials, _viewing
+from capreq.commands import (
+    _active,
+    _allocation,
+    _doctor,
+    _execute,
+    _export,
+    _learning,
+    _runs,
+    _trials,
+    _viewing,
+)
 from capreq.commands._boundary import BAD_INPUT, CommandGroup, report_error
 
 AREAS: tuple[ModuleType, ...] = (
@@ -24,6 +34,7 @@ AREAS: tuple[ModuleType, ...] = (
     _doctor,
     _active,
     _export,
+    _runs,
 )
 
 

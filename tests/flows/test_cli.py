@@ -145,3 +145,24 @@ def test_the_closing_lines_say_where_to_look(tmp_path: Path) -> None:
     print_where_to_look(summary, moved)
     moved_text = moved.export_text()
     assert "capreq view" not in moved_text and "plan.rrd" in moved_text
+
+
+def test_capreq_runs_is_a_library_command_that_lists_the_kept_summaries(tmp_path: Path) -> None:
+    from capreq.cli import app as library_app  # no Prefect: the history is read from disk
+
+    config = tmp_path / "tiny.yaml"
+    config.write_text(yaml.safe_dump(raw_config(data_dir="data")))
+    runner = CliRunner()
+    moved = ["--set", f"data_dir={tmp_path / 'scratch'}"]
+    empty = runner.invoke(library_app, ["runs", str(config), *moved])
+    assert empty.exit_code == 0 and "no runs kept in" in empty.output and "scratch/tiny/runs/" in empty.output
+    summary = RunSummary(experiment="tiny", only="learn", overrides={"learning.alpha_a": 0.5}, total_s=2.0)
+    summary.begin("20261216T183012Z")
+    summary.add(StageRecord("learn", "ran", 1.0))
+    summary.write(tmp_path / "scratch" / "tiny")
+    listed = runner.invoke(library_app, ["runs", str(config), *moved], env={"COLUMNS": "200"})
+    assert listed.exit_code == 0, listed.output
+    row = next(line for line in listed.output.splitlines() if "20261216T183012Z" in line)
+    assert "--only learn --set learning.alpha_a=0.5" in row and " ok " in row and "learn" in row
+    bad = runner.invoke(library_app, ["runs", str(config), "--set", "seed"])
+    assert bad.exit_code == 2 and "expected key=value" in bad.output
