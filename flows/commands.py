@@ -1,4 +1,4 @@
-"""`capreq run`, `capreq serve` and `capreq bench pipeline`: the Prefect pipeline from the command line.
+"""`capreq run`, `capreq ui` and `capreq serve`: the Prefect pipeline from the command line.
 
 These live beside the flows (not in capreq/) because they drive Prefect; flows/cli.py adds the tables
 at the end of this module to the library's CLI, as `capreq.commands.register` does for the library's
@@ -18,8 +18,6 @@ import typer
 
 from capreq.commands._options import SET_OPTION
 from capreq.environment import prefect_environment
-
-DEFAULT_CONFIG = Path("configs/paper_case_study.yaml")
 
 
 def run_command(
@@ -92,36 +90,9 @@ def serve_command(
     serve_all(configs, data_root, limit)
 
 
-def bench_pipeline_command(
-    config: Path = typer.Option(DEFAULT_CONFIG, help="Config to benchmark (the case study)."),
-    out: Path = typer.Option(Path("data/bench/pipeline.json"), help="Where to write the numbers."),
-    repeats: int = typer.Option(2, min=1, help="Warm reruns of each kind (median is reported)."),
-) -> None:
-    """Cold pipeline run, then warm reruns from cache (`--only learn`, all cached), each a fresh process."""
-    prefect_environment()
-    from flows.bench import run_pipeline_bench
-
-    run_pipeline_bench(config, out, repeats)
-
-
-def bench_interrupt_command(
-    out: Path = typer.Option(Path("data/bench/interrupt.json"), help="Where to write the numbers."),
-    repeats: int = typer.Option(1, min=1, help="Interrupted runs (the median is reported)."),
-) -> None:
-    """Ctrl-C during simulate: seconds until `capreq run` and every process it started are gone."""
-    prefect_environment()
-    from flows.bench_interrupt import run_interrupt_bench
-
-    run_interrupt_bench(out, repeats)
-
-
 # What the Prefect layer adds to the command line (read by capreq.commands.register).
 COMMANDS: dict[str, Callable[..., None]] = {
     "run": run_command,
     "ui": ui_command,
     "serve": serve_command,
-}
-BENCH_COMMANDS: dict[str, Callable[..., None]] = {
-    "pipeline": bench_pipeline_command,
-    "interrupt": bench_interrupt_command,
 }

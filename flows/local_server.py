@@ -8,6 +8,7 @@ PREFECT_API_URL already names a server.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import socket
 import subprocess
@@ -18,6 +19,7 @@ import urllib.request
 from pathlib import Path
 from types import TracebackType
 
+from capreq.environment import prefect_environment
 from capreq.errors import CapreqError
 from capreq.pipeline import interrupted
 
@@ -152,3 +154,21 @@ def _flush_prefect(timeout_s: float = 5.0) -> None:
         EventsWorker.drain_all(timeout=timeout_s)
     except Exception:  # flushing is best effort; the run's result is already on disk
         pass
+
+
+def main() -> None:
+    """`python -m flows.local_server`: a temporary server for other processes (`capreq bench pipeline`).
+
+    Prints the API's URL once the server answers, then serves until stdin closes (its parent closes
+    the pipe or dies); Ctrl-C stops it too.
+    """
+    prefect_environment()
+    with LocalServer() as server:
+        server.wait_ready()
+        print(os.environ["PREFECT_API_URL"], flush=True)
+        with contextlib.suppress(KeyboardInterrupt):
+            sys.stdin.read()
+
+
+if __name__ == "__main__":
+    main()

@@ -19,6 +19,7 @@ from capreq.commands import (
     _execute,
     _export,
     _learning,
+    _pipeline_bench,
     _runs,
     _trials,
     _viewing,
@@ -35,6 +36,7 @@ AREAS: tuple[ModuleType, ...] = (
     _active,
     _export,
     _runs,
+    _pipeline_bench,
 )
 
 

@@ -2,7 +2,9 @@
 
 Wall times include everything a user waits for: Python and Prefect imports, Prefect's temporary server,
 the flow, shutdown. The cold run (empty data dir) is the baseline the warm reruns are compared with; a
-trivial one-task flow measures Prefect's fixed cost on this machine in the same run.
+trivial one-task flow (`python -m flows.probe`) measures Prefect's fixed cost on this machine in the same
+run. The benchmark only starts and times processes, so it imports no Prefect: the runs, the probe and
+the server the "server running" runs talk to (`python -m flows.local_server`) are processes of their own.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -24,25 +28,10 @@ from rich.table import Table
 from capreq.bench._record import write_result
 from capreq.config import load_config
 from capreq.errors import CapreqError
-from flows.local_server import LocalServer
 
 TARGET_WARM_ONLY_LEARN_S = 15.0
-PROBE = """
-import os, sys
-from capreq.environment import prefect_environment
-prefect_environment()
-from flows.local_server import LocalServer
-with LocalServer() as server:
-    from prefect import flow, task
-    @task
-    def one() -> int:
-        return 1
-    @flow
-    def probe() -> int:
-        return one()
-    server.wait_ready()
-    assert probe() == 1
-"""
+PROBE = [sys.executable, "-m", "flows.probe"]  # a one-task flow on a temporary server
+SERVER = [sys.executable, "-m", "flows.local_server"]  # a temporary server until its stdin closes
 
 
 def _timed(args: list[str], env: dict[str, str]) -> float:
@@ -80,6 +69,28 @@ def _run(config: Path, data_dir: Path, env: dict[str, str], *flags: str) -> dict
     }
 
 
+@contextmanager
+def _running_server(env: dict[str, str]) -> Iterator[dict[str, str]]:
+    """A temporary Prefect server for the block, in its own process; yields `env` pointed at it.
+
+    The process prints the API's URL once the server answers and stops it when its stdin closes.
+    """
+    server = subprocess.Popen(SERVER, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    assert server.stdin is not None and server.stdout is not None
+    try:
+        api_url = server.stdout.readline().strip()
+        if not api_url:
+            raise CapreqError(f"the temporary Prefect server did not start ({server.wait()})")
+        yield {**env, "PREFECT_API_URL": api_url}
+    finally:
+        server.stdin.close()
+        try:
+            server.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            server.wait()
+
+
 def run_pipeline_bench(config: Path, out: Path, repeats: int = 2) -> dict[str, Any]:
     """Measure, print the table, write `out` (JSON)."""
     load_at_start = [round(x, 2) for x in os.getloadavg()]
@@ -98,13 +109,11 @@ def run_pipeline_bench(config: Path, out: Path, repeats: int = 2) -> dict[str, A
         console.print(f"{name} x{repeats} ...")
         runs[name] = [_run(config, data_dir, env, *flags) for _ in range(repeats)]
     console.print(f"warm --only learn against a running server x{repeats} ...")
-    with LocalServer() as server:  # sets PREFECT_API_URL in os.environ for the runs below
-        server.wait_ready()
-        served = {**os.environ, "PREFECT_LOGGING_LEVEL": "ERROR"}
+    with _running_server(env) as served:
         runs["warm --only learn, server running"] = [
             _run(config, data_dir, served, "--only", "learn") for _ in range(repeats)
         ]
-    probe = [_timed([sys.executable, "-c", PROBE], env) for _ in range(repeats)]
+    probe = [_timed(PROBE, env) for _ in range(repeats)]
     result = _result(config, runs, probe)
     result["machine"]["load_average_at_start"] = load_at_start
     write_result(result, out)

@@ -23,7 +23,7 @@ import yaml
 from rich.console import Console
 from rich.table import Table
 
-from capreq.bench import write_result
+from capreq.bench._record import write_result
 from capreq.config import example_config
 from capreq.errors import CapreqError
 
