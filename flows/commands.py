@@ -1,4 +1,4 @@
-"""`capreq run`, `capreq serve` and `capreq bench pipeline`: the Prefect pipeline from the command line.
+"""`capreq run`, `capreq ui` and `capreq serve`: the Prefect pipeline from the command line.
 
 These live beside the flows (not in capreq/) because they drive Prefect; flows/cli.py adds the tables
 at the end of this module to the library's CLI, as `capreq.commands.register` does for the library's
@@ -16,27 +16,30 @@ from pathlib import Path
 
 import typer
 
+from capreq.commands._options import SET_OPTION
 from capreq.environment import prefect_environment
-
-DEFAULT_CONFIG = Path("configs/paper_case_study.yaml")
 
 
 def run_command(
     config: Path = typer.Argument(..., help="Experiment config (YAML), e.g. configs/paper_case_study.yaml."),
     from_stage: str | None = typer.Option(None, "--from", help="Rerun this stage and every later one."),
     only: str | None = typer.Option(None, "--only", help="Rerun only this stage (earlier ones from cache)."),
-    set_: list[str] = typer.Option([], "--set", help="Override a config value: key=value (repeatable)."),
+    set_: list[str] = SET_OPTION,
     verbose: bool = typer.Option(False, "--verbose", "-v", help="Show Prefect's and Dask's INFO logs."),
     no_progress: bool = typer.Option(False, "--no-progress", help="No live progress bar."),
 ) -> None:
     """Run the pipeline (sample, simulate, label, learn, allocate, execute, visualize) through Prefect."""
     prefect_environment(verbose)
+    from capreq.config import parse_assignments
+    from capreq.pipeline import resolve_run
+    from capreq.sim import check_simulation
     from flows.console import print_summary, run_with_progress
 
+    # The run is resolved once, here: a bad config, --set or stage name fails before Prefect starts.
+    plan = resolve_run(config, from_stage, only, parse_assignments(set_))
+    check_simulation(plan.config, exp_dir=plan.experiment_dir)  # so does what the config shows (rc 2)
     try:
-        summary = run_with_progress(
-            config, from_stage, only, list(set_), show_progress=not no_progress, verbose=verbose
-        )
+        summary = run_with_progress(plan, show_progress=not no_progress, verbose=verbose)
     except KeyboardInterrupt:  # before any stage started (while Prefect's server was starting)
         typer.secho(
             "interrupted: finished stages and trials are kept; run the same command to resume",
@@ -45,21 +48,10 @@ def run_command(
         )
         raise typer.Exit(130) from None
     print_summary(summary)
-    if summary.get("interrupted"):
+    if summary.interrupted:
         raise typer.Exit(130)
-    if "error" in summary or any(row["status"] == "failed" for row in summary["stages"]):
+    if summary.error or any(record.status == "failed" for record in summary.records):
         raise typer.Exit(1)
-
-
-def runs_command(
-    config: Path = typer.Argument(..., help="Experiment config (YAML) whose past runs to list."),
-    set_: list[str] = typer.Option([], "--set", help="Only to find the folder, e.g. --set data_dir=scratch."),
-) -> None:
-    """List an experiment's past runs: flags and --set overrides beside their headline numbers."""
-    # The library is imported here, not at the top: building the command line must load no pandas.
-    from flows.console import print_history
-
-    print_history(config, list(set_))
 
 
 def ui_invocation(host: str, port: int) -> tuple[list[str], dict[str, str]]:
@@ -98,37 +90,9 @@ def serve_command(
     serve_all(configs, data_root, limit)
 
 
-def bench_pipeline_command(
-    config: Path = typer.Option(DEFAULT_CONFIG, help="Config to benchmark (the case study)."),
-    out: Path = typer.Option(Path("data/bench/pipeline.json"), help="Where to write the numbers."),
-    repeats: int = typer.Option(2, min=1, help="Warm reruns of each kind (median is reported)."),
-) -> None:
-    """Cold pipeline run, then warm reruns from cache (`--only learn`, all cached), each a fresh process."""
-    prefect_environment()
-    from flows.bench import run_pipeline_bench
-
-    run_pipeline_bench(config, out, repeats)
-
-
-def bench_interrupt_command(
-    out: Path = typer.Option(Path("data/bench/interrupt.json"), help="Where to write the numbers."),
-    repeats: int = typer.Option(1, min=1, help="Interrupted runs (the median is reported)."),
-) -> None:
-    """Ctrl-C during simulate: seconds until `capreq run` and every process it started are gone."""
-    prefect_environment()
-    from flows.bench_interrupt import run_interrupt_bench
-
-    run_interrupt_bench(out, repeats)
-
-
 # What the Prefect layer adds to the command line (read by capreq.commands.register).
 COMMANDS: dict[str, Callable[..., None]] = {
     "run": run_command,
-    "runs": runs_command,
     "ui": ui_command,
     "serve": serve_command,
-}
-BENCH_COMMANDS: dict[str, Callable[..., None]] = {
-    "pipeline": bench_pipeline_command,
-    "interrupt": bench_interrupt_command,
 }

@@ -12,7 +12,18 @@ from types import ModuleType
 
 import typer
 
-from capreq.commands import _active, _allocation, _doctor, _execute, _export, _learning, _trials, _viewing
+from capreq.commands import (
+    _active,
+    _allocation,
+    _doctor,
+    _execute,
+    _export,
+    _learning,
+    _pipeline_bench,
+    _runs,
+    _trials,
+    _viewing,
+)
 from capreq.commands._boundary import BAD_INPUT, CommandGroup, report_error
 
 AREAS: tuple[ModuleType, ...] = (
@@ -24,6 +35,8 @@ AREAS: tuple[ModuleType, ...] = (
     _doctor,
     _active,
     _export,
+    _runs,
+    _pipeline_bench,
 )
 
 
