@@ -16,7 +16,7 @@ from pathlib import Path
 
 import typer
 
-from capreq.commands._options import SET_OPTION
+from capreq.commands import SET_OPTION
 from capreq.environment import prefect_environment
 
 

@@ -14,11 +14,12 @@ from prefect.cache_policies import INPUTS, TASK_SOURCE, CachePolicy
 from prefect.context import TaskRunContext
 from prefect.utilities.hashing import hash_objects
 
+from capreq.artifacts import CACHE_DIR
 from capreq.config import ExperimentConfig
 from capreq.io import file_digest
 from capreq.pipeline import stage_key_parts
 
-CACHE_DIRNAME = ".cache"  # Prefect result storage (the cache records) inside each experiment dir
+CACHE_DIRNAME = CACHE_DIR  # Prefect result storage (the cache records) inside each experiment dir
 
 ProgressHook = Callable[[str, int, int], None]  # (stage, done, total)
 _progress_hooks: list[ProgressHook] = []

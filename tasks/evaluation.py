@@ -18,6 +18,7 @@ from prefect.cache_policies import INPUTS, TASK_SOURCE, CachePolicy
 from prefect.context import TaskRunContext
 from prefect.utilities.hashing import hash_objects
 
+from capreq.artifacts import EVALUATION_FILES
 from capreq.config import EvaluationConfig
 from capreq.experiment import error_markdown, evaluate, timing_markdown
 from capreq.io import read_parquet, write_bytes_atomic, write_parquet
@@ -53,7 +54,7 @@ class EvaluationKey(CachePolicy):
         )
 
 
-REPORT_FILES = ("evaluation.parquet", "error_distribution.png", "timing.md")
+REPORT_FILES = tuple(EVALUATION_FILES[name] for name in ("table", "figure", "timing"))
 EVAL_POLICY = EvaluationKey() + (INPUTS - "config") + TASK_SOURCE
 
 
@@ -78,15 +79,15 @@ def evaluation_report(out_dir: str, case_results: list[dict[str, Any]]) -> dict[
     df = pd.concat(
         [read_parquet(r["path"]) for r in sorted(case_results, key=lambda r: r["case"])], ignore_index=True
     )
-    table = write_parquet(df, out / "evaluation.parquet")
-    figure = error_distribution(df, out / "error_distribution.png")
+    table = write_parquet(df, out / EVALUATION_FILES["table"])
+    figure = error_distribution(df, out / EVALUATION_FILES["figure"])
     text = (
         "# Computational evaluation\n\n## Fit time (median over seeds)\n\n"
         + timing_markdown(df)
         + "\n## Prediction error\n\n"
         + error_markdown(df)
     )
-    timing = write_bytes_atomic(out / "timing.md", text.encode())
+    timing = write_bytes_atomic(out / EVALUATION_FILES["timing"], text.encode())
     return {
         "paths": {"evaluation": str(table), "figure": str(figure), "timing": str(timing)},
         "digests": {"evaluation": artifact_digest(table)},

@@ -23,6 +23,7 @@ import yaml
 from rich.console import Console
 from rich.table import Table
 
+from capreq.artifacts import TRIAL_ROWS_DIR
 from capreq.bench._record import write_result
 from capreq.config import example_config
 from capreq.errors import CapreqError
@@ -71,7 +72,7 @@ def _one(folder: Path) -> dict[str, Any]:
         stderr=subprocess.PIPE,
         start_new_session=True,
     )
-    rows = folder / "scratch" / "interrupt_bench" / "trials.d"
+    rows = folder / "scratch" / "interrupt_bench" / TRIAL_ROWS_DIR
     while len(list(rows.rglob("*.json"))) < 4:
         if run.poll() is not None:
             _, err = run.communicate()

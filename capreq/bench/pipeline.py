@@ -25,6 +25,7 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
+from capreq.artifacts import SUMMARY_FILE
 from capreq.bench._record import write_result
 from capreq.config import load_config
 from capreq.errors import CapreqError
@@ -61,7 +62,7 @@ def _run(config: Path, data_dir: Path, env: dict[str, str], *flags: str) -> dict
     ]
     wall = _timed(args, env)
     experiment = load_config(config).experiment
-    summary = json.loads((data_dir / experiment / "run_summary.json").read_text())
+    summary = json.loads((data_dir / experiment / SUMMARY_FILE).read_text())
     return {
         "wall_s": wall,
         "flow_s": summary["total_s"],

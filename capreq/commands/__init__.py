@@ -1,8 +1,10 @@
 """The CLI's commands, one private module per area; `register` adds them all to a typer app.
 
-The Prefect commands (run, serve, bench pipeline) live beside the flows (flows/commands.py) and are
-added by the console script, flows/cli.py, so the library never imports Prefect. Every command runs
-inside `CommandGroup`, the one error boundary (capreq/commands/_boundary.py).
+An area is a module that ends with tables of what it adds (`COMMANDS`, `GROUPS`, `BENCH_COMMANDS`).
+The commands that drive Prefect (run, ui, serve) live beside the flows (flows/commands.py) and are
+added by the console script, flows/cli.py, the same way, so the library never imports Prefect.
+Every command runs inside `CommandGroup`, the one error boundary (capreq/commands/_boundary.py), and
+every command that reads a config takes the shared `--set` (`SET_OPTION`, `load_with_overrides`).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from capreq.commands import (
     _viewing,
 )
 from capreq.commands._boundary import BAD_INPUT, CommandGroup, report_error
+from capreq.commands._options import SET_OPTION, load_with_overrides
 
 AREAS: tuple[ModuleType, ...] = (
     _learning,
@@ -55,4 +58,11 @@ def register(app: typer.Typer, bench_app: typer.Typer, areas: Iterable[ModuleTyp
             bench_app.command(name)(command)
 
 
-__all__ = ["BAD_INPUT", "CommandGroup", "register", "report_error"]
+__all__ = [
+    "BAD_INPUT",
+    "SET_OPTION",
+    "CommandGroup",
+    "load_with_overrides",
+    "register",
+    "report_error",
+]

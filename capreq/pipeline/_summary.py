@@ -11,10 +11,10 @@ from typing import Any
 
 import pandas as pd
 
+from capreq.artifacts import RUNS_DIR, SUMMARY_FILE, artifact_path
 from capreq.io import read_json, write_json
 
-RUNS_DIRNAME = "runs"  # the run history inside an experiment folder: runs/<UTC stamp>.json (and .log)
-SUMMARY_FILE = "run_summary.json"  # the last run's summary, beside the artifacts
+RUNS_DIRNAME = RUNS_DIR  # the run history inside an experiment folder: runs/<UTC stamp>.json (and .log)
 
 
 def artifact_key(experiment: str, what: str) -> str:
@@ -181,16 +181,13 @@ def headline(exp_dir: str | Path, stages: set[str]) -> dict[str, Any]:
     """
     exp_dir = Path(exp_dir)
     out: dict[str, Any] = {}
-    reports = {
-        "learn": "learn_report.json",
-        "allocate": "allocation_report.json",
-        "execute": "execution_report.json",
-    }
+    reports = {"learn": "learn_report", "allocate": "allocation_report", "execute": "execution_report"}
     found = {}
     for stage, name in reports.items():
-        if stage in stages and (exp_dir / name).exists():
+        path = artifact_path(exp_dir, name)
+        if stage in stages and path.exists():
             try:
-                found[stage] = read_json(exp_dir / name)
+                found[stage] = read_json(path)
             except (OSError, ValueError):  # a torn report: the summary is still written without it
                 continue
     if "learn" in found:
