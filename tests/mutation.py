@@ -27,7 +27,7 @@ REPORT = REPO / "data" / "bench" / "mutation.json"
 EQUIVALENT = Path(__file__).with_name("mutation_equivalent.json")
 # name -> source file; mutant names are the dotted module path plus the function.
 MODULES = {
-    "checker": "capreq/allocate/_check.py",
+    "checker": "capreq/allocate/_plans/_check.py",
     "labels": "capreq/trials/_labels.py",
     "reduce": "capreq/learn/_reduce.py",
     "execute": "capreq/experiment/_execute.py",

@@ -9,8 +9,7 @@ See docs/allocation.md.
 
 from __future__ import annotations
 
-from capreq.allocate._check import check_plan
-from capreq.allocate._decode import next_legs, precedence_order
+from capreq.allocate._plans import check_plan, next_legs, precedence_order
 from capreq.allocate._policy import (
     POLICIES,
     PolicyInfeasibleError,

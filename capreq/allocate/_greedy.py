@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from capreq.allocate._decode import Route
+from capreq.allocate._plans import Route
 from capreq.allocate._problem import TOL, AllocationProblem
 from capreq.allocate._teams import Preprocessed
 

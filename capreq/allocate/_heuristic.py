@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from capreq.allocate._decode import Route, Schedule, schedule
 from capreq.allocate._greedy import Greedy
+from capreq.allocate._plans import Route, Schedule, schedule
 from capreq.allocate._problem import TOL, AllocationProblem
 from capreq.allocate._teams import Preprocessed
 

@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from capreq.allocate._decode import Route, Schedule, schedule
+from capreq.allocate._plans import Route, Schedule, schedule
 from capreq.allocate._problem import TOL, AllocationProblem
 from capreq.allocate._teams import Preprocessed
 

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from capreq.allocate._decode import Route, Schedule, decompose_flow
 from capreq.allocate._floors import makespan_floor
+from capreq.allocate._plans import Route, Schedule, decompose_flow
 from capreq.allocate._problem import TOL, AllocationProblem
 from capreq.allocate._pulp import import_pulp
 from capreq.allocate._teams import Preprocessed

@@ -12,8 +12,8 @@ import itertools
 
 import numpy as np
 
-from capreq.allocate._decode import Route, Schedule, route_energy, schedule
 from capreq.allocate._heuristic import neighbour_order
+from capreq.allocate._plans import Route, Schedule, route_energy, schedule
 from capreq.allocate._problem import TOL, AllocationProblem
 
 

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from capreq.allocate._decode import Route
 from capreq.allocate._milp import Bounds
+from capreq.allocate._plans import Route
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._routes import RouteColumn
 from capreq.allocate._solvers import highs_threads, quiet_banner

@@ -11,8 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from capreq.allocate import AllocationProblem, AllocationResult, check_plan, solve_allocation
-from capreq.allocate._check import REL
-from capreq.allocate._decode import route_energy
+from capreq.allocate._plans import REL, route_energy
 from tests.allocate.helpers import line_problem
 
 S, U = 2, 3  # the depots of a two-task problem

@@ -6,7 +6,7 @@ import itertools
 
 import numpy as np
 
-from capreq.allocate._decode import route_energy, route_finish
+from capreq.allocate._plans._schedule import route_energy, route_finish
 from capreq.allocate._problem import AllocationProblem, AllocationResult
 
 REL = 1e-5  # relative tolerance on times, energies and the objective (solver round-off)
