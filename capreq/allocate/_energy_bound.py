@@ -7,9 +7,9 @@ import time
 
 import numpy as np
 
+from capreq.allocate._bounds import make_bounds
 from capreq.allocate._clock import BUILD_SECONDS_PER_ARC, model_arcs, note_build
 from capreq.allocate._cuts import add_subtour_cuts
-from capreq.allocate._milp import make_bounds
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._solvers import run
 from capreq.allocate._strong_model import build_strong

@@ -14,26 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from capreq.allocate._floors import makespan_floor
+from capreq.allocate._bounds import EPS_S, Bounds, serial_horizon
 from capreq.allocate._plans import Route, Schedule, decompose_flow
 from capreq.allocate._problem import TOL, AllocationProblem
 from capreq.allocate._pulp import import_pulp
 from capreq.allocate._teams import Preprocessed
-
-EPS_S = 1e-3
-
-
-@dataclass
-class Bounds:
-    """Horizon and per-task earliest/latest start times."""
-
-    horizon: float
-    earliest: np.ndarray  # (M,)
-    latest: np.ndarray  # (M,)
-    tail: np.ndarray  # (M,) least time from a task's start to u
-    team_start: list[np.ndarray]  # per task, per candidate team: its earliest start
-    team_tail: list[np.ndarray]  # per task, per candidate team: least start -> u time
-    makespan_floor: float = 0.0  # t_u lower bound from tasks that must share agents
 
 
 @dataclass
@@ -51,55 +36,6 @@ class Milp:
     agent_type: list[int] = field(default_factory=list)
     columns: list = field(default_factory=list)  # (RouteColumn, integer var): agents on that route
     bounds: Bounds | None = None
-
-
-def serial_horizon(problem: AllocationProblem) -> float:
-    """A makespan no earliest schedule exceeds: every task in sequence with the longest legs."""
-    longest_leg = float(problem.travel_time.max()) if problem.travel_time.size else 0.0
-    longest_task = problem.task_time.max(axis=0).sum() if problem.n_tasks else 0.0
-    return (problem.n_tasks + 1) * longest_leg + float(longest_task) + EPS_S * (problem.n_tasks + 1)
-
-
-def energy_floor(problem: AllocationProblem, pre: Preprocessed) -> float:
-    """Least energy any plan spends: the cheapest valid team of the costliest task, each s -> i -> u."""
-    s, u = problem.start, problem.terminal
-    floor = 0.0
-    for i in np.flatnonzero(problem.needs_team()):
-        per_agent = pre.energy_sp[:, s, i] + pre.energy_sp[:, i, u]
-        floor = max(floor, float((pre.teams[i] @ per_agent).min()))
-    return floor
-
-
-def make_bounds(
-    problem: AllocationProblem, pre: Preprocessed, incumbent: float | None, energy_lb: float | None = None
-) -> Bounds:
-    """Horizon: the user's deadline, the serial bound, and (C_t > 0) incumbent objective / C_t.
-
-    energy_lb, when given, is a proved lower bound on any plan's energy (e.g. an energy-only solve's
-    bound); it shrinks the horizon to (incumbent - C_d * energy_lb) / C_t.
-    """
-    horizon = serial_horizon(problem)
-    if incumbent is not None and problem.time_weight > 0:
-        floor = max(energy_floor(problem, pre), energy_lb if energy_lb is not None else 0.0)
-        spare = incumbent - problem.energy_weight * floor
-        horizon = min(horizon, spare / problem.time_weight * (1 + 1e-6) + 1e-6)
-    if problem.horizon_s is not None:
-        horizon = min(horizon, problem.horizon_s)
-    s, u = problem.start, problem.terminal
-    team_start, team_tail = [], []
-    for i, teams in enumerate(pre.teams):
-        present = teams > 0
-        arrive = np.where(present, pre.time_sp[:, s, i][None, :], 0.0).max(axis=1, initial=0.0)
-        leave = problem.task_time[:, i] + pre.time_sp[:, i, u]
-        tail = np.where(present, leave[None, :], 0.0).max(axis=1, initial=0.0)
-        team_start.append(arrive)
-        team_tail.append(tail)
-    earliest = np.array([a.min() if len(a) else 0.0 for a in team_start])
-    tail = np.array([b.min() if len(b) else 0.0 for b in team_tail])
-    latest = np.maximum(horizon - tail, earliest)
-
-    floor = makespan_floor(problem, pre, earliest, tail)
-    return Bounds(horizon, earliest, latest, tail, team_start, team_tail, floor)
 
 
 def edges(

@@ -9,6 +9,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from capreq.allocate._bounds import floor_parts, make_bounds
 from capreq.allocate._clock import BUILD_SECONDS_PER_ARC, calibrate, model_arcs, note_build
 from capreq.allocate._cuts import add_subtour_cuts
 from capreq.allocate._decompose import solve_decomposed
@@ -16,8 +17,7 @@ from capreq.allocate._diagnose import binding_limit
 from capreq.allocate._energy_bound import energy_lower_bound
 from capreq.allocate._heuristic import heuristic_plan
 from capreq.allocate._local import improve, solo_types
-from capreq.allocate._lower import floor_parts
-from capreq.allocate._milp import build_paper, make_bounds, milp_routes, set_start
+from capreq.allocate._milp import build_paper, milp_routes, set_start
 from capreq.allocate._plans import Route, Schedule, over_energy, schedule
 from capreq.allocate._problem import TOL, AllocationProblem, AllocationResult, relative_gap
 from capreq.allocate._pulp import import_pulp

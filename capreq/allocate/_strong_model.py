@@ -23,7 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from capreq.allocate._milp import Bounds, Milp, add_agent_layer, core, edges, energy_type_rows, step
+from capreq.allocate._bounds import Bounds, makespan_floor
+from capreq.allocate._milp import Milp, add_agent_layer, core, edges, energy_type_rows, step
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._pulp import import_pulp
 from capreq.allocate._teams import Preprocessed
@@ -61,9 +62,7 @@ def _time_bounds(problem: AllocationProblem, m: Milp, bounds: Bounds) -> None:
         if needs[i]:
             m.t[i].lowBound = float(bounds.earliest[i])
             m.t[i].upBound = float(bounds.latest[i])
-    served = bounds.earliest[needs] + bounds.tail[needs]
-    floor = max(float(served.max()) if served.size else 0.0, bounds.makespan_floor)
-    m.t[problem.terminal].lowBound = min(floor, bounds.horizon)
+    m.t[problem.terminal].lowBound = min(makespan_floor(problem, bounds), bounds.horizon)
 
 
 def _linking_and_time(problem: AllocationProblem, m: Milp, bounds: Bounds) -> None:

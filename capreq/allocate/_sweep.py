@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from capreq.allocate._milp import Bounds
+from capreq.allocate._bounds import Bounds
 from capreq.allocate._plans import Route
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._routes import RouteColumn
@@ -53,13 +53,6 @@ class Sweep:
     proposals: list[list[Route]]
     steps: int
     complete: bool  # every makespan in [floor, horizon] is covered
-
-
-def makespan_floor(problem: AllocationProblem, bounds: Bounds) -> float:
-    """A lower bound on any plan's makespan: each task's earliest start plus tail, and the chain floor."""
-    needs = problem.needs_team()
-    served = bounds.earliest[needs] + bounds.tail[needs]
-    return max(float(served.max()) if served.size else 0.0, bounds.makespan_floor)
 
 
 class RouteRelaxation:

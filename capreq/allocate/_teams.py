@@ -27,7 +27,7 @@ class Preprocessed:
     upward_closed: bool  # A >= 0: adding agents keeps a team valid
     energy_sp: np.ndarray  # (K, N, N) shortest energy paths
     time_sp: np.ndarray  # (K, N, N) shortest travel-time paths
-    floor_cache: dict = field(default_factory=dict)  # makespan floors by (earliest, tail), see _floors
+    chain_floors: dict[tuple[bytes, bytes], float] = field(default_factory=dict)  # by (earliest, tail)
 
 
 def preprocess(problem: AllocationProblem) -> Preprocessed:

@@ -12,13 +12,14 @@ from typer.testing import CliRunner
 
 from capreq.allocate import AllocationProblem, check_plan, solve_allocation
 from capreq.allocate import _decompose as decompose
+from capreq.allocate._bounds import make_bounds, makespan_floor
 from capreq.allocate._decompose import _relaxation, applicable
 from capreq.allocate._heuristic import heuristic_plan
-from capreq.allocate._milp import edges, make_bounds
+from capreq.allocate._milp import edges
 from capreq.allocate._plans import schedule
 from capreq.allocate._repair import repair
 from capreq.allocate._routes import RouteColumn, dominant_orders, enumerate_routes
-from capreq.allocate._sweep import makespan_floor, sweep
+from capreq.allocate._sweep import sweep
 from capreq.allocate._teams import preprocess
 from capreq.bench.allocate import random_instance
 from capreq.cli import app

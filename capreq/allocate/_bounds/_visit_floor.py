@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from capreq.allocate._milp import energy_floor, make_bounds
+from capreq.allocate._bounds._energy_floor import energy_floor
+from capreq.allocate._bounds._horizon import make_bounds
+from capreq.allocate._bounds._makespan import makespan_floor
 from capreq.allocate._problem import AllocationProblem
-from capreq.allocate._sweep import makespan_floor
 from capreq.allocate._teams import Preprocessed
 
 

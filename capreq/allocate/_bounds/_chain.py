@@ -1,4 +1,4 @@
-"""Static lower bounds on the makespan: tasks that must share an agent are done one after another.
+"""The chain floor on the makespan: tasks that must share an agent are done one after another.
 
 Two tasks conflict when every pair of their valid teams needs more agents of some type than the fleet
 has: then one agent serves both, so their starts are at least (task time + travel) apart. Tasks of a
@@ -33,17 +33,19 @@ def conflicts(problem: AllocationProblem, pre: Preprocessed) -> np.ndarray:
     return out
 
 
-def makespan_floor(
+def chain_floor(
     problem: AllocationProblem, pre: Preprocessed, earliest: np.ndarray, tail: np.ndarray
 ) -> float:
     """Largest chain bound over greedy cliques of the conflict graph (0 when nothing conflicts)."""
     key = (earliest.tobytes(), tail.tobytes())  # make_bounds asks again for every window: solve once
-    if key not in pre.floor_cache:
-        pre.floor_cache[key] = _floor(problem, pre, earliest, tail)
-    return pre.floor_cache[key]
+    if key not in pre.chain_floors:
+        pre.chain_floors[key] = _longest_chain(problem, pre, earliest, tail)
+    return pre.chain_floors[key]
 
 
-def _floor(problem: AllocationProblem, pre: Preprocessed, earliest: np.ndarray, tail: np.ndarray) -> float:
+def _longest_chain(
+    problem: AllocationProblem, pre: Preprocessed, earliest: np.ndarray, tail: np.ndarray
+) -> float:
     """The chain bound itself."""
     clash = conflicts(problem, pre)
     if not clash.any():

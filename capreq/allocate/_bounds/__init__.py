@@ -1,0 +1,27 @@
+"""Bounds: the horizon and time windows, and the lower bounds on a plan's makespan and energy.
+
+One module per bound: the chain floor (tasks that must share agents run in sequence), the makespan
+floor (earliest start plus tail, and the chain floor), the single-task energy floor, and the visit
+floor (visit-by-visit energy and work, always finite). The energy bound proved by an energy-only
+solve of the arc model is an exact model's result and lives with them (capreq.allocate._exact).
+"""
+
+from __future__ import annotations
+
+from capreq.allocate._bounds._chain import chain_floor, conflicts
+from capreq.allocate._bounds._energy_floor import energy_floor
+from capreq.allocate._bounds._horizon import EPS_S, Bounds, make_bounds, serial_horizon
+from capreq.allocate._bounds._makespan import makespan_floor
+from capreq.allocate._bounds._visit_floor import floor_parts
+
+__all__ = [
+    "EPS_S",
+    "Bounds",
+    "chain_floor",
+    "conflicts",
+    "energy_floor",
+    "floor_parts",
+    "make_bounds",
+    "makespan_floor",
+    "serial_horizon",
+]
