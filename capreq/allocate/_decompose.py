@@ -23,16 +23,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from capreq.allocate._bounds import Bounds, make_bounds, makespan_floor
-from capreq.allocate._cuts import add_subtour_cuts
-from capreq.allocate._energy_bound import energy_lower_bound
+from capreq.allocate._exact import (
+    Milp,
+    add_subtour_cuts,
+    build_arc,
+    edges,
+    energy_lower_bound,
+    milp_routes,
+    set_start,
+)
 from capreq.allocate._labels import dominant_routes, dominant_routes_within
-from capreq.allocate._milp import Milp, edges, milp_routes, set_start
 from capreq.allocate._plans import Route, Schedule, over_energy, schedule
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._repair import repair
 from capreq.allocate._routes import RouteColumn, add_route_columns
 from capreq.allocate._solvers import SolveOutcome, run
-from capreq.allocate._strong_model import build_strong
 from capreq.allocate._sweep import Interval, RouteRelaxation, refine, sweep
 from capreq.allocate._teams import Preprocessed
 from capreq.status import SolverStatus
@@ -290,7 +295,7 @@ def _solve_window(
         window.bound = max(window.bound, value if value is not None else np.inf)
         window.solved = True
         return None
-    m = build_strong(narrow, pre, bounds, agent_layer=False)
+    m = build_arc(narrow, pre, bounds, agent_layer=False)
     u = problem.terminal
     m.t[u].lowBound = max(m.t[u].lowBound or 0.0, window.low)
     if not add_route_columns(narrow, pre, m, bounds.horizon, bounds.earliest, bounds.tail):

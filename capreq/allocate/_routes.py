@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from capreq.allocate._milp import Milp
+from capreq.allocate._exact import Milp
 from capreq.allocate._problem import TOL, AllocationProblem
 from capreq.allocate._pulp import import_pulp
 from capreq.allocate._teams import Preprocessed

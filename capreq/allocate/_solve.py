@@ -10,19 +10,26 @@ from typing import Any, Literal
 import numpy as np
 
 from capreq.allocate._bounds import floor_parts, make_bounds
-from capreq.allocate._clock import BUILD_SECONDS_PER_ARC, calibrate, model_arcs, note_build
-from capreq.allocate._cuts import add_subtour_cuts
 from capreq.allocate._decompose import solve_decomposed
 from capreq.allocate._diagnose import binding_limit
-from capreq.allocate._energy_bound import energy_lower_bound
+from capreq.allocate._exact import (
+    BUILD_SECONDS_PER_ARC,
+    add_subtour_cuts,
+    build_arc,
+    build_paper,
+    calibrate,
+    energy_lower_bound,
+    milp_routes,
+    model_arcs,
+    note_build,
+    set_start,
+)
 from capreq.allocate._heuristic import heuristic_plan
 from capreq.allocate._local import improve, solo_types
-from capreq.allocate._milp import build_paper, milp_routes, set_start
 from capreq.allocate._plans import Route, Schedule, over_energy, schedule
 from capreq.allocate._problem import TOL, AllocationProblem, AllocationResult, relative_gap
 from capreq.allocate._pulp import import_pulp
 from capreq.allocate._solvers import SOLVERS, SolveOutcome, run
-from capreq.allocate._strong_model import build_strong
 from capreq.allocate._teams import Preprocessed, preprocess
 from capreq.status import SolverStatus
 
@@ -268,7 +275,7 @@ def _solve_once(
             info["exact"] = "skipped: the arc model would take longer to build than the time left"
             return SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), float("nan"), 0.0), None
         building = time.perf_counter()
-        m = build_strong(problem, pre, make_bounds(problem, pre, incumbent, energy_lb), agent_layer)
+        m = build_arc(problem, pre, make_bounds(problem, pre, incumbent, energy_lb), agent_layer)
         note_build(pre, time.perf_counter() - building, info)
         info.update(add_subtour_cuts(problem, m, threads, min(0.15 * seconds, 10.0)))
     if warm and start is not None:

@@ -11,7 +11,7 @@ import pytest
 
 from capreq.allocate import AllocationProblem, check_plan, solve_allocation
 from capreq.allocate._bounds import energy_floor
-from capreq.allocate._energy_bound import energy_lower_bound
+from capreq.allocate._exact import energy_lower_bound
 from capreq.allocate._heuristic import heuristic_plan
 from capreq.allocate._plans import decompose_flow, schedule
 from capreq.allocate._problem import AllocationResult

@@ -14,8 +14,8 @@ from capreq.allocate import AllocationProblem, check_plan, solve_allocation
 from capreq.allocate import _decompose as decompose
 from capreq.allocate._bounds import make_bounds, makespan_floor
 from capreq.allocate._decompose import _relaxation, applicable
+from capreq.allocate._exact import edges
 from capreq.allocate._heuristic import heuristic_plan
-from capreq.allocate._milp import edges
 from capreq.allocate._plans import schedule
 from capreq.allocate._repair import repair
 from capreq.allocate._routes import RouteColumn, dominant_orders, enumerate_routes

@@ -1,21 +1,20 @@
-"""The allocation MILP in PuLP: the paper's model (with its corrections) and capreq's tightened one.
+"""What every exact model shares: the built model, its allowed edges, its core rows, the agent layer.
 
-Corrections to the paper's printed model, applied to every formulation: x and y are integer; there are
-no edges into s, out of u, s -> u or self-loops; waiting at a task is allowed (the time rows are
-inequalities); T_large is derived from a horizon that provably keeps an optimum; each time row asks
-for a step of at least EPS_S so that zero-time instances cannot close a cycle of phantom agents.
+Corrections to the paper's printed model, applied to every formulation (paper, arc, and the strong
+formulation's windows): x and y are integer; there are no edges into s, out of u, s -> u or
+self-loops; waiting at a task is allowed (the time rows are inequalities); T_large is derived from a
+horizon that provably keeps an optimum; each time row asks for a step of at least EPS_S so that
+zero-time instances cannot close a cycle of phantom agents.
 """
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from capreq.allocate._bounds import EPS_S, Bounds, serial_horizon
-from capreq.allocate._plans import Route, Schedule, decompose_flow
+from capreq.allocate._bounds import EPS_S, Bounds
 from capreq.allocate._problem import TOL, AllocationProblem
 from capreq.allocate._pulp import import_pulp
 from capreq.allocate._teams import Preprocessed
@@ -67,28 +66,6 @@ def step(problem: AllocationProblem, k: int, i: int, j: int) -> float:
     """Least time between t_i and t_j when an agent of type k takes edge (i, j)."""
     stay = problem.task_time[k, i] if i < problem.n_tasks else 0.0
     return max(stay + problem.travel_time[k, i, j], EPS_S)
-
-
-def build_paper(problem: AllocationProblem, agent_layer: bool) -> Milp:
-    """The paper's model as printed plus the corrections above (x <= n_k r, one T_large)."""
-    pulp = import_pulp()
-    bounds_h = serial_horizon(problem) if problem.horizon_s is None else problem.horizon_s
-    m = Milp(pulp.LpProblem("allocation_paper", pulp.LpMinimize))
-    all_edges = [edges(problem, None, None, k) for k in range(problem.n_types)]
-    core(problem, m, all_edges, ub_team=None, horizon=bounds_h)
-    big = (
-        bounds_h + float(max(step(problem, k, i, j) for k in range(problem.n_types) for i, j in all_edges[k]))
-        if problem.n_tasks
-        else 1.0
-    )
-    for (k, i, j), r in m.r.items():
-        m.lp += (m.t[i] - m.t[j] + step(problem, k, i, j) <= big * (1 - r)), f"time_{k}_{i}_{j}"
-        m.lp += (m.x[k, i, j] <= int(problem.fleet[k]) * r), f"link_up_{k}_{i}_{j}"
-    if problem.energy_model == "type":
-        energy_type_rows(problem, m)
-    if agent_layer:
-        add_agent_layer(problem, m, all_edges, symmetry=False)
-    return m
 
 
 def core(
@@ -195,83 +172,3 @@ def add_agent_layer(problem: AllocationProblem, m: Milp, all_edges: list, symmet
                 (pulp.lpSum(m.z[a, i, j] for a in range(first, agent)) == m.x[k, i, j]),
                 f"agent_sum_{k}_{i}_{j}",
             )
-
-
-def set_start(
-    problem: AllocationProblem, pre: Preprocessed | None, m: Milp, routes: list[Route], plan: Schedule
-) -> None:
-    """Give every variable its value in a known plan (the MIP start)."""
-    flow: dict = {}
-    for k, path in routes:
-        for a, b in itertools.pairwise(path):
-            flow[k, a, b] = flow.get((k, a, b), 0) + 1
-    for key, var in m.x.items():
-        var.setInitialValue(flow.get(key, 0))
-        m.r[key].setInitialValue(1 if flow.get(key, 0) > 0 else 0)
-    for (k, i), var in m.y.items():
-        var.setInitialValue(int(plan.teams[k, i]))
-    for node, var in m.t.items():
-        if node == problem.terminal:
-            var.setInitialValue(_within(var, plan.makespan))
-        elif node < problem.n_tasks:
-            value = plan.start_times[node]
-            var.setInitialValue(_within(var, float(value)) if np.isfinite(value) else var.lowBound or 0.0)
-    if pre is not None and m.w:
-        for var in m.w.values():
-            var.setInitialValue(0)
-        for i in range(problem.n_tasks):
-            for n, team in enumerate(pre.teams[i]):
-                if (i, n) in m.w and np.all(team <= plan.teams[:, i]):
-                    m.w[i, n].setInitialValue(1)
-                    break
-    for (i, j), var in m.o.items():
-        var.setInitialValue(int(any(flow.get((k, i, j), 0) > 0 for k in range(problem.n_types))))
-    _start_agents(problem, m, routes)
-
-
-def milp_routes(problem: AllocationProblem, m: Milp) -> list[Route]:
-    """A solved model's routes: from its route columns, else its agent layer, else its arc flow."""
-    if m.columns:
-        return [
-            (column.agent_type, column.path(problem))
-            for column, var in m.columns
-            for _ in range(round(var.varValue or 0.0))
-        ]
-    shape = (problem.n_types, problem.n_tasks + 2, problem.n_tasks + 2)
-    if m.z:
-        routes = []
-        for agent, k in enumerate(m.agent_type):
-            flow = np.zeros(shape)
-            for (a, i, j), z in m.z.items():
-                if a == agent and (z.varValue or 0) > 0.5:
-                    flow[k, i, j] = 1
-            if flow.any():
-                routes.extend(decompose_flow(problem, flow))
-        return routes
-    flow = np.zeros(shape)
-    for (k, i, j), x in m.x.items():
-        flow[k, i, j] = round(x.varValue or 0.0)
-    return decompose_flow(problem, flow)
-
-
-def _within(var: Any, value: float) -> float:
-    """value clipped to var's bounds: a plan's times can sit a rounding error outside them."""
-    if var.lowBound is not None:
-        value = max(value, var.lowBound)
-    if var.upBound is not None:
-        value = min(value, var.upBound)
-    return value
-
-
-def _start_agents(problem: AllocationProblem, m: Milp, routes: list[Route]) -> None:
-    """Assign routes to agent indices of their type, lowest index first."""
-    if not m.z:
-        return
-    for var in m.z.values():
-        var.setInitialValue(0)
-    free = {k: [a for a, kk in enumerate(m.agent_type) if kk == k] for k in range(problem.n_types)}
-    for k, path in routes:
-        agent = free[k].pop(0)
-        for a, b in itertools.pairwise(path):
-            if (agent, a, b) in m.z:
-                m.z[agent, a, b].setInitialValue(1)

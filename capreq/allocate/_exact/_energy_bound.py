@@ -8,11 +8,11 @@ import time
 import numpy as np
 
 from capreq.allocate._bounds import make_bounds
-from capreq.allocate._clock import BUILD_SECONDS_PER_ARC, model_arcs, note_build
-from capreq.allocate._cuts import add_subtour_cuts
+from capreq.allocate._exact._arc import build_arc
+from capreq.allocate._exact._clock import BUILD_SECONDS_PER_ARC, model_arcs, note_build
+from capreq.allocate._exact._cuts import add_subtour_cuts
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._solvers import run
-from capreq.allocate._strong_model import build_strong
 from capreq.allocate._teams import Preprocessed
 from capreq.status import SolverStatus
 
@@ -20,7 +20,7 @@ from capreq.status import SolverStatus
 def energy_lower_bound(
     problem: AllocationProblem, pre: Preprocessed, solver: str, threads: int, seconds: float, info: dict
 ) -> float | None:
-    """A proved lower bound on any plan's energy: the strong model solved for energy alone, briefly.
+    """A proved lower bound on any plan's energy: the arc model solved for energy alone, briefly.
 
     Any plan's energy is at least the energy-only optimum, so the objective bound C_d E + C_t t_u
     leaves at most (incumbent - C_d E_lb) / C_t for t_u: a much shorter horizon, hence smaller
@@ -35,7 +35,7 @@ def energy_lower_bound(
         info["energy_bound"] = "skipped: the model would take too long to build"
         return None
     energy_only = dataclasses.replace(problem, time_weight=0.0)
-    m = build_strong(energy_only, pre, make_bounds(energy_only, pre, None), agent_layer=False)
+    m = build_arc(energy_only, pre, make_bounds(energy_only, pre, None), agent_layer=False)
     note_build(pre, time.perf_counter() - began, info)
     budget = min(0.1 * seconds, 6.0)
     add_subtour_cuts(energy_only, m, threads, 0.3 * budget)

@@ -13,7 +13,7 @@ from collections import deque
 
 import numpy as np
 
-from capreq.allocate._milp import Milp
+from capreq.allocate._exact._model import Milp
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._pulp import import_pulp
 from capreq.allocate._solvers import highs_threads, quiet_banner

@@ -8,6 +8,9 @@ build the measured rate replaces the estimate when it is slower.
 
 from __future__ import annotations
 
+import time
+
+from capreq.allocate._pulp import import_pulp
 from capreq.allocate._teams import Preprocessed
 
 BUILD_SECONDS_PER_ARC = 2e-3  # a prior: 30 tasks and 1,000 arcs took 2-6 s on a loaded 2-core machine
@@ -33,10 +36,6 @@ def calibrate(info: dict) -> None:
     A model build costs about a tenth of this probe per arc (measured for the arc model at 10 and
     20 tasks); on a shared machine the probe sees the load of the moment, which a fixed prior cannot.
     """
-    import time
-
-    from capreq.allocate._pulp import import_pulp
-
     pulp = import_pulp()
     began = time.perf_counter()
     lp = pulp.LpProblem("probe", pulp.LpMinimize)

@@ -1,5 +1,6 @@
-"""capreq's tightened formulation: the same decisions as the paper's model with a much stronger relaxation.
+"""The "arc" formulation: the paper's decisions in capreq's tightened model, a much stronger relaxation.
 
+The strong formulation's exact windows solve this model too, with a window's deadline as horizon.
 What it adds (each row is valid for at least one optimal plan, so the optimum is kept):
 - a horizon from the heuristic plan (t_u <= objective / C_t) and per-task earliest/latest starts;
   per-edge big-M = latest_i + step - earliest_j instead of one T_large, edges that cannot fit dropped;
@@ -24,16 +25,16 @@ from typing import Any
 import numpy as np
 
 from capreq.allocate._bounds import Bounds, makespan_floor
-from capreq.allocate._milp import Milp, add_agent_layer, core, edges, energy_type_rows, step
+from capreq.allocate._exact._model import Milp, add_agent_layer, core, edges, energy_type_rows, step
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._pulp import import_pulp
 from capreq.allocate._teams import Preprocessed
 
 
-def build_strong(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds, agent_layer: bool) -> Milp:
+def build_arc(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds, agent_layer: bool) -> Milp:
     """Build the tightened model; agent_layer adds exact per-agent routes and energy."""
     pulp = import_pulp()
-    m = Milp(pulp.LpProblem("allocation_strong", pulp.LpMinimize), bounds=bounds)
+    m = Milp(pulp.LpProblem("allocation_arc", pulp.LpMinimize), bounds=bounds)
     all_edges = [edges(problem, pre, bounds, k) for k in range(problem.n_types)]
     core(problem, m, all_edges, ub_team=pre.team_ub, horizon=bounds.horizon)
     _time_bounds(problem, m, bounds)
