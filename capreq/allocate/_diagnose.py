@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 
 from capreq.allocate._exact import build_paper
-from capreq.allocate._heuristic import heuristic_plan
 from capreq.allocate._problem import AllocationProblem
+from capreq.allocate._search import heuristic_plan
 from capreq.allocate._solvers import run
 from capreq.allocate._teams import preprocess
 from capreq.errors import InfeasibleError

@@ -12,9 +12,9 @@ import itertools
 
 import numpy as np
 
-from capreq.allocate._heuristic import neighbour_order
 from capreq.allocate._plans import Route, Schedule, route_energy, schedule
 from capreq.allocate._problem import TOL, AllocationProblem
+from capreq.allocate._search import neighbour_order
 
 
 def repair(

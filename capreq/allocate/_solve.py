@@ -24,11 +24,10 @@ from capreq.allocate._exact import (
     note_build,
     set_start,
 )
-from capreq.allocate._heuristic import heuristic_plan
-from capreq.allocate._local import improve, solo_types
 from capreq.allocate._plans import Route, Schedule, over_energy, schedule
 from capreq.allocate._problem import TOL, AllocationProblem, AllocationResult, relative_gap
 from capreq.allocate._pulp import import_pulp
+from capreq.allocate._search import heuristic_plan, improve, solo_types
 from capreq.allocate._solvers import SOLVERS, SolveOutcome, run
 from capreq.allocate._teams import Preprocessed, preprocess
 from capreq.status import SolverStatus

@@ -7,9 +7,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from capreq.allocate._greedy import Greedy
-from capreq.allocate._heuristic import _seed_orders, heuristic_plan
 from capreq.allocate._plans import schedule
+from capreq.allocate._search import Greedy, heuristic_plan
+from capreq.allocate._search._annealing import _seed_orders
 from capreq.allocate._teams import preprocess
 from capreq.bench.allocate import random_instance
 from tests.allocate.helpers import line_problem

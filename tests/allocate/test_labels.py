@@ -8,9 +8,9 @@ import pytest
 
 from capreq.allocate._bounds import make_bounds, makespan_floor
 from capreq.allocate._exact import edges
-from capreq.allocate._heuristic import heuristic_plan
 from capreq.allocate._labels import dominant_routes, dominant_routes_within
 from capreq.allocate._routes import dominant_orders, enumerate_routes
+from capreq.allocate._search import heuristic_plan
 from capreq.allocate._sweep import RouteRelaxation, refine, sweep
 from capreq.allocate._teams import preprocess
 from capreq.bench.allocate import case_study, random_instance

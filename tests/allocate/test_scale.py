@@ -11,9 +11,8 @@ import pytest
 
 from capreq.allocate import AllocationProblem, check_plan, solve_allocation
 from capreq.allocate._bounds import floor_parts
-from capreq.allocate._heuristic import heuristic_plan
-from capreq.allocate._local import improve
 from capreq.allocate._plans import over_energy, schedule
+from capreq.allocate._search import heuristic_plan, improve
 from capreq.allocate._teams import preprocess
 from capreq.bench._peers import routing_instance
 from tests.allocate.helpers import line_problem

@@ -12,9 +12,9 @@ import pytest
 from capreq.allocate import AllocationProblem, check_plan, solve_allocation
 from capreq.allocate._bounds import energy_floor
 from capreq.allocate._exact import energy_lower_bound
-from capreq.allocate._heuristic import heuristic_plan
 from capreq.allocate._plans import decompose_flow, schedule
 from capreq.allocate._problem import AllocationResult
+from capreq.allocate._search import heuristic_plan
 from capreq.allocate._teams import preprocess
 from capreq.bench.allocate import random_instance
 from capreq.errors import DataError, InfeasibleError

@@ -15,10 +15,10 @@ from capreq.allocate import _decompose as decompose
 from capreq.allocate._bounds import make_bounds, makespan_floor
 from capreq.allocate._decompose import _relaxation, applicable
 from capreq.allocate._exact import edges
-from capreq.allocate._heuristic import heuristic_plan
 from capreq.allocate._plans import schedule
 from capreq.allocate._repair import repair
 from capreq.allocate._routes import RouteColumn, dominant_orders, enumerate_routes
+from capreq.allocate._search import heuristic_plan
 from capreq.allocate._sweep import sweep
 from capreq.allocate._teams import preprocess
 from capreq.bench.allocate import random_instance

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from capreq.allocate._greedy import Greedy
 from capreq.allocate._plans import Route, Schedule, schedule
 from capreq.allocate._problem import TOL, AllocationProblem
+from capreq.allocate._search._greedy import Greedy
 from capreq.allocate._teams import Preprocessed
 
 EVALUATIONS_PER_TASK = 150  # annealing moves per task (20 tasks: 3000 greedy plans, a few seconds)
