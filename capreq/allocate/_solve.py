@@ -10,7 +10,7 @@ from typing import Any, Literal
 import numpy as np
 
 from capreq.allocate._bounds import floor_parts, make_bounds
-from capreq.allocate._decompose import solve_decomposed
+from capreq.allocate._decompose import solve_strong
 from capreq.allocate._diagnose import binding_limit
 from capreq.allocate._exact import (
     BUILD_SECONDS_PER_ARC,
@@ -147,7 +147,7 @@ def solve_allocation(
         outcome = SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), info["floor_bound"], 0.0)
         return _result(problem, solver, formulation, outcome, None, best, began, info)
     if formulation == "strong":
-        decomposed = solve_decomposed(
+        decomposed = solve_strong(
             problem,
             pre,
             best,

@@ -7,11 +7,17 @@ import numpy as np
 import pytest
 
 from capreq.allocate._bounds import make_bounds, makespan_floor
+from capreq.allocate._decompose import (
+    RouteRelaxation,
+    dominant_orders,
+    dominant_routes,
+    dominant_routes_within,
+    enumerate_routes,
+    refine,
+    sweep,
+)
 from capreq.allocate._exact import edges
-from capreq.allocate._labels import dominant_routes, dominant_routes_within
-from capreq.allocate._routes import dominant_orders, enumerate_routes
 from capreq.allocate._search import heuristic_plan
-from capreq.allocate._sweep import RouteRelaxation, refine, sweep
 from capreq.allocate._teams import preprocess
 from capreq.bench.allocate import case_study, random_instance
 from tests.allocate.helpers import line_problem

@@ -11,15 +11,13 @@ import pytest
 from typer.testing import CliRunner
 
 from capreq.allocate import AllocationProblem, check_plan, solve_allocation
-from capreq.allocate import _decompose as decompose
 from capreq.allocate._bounds import make_bounds, makespan_floor
-from capreq.allocate._decompose import _relaxation, applicable
+from capreq.allocate._decompose import RouteColumn, dominant_orders, enumerate_routes, repair, sweep
+from capreq.allocate._decompose import _windows as windows
+from capreq.allocate._decompose._strong import _relaxation, applicable
 from capreq.allocate._exact import edges
 from capreq.allocate._plans import schedule
-from capreq.allocate._repair import repair
-from capreq.allocate._routes import RouteColumn, dominant_orders, enumerate_routes
 from capreq.allocate._search import heuristic_plan
-from capreq.allocate._sweep import sweep
 from capreq.allocate._teams import preprocess
 from capreq.bench.allocate import random_instance
 from capreq.cli import app
@@ -214,7 +212,7 @@ def test_bench_command_writes_every_formulation_it_was_asked_for(tmp_path) -> No
 
 def test_arc_only_window_decodes_its_flow(monkeypatch: pytest.MonkeyPatch) -> None:
     """With no listable routes a window is the arc model alone; its plan comes from the arc flow."""
-    monkeypatch.setattr(decompose, "add_route_columns", lambda *args, **kwargs: False)
+    monkeypatch.setattr(windows, "add_route_columns", lambda *args, **kwargs: False)
     problem = random_instance(7, 0)
     result = solve_allocation(problem, time_limit_s=60)
     assert result.source == "milp" and result.routes

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from capreq.allocate._decompose._columns import RouteColumn
 from capreq.allocate._problem import TOL, AllocationProblem
-from capreq.allocate._routes import RouteColumn
 from capreq.allocate._teams import Preprocessed
 
 MAX_MASK_TASKS = 56  # task sets are int64 bit masks, with room for the last task in a sort key

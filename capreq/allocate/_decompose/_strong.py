@@ -1,14 +1,15 @@
-"""capreq's default solve for C_d * energy + C_t * makespan: a makespan sweep, then exact windows.
+"""The "strong" formulation, capreq's default for C_d * energy + C_t * makespan: sweep, then windows.
 
-1. The route relaxation (its routes grown by capreq.allocate.labels) swept over deadlines
-   (capreq.allocate.sweep) splits the makespan range into intervals, each with a lower bound; the
-   lowest are refined by the integer relaxation, intervals that cannot beat the incumbent are closed
-   at once, and every integer route set is scheduled, as it is and repaired
-   (capreq.allocate.repair), as a candidate plan.
-2. The open intervals, lowest bound first, are solved exactly as windows: the tightened arc model
-   with the window's deadline as horizon, t_u >= the window's low end, the route columns (so the arc
-   flow is a sum of single-agent routes that fit the window) and the incumbent as a cutoff row.
-The global bound is the least interval bound, so the gap is proved, not estimated.
+1. The route relaxation (its routes grown by labelling, _route_labelling) swept over deadlines
+   (_makespan_sweep) splits the makespan range into intervals, each with a lower bound; the lowest
+   are refined by the integer relaxation, intervals that cannot beat the incumbent are closed at once,
+   and every integer route set is scheduled, as it is and repaired (_repair), as a candidate plan.
+2. The open intervals, lowest bound first, are solved exactly as windows (_windows): the tightened
+   arc model with the window's deadline as horizon, t_u >= the window's low end, the route columns
+   (so the arc flow is a sum of single-agent routes that fit the window) and the incumbent as a
+   cutoff row.
+The global bound is the least interval bound, so the gap is proved, not estimated. Where the sweep
+does not apply (`applicable`), the caller solves the arc model instead.
 """
 
 from __future__ import annotations
@@ -17,32 +18,23 @@ import contextlib
 import dataclasses
 import math
 import time
-from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
 
 from capreq.allocate._bounds import Bounds, make_bounds, makespan_floor
-from capreq.allocate._exact import (
-    Milp,
-    add_subtour_cuts,
-    build_arc,
-    edges,
-    energy_lower_bound,
-    milp_routes,
-    set_start,
-)
-from capreq.allocate._labels import dominant_routes, dominant_routes_within
-from capreq.allocate._plans import Route, Schedule, over_energy, schedule
+from capreq.allocate._decompose._columns import RouteColumn
+from capreq.allocate._decompose._makespan_sweep import Interval, RouteRelaxation, refine, sweep
+from capreq.allocate._decompose._repair import repair
+from capreq.allocate._decompose._route_labelling import dominant_routes, dominant_routes_within
+from capreq.allocate._decompose._windows import Plan, solve_windows
+from capreq.allocate._exact import edges, energy_lower_bound
+from capreq.allocate._plans import Route, schedule
 from capreq.allocate._problem import AllocationProblem
-from capreq.allocate._repair import repair
-from capreq.allocate._routes import RouteColumn, add_route_columns
-from capreq.allocate._solvers import SolveOutcome, run
-from capreq.allocate._sweep import Interval, RouteRelaxation, refine, sweep
+from capreq.allocate._solvers import SolveOutcome
 from capreq.allocate._teams import Preprocessed
 from capreq.status import SolverStatus
 
-Plan = tuple[list[Route], Schedule]
 SWEEP_SHARE = 0.4  # of the time limit the sweep may use before windows start
 STRIDE = 1e-3  # sweep steps at least this share of the incumbent (as makespan) below each fit
 RELAXATION_LABELS = 1_500_000  # labels the relaxation's route listing may grow before a shorter horizon
@@ -63,7 +55,7 @@ def applicable(problem: AllocationProblem, pre: Preprocessed) -> bool:
     )
 
 
-def solve_decomposed(
+def solve_strong(
     problem: AllocationProblem,
     pre: Preprocessed,
     start: Plan | None,
@@ -104,7 +96,7 @@ def solve_decomposed(
     )
     best = min([p for p in (start, found) if p is not None], key=lambda p: p[1].objective, default=None)
     ends = began + seconds
-    best, improved, windows = _windows(
+    best, improved, windows = solve_windows(
         problem, pre, swept.intervals, built.above, best, solver, threads, ends, gap_rel
     )
     found = improved or found
@@ -112,35 +104,6 @@ def solve_decomposed(
     outcome = _outcome(value, _bound(swept.intervals, value), gap_rel, time.perf_counter() - began)
     info.update(windows=windows, decomposition_seconds=outcome.seconds, milp_state=outcome.state)
     return outcome, found
-
-
-def _windows(
-    problem: AllocationProblem,
-    pre: Preprocessed,
-    intervals: list[Interval],
-    above: Interval | None,
-    best: Plan | None,
-    solver: str,
-    threads: int,
-    ends: float,
-    gap_rel: float,
-) -> tuple[Plan | None, Plan | None, int]:
-    """Solve open intervals as windows until none is open or time is up: (best, better found, count)."""
-    found, count = None, 0
-    while True:
-        value = best[1].objective if best is not None else np.inf
-        left = ends - time.perf_counter()
-        open_ = [iv for iv in intervals if not iv.solved and iv.bound < value - gap_rel * abs(value)]
-        if not open_ or left < 0.5:
-            return best, found, count
-        # every window once before any again; lowest bound first, the unlisted top range (an arc-only
-        # window, the hardest) last. A first try gets half the time left, a second try all of it.
-        window = min(open_, key=lambda iv: (iv.tries, iv is above, iv.bound))
-        cap = left if window.tries else min(left, max(10.0, 0.5 * left))
-        plan = _solve_window(problem, pre, window, best, solver, threads, cap)
-        count += 1
-        if plan is not None and (best is None or plan[1].objective < best[1].objective):
-            best = found = plan
 
 
 @dataclass
@@ -273,65 +236,3 @@ def _best_proposal(
             if plan is not None and plan[1].objective < min(incumbent, best[1].objective if best else np.inf):
                 best = plan
     return best
-
-
-def _solve_window(
-    problem: AllocationProblem,
-    pre: Preprocessed,
-    window: Interval,
-    best: Plan | None,
-    solver: str,
-    threads: int,
-    seconds: float,
-) -> Plan | None:
-    """Solve plans with makespan in the window exactly; tighten its bound; return a better plan."""
-    built = time.perf_counter()
-    value = best[1].objective if best is not None else None
-    deadline = window.high if problem.horizon_s is None else min(window.high, problem.horizon_s)
-    narrow = dataclasses.replace(problem, horizon_s=deadline)
-    bounds = make_bounds(narrow, pre, value, window.energy)
-    window.tries += 1
-    if bounds.horizon < window.low:  # the window holds no plan that beats the incumbent
-        window.bound = max(window.bound, value if value is not None else np.inf)
-        window.solved = True
-        return None
-    m = build_arc(narrow, pre, bounds, agent_layer=False)
-    u = problem.terminal
-    m.t[u].lowBound = max(m.t[u].lowBound or 0.0, window.low)
-    if not add_route_columns(narrow, pre, m, bounds.horizon, bounds.earliest, bounds.tail):
-        add_subtour_cuts(narrow, m, threads, min(0.15 * seconds, 10.0))  # the arc window alone
-    if value is not None:
-        m.lp += m.lp.objective <= value * (1 + 1e-9) + 1e-9, "cutoff_incumbent"
-    warm = best is not None and window.low <= best[1].makespan <= bounds.horizon
-    if warm and best is not None:  # warm implies best
-        _start(problem, pre, m, best)
-    outcome = run(m.lp, solver, seconds - (time.perf_counter() - built), threads, warm)
-    window.bound = max(window.bound, _window_bound(outcome, value))
-    window.solved = outcome.state in (SolverStatus.OPTIMAL, SolverStatus.INFEASIBLE)
-    if not outcome.state.has_solution:
-        return None
-    routes = milp_routes(problem, m)  # the arc-only window decodes its flow
-    try:
-        plan = schedule(problem, routes)
-    except ValueError:
-        return None
-    return None if over_energy(problem, plan) else (routes, plan)
-
-
-def _window_bound(outcome: SolveOutcome, incumbent: float | None) -> float:
-    """What a window solve proves: its optimum, the cutoff when nothing beats it, or the dual bound."""
-    cap = incumbent if incumbent is not None else np.inf
-    if outcome.state == SolverStatus.OPTIMAL:
-        return min(outcome.objective, cap)
-    if outcome.state == SolverStatus.INFEASIBLE:
-        return cap
-    return min(outcome.bound, cap) if np.isfinite(outcome.bound) else -np.inf
-
-
-def _start(problem: AllocationProblem, pre: Preprocessed, m: Milp, plan: Plan) -> None:
-    """The incumbent as MIP start, its routes on their columns."""
-    routes, sched = plan
-    set_start(problem, pre, m, routes, sched)
-    count = Counter((k, tuple(path[1:-1])) for k, path in routes)
-    for column, var in m.columns:
-        var.setInitialValue(count.get((column.agent_type, column.tasks), 0))

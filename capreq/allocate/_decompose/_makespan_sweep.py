@@ -20,9 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from capreq.allocate._bounds import Bounds
+from capreq.allocate._decompose._columns import RouteColumn
 from capreq.allocate._plans import Route
 from capreq.allocate._problem import AllocationProblem
-from capreq.allocate._routes import RouteColumn
 from capreq.allocate._solvers import highs_threads, quiet_banner
 from capreq.allocate._teams import Preprocessed
 from capreq.status import SolverStatus
