@@ -32,6 +32,7 @@ from capreq.allocate._scenario import (
     schedule_table,
 )
 from capreq.allocate._solve import DEFAULT_FORMULATION, FORMULATIONS, Formulation, solve_allocation
+from capreq.allocate._solve_info import SolveInfo
 from capreq.allocate._solvers import SOLVERS, SolveOutcome, available_solvers
 
 __all__ = [
@@ -49,6 +50,7 @@ __all__ = [
     "PolicyInfeasibleError",
     "Scenario",
     "ScenarioConfig",
+    "SolveInfo",
     "SolveOutcome",
     "TeamPolicy",
     "apply_team_policy",

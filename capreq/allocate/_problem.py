@@ -9,6 +9,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from capreq.allocate._solve_info import SolveInfo, json_float
 from capreq.errors import DataError
 from capreq.status import SolverStatus
 
@@ -250,8 +251,8 @@ class AllocationResult:
         "milp", "heuristic" (the fallback plan won) or "".
     message : str, default ""
         Why there is no plan, or where a heuristic plan came from.
-    info : dict
-        Diagnostics of the solve (heuristic objective, model size, solver states, seconds).
+    info : SolveInfo
+        Diagnostics of the solve (phase times, heuristic objectives, model size, solver states).
     has_plan : bool
         Whether the result carries a plan (status optimal or feasible).
 
@@ -285,7 +286,7 @@ class AllocationResult:
     solver: str = ""
     source: str = ""  # "milp" | "heuristic" (the fallback plan) | ""
     message: str = ""
-    info: dict = field(default_factory=dict)
+    info: SolveInfo = field(default_factory=SolveInfo)
 
     def __post_init__(self) -> None:
         """Hold the status as a SolverStatus (a report read back from JSON gives the plain word)."""
@@ -300,20 +301,20 @@ class AllocationResult:
         """JSON-ready report (allocation_report.json)."""
         return {
             "status": self.status.value,
-            "objective": _num(self.objective),
-            "bound": _num(self.bound),
-            "gap": _num(self.gap),
+            "objective": json_float(self.objective),
+            "bound": json_float(self.bound),
+            "gap": json_float(self.gap),
             "solve_seconds": self.solve_seconds,
             "teams": np.asarray(self.teams).tolist(),
             "routes": [[int(k), [int(n) for n in r]] for k, r in self.routes],
-            "start_times": [_num(t) for t in np.asarray(self.start_times, dtype=float)],
-            "makespan": _num(self.makespan),
-            "energy": _num(self.energy),
+            "start_times": [json_float(t) for t in np.asarray(self.start_times, dtype=float)],
+            "makespan": json_float(self.makespan),
+            "energy": json_float(self.energy),
             "formulation": self.formulation,
             "solver": self.solver,
             "source": self.source,
             "message": self.message,
-            "info": {k: _num(v) if isinstance(v, float) else v for k, v in self.info.items()},
+            "info": self.info.to_dict(),
         }
 
     @classmethod
@@ -329,6 +330,8 @@ class AllocationResult:
         data["start_times"] = np.array(
             [np.nan if t is None else t for t in data.get("start_times", [])], dtype=float
         )
+        if "info" in data:
+            data["info"] = SolveInfo.from_dict(data["info"])
         return cls(**data)
 
 
@@ -373,9 +376,3 @@ def _float_array(name: str, value: object, ndim: int) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise DataError(f"{name} has non-finite entries")
     return array
-
-
-def _num(value: float) -> float | None:
-    """A JSON-safe float (None for NaN/inf)."""
-    value = float(value)
-    return value if np.isfinite(value) else None

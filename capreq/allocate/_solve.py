@@ -13,9 +13,9 @@ from capreq.allocate._bounds import floor_parts, make_bounds
 from capreq.allocate._decompose import solve_strong
 from capreq.allocate._diagnose import binding_limit
 from capreq.allocate._exact import (
-    BUILD_SECONDS_PER_ARC,
     add_subtour_cuts,
     build_arc,
+    build_estimate,
     build_paper,
     calibrate,
     energy_lower_bound,
@@ -28,6 +28,7 @@ from capreq.allocate._plans import Route, Schedule, over_energy, schedule
 from capreq.allocate._problem import TOL, AllocationProblem, AllocationResult, relative_gap
 from capreq.allocate._pulp import import_pulp
 from capreq.allocate._search import heuristic_plan, improve, solo_types
+from capreq.allocate._solve_info import SolveInfo
 from capreq.allocate._solvers import SOLVERS, SolveOutcome, run
 from capreq.allocate._teams import Preprocessed, preprocess
 from capreq.status import SolverStatus
@@ -126,7 +127,8 @@ def solve_allocation(
     threads = threads or min(2, os.cpu_count() or 1)
     warm = (formulation != "paper") if warm_start is None else warm_start
     pre = preprocess(problem)
-    info: dict = {"preprocess_seconds": time.perf_counter() - began, "threads": threads}
+    preprocess_seconds = time.perf_counter() - began
+    info = SolveInfo(preprocess_seconds=preprocess_seconds, threads=threads)
     calibrate(info)
     budget = heuristic_seconds if heuristic_seconds is not None else HEURISTIC_SHARE * time_limit_s
     heur = heuristic_plan(problem, pre, seconds=budget, rng=np.random.default_rng(seed))
@@ -134,17 +136,16 @@ def solve_allocation(
         more = TEAM_LOCAL_SHARE * time_limit_s - (time.perf_counter() - began)
         heur = heuristic_plan(problem, pre, seconds=more, rng=np.random.default_rng([seed, 3]))
     best = _admissible(problem, heur.routes, heur.plan) if heur is not None else None
-    info["heuristic_objective"] = best[1].objective if best else None
-    info["heuristic_seconds"] = time.perf_counter() - began - info["preprocess_seconds"]
+    info.heuristic_objective = best[1].objective if best else None
+    info.heuristic_seconds = time.perf_counter() - began - preprocess_seconds
     share = LOCAL_SHARE if solo_types(problem, pre) is not None else TEAM_LOCAL_SHARE
     best = _local_search(problem, pre, best, began + share * time_limit_s, seed, info)
-    info["floor_energy"], info["floor_makespan"] = floor_parts(problem, pre)
-    info["floor_bound"] = (
-        problem.energy_weight * info["floor_energy"] + problem.time_weight * info["floor_makespan"]
-    )
+    floor_energy, floor_makespan = floor_parts(problem, pre)
+    floor_bound = problem.energy_weight * floor_energy + problem.time_weight * floor_makespan
+    info.floor_energy, info.floor_makespan, info.floor_bound = floor_energy, floor_makespan, floor_bound
     incumbent = best[1].objective if best else None
     if not _fits(problem, pre, began, time_limit_s, info):
-        outcome = SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), info["floor_bound"], 0.0)
+        outcome = SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), floor_bound, 0.0)
         return _result(problem, solver, formulation, outcome, None, best, began, info)
     if formulation == "strong":
         decomposed = solve_strong(
@@ -182,7 +183,7 @@ def solve_allocation(
         and milp_plan is not None
         and over_energy(problem, milp_plan[1])
     ):
-        info["agent_layer"] = True  # the relaxed per-agent energy was not enough: solve exactly
+        info.agent_layer = True  # the relaxed per-agent energy was not enough: solve exactly
         outcome, milp_plan = _solve_once(
             problem,
             pre,
@@ -205,7 +206,7 @@ def _local_search(
     best: tuple[list[Route], Schedule] | None,
     deadline: float,
     seed: int,
-    info: dict,
+    info: SolveInfo,
 ) -> tuple[list[Route], Schedule] | None:
     """The heuristic plan improved by ruin and recreate (capreq.allocate._local), when it is better."""
     began = time.perf_counter()
@@ -213,19 +214,19 @@ def _local_search(
     found = _admissible(problem, *found) if found is not None else None
     if found is not None and (best is None or found[1].objective < best[1].objective):
         best = found
-    info["local_objective"] = best[1].objective if best else None
-    info["local_seconds"] = time.perf_counter() - began
+    info.local_objective = best[1].objective if best else None
+    info.local_seconds = time.perf_counter() - began
     return best
 
 
-def _fits(problem: AllocationProblem, pre: Preprocessed, began: float, limit: float, info: dict) -> bool:
+def _fits(problem: AllocationProblem, pre: Preprocessed, began: float, limit: float, info: SolveInfo) -> bool:
     """Is there time left to build an exact model at all (else the plan stands, with the floor bound)?"""
     arcs = model_arcs(pre)
-    needed = info.get("seconds_per_arc", BUILD_SECONDS_PER_ARC) * arcs
+    needed = build_estimate(pre, info)
     left = limit - (time.perf_counter() - began)
     if needed <= 0.5 * left:
         return True
-    info["exact"] = f"skipped: building {arcs} arcs takes about {needed:.0f} s, {left:.0f} s left"
+    info.exact = f"skipped: building {arcs} arcs takes about {needed:.0f} s, {left:.0f} s left"
     return False
 
 
@@ -261,7 +262,7 @@ def _solve_once(
     agent_layer: bool,
     threads: int,
     seconds: float,
-    info: dict,
+    info: SolveInfo,
 ) -> tuple[SolveOutcome, tuple[list[Route], Schedule] | None]:
     """Build one model, run it, decode its flow into routes (None when the solver found nothing)."""
     built = time.perf_counter()
@@ -270,26 +271,28 @@ def _solve_once(
     else:
         energy_lb = energy_lower_bound(problem, pre, solver, threads, seconds, info)
         left = seconds - (time.perf_counter() - built)
-        if info.get("seconds_per_arc", BUILD_SECONDS_PER_ARC) * model_arcs(pre) > 0.5 * left:
-            info["exact"] = "skipped: the arc model would take longer to build than the time left"
+        if build_estimate(pre, info) > 0.5 * left:
+            info.exact = "skipped: the arc model would take longer to build than the time left"
             return SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), float("nan"), 0.0), None
         building = time.perf_counter()
         m = build_arc(problem, pre, make_bounds(problem, pre, incumbent, energy_lb), agent_layer)
         note_build(pre, time.perf_counter() - building, info)
-        info.update(add_subtour_cuts(problem, m, threads, min(0.15 * seconds, 10.0)))
+        cuts = add_subtour_cuts(problem, m, threads, min(0.15 * seconds, 10.0))
+        info.subtour_cuts, info.cut_rounds, info.root_lp_bound = cuts.added, cuts.rounds, cuts.root_lp_bound
     if warm and start is not None:
         set_start(problem, pre, m, *start)
-    info["build_seconds"] = time.perf_counter() - built
-    info["variables"], info["constraints"] = len(m.lp.variables()), len(m.lp.constraints())
-    outcome = run(m.lp, solver, seconds - info["build_seconds"], threads, warm and start is not None)
-    info["milp_state"], info["milp_seconds"] = outcome.state, outcome.seconds
+    build_seconds = time.perf_counter() - built
+    info.build_seconds = build_seconds
+    info.variables, info.constraints = len(m.lp.variables()), len(m.lp.constraints())
+    outcome = run(m.lp, solver, seconds - build_seconds, threads, warm and start is not None)
+    info.milp_state, info.milp_seconds = outcome.state, outcome.seconds
     if not outcome.state.has_solution:
         return outcome, None
     routes = milp_routes(problem, m)
     try:
         return outcome, (routes, schedule(problem, routes))
     except ValueError as exc:  # a cyclic flow should be impossible; keep the heuristic plan then
-        info["decode_error"] = str(exc)
+        info.decode_error = str(exc)
         return outcome, None
 
 
@@ -301,7 +304,7 @@ def _result(
     milp_plan: tuple[list[Route], Schedule] | None,
     heuristic: tuple | None,
     began: float,
-    info: dict,
+    info: SolveInfo,
 ) -> AllocationResult:
     """Pick the better plan, name the status and the gap."""
     base: dict[str, Any] = {"formulation": formulation, "solver": solver, "info": info}
@@ -354,13 +357,15 @@ def _result(
     )
 
 
-def _floor(problem: AllocationProblem, info: dict) -> float:
+def _floor(problem: AllocationProblem, info: SolveInfo) -> float:
     """The always-finite floor bound, raised by the energy-only solve's energy when that ran."""
-    energy = max(info.get("floor_energy", 0.0), info.get("energy_lower_bound") or 0.0)
-    return problem.energy_weight * energy + problem.time_weight * info.get("floor_makespan", 0.0)
+    floor_energy = info.floor_energy if info.floor_energy is not None else 0.0
+    floor_makespan = info.floor_makespan if info.floor_makespan is not None else 0.0
+    energy = max(floor_energy, info.energy_lower_bound or 0.0)
+    return problem.energy_weight * energy + problem.time_weight * floor_makespan
 
 
-def _floor_or(bound: float, problem: AllocationProblem, info: dict) -> float:
+def _floor_or(bound: float, problem: AllocationProblem, info: SolveInfo) -> float:
     """A finite bound: the solver's when finite (and higher), else the floor."""
     floor = _floor(problem, info)
     return max(bound, floor) if np.isfinite(bound) else floor

@@ -149,8 +149,8 @@ def run_bench(
                         "bound": result.bound,
                         "gap": result.gap,
                         "seconds": time.perf_counter() - began,
-                        "milp_state": result.info.get("milp_state", ""),
-                        "heuristic_objective": result.info.get("heuristic_objective"),
+                        "milp_state": result.info.milp_state or "",
+                        "heuristic_objective": result.info.heuristic_objective,
                         "checked": not check_plan(problem, result) if result.has_plan else False,
                     }
                 )

@@ -54,7 +54,7 @@ def plan_with_policy(
     problem : AllocationProblem
         With the policy's team filter.
     result : AllocationResult
-        The plan (its ``info["team_policy"]`` is the report too).
+        The plan (its ``info.team_policy`` is the report too).
     report : dict
         `capreq.allocate.policy_report`: the policy, whether it held, per task its team's evidence.
 
@@ -77,7 +77,7 @@ def plan_with_policy(
         seed=config.seed,
     )
     report = policy_report(problem, result, policy)
-    result.info["team_policy"] = report
+    result.info.team_policy = report
     return problem, result, report
 
 

@@ -58,7 +58,7 @@ def test_the_bound_is_finite_when_no_exact_model_fits() -> None:
     assert result.has_plan and check_plan(problem, result) == []
     assert np.isfinite(result.bound) and 0 < result.bound <= result.objective
     assert 0 <= result.gap < 1
-    assert "floor_bound" in result.info and "local_seconds" in result.info
+    assert {"floor_bound", "local_seconds"} <= result.info.to_dict().keys()
 
 
 def test_the_plan_search_improves_a_route_and_repeats_itself() -> None:

@@ -15,6 +15,7 @@ from capreq.allocate._exact import energy_lower_bound
 from capreq.allocate._plans import decompose_flow, schedule
 from capreq.allocate._problem import AllocationResult
 from capreq.allocate._search import heuristic_plan
+from capreq.allocate._solve_info import SolveInfo
 from capreq.allocate._teams import preprocess
 from capreq.bench.allocate import random_instance
 from capreq.errors import DataError, InfeasibleError
@@ -208,12 +209,12 @@ def test_energy_bound_lies_between_the_single_task_floor_and_the_optimal_plan() 
     """The energy-only solve bounds every plan's energy from below, and beats the one-task floor."""
     problem = random_instance(4, 0)
     pre = preprocess(problem)
-    info: dict = {}
+    info = SolveInfo()
     bound = energy_lower_bound(problem, pre, "highs", 2, 20.0, info)
     best = solve_allocation(problem, time_limit_s=30)
     assert best.status == "optimal"
     assert energy_floor(problem, pre) < bound <= best.energy + 1e-6
-    assert info["energy_lower_bound"] == bound
+    assert info.energy_lower_bound == bound
 
 
 def test_time_limit_without_solution_returns_heuristic_plan() -> None:
@@ -272,7 +273,7 @@ def test_agent_layer_when_the_relaxed_energy_row_is_not_enough() -> None:
         time_weight=0.0,
     )
     strong = solve_allocation(problem, time_limit_s=30)
-    assert strong.info.get("agent_layer") is True
+    assert strong.info.agent_layer is True
     assert strong.status == "optimal"
     assert strong.objective == pytest.approx(cheapest_routes(problem), abs=2e-2)
     assert check_plan(problem, strong) == []

@@ -112,7 +112,7 @@ def test_sweep_and_arc_model_prove_the_same_optimum(solver: str, tasks: int, see
     arc = solve_allocation(problem, solver=solver, time_limit_s=60, formulation="arc")
     assert default.status == arc.status == "optimal"
     assert default.objective == pytest.approx(arc.objective, rel=1e-5)
-    assert default.info["sweep_steps"] >= 1
+    assert default.info.sweep_steps is not None and default.info.sweep_steps >= 1
     assert check_plan(problem, default) == []
 
 
@@ -121,7 +121,8 @@ def test_sweep_beats_a_poor_start_with_a_window_plan() -> None:
     problem = random_instance(7, 0)
     result = solve_allocation(problem, time_limit_s=60)
     assert result.status == "optimal" and result.source == "milp"
-    assert result.info["heuristic_objective"] > result.objective + 1e-6
+    assert result.info.heuristic_objective is not None
+    assert result.info.heuristic_objective > result.objective + 1e-6
     assert check_plan(problem, result) == []
 
 
@@ -139,7 +140,7 @@ def test_sweep_is_skipped_where_it_does_not_apply() -> None:
         other = dataclasses.replace(problem, **changed)
         assert not applicable(other, preprocess(other))
         result = solve_allocation(other, time_limit_s=10)
-        assert "sweep_steps" not in result.info
+        assert "sweep_steps" not in result.info.to_dict()
         assert result.status in ("optimal", "feasible") and check_plan(other, result) == []
 
 

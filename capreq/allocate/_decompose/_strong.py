@@ -31,6 +31,7 @@ from capreq.allocate._decompose._windows import Plan, solve_windows
 from capreq.allocate._exact import edges, energy_lower_bound
 from capreq.allocate._plans import Route, schedule
 from capreq.allocate._problem import AllocationProblem
+from capreq.allocate._solve_info import SolveInfo
 from capreq.allocate._solvers import SolveOutcome
 from capreq.allocate._teams import Preprocessed
 from capreq.status import SolverStatus
@@ -62,7 +63,7 @@ def solve_strong(
     solver: str,
     threads: int,
     seconds: float,
-    info: dict,
+    info: SolveInfo,
     rng: np.random.Generator,
     gap_rel: float = 1e-6,
 ) -> tuple[SolveOutcome, Plan | None] | None:
@@ -74,9 +75,9 @@ def solve_strong(
     built = _relaxation(
         problem, pre, incumbent, solver, threads, 0.1 * seconds, info, began + LABEL_SHARE * seconds
     )
-    info["labelling_seconds"] = time.perf_counter() - began
+    info.labelling_seconds = time.perf_counter() - began
     if built is None:
-        info["decomposition"] = "skipped: too many routes to list in time"
+        info.decomposition = "skipped: too many routes to list in time"
         return None
     bounds, columns = built.bounds, built.columns
     floor = makespan_floor(problem, bounds)
@@ -87,13 +88,9 @@ def solve_strong(
     left = SWEEP_SHARE * seconds - (time.perf_counter() - began)
     swept.proposals += refine(built.relaxation, swept.intervals, incumbent, left)
     found = _best_proposal(problem, swept.proposals, incumbent, rng)
-    info.update(
-        route_columns=len(columns),
-        sweep_steps=swept.steps,
-        sweep_complete=swept.complete,
-        sweep_seconds=time.perf_counter() - began,
-        sweep_bound=_bound(swept.intervals, np.inf),
-    )
+    info.route_columns, info.sweep_steps, info.sweep_complete = len(columns), swept.steps, swept.complete
+    info.sweep_seconds = time.perf_counter() - began
+    info.sweep_bound = _bound(swept.intervals, np.inf)
     best = min([p for p in (start, found) if p is not None], key=lambda p: p[1].objective, default=None)
     ends = began + seconds
     best, improved, windows = solve_windows(
@@ -102,7 +99,7 @@ def solve_strong(
     found = improved or found
     value = best[1].objective if best is not None else np.inf
     outcome = _outcome(value, _bound(swept.intervals, value), gap_rel, time.perf_counter() - began)
-    info.update(windows=windows, decomposition_seconds=outcome.seconds, milp_state=outcome.state)
+    info.windows, info.decomposition_seconds, info.milp_state = windows, outcome.seconds, outcome.state
     return outcome, found
 
 
@@ -123,7 +120,7 @@ def _relaxation(
     solver: str,
     threads: int,
     seconds: float,
-    info: dict,
+    info: SolveInfo,
     deadline: float = math.inf,
 ) -> Relaxed | None:
     """Route columns and their relaxation over the longest horizon whose routes can be listed.

@@ -9,8 +9,14 @@ tells whether a model can still be built in the time left.
 from __future__ import annotations
 
 from capreq.allocate._exact._arc import build_arc
-from capreq.allocate._exact._clock import BUILD_SECONDS_PER_ARC, calibrate, model_arcs, note_build
-from capreq.allocate._exact._cuts import add_subtour_cuts
+from capreq.allocate._exact._clock import (
+    BUILD_SECONDS_PER_ARC,
+    build_estimate,
+    calibrate,
+    model_arcs,
+    note_build,
+)
+from capreq.allocate._exact._cuts import CutRounds, add_subtour_cuts
 from capreq.allocate._exact._energy_bound import energy_lower_bound
 from capreq.allocate._exact._model import Milp, add_agent_layer, core, edges, energy_type_rows, step
 from capreq.allocate._exact._paper import build_paper
@@ -18,10 +24,12 @@ from capreq.allocate._exact._solution import milp_routes, set_start
 
 __all__ = [
     "BUILD_SECONDS_PER_ARC",
+    "CutRounds",
     "Milp",
     "add_agent_layer",
     "add_subtour_cuts",
     "build_arc",
+    "build_estimate",
     "build_paper",
     "calibrate",
     "core",

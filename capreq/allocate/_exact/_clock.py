@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 
 from capreq.allocate._pulp import import_pulp
+from capreq.allocate._solve_info import SolveInfo
 from capreq.allocate._teams import Preprocessed
 
 BUILD_SECONDS_PER_ARC = 2e-3  # a prior: 30 tasks and 1,000 arcs took 2-6 s on a loaded 2-core machine
@@ -23,14 +24,20 @@ def model_arcs(pre: Preprocessed) -> int:
     return int((((pre.team_ub > 0).sum(axis=1) + 2) ** 2).sum())
 
 
-def note_build(pre: Preprocessed, seconds: float, info: dict) -> None:
-    """Remember the slowest measured build rate of this call in `info["seconds_per_arc"]`."""
+def build_estimate(pre: Preprocessed, info: SolveInfo) -> float:
+    """Seconds building the arc model would take: the call's rate (else the prior) times its arcs."""
+    rate = info.seconds_per_arc if info.seconds_per_arc is not None else BUILD_SECONDS_PER_ARC
+    return rate * model_arcs(pre)
+
+
+def note_build(pre: Preprocessed, seconds: float, info: SolveInfo) -> None:
+    """Remember the slowest measured build rate of this call in `info.seconds_per_arc`."""
     if seconds > 0:
         rate = seconds / max(1, model_arcs(pre))
-        info["seconds_per_arc"] = max(rate, info.get("seconds_per_arc", 0.0))
+        info.seconds_per_arc = max(rate, info.seconds_per_arc or 0.0)
 
 
-def calibrate(info: dict) -> None:
+def calibrate(info: SolveInfo) -> None:
     """Measure this machine's current PuLP speed: 50 rows of a tiny model, scaled to a per-arc rate.
 
     A model build costs about a tenth of this probe per arc (measured for the arc model at 10 and
@@ -43,4 +50,4 @@ def calibrate(info: dict) -> None:
     for i in range(50):
         lp += pulp.lpSum(x[(i + j) % 25] * (j + 1.0) for j in range(5)) <= 3, f"r{i}"
     probe = time.perf_counter() - began
-    info["seconds_per_arc"] = max(PROBE_SHARE * probe, MIN_SECONDS_PER_ARC, info.get("seconds_per_arc", 0.0))
+    info.seconds_per_arc = max(PROBE_SHARE * probe, MIN_SECONDS_PER_ARC, info.seconds_per_arc or 0.0)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -21,9 +22,18 @@ from capreq.allocate._solvers import highs_threads, quiet_banner
 VIOLATION = 1e-3
 
 
+@dataclass(frozen=True)
+class CutRounds:
+    """What the root cut loop did."""
+
+    added: int  # cuts added to the model
+    rounds: int  # LPs solved
+    root_lp_bound: float  # the last optimal LP's objective (NaN when none was optimal)
+
+
 def add_subtour_cuts(
     problem: AllocationProblem, m: Milp, threads: int, seconds: float, rounds: int = 30
-) -> dict:
+) -> CutRounds:
     """Solve the LP, add every violated cut, repeat; returns counts and the last LP bound."""
     pulp = import_pulp()
     deadline = time.perf_counter() + seconds
@@ -41,7 +51,7 @@ def add_subtour_cuts(
             break
     for var in m.lp.variables():  # the LP values must not pose as a MIP start
         var.varValue = None
-    return {"subtour_cuts": added, "cut_rounds": done, "root_lp_bound": bound}
+    return CutRounds(added, done, bound)
 
 
 def _separate(problem: AllocationProblem, m: Milp, offset: int) -> int:

@@ -9,16 +9,17 @@ import numpy as np
 
 from capreq.allocate._bounds import make_bounds
 from capreq.allocate._exact._arc import build_arc
-from capreq.allocate._exact._clock import BUILD_SECONDS_PER_ARC, model_arcs, note_build
+from capreq.allocate._exact._clock import build_estimate, note_build
 from capreq.allocate._exact._cuts import add_subtour_cuts
 from capreq.allocate._problem import AllocationProblem
+from capreq.allocate._solve_info import SolveInfo
 from capreq.allocate._solvers import run
 from capreq.allocate._teams import Preprocessed
 from capreq.status import SolverStatus
 
 
 def energy_lower_bound(
-    problem: AllocationProblem, pre: Preprocessed, solver: str, threads: int, seconds: float, info: dict
+    problem: AllocationProblem, pre: Preprocessed, solver: str, threads: int, seconds: float, info: SolveInfo
 ) -> float | None:
     """A proved lower bound on any plan's energy: the arc model solved for energy alone, briefly.
 
@@ -28,11 +29,11 @@ def energy_lower_bound(
     """
     if problem.time_weight <= 0 or problem.energy_weight <= 0 or not problem.travel_energy.any():
         return None  # nothing to gain (and an all-zero energy objective is an empty expression)
-    if "energy_lower_bound" in info:  # the agent-layer re-solve reuses the first solve's bound
-        return info["energy_lower_bound"]
+    if info.energy_lower_bound is not None:  # the agent-layer re-solve reuses the first solve's bound
+        return info.energy_lower_bound
     began = time.perf_counter()
-    if info.get("seconds_per_arc", BUILD_SECONDS_PER_ARC) * model_arcs(pre) > 0.5 * seconds:
-        info["energy_bound"] = "skipped: the model would take too long to build"
+    if build_estimate(pre, info) > 0.5 * seconds:
+        info.energy_bound = "skipped: the model would take too long to build"
         return None
     energy_only = dataclasses.replace(problem, time_weight=0.0)
     m = build_arc(energy_only, pre, make_bounds(energy_only, pre, None), agent_layer=False)
@@ -40,7 +41,7 @@ def energy_lower_bound(
     budget = min(0.1 * seconds, 6.0)
     add_subtour_cuts(energy_only, m, threads, 0.3 * budget)
     outcome = run(m.lp, solver, max(1.0, budget - (time.perf_counter() - began)), threads, warm=False)
-    info["energy_bound_seconds"] = time.perf_counter() - began
+    info.energy_bound_seconds = time.perf_counter() - began
     bound = (
         outcome.bound
         if np.isfinite(outcome.bound)
@@ -50,5 +51,5 @@ def energy_lower_bound(
         return None
     # the objective was C_d * energy; the margin covers the solver's relative gap tolerance
     energy = float(bound) / problem.energy_weight * (1 - 2e-6)
-    info["energy_lower_bound"] = energy
+    info.energy_lower_bound = energy
     return energy
