@@ -1,4 +1,4 @@
-"""solve_allocation: preprocess, heuristic plan, MILP (paper or strong), decode, check, fall back."""
+"""solve_allocation: preprocess, plan search, the formulation's exact solve, then the better plan."""
 
 from __future__ import annotations
 
@@ -86,7 +86,7 @@ def solve_allocation(
     -------
     AllocationResult
         The plan (status OPTIMAL or FEASIBLE), or none (INFEASIBLE, NO_SOLUTION) with the reason in
-        `message`; `info` holds the diagnostics of the solve.
+        `message`; `info` (a `SolveInfo`) holds the diagnostics of the solve.
 
     Raises
     ------
@@ -148,7 +148,7 @@ def solve_allocation(
         outcome = SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), floor_bound, 0.0)
         return _result(problem, solver, formulation, outcome, None, best, began, info)
     if formulation == "strong":
-        decomposed = solve_strong(
+        swept = solve_strong(
             problem,
             pre,
             best,
@@ -158,8 +158,8 @@ def solve_allocation(
             info,
             rng=np.random.default_rng([seed, 1]),
         )
-        if decomposed is not None:
-            return _result(problem, solver, formulation, *decomposed, best, began, info)
+        if swept is not None:
+            return _result(problem, solver, formulation, *swept, best, began, info)
     if not _fits(problem, pre, began, time_limit_s, info):
         outcome = SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), float("nan"), 0.0)
         return _result(problem, solver, formulation, outcome, None, best, began, info)
@@ -208,7 +208,7 @@ def _local_search(
     seed: int,
     info: SolveInfo,
 ) -> tuple[list[Route], Schedule] | None:
-    """The heuristic plan improved by ruin and recreate (capreq.allocate._local), when it is better."""
+    """The heuristic plan improved by ruin and recreate (capreq.allocate._search), when it is better."""
     began = time.perf_counter()
     found = improve(problem, pre, best[0] if best else [], deadline, np.random.default_rng([seed, 2]))
     found = _admissible(problem, *found) if found is not None else None

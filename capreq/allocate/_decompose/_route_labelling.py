@@ -1,6 +1,6 @@
 """Dominant single-agent routes by labelling: the relaxation's columns without listing every order.
 
-The route relaxation (capreq.allocate.sweep) ignores synchronisation, so of all orders of the same
+The route relaxation (_makespan_sweep) ignores synchronisation, so of all orders of the same
 tasks it only needs those no other order beats on both energy and fit (`dominant_orders`). Listing
 every order first is what ran out at 20 tasks: millions of routes within the horizon. Here routes grow
 one task at a time, layer by layer, as labels (visited set, last task, start time there, energy spent,
@@ -350,7 +350,7 @@ def _close(
         return []
     table = pd.concat(rows, ignore_index=True).sort_values(["mask", "energy", "need"], kind="stable")
     # Pareto on (energy, need) per task set: sorted by energy, keep a route only if it needs less
-    # than every cheaper one (the same rule as routes.dominant_orders)
+    # than every cheaper one (the same rule as _columns.dominant_orders)
     best_before = table.groupby("mask")["need"].cummin().groupby(table["mask"]).shift(fill_value=np.inf)
     kept = table[table["need"] < best_before - TOL]
     paths = _paths(layers, kept["depth"].to_numpy(), kept["index"].to_numpy())
