@@ -1,23 +1,17 @@
-"""Allocation: tiny known-answer problems on every installed solver, infeasibility, checker, decoding."""
+"""Allocation: tiny known-answer problems on every installed solver, infeasibility, and the formulations."""
 
 from __future__ import annotations
 
 import dataclasses
-import graphlib
-import itertools
+import json
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
-from capreq.allocate import AllocationProblem, check_plan, solve_allocation
-from capreq.allocate._bounds import energy_floor
-from capreq.allocate._exact import energy_lower_bound
-from capreq.allocate._plans import decompose_flow, schedule
-from capreq.allocate._problem import AllocationResult
-from capreq.allocate._search import heuristic_plan
-from capreq.allocate._solve_info import SolveInfo
-from capreq.allocate._teams import preprocess
+from capreq.allocate import check_plan, solve_allocation
 from capreq.bench.allocate import random_instance
+from capreq.cli import app
 from capreq.errors import DataError, InfeasibleError
 from tests.allocate.helpers import SOLVERS, line_problem
 
@@ -134,62 +128,11 @@ def test_bad_input_is_named(field: str, value: np.ndarray, match: str) -> None:
         dataclasses.replace(base, **{field: value})
 
 
-def test_checker_catches_broken_plans() -> None:
-    """Each hand-made fault is reported: team, route end, timing, energy, objective, fleet."""
-    problem = line_problem([10.0, 20.0], [1.0, 1.0], [1], [1.0], [1.0], limit=45.0)
-    good = solve_allocation(problem, solver="cbc", time_limit_s=10)
-    assert check_plan(problem, good) == []
-    faults = {
-        "team": dataclasses.replace(good, teams=np.array([[0, 1]])),
-        "must run from s": dataclasses.replace(good, routes=[(0, [2, 0, 1])]),
-        "arrives at": dataclasses.replace(good, start_times=np.array([5.0, 25.0])),
-        "objective": dataclasses.replace(good, objective=good.objective + 1),
-        "fleet has 1": dataclasses.replace(good, routes=[(0, [2, 0, 3]), (0, [2, 1, 3])]),
-    }
-    for needle, broken in faults.items():
-        assert any(needle in issue for issue in check_plan(problem, broken)), needle
-    tight = dataclasses.replace(problem, energy_limit=np.array([35.0]))
-    assert any("energy" in issue for issue in check_plan(tight, good))
-
-
-def test_decode_round_trip() -> None:
-    """Routes -> integer flow -> decomposed routes carry the same flow, teams and energy."""
-    problem = line_problem([10.0, 20.0, 30.0], [1.0, 2.0, 1.0], [3], [1.0], [1.0])
-
-    def as_flow(routes: list) -> np.ndarray:
-        flow = np.zeros((1, 5, 5))
-        for k, path in routes:
-            for a, b in itertools.pairwise(path):
-                flow[k, a, b] += 1
-        return flow
-
-    routes = [(0, [3, 0, 1, 4]), (0, [3, 1, 2, 4])]
-    decoded = decompose_flow(problem, as_flow(routes))
-    assert len(decoded) == 2 and all(p[0] == 3 and p[-1] == 4 for _, p in decoded)
-    assert np.array_equal(as_flow(decoded), as_flow(routes))
-    before, after = schedule(problem, routes), schedule(problem, decoded)
-    assert np.array_equal(before.teams, after.teams) and after.energy == pytest.approx(before.energy)
-    single = [(0, [3, 2, 0, 4])]
-    assert decompose_flow(problem, as_flow(single)) == single
-
-
-def test_heuristic_plan_passes_the_checker() -> None:
-    """The greedy + local-search plan of a 12-task bench instance is sound."""
-    problem = random_instance(12, 0)
-    plan = heuristic_plan(problem, preprocess(problem), seconds=0.5)
-    assert plan is not None
-    result = AllocationResult(
-        "feasible",
-        plan.plan.objective,
-        np.nan,
-        np.nan,
-        0.0,
-        plan.plan.teams,
-        plan.routes,
-        plan.plan.start_times,
-        plan.plan.makespan,
-        plan.plan.energy,
-    )
+def test_time_limit_without_solution_returns_heuristic_plan() -> None:
+    """A 1 s limit on a 20-task instance still returns a checked plan with status feasible."""
+    problem = random_instance(20, 0)
+    result = solve_allocation(problem, solver="cbc", time_limit_s=1.0, formulation="paper")
+    assert result.status in ("feasible", "optimal")
     assert check_plan(problem, result) == []
 
 
@@ -205,83 +148,37 @@ def test_paper_and_default_agree_on_small_instances(solver: str, seed: int) -> N
     assert check_plan(problem, strong) == [] and check_plan(problem, paper) == []
 
 
-def test_energy_bound_lies_between_the_single_task_floor_and_the_optimal_plan() -> None:
-    """The energy-only solve bounds every plan's energy from below, and beats the one-task floor."""
-    problem = random_instance(4, 0)
-    pre = preprocess(problem)
-    info = SolveInfo()
-    bound = energy_lower_bound(problem, pre, "highs", 2, 20.0, info)
-    best = solve_allocation(problem, time_limit_s=30)
-    assert best.status == "optimal"
-    assert energy_floor(problem, pre) < bound <= best.energy + 1e-6
-    assert info.energy_lower_bound == bound
-
-
-def test_time_limit_without_solution_returns_heuristic_plan() -> None:
-    """A 1 s limit on a 20-task instance still returns a checked plan with status feasible."""
-    problem = random_instance(20, 0)
-    result = solve_allocation(problem, solver="cbc", time_limit_s=1.0, formulation="paper")
-    assert result.status in ("feasible", "optimal")
-    assert check_plan(problem, result) == []
-
-
-def cheapest_routes(problem: AllocationProblem) -> float:
-    """Least total energy of one type's agents, by brute force over every route of every agent.
-
-    Each agent takes an ordered subset of the tasks within its battery; the routes together must
-    give each task its team (needs are agent counts here) without agents waiting on each other in
-    a cycle. Only for tiny instances with time_weight 0 and one capability of 1 per agent.
-    """
-    s, u, tasks = problem.start, problem.terminal, range(problem.n_tasks)
-    routes = [
-        [s, *order, u] for k in range(problem.n_tasks + 1) for order in itertools.permutations(tasks, k)
-    ]
-    energy = {tuple(r): sum(problem.travel_energy[0, a, b] for a, b in itertools.pairwise(r)) for r in routes}
-    usable = [r for r in routes if energy[tuple(r)] <= problem.energy_limit[0] * (1 + 1e-9)]
-    need = problem.requirements[0]
-    best = np.inf
-    for combo in itertools.combinations_with_replacement(usable, int(problem.fleet[0])):
-        visits = np.zeros(problem.n_tasks)
-        for r in combo:
-            visits[r[1:-1]] += 1
-        if np.any(visits < need) or sum(energy[tuple(r)] for r in combo) >= best:
-            continue
-        order = graphlib.TopologicalSorter({b: {a} for r in combo for a, b in itertools.pairwise(r[1:-1])})
-        try:
-            order.prepare()
-        except graphlib.CycleError:
-            continue
-        best = sum(energy[tuple(r)] for r in combo)
-    return float(best)
-
-
-def test_agent_layer_when_the_relaxed_energy_row_is_not_enough() -> None:
-    """A fleet of 3 with tight batteries: the type-level flow has no per-agent split, so the agent
-    layer is added; its optimum is the cheapest of all ways to route three agents (brute force)."""
-    pts = np.array([[-4.768, -4.03], [6.285, -8.162], [2.002, 4.571], [-6.242, -8.897]])
-    nodes = np.vstack([pts, [[0.0, 0.0]], [[0.0, 0.0]]])
-    dist = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1)[None]
-    problem = AllocationProblem(
-        np.ones((1, 1)),
-        np.array([[2.0, 1.0, 1.0, 2.0]]),
-        np.array([3]),
-        dist,
-        np.ones((1, 4)),
-        dist,
-        np.array([29.07]),
-        energy_weight=1.0,
-        time_weight=0.0,
-    )
-    strong = solve_allocation(problem, time_limit_s=30)
-    assert strong.info.agent_layer is True
-    assert strong.status == "optimal"
-    assert strong.objective == pytest.approx(cheapest_routes(problem), abs=2e-2)
-    assert check_plan(problem, strong) == []
-
-
 def test_heuristic_plan_over_the_type_energy_limit_is_not_returned() -> None:
     """The paper's type-level energy on a 4-task instance is infeasible: say so, return no plan."""
     problem = dataclasses.replace(random_instance(4, 0), energy_model="type")
     result = solve_allocation(problem, time_limit_s=10)
     assert result.status == "infeasible" and not result.routes
     assert "energy" in result.message
+
+
+def test_bench_command_writes_every_formulation_it_was_asked_for(tmp_path) -> None:
+    """`capreq bench allocate --formulations arc,strong` writes both, checked; an unknown one is named."""
+    out = tmp_path / "allocate.json"
+    args = [
+        "bench",
+        "allocate",
+        "--sizes",
+        "3",
+        "--seeds",
+        "1",
+        "--time-limit",
+        "10",
+        "--formulations",
+        "arc,strong",
+        "--out",
+        str(out),
+    ]
+    done = CliRunner().invoke(app, args)
+    assert done.exit_code == 0, done.output
+    runs = json.loads(out.read_text())["runs"]
+    assert {(r["instance"], r["formulation"]) for r in runs} == {
+        (name, form) for name in ("case_study", "random3_s0") for form in ("arc", "strong")
+    }
+    assert all(r["checked"] and r["status"] == "optimal" for r in runs)
+    bad = CliRunner().invoke(app, [*args[:-4], "--formulations", "fast", "--out", str(out)])
+    assert bad.exit_code != 0 and "--formulations" in bad.output and "'fast'" in bad.output

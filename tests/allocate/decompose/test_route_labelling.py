@@ -1,35 +1,21 @@
-"""Dominant routes by labelling, the LP sweep and its integer refinement: same routes as listing every
-order, valid bounds."""
+"""Dominant routes by labelling: the same routes as listing every order and keeping the dominant ones."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
-from capreq.allocate._bounds import make_bounds, makespan_floor
+from capreq.allocate._bounds import make_bounds
 from capreq.allocate._decompose import (
-    RouteRelaxation,
     dominant_orders,
     dominant_routes,
     dominant_routes_within,
     enumerate_routes,
-    refine,
-    sweep,
 )
 from capreq.allocate._exact import edges
-from capreq.allocate._search import heuristic_plan
 from capreq.allocate._teams import preprocess
 from capreq.bench.allocate import case_study, random_instance
+from tests.allocate.decompose.helpers import greedy_setup
 from tests.allocate.helpers import line_problem
-
-
-def _setup(problem):
-    """Preprocessing, bounds from the greedy plan, and the allowed edges per type."""
-    pre = preprocess(problem)
-    start = heuristic_plan(problem, pre, rng=np.random.default_rng(0))
-    bounds = make_bounds(problem, pre, start.plan.objective)
-    allowed = [set(edges(problem, pre, bounds, k)) for k in range(problem.n_types)]
-    return pre, bounds, allowed, start.plan.objective
 
 
 def _key(column):
@@ -42,7 +28,7 @@ def test_labelling_keeps_exactly_the_dominant_orders(tasks: int, seed: int) -> N
     """The labelled routes equal dominant_orders over every listed order, on the case study and
     random instances."""
     problem = case_study() if tasks == 0 else random_instance(tasks, seed)
-    pre, bounds, allowed, _ = _setup(problem)
+    pre, bounds, allowed, _ = greedy_setup(problem)
     listed = enumerate_routes(
         problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed, limit=1_000_000
     )
@@ -68,94 +54,16 @@ def test_labelling_on_a_line_keeps_the_cheaper_order() -> None:
 def test_labelling_stops_past_its_limit() -> None:
     """More labels than the limit: None (the caller tries a shorter horizon), not a partial list."""
     problem = random_instance(8, 0)
-    pre, bounds, allowed, _ = _setup(problem)
+    pre, bounds, allowed, _ = greedy_setup(problem)
     labelled = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed, limit=10)
     assert labelled is None
-
-
-def test_lp_integer_and_refined_sweeps_never_claim_more_than_the_relaxation() -> None:
-    """Swept as LPs, as integer programs, or as LPs refined by integer solves (which only raise
-    bounds), no interval claims more at a makespan t than the integer relaxation's C_d E(t) + C_t t
-    (what any plan of makespan t costs at least); a makespan no interval covers is one at which the
-    relaxation has no solution."""
-    problem = random_instance(7, 1)
-    pre, bounds, allowed, incumbent = _setup(problem)
-    columns = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
-    floor = makespan_floor(problem, bounds)
-    relaxation = RouteRelaxation(problem, pre, bounds, columns, 1)
-    swept = {
-        integer: sweep(
-            RouteRelaxation(problem, pre, bounds, columns, 1, integer=integer),
-            bounds.horizon,
-            floor,
-            incumbent,
-            30.0,
-        )
-        for integer in (True, False)
-    }
-    assert not swept[False].proposals  # an LP step has no routes to propose
-    assert swept[True].proposals
-    refined = sweep(relaxation, bounds.horizon, floor, incumbent, 30.0)
-    lp_bounds = [iv.bound for iv in refined.intervals]
-    proposals = refine(relaxation, refined.intervals, incumbent, 30.0)
-    assert proposals
-    assert all(iv.bound >= before - 1e-9 for iv, before in zip(refined.intervals, lp_bounds, strict=True))
-    swept["refined"] = refined
-
-    def bound_at(kind: bool | str, makespan: float) -> float:
-        cover = [iv.bound for iv in swept[kind].intervals if iv.low - 1e-9 <= makespan <= iv.high + 1e-9]
-        if not cover:
-            assert relaxation.integer_twin().solve(makespan, 10.0)[0] == "infeasible", makespan
-            return np.inf
-        return max(cover)
-
-    for makespan in np.linspace(floor, bounds.horizon, 25):
-        state, energy, _, _ = relaxation.integer_twin().solve(makespan, 10.0)
-        least = (
-            np.inf if state != "optimal" else problem.energy_weight * energy + problem.time_weight * makespan
-        )
-        for kind in (True, False, "refined"):
-            assert bound_at(kind, makespan) <= least + 1e-6
-
-
-def test_restricted_integer_proposal_gives_routes_that_cover_every_team() -> None:
-    """propose() over the 40 routes of least reduced cost returns routes whose type counts meet some
-    team of every task."""
-    problem = random_instance(7, 1)
-    pre, bounds, allowed, _ = _setup(problem)
-    columns = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
-    relaxation = RouteRelaxation(problem, pre, bounds, columns, 1)
-    routes = relaxation.propose(bounds.horizon, seconds=10.0, keep=40)
-    assert routes
-    counts = np.zeros((problem.n_types, problem.n_tasks), dtype=int)
-    for k, path in routes:
-        for task in path[1:-1]:
-            counts[k, task] += 1
-    for task in range(problem.n_tasks):
-        assert any((counts[:, task] >= team).all() for team in pre.teams[task]), f"task {task} uncovered"
-
-
-def test_lp_steps_keep_their_time_limit_after_many_solves() -> None:
-    """HiGHS holds an LP to its time limit on the model's total run time: after more than 0.2 s of
-    earlier solves, a 0.2 s step must still solve (it stopped at once before the offset)."""
-    problem = random_instance(7, 1)
-    pre, bounds, allowed, _ = _setup(problem)
-    columns = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
-    relaxation = RouteRelaxation(problem, pre, bounds, columns, 1)
-    deadlines = np.linspace(bounds.horizon, 0.9 * bounds.horizon, 7)
-    solves = 0
-    while relaxation.highs.getRunTime() < 0.25 and solves < 20_000:
-        assert relaxation.solve(deadlines[solves % 7], 0.2)[0] == "optimal"
-        solves += 1
-    assert relaxation.highs.getRunTime() >= 0.25
-    assert relaxation.solve(bounds.horizon, 0.2)[0] == "optimal"
 
 
 def test_labelling_lowers_its_horizon_to_fit_the_limit() -> None:
     """Past the limit the horizon drops; what is left is exactly the labelling at the lower horizon,
     and a floor above every feasible horizon gives None."""
     problem = random_instance(10, 2)
-    pre, bounds, allowed, _ = _setup(problem)
+    pre, bounds, allowed, _ = greedy_setup(problem)
     full = dominant_routes(problem, pre, bounds.horizon, bounds.earliest, bounds.tail, allowed)
     assert full is not None
     found = dominant_routes_within(

@@ -355,3 +355,21 @@ def test_one_corruption_fails_the_check(solved, which: int, kind: str, pick: int
         kind = "team"  # every team has one agent: no smaller cap exists
     bad_problem, bad_plan = corrupt(problem, plan, kind, pick, size)
     assert check_plan(bad_problem, bad_plan) != [], kind
+
+
+def test_checker_catches_broken_plans() -> None:
+    """Each hand-made fault is reported: team, route end, timing, energy, objective, fleet."""
+    problem = line_problem([10.0, 20.0], [1.0, 1.0], [1], [1.0], [1.0], limit=45.0)
+    good = solve_allocation(problem, solver="cbc", time_limit_s=10)
+    assert check_plan(problem, good) == []
+    faults = {
+        "team": dataclasses.replace(good, teams=np.array([[0, 1]])),
+        "must run from s": dataclasses.replace(good, routes=[(0, [2, 0, 1])]),
+        "arrives at": dataclasses.replace(good, start_times=np.array([5.0, 25.0])),
+        "objective": dataclasses.replace(good, objective=good.objective + 1),
+        "fleet has 1": dataclasses.replace(good, routes=[(0, [2, 0, 3]), (0, [2, 1, 3])]),
+    }
+    for needle, broken in faults.items():
+        assert any(needle in issue for issue in check_plan(problem, broken)), needle
+    tight = dataclasses.replace(problem, energy_limit=np.array([35.0]))
+    assert any("energy" in issue for issue in check_plan(tight, good))

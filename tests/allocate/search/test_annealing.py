@@ -1,4 +1,4 @@
-"""The greedy insertion and the annealing on its task order."""
+"""The annealing on the task order: deterministic, no worse than its seed orders, sound plans."""
 
 from __future__ import annotations
 
@@ -7,27 +7,13 @@ import dataclasses
 import numpy as np
 import pytest
 
+from capreq.allocate import check_plan
 from capreq.allocate._plans import schedule
+from capreq.allocate._problem import AllocationResult
 from capreq.allocate._search import Greedy, heuristic_plan
 from capreq.allocate._search._annealing import _seed_orders
 from capreq.allocate._teams import preprocess
 from capreq.bench.allocate import random_instance
-from tests.allocate.helpers import line_problem
-
-
-def test_greedy_on_a_line_sends_one_agent_through_both_tasks() -> None:
-    """Two tasks at 10 m and 20 m, one agent: it serves them in the given order and comes home."""
-    problem = line_problem([10.0, 20.0], [1.0, 1.0], [1], [1.0], [1.0])
-    greedy = Greedy(problem, preprocess(problem))
-    s, u = problem.start, problem.terminal
-    assert greedy.plan([0, 1]) == [(0, [s, 0, 1, u])]
-    assert greedy.plan([1, 0]) == [(0, [s, 1, 0, u])]
-
-
-def test_greedy_respects_the_battery() -> None:
-    """A battery too small to chain both tasks makes the greedy fail rather than overrun it."""
-    problem = line_problem([10.0, -10.0], [1.0, 1.0], [1], [1.0], [1.0], limit=39.0)
-    assert Greedy(problem, preprocess(problem)).plan([0, 1]) is None
 
 
 @pytest.mark.parametrize("energy_model", ["agent", "type"])
@@ -57,3 +43,23 @@ def test_annealing_stops_at_its_move_budget() -> None:
     plan = heuristic_plan(problem, pre, rng=np.random.default_rng(0), max_evaluations=40)
     assert plan is not None
     assert plan.evaluations == len(_seed_orders(problem, pre)) + 40
+
+
+def test_heuristic_plan_passes_the_checker() -> None:
+    """The greedy + local-search plan of a 12-task bench instance is sound."""
+    problem = random_instance(12, 0)
+    plan = heuristic_plan(problem, preprocess(problem), seconds=0.5)
+    assert plan is not None
+    result = AllocationResult(
+        "feasible",
+        plan.plan.objective,
+        np.nan,
+        np.nan,
+        0.0,
+        plan.plan.teams,
+        plan.routes,
+        plan.plan.start_times,
+        plan.plan.makespan,
+        plan.plan.energy,
+    )
+    assert check_plan(problem, result) == []
