@@ -3,8 +3,13 @@
 `build_problem` turns an experiment config and a learned model into an `AllocationProblem`;
 `solve_allocation` solves it (formulation "strong": a makespan sweep over a route relaxation plus
 exact windows; "arc": one tightened MILP; "paper": the paper's model) into a solver-neutral
-`AllocationResult`; `check_plan` re-checks a plan against every rule, independently of the solver.
-See docs/allocation.md.
+`AllocationResult` (its `info` a `SolveInfo`); `check_plan` re-checks a plan against every rule,
+independently of the solver. See docs/allocation.md.
+
+Behind the API, by role: `_exact` (the "paper" and "arc" models, root cuts, the energy-only bound,
+the build clock), `_decompose` (the "strong" formulation: makespan sweep, route labelling and
+columns, repair, exact windows), `_search` (greedy, annealing, plan-level LNS), `_bounds` (the
+horizon and one module per bound) and `_plans` (decoding, the earliest schedule, the checker).
 """
 
 from __future__ import annotations

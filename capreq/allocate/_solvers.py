@@ -177,7 +177,7 @@ class _HighsWithStart:
     @staticmethod
     def _set_start(lp: Any) -> None:
         """Hand every variable's initial value to HiGHS as a MIP start."""
-        import highspy
+        import highspy  # the solver stack loads on first use, not with capreq.allocate
 
         variables = lp.variables()
         solution = highspy.HighsSolution()
@@ -188,7 +188,7 @@ class _HighsWithStart:
 
 def _run_highs(lp: Any, time_limit_s: float, threads: int, warm: bool, gap_rel: float) -> SolveOutcome:
     """HiGHS in this process via highspy (pinned thread count, MIP start, dual bound)."""
-    import highspy
+    import highspy  # the solver stack loads on first use, not with capreq.allocate
 
     pulp = import_pulp()
     began = time.perf_counter()

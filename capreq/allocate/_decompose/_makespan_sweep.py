@@ -68,7 +68,7 @@ class RouteRelaxation:
         integer: bool = False,
     ) -> None:
         """Build the HiGHS model (an LP unless `integer`) once; solve() only changes column bounds."""
-        import highspy
+        import highspy  # the solver stack loads on first use, not with capreq.allocate
 
         self.problem, self.pre, self.bounds, self.columns = problem, pre, bounds, columns
         self.threads, self.integer = threads, integer
@@ -86,7 +86,7 @@ class RouteRelaxation:
 
     def _build(self, pre: Preprocessed, bounds: Bounds) -> np.ndarray:
         """Columns (routes, then team choices) and the choice, cover and fleet rows; the team needs."""
-        import highspy
+        import highspy  # the solver stack loads on first use, not with capreq.allocate
 
         problem, h = self.problem, self.highs
         n_routes = len(self.columns)
@@ -134,7 +134,7 @@ class RouteRelaxation:
         column it uses. The integer program also gives routes, and its dual bound when the time runs
         out.
         """
-        import highspy
+        import highspy  # the solver stack loads on first use, not with capreq.allocate
 
         h, problem = self.highs, self.problem
         self._deadline(deadline)
