@@ -3,14 +3,18 @@
 `build_problem` turns an experiment config and a learned model into an `AllocationProblem`;
 `solve_allocation` solves it (formulation "strong": a makespan sweep over a route relaxation plus
 exact windows; "arc": one tightened MILP; "paper": the paper's model) into a solver-neutral
-`AllocationResult`; `check_plan` re-checks a plan against every rule, independently of the solver.
-See docs/allocation.md.
+`AllocationResult` (its `info` a `SolveInfo`); `check_plan` re-checks a plan against every rule,
+independently of the solver. See docs/allocation.md.
+
+Behind the API, by role: `_exact` (the "paper" and "arc" models, root cuts, the energy-only bound,
+the build clock), `_decompose` (the "strong" formulation: makespan sweep, route labelling and
+columns, repair, exact windows), `_search` (greedy, annealing, plan-level LNS), `_bounds` (the
+horizon and one module per bound) and `_plans` (decoding, the earliest schedule, the checker).
 """
 
 from __future__ import annotations
 
-from capreq.allocate._check import check_plan
-from capreq.allocate._decode import next_legs, precedence_order
+from capreq.allocate._plans import check_plan, next_legs, precedence_order
 from capreq.allocate._policy import (
     POLICIES,
     PolicyInfeasibleError,
@@ -34,6 +38,7 @@ from capreq.allocate._scenario import (
     schedule_table,
 )
 from capreq.allocate._solve import DEFAULT_FORMULATION, FORMULATIONS, Formulation, solve_allocation
+from capreq.allocate._solve_info import SolveInfo
 from capreq.allocate._solvers import SOLVERS, SolveOutcome, available_solvers
 
 __all__ = [
@@ -51,6 +56,7 @@ __all__ = [
     "PolicyInfeasibleError",
     "Scenario",
     "ScenarioConfig",
+    "SolveInfo",
     "SolveOutcome",
     "TeamPolicy",
     "apply_team_policy",
