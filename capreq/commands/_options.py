@@ -5,8 +5,9 @@ capreq.config loads no pandas, so these import it at the top: building the comma
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -20,13 +21,21 @@ SET_OPTION = typer.Option(
 )
 
 
-def load_with_overrides(config_path: Path, sets: Sequence[str] | None = ()) -> ExperimentConfig:
+def load_with_overrides(
+    config_path: Path, sets: Sequence[str] | None = (), options: Mapping[str, Any] | None = None
+) -> ExperimentConfig:
     """The config at `config_path` with `--set key.path=value` overrides applied and validated.
+
+    `options` are a command's own options as dotted overrides with typed values (e.g.
+    ``{"sim.log_traces": False}`` for --no-logs); they are set after the --set ones, so an option
+    given on the command line wins, and the config validates them as it validates --set.
 
     Examples
     --------
     >>> config = load_with_overrides(Path("configs/paper_case_study.yaml"), ["seed=7", "sim.trials=3"])
     >>> config.seed, config.sim.trials
     (7, 3)
+    >>> load_with_overrides(Path("configs/paper_case_study.yaml"), ["seed=7"], {"seed": 8}).seed
+    8
     """
-    return load_config(config_path, parse_assignments(list(sets or ())))
+    return load_config(config_path, {**parse_assignments(list(sets or ())), **(options or {})})

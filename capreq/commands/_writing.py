@@ -1,0 +1,80 @@
+"""What every command that writes into an experiment folder shares: the lock, and Ctrl-C for trials.
+
+A command holds `capreq.pipeline.experiment_lock` while it writes, as `capreq run` does, so a second
+writer is refused with the holder's PID (an `ExperimentBusyError`: exit 2 at the CLI's boundary)
+before it writes anything. A command that runs trials also stops on Ctrl-C (SIGINT or SIGTERM):
+`capreq.pipeline.StopOnSignal` kills the sweep's worker processes at once, the finished trials stay
+on disk (the sweep writes each one atomically), and the command exits 130 with a line saying what was
+kept and how to resume. capreq.pipeline loads when the command runs, so `capreq --help` stays light.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import typer
+
+INTERRUPTED = 130  # the exit status of a command stopped by Ctrl-C, as `capreq run` (docs/errors.md)
+
+
+@contextmanager
+def experiment_writer(
+    exp_dir: Path, *, target: Path | None = None, trials_dir: Path | None = None
+) -> Iterator[Path]:
+    """Hold `exp_dir`'s lock for the block; with `trials_dir`, Ctrl-C stops the trials and exits 130.
+
+    Parameters
+    ----------
+    exp_dir : Path
+        The experiment folder (``config.experiment_dir()``).
+    target : Path, optional
+        The file the command writes, when the user may point it elsewhere (``--out``): outside
+        `exp_dir` the command writes nothing into the experiment, so it takes no lock.
+    trials_dir : Path, optional
+        The `trials.d` folder of the sweep the block runs; given, SIGINT and SIGTERM stop the
+        sweep's workers and end the command with status 130, naming how many trials are kept there.
+
+    Raises
+    ------
+    ExperimentBusyError
+        When another process holds the lock (the message names its PID).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp, experiment_writer(Path(tmp)) as folder:
+    ...     (folder / ".capreq.lock").exists()
+    True
+    """
+    from capreq.pipeline import StopOnSignal, experiment_lock, interrupted
+
+    if target is not None and not target.resolve().is_relative_to(exp_dir.resolve()):
+        yield exp_dir
+        return
+    with experiment_lock(exp_dir):
+        if trials_dir is None:
+            yield exp_dir
+            return
+        try:
+            with StopOnSignal():
+                yield exp_dir
+        except (Exception, KeyboardInterrupt) as exc:
+            # after the signal, an error from the stopped sweep (a broken pool) is part of the stop
+            if not (isinstance(exc, KeyboardInterrupt) or interrupted()):
+                raise
+            typer.secho(stopped_line(trials_dir), fg=typer.colors.YELLOW, err=True)
+            raise typer.Exit(INTERRUPTED) from None
+
+
+def stopped_line(trials_dir: Path) -> str:
+    """What an interrupted command kept and how to resume.
+
+    Examples
+    --------
+    >>> stopped_line(Path("data/nowhere/trials.d"))
+    'interrupted: 0 finished trials are kept in data/nowhere/trials.d/; run the same command to resume'
+    """
+    kept = sum(1 for _ in trials_dir.rglob("*.json")) if trials_dir.is_dir() else 0
+    return f"interrupted: {kept} finished trials are kept in {trials_dir}/; run the same command to resume"
