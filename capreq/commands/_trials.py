@@ -1,15 +1,23 @@
-"""CLI commands of the trials area: simulate, calibrate, casestudy, import-trials and bench sim."""
+"""CLI commands of the trials area: simulate, calibrate, casestudy, import-trials and bench sim.
+
+The library loads when a command runs (each imports it inside), so `capreq --help` stays light (no
+pandas). The commands that write into an experiment folder hold its lock while they write, and the
+ones that run trials stop on Ctrl-C with exit 130, keeping the finished trials
+(capreq/commands/_writing.py).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import typer
 
-from capreq.errors import CapreqError, DataError
+from capreq.commands._options import SET_OPTION, load_with_overrides
+from capreq.commands._writing import experiment_writer
+from capreq.errors import DataError
 
 if TYPE_CHECKING:  # annotations only; the command imports them when it runs
     import pandas as pd
@@ -22,7 +30,6 @@ CONFIG_ARG = typer.Argument(..., metavar="CONFIG", help="Experiment config (YAML
 @contextmanager
 def _progress_bar(label: str) -> Iterator[Callable[[int, int], None]]:
     """A rich progress bar fed by (done, total) callbacks."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
     with Progress(
@@ -36,21 +43,9 @@ def _progress_bar(label: str) -> Iterator[Callable[[int, int], None]]:
         yield update
 
 
-def _load(config_path: Path, sets: list[str] | None = None, logs: bool | None = None) -> ExperimentConfig:
-    """Load a config with --set key=value overrides (YAML values) and an optional --logs/--no-logs."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
-    from capreq.config import load_config, parse_assignments
-
-    overrides = parse_assignments(sets or [])
-    if logs is not None:
-        overrides["sim.log_traces"] = logs
-    return load_config(config_path, overrides)
-
-
-def _fail(exc: Exception) -> None:
-    """Print a named error and exit 2."""
-    typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
-    raise typer.Exit(2)
+def _logs(logs: bool | None) -> dict[str, Any]:
+    """--logs/--no-logs as a config override (none when not given: sim.log_traces decides)."""
+    return {} if logs is None else {"sim.log_traces": logs}
 
 
 def simulate_command(
@@ -59,18 +54,15 @@ def simulate_command(
     logs: bool | None = typer.Option(
         None, "--logs/--no-logs", help="Write MCAP traces (default: sim.log_traces)."
     ),
-    sets: list[str] = typer.Option([], "--set", help="Override a config field: key.path=value."),
+    sets: list[str] = SET_OPTION,
 ) -> None:
     """Sample teams and run every trial into data/<experiment>/ (resumes what is already there)."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.experiment import sample_and_simulate
 
-    try:
-        config = _load(config_path, sets, logs)
-        with _progress_bar("trials") as progress:
-            _, trials = sample_and_simulate(config, workers=workers, progress=progress)
-    except CapreqError as exc:
-        _fail(exc)
+    config = load_with_overrides(config_path, sets, _logs(logs))
+    exp_dir = config.experiment_dir()
+    with experiment_writer(exp_dir, trials_dir=exp_dir / "trials.d"), _progress_bar("trials") as progress:
+        _, trials = sample_and_simulate(config, workers=workers, progress=progress)
     summary = trials.groupby("task", sort=False).agg(
         teams=("team_id", "nunique"),
         trials=("trial", "size"),
@@ -92,16 +84,15 @@ def calibrate_command(
     share_min: float = typer.Option(0.2, help="Preferred lowest valid share of a task's teams."),
     share_max: float = typer.Option(0.9, help="Preferred highest valid share of a task's teams."),
     target_error: float = typer.Option(0.05, help="Error rate a threshold should keep the model within."),
-    sets: list[str] = typer.Option([], "--set", help="Override a config field: key.path=value."),
+    sets: list[str] = SET_OPTION,
 ) -> None:
     """Run every team of every task and print the per-task thresholds to put in the config."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.experiment import calibrate
     from capreq.io import write_json
 
-    try:
-        config = _load(config_path, sets)
-        out_dir = config.experiment_dir() / "calibration"
+    config = load_with_overrides(config_path, sets)
+    out_dir = config.experiment_dir() / "calibration"
+    with experiment_writer(config.experiment_dir(), trials_dir=out_dir / "trials.d"):
         with _progress_bar("calibration trials") as progress:
             result = calibrate(
                 config,
@@ -111,18 +102,15 @@ def calibrate_command(
                 target_error=target_error,
                 progress=progress,
             )
-    except CapreqError as exc:
-        _fail(exc)
-
-    write_json(
-        {
-            "thresholds": result.thresholds,
-            "table": result.table.to_dict(orient="records"),
-            "share_range": [share_min, share_max],
-            "target_error": target_error,
-        },
-        out_dir / "calibration.json",
-    )
+        write_json(
+            {
+                "thresholds": result.thresholds,
+                "table": result.table.to_dict(orient="records"),
+                "share_range": [share_min, share_max],
+                "target_error": target_error,
+            },
+            out_dir / "calibration.json",
+        )
     typer.echo(result.table.round(3).to_string(index=False))
     typer.echo("\nsuggested thresholds (tasks[*].threshold_s):")
     for task, value in result.thresholds.items():
@@ -136,18 +124,15 @@ def casestudy_command(
     config_path: Path = CONFIG_ARG,
     workers: int | None = typer.Option(None, help="Processes (default: sim.workers)."),
     logs: bool | None = typer.Option(None, "--logs/--no-logs", help="Write MCAP traces."),
-    sets: list[str] = typer.Option([], "--set", help="Override a config field: key.path=value."),
+    sets: list[str] = SET_OPTION,
 ) -> None:
     """Sample -> simulate -> label -> learn without Prefect; print the label table, A and b."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.experiment import matrix_tables, run_case_study
 
-    try:
-        config = _load(config_path, sets, logs)
-        with _progress_bar("trials") as progress:
-            study = run_case_study(config, workers=workers, progress=progress)
-    except CapreqError as exc:
-        _fail(exc)
+    config = load_with_overrides(config_path, sets, _logs(logs))
+    exp_dir = config.experiment_dir()
+    with experiment_writer(exp_dir, trials_dir=exp_dir / "trials.d"), _progress_bar("trials") as progress:
+        study = run_case_study(config, workers=workers, progress=progress)
     a_table, b_table = matrix_tables(study.model)
     scale_a = a_table.where(a_table > 0).min().replace(0, 1)  # the paper prints A in units of its smallest
     typer.echo("Task statistics and model error (paper Table III):")
@@ -169,16 +154,13 @@ def bench_sim_command(
     workers: int | None = typer.Option(None, help="Processes for the sweep (default: sim.workers)."),
     sweep: bool = typer.Option(True, help="Also time the whole case-study sweep."),
     out: Path = typer.Option(Path("data/bench/sim.json"), help="JSON output."),
+    sets: list[str] = SET_OPTION,
 ) -> None:
     """Trials/s with and without MCAP logs, bytes per trial, and the case-study sweep wall time."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.bench.sim import format_table, run_bench
 
-    try:
-        config = _load(config_path)
-        result = run_bench(config, n_trials=n_trials, workers=workers, sweep=sweep, out=out)
-    except CapreqError as exc:
-        _fail(exc)
+    config = load_with_overrides(config_path, sets)
+    result = run_bench(config, n_trials=n_trials, workers=workers, sweep=sweep, out=out)
     typer.echo(format_table(result))
     typer.echo(f"wrote {out}")
 
@@ -199,17 +181,16 @@ def import_trials_command(
         "--learn",
         help="Then label and learn: write labels, model and label table beside the trials and print A and b.",
     ),
+    sets: list[str] = SET_OPTION,
 ) -> None:
     """Import real trial results as the experiment's trials table (optionally label and learn)."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
-    from capreq.config import load_config
     from capreq.io import write_parquet
     from capreq.trials import import_trials, record_trials_source
 
-    try:
-        config = load_config(config_path)
-        table = import_trials(file, config, extra_columns=keep)
-        target = out or config.experiment_dir() / "trials.parquet"
+    config = load_with_overrides(config_path, sets)
+    table = import_trials(file, config, extra_columns=keep)
+    target = out or config.experiment_dir() / "trials.parquet"
+    with experiment_writer(config.experiment_dir(), target=target):
         if append and target.exists():
             from capreq.io import read_parquet
             from capreq.trials import append_trials
@@ -227,14 +208,10 @@ def import_trials_command(
         typer.echo(f"wrote {len(table)} trials to {target}")
         if learn:
             _learn_and_print(table, config, target.parent)
-    except CapreqError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
 
 
 def _learn_and_print(trials: pd.DataFrame, config: ExperimentConfig, exp_dir: Path) -> None:
     """Label and learn from imported trials; print the label table, A and b."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     import pandas as pd
 
     from capreq.experiment import label_and_learn
