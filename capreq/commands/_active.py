@@ -1,4 +1,9 @@
-"""CLI commands of active learning: `capreq labels-oc` (sequential labels) and `capreq bench active`."""
+"""CLI commands of active learning: `capreq labels-oc` (sequential labels) and `capreq bench active`.
+
+The library loads when a command runs (each imports it inside), so `capreq --help` stays light (no
+pandas).
+`capreq propose` writes into the experiment folder under its lock (capreq/commands/_writing.py).
+"""
 
 from __future__ import annotations
 
@@ -8,33 +13,28 @@ from pathlib import Path
 import typer
 
 from capreq.commands._learning import parse_int_list
-from capreq.errors import CapreqError
+from capreq.commands._options import SET_OPTION, load_with_overrides
+from capreq.commands._writing import experiment_writer
 
 
 def labels_oc_command(
     config_path: Path = typer.Argument(..., help="Experiment config (its labeling section and sim.trials)."),
     modes: str = typer.Option("none,curtail,sprt", help="Sequential modes to compare."),
     png: Path | None = typer.Option(None, help="Also draw the operating characteristic to this PNG."),
-    set_: list[str] = typer.Option(None, "--set", help="Override a config field: key=value (YAML)."),
+    set_: list[str] = SET_OPTION,
 ) -> None:
     """Exact acceptance probability and expected trials of each stopping rule vs the true success rate."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     import numpy as np
 
-    from capreq.config import load_config, parse_assignments
     from capreq.trials import StoppingRule, operating_characteristic
 
-    try:
-        config = load_config(config_path, parse_assignments(set_ or []))
-        p = np.round(np.arange(0.5, 1.0001, 0.05), 2)
-        tables = {}
-        for mode in [m.strip() for m in modes.split(",") if m.strip()]:
-            labeling = config.labeling.model_copy(update={"sequential": mode})
-            rule = StoppingRule.from_config(config.model_copy(update={"labeling": labeling}))
-            tables[mode] = operating_characteristic(rule, p)
-    except CapreqError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from exc
+    config = load_with_overrides(config_path, set_)
+    p = np.round(np.arange(0.5, 1.0001, 0.05), 2)
+    tables = {}
+    for mode in [m.strip() for m in modes.split(",") if m.strip()]:
+        labeling = config.labeling.model_copy(update={"sequential": mode})
+        rule = StoppingRule.from_config(config.model_copy(update={"labeling": labeling}))
+        tables[mode] = operating_characteristic(rule, p)
     header = " | ".join(f"{m} accept | {m} E[trials]" for m in tables)
     typer.echo(f"| p | {header} |\n|---|" + "---|---|" * len(tables))
     for i, value in enumerate(p):
@@ -60,20 +60,16 @@ def bench_active_command(
     """Labelled teams per task to reach <= 0.5 % error of the learned A, b: active vs random sampling."""
     from capreq.bench import active
 
-    try:
-        if case_study is not None:
-            active.run_case_study(case_study)
-            return
-        result = active.run(
-            parse_int_list(cases, "--cases") or list(range(8)),
-            seeds,
-            batch=batch,
-            max_per_task=max_per_task,
-            out=out,
-        )
-    except CapreqError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from exc
+    if case_study is not None:
+        active.run_case_study(case_study)
+        return
+    result = active.run(
+        parse_int_list(cases, "--cases") or list(range(8)),
+        seeds,
+        batch=batch,
+        max_per_task=max_per_task,
+        out=out,
+    )
     typer.echo(f"wrote {out} (mean ratio {result['mean_ratio']})")
 
 
@@ -81,26 +77,24 @@ def propose_command(
     config_path: Path = typer.Argument(..., help="Experiment config; its trials so far are the state."),
     n: int = typer.Option(10, "--n", min=1, help="Teams to propose."),
     out: Path | None = typer.Option(None, help="The CSV to write (default data/<experiment>/proposed.csv)."),
-    set_: list[str] = typer.Option(None, "--set", help="Override a config field: key=value (YAML)."),
+    set_: list[str] = SET_OPTION,
 ) -> None:
     """Write the next teams to try as a CSV in the import format, results left blank."""
-    from capreq.config import load_config, parse_assignments
     from capreq.experiment import propose_trials
     from capreq.io import read_parquet, write_with
 
-    try:
-        config = load_config(config_path, parse_assignments(set_ or []))
-        trials_path = config.experiment_dir() / "trials.parquet"
+    config = load_with_overrides(config_path, set_)
+    trials_path = config.experiment_dir() / "trials.parquet"
+    target = out or config.experiment_dir() / "proposed.csv"
+    with experiment_writer(config.experiment_dir(), target=target):
         trials = read_parquet(trials_path) if trials_path.exists() else None
         proposal = propose_trials(config, trials, n)
-    except CapreqError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from exc
-    if proposal.empty:
-        typer.echo("nothing is left to learn: every team of every task is labelled or implied by dominance")
-        return
-    target = out or config.experiment_dir() / "proposed.csv"
-    write_with(target, lambda handle: handle.write(proposal.to_csv(index=False).encode()))
+        if proposal.empty:
+            typer.echo(
+                "nothing is left to learn: every team of every task is labelled or implied by dominance"
+            )
+            return
+        write_with(target, lambda handle: handle.write(proposal.to_csv(index=False).encode()))
     typer.echo(proposal.groupby("task", sort=False)["team"].nunique().to_string())
     typer.echo(
         f"wrote {len(proposal)} trials of {proposal[['task', 'team']].drop_duplicates().shape[0]} teams "
