@@ -1,4 +1,9 @@
-"""CLI commands of the allocation area: `capreq allocate` and `capreq bench allocate`."""
+"""CLI commands of the allocation area: `capreq allocate` and `capreq bench allocate`.
+
+The library loads when a command runs (each imports it inside), so `capreq --help` stays light (no
+pandas). `capreq allocate` plans as the allocate stage does (`capreq.experiment.plan_with_policy`):
+its --solver, --time-limit, --formulation and --seed are config overrides, set after --set.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +15,8 @@ from typing import Any
 
 import typer
 
-from capreq.errors import CapreqError, ConfigError
+from capreq.commands._options import SET_OPTION, load_with_overrides
+from capreq.errors import ConfigError
 
 
 def allocate_command(
@@ -30,53 +36,32 @@ def allocate_command(
     seed: int = typer.Option(
         None, help="Seed of the plan's search and of the execution (default: the config's, as the pipeline)."
     ),
+    sets: list[str] = SET_OPTION,
 ) -> None:
     """Plan teams, routes and a schedule with the learned (or the paper's) model and print them."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from rich.console import Console
 
     from capreq.experiment import execute_plan
 
     console = Console()
-    try:
-        config, problem, result, model_source = _plan(
-            config_path, model, paper_tables, solver, time_limit, formulation, seed
-        )
-    except CapreqError as exc:
-        console.print(f"[red]error:[/red] {exc}")
-        raise typer.Exit(2) from None
+    options = _option_overrides(solver, time_limit, formulation, seed)
+    config, problem, result, model_source = _plan(config_path, sets, options, model, paper_tables)
     _print_plan(console, problem, result, model_source)
     if not result.has_plan:
         raise typer.Exit(1)
     if execute:
-        table, mission = execute_plan(config, problem, result, config.seed if seed is None else seed)
+        table, mission = execute_plan(config, problem, result, config.seed)
         _print_frame(console, "Execution in the simulator", table)
         console.print(
             f"mission completed at {mission:.1f} s; thresholds held: {int(table['met'].sum())}/{len(table)}"
         )
 
 
-def _plan(
-    config_path: Path,
-    model_path: Path | None,
-    paper_tables: bool,
-    solver: str | None,
-    time_limit: float | None,
-    formulation: str | None,
-    seed: int | None = None,
-) -> tuple[Any, Any, Any, str]:
-    """Load config and model, build the problem, solve it with the pipeline's seed unless told otherwise."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
-    from capreq.allocate import (
-        FORMULATIONS,
-        SOLVERS,
-        build_problem,
-        paper_model,
-        scenario_config,
-        solve_allocation,
-    )
-    from capreq.config import load_config
-    from capreq.model import CapabilityModel
+def _option_overrides(
+    solver: str | None, time_limit: float | None, formulation: str | None, seed: int | None
+) -> dict[str, Any]:
+    """The options given, as the config overrides they stand for; a bad value is a usage error."""
+    from capreq.allocate import FORMULATIONS, SOLVERS
 
     if solver is not None and solver not in SOLVERS:
         raise typer.BadParameter(
@@ -89,8 +74,37 @@ def _plan(
         )
     if time_limit is not None and not time_limit > 0:
         raise typer.BadParameter(f"must be > 0 seconds, got {time_limit:g}", param_hint="--time-limit")
-    config = load_config(config_path)
-    scen = scenario_config(config)
+    given = {
+        "allocation.solver": solver,
+        "allocation.time_limit_s": time_limit,
+        "allocation.formulation": formulation,
+        # the allocate stage seeds the plan's search with config.seed: plans tie (the case study has
+        # two at 1557.41) and the seed picks which one, so the same seed gives the pipeline's plan
+        "seed": seed,
+    }
+    return {key: value for key, value in given.items() if value is not None}
+
+
+def _plan(
+    config_path: Path,
+    sets: list[str],
+    options: dict[str, Any],
+    model_path: Path | None,
+    paper_tables: bool,
+) -> tuple[Any, Any, Any, str]:
+    """The config with --set and the options, the model, then the allocate stage's plan of them.
+
+    Returns the config, the problem (with the team policy's filter), the result and the model's
+    source for the first printed line.
+    """
+    from capreq.allocate import paper_model, scenario_config
+    from capreq.experiment import plan_with_policy, policy_inputs
+    from capreq.model import CapabilityModel
+
+    config = load_with_overrides(config_path, sets)
+    if config.allocation is not None:  # without the section the options would make one up: say it is missing
+        config = load_with_overrides(config_path, sets, options)
+    scenario_config(config)  # the allocation section's errors come before the model's, as in the stage
     if paper_tables and model_path is not None:
         raise ConfigError("give either --model or --paper-tables, not both")
     if paper_tables:
@@ -103,33 +117,16 @@ def _plan(
                 f"or pass --model / --paper-tables)"
             )
         model, source = CapabilityModel.from_json(path), str(path)
-    problem, _ = build_problem(config, model)
-    if scen.teams != "nominal":  # allocation.teams: a team policy (docs/uncertainty.md)
-        from capreq.allocate import apply_team_policy
-        from capreq.experiment import config_policy, policy_inputs
-
-        policy = config_policy(config, *policy_inputs(config))
-        problem, source = apply_team_policy(problem, policy), f"{source}; teams {policy.describe()}"
-    chosen = formulation or scen.formulation
-    if chosen not in FORMULATIONS:  # the config's is validated already: this narrows the type
-        raise ValueError(f"unknown formulation {chosen!r}; choose from {FORMULATIONS}")
-    if chosen == "paper" and scen.teams != "nominal":
-        raise ConfigError(f"allocation.teams: {scen.teams} needs formulation strong or arc, not paper")
-    result = solve_allocation(
-        problem,
-        solver=solver or scen.solver,
-        time_limit_s=time_limit if time_limit is not None else scen.time_limit_s,
-        formulation=chosen,
-        # the allocate stage seeds the search with config.seed: plans tie (the case study has two
-        # at 1557.41), and the seed picks which one, so the same seed gives the pipeline's plan
-        seed=config.seed if seed is None else seed,
-    )
+    # allocation.teams: the team policy, with the experiment's labels and bootstrap refits
+    labels, bootstrap = policy_inputs(config)
+    problem, result, report = plan_with_policy(config, model, labels=labels, bootstrap=bootstrap)
+    if report["policy"] != "nominal":
+        source = f"{source}; teams {report['description']}"
     return config, problem, result, source
 
 
 def _print_plan(console: Any, problem: Any, result: Any, source: str) -> None:
     """Teams, routes and schedule as rich tables, then the status line."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.allocate import check_plan, plan_tables, schedule_table
 
     console.print(
@@ -177,7 +174,6 @@ def status_lines(result: Any) -> list[str]:
 
 def _print_frame(console: Any, title: str, frame: Any) -> None:
     """A DataFrame as a rich table, as wide as its cells need (a narrow console cuts no names)."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from rich.measure import Measurement
     from rich.table import Table
 
@@ -220,7 +216,6 @@ def bench_allocate_command(
     ),
 ) -> None:
     """Time to optimal / gap at the limit: the plain paper model vs capreq's default, same run."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from rich.console import Console
 
     from capreq.allocate import FORMULATIONS

@@ -3,6 +3,7 @@ status line says who found the plan and who proved it."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -41,25 +42,82 @@ def tie_config(tmp_path: Path) -> Path:
     return path
 
 
-def test_capreq_allocate_prints_the_pipelines_plan(tmp_path: Path) -> None:
-    config = load_config(tie_config(tmp_path))
+def printed_table(output: str, title: str, end: str) -> list[list[str]]:
+    """The cells of a rich table the command printed, between its title and the next heading."""
+    return [
+        [cell.strip() for cell in line.strip("│").split("│")]
+        for line in output.split(title)[1].split(end)[0].splitlines()
+        if line.startswith("│")
+    ]
+
+
+def cells(frame: pd.DataFrame) -> list[list[str]]:
+    """A table's rows as the command prints them (floats to one decimal)."""
+    return [
+        [f"{v:.1f}" if isinstance(v, float) else str(v) for v in row] for row in frame.itertuples(index=False)
+    ]
+
+
+@pytest.mark.parametrize(
+    ("options", "overrides"),
+    [
+        ([], {}),
+        (
+            ["--seed", "7", "--formulation", "arc", "--time-limit", "30", "--set", "allocation.fleet=3"],
+            {
+                "seed": 7,
+                "allocation.formulation": "arc",
+                "allocation.time_limit_s": 30,
+                "allocation.fleet": 3,
+            },
+        ),
+    ],
+    ids=["config", "options-and-set"],
+)
+def test_capreq_allocate_prints_the_allocate_stages_plan(
+    tmp_path: Path, options: list[str], overrides: dict[str, object]
+) -> None:
+    # the command's options and --set are config overrides: the stage run on the overridden config
+    # must give the very plan the command prints (teams, every route leg, objective and status)
+    path = tie_config(tmp_path)
+    config = load_config(path, overrides)
     exp_dir = config.experiment_dir()
     exp_dir.mkdir(parents=True)
     paper_model(config).to_json(exp_dir / "model.json")
     allocate.fn(config, str(exp_dir), {})  # the pipeline's allocate stage, without Prefect
-    stage_routes = pd.read_parquet(exp_dir / "routes.parquet")
-    result = CliRunner().invoke(app, ["allocate", str(tmp_path / "paper_case_study.yaml")])
+    report = json.loads((exp_dir / "allocation_report.json").read_text())
+    result = CliRunner().invoke(app, ["allocate", str(path), *options])
     assert result.exit_code == 0, result.output
-    printed = [
-        [cell.strip() for cell in line.strip("│").split("│")]
-        for line in result.output.split("Routes")[1].split("plan check")[0].splitlines()
-        if line.startswith("│")
-    ]
-    expected = [
-        [f"{v:.1f}" if isinstance(v, float) else str(v) for v in row]
-        for row in stage_routes.itertuples(index=False)
-    ]
-    assert printed == expected  # every agent's name whole, however narrow the console
+    assert len(pd.read_parquet(exp_dir / "plan.parquet")) > 0
+    assert printed_table(result.output, "Teams", "Schedule") == cells(
+        pd.read_parquet(exp_dir / "plan.parquet")
+    )
+    # every agent's name whole, however narrow the console
+    assert printed_table(result.output, "Routes", "plan check") == cells(
+        pd.read_parquet(exp_dir / "routes.parquet")
+    )
+    assert f"objective {report['objective']:.2f}, bound {report['bound']:.2f}" in result.output
+    assert f"the {report['formulation']}/{report['solver']} solve" in result.output
+
+
+def test_allocate_reads_the_model_and_names_the_team_policy(tmp_path: Path) -> None:
+    path = tie_config(tmp_path)
+    exp_dir = load_config(path).experiment_dir()
+    missing = CliRunner().invoke(app, ["allocate", str(path)])
+    assert missing.exit_code == 2
+    assert f"{exp_dir / 'model.json'}: no learned model" in missing.output
+    both = CliRunner().invoke(app, ["allocate", str(path), "--paper-tables", "--model", "m.json"])
+    assert both.exit_code == 2 and "give either --model or --paper-tables, not both" in both.output
+    # the evidence policy needs the label stage's labels: the stage's error, named
+    evidence = CliRunner().invoke(
+        app, ["allocate", str(path), "--paper-tables", "--set", "allocation.teams=evidence"]
+    )
+    assert evidence.exit_code == 2 and "evidence needs the labels table" in evidence.output
+    # a --set the config refuses is refused as in the stage
+    bad = CliRunner().invoke(
+        app, ["allocate", str(path), "--paper-tables", "--set", "allocation.solver=nope"]
+    )
+    assert bad.exit_code == 2 and "allocation.solver: Input should be 'cbc' or 'highs'" in bad.output
 
 
 def test_the_status_line_says_who_found_the_plan_and_who_proved_it() -> None:
