@@ -1,4 +1,9 @@
-"""CLI commands of the viewing area: `capreq view trial|model|plan|evaluation` and `capreq figures`."""
+"""CLI commands of the viewing area: `capreq view trial|model|plan|evaluation` and `capreq figures`.
+
+The library loads when a command runs (each imports it inside), so `capreq --help` stays light (no
+pandas). A recording that cannot be written is bad input (exit 2, at the CLI's boundary); a viewer
+that cannot be opened once the recording is written exits 1.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +14,9 @@ from typing import Any
 
 import typer
 
-from capreq.errors import CapreqError
+from capreq.commands._boundary import report_error
+from capreq.commands._options import SET_OPTION, load_with_overrides
+from capreq.errors import DataError
 
 DEFAULT_CONFIG = Path("configs/paper_case_study.yaml")
 
@@ -29,34 +36,35 @@ WEB_PORT_OPTION = typer.Option(9090, "--web-port", help="HTTP port of the web vi
 GRPC_PORT_OPTION = typer.Option(9876, "--grpc-port", help="gRPC port the web viewer reads from.")
 
 
-def _fail(exc: Exception, status: int = 2) -> None:
-    """Print a named error and exit (2: bad input, the house rule; no traceback)."""
-    typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
-    raise typer.Exit(status)
+VIEWER_FAILED = 1  # the recording is written; no display or a busy port is not bad input
 
 
 def _run(make: Callable[[], Path], spawn: bool, web: bool, web_port: int, grpc_port: int) -> None:
     """Write a recording, say where it is, then open it as asked."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
-    from capreq.viz import analytics_off
+    from capreq.viz import ViewerError, analytics_off
 
     analytics_off()
     if spawn and web:
         raise typer.BadParameter("choose one of --spawn and --web", param_hint="--spawn/--web")
-    try:
-        path = make()
-    except (CapreqError, OSError) as exc:
-        _fail(exc)
+    path = _unless_os_error(make)
     typer.echo(f"wrote {path}")
     try:
         _open(path, spawn, web, web_port, grpc_port)
-    except CapreqError as exc:  # the recording is written; no display or a busy port is not bad input
-        _fail(exc, status=1)
+    except ViewerError as exc:
+        report_error(exc)
+        raise typer.Exit(VIEWER_FAILED) from None
+
+
+def _unless_os_error(write: Callable[[], Any]) -> Any:
+    """Run a writer; a file it cannot read or write (OSError) is bad input like a named error."""
+    try:
+        return write()
+    except OSError as exc:
+        raise DataError(str(exc)) from exc
 
 
 def _open(path: Path, spawn: bool, web: bool, web_port: int, grpc_port: int) -> None:
     """Open the desktop viewer, or serve the web viewer until interrupted, or print how to do either."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.viz import serve_web, spawn_viewer
 
     if spawn:
@@ -82,17 +90,6 @@ def _interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def _config(path: Path) -> Any:
-    """Load the experiment config, or exit with its named error."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
-    from capreq.config import load_config
-
-    try:
-        return load_config(path)
-    except CapreqError as exc:
-        _fail(exc)
-
-
 @view_app.command("trial")
 def view_trial(
     task: str = typer.Argument(..., help="Task name, e.g. find_and_pick."),
@@ -109,13 +106,13 @@ def view_trial(
     web: bool = WEB_OPTION,
     web_port: int = WEB_PORT_OPTION,
     grpc_port: int = GRPC_PORT_OPTION,
+    sets: list[str] = SET_OPTION,
 ) -> None:
     """Watch a team's trial(s) from their MCAP traces: region, blocks, robots by type, coverage, events."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.space import parse_team, team_id
     from capreq.viz import record_trial, views_dir
 
-    cfg = _config(config)
+    cfg = load_with_overrides(config, sets)
     if team is None:
         _list_teams(cfg, task)
         return
@@ -134,13 +131,9 @@ def view_trial(
 
 def _list_teams(cfg: Any, task: str) -> None:
     """Print the teams of a task that have traces (with their labels when there are some)."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.viz import traced_teams
 
-    try:
-        table = traced_teams(cfg, task)
-    except CapreqError as exc:
-        _fail(exc)
+    table = traced_teams(cfg, task)
     if not len(table):
         typer.echo(f"no traces for {task} under {cfg.experiment_dir() / 'traces'} (run the simulate stage)")
         return
@@ -156,12 +149,12 @@ def view_model(
     web: bool = WEB_OPTION,
     web_port: int = WEB_PORT_OPTION,
     grpc_port: int = GRPC_PORT_OPTION,
+    sets: list[str] = SET_OPTION,
 ) -> None:
     """See the learned A and b, and which labelled teams the model accepts, per task."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.viz import record_model, views_dir
 
-    cfg = _config(config)
+    cfg = load_with_overrides(config, sets)
     _run(lambda: record_model(cfg, out, folder=views_dir(cfg)), spawn, web, web_port, grpc_port)
 
 
@@ -173,12 +166,12 @@ def view_plan(
     web: bool = WEB_OPTION,
     web_port: int = WEB_PORT_OPTION,
     grpc_port: int = GRPC_PORT_OPTION,
+    sets: list[str] = SET_OPTION,
 ) -> None:
     """Follow the plan on the map: routes, agents on mission_time, execution against thresholds."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.viz import record_plan, views_dir
 
-    cfg = _config(config)
+    cfg = load_with_overrides(config, sets)
     _run(lambda: record_plan(cfg, out, folder=views_dir(cfg)), spawn, web, web_port, grpc_port)
 
 
@@ -197,7 +190,6 @@ def view_evaluation(
     grpc_port: int = GRPC_PORT_OPTION,
 ) -> None:
     """Plot prediction error and fit time per case from `capreq evaluate`'s table."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.viz import record_evaluation
 
     _run(lambda: record_evaluation(table, out), spawn, web, web_port, grpc_port)
@@ -214,28 +206,29 @@ def figures_command(
     evaluation: Path = typer.Option(
         None, "--evaluation", help="An evaluation.parquet (or folder) to draw the error figure from."
     ),
+    sets: list[str] = SET_OPTION,
 ) -> None:
     """Draw the paper's figures from an experiment's artifacts into <EXPERIMENT_DIR>/report/."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.viz import write_figures
 
-    cfg = _figures_config(experiment_dir, config)
-    try:
-        written = write_figures(experiment_dir, cfg, evaluation)
-    except (CapreqError, OSError) as exc:
-        _fail(exc)
+    cfg = _figures_config(experiment_dir, config, sets)
+    written = _unless_os_error(lambda: write_figures(experiment_dir, cfg, evaluation))
     for name, path in written.items():
         typer.echo(f"{name}: {path}")
     if cfg is None and "plan_map" not in written:
         typer.echo("(no config given or found, so no plan map; pass --config)")
 
 
-def _figures_config(experiment_dir: Path, config: Path | None) -> Any:
+def _figures_config(experiment_dir: Path, config: Path | None, sets: list[str]) -> Any:
     """The config for an experiment folder: the one given, else configs/<name>.yaml if it exists."""
     candidate = config or Path("configs") / f"{experiment_dir.name}.yaml"
     if config is None and not candidate.exists():
+        if sets:
+            raise typer.BadParameter(
+                f"no config to apply it to ({candidate} not found): give --config", param_hint="--set"
+            )
         return None
-    cfg = _config(candidate)
+    cfg = load_with_overrides(candidate, sets)
     # The folder given wins over the config's data_dir: figures of a copied or moved experiment work.
     return cfg.model_copy(update={"data_dir": experiment_dir.parent, "experiment": experiment_dir.name})
 
