@@ -1,7 +1,8 @@
 """`capreq doctor`: check an experiment folder (artifacts open, digests match the cache, no leftovers).
 
 The checks are plain functions (`check_experiment` returns the rows the command prints), so a
-notebook can run them too. Nothing here writes: the doctor only reads and reports.
+notebook can run them too. Nothing here writes: the doctor only reads and reports. The library
+loads when the command runs (it imports it inside), so `capreq --help` stays light (no pandas).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Any
 
 import typer
 
+from capreq.commands._options import SET_OPTION, load_with_overrides
 from capreq.errors import CapreqError, ConfigError
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -72,7 +74,6 @@ def check_experiment(exp_dir: Path) -> list[DoctorRow]:
     >>> [(r.check, r.target, r.status) for r in rows]
     [('opens', 'model.json', 'ok'), ('temporaries', '.labels.parquet.0a1b2c.tmp', 'PROBLEM')]
     """
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.pipeline import ARTIFACTS
 
     if not exp_dir.is_dir() or not any((exp_dir / rel.rstrip("/")).exists() for rel in ARTIFACTS.values()):
@@ -206,7 +207,9 @@ def _trials_source(exp_dir: Path) -> DoctorRow:
         return DoctorRow("trials source", SOURCE_FILE, ABSENT)
     try:
         record = read_trials_source(exp_dir)
-    except CapreqError as exc:
+    except (
+        CapreqError
+    ) as exc:  # an unreadable record is one of the problems the doctor reports, not bad input
         return DoctorRow("trials source", SOURCE_FILE, PROBLEM, str(exc))
     if record is None:
         return DoctorRow(
@@ -249,14 +252,19 @@ def _json_ok(path: Path) -> bool:
     return True
 
 
-def experiment_folder(target: Path) -> Path:
-    """The experiment folder a doctor argument names: the folder itself, or a config's experiment_dir."""
-    from capreq.config import load_config
+def experiment_folder(target: Path, sets: list[str] | None = None) -> Path:
+    """The experiment folder a doctor argument names: the folder itself, or a config's experiment_dir.
 
+    `sets` (--set) apply to a config, e.g. ``data_dir=scratch`` to find a run made with that override.
+    """
     if target.is_dir():
+        if sets:
+            raise typer.BadParameter(
+                "applies to a config; the folder is checked as it is", param_hint="--set"
+            )
         return target
     if target.suffix in (".yaml", ".yml"):
-        return load_config(target).experiment_dir()
+        return load_with_overrides(target, sets).experiment_dir()
     raise ConfigError(f"{target}: neither an experiment folder nor a YAML config")
 
 
@@ -264,18 +272,15 @@ def doctor_command(
     target: Path = typer.Argument(
         ..., metavar="EXPERIMENT_DIR_OR_CONFIG", help="An experiment folder (data/NAME) or its YAML config."
     ),
+    sets: list[str] = SET_OPTION,
 ) -> None:
     """Check an experiment folder: artifacts open, digests match the cache, no leftovers, trials source."""
     from rich.console import Console
     from rich.table import Table
     from rich.text import Text
 
-    try:
-        exp_dir = experiment_folder(target)
-        rows = check_experiment(exp_dir)
-    except CapreqError as exc:
-        typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
-        raise typer.Exit(2) from None
+    exp_dir = experiment_folder(target, sets)
+    rows = check_experiment(exp_dir)
     table = Table(title=f"capreq doctor: {exp_dir}", title_justify="left")
     for column in ("check", "what", "status", "detail"):
         table.add_column(column)

@@ -1,4 +1,8 @@
-"""CLI command of the plan-reliability area: `capreq execute CONFIG --seeds N`."""
+"""CLI command of the plan-reliability area: `capreq execute CONFIG --seeds N`.
+
+The library loads when a command runs (each imports it inside), so `capreq --help` stays light (no
+pandas).
+"""
 
 from __future__ import annotations
 
@@ -8,7 +12,7 @@ from typing import Any
 
 import typer
 
-from capreq.errors import CapreqError
+from capreq.commands._options import SET_OPTION, load_with_overrides
 
 
 def execute_command(
@@ -16,7 +20,7 @@ def execute_command(
         ..., metavar="CONFIG", help="Experiment YAML with an `allocation:` block."
     ),
     seeds: int = typer.Option(50, "--seeds", min=1, help="Executions, under seeds seed+1 ... seed+N."),
-    sets: list[str] = typer.Option([], "--set", help="Override a config field: key.path=value."),
+    sets: list[str] = SET_OPTION,
     workers: int = typer.Option(None, "--workers", min=1, help="Processes (default: sim.workers)."),
     time_limit: float = typer.Option(
         None, "--time-limit", help="Seconds for the solve (default: the config's)."
@@ -27,22 +31,16 @@ def execute_command(
     Prints the plan's teams with their evidence, each task's success rate with a 95 % interval,
     and last `all thresholds met in X of N runs`.
     """
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from rich.console import Console
 
-    from capreq.config import load_config, parse_assignments
     from capreq.experiment import execute_seeds, execution_seeds, experiment_inputs, plan_with_policy
 
     console = Console()
-    try:
-        config = load_config(config_path, parse_assignments(sets))
-        model, labels, bootstrap = experiment_inputs(config)
-        problem, result, report = plan_with_policy(
-            config, model, labels=labels, bootstrap=bootstrap, time_limit_s=time_limit
-        )
-    except CapreqError as exc:
-        typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
-        raise typer.Exit(2) from None
+    config = load_with_overrides(config_path, sets)
+    model, labels, bootstrap = experiment_inputs(config)
+    problem, result, report = plan_with_policy(
+        config, model, labels=labels, bootstrap=bootstrap, time_limit_s=time_limit
+    )
     _print_policy(console, report, result)
     if not result.has_plan:
         console.print(f"no plan: status {result.status}; {result.message}")
@@ -100,26 +98,21 @@ def bench_uncertainty_command(
     seeds: int = typer.Option(50, "--seeds", min=1, help="Executions per policy."),
     workers: int = typer.Option(2, min=1, help="Processes."),
     out: Path = typer.Option(Path("data/bench/uncertainty.json"), help="Where the numbers go."),
+    sets: list[str] = SET_OPTION,
 ) -> None:
     """Bootstrap refits (serial, parallel), pi calibration (synthetic cases), plan reliability per policy."""
     from capreq.bench.uncertainty import run_bench
-    from capreq.config import load_config
 
-    try:
-        config = load_config(config_path)
-        run_bench(
-            config,
-            n_boot=refits,
-            cases=[int(c) for c in cases.split(",") if c.strip()],
-            case_boot=case_refits,
-            n_seeds=seeds,
-            workers=workers,
-            out=out,
-            progress=print,
-        )
-    except CapreqError as exc:
-        typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
-        raise typer.Exit(2) from None
+    run_bench(
+        load_with_overrides(config_path, sets),
+        n_boot=refits,
+        cases=[int(c) for c in cases.split(",") if c.strip()],
+        case_boot=case_refits,
+        n_seeds=seeds,
+        workers=workers,
+        out=out,
+        progress=print,
+    )
     print(f"wrote {out}")
 
 

@@ -1,4 +1,8 @@
-"""CLI command of the export area: `capreq export` (the learned model for other planners)."""
+"""CLI command of the export area: `capreq export` (the learned model for other planners).
+
+The library loads when a command runs (each imports it inside), so `capreq --help` stays light (no
+pandas).
+"""
 
 from __future__ import annotations
 
@@ -8,10 +12,10 @@ from typing import TYPE_CHECKING
 
 import typer
 
-from capreq.errors import CapreqError, DataError
+from capreq.commands._options import SET_OPTION, load_with_overrides
+from capreq.errors import DataError
 
 if TYPE_CHECKING:
-    from capreq.config import ExperimentConfig
     from capreq.model import CapabilityModel
 
 FORMAT_HELP = (
@@ -32,9 +36,9 @@ def export_command(
     plan: Path = typer.Option(
         None, "--plan", help="An allocation_report.json: the agents its routes use go in as the fleet."
     ),
+    sets: list[str] = SET_OPTION,
 ) -> None:
     """Write the learned A, b (and the fleet) in a format another planner reads."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.export import (
         DEFAULT_NAMES,
         FORMATS,
@@ -52,16 +56,15 @@ def export_command(
         raise typer.BadParameter(
             "give either --config or --plan for the fleet, not both", param_hint="--plan"
         )
-    try:
-        problem = PlannerProblem(_load_model(model_json))
-        if config is not None:
-            problem = PlannerProblem(problem.model, fleet_from_config(_load_config(config), problem.model))
-        elif plan is not None:
-            problem = PlannerProblem(problem.model, fleet_from_plan(plan, problem.model))
-        path = export_problem(problem, out or model_json.with_name(DEFAULT_NAMES[fmt]), fmt)
-    except CapreqError as exc:
-        typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
-        raise typer.Exit(2) from None
+    if sets and config is None:
+        raise typer.BadParameter("--set overrides the --config fleet: give --config too", param_hint="--set")
+    problem = PlannerProblem(_load_model(model_json))
+    if config is not None:
+        fleet = fleet_from_config(load_with_overrides(config, sets), problem.model)
+        problem = PlannerProblem(problem.model, fleet)
+    elif plan is not None:
+        problem = PlannerProblem(problem.model, fleet_from_plan(plan, problem.model))
+    path = export_problem(problem, out or model_json.with_name(DEFAULT_NAMES[fmt]), fmt)
     fleet = problem.fleet_by_type()
     model = problem.model
     typer.echo(
@@ -80,13 +83,6 @@ def _load_model(path: Path) -> CapabilityModel:
         return CapabilityModel.from_json(path)
     except (ValueError, KeyError) as exc:
         raise DataError(f"{path}: not a capreq model.json ({exc})") from None
-
-
-def _load_config(path: Path) -> ExperimentConfig:
-    """The experiment config."""
-    from capreq.config import load_config
-
-    return load_config(path)
 
 
 # What this area adds to the command line (capreq.commands.register reads these tables).

@@ -1,4 +1,8 @@
-"""CLI commands of the learning area: `capreq evaluate`, `capreq bench learn` and `bench negatives`."""
+"""CLI commands of the learning area: `capreq evaluate`, `capreq bench learn` and `bench negatives`.
+
+The library loads when a command runs (each imports it inside), so `capreq --help` stays light (no
+pandas).
+"""
 
 from __future__ import annotations
 
@@ -7,8 +11,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 import typer
-
-from capreq.errors import CapreqError
 
 
 def parse_int_list(values: list[str] | None, option: str) -> list[int] | None:
@@ -88,7 +90,6 @@ def evaluate_command(
             parse_word_list(sampling) or [], parse_int_list(cases, "--cases"), seeds, seed_start, out
         )
         return
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.experiment import PRESETS, run_evaluation
 
     if preset is not None and preset not in PRESETS:
@@ -107,19 +108,15 @@ def evaluate_command(
     chosen.update({k: v for k, v in overrides.items() if v is not None})
     if seeds is None and seed_start:
         chosen["seeds"] = [seed_start + s for s in chosen["seeds"]]
-    try:
-        _, paths = run_evaluation(
-            out,
-            progress=lambda msg: typer.echo(msg, err=True),
-            per_task=per_task,
-            alpha_b=alpha_b,
-            alpha_a=alpha_a,
-            flip_share=flip_share,
-            **chosen,
-        )
-    except CapreqError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from exc
+    _, paths = run_evaluation(
+        out,
+        progress=lambda msg: typer.echo(msg, err=True),
+        per_task=per_task,
+        alpha_b=alpha_b,
+        alpha_a=alpha_a,
+        flip_share=flip_share,
+        **chosen,
+    )
     typer.echo(paths["timing"].read_text())
     for name, path in paths.items():
         typer.echo(f"wrote {name}: {path}")
@@ -145,7 +142,6 @@ def bench_learn_command(
     out: Path = typer.Option(Path("data/bench/learn.json"), help="JSON output."),
 ) -> None:
     """Median fit time of the learner vs the naive cvxpy LP (same run), errors and peak memory."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.bench.learn import format_table, run_bench
 
     result = run_bench(
@@ -176,23 +172,18 @@ def bench_negatives_command(
     plan: bool = typer.Option(False, help="With --case-study: also plan with each model."),
 ) -> None:
     """The paper's LP vs learning from negatives too: errors on clean and noisy labels, fit times."""
-    # the library loads when the command runs, so `capreq --help` stays light (no pandas)
     from capreq.bench import negatives
 
-    try:
-        if case_study is not None:
-            if labels is None:
-                raise typer.BadParameter("--case-study needs --labels (the label stage's labels.parquet)")
-            result = negatives.run_case_study_bench(case_study, labels, plan, out)
-            typer.echo(json.dumps(result, indent=2, default=str))
-            typer.echo(f"wrote {out / 'case_study.json'}")
-            return
-        df, table = negatives.run_bench(
-            parse_int_list(cases, "--cases") or list(range(8)), seeds, noise_seeds, out
-        )
-    except CapreqError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from exc
+    if case_study is not None:
+        if labels is None:
+            raise typer.BadParameter("--case-study needs --labels (the label stage's labels.parquet)")
+        result = negatives.run_case_study_bench(case_study, labels, plan, out)
+        typer.echo(json.dumps(result, indent=2, default=str))
+        typer.echo(f"wrote {out / 'case_study.json'}")
+        return
+    df, table = negatives.run_bench(
+        parse_int_list(cases, "--cases") or list(range(8)), seeds, noise_seeds, out
+    )
     for noise in negatives.NOISES:
         typer.echo(f"\n### {noise} training labels\n\n{negatives.error_table(df, noise)}")
     typer.echo("\n" + negatives.summary_markdown(table))
@@ -206,11 +197,7 @@ def _evaluate_sampling(
     from capreq.experiment import run_sampling_evaluation
 
     chosen = list(range(seed_start, seed_start + (seeds or 1)))
-    try:
-        paths = run_sampling_evaluation(out, cases or list(range(8)), chosen, strategies)
-    except CapreqError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from exc
+    paths = run_sampling_evaluation(out, cases or list(range(8)), chosen, strategies)
     typer.echo(paths["markdown"].read_text())
     for name, path in paths.items():
         typer.echo(f"wrote {name}: {path}")
