@@ -57,7 +57,7 @@ def export_command(
             "give either --config or --plan for the fleet, not both", param_hint="--plan"
         )
     if sets and config is None:
-        raise typer.BadParameter("--set overrides the --config fleet: give --config too", param_hint="--set")
+        raise typer.BadParameter("overrides fields of the --config: give --config too", param_hint="--set")
     problem = PlannerProblem(_load_model(model_json))
     if config is not None:
         fleet = fleet_from_config(load_with_overrides(config, sets), problem.model)
