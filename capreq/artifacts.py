@@ -1,20 +1,16 @@
-"""What an experiment folder holds: the stages' artifacts by name, the other fixed names, the model reader.
+"""What an experiment folder holds: the stages' artifacts by name and the other fixed names.
 
 Every layer that reads or writes an experiment's files takes their names from here (the ground, so
 `viz`, `experiment`, `bench` and the commands may all import it): `ARTIFACTS` and `artifact_path`
 for what the stages write (docs/architecture.md has the table of which stage writes what), the
-named constants below for the rest of the folder, and `load_model` for the learned model.
+named constants below for the rest of the folder. Names only: this module imports nothing heavy,
+so the command line may use it while it is being built (`capreq.model.load_model` reads the model).
 `capreq.pipeline` re-exports `ARTIFACTS` and `artifact_path`.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-
-import pandas as pd
-
-from capreq.errors import DataError
-from capreq.model import CapabilityModel
 
 # Artifact name -> path relative to the experiment dir. Names ending in "/" are folders; their
 # digest covers every file below them. The stages' cache keys and results use these names.
@@ -90,50 +86,3 @@ def artifact_path(exp_dir: str | Path, name: str) -> Path:
     if name not in ARTIFACTS:
         raise KeyError(f"unknown artifact {name!r}; known: {sorted(ARTIFACTS)}")
     return Path(exp_dir) / ARTIFACTS[name].rstrip("/")
-
-
-def has_model(exp_dir: str | Path) -> bool:
-    """Whether an experiment folder holds a learned model (model.json or its capability table)."""
-    return artifact_path(exp_dir, "model").exists() or artifact_path(exp_dir, "capabilities").exists()
-
-
-def load_model(exp_dir: str | Path) -> CapabilityModel:
-    """The learned model of an experiment: model.json, else the capability and requirement tables.
-
-    Parameters
-    ----------
-    exp_dir : str or Path
-        The experiment's folder.
-
-    Returns
-    -------
-    CapabilityModel
-
-    Raises
-    ------
-    DataError
-        When the folder holds neither model.json nor both tables.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> model = CapabilityModel(("scout",), ("P",), ("look",), [[1.0]], [[2.0]])
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     _ = artifact_path(tmp, "model").write_text(model.to_json())
-    ...     load_model(tmp).b.tolist()
-    [[2.0]]
-    >>> load_model("no/such/experiment")  # doctest: +ELLIPSIS
-    Traceback (most recent call last):
-    ...
-    capreq.errors.DataError: no/such/experiment: no learned model (...); run the learn stage first
-    """
-    exp_dir = Path(exp_dir)
-    if artifact_path(exp_dir, "model").exists():
-        return CapabilityModel.from_json(artifact_path(exp_dir, "model"))
-    caps, reqs = artifact_path(exp_dir, "capabilities"), artifact_path(exp_dir, "requirements")
-    if caps.exists() and reqs.exists():
-        return CapabilityModel.from_tables(pd.read_parquet(caps), pd.read_parquet(reqs))
-    raise DataError(
-        f"{exp_dir}: no learned model (model.json or capabilities/requirements.parquet); "
-        "run the learn stage first"
-    )

@@ -202,7 +202,7 @@ def test_the_checks_see_a_cycle_closed_by_a_function_level_import(tmp_path: Path
 
 # The parts that read or write an experiment folder's files by the names of capreq.artifacts
 # (capreq.commands joins them once the command layer is rewritten).
-NAMED_BY_ARTIFACTS = ("viz", "experiment", "bench", "export")
+NAMED_BY_ARTIFACTS = ("viz", "experiment", "bench", "export", "commands", "sim", "trials", "pipeline")
 
 
 def test_experiment_files_are_named_by_the_artifact_table() -> None:

@@ -11,11 +11,11 @@ import numpy as np
 import pandas as pd
 
 from capreq.allocate._problem import AllocationProblem, AllocationResult
-from capreq.artifacts import artifact_path, load_model
+from capreq.artifacts import artifact_path
 from capreq.config import AllocationConfig, ExperimentConfig, require_plan_fields
 from capreq.errors import ConfigError, DataError
 from capreq.io import read_json
-from capreq.model import CapabilityModel
+from capreq.model import CapabilityModel, load_model
 
 # The paper's learned model (Fu et al., Tables IV-V): A^T rows are agent types 1-5, b^T rows tasks 1-5.
 PAPER_CAPABILITIES = ("P", "ML", "MH", "P2", "ML2")

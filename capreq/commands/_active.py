@@ -12,6 +12,7 @@ from pathlib import Path
 
 import typer
 
+from capreq.artifacts import artifact_path
 from capreq.commands._learning import parse_int_list
 from capreq.commands._options import SET_OPTION, load_with_overrides
 from capreq.commands._writing import experiment_writer
@@ -84,7 +85,7 @@ def propose_command(
     from capreq.io import read_parquet, write_with
 
     config = load_with_overrides(config_path, set_)
-    trials_path = config.experiment_dir() / "trials.parquet"
+    trials_path = artifact_path(config.experiment_dir(), "trials")
     target = out or config.experiment_dir() / "proposed.csv"
     with experiment_writer(config.experiment_dir(), target=target):
         trials = read_parquet(trials_path) if trials_path.exists() else None

@@ -15,6 +15,7 @@ from typing import Any
 
 import typer
 
+from capreq.artifacts import artifact_path
 from capreq.commands._options import SET_OPTION, load_with_overrides
 from capreq.errors import ConfigError
 
@@ -110,7 +111,7 @@ def _plan(
     if paper_tables:
         model, source = paper_model(config), "the paper's Tables IV-V"
     else:
-        path = model_path or config.experiment_dir() / "model.json"
+        path = model_path or artifact_path(config.experiment_dir(), "model")
         if not Path(path).exists():
             raise ConfigError(
                 f"{path}: no learned model (run `capreq run {config_path}` first, "

@@ -18,6 +18,14 @@ from typing import Any
 
 import typer
 
+from capreq.artifacts import (
+    ARTIFACTS,
+    CACHE_DIR,
+    TRACES_DIR,
+    TRIAL_ROWS_DIR,
+    TRIALS_SOURCE_FILE,
+    artifact_path,
+)
 from capreq.commands._options import SET_OPTION, load_with_overrides
 from capreq.errors import CapreqError, ConfigError
 
@@ -74,7 +82,6 @@ def check_experiment(exp_dir: Path) -> list[DoctorRow]:
     >>> [(r.check, r.target, r.status) for r in rows]
     [('opens', 'model.json', 'ok'), ('temporaries', '.labels.parquet.0a1b2c.tmp', 'PROBLEM')]
     """
-    from capreq.pipeline import ARTIFACTS
 
     if not exp_dir.is_dir() or not any((exp_dir / rel.rstrip("/")).exists() for rel in ARTIFACTS.values()):
         raise ConfigError(
@@ -118,14 +125,14 @@ def _opens(exp_dir: Path, name: str, rel: str) -> DoctorRow:
 def _extra_logs(exp_dir: Path) -> list[DoctorRow]:
     """The per-trial rows (trials.d/) and MCAP logs (traces/): each JSON parses, each MCAP is whole."""
     rows = []
-    trial_rows = sorted((exp_dir / "trials.d").rglob("*.json"))
+    trial_rows = sorted((exp_dir / TRIAL_ROWS_DIR).rglob("*.json"))
     if trial_rows:
         bad = [str(p.relative_to(exp_dir)) for p in trial_rows if not _json_ok(p)]
-        rows.append(_files_row("opens", "trials.d/", len(trial_rows), bad))
-    traces = sorted((exp_dir / "traces").rglob("*.mcap"))
+        rows.append(_files_row("opens", f"{TRIAL_ROWS_DIR}/", len(trial_rows), bad))
+    traces = sorted((exp_dir / TRACES_DIR).rglob("*.mcap"))
     if traces:
         bad = [str(p.relative_to(exp_dir)) for p in traces if not _whole_mcap(p)]
-        rows.append(_files_row("opens", "traces/", len(traces), bad))
+        rows.append(_files_row("opens", f"{TRACES_DIR}/", len(traces), bad))
     return rows
 
 
@@ -142,7 +149,7 @@ def _cache_rows(exp_dir: Path) -> list[DoctorRow]:
 
     newest: dict[str, tuple[float, dict[str, Any]]] = {}
     unreadable = []
-    for path in sorted((exp_dir / ".cache").glob("*")):
+    for path in sorted((exp_dir / CACHE_DIR).glob("*")):
         record = _cache_record(path)
         if record is None:
             unreadable.append(path.name)
@@ -200,21 +207,21 @@ def _temporaries(exp_dir: Path) -> list[DoctorRow]:
 def _trials_source(exp_dir: Path) -> DoctorRow:
     """Whether trials.parquet says where it came from, and still is what was recorded."""
     from capreq.io import file_digest
-    from capreq.trials import SOURCE_FILE, read_trials_source
+    from capreq.trials import read_trials_source
 
-    trials = exp_dir / "trials.parquet"
+    trials = artifact_path(exp_dir, "trials")
     if not trials.exists():
-        return DoctorRow("trials source", SOURCE_FILE, ABSENT)
+        return DoctorRow("trials source", TRIALS_SOURCE_FILE, ABSENT)
     try:
         record = read_trials_source(exp_dir)
     except (
         CapreqError
     ) as exc:  # an unreadable record is one of the problems the doctor reports, not bad input
-        return DoctorRow("trials source", SOURCE_FILE, PROBLEM, str(exc))
+        return DoctorRow("trials source", TRIALS_SOURCE_FILE, PROBLEM, str(exc))
     if record is None:
         return DoctorRow(
             "trials source",
-            SOURCE_FILE,
+            TRIALS_SOURCE_FILE,
             PROBLEM,
             "not recorded: `capreq run CONFIG --only simulate` records it (every finished trial is reused), "
             "or import the trials again (capreq import-trials --force)",
@@ -223,8 +230,10 @@ def _trials_source(exp_dir: Path) -> DoctorRow:
         f" from {Path(record.get('file', '?')).name}" if record["source"] == "imported" else ""
     )
     if file_digest(trials) != record.get("trials_digest"):
-        return DoctorRow("trials source", SOURCE_FILE, PROBLEM, f"{origin}, but trials.parquet changed since")
-    return DoctorRow("trials source", SOURCE_FILE, OK, origin)
+        return DoctorRow(
+            "trials source", TRIALS_SOURCE_FILE, PROBLEM, f"{origin}, but trials.parquet changed since"
+        )
+    return DoctorRow("trials source", TRIALS_SOURCE_FILE, OK, origin)
 
 
 def _starts(path: Path, magic: bytes) -> bool:

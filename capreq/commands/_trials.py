@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
+from capreq.artifacts import ARTIFACTS, TRIAL_ROWS_DIR, artifact_path
 from capreq.commands._options import SET_OPTION, load_with_overrides
 from capreq.commands._writing import experiment_writer
 from capreq.errors import DataError
@@ -61,7 +62,7 @@ def simulate_command(
 
     config = load_with_overrides(config_path, sets, _logs(logs))
     exp_dir = config.experiment_dir()
-    with experiment_writer(exp_dir, trials_dir=exp_dir / "trials.d"), _progress_bar("trials") as progress:
+    with experiment_writer(exp_dir, trials_dir=exp_dir / TRIAL_ROWS_DIR), _progress_bar("trials") as progress:
         _, trials = sample_and_simulate(config, workers=workers, progress=progress)
     summary = trials.groupby("task", sort=False).agg(
         teams=("team_id", "nunique"),
@@ -75,7 +76,7 @@ def simulate_command(
     crashed = trials[trials["failure"].str.startswith("crash: ")]
     if len(crashed):
         typer.secho(f"{len(crashed)} trial(s) crashed, e.g. {crashed['failure'].iloc[0]}", fg="yellow")
-    typer.echo(f"wrote {config.experiment_dir() / 'trials.parquet'}")
+    typer.echo(f"wrote {artifact_path(config.experiment_dir(), 'trials')}")
 
 
 def calibrate_command(
@@ -92,7 +93,7 @@ def calibrate_command(
 
     config = load_with_overrides(config_path, sets)
     out_dir = config.experiment_dir() / "calibration"
-    with experiment_writer(config.experiment_dir(), trials_dir=out_dir / "trials.d"):
+    with experiment_writer(config.experiment_dir(), trials_dir=out_dir / TRIAL_ROWS_DIR):
         with _progress_bar("calibration trials") as progress:
             result = calibrate(
                 config,
@@ -131,7 +132,7 @@ def casestudy_command(
 
     config = load_with_overrides(config_path, sets, _logs(logs))
     exp_dir = config.experiment_dir()
-    with experiment_writer(exp_dir, trials_dir=exp_dir / "trials.d"), _progress_bar("trials") as progress:
+    with experiment_writer(exp_dir, trials_dir=exp_dir / TRIAL_ROWS_DIR), _progress_bar("trials") as progress:
         study = run_case_study(config, workers=workers, progress=progress)
     a_table, b_table = matrix_tables(study.model)
     scale_a = a_table.where(a_table > 0).min().replace(0, 1)  # the paper prints A in units of its smallest
@@ -189,7 +190,7 @@ def import_trials_command(
 
     config = load_with_overrides(config_path, sets)
     table = import_trials(file, config, extra_columns=keep)
-    target = out or config.experiment_dir() / "trials.parquet"
+    target = out or artifact_path(config.experiment_dir(), "trials")
     with experiment_writer(config.experiment_dir(), target=target):
         if append and target.exists():
             from capreq.io import read_parquet
@@ -199,7 +200,7 @@ def import_trials_command(
         elif target.exists() and not force:
             raise DataError(f"{target}: already exists (pass --append to add to it, --force to replace it)")
         write_parquet(table, target)
-        if target.name == "trials.parquet":  # an experiment folder: runs keep these, never simulate
+        if target.name == ARTIFACTS["trials"]:  # an experiment folder: runs keep these, never simulate
             record_trials_source(target.parent, "imported", config=config, input_file=file)
         summary = table.groupby("task", sort=False).agg(
             teams=("team_id", "nunique"), trials=("trial", "size"), completed=("completed", "sum")

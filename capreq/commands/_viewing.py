@@ -14,6 +14,7 @@ from typing import Any
 
 import typer
 
+from capreq.artifacts import TRACES_DIR
 from capreq.commands._boundary import report_error
 from capreq.commands._options import SET_OPTION, load_with_overrides
 from capreq.errors import DataError
@@ -135,7 +136,7 @@ def _list_teams(cfg: Any, task: str) -> None:
 
     table = traced_teams(cfg, task)
     if not len(table):
-        typer.echo(f"no traces for {task} under {cfg.experiment_dir() / 'traces'} (run the simulate stage)")
+        typer.echo(f"no traces for {task} under {cfg.experiment_dir() / TRACES_DIR} (run the simulate stage)")
         return
     typer.echo(f"teams of {task} with traces (agents per type: {', '.join(cfg.agent_type_names)}):")
     typer.echo(table.to_string(index=False))

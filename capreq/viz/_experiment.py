@@ -15,11 +15,11 @@ from capreq.artifacts import (
     TRACES_DIR,
     VIEWS_DIR,
     artifact_path,
-    load_model,
 )
 from capreq.config import ExperimentConfig
 from capreq.errors import DataError
 from capreq.io import read_json
+from capreq.model import load_model
 from capreq.trials.trace import read_trial_mcap
 from capreq.viz._bootstrap import bootstrap_tab, log_bootstrap
 from capreq.viz._evaluation import evaluation_blueprint, log_evaluation

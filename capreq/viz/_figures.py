@@ -10,11 +10,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from capreq.artifacts import EVALUATION_FILES, artifact_path, has_model, load_model
+from capreq.artifacts import EVALUATION_FILES, artifact_path
 from capreq.errors import DataError
 from capreq.io import read_json, write_with
 from capreq.learn import masks_from_config
-from capreq.model import CapabilityModel
+from capreq.model import CapabilityModel, has_model, load_model
 from capreq.viz._bootstrap import bootstrap_figure
 from capreq.viz._experiment import plan_inputs
 from capreq.viz._model import TEAM_SIZE_AXIS, task_plot, teams_from_labels
