@@ -26,7 +26,7 @@ ALLOWED: dict[str, set[str]] = {
     "export": GROUND | {"allocate"},
     "viz": GROUND | {"trials", "learn", "allocate"},
     "experiment": GROUND | {"trials", "sim", "learn", "allocate", "pipeline", "viz"},
-    "bench": GROUND | {"trials", "sim", "learn", "allocate", "experiment"},
+    "bench": GROUND | {"trials", "sim", "learn", "allocate", "pipeline", "experiment"},
     "commands": GROUND
     | {"trials", "sim", "learn", "allocate", "experiment", "pipeline", "viz", "bench", "export"},
     "cli": GROUND | {"commands"},

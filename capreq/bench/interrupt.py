@@ -27,6 +27,7 @@ from capreq.artifacts import TRIAL_ROWS_DIR
 from capreq.bench._record import write_result
 from capreq.config import example_config
 from capreq.errors import CapreqError
+from capreq.pipeline import child_processes, process_running
 
 TARGET_STOP_S = 5.0
 
@@ -37,26 +38,6 @@ def _config(data_dir: str) -> dict[str, Any]:
     raw.update(experiment="interrupt_bench", data_dir=data_dir)
     raw["sim"].update(trials=100, workers=2, region_m=6.0, log_traces=False)
     return raw
-
-
-def _children(pid: int) -> list[int]:
-    """Direct children of `pid`, any process group (Linux /proc)."""
-    found = []
-    for entry in Path("/proc").glob("[0-9]*"):
-        try:
-            if int(entry.joinpath("stat").read_text().rpartition(")")[2].split()[1]) == pid:
-                found.append(int(entry.name))
-        except OSError:
-            continue
-    return found
-
-
-def _gone(pid: int) -> bool:
-    """True once a process has exited (a zombie counts as gone)."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0] == "Z"
-    except OSError:
-        return True
 
 
 def _one(folder: Path) -> dict[str, Any]:
@@ -78,12 +59,12 @@ def _one(folder: Path) -> dict[str, Any]:
             _, err = run.communicate()
             raise CapreqError(f"the run ended before it could be stopped: {err[-1500:]!r}")
         time.sleep(0.1)
-    spawned = _children(run.pid)
+    spawned = child_processes(run.pid)
     started = time.perf_counter()
     os.killpg(run.pid, signal.SIGINT)
     code = run.wait(timeout=120)
     exited = time.perf_counter() - started
-    while not all(_gone(pid) for pid in spawned) and time.perf_counter() - started < 60:
+    while any(process_running(pid) for pid in spawned) and time.perf_counter() - started < 60:
         time.sleep(0.05)
     return {
         "exit_code": code,

@@ -20,7 +20,14 @@ from capreq.pipeline._digests import (
 from capreq.pipeline._lock import LOCK_FILE, experiment_lock
 from capreq.pipeline._plan import StagePlan, plan_run, team_batches
 from capreq.pipeline._run import RunPlan, resolve_run, run_name
-from capreq.pipeline._signals import StopOnSignal, group_children, interrupted, kill_children
+from capreq.pipeline._signals import (
+    StopOnSignal,
+    child_processes,
+    group_children,
+    interrupted,
+    kill_children,
+    process_running,
+)
 from capreq.pipeline._stages import (
     STAGE_SPECS,
     STAGES,
@@ -63,6 +70,7 @@ __all__ = [
     "artifact_digest",
     "artifact_key",
     "artifact_path",
+    "child_processes",
     "code_digest",
     "current_digests",
     "experiment_lock",
@@ -76,6 +84,7 @@ __all__ = [
     "matrix_markdown",
     "missing_outputs",
     "plan_run",
+    "process_running",
     "producer",
     "read_history",
     "required_inputs",

@@ -27,10 +27,22 @@ def interrupted() -> bool:
     return _state["interrupted"]
 
 
-def group_children(pid: int | None = None) -> list[int]:
-    """PIDs of the direct children of `pid` (default: this process) in its process group (Linux /proc)."""
+def child_processes(pid: int | None = None, *, same_group: bool = False) -> list[int]:
+    """PIDs of the direct children of `pid` (default: this process), only those in its process group
+    with `same_group` (Linux /proc; elsewhere none are found).
+
+    Examples
+    --------
+    >>> import subprocess, sys
+    >>> child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(5)"])
+    >>> child.pid in child_processes(), process_running(child.pid)
+    (True, True)
+    >>> child.kill(); _ = child.wait()
+    >>> process_running(child.pid)
+    False
+    """
     pid = os.getpid() if pid is None else pid
-    group = os.getpgid(pid)
+    group = os.getpgid(pid) if same_group else None
     found = []
     for entry in Path("/proc").glob("[0-9]*"):
         try:
@@ -38,9 +50,23 @@ def group_children(pid: int | None = None) -> list[int]:
             fields = entry.joinpath("stat").read_text().rpartition(")")[2].split()
         except OSError:
             continue  # the process ended while we looked
-        if int(fields[1]) == pid and int(fields[2]) == group:
+        if int(fields[1]) == pid and (group is None or int(fields[2]) == group):
             found.append(int(entry.name))
     return found
+
+
+def group_children(pid: int | None = None) -> list[int]:
+    """PIDs of the direct children of `pid` (default: this process) in its process group."""
+    return child_processes(pid, same_group=True)
+
+
+def process_running(pid: int) -> bool:
+    """Whether a process exists and has not exited (a zombie has exited; Linux /proc)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0]
+    except OSError:
+        return False
+    return state not in ("Z", "X")
 
 
 def kill_children(sig: int = signal.SIGKILL) -> list[int]:

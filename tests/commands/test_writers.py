@@ -19,6 +19,7 @@ import yaml
 from typer.testing import CliRunner
 
 from capreq.cli import app
+from capreq.pipeline import child_processes, process_running
 from tests.commands.test_trials import tiny_config
 from tests.helpers import REPO
 
@@ -122,26 +123,6 @@ def test_an_interrupted_trial_run_exits_130_and_says_what_is_kept(
     assert "Traceback" not in result.output
 
 
-def children(pid: int) -> list[int]:
-    """The direct children of a process."""
-    found = []
-    for entry in Path("/proc").glob("[0-9]*"):
-        try:
-            if int(entry.joinpath("stat").read_text().rpartition(")")[2].split()[1]) == pid:
-                found.append(int(entry.name))
-        except OSError:
-            continue
-    return found
-
-
-def alive(pid: int) -> bool:
-    """Whether a process exists and is not a zombie."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_ctrl_c_stops_simulate_and_its_workers_and_keeps_the_finished_trials(tmp_path: Path) -> None:
     path = tiny_config(tmp_path)
@@ -164,7 +145,7 @@ def test_ctrl_c_stops_simulate_and_its_workers_and_keeps_the_finished_trials(tmp
             assert run.poll() is None, run.communicate()
             assert time.monotonic() < deadline, "no trial finished"
             time.sleep(0.1)
-        workers = children(run.pid)
+        workers = child_processes(run.pid)
         assert len(workers) >= 2
         os.killpg(run.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
         out, err = run.communicate(timeout=30)
@@ -179,4 +160,4 @@ def test_ctrl_c_stops_simulate_and_its_workers_and_keeps_the_finished_trials(tmp
         f"interrupted: {kept} finished trials are kept in" in err and "run the same command to resume" in err
     )
     assert kept >= 4 and not (tmp_path / "data" / "tiny" / "trials.parquet").exists()
-    assert not [pid for pid in workers if alive(pid)]
+    assert not [pid for pid in workers if process_running(pid)]

@@ -16,32 +16,20 @@ from rich.console import Console
 from typer.testing import CliRunner
 
 from capreq.errors import ExperimentBusyError
-from capreq.pipeline import LOCK_FILE, RunSummary, StageRecord, experiment_lock, resolve_run
+from capreq.pipeline import (
+    LOCK_FILE,
+    RunSummary,
+    StageRecord,
+    child_processes,
+    experiment_lock,
+    process_running,
+    resolve_run,
+)
 from flows.cli import app
 from flows.console import print_summary
 from tests.helpers import raw_config
 
 BIN = Path(sys.executable).parent
-
-
-def alive(pid: int) -> bool:
-    """Whether a process exists and is not a zombie."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0] != "Z"
-    except OSError:
-        return False
-
-
-def children(pid: int) -> list[int]:
-    """Every direct child of `pid` (any process group)."""
-    out = []
-    for entry in Path("/proc").glob("[0-9]*"):
-        try:
-            if int(entry.joinpath("stat").read_text().rpartition(")")[2].split()[1]) == pid:
-                out.append(int(entry.name))
-        except OSError:
-            continue
-    return out
 
 
 @pytest.mark.integration
@@ -69,7 +57,7 @@ def test_ctrl_c_stops_workers_and_server_keeps_trials_and_a_second_run_is_refuse
             assert run.poll() is None, run.communicate()
             assert time.monotonic() < deadline, "simulate never started"
             time.sleep(0.2)
-        spawned = children(run.pid)  # the pool workers (this group) and the server (its own session)
+        spawned = child_processes(run.pid)  # the pool workers (this group) and the server (its own session)
         assert len(spawned) >= 3
 
         second = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
@@ -85,7 +73,7 @@ def test_ctrl_c_stops_workers_and_server_keeps_trials_and_a_second_run_is_refuse
     assert run.returncode == 130, out + err
     assert "Traceback" not in out + err
     assert "interrupted during simulate" in out and "run the same command to resume" in out
-    assert not [pid for pid in spawned if alive(pid)]  # workers and the server are gone
+    assert not [pid for pid in spawned if process_running(pid)]  # workers and the server are gone
     kept = len(list(rows.rglob("*.json")))
     summary = json.loads((tmp_path / "scratch" / "tiny" / "run_summary.json").read_text())
     assert [(r["stage"], r["status"]) for r in summary["stages"]][-1] == ("simulate", "interrupted")

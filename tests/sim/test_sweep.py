@@ -13,6 +13,7 @@ import pytest
 
 from capreq.config import TaskConfig, parse_config
 from capreq.errors import ConfigError, DataError
+from capreq.pipeline import process_running
 from capreq.sim import _sweep as sweep
 from capreq.sim._evaluators import EvaluatorError, load_evaluator, parse_time
 from capreq.sim._rounds import JOB_TRIALS
@@ -338,15 +339,6 @@ def slow(task, team, seed):
 """
 
 
-def _gone(pid: int) -> bool:
-    """Whether a process has exited (a zombie counts as gone)."""
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0]
-    except (FileNotFoundError, ProcessLookupError):
-        return True
-    return state in ("Z", "X")
-
-
 def test_pool_workers_exit_when_the_sweep_process_is_killed(tmp_path: Path) -> None:
     import os
     import signal
@@ -372,6 +364,6 @@ def test_pool_workers_exit_when_the_sweep_process_is_killed(tmp_path: Path) -> N
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
     deadline = time.monotonic() + 20
-    while not all(_gone(pid) for pid in workers) and time.monotonic() < deadline:
+    while any(process_running(pid) for pid in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert all(_gone(pid) for pid in workers)
+    assert not any(process_running(pid) for pid in workers)
