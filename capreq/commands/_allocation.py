@@ -99,12 +99,13 @@ def _plan(
     source for the first printed line.
     """
     from capreq.allocate import paper_model, scenario_config
+    from capreq.config import apply_overrides
     from capreq.experiment import plan_with_policy, policy_inputs
     from capreq.model import CapabilityModel
 
     config = load_with_overrides(config_path, sets)
     if config.allocation is not None:  # without the section the options would make one up: say it is missing
-        config = load_with_overrides(config_path, sets, options)
+        config = apply_overrides(config, options)
     scenario_config(config)  # the allocation section's errors come before the model's, as in the stage
     if paper_tables and model_path is not None:
         raise ConfigError("give either --model or --paper-tables, not both")
