@@ -21,6 +21,7 @@ from rich.progress import (
 from rich.table import Table
 from rich.text import Text
 
+from capreq.artifacts import RECORDING_FILES, TRIAL_ROWS_DIR
 from capreq.io import read_json, read_parquet
 from capreq.pipeline import (
     STAGES,
@@ -29,6 +30,7 @@ from capreq.pipeline import (
     StopOnSignal,
     artifact_path,
     experiment_lock,
+    finished_trials,
     fmt_number,
     interrupted,
 )
@@ -150,7 +152,7 @@ def _stopped_where(summary: RunSummary) -> str:
     """The interrupted line: which stage, how many trials are kept, how to resume."""
     stage = next((r.stage for r in summary.records if r.status == "interrupted"), "start-up")
     exp_dir = summary.experiment_dir or Path()
-    kept = sum(1 for _ in (exp_dir / "trials.d").rglob("*.json")) if (exp_dir / "trials.d").is_dir() else 0
+    kept = finished_trials(exp_dir / TRIAL_ROWS_DIR)
     return (
         f"interrupted during {stage}: earlier stages and {kept} finished trials are kept in "
         f"{_short(str(exp_dir))}/; run the same command to resume"
@@ -222,13 +224,13 @@ def print_where_to_look(summary: RunSummary, console: Console) -> None:
     if rrd:
         lines.append(f"  recordings  {_short(str(recordings))}/ ({', '.join(rrd)}; `rerun FILE` opens one)")
     if summary.views_find_it:  # after --set data_dir=..., `-c CONFIG` would look elsewhere
-        if "plan.rrd" in rrd:
+        if RECORDING_FILES["plan"] in rrd:
             lines.append(
                 f"  the plan    capreq view plan -c {config} --web   (rerun's web viewer, 127.0.0.1)"
             )
-        if "model.rrd" in rrd:
+        if RECORDING_FILES["model"] in rrd:
             lines.append(f"  the model   capreq view model -c {config} --web")
-        if "trials.rrd" in rrd:
+        if RECORDING_FILES["trials"] in rrd:
             lines.append(f"  a trial     capreq view trial -c {config} TASK   (lists the teams with traces)")
     lines.append("  past runs   capreq runs " + str(config))
     lines.append("  Prefect UI  capreq ui   (this project's runs, offline, http://127.0.0.1:4200)")

@@ -15,9 +15,9 @@ from typing import Any
 
 from prefect import Flow, flow
 
+from capreq.artifacts import RUNS_DIR
 from capreq.config import ExperimentConfig
 from capreq.pipeline import (
-    RUNS_DIRNAME,
     RunPlan,
     RunSummary,
     StageRecord,
@@ -91,7 +91,7 @@ def run_plan(plan: RunPlan, summary: RunSummary) -> RunSummary:
     `summary`, log to runs/<stamp>.log, write run_summary.json and keep it as runs/<stamp>.json."""
     exp_dir = plan.experiment_dir
     summary.begin()
-    with run_log(exp_dir / RUNS_DIRNAME / f"{summary.stamp}.log") as log_path:
+    with run_log(exp_dir / RUNS_DIR / f"{summary.stamp}.log") as log_path:
         summary.log = str(log_path)
         try:
             _run_stages(plan, summary)

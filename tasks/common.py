@@ -19,8 +19,6 @@ from capreq.config import ExperimentConfig
 from capreq.io import file_digest
 from capreq.pipeline import stage_key_parts
 
-CACHE_DIRNAME = CACHE_DIR  # Prefect result storage (the cache records) inside each experiment dir
-
 ProgressHook = Callable[[str, int, int], None]  # (stage, done, total)
 _progress_hooks: list[ProgressHook] = []
 P = ParamSpec("P")
@@ -61,7 +59,9 @@ def stage_policy(stage: str) -> CachePolicy:
 def configured(task: Task[P, R], exp_dir: str | Path, force: bool = False) -> Task[P, R]:
     """The task with its results stored under the experiment dir; `force` skips the cache lookup."""
     return task.with_options(
-        result_storage=Path(exp_dir) / CACHE_DIRNAME, persist_result=True, refresh_cache=force
+        result_storage=Path(exp_dir) / CACHE_DIR,  # Prefect's cache records
+        persist_result=True,
+        refresh_cache=force,
     )
 
 

@@ -27,7 +27,7 @@ from capreq.artifacts import TRIAL_ROWS_DIR
 from capreq.bench._record import write_result
 from capreq.config import example_config
 from capreq.errors import CapreqError
-from capreq.pipeline import child_processes, process_running
+from capreq.pipeline import child_processes, finished_trials, process_running
 
 TARGET_STOP_S = 5.0
 
@@ -54,7 +54,7 @@ def _one(folder: Path) -> dict[str, Any]:
         start_new_session=True,
     )
     rows = folder / "scratch" / "interrupt_bench" / TRIAL_ROWS_DIR
-    while len(list(rows.rglob("*.json"))) < 4:
+    while finished_trials(rows) < 4:
         if run.poll() is not None:
             _, err = run.communicate()
             raise CapreqError(f"the run ended before it could be stopped: {err[-1500:]!r}")
@@ -71,7 +71,7 @@ def _one(folder: Path) -> dict[str, Any]:
         "exit_s": exited,
         "all_stopped_s": time.perf_counter() - started,
         "processes": len(spawned),
-        "trials_kept": len(list(rows.rglob("*.json"))),
+        "trials_kept": finished_trials(rows),
     }
 
 

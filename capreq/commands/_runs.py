@@ -27,11 +27,12 @@ def runs_command(
     from rich.table import Table
     from rich.text import Text
 
-    from capreq.pipeline import RUNS_DIRNAME, history_rows, read_history
+    from capreq.artifacts import RUNS_DIR
+    from capreq.pipeline import history_rows, read_history
 
     experiment = absolute_data_dir(load_with_overrides(config, set_), Path.cwd())
     exp_dir = experiment.experiment_dir()
-    folder = f"{_short(exp_dir)}/{RUNS_DIRNAME}/"
+    folder = f"{_short(exp_dir)}/{RUNS_DIR}/"
     console = Console()
     rows = history_rows(read_history(exp_dir))
     if not rows:

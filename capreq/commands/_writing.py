@@ -76,5 +76,7 @@ def stopped_line(trials_dir: Path) -> str:
     >>> stopped_line(Path("data/nowhere/trials.d"))
     'interrupted: 0 finished trials are kept in data/nowhere/trials.d/; run the same command to resume'
     """
-    kept = sum(1 for _ in trials_dir.rglob("*.json")) if trials_dir.is_dir() else 0
+    from capreq.pipeline import finished_trials
+
+    kept = finished_trials(trials_dir)
     return f"interrupted: {kept} finished trials are kept in {trials_dir}/; run the same command to resume"

@@ -23,6 +23,7 @@ from capreq.pipeline._run import RunPlan, resolve_run, run_name
 from capreq.pipeline._signals import (
     StopOnSignal,
     child_processes,
+    finished_trials,
     group_children,
     interrupted,
     kill_children,
@@ -39,7 +40,6 @@ from capreq.pipeline._stages import (
     stage_spec,
 )
 from capreq.pipeline._summary import (
-    RUNS_DIRNAME,
     SUMMARY_FILE,
     RunSummary,
     StageRecord,
@@ -57,7 +57,6 @@ from capreq.pipeline._summary import (
 __all__ = [
     "ARTIFACTS",
     "LOCK_FILE",
-    "RUNS_DIRNAME",
     "STAGES",
     "STAGE_SPECS",
     "SUMMARY_FILE",
@@ -74,6 +73,7 @@ __all__ = [
     "code_digest",
     "current_digests",
     "experiment_lock",
+    "finished_trials",
     "fmt_number",
     "group_children",
     "headline",

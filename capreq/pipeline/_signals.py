@@ -69,6 +69,17 @@ def process_running(pid: int) -> bool:
     return state not in ("Z", "X")
 
 
+def finished_trials(trials_dir: Path) -> int:
+    """How many finished trials a stopped sweep left in `trials_dir` (one JSON row each; 0 without it).
+
+    Examples
+    --------
+    >>> finished_trials(Path("no/such/trials.d"))
+    0
+    """
+    return sum(1 for _ in trials_dir.rglob("*.json")) if trials_dir.is_dir() else 0
+
+
 def kill_children(sig: int = signal.SIGKILL) -> list[int]:
     """Send `sig` to the direct children in this process group; the PIDs signalled."""
     pids = group_children() if sys.platform.startswith("linux") else []

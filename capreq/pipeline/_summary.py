@@ -14,8 +14,6 @@ import pandas as pd
 from capreq.artifacts import RUNS_DIR, SUMMARY_FILE, artifact_path
 from capreq.io import read_json, write_json
 
-RUNS_DIRNAME = RUNS_DIR  # the run history inside an experiment folder: runs/<UTC stamp>.json (and .log)
-
 
 def artifact_key(experiment: str, what: str) -> str:
     """A Prefect artifact key (lowercase letters, digits, dashes) for one experiment's table."""
@@ -210,7 +208,7 @@ def headline(exp_dir: str | Path, stages: set[str]) -> dict[str, Any]:
 
 def write_history(exp_dir: str | Path, summary: dict[str, Any]) -> Path:
     """Keep one run's summary as runs/<stamp>.json (a second run in the same second gets '-2', ...)."""
-    folder = Path(exp_dir) / RUNS_DIRNAME
+    folder = Path(exp_dir) / RUNS_DIR
     stamp = str(summary.get("stamp") or utc_stamp())
     path, n = folder / f"{stamp}.json", 1
     while path.exists():
@@ -221,7 +219,7 @@ def write_history(exp_dir: str | Path, summary: dict[str, Any]) -> Path:
 
 def read_history(exp_dir: str | Path) -> list[dict[str, Any]]:
     """Every kept run summary of an experiment, oldest first (each with its file as 'path')."""
-    folder = Path(exp_dir) / RUNS_DIRNAME
+    folder = Path(exp_dir) / RUNS_DIR
     runs = []
     for path in sorted(folder.glob("*.json")):
         try:

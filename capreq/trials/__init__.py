@@ -26,7 +26,6 @@ from capreq.trials._sequential import (
     sequential_decision,
 )
 from capreq.trials._source import (
-    SOURCE_FILE,
     kept_imported_trials,
     read_trials_source,
     record_trials_source,
@@ -35,7 +34,6 @@ from capreq.trials._source import (
 
 __all__ = [
     "SEQUENTIAL_MODES",
-    "SOURCE_FILE",
     "Block",
     "StoppingRule",
     "TrialEvent",

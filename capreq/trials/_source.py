@@ -14,13 +14,10 @@ from typing import Any, Literal
 
 import pandas as pd
 
-from capreq.artifacts import ARTIFACTS, TRIALS_SOURCE_FILE
+from capreq.artifacts import TRIALS_SOURCE_FILE, artifact_path
 from capreq.config import ExperimentConfig
 from capreq.errors import ConfigError, DataError
 from capreq.io import file_digest, read_json, read_parquet, write_json
-
-SOURCE_FILE = TRIALS_SOURCE_FILE
-TRIALS_FILE = ARTIFACTS["trials"]
 
 
 def record_trials_source(
@@ -64,7 +61,7 @@ def record_trials_source(
     exp_dir = Path(exp_dir)
     record: dict[str, Any] = {
         "source": source,
-        "trials_digest": file_digest(exp_dir / TRIALS_FILE),
+        "trials_digest": file_digest(artifact_path(exp_dir, "trials")),
         "agent_types": list(config.agent_type_names),
         "tasks": list(config.task_names),
     }
@@ -73,7 +70,7 @@ def record_trials_source(
             raise ValueError("an imported trials source needs its input_file")
         record["file"] = str(Path(input_file).resolve())
         record["file_digest"] = file_digest(input_file)
-    write_json(record, exp_dir / SOURCE_FILE)
+    write_json(record, exp_dir / TRIALS_SOURCE_FILE)
     return record
 
 
@@ -85,7 +82,7 @@ def read_trials_source(exp_dir: str | Path) -> dict[str, Any] | None:
     DataError
         When the file does not hold a source record.
     """
-    path = Path(exp_dir) / SOURCE_FILE
+    path = Path(exp_dir) / TRIALS_SOURCE_FILE
     if not path.exists():
         return None
     try:
@@ -109,7 +106,7 @@ def refuse_imported(exp_dir: str | Path, command: str) -> None:
     record = read_trials_source(exp_dir)
     if record is not None and record["source"] == "imported":
         raise DataError(
-            f"{Path(exp_dir) / TRIALS_FILE}: imported from {Path(record.get('file', '?')).name}; "
+            f"{artifact_path(exp_dir, 'trials')}: imported from {Path(record.get('file', '?')).name}; "
             f"{command} never simulates over imported trials: use another experiment name "
             "(--set experiment=NAME), or `capreq run CONFIG` to label, learn and plan from them"
         )
@@ -170,7 +167,7 @@ def kept_imported_trials(config: ExperimentConfig, exp_dir: str | Path) -> pd.Da
         return None
     origin = f"the experiment's trials were imported from {Path(record.get('file', '?')).name}"
     advice = "import again (capreq import-trials FILE CONFIG --force) or use another experiment name"
-    path = exp_dir / TRIALS_FILE
+    path = artifact_path(exp_dir, "trials")
     if not path.exists():
         raise DataError(f"{path}: missing, but {origin}; {advice}")
     if file_digest(path) != record.get("trials_digest"):
