@@ -31,6 +31,7 @@ READS_A_CONFIG = [
     "view plan",
     "bench sim",
     "bench uncertainty",
+    "runs",
 ]
 
 
