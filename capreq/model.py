@@ -15,6 +15,31 @@ from capreq.errors import DataError
 from capreq.io import write_bytes_atomic
 
 DEFAULT_TOL = 1e-7
+FEATURES = ("counts", "levels")  # CapabilityModel.features: A @ y, or level weights per agent count
+
+
+def level_features(teams: np.ndarray, n_levels: int) -> np.ndarray:
+    """(n, K, L) per type and level j, the share of level j a team's count reaches.
+
+    Level j < L counts once when ``y_k >= j`` (``clip(y_k - j + 1, 0, 1)``, which interpolates
+    between whole counts); the last level counts every agent from the L-th on (``max(y_k - L + 1,
+    0)``), so a model keeps adding its last weight beyond the counts it has seen.
+    """
+    teams = np.asarray(teams, dtype=float)
+    steps = teams[:, :, None] - np.arange(n_levels)[None, None, :]
+    features = np.clip(steps, 0.0, 1.0)
+    features[:, :, -1] = np.maximum(steps[:, :, -1], 0.0)
+    return features
+
+
+def level_capability(levels: np.ndarray, teams: np.ndarray) -> np.ndarray:
+    """(n, C) capability of each team under level weights `levels` (C, K, L).
+
+    Agent type k adds ``levels[c, k, j - 1]`` for its j-th agent, and the last weight for every
+    agent beyond L: ``levels[c, k, 0] = a_ck`` alone with equal weights is the cumulative ``A @ y``.
+    """
+    levels = np.asarray(levels, dtype=float)
+    return np.einsum("nkl,ckl->nc", level_features(teams, levels.shape[2]), levels)
 
 
 @dataclass(frozen=True)
@@ -42,6 +67,10 @@ class CapabilityModel:
     meta : dict, optional
         Free-form fit information (the learner stores its settings and LP statuses); written to
         JSON, ignored by ``==``.
+    levels : (C, K, L) array-like, optional
+        Level weights: the j-th agent of type k adds ``levels[c, k, j - 1]`` to capability c, and
+        every agent beyond L the last weight. Given, `features` is "levels" and A is the first
+        level, ``levels[:, :, 0]`` (what one agent adds); None: the cumulative model ``A @ y``.
 
     Attributes
     ----------
@@ -50,10 +79,14 @@ class CapabilityModel:
     b : (C, M) float array
         The requirement matrix (`requirement_matrix`), one column per task.
 
+    features : str
+        "counts" (``A @ y``) or "levels" (the level weights).
+
     Raises
     ------
     DataError
-        When a matrix's shape disagrees with the names, or a name appears twice.
+        When a matrix's shape disagrees with the names, a name appears twice, or the level
+        weights are not (C, K, L) with A as their first level.
 
     Examples
     --------
@@ -81,6 +114,7 @@ class CapabilityModel:
     requirement_matrix: np.ndarray  # (C, M)
     tol: float = DEFAULT_TOL
     meta: dict = field(default_factory=dict, compare=False)
+    levels: np.ndarray | None = None  # (C, K, L) level weights; None: cumulative A @ y
 
     def __post_init__(self) -> None:
         """Coerce to tuples/float arrays and check shapes against the names."""
@@ -105,6 +139,33 @@ class CapabilityModel:
                 raise DataError(f"duplicate {label} name(s): {dupes}")
         object.__setattr__(self, "capability_matrix", cap)
         object.__setattr__(self, "requirement_matrix", req)
+        if self.levels is not None:
+            levels = np.asarray(self.levels, dtype=float)
+            if levels.ndim != 3 or levels.shape[:2] != shape_a or levels.shape[2] < 1:
+                raise DataError(f"levels has shape {levels.shape}, names give {shape_a + ('L',)}")
+            if not np.allclose(levels[:, :, 0], cap):
+                raise DataError("levels[:, :, 0] must equal capability_matrix (what one agent adds)")
+            object.__setattr__(self, "levels", levels)
+
+    def __eq__(self, other: object) -> bool:
+        """Same names, tol, A, b and level weights (meta is ignored)."""
+        if not isinstance(other, CapabilityModel):
+            return NotImplemented
+        same_levels = (self.levels is None) == (other.levels is None) and (
+            self.levels is None or np.array_equal(self.levels, other.levels)
+        )
+        return bool(
+            (self.agent_types, self.capabilities, self.tasks, self.tol)
+            == (other.agent_types, other.capabilities, other.tasks, other.tol)
+            and np.array_equal(self.capability_matrix, other.capability_matrix)
+            and np.array_equal(self.requirement_matrix, other.requirement_matrix)
+            and same_levels
+        )
+
+    @property
+    def features(self) -> str:
+        """ "counts" (A @ y) or "levels" (per-agent level weights)."""
+        return "counts" if self.levels is None else "levels"
 
     @property
     def A(self) -> np.ndarray:
@@ -139,11 +200,16 @@ class CapabilityModel:
         task_idx = self.task_index(tasks)
         if len(task_idx) != len(teams):
             raise DataError(f"{len(teams)} teams but {len(task_idx)} tasks")
-        return predict_valid(self.capability_matrix, self.requirement_matrix, teams, task_idx, self.tol)
+        totals = self.team_capability(teams)
+        needed = self.requirement_matrix[:, task_idx].T
+        return np.all(totals >= needed - self.tol, axis=1)
 
     def team_capability(self, teams: np.ndarray) -> np.ndarray:
-        """(n, C) total capability A @ y of each team."""
-        return np.asarray(teams, dtype=float) @ self.capability_matrix.T
+        """(n, C) total capability of each team: A @ y, or the level weights its counts reach."""
+        teams = np.asarray(teams, dtype=float)
+        if self.levels is not None:
+            return level_capability(self.levels, teams)
+        return teams @ self.capability_matrix.T
 
     def capability_table(self) -> pd.DataFrame:
         """Long form (capability, agent_type, value)."""
@@ -224,8 +290,8 @@ class CapabilityModel:
         return cls(tuple(agent_types), tuple(capabilities), tuple(tasks), cap.to_numpy(), req.to_numpy())
 
     def to_dict(self) -> dict:
-        """JSON-ready dict."""
-        return {
+        """JSON-ready dict; a level model also writes ``"features": "levels"`` and its weights."""
+        out = {
             "agent_types": list(self.agent_types),
             "capabilities": list(self.capabilities),
             "tasks": list(self.tasks),
@@ -234,22 +300,37 @@ class CapabilityModel:
             "tol": self.tol,
             "meta": self.meta,
         }
+        if self.levels is not None:
+            out["features"] = "levels"
+            out["levels"] = self.levels.tolist()
+        return out
 
     @classmethod
-    def from_dict(cls, data: dict) -> CapabilityModel:
-        """Inverse of to_dict."""
+    def from_dict(cls, data: object, source: str = "capability model JSON") -> CapabilityModel:
+        """Inverse of to_dict; a missing or wrongly typed field is a DataError naming `source` and it."""
+        if not isinstance(data, dict):
+            raise DataError(f"{source}: expected a JSON object, got {type(data).__name__}")
+        missing = [key for key in ("agent_types", "capabilities", "tasks", "A", "b") if key not in data]
+        if missing:
+            raise DataError(f"{source}: missing field {missing[0]!r}")
+        names = {key: _name_list(data[key], source, key) for key in ("agent_types", "capabilities", "tasks")}
+        features = data.get("features", "counts")
+        if features not in FEATURES:
+            raise DataError(f"{source}: field 'features' must be one of {FEATURES}, got {features!r}")
+        if features == "levels" and "levels" not in data:
+            raise DataError(f"{source}: missing field 'levels' (the model's features are 'levels')")
+        meta = data.get("meta", {})
+        if not isinstance(meta, dict):
+            raise DataError(f"{source}: field 'meta' must be an object, got {type(meta).__name__}")
+        levels = _numeric(data["levels"], source, "levels") if features == "levels" else None
+        arrays = [_numeric(data[key], source, key) for key in ("A", "b")]
+        tol = _numeric(data.get("tol", DEFAULT_TOL), source, "tol")
+        if tol.ndim:
+            raise DataError(f"{source}: field 'tol' must be a number")
         try:
-            return cls(
-                tuple(data["agent_types"]),
-                tuple(data["capabilities"]),
-                tuple(data["tasks"]),
-                np.array(data["A"], dtype=float),
-                np.array(data["b"], dtype=float),
-                float(data.get("tol", DEFAULT_TOL)),
-                dict(data.get("meta", {})),
-            )
-        except KeyError as exc:
-            raise DataError(f"capability model JSON: missing field {exc.args[0]!r}") from exc
+            return cls(*names.values(), *arrays, float(tol), dict(meta), levels)
+        except (DataError, TypeError) as exc:
+            raise DataError(f"{source}: {exc}") from None
 
     def to_json(self, path: str | Path | None = None) -> str:
         """Serialise to JSON (and write it atomically when a path is given)."""
@@ -260,10 +341,42 @@ class CapabilityModel:
 
     @classmethod
     def from_json(cls, text_or_path: str | Path) -> CapabilityModel:
-        """Load from a JSON string or file path."""
-        path = Path(text_or_path) if not str(text_or_path).lstrip().startswith("{") else None
-        text = path.read_text() if path is not None else str(text_or_path)
-        return cls.from_dict(json.loads(text))
+        """Load from a JSON string or file path; unreadable or malformed JSON is a DataError naming it."""
+        is_text = isinstance(text_or_path, str) and text_or_path.lstrip().startswith("{")
+        source = "capability model JSON" if is_text else str(text_or_path)
+        if is_text:
+            text = str(text_or_path)
+        else:
+            try:
+                text = Path(text_or_path).read_bytes().decode("utf-8")
+            except OSError as exc:
+                raise DataError(f"{source}: cannot read the model ({exc.strerror or exc})") from None
+            except UnicodeDecodeError:
+                raise DataError(f"{source}: not a text file (a model is JSON)") from None
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            what = "empty" if not text.strip() else f"not valid JSON (line {exc.lineno}: {exc.msg})"
+            raise DataError(f"{source}: {what}; rerun the learn stage to rewrite it") from None
+        return cls.from_dict(data, source)
+
+
+def _name_list(value: object, source: str, key: str) -> tuple[str, ...]:
+    """A field that must be a list of strings."""
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise DataError(f"{source}: field {key!r} must be a list of names")
+    return tuple(value)
+
+
+def _numeric(value: object, source: str, key: str) -> np.ndarray:
+    """A field that must hold numbers (a number or a nested list of one shape)."""
+    try:
+        array = np.asarray(value)
+        if array.dtype.kind not in "biuf":
+            raise TypeError
+        return array.astype(float)
+    except (TypeError, ValueError):
+        raise DataError(f"{source}: field {key!r} must hold numbers (a nested list, one shape)") from None
 
 
 def predict_valid(
