@@ -33,6 +33,7 @@ from capreq.experiment._execute import (
 from capreq.experiment._plans import config_policy, experiment_inputs, plan_with_policy, policy_inputs
 from capreq.experiment._propose import PROPOSAL_COLUMNS, propose_trials
 from capreq.experiment._sampling import run_sampling_evaluation, sampling_curves, sampling_markdown
+from capreq.experiment._shaped import make_shaped_truth
 from capreq.experiment._synthetic import CASES, CaseSpec, GroundTruth, flip_pattern, make_ground_truth
 
 __all__ = [
@@ -57,6 +58,7 @@ __all__ = [
     "flip_pattern",
     "label_and_learn",
     "make_ground_truth",
+    "make_shaped_truth",
     "matrix_tables",
     "plan_with_policy",
     "policy_inputs",

@@ -27,6 +27,7 @@ import numpy as np
 
 from capreq.errors import DataError
 from capreq.learn import predict_sparse
+from capreq.model import level_capability
 from capreq.space import TeamSpace
 
 N_PER_TYPE = 5
@@ -122,6 +123,9 @@ class GroundTruth:
         The true requirements.
     spaces : list of TeamSpace
         Each task's configuration space.
+    levels : (C, K, L) float array or None
+        The level weights of a non-cumulative truth (`capreq.experiment.make_shaped_truth`): the
+        j-th agent of type k adds ``levels[c, k, j - 1]``; None: every agent adds ``A[c, k]``.
     capability_mask, requirement_mask : bool array
         The true patterns ``A > 0`` and ``b > 0`` (the paper's A1 and B1).
 
@@ -138,6 +142,7 @@ class GroundTruth:
     A: np.ndarray  # (C, K)
     b: np.ndarray  # (C, M)
     spaces: list[TeamSpace]
+    levels: np.ndarray | None = None  # (C, K, L) level weights of a non-cumulative truth
 
     @property
     def capability_mask(self) -> np.ndarray:
@@ -150,8 +155,11 @@ class GroundTruth:
         return self.b > 0
 
     def labels(self, teams: np.ndarray, tasks: np.ndarray) -> np.ndarray:
-        """True labels: A^g y >= b^g_task (paper eq. 13)."""
-        return predict_sparse(self.A, self.b, teams, tasks)
+        """True labels: A^g y >= b^g_task (paper eq. 13), or the level weights' totals >= b^g_task."""
+        if self.levels is None:
+            return predict_sparse(self.A, self.b, teams, tasks)
+        totals = level_capability(self.levels, teams)
+        return np.all(totals >= self.b[:, np.asarray(tasks)].T - 1e-9, axis=1)
 
     @cached_property
     def _entire(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -223,7 +231,8 @@ def make_ground_truth(case: int | CaseSpec, rng: np.random.Generator) -> GroundT
     required = _requirement_pattern(spec, truth_a > 0, relevant, rng)
     truth_b = np.zeros((spec.n_capabilities, spec.n_tasks))
     for task, space in enumerate(spaces):
-        truth_b[:, task] = _thresholds(truth_a, required[:, task], space.enumerate(), rng)
+        teams = space.enumerate()
+        truth_b[:, task] = _thresholds(teams @ truth_a.T, required[:, task], rng)
     return GroundTruth(spec, truth_a, truth_b, spaces)
 
 
@@ -265,17 +274,16 @@ def _requirement_pattern(
     return required
 
 
-def _thresholds(
-    truth_a: np.ndarray, required: np.ndarray, teams: np.ndarray, rng: np.random.Generator
-) -> np.ndarray:
-    """b^g of one task: each requirement keeps a share s^(1/r) of the still-valid teams."""
+def _thresholds(team_totals: np.ndarray, required: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """b^g of one task from its teams' (n, C) totals: each requirement keeps a share s^(1/r) of the
+    still-valid teams."""
     target = rng.uniform(*VALID_SHARE_RANGE)
     caps = rng.permutation(np.flatnonzero(required))
     keep = target ** (1.0 / max(len(caps), 1))
-    thresholds = np.zeros(len(truth_a))
-    still_valid = np.ones(len(teams), dtype=bool)
+    thresholds = np.zeros(team_totals.shape[1])
+    still_valid = np.ones(len(team_totals), dtype=bool)
     for cap in caps:
-        totals = teams @ truth_a[cap]
+        totals = team_totals[:, cap]
         values = np.sort(totals[still_valid])[::-1]
         cut = values[max(int(np.ceil(keep * len(values))) - 1, 0)]
         smallest_positive = totals[totals > 0].min()

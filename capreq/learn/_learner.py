@@ -20,14 +20,16 @@ import numpy as np
 
 from capreq.errors import CapreqError, DataError, InfeasibleError, NotFittedError, UnboundedError
 from capreq.learn._cvxpy import solve_capability_naive
+from capreq.learn._levels import LevelColumns, cumulative_levels
 from capreq.learn._pattern_search import choose_fit, infer_patterns
 from capreq.learn._reduce import reduced_block, solve_blocks
 from capreq.learn._samples import bool_matrix, check_samples, group_positives, predict_sparse
 from capreq.learn.negatives import fit_with_negatives
-from capreq.model import DEFAULT_TOL, CapabilityModel
+from capreq.model import DEFAULT_TOL, FEATURES, CapabilityModel, level_capability
 from capreq.status import SolverStatus
 
 BACKENDS = ("highs", "cvxpy")  # CapabilityLearner(backend=...): reduced LP on HiGHS, naive cvxpy LP
+DEFAULT_LEVEL_PENALTY = 0.01  # cost per unit of a difference between a type's level weights
 
 
 class NoCapableTypeError(InfeasibleError, DataError):
@@ -81,11 +83,22 @@ class CapabilityLearner:
         patterns from the labelled teams, the invalid ones included (capreq.learn._pattern); A and
         b are then refitted on the inferred patterns, so `capabilities_` may have another number of
         rows than the masks. See docs/learning.md, "Unknown or wrong sparsity patterns".
+    features : {"counts", "levels"}, default "counts"
+        "counts": type k adds ``a_ck`` per agent (the paper's ``A @ y``); "levels": the j-th agent
+        of type k adds a weight ``w_ckj``, non-negative and non-increasing in j (diminishing
+        returns; equal weights are cumulative, ``w_ck1`` alone is "one is enough"), learned for j
+        up to the largest count seen, with the last weight for every agent beyond
+        (capreq.learn._levels). Needs the "highs" backend.
+    level_penalty : float, default 0.01
+        With "levels", the cost per unit of difference between consecutive level weights of a
+        type: the model stays cumulative unless the labels say otherwise (>= 0).
 
     Attributes
     ----------
     capabilities_ : (C, K) float array
-        The learned A; each row sums to 1 on its mask.
+        The learned A (with "levels", what the first agent adds); each row sums to 1 on its mask.
+    levels_ : (C, K, L) float array
+        The level weights (with "counts", A as one level: every agent adds the same).
     requirements_ : (C, M) float array
         The learned b.
     objective_ : (C,) float array
@@ -128,6 +141,8 @@ class CapabilityLearner:
         on_degenerate: str = "raise",
         cvxpy_solver: str | None = None,
         infer_pattern: bool = False,
+        features: str = "counts",
+        level_penalty: float = DEFAULT_LEVEL_PENALTY,
     ) -> None:
         """Store the sparsity patterns and options (checked by `fit`)."""
         self.capability_mask = capability_mask
@@ -141,6 +156,8 @@ class CapabilityLearner:
         self.on_degenerate = on_degenerate
         self.cvxpy_solver = cvxpy_solver
         self.infer_pattern = infer_pattern
+        self.features = features
+        self.level_penalty = level_penalty
 
     # ------------------------------------------------------------------ fitting
     def fit(self, teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray) -> CapabilityLearner:
@@ -151,23 +168,27 @@ class CapabilityLearner:
         teams, tasks, valid = check_samples(teams, tasks, valid, cap_mask.shape[1], req_mask.shape[1])
         self.info_: dict[str, Any] = {
             "backend": self.backend,
+            "features": self.features,
             "n_samples": len(teams),
             "n_positives": int(valid.sum()),
         }
+        columns = None
+        if self.features == "levels" and not self.infer_pattern:  # the refit expands on its own masks
+            columns = LevelColumns.from_teams(teams)
+            self.info_["n_levels"] = columns.n_levels.tolist()
+        shape = _Shape(columns, self.level_penalty)
+        fit_teams, fit_mask = shape.teams(teams), shape.mask(cap_mask)
         if self.infer_pattern:
             self._fit_inferred(teams, tasks, valid, cap_mask, req_mask)
         elif self.use_negatives:
-            self._fit_with_negatives(teams, tasks, valid, cap_mask, req_mask)
+            self._fit_with_negatives(fit_teams, tasks, valid, fit_mask, req_mask, shape)
         else:
-            self._fit_paper(teams, tasks, valid, cap_mask, req_mask)
+            self._fit_paper(fit_teams, tasks, valid, fit_mask, req_mask, shape)
+        if not self.infer_pattern:
+            self.levels_ = shape.weights(self.capabilities_)
+            self.capabilities_ = self.levels_[:, :, 0].copy()
         negatives = ~valid
-        self.negatives_accepted_ = int(
-            np.sum(
-                predict_sparse(
-                    self.capabilities_, self.requirements_, teams[negatives], tasks[negatives], self.tol
-                )
-            )
-        )
+        self.negatives_accepted_ = int(np.sum(self._predict(teams[negatives], tasks[negatives])))
         self.fit_seconds_ = time.perf_counter() - start
         return self
 
@@ -178,6 +199,7 @@ class CapabilityLearner:
         valid: np.ndarray,
         cap_mask: np.ndarray,
         req_mask: np.ndarray,
+        shape: _Shape,
     ) -> None:
         """The paper's LP, one per capability (degenerate inputs checked before solving)."""
         n_caps, n_types = cap_mask.shape
@@ -199,7 +221,7 @@ class CapabilityLearner:
             required_of[cap] = required
             solvable.append(cap)
         lp_start = time.perf_counter()
-        solutions = self._solve(solvable, cap_mask, required_of, positives, teams[valid], tasks[valid])
+        solutions = self._solve(solvable, cap_mask, required_of, positives, teams[valid], tasks[valid], shape)
         self.info_["lp_seconds"] = time.perf_counter() - lp_start
         for cap, (a, status, n_rows) in zip(solvable, solutions, strict=True):
             self.info_["rows"][cap] = n_rows
@@ -215,12 +237,22 @@ class CapabilityLearner:
         positives: list[np.ndarray],
         pos_teams: np.ndarray,
         pos_tasks: np.ndarray,
+        shape: _Shape,
     ) -> list[tuple[np.ndarray, SolverStatus, int]]:
         """Solve the LPs of `caps` with the chosen backend; (a, status, sample rows) per capability."""
         n_types, n_tasks = cap_mask.shape[1], len(positives)
         if self.backend == "highs":
             blocks = [
-                reduced_block(cap_mask[c], required_of[c], positives, n_tasks, self.alpha_b, self.alpha_a)
+                reduced_block(
+                    cap_mask[c],
+                    required_of[c],
+                    positives,
+                    n_tasks,
+                    self.alpha_b,
+                    self.alpha_a,
+                    shape.floor,
+                    shape.column_cost,
+                )
                 for c in caps
             ]
             return [
@@ -291,6 +323,10 @@ class CapabilityLearner:
         refit.fit(teams, tasks, valid)
         chosen = choose_fit(search, refit, teams, tasks, valid, self.tol)
         self.capabilities_, self.requirements_ = chosen.capabilities, chosen.requirements
+        # the search's own rows are a cumulative model; the refit carries its level weights
+        self.levels_ = (
+            refit.levels_ if chosen.info["model"] == "refit" else cumulative_levels(chosen.capabilities)
+        )
         self.objective_, self.status_ = chosen.objective, chosen.status
         self.info_.update(refit.info_)
         self.info_["pattern"] = chosen.info
@@ -307,6 +343,7 @@ class CapabilityLearner:
         valid: np.ndarray,
         cap_mask: np.ndarray,
         req_mask: np.ndarray,
+        shape: _Shape,
     ) -> None:
         """Delegate to capreq.learn.negatives and copy its result onto the learner."""
         for cap in range(cap_mask.shape[0]):
@@ -319,7 +356,16 @@ class CapabilityLearner:
         req_mask = req_mask & ~unbounded
         options = {"tol": self.tol, **(self.negative_options or {})}
         result = fit_with_negatives(
-            teams, tasks, valid, cap_mask, req_mask, alpha_b=self.alpha_b, alpha_a=self.alpha_a, **options
+            teams,
+            tasks,
+            valid,
+            cap_mask,
+            req_mask,
+            alpha_b=self.alpha_b,
+            alpha_a=self.alpha_a,
+            floor=shape.floor,
+            column_cost=shape.column_cost,
+            **options,
         )
         self.capabilities_ = np.asarray(result.capabilities, dtype=float)
         self.requirements_ = np.asarray(result.requirements, dtype=float)
@@ -399,6 +445,12 @@ class CapabilityLearner:
             raise DataError(f"alpha_b must be a positive number, got {self.alpha_b!r}")
         if not (np.isfinite(self.alpha_a) and self.alpha_a >= 0):
             raise DataError(f"alpha_a must be a non-negative number, got {self.alpha_a!r}")
+        if self.features not in FEATURES:
+            raise DataError(f"features must be one of {FEATURES}, got {self.features!r}")
+        if self.features == "levels" and self.backend != "highs":
+            raise DataError("features='levels' needs backend='highs' (the cvxpy reference fits counts only)")
+        if not (np.isfinite(self.level_penalty) and self.level_penalty >= 0):
+            raise DataError(f"level_penalty must be a non-negative number, got {self.level_penalty!r}")
 
     # ------------------------------------------------------------------ using the fit
     def _check_fitted(self) -> None:
@@ -411,7 +463,14 @@ class CapabilityLearner:
         self._check_fitted()
         n_types = self.capabilities_.shape[1]
         teams, tasks, _ = check_samples(teams, tasks, None, n_types, self.requirements_.shape[1])
-        return predict_sparse(self.capabilities_, self.requirements_, teams, tasks, self.tol)
+        return self._predict(teams, tasks)
+
+    def _predict(self, teams: np.ndarray, tasks: np.ndarray) -> np.ndarray:
+        """predict on checked samples: the level weights' totals against b."""
+        if self.levels_.shape[2] == 1:  # every agent adds the same: the sparse A @ y path
+            return predict_sparse(self.capabilities_, self.requirements_, teams, tasks, self.tol)
+        totals = level_capability(self.levels_, teams)
+        return np.all(totals >= self.requirements_[:, tasks].T - self.tol, axis=1)
 
     def to_model(self, agent_types: list[str], capabilities: list[str], tasks: list[str]) -> CapabilityModel:
         """The fitted A and b as a named CapabilityModel (fit settings and statuses in meta)."""
@@ -422,6 +481,7 @@ class CapabilityLearner:
             "backend": self.backend,
             "use_negatives": self.use_negatives,
             "infer_pattern": self.infer_pattern,
+            "features": self.features,
             "status": list(self.status_),
             "objective": [float(v) if np.isfinite(v) else None for v in self.objective_],
             "negatives_accepted": self.negatives_accepted_,
@@ -434,6 +494,7 @@ class CapabilityLearner:
             self.requirements_.copy(),
             self.tol,
             meta,
+            self.levels_.copy() if self.features == "levels" else None,
         )
 
 
@@ -443,3 +504,25 @@ def _no_type_message(cap: int) -> str:
         f"capability {cap} is held by no agent type (its capability_mask row is all False), so "
         "sum_k a_ck = 1 is infeasible; give it at least one agent type or drop the capability"
     )
+
+
+class _Shape:
+    """How the fit's columns relate to agent types: one per type (counts) or per (type, level)."""
+
+    def __init__(self, columns: LevelColumns | None, level_penalty: float) -> None:
+        """`columns` None: the counts model (every hook is the identity)."""
+        self.columns = columns
+        self.floor = None if columns is None else columns.cumulative
+        self.column_cost = None if columns is None else columns.column_cost(level_penalty)
+
+    def teams(self, teams: np.ndarray) -> np.ndarray:
+        """The fit's feature matrix."""
+        return teams if self.columns is None else self.columns.features(teams)
+
+    def mask(self, capability_mask: np.ndarray) -> np.ndarray:
+        """The capability mask over the fit's columns."""
+        return capability_mask if self.columns is None else self.columns.mask(capability_mask)
+
+    def weights(self, fitted: np.ndarray) -> np.ndarray:
+        """(C, K, L) level weights of the fitted columns."""
+        return cumulative_levels(fitted) if self.columns is None else self.columns.weights(fitted)

@@ -223,7 +223,9 @@ def choose_fit(
 
     refit_cap = np.asarray(refit.capabilities_)  # type: ignore[attr-defined]
     refit_req = np.asarray(refit.requirements_)  # type: ignore[attr-defined]
-    counts = {"refit": accepted(refit_cap, refit_req), "search": accepted(search.rows, own_b)}
+    # the refit's own predict: a level model's totals are not capabilities_ @ y
+    refit_accepted = int(refit.predict(teams[negatives], tasks[negatives]).sum())  # type: ignore[attr-defined]
+    counts = {"refit": refit_accepted, "search": accepted(search.rows, own_b)}
     use_refit = counts["refit"] <= counts["search"]
     info = {
         "model": "refit" if use_refit else "search",

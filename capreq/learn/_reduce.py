@@ -120,26 +120,33 @@ def reduced_block(
     n_tasks: int,
     alpha_b: float,
     alpha_a: float,
+    floor: np.ndarray | None = None,
+    column_cost: np.ndarray | None = None,
 ) -> LPBlock:
     """Build the reduced LP of one capability (rows: minimal positives of each required task).
 
-    min -alpha_b/|M| sum b - alpha_a t  s.t.  b_i - y.a <= 0 per kept row, t - a_k <= 0, sum a = 1.
+    min -alpha_b/|M| sum b - alpha_a t + cost.a  s.t.  b_i - y.a <= 0 per kept row, t - a_k <= 0
+    for k on the floor (default: the whole support), sum a = 1. A level model (capreq.learn._levels)
+    floors only each type's cumulative column and costs the others (its difference penalty).
     """
     cols = np.flatnonzero(support)
+    floor_at = np.arange(len(cols)) if floor is None else np.flatnonzero(np.asarray(floor)[cols])
     tasks_on = np.flatnonzero(required)
     kept = [pareto_minimal(positives[i][:, cols]) for i in tasks_on]
     rows = np.concatenate(kept).astype(float) if kept else np.zeros((0, len(cols)))
     row_task = np.repeat(np.arange(len(tasks_on)), [len(blk) for blk in kept])
-    n_a, n_b, use_floor = len(cols), len(tasks_on), alpha_a > 0
+    n_a, n_b, use_floor = len(cols), len(tasks_on), alpha_a > 0 and len(floor_at) > 0
     n_var = n_a + n_b + int(use_floor)
     cost = np.zeros(n_var)
+    if column_cost is not None:
+        cost[:n_a] = np.asarray(column_cost, dtype=float)[cols]
     cost[n_a : n_a + n_b] = -alpha_b / n_tasks
-    a_ub = np.zeros((len(rows) + (n_a if use_floor else 0), n_var))
+    a_ub = np.zeros((len(rows) + (len(floor_at) if use_floor else 0), n_var))
     a_ub[: len(rows), :n_a] = -rows
     a_ub[np.arange(len(rows)), n_a + row_task] = 1.0
     if use_floor:  # t <= a_k linearises alpha_a * min_k a_ck
         cost[-1] = -alpha_a
-        a_ub[len(rows) + np.arange(n_a), np.arange(n_a)] = -1.0
+        a_ub[len(rows) + np.arange(len(floor_at)), floor_at] = -1.0
         a_ub[len(rows) :, -1] = 1.0
     a_eq = np.zeros((1, n_var))
     a_eq[0, :n_a] = 1.0

@@ -32,6 +32,20 @@ class NegativeData:
     neg_points: np.ndarray  # (R, K) Pareto-maximal negatives of each task
     neg_task: np.ndarray  # (R,)
     candidate: np.ndarray  # (R, C) bool: capability c can cut negative r
+    floor: np.ndarray | None = None  # (K,) bool: columns alpha_a's min runs over (None: all)
+    column_cost: np.ndarray | None = None  # (K,) cost per unit of a_k (a level model's penalty)
+
+    def floor_of(self, c: int) -> np.ndarray:
+        """Positions within supports[c] that alpha_a's min runs over."""
+        if self.floor is None:
+            return np.arange(len(self.supports[c]))
+        return np.flatnonzero(self.floor[self.supports[c]])
+
+    def cost_of(self, c: int) -> np.ndarray:
+        """Cost per unit of each a_ck on supports[c] (zeros unless column_cost is set)."""
+        if self.column_cost is None:
+            return np.zeros(len(self.supports[c]))
+        return np.asarray(self.column_cost, dtype=float)[self.supports[c]]
 
 
 def validate(

@@ -92,11 +92,18 @@ def _extract(data: NegativeData, lps: list[CapabilityLP]) -> tuple[np.ndarray, n
 
 
 def _paper_objective(
-    cap: np.ndarray, req: np.ndarray, cap_mask: np.ndarray, alpha_b: float, alpha_a: float
+    cap: np.ndarray, req: np.ndarray, data: NegativeData, alpha_b: float, alpha_a: float
 ) -> np.ndarray:
-    """alpha_b/M * sum_i b_ci + alpha_a * min over the mask of a_ck, per capability."""
-    smallest = np.array([cap[c, cap_mask[c]].min() for c in range(len(cap))])
-    return alpha_b / max(req.shape[1], 1) * req.sum(axis=1) + alpha_a * smallest
+    """alpha_b/M * sum_i b_ci + alpha_a * min over the floor of a_ck - column costs, per capability."""
+    smallest = np.array(
+        [
+            cap[c, data.supports[c][data.floor_of(c)]].min(initial=np.inf) if len(data.supports[c]) else 0.0
+            for c in range(len(cap))
+        ]
+    )
+    smallest[~np.isfinite(smallest)] = 0.0
+    costs = np.array([cap[c, data.supports[c]] @ data.cost_of(c) for c in range(len(cap))])
+    return alpha_b / max(req.shape[1], 1) * req.sum(axis=1) + alpha_a * smallest - costs
 
 
 class _Assignment:
@@ -261,6 +268,8 @@ def fit_with_negatives(
     milp_max_binaries: int = 250,
     give_up_penalty: float | None = None,
     tol: float = 1e-7,
+    floor: np.ndarray | None = None,
+    column_cost: np.ndarray | None = None,
 ) -> NegativeFit:
     """Fit A, b accepting every valid team and excluding as many invalid ones as possible.
 
@@ -320,6 +329,12 @@ def fit_with_negatives(
         The MILP's cost per negative left accepted (default: `slack_penalty`).
     tol : float, default 1e-7
         Prediction slack (``A y >= b - tol``) used when counting accepted negatives.
+    floor : (K,) bool array-like, optional
+        The columns alpha_a's min runs over (default: all); a level model floors only each agent
+        type's cumulative column (capreq.learn._levels).
+    column_cost : (K,) array-like, optional
+        A cost per unit of each a_k in the objective (default none): a level model's difference
+        penalty.
 
     Returns
     -------
@@ -360,6 +375,8 @@ def fit_with_negatives(
     started = time.perf_counter()
     teams, tasks, valid, cap_mask, req_mask = validate(teams, tasks, valid, capability_mask, requirement_mask)
     data = prepare(teams, tasks, valid, cap_mask, req_mask)
+    data.floor = None if floor is None else np.asarray(floor, dtype=bool)
+    data.column_cost = None if column_cost is None else np.asarray(column_cost, dtype=float)
     prepared = time.perf_counter()
     n_tasks = req_mask.shape[1]
     lps = [
@@ -373,6 +390,8 @@ def fit_with_negatives(
             slack_penalty=slack_penalty,
             margin=margin,
             gap_weight=gap_weight,
+            floor=data.floor_of(c),
+            column_cost=data.cost_of(c),
         )
         for c in range(len(data.supports))
     ]
@@ -390,7 +409,7 @@ def fit_with_negatives(
     cap, req = _extract(data, lps)
     negative_teams, negative_tasks = teams[~valid], tasks[~valid]
     paper_accepted = count_accepted(cap, req, negative_teams, negative_tasks, tol)
-    paper_obj = _paper_objective(cap, req, cap_mask, alpha_b, alpha_a)
+    paper_obj = _paper_objective(cap, req, data, alpha_b, alpha_a)
     assignment = _Assignment(data, lps, margin)
     history, rounds = [], 0
     for rounds in range(1, max_rounds + 1):  # noqa: B007 - rounds is reported
@@ -448,7 +467,7 @@ def fit_with_negatives(
     return NegativeFit(
         cap,
         req,
-        _paper_objective(cap, req, cap_mask, alpha_b, alpha_a),
+        _paper_objective(cap, req, data, alpha_b, alpha_a),
         [lp.status for lp in lps],
         accepted,
         info,

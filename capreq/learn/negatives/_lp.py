@@ -52,8 +52,14 @@ class CapabilityLP:
         slack_penalty: float,
         margin: float,
         gap_weight: float = 0.0,
+        floor: np.ndarray | None = None,
+        column_cost: np.ndarray | None = None,
     ) -> None:
-        """Build the paper LP; positives[j] holds task tasks[j]'s minimal positives projected on S_c."""
+        """Build the paper LP; positives[j] holds task tasks[j]'s minimal positives projected on S_c.
+
+        `floor` (positions in the support) are the a_k that alpha_a's min runs over (default all);
+        `column_cost` costs each a_k on the support (default none): a level model's shape prior.
+        """
         from highspy import ObjSense
 
         self.support = np.asarray(support, dtype=np.int64)
@@ -73,7 +79,9 @@ class CapabilityLP:
         self._slack_col: list[int] = []
         self.status = SolverStatus.NO_SOLUTION  # until the first solve
         self.solver = new_highs()
-        costs = np.concatenate([np.zeros(n_a), np.full(n_b, self._u_cost), np.zeros(n_b), [alpha_a]])
+        self._floor = np.arange(n_a) if floor is None else np.asarray(floor, dtype=np.int64)
+        a_cost = np.zeros(n_a) if column_cost is None else -np.asarray(column_cost, dtype=float)
+        costs = np.concatenate([a_cost, np.full(n_b, self._u_cost), np.zeros(n_b), [alpha_a]])
         lower = np.concatenate([np.zeros(n_a + n_b), np.full(n_b, -_INF), [0.0]])
         upper = np.concatenate([np.ones(n_a), np.full(2 * n_b, _INF), [1.0]])
         self.solver.addVars(self._n_base, lower, upper)
@@ -85,7 +93,7 @@ class CapabilityLP:
         """Normalisation, min over a, the gap rows and one hard row per minimal positive."""
         n_a, n_b = len(self.support), len(self.tasks)
         lows, ups, starts, idx, vals = [1.0], [1.0], [0], list(range(n_a)), [1.0] * n_a
-        for k in range(n_a):  # t - a_k <= 0
+        for k in self._floor.tolist():  # t - a_k <= 0
             starts.append(len(idx))
             lows.append(-_INF)
             ups.append(0.0)

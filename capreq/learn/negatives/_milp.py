@@ -93,15 +93,16 @@ def _build(
     start: dict[int, float] = {}
     for c in free_caps:
         support_cols = []
-        for k in data.supports[c]:
-            a_col[(c, k)] = cols.add(0.0, 1.0, 0.0)
+        for k, cost in zip(data.supports[c], data.cost_of(c), strict=True):
+            a_col[(c, k)] = cols.add(0.0, 1.0, -float(cost))
             start[a_col[(c, k)]] = cap[c, k]
             support_cols.append(a_col[(c, k)])
+        floor = data.floor_of(c)
         t = cols.add(0.0, 1.0, alpha_a)
-        start[t] = float(cap[c, data.supports[c]].min())
+        start[t] = float(cap[c, data.supports[c][floor]].min()) if len(floor) else 0.0
         rows.add(1.0, 1.0, support_cols, [1.0] * len(support_cols))
-        for j in support_cols:
-            rows.add(-_INF, 0.0, [t, j], [1.0, -1.0])
+        for j in floor.tolist():
+            rows.add(-_INF, 0.0, [t, support_cols[j]], [1.0, -1.0])
         for i in data.cap_tasks[c]:
             u = u_col[(c, i)] = cols.add(0.0, _INF, alpha_b / n_tasks)
             start[u] = req[c, i]
