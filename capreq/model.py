@@ -142,7 +142,7 @@ class CapabilityModel:
         if self.levels is not None:
             levels = np.asarray(self.levels, dtype=float)
             if levels.ndim != 3 or levels.shape[:2] != shape_a or levels.shape[2] < 1:
-                raise DataError(f"levels has shape {levels.shape}, names give {shape_a + ('L',)}")
+                raise DataError(f"levels has shape {levels.shape}, names give (C, K, L) = {(*shape_a, 'L')}")
             if not np.allclose(levels[:, :, 0], cap):
                 raise DataError("levels[:, :, 0] must equal capability_matrix (what one agent adds)")
             object.__setattr__(self, "levels", levels)

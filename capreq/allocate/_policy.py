@@ -179,9 +179,7 @@ def apply_team_policy(problem: AllocationProblem, policy: TeamPolicy) -> Allocat
         return problem
     grid = _grid(problem)
     for i in np.flatnonzero(problem.needs_team()):
-        valid = grid[
-            np.all(grid @ problem.capabilities.T >= problem.requirements[:, i] - problem.tol, axis=1)
-        ]
+        valid = grid[problem.meets(grid, int(i))]
         if len(valid) and policy.admits(valid, int(i)).any():
             continue
         best = ""

@@ -9,8 +9,10 @@ from typing import Any, Literal
 
 import numpy as np
 
+from capreq.allocate._pulp import import_pulp
 from capreq.allocate._solve_info import SolveInfo, json_float
 from capreq.errors import DataError
+from capreq.model import level_capability
 from capreq.status import SolverStatus
 
 EnergyModel = Literal["agent", "type"]
@@ -59,6 +61,11 @@ class AllocationProblem:
         Display names (K, M and C of them); None: "type0", "task0", "capability0", ...
     tol : float, default 1e-7
         Slack on ``A @ y >= b``, as in CapabilityModel.
+    levels : (C, K, L) array-like, optional
+        A level model's weights (`capreq.model.CapabilityModel.levels`): the j-th agent of type k
+        adds ``levels[c, k, j - 1]``, every agent beyond L the last weight; non-negative and
+        non-increasing in j, with ``levels[:, :, 0]`` equal to `capabilities`. Every test of a
+        team goes through `team_capability`, and the MILPs cover with `capability_terms`.
 
     Attributes
     ----------
@@ -110,6 +117,7 @@ class AllocationProblem:
     task_names: tuple[str, ...] | None = None
     capability_names: tuple[str, ...] | None = None
     tol: float = 1e-7  # slack on A y >= b, as in CapabilityModel
+    levels: np.ndarray | None = None  # (C, K, L) level weights of a level model; None: A @ y
     # (teams (n, K), task) -> (n,) bool: a team policy's extra test on the listed teams (TeamPolicy)
     team_filter: Callable[[np.ndarray, int], np.ndarray] | None = field(
         default=None, repr=False, compare=False
@@ -158,6 +166,8 @@ class AllocationProblem:
             raise DataError(f"horizon_s must be > 0 or None, got {self.horizon_s}")
         if self.energy_model not in ("agent", "type"):
             raise DataError(f"energy_model must be 'agent' or 'type', got {self.energy_model!r}")
+        if self.levels is not None:
+            self.levels = _checked_levels(self.levels, self.capabilities)
         for name, size in (("agent_types", n_types), ("task_names", n_tasks), ("capability_names", n_caps)):
             names = getattr(self, name)
             if names is not None and len(names) != size:
@@ -212,7 +222,71 @@ class AllocationProblem:
         team = np.asarray(team, dtype=float)
         if self.max_team_size is not None and team.sum() > self.max_team_size + TOL:
             return False
-        return bool(np.all(self.capabilities @ team >= self.requirements[:, task] - self.tol))
+        return bool(np.all(self.team_capability(team) >= self.requirements[:, task] - self.tol))
+
+    def team_capability(self, teams: np.ndarray) -> np.ndarray:
+        """Capability of teams: (n, K) counts give (n, C), one (K,) team gives (C,).
+
+        ``capabilities @ y`` for a cumulative model; a level model sums the weights its counts reach.
+        """
+        teams = np.asarray(teams, dtype=float)
+        rows = np.atleast_2d(teams)
+        totals = rows @ self.capabilities.T if self.levels is None else level_capability(self.levels, rows)
+        return totals[0] if teams.ndim == 1 else totals
+
+    def meets(self, teams: np.ndarray, task: int) -> np.ndarray:
+        """(n,) bool: each team (n, K) meets task `task`'s requirements (no size cap)."""
+        return np.all(self.team_capability(teams) >= self.requirements[:, task] - self.tol, axis=1)
+
+    def level_weight(self, c: int, k: int, j: int) -> float:
+        """What the j-th agent (1-based) of type k adds to capability c."""
+        if self.levels is None:
+            return float(self.capabilities[c, k])
+        return float(self.levels[c, k, min(j, self.levels.shape[2]) - 1])
+
+    def capability_terms(self, lp: Any, counts: Any, upper: np.ndarray, name: str) -> list[Any]:
+        """Per capability the linear expression of a team's capability in a PuLP model.
+
+        Parameters
+        ----------
+        lp : pulp.LpProblem
+            The model to add variables and rows to.
+        counts : sequence of PuLP variables or expressions
+            The team's agents of each type (indexable by k).
+        upper : (K,) int array
+            Most agents of each type the team can hold.
+        name : str
+            A unique prefix for the new variables and rows.
+
+        Returns
+        -------
+        list
+            ``sum_k a_ck y_k`` for a cumulative model. A level model writes each y_k as a sum of
+            descending binaries ``z_k1 >= z_k2 >= ...`` (``y_k = sum_j z_kj``, no big-M) and
+            returns ``sum_kj w_ckj z_kj``: with non-increasing weights that is the weights y_k reaches.
+        """
+        pulp = import_pulp()
+        n_caps = self.capabilities.shape[0]
+        if self.levels is None:
+            return [
+                pulp.lpSum(self.capabilities[c, k] * counts[k] for k in range(self.n_types))
+                for c in range(n_caps)
+            ]
+        binaries: dict[int, list[Any]] = {}
+        for k in range(self.n_types):
+            steps = [lp.add_variable(f"{name}_z_{k}_{j}", cat="Binary") for j in range(1, int(upper[k]) + 1)]
+            lp += counts[k] == pulp.lpSum(steps), f"{name}_levels_{k}"
+            for j in range(1, len(steps)):
+                lp += steps[j - 1] >= steps[j], f"{name}_descend_{k}_{j}"
+            binaries[k] = steps
+        return [
+            pulp.lpSum(
+                self.level_weight(c, k, j) * z
+                for k in range(self.n_types)
+                for j, z in enumerate(binaries[k], start=1)
+            )
+            for c in range(n_caps)
+        ]
 
 
 @dataclass
@@ -363,6 +437,18 @@ def relative_gap(objective: float, bound: float) -> float:
     if abs(objective) < 1e-9:
         return 0.0 if abs(bound) < 1e-9 else float("nan")
     return max(0.0, (objective - bound) / abs(objective))
+
+
+def _checked_levels(levels: object, capabilities: np.ndarray) -> np.ndarray:
+    """Level weights (C, K, L): non-negative, non-increasing in the level, first level = A."""
+    array = _float_array("levels", levels, 3)
+    if array.shape[:2] != capabilities.shape or array.shape[2] < 1:
+        raise DataError(f"levels must have shape {(*capabilities.shape, 'L')}, got {array.shape}")
+    if np.any(array < 0) or np.any(np.diff(array, axis=2) > 1e-12):
+        raise DataError("levels must be non-negative and non-increasing along the level axis")
+    if not np.allclose(array[:, :, 0], capabilities):
+        raise DataError("levels[:, :, 0] must equal capabilities (what one agent adds)")
+    return array
 
 
 def _float_array(name: str, value: object, ndim: int) -> np.ndarray:

@@ -147,6 +147,7 @@ def build_problem(config: ExperimentConfig, model: CapabilityModel) -> tuple[All
         task_names=tuple(tasks),
         capability_names=tuple(model.capabilities),
         tol=model.tol,
+        levels=model.levels,  # None for a cumulative model
     )
     names = (*tasks, "s", "u")
     return problem, Scenario(names, places, scen.area_m, tuple(types), dist)

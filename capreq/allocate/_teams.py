@@ -81,7 +81,7 @@ def _enumerate_minimal(problem: AllocationProblem, caps: np.ndarray) -> list[np.
         grid = grid.reshape(-1, problem.n_types)
         if problem.max_team_size is not None:
             grid = grid[grid.sum(axis=1) <= problem.max_team_size]
-        ok = np.all(grid @ problem.capabilities.T >= problem.requirements[:, i] - problem.tol, axis=1)
+        ok = problem.meets(grid, i)
         if problem.team_filter is not None:  # a team policy (capreq.allocate.TeamPolicy)
             ok &= np.asarray(problem.team_filter(grid, i), dtype=bool)
         valid = grid[ok]
@@ -95,14 +95,9 @@ def _smallest_team(problem: AllocationProblem, cap: np.ndarray, task: int) -> np
     lp = pulp.LpProblem(f"team_{task}", pulp.LpMinimize)
     y = [lp.add_variable(f"y_{k}", 0, int(cap[k]), cat="Integer") for k in range(problem.n_types)]
     lp += pulp.lpSum(y)
+    have = problem.capability_terms(lp, y, np.asarray(cap, dtype=np.int64), "team")
     for c in range(problem.capabilities.shape[0]):
-        lp += (
-            (
-                pulp.lpSum(problem.capabilities[c, k] * y[k] for k in range(problem.n_types))
-                >= problem.requirements[c, task] - problem.tol
-            ),
-            f"req_{c}",
-        )
+        lp += have[c] >= problem.requirements[c, task] - problem.tol, f"req_{c}"
     if problem.max_team_size is not None:
         lp += pulp.lpSum(y) <= problem.max_team_size, "size_cap"
     lp.solve(cbc_command(msg=False, timeLimit=10))
@@ -132,7 +127,7 @@ def _raise_unservable(problem: AllocationProblem, task: int, cap: np.ndarray, re
         need = problem.requirements[c, task]
         if need <= problem.tol:
             continue
-        best = _best_single(problem.capabilities[c], cap, problem.max_team_size)
+        best = _best_single(problem, c, cap, problem.max_team_size)
         if best < need - problem.tol:
             shortfalls.append(f"{problem.capability_name(c)} (needs {need:g}, best team reaches {best:g})")
     unreachable = [
@@ -150,17 +145,26 @@ def _raise_unservable(problem: AllocationProblem, task: int, cap: np.ndarray, re
     )
 
 
-def _best_single(row: np.ndarray, cap: np.ndarray, size: int | None) -> float:
-    """Most of one capability a team within per-type caps and the size cap can hold (greedy, exact)."""
-    order = np.argsort(-row)
+def _best_single(problem: AllocationProblem, c: int, cap: np.ndarray, size: int | None) -> float:
+    """Most of capability c a team within per-type caps and the size cap can hold (greedy, exact).
+
+    Agents are taken by what each next one adds; with non-increasing level weights (a cumulative
+    model has equal ones) the greedy choice is optimal.
+    """
     room = np.inf if size is None else size
+    taken = np.zeros(problem.n_types, dtype=np.int64)
     total = 0.0
-    for k in order:
-        if row[k] <= 0 or room <= 0:
+    while room > 0:
+        gains = [
+            problem.level_weight(c, k, int(taken[k]) + 1) if taken[k] < cap[k] else 0.0
+            for k in range(problem.n_types)
+        ]
+        k = int(np.argmax(gains))
+        if gains[k] <= 0:
             break
-        take = min(cap[k], room)
-        total += take * row[k]
-        room -= take
+        total += gains[k]
+        taken[k] += 1
+        room -= 1
     return total
 
 

@@ -89,14 +89,13 @@ def core(
     energy = pulp.lpSum(problem.travel_energy[k, i, j] * x for (k, i, j), x in m.x.items())
     m.lp += problem.energy_weight * energy + problem.time_weight * m.t[u], "objective"
     for i in range(problem.n_tasks):
-        for c in np.flatnonzero(problem.requirements[:, i] > problem.tol):
-            m.lp += (
-                (
-                    pulp.lpSum(problem.capabilities[c, k] * m.y[k, i] for k in range(problem.n_types))
-                    >= problem.requirements[c, i] - problem.tol
-                ),
-                f"requirement_{c}_{i}",
-            )
+        needed = np.flatnonzero(problem.requirements[:, i] > problem.tol)
+        if len(needed):  # a level model adds descending binaries per type here
+            upper = problem.fleet if ub_team is None else ub_team[:, i]
+            team = [m.y[k, i] for k in range(problem.n_types)]
+            have = problem.capability_terms(m.lp, team, upper, f"team_{i}")
+            for c in needed:
+                m.lp += have[c] >= problem.requirements[c, i] - problem.tol, f"requirement_{c}_{i}"
         if problem.max_team_size is not None:
             m.lp += (
                 (pulp.lpSum(m.y[k, i] for k in range(problem.n_types)) <= problem.max_team_size),

@@ -103,7 +103,7 @@ def _check_routes(problem: AllocationProblem, routes: list) -> list[str]:
 
 
 def _check_teams(problem: AllocationProblem, routes: list, teams: np.ndarray) -> list[str]:
-    """Teams are what the routes bring, meet A y >= b and the size cap."""
+    """Teams are what the routes bring, meet their requirements (problem.team_capability) and the size cap."""
     issues = []
     brought = np.zeros_like(teams)
     for k, path in routes:
@@ -115,7 +115,7 @@ def _check_teams(problem: AllocationProblem, routes: list, teams: np.ndarray) ->
             f"routes bring {brought[k, i]}"
         )
     for i in range(problem.n_tasks):
-        have = problem.capabilities @ teams[:, i]
+        have = problem.team_capability(teams[:, i])
         for c in map(int, np.flatnonzero(have < problem.requirements[:, i] - problem.tol)):
             issues.append(
                 f"task {problem.task_name(i)}: {problem.capability_name(c)} {have[c]:g} "
