@@ -5,7 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializerFunctionWrapHandler,
+    model_serializer,
+    model_validator,
+)
 
 from capreq.config._allocation import AllocationConfig
 from capreq.config._written import WrittenSection
@@ -165,6 +172,29 @@ class LearnConfig(BaseModel):
     negative_options: NegativeOptions = Field(default_factory=NegativeOptions)
     # refits of the learn stage's bootstrap (capreq.learn.ModelBootstrap); 0: none
     bootstrap: int = Field(default=0, ge=0)
+    # "levels": each agent type's j-th agent adds its own non-increasing weight (docs/learning.md)
+    features: Literal["counts", "levels"] = "counts"
+    # learn the sparsity patterns from the labels, the masks above being a starting guess
+    infer_pattern: bool = False
+
+    @model_validator(mode="after")
+    def _bootstrap_fits_counts(self) -> LearnConfig:
+        """The bootstrap refits the configured patterns with count features only."""
+        if self.bootstrap and (self.features != "counts" or self.infer_pattern):
+            raise ValueError(
+                "learning.bootstrap refits cumulative models on the configured patterns: set "
+                "learning.bootstrap: 0 with learning.features: levels or learning.infer_pattern: true"
+            )
+        return self
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        """Leave `features` and `infer_pattern` out of the dump at their defaults: cache keys stay."""
+        dump = handler(self)
+        for name in ("features", "infer_pattern"):
+            if getattr(self, name) == type(self).model_fields[name].default:
+                dump.pop(name, None)
+        return dump
 
 
 class RunnerConfig(BaseModel):

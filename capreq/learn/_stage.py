@@ -150,7 +150,9 @@ def learn_from_labels(
     """The learn stage: fit A and b to the validity labels with the config's learner settings.
 
     The masks come from `masks_from_config`, the options (alpha_b, alpha_a, backend,
-    use_negatives, negative_options) from ``config.learning``; `CapabilityLearner` does the fit.
+    use_negatives, negative_options, features, infer_pattern) from ``config.learning``;
+    `CapabilityLearner` does the fit. With ``infer_pattern`` the data may give another number of
+    capabilities than the config names: they are then called ``learned_0``, ``learned_1``, ...
 
     Parameters
     ----------
@@ -208,9 +210,13 @@ def learn_from_labels(
         backend=learning.backend,
         use_negatives=learning.use_negatives,
         negative_options=learning.negative_options.options() or None,
+        features=learning.features,
+        infer_pattern=learning.infer_pattern,
     )
     learner.fit(teams, tasks, valid)
-    model = learner.to_model(config.agent_type_names, learning.capabilities, config.task_names)
+    model = learner.to_model(
+        config.agent_type_names, _capability_names(learner, learning.capabilities), config.task_names
+    )
     report = _report(learner, model, teams, tasks, valid, config)
     return model, report
 
@@ -363,7 +369,7 @@ def _report(
             "objective": _finite(learner.objective_[c]),
             "lp_rows": int(rows[c]) if c < len(rows) else None,
         }
-        for c, name in enumerate(config.learning.capabilities)
+        for c, name in enumerate(model.capabilities)
     ]
     per_task = []
     for m, task in enumerate(config.task_names):
@@ -386,6 +392,9 @@ def _report(
         "use_negatives": learning.use_negatives,
         "alpha_b": learning.alpha_b,
         "alpha_a": learning.alpha_a,
+        "features": learning.features,
+        "infer_pattern": learning.infer_pattern,
+        "pattern": _patterns(model, config),
         "fit_seconds": float(learner.fit_seconds_),
         "n_labels": len(valid),
         "n_valid": int(valid.sum()),
@@ -406,3 +415,30 @@ def _finite(value: float) -> float | None:
     """A float for JSON; None for NaN/inf (an LP that was not solved or is unbounded)."""
     value = float(value)
     return value if math.isfinite(value) else None
+
+
+def _capability_names(learner: CapabilityLearner, configured: list[str]) -> list[str]:
+    """The config's capability names, or learned_0... when an inferred pattern has another count."""
+    n_learned = learner.capabilities_.shape[0]
+    if n_learned == len(configured):
+        return list(configured)
+    return [f"learned_{c}" for c in range(n_learned)]
+
+
+def _patterns(model: CapabilityModel, config: ExperimentConfig) -> dict[str, Any]:
+    """The given masks and the learned model's own patterns (A > 0, b > 0), by name."""
+    given_a, given_b = masks_from_config(config)
+    types, tasks = list(model.agent_types), list(model.tasks)
+
+    def named(cap_mask: np.ndarray, req_mask: np.ndarray, caps: list[str]) -> dict[str, Any]:
+        return {
+            "capability_mask": {
+                c: [types[k] for k in np.flatnonzero(row)] for c, row in zip(caps, cap_mask, strict=True)
+            },
+            "requirement_mask": {
+                t: [caps[c] for c in np.flatnonzero(req_mask[:, i])] for i, t in enumerate(tasks)
+            },
+        }
+
+    learned = named(model.tol < model.A, model.b > model.tol, list(model.capabilities))
+    return {"given": named(given_a, given_b, list(config.learning.capabilities)), "learned": learned}

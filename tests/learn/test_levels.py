@@ -1,0 +1,241 @@
+"""Level features: the learner, the model file, the shaped truth and planning with a level model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from capreq.allocate import AllocationProblem, check_plan, solve_allocation
+from capreq.config import example_config
+from capreq.errors import DataError
+from capreq.experiment import case_data, make_shaped_truth
+from capreq.learn import CapabilityLearner, learn_from_labels
+from capreq.learn._levels import LevelColumns
+from capreq.model import CapabilityModel, level_capability, load_model
+
+
+def _shaped(case: int, seed: int) -> tuple:
+    gt, sub = np.random.SeedSequence([seed, case, 27]).spawn(2)
+    truth = make_shaped_truth(case, np.random.default_rng(gt))
+    return truth, truth.random_subset(200, np.random.default_rng(sub)), truth.dataset()
+
+
+def _error(learner: CapabilityLearner, test: tuple) -> float:
+    teams, tasks, valid = test
+    return float(np.mean(learner.predict(teams, tasks) != valid))
+
+
+def test_level_columns_reproduce_the_weights() -> None:
+    """The difference columns and the level weights give the same totals for every count."""
+    rng = np.random.default_rng(3)
+    teams = rng.integers(0, 6, size=(50, 3))
+    columns = LevelColumns.from_teams(teams)
+    differences = rng.uniform(0, 1, size=(2, int(columns.n_levels.sum())))
+    levels = columns.weights(differences)
+    assert np.all(np.diff(levels, axis=2) <= 1e-12)  # non-increasing by construction
+    beyond = np.vstack([teams, teams + 3])  # counts past the largest seen add the last weight
+    np.testing.assert_allclose(columns.features(beyond) @ differences.T, level_capability(levels, beyond))
+
+
+def test_levels_fit_a_diminishing_truth_the_counts_model_cannot() -> None:
+    """Diminishing returns and one-is-enough: levels within 1 %, counts far off (a case of the bench)."""
+    truth, train, test = _shaped(0, 0)
+    fits = {
+        features: CapabilityLearner(
+            truth.capability_mask, truth.requirement_mask, use_negatives=True, features=features
+        ).fit(*train)
+        for features in ("counts", "levels")
+    }
+    assert _error(fits["levels"], test) <= 0.01
+    assert _error(fits["counts"], test) > 0.03
+    assert fits["levels"].negatives_accepted_ == 0
+    assert np.all(np.diff(fits["levels"].levels_, axis=2) <= 1e-9)
+    np.testing.assert_allclose(fits["levels"].capabilities_.sum(axis=1), 1.0)
+
+
+def test_levels_stay_cumulative_on_a_cumulative_truth() -> None:
+    """The difference penalty keeps equal weights when the labels say nothing else (paper LP)."""
+    truth, trains = case_data(case=0, seed=0)
+    counts = CapabilityLearner(truth.capability_mask, truth.requirement_mask).fit(*trains["random"])
+    levels = CapabilityLearner(truth.capability_mask, truth.requirement_mask, features="levels")
+    levels.fit(*trains["random"])
+    teams, tasks, valid = trains["entire"]
+    assert (
+        np.mean(levels.predict(teams, tasks) != valid)
+        <= np.mean(counts.predict(teams, tasks) != valid) + 1e-3
+    )
+    spread = levels.levels_.max(axis=2) - levels.levels_.min(axis=2)
+    assert spread.max() < 1e-6
+
+
+def test_ties_stay_cumulative() -> None:
+    """Labels that allow any shape (valid teams only) get equal weights: the penalty breaks the tie."""
+    mask = np.ones((1, 2), bool)
+    teams = np.array([[1, 0], [0, 1], [3, 0]])
+    valid = np.array([True, True, True])
+    pinned = CapabilityLearner(mask, np.ones((1, 1), bool), features="levels", alpha_a=0.0)
+    pinned.fit(teams, np.zeros(3, int), valid)
+    assert np.ptp(pinned.levels_[0, 0]) < 1e-9
+
+
+def test_one_is_enough_is_learned_from_negatives() -> None:
+    """One capability, two tasks no cumulative row can both separate; a relay counted once can.
+
+    Task 0: one relay and one radio do, four relays alone do not (a_radio > 3 a_relay for counts);
+    task 1: one relay does, two radios do not (a_relay > 2 a_radio). Levels: w_relay = (1, 0, ...).
+    """
+    mask = np.ones((1, 2), bool)
+    teams = np.array([[1, 1], [4, 0], [1, 0], [0, 2]])
+    tasks = np.array([0, 0, 1, 1])
+    valid = np.array([True, False, True, False])
+    fits = {
+        features: CapabilityLearner(mask, np.ones((1, 2), bool), use_negatives=True, features=features).fit(
+            teams, tasks, valid
+        )
+        for features in ("counts", "levels")
+    }
+    assert fits["counts"].negatives_accepted_ >= 1
+    assert fits["levels"].negatives_accepted_ == 0
+    relay = fits["levels"].levels_[0, 0]
+    assert relay[1:].max() < 0.25 * relay[0]  # the second relay adds (almost) nothing
+
+
+def test_increasing_returns_are_counted_not_hidden() -> None:
+    """The assumption: each further agent adds no more than the one before. A truth where two agents
+    do together what neither does alone (1 + 1 valid, 2 + 0 and 0 + 1 valid, but 1 + 1 of the other
+    kind invalid) breaks it: no level model cuts the invalid team, and the fit says so."""
+    mask = np.ones((1, 2), bool)
+    teams = np.array([[2, 0], [0, 1], [1, 1]])
+    valid = np.array([True, True, False])
+    learner = CapabilityLearner(mask, np.ones((1, 1), bool), use_negatives=True, features="levels")
+    assert learner.fit(teams, np.zeros(3, int), valid).negatives_accepted_ == 1
+    assert learner.predict(teams[2:], [0]).tolist() == [True]
+
+
+def test_levels_with_an_inferred_pattern() -> None:
+    truth, train, test = _shaped(1, 0)
+    full = (np.ones((10, 6), bool), np.ones((10, truth.b.shape[1]), bool))
+    learner = CapabilityLearner(*full, infer_pattern=True, use_negatives=True, features="levels").fit(*train)
+    assert learner.levels_.shape[:2] == learner.capabilities_.shape
+    assert _error(learner, test) < 0.03
+
+
+def test_level_options_are_checked() -> None:
+    mask = np.ones((1, 1), bool)
+    with pytest.raises(DataError, match="features"):
+        CapabilityLearner(mask, mask, features="curves").fit(np.ones((1, 1)), [0], [True])
+    with pytest.raises(DataError, match="highs"):
+        CapabilityLearner(mask, mask, features="levels", backend="cvxpy").fit(np.ones((1, 1)), [0], [True])
+
+
+def test_level_model_round_trips_and_predicts(tmp_path) -> None:
+    truth, train, test = _shaped(0, 1)
+    learner = CapabilityLearner(
+        truth.capability_mask, truth.requirement_mask, use_negatives=True, features="levels"
+    )
+    learner.fit(*train)
+    names = [f"c{c}" for c in range(truth.A.shape[0])]
+    model = learner.to_model([f"k{k}" for k in range(6)], names, [f"t{i}" for i in range(truth.b.shape[1])])
+    assert model.features == "levels" and model.meta["features"] == "levels"
+    model.to_json(tmp_path / "model.json")
+    back = load_model(tmp_path)
+    assert back == model and back.to_dict()["features"] == "levels"
+    teams, tasks, _ = test
+    np.testing.assert_array_equal(back.predict(teams, tasks), learner.predict(teams, tasks))
+    counts = CapabilityModel.from_dict(
+        {k: v for k, v in model.to_dict().items() if k not in ("features", "levels")}
+    )
+    assert counts.features == "counts" and counts.levels is None
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (b"", "empty"),
+        (b'{"agent_types": [', "not valid JSON"),
+        (bytes(range(256)), "not a text file"),
+        (b"[1, 2]", "expected a JSON object"),
+        (b'{"agent_types": "a", "capabilities": [], "tasks": [], "A": [], "b": []}', "'agent_types'"),
+        (b'{"agent_types": ["a"], "capabilities": ["P"], "tasks": ["t"], "A": [["x"]], "b": [[1]]}', "'A'"),
+        (
+            b'{"agent_types": ["a"], "capabilities": ["P"], "tasks": ["t"], "A": [[1]], "b": [[1]], "meta": 3}',
+            "'meta'",
+        ),
+        (
+            b'{"agent_types": ["a"], "capabilities": ["P"], "tasks": ["t"], "A": [[1]], "b": [[1]], "features": "levels"}',
+            "'levels'",
+        ),
+        (
+            b'{"agent_types": ["a"], "capabilities": ["P"], "tasks": ["t"], "A": [[1]], "b": [[1]], "tol": [1]}',
+            "'tol'",
+        ),
+    ],
+)
+def test_a_broken_model_file_names_the_file_and_field(tmp_path, content: bytes, message: str) -> None:
+    path = tmp_path / "model.json"
+    path.write_bytes(content)
+    with pytest.raises(DataError, match=message) as caught:
+        load_model(tmp_path)
+    assert str(path) in str(caught.value)
+
+
+def _one_task(levels: np.ndarray | None) -> AllocationProblem:
+    legs = np.array([[[0.0, 10.0, 10.0], [10.0, 0.0, 0.0], [10.0, 0.0, 0.0]]])
+    weights = np.array([[[1.0, 0.3, 0.3, 0.3], [0.6, 0.6, 0.6, 0.6]]])
+    return AllocationProblem(
+        weights[:, :, 0],
+        [[1.35]],
+        [4, 4],
+        np.concatenate([legs, legs]),
+        [[5.0], [5.0]],
+        np.concatenate([legs, 5 * legs]),  # the second type costs more energy
+        [1000.0, 1000.0],
+        levels=weights if levels is None else levels,
+    )
+
+
+@pytest.mark.parametrize("formulation", ["arc", "paper", "strong"])
+def test_planning_with_a_level_model(formulation: str) -> None:
+    """Two of the first type reach 1.3 < 1.35 under levels: the plan takes three; the checker agrees."""
+    problem = _one_task(None)
+    result = solve_allocation(problem, formulation=formulation, time_limit_s=20)
+    assert result.has_plan and check_plan(problem, result) == []
+    assert problem.team_valid(result.teams[:, 0], 0)
+    counts = solve_allocation(
+        AllocationProblem(**{**vars(problem), "levels": None}), formulation=formulation, time_limit_s=20
+    )
+    assert counts.teams[:, 0].tolist() == [2, 0]
+    assert check_plan(problem, counts) == ["task task0: capability0 1.3 < required 1.35"]
+
+
+def test_problem_refuses_increasing_levels() -> None:
+    with pytest.raises(DataError, match="non-increasing"):
+        _one_task(np.array([[[1.0, 2.0], [0.6, 0.6]]]))
+
+
+def test_stage_learns_levels_and_keeps_the_cache_key() -> None:
+    config = example_config()
+    before = config.section_dump("learning")
+    assert (
+        example_config()
+        .model_copy(update={"learning": config.learning.model_copy(update={"features": "counts"})})
+        .section_dump("learning")
+        == before
+    )
+    import pandas as pd
+
+    labels = pd.DataFrame(
+        {
+            "task": ["look"] * 4 + ["fetch"] * 2,
+            "scout": [1, 3, 0, 2, 0, 0],
+            "lifter": [1, 0, 2, 0, 1, 2],
+            "valid": [True, False, True, False, False, True],
+        }
+    )
+    levels = config.model_copy(
+        update={"learning": config.learning.model_copy(update={"features": "levels", "use_negatives": True})}
+    )
+    model, report = learn_from_labels(labels, levels)
+    assert model.features == "levels" and report["features"] == "levels"
+    assert report["training_error"] == 0.0
+    assert report["pattern"]["given"]["capability_mask"]["P"] == ["scout", "lifter"]
