@@ -203,6 +203,25 @@ def _evaluate_sampling(
         typer.echo(f"wrote {name}: {path}")
 
 
+def bench_levels_command(
+    case_study: Path | None = typer.Option(
+        None,
+        "--case-study",
+        help="Also fit this config's labels with levels and check its plan (needs --experiment).",
+    ),
+    experiment: Path | None = typer.Option(None, help="The experiment folder of --case-study."),
+    out: Path = typer.Option(Path("data/bench/levels.json"), help="JSON output."),
+) -> None:
+    """Level features vs the cumulative model: shaped truths, the paper's truths, the case study."""
+    from capreq.bench.levels import format_table, run_bench
+
+    if (case_study is None) != (experiment is None):
+        raise typer.BadParameter("--case-study and --experiment go together")
+    study = (case_study, experiment) if case_study is not None and experiment is not None else None
+    typer.echo(format_table(run_bench(experiment=study, out=out)))
+    typer.echo(f"wrote {out}")
+
+
 # What this area adds to the command line (capreq.commands.register reads these tables).
 COMMANDS: dict[str, Callable[..., None]] = {
     "evaluate": evaluate_command,
@@ -210,4 +229,5 @@ COMMANDS: dict[str, Callable[..., None]] = {
 BENCH_COMMANDS: dict[str, Callable[..., None]] = {
     "learn": bench_learn_command,
     "negatives": bench_negatives_command,
+    "levels": bench_levels_command,
 }

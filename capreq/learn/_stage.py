@@ -218,6 +218,8 @@ def learn_from_labels(
         config.agent_type_names, _capability_names(learner, learning.capabilities), config.task_names
     )
     report = _report(learner, model, teams, tasks, valid, config)
+    if learning.infer_pattern:  # the model view shows the inferred pattern beside the given one
+        model.meta["pattern"] = report["pattern"]
     return model, report
 
 

@@ -12,30 +12,18 @@ import pandas as pd
 
 from capreq.artifacts import EVALUATION_FILES, artifact_path
 from capreq.errors import DataError
-from capreq.io import read_json, write_with
+from capreq.io import read_json
 from capreq.learn import masks_from_config
 from capreq.model import CapabilityModel, has_model, load_model
 from capreq.viz._bootstrap import bootstrap_figure
+from capreq.viz._draw import _figure, _heatmap, _save
 from capreq.viz._experiment import plan_inputs
+from capreq.viz._levels import level_curves, pattern_figure_given_learned
 from capreq.viz._model import TEAM_SIZE_AXIS, task_plot, teams_from_labels
 from capreq.viz._plan_scene import lane_offsets, map_extent, plan_scene, team_labels
 from capreq.viz._style import mpl_color, series_color, type_colors
 
-DPI = 130
 MODE_ORDER = ("entire", "random")
-ZERO_GREY = (0.65, 0.65, 0.65)  # the paper greys out the entries the sparsity prior fixes at zero
-
-
-def _figure(width: float, height: float) -> Any:
-    """A matplotlib Figure not tied to any GUI backend (safe in threads and headless)."""
-    from matplotlib.figure import Figure
-
-    return Figure(figsize=(width, height), layout="constrained")
-
-
-def _save(fig: Any, path: str | Path) -> Path:
-    """Write a figure as PNG atomically."""
-    return write_with(path, lambda handle: fig.savefig(handle, format="png", dpi=DPI))
 
 
 def error_groups(df: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
@@ -118,27 +106,6 @@ def _box_count(sizes: list[int]) -> str:
     low, high = (min(sizes), max(sizes)) if sizes else (0, 0)
     count = str(low) if low == high else f"{low}-{high}"
     return f"{count} realisation{'' if high == 1 else 's'}"
-
-
-def _heatmap(
-    ax: Any, values: np.ndarray, rows: Sequence[str], cols: Sequence[str], title: str, mask: np.ndarray | None
-) -> Any:
-    """One annotated heatmap; entries outside the mask (fixed at zero) drawn grey as in the paper."""
-    from matplotlib import colormaps
-
-    free = np.ones_like(values, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
-    shown = np.ma.masked_where(~free, values)
-    cmap = colormaps["viridis"].with_extremes(bad=ZERO_GREY)
-    image = ax.imshow(shown, cmap=cmap, vmin=0.0, vmax=max(float(values.max()), 1e-9), aspect="auto")
-    ax.set_xticks(range(len(cols)), cols, rotation=30, ha="right")
-    ax.set_yticks(range(len(rows)), rows)
-    ax.set_title(title)
-    top = float(values.max()) or 1.0
-    for i in range(values.shape[0]):
-        for j in range(values.shape[1]):
-            ink = "white" if free[i, j] and values[i, j] < 0.6 * top else "black"
-            ax.text(j, i, f"{values[i, j]:.2g}", ha="center", va="center", fontsize=9, color=ink)
-    return image
 
 
 def model_heatmaps(
@@ -317,6 +284,9 @@ def write_figures(
     - model_heatmaps.png: learned A and b (the paper's Tables IV-V) from model.json or the
       capability/requirement tables, the config's sparsity prior greying the fixed entries;
     - model_boundaries.png: also needs labels.parquet;
+    - level_curves.png: a level model's per-type curves (``learning.features: levels``);
+    - pattern.png: the given sparsity pattern beside the inferred one (``learning.infer_pattern``,
+      from learn_report.json);
     - plan_map.png (the paper's Fig. 6): also needs `config` and allocation_report.json (and uses
       execution.parquet when present).
 
@@ -368,7 +338,16 @@ def write_figures(
     if has_model(exp_dir):
         model = load_model(exp_dir)
         masks = _config_masks(config)
+        if masks[0] is not None and masks[0].shape[0] != len(model.capabilities):
+            masks = (None, None)  # an inferred pattern with its own capabilities: grey what is zero
         written["model_heatmaps"] = model_heatmaps(model, report / "model_heatmaps.png", *masks)
+        if model.levels is not None:
+            written["level_curves"] = level_curves(model, report / "level_curves.png")
+        learn_report = artifact_path(exp_dir, "learn_report")
+        if model.meta.get("infer_pattern") and learn_report.exists():
+            pattern = read_json(learn_report).get("pattern")
+            if pattern:
+                written["pattern"] = pattern_figure_given_learned(pattern, report / "pattern.png")
         if (labels := artifact_path(exp_dir, "labels")).exists():
             written["model_boundaries"] = model_boundaries(
                 model, pd.read_parquet(labels), report / "model_boundaries.png"

@@ -137,6 +137,7 @@ def model_markdown(
             ["task", *model.capabilities], [[t, *model.b[:, m]] for m, t in enumerate(model.tasks)]
         ),
     ]
+    parts += _shape_parts(model)
     if plots:
         parts += ["### Prediction against the labels", markdown_table(ERROR_HEADER, error_rows(plots))]
         parts += [
@@ -150,6 +151,32 @@ def model_markdown(
             markdown_table(list(label_table.columns), label_table.itertuples(index=False)),
         ]
     return "\n\n".join(parts)
+
+
+def _shape_parts(model: CapabilityModel) -> list[str]:
+    """A level model's weights per (capability, type), and an inferred pattern beside the given one."""
+    parts = []
+    if model.levels is not None:
+        levels = range(1, model.levels.shape[2] + 1)
+        rows = [
+            [cap, agent, *model.levels[c, k]]
+            for c, cap in enumerate(model.capabilities)
+            for k, agent in enumerate(model.agent_types)
+            if model.A[c, k] > model.tol
+        ]
+        parts += [
+            "### Level weights (what the j-th agent adds; the last one repeats)",
+            markdown_table(["capability", "agent type", *(f"j={j}" for j in levels)], rows),
+        ]
+    pattern = model.meta.get("pattern")
+    if isinstance(pattern, dict) and {"given", "learned"} <= set(pattern):
+        for title, part in (("given", pattern["given"]), ("inferred", pattern["learned"])):
+            rows = [[cap, ", ".join(types) or "-"] for cap, types in part["capability_mask"].items()]
+            parts += [
+                f"### Pattern {title}: which types hold each capability",
+                markdown_table(["capability", "agent types"], rows),
+            ]
+    return parts
 
 
 def log_model(
@@ -218,6 +245,15 @@ def log_model(
     for c, cap in enumerate(model.capabilities):
         rec.log(f"{prefix}/capabilities/{_safe(cap)}", rr.BarChart(model.A[c]), static=True)
         rec.log(f"{prefix}/requirements/{_safe(cap)}", rr.BarChart(model.b[c]), static=True)
+    if model.levels is not None:  # a level model: each type's curve as its level weights
+        rec.log(
+            f"{prefix}/levels",
+            rr.Tensor(model.levels, dim_names=["capability", "agent_type", "level"]),
+            static=True,
+        )
+        for c, k in zip(*np.nonzero(model.tol < model.A), strict=True):
+            entity = f"{prefix}/level_weights/{_safe(model.capabilities[c])}/{_safe(model.agent_types[k])}"
+            rec.log(entity, rr.BarChart(model.levels[c, k]), static=True)
     plots = []
     if labels is not None:
         for task, (teams, valid, ids) in teams_from_labels(model, labels).items():

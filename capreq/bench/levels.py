@@ -1,0 +1,180 @@
+"""`capreq bench levels`: level features against the cumulative model, on shaped and cumulative truths.
+
+Three parts, each with 200 random teams per task for training and the entire configuration space
+for the error, both learners with negatives (``use_negatives=True``):
+
+- **shaped**: truths with diminishing returns and "one is enough" capabilities
+  (`capreq.experiment.make_shaped_truth`, default parameters), cases 0, 1 and 3, seeds 0 and 1;
+  the level model's error next to the cumulative model's on the same data;
+- **cumulative**: the paper's truths (`capreq.experiment.case_data`), cases 0-7, seed 0: the level
+  model must err no more than the counts model + 0.1 point;
+- **case study** (when an experiment folder with labels and a plan is given): the learn stage with
+  ``learning.features: levels`` on the same labels, its training error next to the stored model's,
+  and `check_plan` of the stored plan under the level model.
+
+Errors, labels and plan checks do not depend on the machine's load; the fit times do.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from capreq.allocate import build_problem, check_plan, load_plan
+from capreq.bench._record import write_result
+from capreq.config import ExperimentConfig, load_config
+from capreq.experiment import case_data, make_shaped_truth
+from capreq.io import read_parquet
+from capreq.learn import CapabilityLearner, learn_from_labels
+from capreq.model import load_model
+
+SHAPED_STREAM = 1  # the shaped truths' seeds: SeedSequence([seed, case, SHAPED_STREAM])
+TARGETS = {"shaped_error": 0.01, "cumulative_excess": 0.001, "fit_s": 5.0}
+FEATURES = ("counts", "levels")
+
+
+def shaped_data(case: int, seed: int, per_task: int = 200) -> tuple[Any, tuple, tuple]:
+    """A shaped truth, its random training teams and its entire space (all with true labels)."""
+    truth_seq, subset_seq = np.random.SeedSequence([seed, case, SHAPED_STREAM]).spawn(2)
+    truth = make_shaped_truth(case, np.random.default_rng(truth_seq))
+    return truth, truth.random_subset(per_task, np.random.default_rng(subset_seq)), truth.dataset()
+
+
+def compare(truth: Any, train: tuple, test: tuple) -> dict[str, Any]:
+    """Both learners (with negatives) on one instance: error on `test`, fit seconds, negatives accepted."""
+    row: dict[str, Any] = {}
+    for features in FEATURES:
+        learner = CapabilityLearner(
+            truth.capability_mask, truth.requirement_mask, use_negatives=True, features=features
+        ).fit(*train)
+        row[f"{features}_error"] = float(np.mean(learner.predict(test[0], test[1]) != test[2]))
+        row[f"{features}_fit_s"] = float(learner.fit_seconds_)
+        row[f"{features}_negatives_accepted"] = int(learner.negatives_accepted_)
+    return row
+
+
+def case_study(config_path: Path, exp_dir: Path) -> dict[str, Any]:
+    """The learn stage with levels on an experiment's labels, and its stored plan checked under it."""
+    config: ExperimentConfig = load_config(config_path)
+    labels = read_parquet(exp_dir / "labels.parquet")
+    stored = load_model(exp_dir)
+    counts_error = float(
+        np.mean(stored.predict(_teams(labels, config), list(labels["task"])) != labels["valid"])
+    )
+    levels_config = config.model_copy(
+        update={"learning": config.learning.model_copy(update={"features": "levels", "bootstrap": 0})}
+    )
+    model, report = learn_from_labels(labels, levels_config)
+    out: dict[str, Any] = {
+        "n_labels": len(labels),
+        "counts_training_error": counts_error,
+        "levels_training_error": float(report["training_error"]),
+        "levels_negatives_accepted": int(report["negatives_accepted"]),
+        "largest_level_spread": float(np.ptp(model.levels, axis=2).max())
+        if model.levels is not None
+        else 0.0,
+    }
+    if config.allocation is not None and (exp_dir / "allocation_report.json").exists():
+        _, _, result = load_plan(config, exp_dir)
+        problem, _ = build_problem(config, model)
+        out["plan_issues_under_levels"] = check_plan(problem, result)
+    return out
+
+
+def _teams(labels: Any, config: ExperimentConfig) -> np.ndarray:
+    """The labels table's count columns in the config's agent-type order."""
+    return labels[config.agent_type_names].to_numpy()
+
+
+def run_bench(
+    shaped_cases: tuple[int, ...] = (0, 1, 3),
+    shaped_seeds: tuple[int, ...] = (0, 1),
+    cumulative_cases: tuple[int, ...] = tuple(range(8)),
+    experiment: tuple[Path, Path] | None = None,
+    out: Path | None = None,
+) -> dict[str, Any]:
+    """Run the three parts; write JSON to `out` when given. Returns the result."""
+    shaped = [
+        {"case": case, "seed": seed, **compare(*shaped_data(case, seed))}
+        for case in shaped_cases
+        for seed in shaped_seeds
+    ]
+    cumulative = []
+    for case in cumulative_cases:
+        truth, trains = case_data(case=case, seed=0)
+        cumulative.append({"case": case, "seed": 0, **compare(truth, trains["random"], trains["entire"])})
+    result: dict[str, Any] = {
+        "shaped": shaped,
+        "cumulative": cumulative,
+        "targets": TARGETS,
+        "load": list(os.getloadavg()),
+    }
+    if experiment is not None:
+        result["case_study"] = case_study(*experiment)
+    result["passed"] = _passed(result)
+    if out is not None:
+        write_result(result, out)
+    return result
+
+
+def _passed(result: dict[str, Any]) -> dict[str, bool]:
+    """Which targets hold (fit times only mean something at low load)."""
+    shaped_ok = all(r["levels_error"] <= TARGETS["shaped_error"] for r in result["shaped"])
+    cumulative_ok = all(
+        r["levels_error"] <= r["counts_error"] + TARGETS["cumulative_excess"] + 1e-12
+        for r in result["cumulative"]
+    )
+    fits = [r["levels_fit_s"] for part in ("shaped", "cumulative") for r in result[part]]
+    passed = {
+        "shaped_error": shaped_ok,
+        "cumulative_excess": cumulative_ok,
+        "fit_s": max(fits) < TARGETS["fit_s"],
+    }
+    study = result.get("case_study")
+    if study is not None:
+        passed["case_study"] = study["levels_training_error"] <= study[
+            "counts_training_error"
+        ] and not study.get("plan_issues_under_levels")
+    return passed
+
+
+def format_table(result: dict[str, Any]) -> str:
+    """The bench as Markdown tables (errors in %, median fit seconds)."""
+    lines = [
+        "| truth | case | seed | counts error | levels error | counts fit s | levels fit s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for part in ("shaped", "cumulative"):
+        for r in result[part]:
+            lines.append(
+                f"| {part} | {r['case']} | {r['seed']} | {100 * r['counts_error']:.2f}% | "
+                f"{100 * r['levels_error']:.2f}% | {r['counts_fit_s']:.2f} | {r['levels_fit_s']:.2f} |"
+            )
+    study = result.get("case_study")
+    if study is not None:
+        counts, levels = (100 * study[f"{f}_training_error"] for f in FEATURES)
+        lines += [
+            "",
+            f"case study: {study['n_labels']} labels, training error counts {counts:.2f}% levels "
+            f"{levels:.2f}%, largest level spread {study['largest_level_spread']:.3g}, "
+            f"plan issues under levels: {study.get('plan_issues_under_levels')}",
+        ]
+    lines += ["", f"targets passed: {result['passed']} (load {result['load'][0]:.2f})"]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """`python -m capreq.bench.levels [OUT] [CONFIG EXPERIMENT_DIR]`: run, print, write."""
+    import sys
+
+    args = sys.argv[1:] if argv is None else argv
+    out = Path(args[0]) if args else Path("data/bench/levels.json")
+    experiment = (Path(args[1]), Path(args[2])) if len(args) >= 3 else None
+    print(format_table(run_bench(experiment=experiment, out=out)))
+
+
+if __name__ == "__main__":
+    main()
