@@ -252,6 +252,7 @@ class CapabilityLearner:
                     self.alpha_a,
                     shape.floor,
                     shape.column_cost,
+                    key=shape.floor,
                 )
                 for c in caps
             ]
@@ -365,6 +366,7 @@ class CapabilityLearner:
             alpha_a=self.alpha_a,
             floor=shape.floor,
             column_cost=shape.column_cost,
+            dominance_key=shape.floor,  # the cumulative columns y_k determine the min(y_k, l) ones
             **options,
         )
         self.capabilities_ = np.asarray(result.capabilities, dtype=float)

@@ -101,6 +101,19 @@ def _minimal_by_sorting(points: np.ndarray) -> np.ndarray:
     return result[np.lexsort(result.T[::-1])]
 
 
+def _minimal_on_key(points: np.ndarray, key_at: np.ndarray | None) -> np.ndarray:
+    """Pareto-minimal rows, compared on the columns `key_at` when they determine the others.
+
+    A level fit's columns min(y_k, l) are non-decreasing functions of its y_k columns, so the
+    order on y alone is the order on all columns, with far fewer dimensions to compare.
+    """
+    if key_at is None:
+        return pareto_minimal(points)
+    kept = pareto_minimal(points[:, key_at])
+    first = {tuple(row): j for j, row in reversed(list(enumerate(points[:, key_at].tolist())))}
+    return points[[first[tuple(row)] for row in kept.tolist()]].reshape(len(kept), points.shape[1])
+
+
 @dataclass
 class LPBlock:
     """One capability's reduced LP in linprog form over x = (a on the support, b on T_c, t)."""
@@ -122,6 +135,7 @@ def reduced_block(
     alpha_a: float,
     floor: np.ndarray | None = None,
     column_cost: np.ndarray | None = None,
+    key: np.ndarray | None = None,
 ) -> LPBlock:
     """Build the reduced LP of one capability (rows: minimal positives of each required task).
 
@@ -131,8 +145,9 @@ def reduced_block(
     """
     cols = np.flatnonzero(support)
     floor_at = np.arange(len(cols)) if floor is None else np.flatnonzero(np.asarray(floor)[cols])
+    key_at = None if key is None else np.flatnonzero(np.asarray(key)[cols])
     tasks_on = np.flatnonzero(required)
-    kept = [pareto_minimal(positives[i][:, cols]) for i in tasks_on]
+    kept = [_minimal_on_key(positives[i][:, cols], key_at) for i in tasks_on]
     rows = np.concatenate(kept).astype(float) if kept else np.zeros((0, len(cols)))
     row_task = np.repeat(np.arange(len(tasks_on)), [len(blk) for blk in kept])
     n_a, n_b, use_floor = len(cols), len(tasks_on), alpha_a > 0 and len(floor_at) > 0

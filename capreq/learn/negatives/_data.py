@@ -95,9 +95,20 @@ def by_task(tasks: np.ndarray, n_tasks: int) -> list[np.ndarray]:
 
 
 def prepare(
-    teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray, cap_mask: np.ndarray, req_mask: np.ndarray
+    teams: np.ndarray,
+    tasks: np.ndarray,
+    valid: np.ndarray,
+    cap_mask: np.ndarray,
+    req_mask: np.ndarray,
+    key: np.ndarray | None = None,
 ) -> NegativeData:
-    """Reduce positives/negatives and find which capabilities can cut which negative."""
+    """Reduce positives/negatives and find which capabilities can cut which negative.
+
+    `key` (K,) bool marks columns that determine every other column monotonically (a level fit's
+    cumulative columns y_k: its other columns are min(y_k, l)); dominance is then decided on them
+    alone, which is the same order on far fewer dimensions.
+    """
+    keyed = _Keyed(key)
     n_caps, n_tasks = req_mask.shape
     supports = [np.flatnonzero(cap_mask[c]) for c in range(n_caps)]
     cap_tasks = [np.flatnonzero(req_mask[c]) for c in range(n_caps)]
@@ -111,11 +122,12 @@ def prepare(
                 f"task {i} requires capabilities {caps.tolist()} but has no valid team "
                 f"in the data, so b[{caps[0]}, {i}] is unbounded"
             )
-        neg = maximal_points(teams[rows[~valid[rows]]])
+        neg = keyed.reduce(teams[rows[~valid[rows]]], np.arange(teams.shape[1]), maximal_points)
         cand = np.zeros((len(neg), n_caps), dtype=bool)
         for c in caps.tolist():
-            min_pos[(c, i)] = minimal_points(pos[:, supports[c]])
-            cand[:, c] = ~dominates_any(neg[:, supports[c]], min_pos[(c, i)])
+            min_pos[(c, i)] = keyed.reduce(pos, supports[c], minimal_points)
+            on = keyed.positions(supports[c])
+            cand[:, c] = ~dominates_any(neg[:, supports[c]][:, on], min_pos[(c, i)][:, on])
         neg_points.append(neg)
         neg_task.append(np.full(len(neg), i, dtype=np.int64))
         cand_blocks.append(cand)
@@ -132,6 +144,29 @@ def prepare(
         np.concatenate(neg_task),
         np.vstack(cand_blocks),
     )
+
+
+class _Keyed:
+    """Dominance on the key columns of a projection (all of them without a key)."""
+
+    def __init__(self, key: np.ndarray | None) -> None:
+        """`key` (K,) bool or None."""
+        self.key = None if key is None else np.asarray(key, dtype=bool)
+
+    def positions(self, cols: np.ndarray) -> np.ndarray:
+        """Positions within `cols` that are key columns."""
+        return np.arange(len(cols)) if self.key is None else np.flatnonzero(self.key[cols])
+
+    def reduce(self, points: np.ndarray, cols: np.ndarray, reduction: object) -> np.ndarray:
+        """`reduction` (minimal_points or maximal_points) of points[:, cols], decided on the key."""
+        projected = np.asarray(points, dtype=np.int64)[:, cols]
+        if self.key is None:
+            return reduction(projected)  # type: ignore[operator]
+        on = self.positions(cols)
+        kept = reduction(projected[:, on])  # type: ignore[operator]
+        first = {tuple(row): j for j, row in reversed(list(enumerate(projected[:, on].tolist())))}
+        index = [first[tuple(row)] for row in kept.tolist()]
+        return projected[index].reshape(len(index), len(cols))
 
 
 def clean(data: NegativeData, cap: np.ndarray, req: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -270,6 +270,7 @@ def fit_with_negatives(
     tol: float = 1e-7,
     floor: np.ndarray | None = None,
     column_cost: np.ndarray | None = None,
+    dominance_key: np.ndarray | None = None,
 ) -> NegativeFit:
     """Fit A, b accepting every valid team and excluding as many invalid ones as possible.
 
@@ -335,6 +336,9 @@ def fit_with_negatives(
     column_cost : (K,) array-like, optional
         A cost per unit of each a_k in the objective (default none): a level model's difference
         penalty.
+    dominance_key : (K,) bool array-like, optional
+        Columns that determine every other column monotonically (a level model's y_k columns);
+        the Pareto reductions then compare teams on them alone (same result, fewer dimensions).
 
     Returns
     -------
@@ -374,7 +378,7 @@ def fit_with_negatives(
         raise DataError("need margin > tol, max_rounds >= 0 and 0 <= gap_weight < slack_penalty")
     started = time.perf_counter()
     teams, tasks, valid, cap_mask, req_mask = validate(teams, tasks, valid, capability_mask, requirement_mask)
-    data = prepare(teams, tasks, valid, cap_mask, req_mask)
+    data = prepare(teams, tasks, valid, cap_mask, req_mask, key=dominance_key)
     data.floor = None if floor is None else np.asarray(floor, dtype=bool)
     data.column_cost = None if column_cost is None else np.asarray(column_cost, dtype=float)
     prepared = time.perf_counter()
