@@ -364,9 +364,7 @@ class CapabilityLearner:
             req_mask,
             alpha_b=self.alpha_b,
             alpha_a=self.alpha_a,
-            floor=shape.floor,
-            column_cost=shape.column_cost,
-            dominance_key=shape.floor,  # the cumulative columns y_k determine the min(y_k, l) ones
+            **shape.negative_options(),
             **options,
         )
         self.capabilities_ = np.asarray(result.capabilities, dtype=float)
@@ -516,6 +514,13 @@ class _Shape:
         self.columns = columns
         self.floor = None if columns is None else columns.cumulative
         self.column_cost = None if columns is None else columns.column_cost(level_penalty)
+
+    def negative_options(self) -> dict[str, Any]:
+        """The shape's keywords of fit_with_negatives (none for counts)."""
+        if self.columns is None:
+            return {}
+        # the cumulative columns y_k also determine the min(y_k, l) ones: the dominance key
+        return {"floor": self.floor, "column_cost": self.column_cost, "dominance_key": self.floor}
 
     def teams(self, teams: np.ndarray) -> np.ndarray:
         """The fit's feature matrix."""
