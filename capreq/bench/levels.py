@@ -33,6 +33,7 @@ from capreq.model import load_model
 
 SHAPED_STREAM = 1  # the shaped truths' seeds: SeedSequence([seed, case, SHAPED_STREAM])
 TARGETS = {"shaped_error": 0.01, "cumulative_excess": 0.001, "fit_s": 5.0}
+TIMING_LOAD = 1.5  # above this 1-minute load (2 cores) fit times are no measurement: not recorded
 FEATURES = ("counts", "levels")
 
 
@@ -106,11 +107,18 @@ def run_bench(
     for case in cumulative_cases:
         truth, trains = case_data(case=case, seed=0)
         cumulative.append({"case": case, "seed": 0, **compare(truth, trains["random"], trains["entire"])})
+    load = list(os.getloadavg())
+    timed = load[0] < TIMING_LOAD
+    if not timed:  # errors hold at any load, fit times do not
+        for row in (*shaped, *cumulative):
+            for features in FEATURES:
+                row[f"{features}_fit_s"] = None
     result: dict[str, Any] = {
         "shaped": shaped,
         "cumulative": cumulative,
         "targets": TARGETS,
-        "load": list(os.getloadavg()),
+        "load": load,
+        "fit_times_recorded": timed,
     }
     if experiment is not None:
         result["case_study"] = case_study(*experiment)
@@ -120,7 +128,7 @@ def run_bench(
     return result
 
 
-def _passed(result: dict[str, Any]) -> dict[str, bool]:
+def _passed(result: dict[str, Any]) -> dict[str, bool | None]:
     """Which targets hold (fit times only mean something at low load)."""
     shaped_ok = all(r["levels_error"] <= TARGETS["shaped_error"] for r in result["shaped"])
     cumulative_ok = all(
@@ -149,9 +157,10 @@ def format_table(result: dict[str, Any]) -> str:
     ]
     for part in ("shaped", "cumulative"):
         for r in result[part]:
+            times = " | ".join(_seconds(r[f"{features}_fit_s"]) for features in FEATURES)
             lines.append(
                 f"| {part} | {r['case']} | {r['seed']} | {100 * r['counts_error']:.2f}% | "
-                f"{100 * r['levels_error']:.2f}% | {r['counts_fit_s']:.2f} | {r['levels_fit_s']:.2f} |"
+                f"{100 * r['levels_error']:.2f}% | {times} |"
             )
     study = result.get("case_study")
     if study is not None:
@@ -164,6 +173,11 @@ def format_table(result: dict[str, Any]) -> str:
         ]
     lines += ["", f"targets passed: {result['passed']} (load {result['load'][0]:.2f})"]
     return "\n".join(lines)
+
+
+def _seconds(value: float | None) -> str:
+    """A fit time, or "-" when the load kept it out of the record."""
+    return "-" if value is None else f"{value:.2f}"
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -148,6 +148,9 @@ def test_level_model_round_trips_and_predicts(tmp_path) -> None:
     assert counts.features == "counts" and counts.levels is None
 
 
+_GOOD = b'"agent_types": ["a"], "capabilities": ["P"], "tasks": ["t"], "A": [[1]], "b": [[1]]'
+
+
 @pytest.mark.parametrize(
     ("content", "message"),
     [
@@ -156,19 +159,11 @@ def test_level_model_round_trips_and_predicts(tmp_path) -> None:
         (bytes(range(256)), "not a text file"),
         (b"[1, 2]", "expected a JSON object"),
         (b'{"agent_types": "a", "capabilities": [], "tasks": [], "A": [], "b": []}', "'agent_types'"),
-        (b'{"agent_types": ["a"], "capabilities": ["P"], "tasks": ["t"], "A": [["x"]], "b": [[1]]}', "'A'"),
-        (
-            b'{"agent_types": ["a"], "capabilities": ["P"], "tasks": ["t"], "A": [[1]], "b": [[1]], "meta": 3}',
-            "'meta'",
-        ),
-        (
-            b'{"agent_types": ["a"], "capabilities": ["P"], "tasks": ["t"], "A": [[1]], "b": [[1]], "features": "levels"}',
-            "'levels'",
-        ),
-        (
-            b'{"agent_types": ["a"], "capabilities": ["P"], "tasks": ["t"], "A": [[1]], "b": [[1]], "tol": [1]}',
-            "'tol'",
-        ),
+        (b"{" + _GOOD.replace(b'[[1]], "b"', b'[["x"]], "b"') + b"}", "'A'"),
+        (b"{" + _GOOD + b', "meta": 3}', "'meta'"),
+        (b"{" + _GOOD + b', "features": "levels"}', "'levels'"),
+        (b"{" + _GOOD + b', "features": "curves"}', "'features'"),
+        (b"{" + _GOOD + b', "tol": [1]}', "'tol'"),
     ],
 )
 def test_a_broken_model_file_names_the_file_and_field(tmp_path, content: bytes, message: str) -> None:

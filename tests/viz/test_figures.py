@@ -13,8 +13,8 @@ from PIL import Image
 from capreq.allocate import AllocationProblem, AllocationResult
 from capreq.errors import DataError
 from capreq.model import CapabilityModel
+from capreq.viz._draw import ZERO_GREY
 from capreq.viz._figures import (
-    ZERO_GREY,
     _box_count,
     error_distribution,
     error_groups,
@@ -154,3 +154,21 @@ def test_model_boundaries_show_labels_and_the_learned_corner(tmp_path: Path) -> 
     assert count_colour(image, blue, 10) > 200  # the boundary
     with pytest.raises(DataError, match="no labelled team"):
         model_boundaries(model, labels.iloc[:0], tmp_path / "none.png")
+
+
+def test_level_curves_and_the_inferred_pattern(tmp_path: Path) -> None:
+    """A level model draws its curves; a cumulative one is refused; the pattern figure draws both masks."""
+    from capreq.viz._levels import level_curves, pattern_figure_given_learned
+
+    levels = np.array([[[0.6, 0.1, 0.0], [0.4, 0.4, 0.4]]])
+    model = CapabilityModel(("relay", "radio"), ("link",), ("talk",), levels[:, :, 0], [[0.8]], levels=levels)
+    assert level_curves(model, tmp_path / "curves.png").stat().st_size > 0
+    with pytest.raises(DataError, match="level model"):
+        level_curves(CapabilityModel(("a",), ("c",), ("t",), [[1.0]], [[1.0]]), tmp_path / "no.png")
+    pattern = {
+        "given": {"capability_mask": {"link": ["relay", "radio"]}, "requirement_mask": {"talk": ["link"]}},
+        "learned": {"capability_mask": {"learned_0": ["relay"]}, "requirement_mask": {"talk": ["learned_0"]}},
+    }
+    assert pattern_figure_given_learned(pattern, tmp_path / "pattern.png").stat().st_size > 0
+    with pytest.raises(DataError, match="learned"):
+        pattern_figure_given_learned({"given": pattern["given"]}, tmp_path / "bad.png")
