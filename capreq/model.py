@@ -151,9 +151,10 @@ class CapabilityModel:
         """Same names, tol, A, b and level weights (meta is ignored)."""
         if not isinstance(other, CapabilityModel):
             return NotImplemented
-        same_levels = (self.levels is None) == (other.levels is None) and (
-            self.levels is None or np.array_equal(self.levels, other.levels)
-        )
+        if self.levels is None or other.levels is None:
+            same_levels = self.levels is None and other.levels is None
+        else:
+            same_levels = np.array_equal(self.levels, other.levels)
         return bool(
             (self.agent_types, self.capabilities, self.tasks, self.tol)
             == (other.agent_types, other.capabilities, other.tasks, other.tol)
@@ -328,7 +329,16 @@ class CapabilityModel:
         if tol.ndim:
             raise DataError(f"{source}: field 'tol' must be a number")
         try:
-            return cls(*names.values(), *arrays, float(tol), dict(meta), levels)
+            return cls(
+                names["agent_types"],
+                names["capabilities"],
+                names["tasks"],
+                arrays[0],
+                arrays[1],
+                float(tol),
+                dict(meta),
+                levels,
+            )
         except (DataError, TypeError) as exc:
             raise DataError(f"{source}: {exc}") from None
 

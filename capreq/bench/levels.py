@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from capreq.allocate import build_problem, check_plan, load_plan
+from capreq.artifacts import artifact_path
 from capreq.bench._record import write_result
 from capreq.config import ExperimentConfig, load_config
 from capreq.experiment import case_data, make_shaped_truth
@@ -60,7 +61,7 @@ def compare(truth: Any, train: tuple, test: tuple) -> dict[str, Any]:
 def case_study(config_path: Path, exp_dir: Path) -> dict[str, Any]:
     """The learn stage with levels on an experiment's labels, and its stored plan checked under it."""
     config: ExperimentConfig = load_config(config_path)
-    labels = read_parquet(exp_dir / "labels.parquet")
+    labels = read_parquet(artifact_path(exp_dir, "labels"))
     stored = load_model(exp_dir)
     counts_error = float(
         np.mean(stored.predict(_teams(labels, config), list(labels["task"])) != labels["valid"])
@@ -78,7 +79,7 @@ def case_study(config_path: Path, exp_dir: Path) -> dict[str, Any]:
         if model.levels is not None
         else 0.0,
     }
-    if config.allocation is not None and (exp_dir / "allocation_report.json").exists():
+    if config.allocation is not None and artifact_path(exp_dir, "allocation_report").exists():
         _, _, result = load_plan(config, exp_dir)
         problem, _ = build_problem(config, model)
         out["plan_issues_under_levels"] = check_plan(problem, result)
@@ -109,10 +110,6 @@ def run_bench(
         cumulative.append({"case": case, "seed": 0, **compare(truth, trains["random"], trains["entire"])})
     load = list(os.getloadavg())
     timed = load[0] < TIMING_LOAD
-    if not timed:  # errors hold at any load, fit times do not
-        for row in (*shaped, *cumulative):
-            for features in FEATURES:
-                row[f"{features}_fit_s"] = None
     result: dict[str, Any] = {
         "shaped": shaped,
         "cumulative": cumulative,
@@ -123,6 +120,10 @@ def run_bench(
     if experiment is not None:
         result["case_study"] = case_study(*experiment)
     result["passed"] = _passed(result)
+    if not timed:  # errors hold at any load, fit times do not: keep them out of the record
+        for row in (*shaped, *cumulative):
+            for features in FEATURES:
+                row[f"{features}_fit_s"] = None
     if out is not None:
         write_result(result, out)
     return result
@@ -139,7 +140,7 @@ def _passed(result: dict[str, Any]) -> dict[str, bool | None]:
     passed = {
         "shaped_error": shaped_ok,
         "cumulative_excess": cumulative_ok,
-        "fit_s": max(fits) < TARGETS["fit_s"],
+        "fit_s": max(fits) < TARGETS["fit_s"] if result["fit_times_recorded"] else None,
     }
     study = result.get("case_study")
     if study is not None:

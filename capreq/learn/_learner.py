@@ -127,6 +127,9 @@ class CapabilityLearner:
     [<SolverStatus.OPTIMAL: 'optimal'>]
     """
 
+    capabilities_: np.ndarray  # set by fit (annotated here for the type checker)
+    levels_: np.ndarray
+
     def __init__(
         self,
         capability_mask: np.ndarray,

@@ -146,7 +146,9 @@ def test_negative_options_repeat_the_learners_defaults_and_choices() -> None:
     defaults = {
         name: p.default
         for name, p in inspect.signature(fit_with_negatives).parameters.items()
-        if p.kind is p.KEYWORD_ONLY and name not in ("alpha_a", "alpha_b")
+        # the learner sets these itself (its alpha weights, a level fit's shape), no config option does
+        if p.kind is p.KEYWORD_ONLY
+        and name not in ("alpha_a", "alpha_b", "floor", "column_cost", "dominance_key")
     }
     fields = NegativeOptions.model_fields
     assert {name: f.default for name, f in fields.items()} == defaults
