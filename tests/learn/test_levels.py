@@ -234,3 +234,38 @@ def test_stage_learns_levels_and_keeps_the_cache_key() -> None:
     assert model.features == "levels" and report["features"] == "levels"
     assert report["training_error"] == 0.0
     assert report["pattern"]["given"]["capability_mask"]["P"] == ["scout", "lifter"]
+
+
+def test_stage_infers_the_pattern_and_reports_both() -> None:
+    """learning.infer_pattern: the stage searches the pattern; report and model carry given and learned."""
+    import pandas as pd
+
+    config = example_config()
+    labels = pd.DataFrame(
+        {
+            "task": ["look"] * 4 + ["fetch"] * 3,
+            "scout": [1, 0, 2, 0, 0, 0, 1],
+            "lifter": [0, 1, 0, 0, 1, 2, 0],
+            "valid": [True, True, True, False, False, True, False],
+        }
+    )
+    learning = config.learning.model_copy(update={"infer_pattern": True, "use_negatives": True})
+    inferred = config.model_copy(update={"learning": learning})
+    assert inferred.section_dump("learning")["learning"]["infer_pattern"] is True
+    model, report = learn_from_labels(labels, inferred)
+    assert report["training_error"] == 0.0 and report["infer_pattern"] is True
+    assert set(report["pattern"]) == {"given", "learned"}
+    assert (
+        model.meta["pattern"]["learned"]["capability_mask"] == report["pattern"]["learned"]["capability_mask"]
+    )
+    assert list(report["pattern"]["learned"]["capability_mask"]) == list(model.capabilities)
+
+
+def test_bootstrap_with_levels_is_refused_when_the_config_is_read() -> None:
+    from capreq.config import parse_config
+    from capreq.errors import ConfigError
+
+    raw = example_config().model_dump(mode="json")
+    raw["learning"].update(features="levels", bootstrap=5)
+    with pytest.raises(ConfigError, match="learning.bootstrap"):
+        parse_config(raw)
