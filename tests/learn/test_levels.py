@@ -267,5 +267,5 @@ def test_bootstrap_with_levels_is_refused_when_the_config_is_read() -> None:
 
     raw = example_config().model_dump(mode="json")
     raw["learning"].update(features="levels", bootstrap=5)
-    with pytest.raises(ConfigError, match="learning.bootstrap"):
+    with pytest.raises(ConfigError, match=r"learning\.bootstrap"):
         parse_config(raw)
