@@ -129,12 +129,18 @@ class ModelBootstrap:
         Raises
         ------
         DataError
-            When `n_boot` is not a positive integer, the arrays disagree in length, or only some
-            trial counts are given.
+            When `n_boot` is not a positive integer, the arrays disagree in length, only some
+            trial counts are given, or the options ask for level features or an inferred pattern.
         """
         started = time.perf_counter()
         if not isinstance(self.n_boot, int | np.integer) or self.n_boot < 1:
             raise DataError(f"n_boot must be a positive integer, got {self.n_boot!r}")
+        learner_options = self.learner_options or {}
+        if learner_options.get("features", "counts") != "counts" or learner_options.get("infer_pattern"):
+            raise DataError(
+                "ModelBootstrap refits cumulative models on fixed patterns: its acceptance is A @ y >= b, "
+                "so learner_options cannot set features='levels' or infer_pattern=True"
+            )
         data = _Data.build(teams, tasks, valid, n_trials, n_success, required)
         rng = self.random_state
         rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)

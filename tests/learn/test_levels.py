@@ -269,3 +269,31 @@ def test_bootstrap_with_levels_is_refused_when_the_config_is_read() -> None:
     raw["learning"].update(features="levels", bootstrap=5)
     with pytest.raises(ConfigError, match=r"learning\.bootstrap"):
         parse_config(raw)
+
+
+def test_the_bootstrap_refuses_level_features() -> None:
+    """Its acceptance frequencies are A @ y >= b: a level model's would be wrong, so it says so."""
+    from capreq.learn import ModelBootstrap
+
+    mask = np.ones((1, 1), bool)
+    boot = ModelBootstrap(mask, mask, n_boot=2, learner_options={"features": "levels"})
+    with pytest.raises(DataError, match="features='levels'"):
+        boot.fit(np.array([[1], [2]]), np.array([0, 0]), np.array([False, True]))
+
+
+def test_levels_report_a_task_without_a_valid_team() -> None:
+    """on_degenerate='report' works on level columns as on counts: that task is never met."""
+    mask = np.ones((1, 2), bool)
+    teams = np.array([[1, 0], [2, 1], [1, 1]])
+    tasks = np.array([0, 0, 1])
+    valid = np.array([False, True, False])
+    for use_negatives in (False, True):
+        learner = CapabilityLearner(
+            mask,
+            np.ones((1, 2), bool),
+            features="levels",
+            on_degenerate="report",
+            use_negatives=use_negatives,
+        ).fit(teams, tasks, valid)
+        assert np.isinf(learner.requirements_[0, 1])
+        assert learner.predict(np.array([[5, 5]]), np.array([1])).tolist() == [False]
