@@ -297,3 +297,27 @@ def test_levels_report_a_task_without_a_valid_team() -> None:
         ).fit(teams, tasks, valid)
         assert np.isinf(learner.requirements_[0, 1])
         assert learner.predict(np.array([[5, 5]]), np.array([1])).tolist() == [False]
+
+
+def test_build_problem_carries_the_level_model() -> None:
+    """The allocate stage's problem tests teams exactly as the model predicts them."""
+    from capreq.allocate import build_problem
+
+    config = example_config(allocation={"task_locations": {"look": [15.0, 10.0], "fetch": [15.0, 20.0]}})
+    levels = np.array([[[0.5, 0.1, 0.0], [0.5, 0.5, 0.5]], [[0.0, 0.0, 0.0], [1.0, 0.2, 0.2]]])
+    model = CapabilityModel(
+        ("scout", "lifter"),
+        ("P", "ML"),
+        ("look", "fetch"),
+        levels[:, :, 0],
+        [[0.6, 0.0], [0.0, 1.1]],
+        levels=levels,
+    )
+    problem, _ = build_problem(config, model)
+    assert problem.levels is not None
+    grid = np.array([[a, b] for a in range(4) for b in range(4)])
+    for task in (0, 1):
+        expected = model.predict(grid, [task] * len(grid))
+        assert problem.meets(grid, task).tolist() == expected.tolist()
+        capped = expected & (grid.sum(axis=1) <= (problem.max_team_size or np.inf))  # team_valid caps size
+        assert [problem.team_valid(team, task) for team in grid] == capped.tolist()
