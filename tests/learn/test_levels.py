@@ -101,15 +101,19 @@ def test_one_is_enough_is_learned_from_negatives() -> None:
 
 
 def test_increasing_returns_are_counted_not_hidden() -> None:
-    """The assumption: each further agent adds no more than the one before. A truth where two agents
-    do together what neither does alone (1 + 1 valid, 2 + 0 and 0 + 1 valid, but 1 + 1 of the other
-    kind invalid) breaks it: no level model cuts the invalid team, and the fit says so."""
+    """The assumption: each further agent adds no more than the one before. Here a second agent of
+    either type is what counts (two of a kind carry each task, one of each does not): with one
+    capability no non-increasing weights cut both invalid teams, and the fit says so."""
     mask = np.ones((1, 2), bool)
-    teams = np.array([[2, 0], [0, 1], [1, 1]])
-    valid = np.array([True, True, False])
-    learner = CapabilityLearner(mask, np.ones((1, 1), bool), use_negatives=True, features="levels")
-    assert learner.fit(teams, np.zeros(3, int), valid).negatives_accepted_ == 1
-    assert learner.predict(teams[2:], [0]).tolist() == [True]
+    teams = np.array([[2, 0], [1, 1], [0, 2], [1, 1]])
+    tasks = np.array([0, 0, 1, 1])
+    valid = np.array([True, False, True, False])
+    learner = CapabilityLearner(mask, np.ones((1, 2), bool), use_negatives=True, features="levels")
+    assert learner.fit(teams, tasks, valid).negatives_accepted_ >= 1
+    # increasing weights (0, 1) for both types would cut both: the shape constraint is what fails
+    increasing = np.array([[[0.0, 1.0], [0.0, 1.0]]])
+    assert (level_capability(increasing, teams[[1, 3]]) < 1.0).all()
+    assert (level_capability(increasing, teams[[0, 2]]) >= 1.0).all()
 
 
 def test_levels_with_an_inferred_pattern() -> None:
