@@ -13,6 +13,7 @@ from __future__ import annotations
 from capreq.config._allocation import AllocationConfig
 from capreq.config._checks import (
     MAX_CANDIDATE_TEAMS,
+    MAX_TRIAL_STEPS,
     MAX_TRIALS,
     PLAN_AGENT_FIELDS,
     SIMULATOR_AGENT_FIELDS,
@@ -58,6 +59,7 @@ __all__ = [
     "EVALUATION_MODES",
     "MAX_CANDIDATE_TEAMS",
     "MAX_TRIALS",
+    "MAX_TRIAL_STEPS",
     "PLAN_AGENT_FIELDS",
     "SIMULATOR_AGENT_FIELDS",
     "SIMULATOR_TASK_FIELDS",

@@ -24,6 +24,10 @@ MAX_CANDIDATE_TEAMS = 2_000_000  # boxes this large take ~0.5 s and ~200 MB to e
 MAX_TRIALS = 1_000_000  # sweep trials (teams x sim.trials): ~14 h of the case study on 2 cores
 BYTES_PER_CANDIDATE_COUNT = 8  # one int64 per agent type and candidate team, twice (grid and teams)
 BYTES_PER_TRIAL = 1_000  # a trial's to-do entry and its row (a dict) while the sweep gathers them
+# Steps of one simulated trial (sim.time_cap_s / sim.dt_s): a step of a few robots takes ~0.15-0.3 ms,
+# so the limit is a few minutes of one core per trial (the case study takes 1,200 steps).
+MAX_TRIAL_STEPS = 1_000_000
+SECONDS_PER_STEP = 2e-4  # for the message: roughly what one step of a small team costs
 
 
 def missing_fields(
@@ -169,7 +173,8 @@ def check_sizes(config: ExperimentConfig, source: str = "<config>") -> None:
     Raises
     ------
     ConfigError
-        When a task's candidate teams exceed `MAX_CANDIDATE_TEAMS` (field ``sampling.max_per_type``),
+        When one trial would take more than `MAX_TRIAL_STEPS` steps (fields ``sim.time_cap_s`` and
+        ``sim.dt_s``), a task's candidate teams exceed `MAX_CANDIDATE_TEAMS` (``sampling.max_per_type``),
         or the sweep's trials (sampled teams x ``sim.trials``) exceed `MAX_TRIALS` (field
         ``sim.trials``); the message gives the size, the estimated memory and the limit.
 
@@ -183,6 +188,7 @@ def check_sizes(config: ExperimentConfig, source: str = "<config>") -> None:
     capreq.errors.ConfigError: demo.yaml: sampling.max_per_type: 2000 gives task 'look' 2001^2 = \
 4,004,001 candidate teams to enumerate (about 244.4 MiB); the limit is 2,000,000 (...)
     """
+    _check_trial_steps(config, source)
     per_type = config.sampling.max_per_type
     for task in config.tasks:
         n_free = len(task.allowed_types) if task.allowed_types is not None else len(config.agent_types)
@@ -207,6 +213,22 @@ def check_sizes(config: ExperimentConfig, source: str = "<config>") -> None:
             f"{_big(trials)} trials (about {_bytes(trials * BYTES_PER_TRIAL)} of trial rows); the limit "
             f"is {MAX_TRIALS:,} (lower sim.trials or sample fewer teams with tasks[*].n_samples)"
         )
+
+
+def _check_trial_steps(config: ExperimentConfig, source: str) -> None:
+    """Refuse a clock whose trials take too many steps (sim.time_cap_s / sim.dt_s > MAX_TRIAL_STEPS)."""
+    sim = config.sim
+    steps = sim.time_cap_s / sim.dt_s
+    if math.isfinite(steps) and math.ceil(steps - 1e-9) <= MAX_TRIAL_STEPS:  # the engine's count
+        return
+    hours = steps * SECONDS_PER_STEP / 3600
+    size = f"{steps:.3g} steps a trial (about {hours:.3g} h of one core)"
+    if not math.isfinite(steps):
+        size = "a trial without end"
+    raise ConfigError(
+        f"{source}: sim.time_cap_s / sim.dt_s: {sim.time_cap_s:g} s / {sim.dt_s:g} s is {size}; the "
+        f"limit is {MAX_TRIAL_STEPS:,} steps (raise sim.dt_s or lower sim.time_cap_s)"
+    )
 
 
 def _big(number: int) -> str:

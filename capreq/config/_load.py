@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -12,6 +13,8 @@ from pydantic import ValidationError
 from capreq.config._checks import check_sizes
 from capreq.config._schema import ExperimentConfig
 from capreq.errors import ConfigError
+
+NAN_MESSAGE = "not a number (NaN); give a number"
 
 
 def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> ExperimentConfig:
@@ -64,17 +67,71 @@ def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> Ex
     capreq.errors.ConfigError: no/such/config.yaml: config file not found
     """
     path = Path(path)
-    if not path.exists():
-        raise ConfigError(f"{path}: config file not found")
-    try:
-        raw = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
+    raw = read_yaml(path)
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: top level must be a mapping")
     for dotted, value in (overrides or {}).items():
         _set_dotted(raw, dotted, value)
     return parse_config(raw, source=str(path))
+
+
+def read_yaml(path: Path) -> Any:
+    """A YAML file's data; errors name the file: missing, a folder, not UTF-8, not YAML, a repeated key.
+
+    Examples
+    --------
+    >>> import pathlib
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = pathlib.Path(tmp) / "twice.yaml"
+    ...     _ = path.write_text("seed: 1\\nseed: 2\\n")
+    ...     read_yaml(path)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    capreq.errors.ConfigError: .../twice.yaml: line 2: duplicate key 'seed' (first on line 1); keep one
+    """
+    if not path.exists():
+        raise ConfigError(f"{path}: config file not found")
+    if path.is_dir():
+        raise ConfigError(f"{path}: is a folder, not a config file")
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the config file ({exc.strerror or exc})") from None
+    try:
+        text = data.decode("utf-8-sig")  # a UTF-8 byte-order mark is harmless
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{path}: not UTF-8 text (byte {exc.start}: {data[exc.start : exc.start + 1]!r}); a binary "
+            "file, or text in another encoding such as UTF-16: save it as UTF-8"
+        ) from None
+    if "\x00" in text:
+        raise ConfigError(f"{path}: holds NUL bytes: a binary file, not a YAML config")
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader) or {}
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {_one_line(exc)}") from None
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a mapping that repeats a key (plain YAML keeps the last one)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        """The mapping, after checking that no key appears twice."""
+        seen: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            line = key_node.start_mark.line + 1
+            try:
+                first = seen.get(key)
+            except TypeError:  # an unhashable key: the base class names it
+                continue
+            if first is not None:
+                raise ConfigError(f"line {line}: duplicate key {key!r} (first on line {first}); keep one")
+            seen[key] = line
+        return super().construct_mapping(node, deep=deep)
 
 
 def parse_config(raw: dict[str, Any], source: str = "<config>") -> ExperimentConfig:
@@ -106,12 +163,16 @@ def parse_config(raw: dict[str, Any], source: str = "<config>") -> ExperimentCon
     demo.yaml: tasks: Field required
     demo.yaml: learning: Field required
     """
+    _refuse_nan(raw, source)
     try:
         config = ExperimentConfig.model_validate(raw)
     except ValidationError as exc:
         lines = []
         for err in exc.errors():
             field = ".".join(str(p) for p in err["loc"])
+            if _is_nan(err.get("input")):  # pydantic reads "nan" as a float that fails every bound
+                lines.append(f"{source}: {field}: {NAN_MESSAGE}")
+                continue
             if not field or err["type"] == "value_error":
                 # a cross-field check: its message starts with the field it names, relative to the
                 # model that checks (the config: "learning.capability_mask[P]: ..."; a section,
@@ -121,8 +182,28 @@ def parse_config(raw: dict[str, Any], source: str = "<config>") -> ExperimentCon
                 continue
             lines.append(f"{source}: {field}: {err['msg']}")
         raise ConfigError("\n".join(lines)) from None
+    _refuse_nan(config.model_dump(), source)  # a field without bounds takes "nan" as a float
     check_sizes(config, source)  # before any stage enumerates a space or builds a to-do list
     return config
+
+
+def _is_nan(value: Any) -> bool:
+    """Whether a value is NaN, or a string pydantic would read as NaN ("nan", "NaN")."""
+    if isinstance(value, float):
+        return math.isnan(value)
+    return isinstance(value, str) and value.strip().lower() in ("nan", "+nan", "-nan")
+
+
+def _refuse_nan(data: Any, source: str, where: str = "") -> None:
+    """Refuse a NaN number anywhere in the config, naming its field (every bound is false for NaN)."""
+    if isinstance(data, float) and math.isnan(data):
+        raise ConfigError(f"{source}: {where}: {NAN_MESSAGE}")
+    if isinstance(data, dict):
+        for key, value in data.items():
+            _refuse_nan(value, source, f"{where}.{key}" if where else str(key))
+    elif isinstance(data, (list, tuple)):
+        for n, value in enumerate(data):
+            _refuse_nan(value, source, f"{where}.{n}")
 
 
 def _set_dotted(raw: dict[str, Any], dotted: str, value: Any) -> None:
@@ -146,7 +227,7 @@ def parse_assignments(pairs: Sequence[str]) -> dict[str, Any]:
         try:
             out[key.strip()] = yaml.safe_load(text)
         except yaml.YAMLError as exc:
-            raise ConfigError(f"--set {pair!r}: value is not valid YAML: {exc}") from exc
+            raise ConfigError(f"--set {pair!r}: value is not valid YAML: {_one_line(exc)}") from None
     return out
 
 
@@ -174,3 +255,8 @@ def absolute_data_dir(config: ExperimentConfig, base: str | Path) -> ExperimentC
     if data_dir.is_absolute():
         return config
     return config.model_copy(update={"data_dir": (Path(base) / data_dir).resolve()})
+
+
+def _one_line(exc: Exception) -> str:
+    """PyYAML's multi-line report (with its caret drawing) in one line."""
+    return " ".join(str(exc).split())

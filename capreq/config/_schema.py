@@ -5,7 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic_core import PydanticCustomError
 
 from capreq.config._allocation import AllocationConfig
 from capreq.config._written import WrittenSection
@@ -201,10 +202,10 @@ class ExperimentConfig(BaseModel):
     Attributes
     ----------
     experiment : str
-        Name of the experiment (letters, digits, ``_ . -``); its artifacts live in
-        ``data_dir / experiment``.
+        Name of the experiment (letters, digits, ``_ . -``, not only dots): the folder
+        ``data_dir / experiment`` its artifacts live in.
     seed : int
-        Base seed of every random draw (team samples, per-trial seeds).
+        Base seed (>= 0) of every random draw (team samples, per-trial seeds).
     data_dir : Path
         Folder of all experiments' artifacts (default ``data``).
     agent_types : list of AgentTypeConfig
@@ -244,7 +245,7 @@ class ExperimentConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     experiment: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
-    seed: int = 0
+    seed: int = Field(default=0, ge=0)  # numpy's generators take no negative seed
     data_dir: Path = Path("data")
     agent_types: list[AgentTypeConfig]
     tasks: list[TaskConfig]
@@ -255,6 +256,18 @@ class ExperimentConfig(BaseModel):
     allocation: AllocationConfig | None = None
     runner: RunnerConfig = Field(default_factory=RunnerConfig)
     execution: ExecutionConfig = Field(default_factory=ExecutionConfig)
+
+    @field_validator("experiment")
+    @classmethod
+    def _plain_folder_name(cls, name: str) -> str:
+        """The name is a folder inside data_dir: "." and ".." would put the artifacts elsewhere."""
+        if name.strip(".") == "":
+            raise PydanticCustomError(  # its own type: the message then follows the field's name
+                "folder_name",
+                f"{name!r} is not a folder name (the experiment's artifacts go to "
+                "data_dir/<experiment>); use letters, digits, '_', '.' or '-', not only dots",
+            )
+        return name
 
     @model_validator(mode="after")
     def _names_agree(self) -> ExperimentConfig:
