@@ -16,7 +16,7 @@ from capreq.commands._options import SET_OPTION, load_with_overrides
 from capreq.errors import DataError
 
 if TYPE_CHECKING:
-    from capreq.model import CapabilityModel
+    from capreq.export import PlannerProblem
 
 FORMAT_HELP = (
     "itags (ITAGS-style trait JSON) | strata (STRATA's Q, Y* as .npz) | "
@@ -58,12 +58,12 @@ def export_command(
         )
     if sets and config is None:
         raise typer.BadParameter("overrides fields of the --config: give --config too", param_hint="--set")
-    problem = PlannerProblem(_load_model(model_json))
+    problem = _load_problem(model_json)
     if config is not None:
         fleet = fleet_from_config(load_with_overrides(config, sets), problem.model)
-        problem = PlannerProblem(problem.model, fleet)
+        problem = PlannerProblem(problem.model, fleet, problem.features)
     elif plan is not None:
-        problem = PlannerProblem(problem.model, fleet_from_plan(plan, problem.model))
+        problem = PlannerProblem(problem.model, fleet_from_plan(plan, problem.model), problem.features)
     path = export_problem(problem, out or model_json.with_name(DEFAULT_NAMES[fmt]), fmt)
     fleet = problem.fleet_by_type()
     model = problem.model
@@ -73,16 +73,34 @@ def export_command(
     )
 
 
-def _load_model(path: Path) -> CapabilityModel:
-    """The model.json, its file named in any error."""
+def _load_problem(path: Path) -> PlannerProblem:
+    """The model.json as a problem without a fleet (its features read), its file named in any error."""
+    from capreq.export import PlannerProblem, check_entries, model_features
+    from capreq.io import read_json
     from capreq.model import CapabilityModel
 
     if not path.exists():
         raise DataError(f"{path}: model file not found")
+    if path.is_dir():
+        raise DataError(f"{path}: is a folder; give the model.json in it")
     try:
-        return CapabilityModel.from_json(path)
-    except (ValueError, KeyError) as exc:
+        doc = read_json(path)
+    except (OSError, ValueError) as exc:  # ValueError: not JSON, or not UTF-8 text
+        raise DataError(f"{path}: not a capreq model.json (not JSON text: {exc})") from None
+    if not isinstance(doc, dict):
+        raise DataError(
+            f"{path}: not a capreq model.json (a JSON {type(doc).__name__}, not an object with "
+            "agent_types, capabilities, tasks, A and b)"
+        )
+    try:
+        model = CapabilityModel.from_dict(doc)
+    except (ValueError, KeyError, TypeError) as exc:
         raise DataError(f"{path}: not a capreq model.json ({exc})") from None
+    try:
+        check_entries(model)  # NaN, infinite or negative entries: no format may carry them
+    except DataError as exc:
+        raise DataError(f"{path}: {exc}") from None
+    return PlannerProblem(model, features=model_features(doc, path))
 
 
 # What this area adds to the command line (capreq.commands.register reads these tables).

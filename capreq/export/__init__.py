@@ -6,6 +6,8 @@
   (capreq's own model JSON with the fleet)
 - `read_export(path, fmt)` and `read_itags`, `read_strata`, `read_lp`, `read_capreq` read them back
 - `fleet_from_config` and `fleet_from_plan` give the fleet of an experiment or of a plan
+- `check_entries` refuses A or b entries no planner can use (NaN, infinite, negative), naming
+  where; `model_features` reads a model JSON's ``features`` ("levels" models go to json only)
 
 See docs/export.md.
 """
@@ -14,6 +16,7 @@ from __future__ import annotations
 
 from capreq.export._export import DEFAULT_NAMES, FORMATS, ExportFormat, export_problem, read_export
 from capreq.export._formats import (
+    model_features,
     read_capreq,
     read_itags,
     read_strata,
@@ -22,16 +25,25 @@ from capreq.export._formats import (
     write_strata,
 )
 from capreq.export._lp import read_lp, write_lp
-from capreq.export._problem import PlannerProblem, fleet_from_config, fleet_from_plan
+from capreq.export._problem import (
+    FEATURES,
+    PlannerProblem,
+    check_entries,
+    fleet_from_config,
+    fleet_from_plan,
+)
 
 __all__ = [
     "DEFAULT_NAMES",
+    "FEATURES",
     "FORMATS",
     "ExportFormat",
     "PlannerProblem",
+    "check_entries",
     "export_problem",
     "fleet_from_config",
     "fleet_from_plan",
+    "model_features",
     "read_capreq",
     "read_export",
     "read_itags",

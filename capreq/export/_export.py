@@ -16,7 +16,7 @@ from capreq.export._formats import (
     write_strata,
 )
 from capreq.export._lp import read_lp, write_lp
-from capreq.export._problem import PlannerProblem
+from capreq.export._problem import COUNTS, PlannerProblem, check_entries
 
 ExportFormat = Literal["itags", "strata", "lp", "json"]
 FORMATS: tuple[ExportFormat, ...] = ("itags", "strata", "lp", "json")
@@ -27,6 +27,7 @@ DEFAULT_NAMES: dict[str, str] = {
     "lp": "model.lp",
     "json": "model.capreq.json",
 }
+LEVEL_FORMATS: tuple[ExportFormat, ...] = ("json",)  # the formats that carry a "levels" model
 _WRITERS: dict[str, Callable[[PlannerProblem, str | Path], Path]] = {
     "itags": write_itags,
     "strata": write_strata,
@@ -61,7 +62,9 @@ def export_problem(problem: PlannerProblem, path: str | Path, fmt: str) -> Path:
     Raises
     ------
     DataError
-        For an unknown format, or what the format's writer cannot write (an LP name with a space).
+        For an unknown format; an A or b entry that is NaN, infinite or negative (naming the
+        capability and the task or agent type, `check_entries`); a "levels" model in a format
+        other than json; or what the format's writer cannot write (an LP name with a space).
 
     Examples
     --------
@@ -82,6 +85,13 @@ def export_problem(problem: PlannerProblem, path: str | Path, fmt: str) -> Path:
     """
     if fmt not in _WRITERS:
         raise DataError(f"unknown export format {fmt!r}; choose from {list(FORMATS)}")
+    if problem.features != COUNTS and fmt not in LEVEL_FORMATS:
+        raise DataError(
+            f'a {problem.features!r} model (model.json "features": {problem.features!r}) cannot be '
+            f"written as {fmt}: that format holds only the cumulative model A y >= b; use --format "
+            f"{' or '.join(LEVEL_FORMATS)}"
+        )
+    check_entries(problem.model)
     return _WRITERS[fmt](problem, path)
 
 

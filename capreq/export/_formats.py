@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from capreq.errors import DataError
-from capreq.export._problem import PlannerProblem
+from capreq.export._problem import COUNTS, FEATURES, PlannerProblem
 from capreq.io import read_json, write_bytes_atomic, write_with
 from capreq.model import DEFAULT_TOL, CapabilityModel
 
@@ -139,15 +139,18 @@ def read_strata(path: str | Path) -> PlannerProblem:
 
 
 def write_capreq(problem: PlannerProblem, path: str | Path) -> Path:
-    """capreq's own JSON: the model.json fields (A, b, names, tol, meta) and ``fleet`` when known."""
+    """capreq's own JSON: the model.json fields (A, b, names, tol, meta), ``fleet`` when known and
+    ``features`` for a "levels" model."""
     doc: dict[str, Any] = {"format": CAPREQ_FORMAT, **problem.model.to_dict()}
+    if problem.features != COUNTS:
+        doc["features"] = problem.features
     if problem.fleet is not None:
         doc["fleet"] = problem.fleet_by_type()
     return write_bytes_atomic(path, json.dumps(doc, indent=2, default=float).encode())
 
 
 def read_capreq(path: str | Path) -> PlannerProblem:
-    """Read `write_capreq`'s JSON, or a plain model.json (then without a fleet).
+    """Read `write_capreq`'s JSON, or a plain model.json (then without a fleet), with its features.
 
     Raises
     ------
@@ -159,19 +162,42 @@ def read_capreq(path: str | Path) -> PlannerProblem:
         model = CapabilityModel.from_dict(doc)
     except DataError as exc:
         raise DataError(f"{path}: {exc}") from None
+    features = model_features(doc, path)
     fleet = doc.get("fleet")
     if fleet is None:
-        return PlannerProblem(model)
+        return PlannerProblem(model, features=features)
     if not isinstance(fleet, dict) or set(fleet) != set(model.agent_types):
         raise DataError(f"{path}: `fleet` must map every agent type {list(model.agent_types)} to a count")
-    return _with_fleet(path, model, [fleet[name] for name in model.agent_types])
+    problem = _with_fleet(path, model, [fleet[name] for name in model.agent_types])
+    return PlannerProblem(model, problem.fleet, features)
+
+
+def model_features(doc: dict[str, Any], path: str | Path) -> str:
+    """A model JSON's ``features`` ("counts" when absent), naming the file when it is another word.
+
+    Examples
+    --------
+    >>> model_features({"A": []}, "model.json"), model_features({"features": "levels"}, "model.json")
+    ('counts', 'levels')
+    >>> model_features({"features": "bins"}, "model.json")
+    Traceback (most recent call last):
+    ...
+    capreq.errors.DataError: model.json: features 'bins': a capreq model's features are one of \
+['counts', 'levels']
+    """
+    features = doc.get("features", COUNTS)
+    if features not in FEATURES:
+        raise DataError(
+            f"{path}: features {features!r}: a capreq model's features are one of {list(FEATURES)}"
+        )
+    return str(features)
 
 
 def _json_object(path: str | Path) -> dict[str, Any]:
     """A JSON file's top-level object, naming the file when it is not one."""
     try:
         doc = read_json(path)
-    except json.JSONDecodeError as exc:
+    except (OSError, ValueError) as exc:  # ValueError: not JSON, or not UTF-8 text
         raise DataError(f"{path}: not valid JSON ({exc})") from None
     if not isinstance(doc, dict):
         raise DataError(f"{path}: expected a JSON object at the top level")

@@ -63,6 +63,9 @@ def write_lp(problem: PlannerProblem, path: str | Path) -> Path:
                 model.A[c, cols].astype(float),
             )
             highs.passRowName(i * len(model.capabilities) + c, f"{capability}.{task}")
+    rows = [f"{capability}.{task}" for task in model.tasks for capability in model.capabilities]
+    if list(highs.getLp().row_names_) != rows:  # HiGHS names every row r0, r1, ... when one is missing
+        raise DataError(f"{path}: HiGHS lost the row names <capability>.<task>; nothing was written")
     with atomic_path(path, suffix=path.suffix.lower()) as tmp:
         staging = tmp.with_suffix("")  # HiGHS picks the format by the suffix: .lp or .mps, not .tmp
         try:

@@ -13,6 +13,9 @@ from capreq.errors import DataError
 from capreq.io import read_json
 from capreq.model import CapabilityModel
 
+COUNTS = "counts"  # model.json without "features", or "counts": the cumulative model A @ y >= b
+FEATURES = (COUNTS, "levels")
+
 
 @dataclass(frozen=True)
 class PlannerProblem:
@@ -25,11 +28,15 @@ class PlannerProblem:
         ``A @ y >= b[:, i] - model.tol``.
     fleet : tuple of int, optional
         Agents per type, in `model.agent_types` order; None when the export has no fleet.
+    features : {"counts", "levels"}, default "counts"
+        What a team's agents add up: "counts" is the cumulative model ``A @ y >= b``, which every
+        format writes; "levels" (model.json ``"features": "levels"``) only the json format carries.
 
     Raises
     ------
     DataError
-        When the fleet has another length than the agent types or a negative count.
+        When the fleet has another length than the agent types or a negative count, or the
+        features are neither.
 
     Examples
     --------
@@ -44,9 +51,14 @@ class PlannerProblem:
 
     model: CapabilityModel
     fleet: tuple[int, ...] | None = None
+    features: str = COUNTS
 
     def __post_init__(self) -> None:
-        """Check the fleet against the agent types."""
+        """Check the features and the fleet against the agent types."""
+        if self.features not in FEATURES:
+            raise DataError(
+                f"features {self.features!r}: a capreq model's features are one of {list(FEATURES)}"
+            )
         if self.fleet is None:
             return
         fleet = tuple(int(n) for n in self.fleet)
@@ -66,6 +78,53 @@ class PlannerProblem:
         """(n,) bool: is each team (n, K agents per type) valid for task index `task`."""
         teams = np.asarray(teams)
         return self.model.predict(teams, np.full(len(teams), task))
+
+
+def check_entries(model: CapabilityModel) -> None:
+    """Refuse A or b entries no planner can use: NaN, infinite or negative, naming where they are.
+
+    A planner reading b = inf drops the row (the task then needs nothing): it is what the learner's
+    ``on_degenerate="report"`` writes for a task that no team did, so the model has no requirement
+    to give there.
+
+    Raises
+    ------
+    DataError
+        Naming the capability and the task (b) or the agent type (A) of the first bad entry.
+
+    Examples
+    --------
+    >>> from capreq.model import CapabilityModel
+    >>> check_entries(CapabilityModel(("scout",), ("P",), ("look",), [[0.5]], [[float("inf")]]))
+    Traceback (most recent call last):
+    ...
+    capreq.errors.DataError: b[P, look] = inf: not a finite requirement (no valid team of task 'look' \
+was seen, so the learner found no bound); a planner would drop the row: learn from a valid trial of \
+'look' or leave the task out
+    """
+    for label, matrix, columns, kind in (
+        ("A", model.A, model.agent_types, "agent type"),
+        ("b", model.b, model.tasks, "task"),
+    ):
+        bad = np.argwhere(~np.isfinite(matrix) | (matrix < 0))
+        if not len(bad):
+            continue
+        c, j = (int(n) for n in bad[0])
+        value, where = float(matrix[c, j]), f"{label}[{model.capabilities[c]}, {columns[j]}]"
+        if value < 0:
+            raise DataError(
+                f"{where} = {value:g}: negative (capability {model.capabilities[c]!r} of {kind} "
+                f"{columns[j]!r}); a capreq model's entries are >= 0"
+            )
+        why = (
+            f"no valid team of task {columns[j]!r} was seen, so the learner found no bound); a planner "
+            f"would drop the row: learn from a valid trial of {columns[j]!r} or leave the task out"
+            if label == "b" and value == np.inf
+            else f"capability {model.capabilities[c]!r} of {kind} {columns[j]!r})"
+        )
+        raise DataError(
+            f"{where} = {value:g}: not a finite {'requirement' if label == 'b' else 'capability'} ({why}"
+        )
 
 
 def fleet_from_config(config: ExperimentConfig, model: CapabilityModel) -> tuple[int, ...]:
