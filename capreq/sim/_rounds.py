@@ -7,6 +7,7 @@ returns, so the work in memory is bounded by the pool, whatever ``sim.trials`` o
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 import pickle
@@ -24,6 +25,7 @@ from capreq.sim._worker import CRASH_PREFIX, init_worker, row_path, run_job
 from capreq.trials import StoppingRule, task_thresholds
 from capreq.trials.trace import read_trial_metadata
 
+LOGGER = logging.getLogger(__name__)  # with no handler set up, Python prints a warning as one line
 JOB_TRIALS = 64  # most trials of one team in one job: work is built lazily, whatever sim.trials is
 PENDING_PER_WORKER = 4  # jobs in flight per worker process
 
@@ -143,7 +145,7 @@ def execute(
     config: ExperimentConfig, sweep: Sweep, states: Iterator[TeamState], spec: Any, workers: int | None
 ) -> Iterator[dict]:
     """Every trial row (reused or run), teams started lazily; in-process or on a process pool."""
-    workers = config.sim.workers if workers is None else workers
+    workers = capped_workers(config.sim.workers if workers is None else workers)
     args = (config.model_dump(mode="json"), str(sweep.out_dir), sweep.digest, sweep.log, spec)
     if workers <= 1 or not _picklable(spec):
         init_worker(*args)
@@ -161,6 +163,33 @@ def execute(
         max_workers=workers, initializer=init_worker, initargs=(*args, os.getpid())
     ) as pool:
         yield from _pool_rounds(pool, sweep, states, PENDING_PER_WORKER * workers)
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the OS tells it, else all)."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return max(1, os.cpu_count() or 1)
+
+
+def capped_workers(workers: int) -> int:
+    """`workers`, at most one per available core; a lower count is noted in one line (a warning).
+
+    More processes than cores only share them: each trial runs no faster, and every process costs
+    its start-up and memory.
+
+    Examples
+    --------
+    >>> capped_workers(1)
+    1
+    >>> capped_workers(10_000) == available_cores()
+    True
+    """
+    cores = available_cores()
+    if workers <= cores:
+        return workers
+    LOGGER.warning("sim.workers: %d processes asked for, %d cores here: running %d", workers, cores, cores)
+    return cores
 
 
 def _pool_rounds(

@@ -30,7 +30,10 @@ def config_text(**extra: object) -> str:
     ("data", "message"),
     [
         (b"\x00\x01\xff\xfe\x00binary", r"cfg.yaml: not UTF-8 text \(byte 2: b'\\xff'\); a binary file"),
-        ("experiment: tiny\n".encode("utf-16"), r"cfg.yaml: not UTF-8 text .* such as UTF-16: save it as UTF-8"),
+        (
+            "experiment: tiny\n".encode("utf-16"),
+            r"cfg.yaml: not UTF-8 text .* such as UTF-16: save it as UTF-8",
+        ),
         (b"experiment: tiny\x00\n", "cfg.yaml: holds NUL bytes"),
         (b"experiment: [unclosed\n", r"cfg.yaml: not valid YAML: .*"),
         (b"- a\n- b\n", "cfg.yaml: top level must be a mapping"),
@@ -44,7 +47,7 @@ def test_a_file_that_is_no_yaml_text_is_named(tmp_path: Path, data: bytes, messa
 
 def test_a_folder_is_no_config(tmp_path: Path) -> None:
     (tmp_path / "cfg.yaml").mkdir()
-    with pytest.raises(ConfigError, match="cfg.yaml: is a folder, not a config file"):
+    with pytest.raises(ConfigError, match=r"cfg.yaml: is a folder, not a config file"):
         load_config(tmp_path / "cfg.yaml")
 
 
@@ -107,7 +110,9 @@ def test_a_negative_seed_is_refused_at_load() -> None:
 def test_a_trial_of_too_many_steps_is_refused_naming_the_fields(sim: dict, message: str) -> None:
     raw = raw_config()
     raw["sim"] = {**raw["sim"], "time_cap_s": 600, **sim}
-    with pytest.raises(ConfigError, match=rf"src: sim.time_cap_s / sim.dt_s: .*{message}.*limit is 1,000,000"):
+    with pytest.raises(
+        ConfigError, match=rf"src: sim.time_cap_s / sim.dt_s: .*{message}.*limit is 1,000,000"
+    ):
         parse_config(raw, source="src")
     raw["sim"].update(time_cap_s=600, dt_s=600 / MAX_TRIAL_STEPS)
     assert parse_config(raw).sim.dt_s == 600 / MAX_TRIAL_STEPS  # at the limit: accepted

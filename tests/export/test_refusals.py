@@ -65,9 +65,9 @@ def test_a_levels_model_goes_to_json_only_and_keeps_its_features(tmp_path: Path)
             export_problem(problem, tmp_path / OUT[fmt], fmt)
     back = read_capreq(export_problem(problem, tmp_path / "c.json", "json"))
     assert back.features == "levels" and back.fleet == (2, 1)
-    assert read_capreq(export_problem(PlannerProblem(small_model()), tmp_path / "d.json", "json")).features == (
-        "counts"
-    )
+    assert read_capreq(
+        export_problem(PlannerProblem(small_model()), tmp_path / "d.json", "json")
+    ).features == ("counts")
     assert "features" not in json.loads((tmp_path / "d.json").read_text())  # counts: as before
 
 
@@ -76,7 +76,11 @@ def export(tmp_path: Path, doc: object, fmt: str = "lp") -> tuple[int, str, Path
     path = tmp_path / "model.json"
     path.write_text(json.dumps(doc))
     run = CliRunner().invoke(app, ["export", str(path), "--format", fmt])
-    return run.exit_code, " ".join(run.output.split()), tmp_path / {"lp": "model.lp", "json": "model.capreq.json"}[fmt]
+    return (
+        run.exit_code,
+        " ".join(run.output.split()),
+        tmp_path / {"lp": "model.lp", "json": "model.capreq.json"}[fmt],
+    )
 
 
 @pytest.mark.parametrize(
@@ -90,10 +94,15 @@ def export(tmp_path: Path, doc: object, fmt: str = "lp") -> tuple[int, str, Path
             {**small_model().to_dict(), "b": [[1.0, 0.0, 0.5], [0.0, float("inf"), 1.0]]},
             "model.json: b[ML, fetch] = inf: not a finite requirement (no valid team of task 'fetch'",
         ),
-        ({**small_model().to_dict(), "features": "levels"}, "'levels' model (model.json \"features\": 'levels')"),
+        (
+            {**small_model().to_dict(), "features": "levels"},
+            "'levels' model (model.json \"features\": 'levels')",
+        ),
     ],
 )
-def test_the_command_names_a_model_it_cannot_export_with_exit_2(tmp_path: Path, doc: object, message: str) -> None:
+def test_the_command_names_a_model_it_cannot_export_with_exit_2(
+    tmp_path: Path, doc: object, message: str
+) -> None:
     code, output, target = export(tmp_path, doc)
     assert code == 2 and message in output and "Traceback" not in output, output
     assert not target.exists()
