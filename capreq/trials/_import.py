@@ -26,6 +26,9 @@ TEAM_COLUMNS = ("team", "team_id")
 OPTIONAL = ("completed", "failure", "seed", "trace")
 TRUE_WORDS = {"true", "1", "yes", "y", "t"}
 FALSE_WORDS = {"false", "0", "no", "n", "f", ""}
+TEXT_SUFFIXES = (".csv", ".tsv")
+TABLE_SUFFIXES = (*TEXT_SUFFIXES, ".parquet", ".pq")
+INT64_MAX = 2**63 - 1  # the trials table holds counts, trial numbers and seeds as int64
 OUTPUT_COLUMNS = ("task", "team_id", "trial", "seed", "completion_s", "completed", "failure", "trace")
 
 
@@ -35,7 +38,7 @@ class _Where:
     def __init__(self, path: Path) -> None:
         """Remember the file and whether it has text lines (CSV)."""
         self.path = path
-        self.is_csv = path.suffix.lower() in (".csv", ".tsv", ".txt")
+        self.is_csv = path.suffix.lower() in TEXT_SUFFIXES
 
     def row(self, index: int, column: str | None = None) -> str:
         """Location of data row `index` (0-based) and optionally a column."""
@@ -50,8 +53,8 @@ def read_table(path: str | Path) -> pd.DataFrame:
     Parameters
     ----------
     path : str or Path
-        A ``.csv``/``.txt`` (comma-separated), ``.tsv`` or ``.parquet``/``.pq`` file. Text tables
-        are read as strings, blanks kept as "".
+        A ``.csv`` (comma-separated), ``.tsv`` or ``.parquet``/``.pq`` file. Text tables are
+        read as strings, blanks kept as "".
 
     Returns
     -------
@@ -76,16 +79,25 @@ def read_table(path: str | Path) -> pd.DataFrame:
     if not path.exists():
         raise DataError(f"{path}: trial table not found")
     suffix = path.suffix.lower()
+    if suffix not in TABLE_SUFFIXES:
+        raise DataError(
+            f"{path}: unknown table format {suffix or 'without a suffix'!r}; use .csv, .tsv or .parquet"
+        )
+    if path.is_dir():
+        raise DataError(f"{path}: is a folder, not a trial table")
     try:
         if suffix in (".parquet", ".pq"):
             return pd.read_parquet(path)
-        if suffix in (".csv", ".txt"):
-            return pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
         if suffix == ".tsv":
             return pd.read_csv(path, sep="\t", dtype=str, keep_default_na=False)
+        return pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
+    except UnicodeDecodeError as exc:
+        raise DataError(
+            f"{path}: not UTF-8 text (byte {exc.start}); a binary file, or text in another encoding "
+            "such as UTF-16: save it as UTF-8"
+        ) from None
     except (ValueError, OSError, pd.errors.ParserError) as exc:
-        raise DataError(f"{path}: cannot read the trial table: {exc}") from exc
-    raise DataError(f"{path}: unknown table format {suffix!r}; use .csv, .tsv or .parquet")
+        raise DataError(f"{path}: cannot read the trial table: {_one_line(exc)}") from None
 
 
 def import_trials(
@@ -137,6 +149,7 @@ def import_trials(
      'completion_s': [41.5, nan], 'completed': [True, False], 'seed': [-1, -1]}
     """
     path = Path(path)
+    extra_columns = _extra_columns(extra_columns, config)
     raw = read_table(path)
     where = _Where(path)
     raw.columns = [str(c).strip() for c in raw.columns]
@@ -154,15 +167,38 @@ def import_trials(
     table["completion_s"] = completion
     table["completed"] = completed
     table["failure"] = (
-        raw["failure"].fillna("").astype(str).str.strip().to_numpy() if "failure" in raw else ""
+        np.array([cell.strip() for cell in _texts(raw["failure"])], dtype=object) if "failure" in raw else ""
     )
-    table["trace"] = raw["trace"].fillna("").astype(str).to_numpy() if "trace" in raw else ""
+    table["trace"] = np.array(_texts(raw["trace"]), dtype=object) if "trace" in raw else ""
     _check_spaces(table, counts, config, where)
     _check_unique(table, where)
     for name in extra_columns:
         table[name] = raw[name].to_numpy()
     ordered = ["task", "team_id", *types, *OUTPUT_COLUMNS[2:], *extra_columns]
     return table[ordered]
+
+
+def _extra_columns(names: Sequence[str], config: ExperimentConfig) -> list[str]:
+    """The columns to carry through, each once; one the trials table already has is refused."""
+    names = list(dict.fromkeys(str(name) for name in names))
+    read = (*REQUIRED, *TEAM_COLUMNS, *OPTIONAL, *OUTPUT_COLUMNS, *config.agent_type_names)
+    taken = [name for name in names if name in read]
+    if taken:
+        raise DataError(
+            f"extra column(s) {taken}: the trials table has them already (its columns are read, not "
+            "carried through); keep only other columns"
+        )
+    return names
+
+
+def _texts(column: pd.Series) -> list[str]:
+    """A column's cells as strings, a missing cell (None, NaN: a Parquet null) as "" (a blank CSV cell)."""
+    return ["" if pd.api.types.is_scalar(cell) and pd.isna(cell) else str(cell) for cell in column]
+
+
+def _one_line(exc: Exception) -> str:
+    """A reader's message in one line."""
+    return " ".join(str(exc).split())
 
 
 def _team_counts(
@@ -206,7 +242,7 @@ def _parse_team_column(
 ) -> np.ndarray:
     """Counts from team ids like '0-1-0-2-1' (or '0,1,0,2,1')."""
     counts = []
-    for row, text in enumerate(column.astype(str)):
+    for row, text in enumerate(_texts(column)):
         try:
             counts.append(parse_team(text.strip(), n_types))
         except ValueError as exc:
@@ -216,7 +252,7 @@ def _parse_team_column(
 
 def _check_team_column(column: pd.Series, counts: np.ndarray, where: _Where, name: str) -> None:
     """A team column given beside the count columns must say the same."""
-    for row, text in enumerate(column.astype(str)):
+    for row, text in enumerate(_texts(column)):
         text = text.strip()
         if text and text.replace(",", "-") != team_id(counts[row]):
             raise DataError(
@@ -226,7 +262,7 @@ def _check_team_column(column: pd.Series, counts: np.ndarray, where: _Where, nam
 
 def _tasks(raw: pd.DataFrame, config: ExperimentConfig, where: _Where) -> np.ndarray:
     """Task names, each defined by the config."""
-    tasks = raw["task"].astype(str).str.strip().to_numpy()
+    tasks = np.array([cell.strip() for cell in _texts(raw["task"])], dtype=object)
     for row, task in enumerate(tasks):
         if task not in config.task_names:
             raise DataError(
@@ -243,6 +279,8 @@ def _integers(column: pd.Series, where: _Where, name: str, allow_negative: bool 
         value = _integer(cell)
         if value is None or (value < 0 and not allow_negative):
             raise DataError(f"{where.row(row, name)}: expected {kind}, got {cell!r}")
+        if not -INT64_MAX <= value <= INT64_MAX:
+            raise DataError(f"{where.row(row, name)}: {cell!r} is out of range (at most {INT64_MAX:.3g})")
         values[row] = value
     return values
 
@@ -269,7 +307,7 @@ def _integer(cell: object) -> int | None:
 def _outcomes(raw: pd.DataFrame, where: _Where) -> tuple[np.ndarray, np.ndarray]:
     """completion_s (NaN when not completed) and completed, each checked."""
     text = raw["completion_s"]
-    blank = text.isna() | (text.astype(str).str.strip().isin(["", "nan", "NaN", "NA"]))
+    blank = pd.Series([cell.strip() in ("", "nan", "NaN", "NA") for cell in _texts(text)], index=text.index)
     times = pd.to_numeric(text.where(~blank), errors="coerce").to_numpy(dtype=float)
     for row in np.flatnonzero(~blank.to_numpy() & ~np.isfinite(times)):
         raise DataError(f"{where.row(int(row), 'completion_s')}: not a number: {text.iloc[row]!r}")
@@ -283,8 +321,15 @@ def _outcomes(raw: pd.DataFrame, where: _Where) -> tuple[np.ndarray, np.ndarray]
         raise DataError(
             f"{where.row(int(row), 'completion_s')}: the trial is marked completed but has no completion time"
         )
-    # The trials table's convention: a trial that did not complete has no completion time.
-    return np.where(completed, times, np.nan), completed
+    # The trials table's convention: a trial that did not complete has no completion time. A time
+    # beside completed=false is refused rather than dropped: it may be a typo in either column.
+    for row in np.flatnonzero(~completed & np.isfinite(times)):
+        raise DataError(
+            f"{where.row(int(row), 'completion_s')}: {times[row]:g} s, but the trial is marked not "
+            "completed; leave completion_s empty for a trial that did not finish (put the reason in "
+            "failure), or mark it completed"
+        )
+    return times, completed
 
 
 def _boolean(value: object, where: _Where, row: int) -> bool:
