@@ -2,7 +2,8 @@
 
 The library loads when a command runs (each imports it inside), so `capreq --help` stays light (no
 pandas). A recording that cannot be written is bad input (exit 2, at the CLI's boundary); a viewer
-that cannot be opened once the recording is written exits 1.
+that cannot be opened once the recording is written exits 1. Writing into an experiment folder
+(views/, report/) holds its lock, as every writer does (capreq/commands/_writing.py).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import typer
 from capreq.artifacts import TRACES_DIR
 from capreq.commands._boundary import report_error
 from capreq.commands._options import SET_OPTION, load_with_overrides
+from capreq.commands._writing import experiment_writer
 from capreq.errors import DataError
 
 DEFAULT_CONFIG = Path("configs/paper_case_study.yaml")
@@ -33,27 +35,55 @@ OUT_OPTION = typer.Option(
 )
 SPAWN_OPTION = typer.Option(False, "--spawn", help="Open the recording in the desktop viewer.")
 WEB_OPTION = typer.Option(False, "--web", help="Serve the web viewer on 127.0.0.1 until Ctrl-C.")
-WEB_PORT_OPTION = typer.Option(9090, "--web-port", help="HTTP port of the web viewer (127.0.0.1).")
-GRPC_PORT_OPTION = typer.Option(9876, "--grpc-port", help="gRPC port the web viewer reads from.")
+MAX_PORT = 65535  # TCP ports are 16-bit; 0 would mean "any", which the printed address cannot name
+WEB_PORT_OPTION = typer.Option(
+    9090, "--web-port", min=1, max=MAX_PORT, help="HTTP port of the web viewer (127.0.0.1)."
+)
+GRPC_PORT_OPTION = typer.Option(
+    9876, "--grpc-port", min=1, max=MAX_PORT, help="gRPC port the web viewer reads from."
+)
 
 
 VIEWER_FAILED = 1  # the recording is written; no display or a busy port is not bad input
 
 
-def _run(make: Callable[[], Path], spawn: bool, web: bool, web_port: int, grpc_port: int) -> None:
-    """Write a recording, say where it is, then open it as asked."""
+def _run(
+    make: Callable[[], Path],
+    spawn: bool,
+    web: bool,
+    web_port: int,
+    grpc_port: int,
+    exp_dir: Path | None = None,
+    out: Path | None = None,
+) -> None:
+    """Write a recording (under `exp_dir`'s lock unless `out` lies outside it), then open it as asked.
+
+    The lock is held while the recording is written, not while a viewer shows it.
+    """
     from capreq.viz import ViewerError, analytics_off
 
     analytics_off()
     if spawn and web:
         raise typer.BadParameter("choose one of --spawn and --web", param_hint="--spawn/--web")
-    path = _unless_os_error(make)
+    path = _unless_os_error(make if exp_dir is None else lambda: _locked(exp_dir, make, out))
     typer.echo(f"wrote {path}")
     try:
         _open(path, spawn, web, web_port, grpc_port)
     except ViewerError as exc:
         report_error(exc)
         raise typer.Exit(VIEWER_FAILED) from None
+
+
+def _locked(exp_dir: Path, write: Callable[[], Any], target: Path | None = None) -> Any:
+    """Run a writer holding the experiment's lock (`experiment_writer`), as every writer of the folder.
+
+    A folder that does not exist holds nothing to guard (the lock would create it): the writer then
+    runs as it is and names what it misses.
+    """
+    if not exp_dir.is_dir():
+        return write()
+    with experiment_writer(exp_dir, target=target):
+        return write()
 
 
 def _unless_os_error(write: Callable[[], Any]) -> Any:
@@ -127,6 +157,8 @@ def view_trial(
         web,
         web_port,
         grpc_port,
+        cfg.experiment_dir(),
+        out,
     )
 
 
@@ -156,7 +188,8 @@ def view_model(
     from capreq.viz import record_model, views_dir
 
     cfg = load_with_overrides(config, sets)
-    _run(lambda: record_model(cfg, out, folder=views_dir(cfg)), spawn, web, web_port, grpc_port)
+    write = lambda: record_model(cfg, out, folder=views_dir(cfg))  # noqa: E731
+    _run(write, spawn, web, web_port, grpc_port, cfg.experiment_dir(), out)
 
 
 @view_app.command("plan")
@@ -173,7 +206,8 @@ def view_plan(
     from capreq.viz import record_plan, views_dir
 
     cfg = load_with_overrides(config, sets)
-    _run(lambda: record_plan(cfg, out, folder=views_dir(cfg)), spawn, web, web_port, grpc_port)
+    write = lambda: record_plan(cfg, out, folder=views_dir(cfg))  # noqa: E731
+    _run(write, spawn, web, web_port, grpc_port, cfg.experiment_dir(), out)
 
 
 @view_app.command("evaluation")
@@ -213,7 +247,9 @@ def figures_command(
     from capreq.viz import write_figures
 
     cfg = _figures_config(experiment_dir, config, sets)
-    written = _unless_os_error(lambda: write_figures(experiment_dir, cfg, evaluation))
+    written = _unless_os_error(
+        lambda: _locked(experiment_dir, lambda: write_figures(experiment_dir, cfg, evaluation))
+    )
     for name, path in written.items():
         typer.echo(f"{name}: {path}")
     if cfg is None and "plan_map" not in written:
