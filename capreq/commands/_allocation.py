@@ -16,7 +16,7 @@ from typing import Any
 import typer
 
 from capreq.artifacts import artifact_path
-from capreq.commands._options import SET_OPTION, load_with_overrides
+from capreq.commands._options import SET_OPTION, load_with_overrides, seed_option
 from capreq.errors import ConfigError
 
 
@@ -34,9 +34,7 @@ def allocate_command(
         None, help="strong (capreq's default) | arc (one tightened MILP) | paper (the baseline)."
     ),
     execute: bool = typer.Option(False, "--execute", help="Also run the plan in the simulator."),
-    seed: int = typer.Option(
-        None, help="Seed of the plan's search and of the execution (default: the config's, as the pipeline)."
-    ),
+    seed: int = seed_option(None, "Seed of the plan's search and of the execution (default: the config's)."),
     sets: list[str] = SET_OPTION,
 ) -> None:
     """Plan teams, routes and a schedule with the learned (or the paper's) model and print them."""

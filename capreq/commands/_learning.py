@@ -12,6 +12,8 @@ from pathlib import Path
 
 import typer
 
+from capreq.commands._options import seed_option
+
 
 def parse_int_list(values: list[str] | None, option: str) -> list[int] | None:
     """'0,1', '0-3', '0 1' or repeated options -> sorted unique ints (None when not given)."""
@@ -60,7 +62,7 @@ def evaluate_command(
     cases: list[str] = typer.Option(None, help="Cases of the paper's Table: '0,1', '0-7' (default: all)."),
     modes: list[str] = typer.Option(None, help="Training modes: 'entire,random' (default both)."),
     seeds: int = typer.Option(None, min=1, help="Number of seeds (ground-truth draws) per case (default 3)."),
-    seed_start: int = typer.Option(0, help="First seed; seeds are seed_start .. seed_start+n-1."),
+    seed_start: int = seed_option(0, "First seed; seeds are seed_start .. seed_start+n-1.", "--seed-start"),
     methods: list[str] = typer.Option(
         None,
         help="'paper' (eq. 6-12), 'negatives' (also excludes invalid teams), 'naive' (cvxpy, all positives).",
@@ -132,7 +134,7 @@ def bench_learn_command(
     naive_max_rows: int = typer.Option(
         400_000, min=0, help="Skip naive runs whose training set has more rows than this."
     ),
-    seed: int = typer.Option(0, help="Seed of the ground truth."),
+    seed: int = seed_option(0, "Seed of the ground truth."),
     memory: bool = typer.Option(
         True, help="Measure peak memory of a case-7 entire-space run in a subprocess."
     ),

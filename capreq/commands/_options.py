@@ -1,4 +1,4 @@
-"""Options that several commands share, so each means the same everywhere: `--set` and the config.
+"""Options that several commands share, so each means the same everywhere: `--set`, the config, seeds.
 
 capreq.config loads no pandas, so these import it at the top: building the command line stays light.
 """
@@ -19,6 +19,14 @@ SET_OPTION = typer.Option(
     metavar="KEY=VALUE",
     help="Override a config field: key.path=value (a YAML value; repeatable).",
 )
+
+
+def seed_option(default: int | None, help: str, *names: str) -> Any:
+    """A `--seed`-like option (``names``, default ``--seed``): a whole number >= 0, as `seed:` in a config.
+
+    numpy's generators take no negative seed, so -1 is a usage error (exit 2) before anything runs.
+    """
+    return typer.Option(default, *(names or ("--seed",)), min=0, help=help)
 
 
 def load_with_overrides(
