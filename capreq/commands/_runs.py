@@ -111,7 +111,7 @@ def read_runs(folder: Path) -> list[dict[str, Any]]:
 
 def _check_run(run: Any, path: Path) -> None:
     """Refuse a run summary whose shape `capreq runs` cannot list, naming the file and field."""
-    hint = "it is not a run summary `capreq run` wrote: move it out of the folder to list the others"
+    hint = "not what capreq run keeps there: move it out of the folder to list the others"
     if not isinstance(run, dict):
         raise DataError(f"{path}: a JSON {type(run).__name__}, not a run summary object; {hint}")
     for name in MAPPINGS:
