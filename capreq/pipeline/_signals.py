@@ -81,12 +81,23 @@ def finished_trials(trials_dir: Path) -> int:
 
 
 def kill_children(sig: int = signal.SIGKILL) -> list[int]:
-    """Send `sig` to the direct children in this process group; the PIDs signalled."""
+    """Send `sig` to the direct children in this process group (not multiprocessing's resource
+    tracker: killed, it is relaunched empty and every Dask worker's exit prints a KeyError traceback;
+    it ends by itself with this process); the PIDs signalled."""
     pids = group_children() if sys.platform.startswith("linux") else []
+    pids = [pid for pid in pids if not _resource_tracker(pid)]
     for child in pids:
         with contextlib.suppress(ProcessLookupError):  # it ended meanwhile
             os.kill(child, sig)
     return pids
+
+
+def _resource_tracker(pid: int) -> bool:
+    """Whether a process is multiprocessing's resource tracker (its command line says so)."""
+    try:
+        return b"multiprocessing.resource_tracker" in Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return False
 
 
 class StopOnSignal:
