@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 from prefect import Flow, flow
+from prefect.exceptions import TerminationSignal
 
 from capreq.artifacts import RUNS_DIR
 from capreq.config import ExperimentConfig
@@ -117,7 +118,8 @@ def _run_stages(plan: RunPlan, summary: RunSummary) -> None:
                 summary.runner = result["runner"]
             publish_stage(plan.config.experiment, exp_dir, stage)
     except BaseException as exc:
-        if isinstance(exc, KeyboardInterrupt) or interrupted():
+        # SIGTERM inside a flow run is Prefect's TerminationSignal (its engine installs that handler)
+        if isinstance(exc, (KeyboardInterrupt, TerminationSignal)) or interrupted():
             summary.add(StageRecord(stage, "interrupted", note="stopped by Ctrl-C"))
             run_logger().warning(f"{stage}: stopped by Ctrl-C; finished trials and stages are kept")
         else:

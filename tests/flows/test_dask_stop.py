@@ -1,0 +1,56 @@
+"""Stopping `capreq run` on the Dask runner: exit 130, no tracebacks, and the summary names simulate."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from tests.helpers import raw_config
+
+BIN = Path(sys.executable).parent
+
+
+@pytest.mark.integration
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_stopped_dask_run_exits_130_naming_simulate_without_tracebacks(tmp_path: Path, sig: int) -> None:
+    raw = raw_config(data_dir="scratch", runner={"kind": "dask", "workers": 2})
+    raw["sim"].update(trials=60, region_m=6.0)  # long enough to be stopped mid-sweep
+    (tmp_path / "tiny.yaml").write_text(yaml.safe_dump(raw))
+    env = {k: v for k, v in os.environ.items() if k not in ("PREFECT_API_URL", "PREFECT_HOME")}
+    env.update(COLUMNS="160", PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS="600")  # a loaded machine
+    run = subprocess.Popen(
+        [str(BIN / "capreq"), "run", "tiny.yaml", "--no-progress"],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    rows = tmp_path / "scratch" / "tiny" / "trials.d"
+    try:
+        deadline = time.monotonic() + 600
+        while len(list(rows.rglob("*.json"))) < 3:
+            assert run.poll() is None, run.communicate()
+            assert time.monotonic() < deadline, "simulate never started"
+            time.sleep(0.2)
+        os.killpg(run.pid, sig)
+        out, err = run.communicate(timeout=120)
+    finally:
+        if run.poll() is None:
+            os.killpg(run.pid, signal.SIGKILL)
+            run.wait()
+    assert run.returncode == 130, out + err
+    assert "Traceback" not in out + err and "resource_tracker" not in err, err
+    assert "interrupted during simulate" in " ".join(out.split())
+    summary = json.loads((tmp_path / "scratch" / "tiny" / "run_summary.json").read_text())
+    assert [(r["stage"], r["status"]) for r in summary["stages"]][-1] == ("simulate", "interrupted")
