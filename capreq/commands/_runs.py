@@ -46,7 +46,7 @@ def runs_command(
     console = Console()
     rows = history_rows(read_runs(exp_dir / RUNS_DIR))
     if not rows:
-        console.print(f"no runs kept in {folder} yet", markup=False)
+        console.print(f"no runs kept in {folder} yet", markup=False, soft_wrap=True)  # a path stays whole
         return
     columns = [c for c in rows[0] if c == "run" or any(row[c] not in ("", "-") for row in rows)]
     title = f"runs of {experiment.experiment} ({folder})"
@@ -60,7 +60,7 @@ def runs_command(
         console.print(table)
         return
     # too narrow for one line a run (an 80-column terminal): a few short lines a run, nothing cut
-    console.print(title, markup=False)
+    console.print(title, markup=False, soft_wrap=True)
     for row in rows:
         console.print(_run_block(row, columns), markup=False, overflow="fold")
 

@@ -37,7 +37,8 @@ def kept_runs(tmp_path: Path) -> Path:
 def test_every_cell_is_printed_whole_at_any_width(tmp_path: Path, columns: int) -> None:
     run = CliRunner().invoke(app, ["runs", str(kept_runs(tmp_path))], env={"COLUMNS": str(columns)})
     assert run.exit_code == 0, run.output
-    assert max(len(line.rstrip()) for line in run.output.splitlines()) <= columns
+    lines = [line for line in run.output.splitlines() if not line.strip().startswith("runs of")]  # a path
+    assert max(len(line.rstrip()) for line in lines) <= columns
     for whole in (
         "20261210T183012Z",
         "20261211T183012Z",
