@@ -61,9 +61,9 @@ def export_command(
     problem = _load_problem(model_json)
     if config is not None:
         fleet = fleet_from_config(load_with_overrides(config, sets), problem.model)
-        problem = PlannerProblem(problem.model, fleet, problem.features)
+        problem = PlannerProblem(problem.model, fleet)
     elif plan is not None:
-        problem = PlannerProblem(problem.model, fleet_from_plan(plan, problem.model), problem.features)
+        problem = PlannerProblem(problem.model, fleet_from_plan(plan, problem.model))
     path = export_problem(problem, out or model_json.with_name(DEFAULT_NAMES[fmt]), fmt)
     fleet = problem.fleet_by_type()
     model = problem.model
@@ -92,6 +92,7 @@ def _load_problem(path: Path) -> PlannerProblem:
             f"{path}: not a capreq model.json (a JSON {type(doc).__name__}, not an object with "
             "agent_types, capabilities, tasks, A and b)"
         )
+    model_features(doc, path)  # an unknown word is named before the fields it would need
     try:
         model = CapabilityModel.from_dict(doc)
     except (ValueError, KeyError, TypeError) as exc:
@@ -100,7 +101,7 @@ def _load_problem(path: Path) -> PlannerProblem:
         check_entries(model)  # NaN, infinite or negative entries: no format may carry them
     except DataError as exc:
         raise DataError(f"{path}: {exc}") from None
-    return PlannerProblem(model, features=model_features(doc, path))
+    return PlannerProblem(model)
 
 
 # What this area adds to the command line (capreq.commands.register reads these tables).

@@ -142,8 +142,6 @@ def write_capreq(problem: PlannerProblem, path: str | Path) -> Path:
     """capreq's own JSON: the model.json fields (A, b, names, tol, meta), ``fleet`` when known and
     ``features`` for a "levels" model."""
     doc: dict[str, Any] = {"format": CAPREQ_FORMAT, **problem.model.to_dict()}
-    if problem.features != COUNTS:
-        doc["features"] = problem.features
     if problem.fleet is not None:
         doc["fleet"] = problem.fleet_by_type()
     return write_bytes_atomic(path, json.dumps(doc, indent=2, default=float).encode())
@@ -158,18 +156,18 @@ def read_capreq(path: str | Path) -> PlannerProblem:
         Naming the file and the field at fault.
     """
     doc = _json_object(path)
+    model_features(doc, path)  # an unknown word is named before the fields it would need
     try:
         model = CapabilityModel.from_dict(doc)
     except DataError as exc:
         raise DataError(f"{path}: {exc}") from None
-    features = model_features(doc, path)
     fleet = doc.get("fleet")
     if fleet is None:
-        return PlannerProblem(model, features=features)
+        return PlannerProblem(model)
     if not isinstance(fleet, dict) or set(fleet) != set(model.agent_types):
         raise DataError(f"{path}: `fleet` must map every agent type {list(model.agent_types)} to a count")
     problem = _with_fleet(path, model, [fleet[name] for name in model.agent_types])
-    return PlannerProblem(model, problem.fleet, features)
+    return PlannerProblem(model, problem.fleet)
 
 
 def model_features(doc: dict[str, Any], path: str | Path) -> str:

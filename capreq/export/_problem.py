@@ -11,10 +11,9 @@ import numpy as np
 from capreq.config import ExperimentConfig
 from capreq.errors import DataError
 from capreq.io import read_json
-from capreq.model import CapabilityModel
+from capreq.model import FEATURES, CapabilityModel
 
-COUNTS = "counts"  # model.json without "features", or "counts": the cumulative model A @ y >= b
-FEATURES = (COUNTS, "levels")
+COUNTS = FEATURES[0]  # model.json without "features", or "counts": the cumulative model A @ y >= b
 
 
 @dataclass(frozen=True)
@@ -51,14 +50,14 @@ class PlannerProblem:
 
     model: CapabilityModel
     fleet: tuple[int, ...] | None = None
-    features: str = COUNTS
+
+    @property
+    def features(self) -> str:
+        """The model's features: "counts" (``A @ y``) or "levels" (its level weights)."""
+        return self.model.features
 
     def __post_init__(self) -> None:
-        """Check the features and the fleet against the agent types."""
-        if self.features not in FEATURES:
-            raise DataError(
-                f"features {self.features!r}: a capreq model's features are one of {list(FEATURES)}"
-            )
+        """Check the fleet against the agent types."""
         if self.fleet is None:
             return
         fleet = tuple(int(n) for n in self.fleet)

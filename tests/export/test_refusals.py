@@ -58,13 +58,27 @@ def test_lp_rows_keep_their_names_for_every_task(tmp_path: Path) -> None:
     assert rows == [f"{c}.{t}" for t in ("look", "fetch", "carry") for c in ("P", "ML")]
 
 
+def levels_model() -> CapabilityModel:
+    """`small_model` whose second agent of each type adds half of what the first does."""
+    model = small_model()
+    return CapabilityModel(
+        model.agent_types,
+        model.capabilities,
+        model.tasks,
+        model.A,
+        model.b,
+        levels=np.stack([model.A, model.A / 2], axis=2),
+    )
+
+
 def test_a_levels_model_goes_to_json_only_and_keeps_its_features(tmp_path: Path) -> None:
-    problem = PlannerProblem(small_model(), (2, 1), features="levels")
+    problem = PlannerProblem(levels_model(), (2, 1))
     for fmt in ("itags", "strata", "lp"):
         with pytest.raises(DataError, match=rf"'levels' model .* cannot be written as {fmt}"):
             export_problem(problem, tmp_path / OUT[fmt], fmt)
     back = read_capreq(export_problem(problem, tmp_path / "c.json", "json"))
     assert back.features == "levels" and back.fleet == (2, 1)
+    np.testing.assert_array_equal(back.model.levels, problem.model.levels)
     assert read_capreq(
         export_problem(PlannerProblem(small_model()), tmp_path / "d.json", "json")
     ).features == ("counts")
@@ -95,7 +109,7 @@ def export(tmp_path: Path, doc: object, fmt: str = "lp") -> tuple[int, str, Path
             "model.json: b[ML, fetch] = inf: not a finite requirement (no valid team of task 'fetch'",
         ),
         (
-            {**small_model().to_dict(), "features": "levels"},
+            levels_model().to_dict(),
             "'levels' model (model.json \"features\": 'levels')",
         ),
     ],
@@ -109,6 +123,6 @@ def test_the_command_names_a_model_it_cannot_export_with_exit_2(
 
 
 def test_the_command_writes_a_levels_model_as_json(tmp_path: Path) -> None:
-    code, output, target = export(tmp_path, {**small_model().to_dict(), "features": "levels"}, "json")
+    code, output, target = export(tmp_path, levels_model().to_dict(), "json")
     assert code == 0, output
     assert json.loads(target.read_text())["features"] == "levels"
