@@ -37,6 +37,7 @@ ARTIFACTS: dict[str, str] = {
 TRIAL_ROWS_DIR = "trials.d"  # the simulate stage's finished trials: trials.d/<task>/<team>/<trial>.json
 TRACES_DIR = "traces"  # MCAP trial logs: traces/<task>/<team>/<trial>.mcap
 TRIALS_SOURCE_FILE = "trials_source.json"  # where trials.parquet came from (simulated or imported)
+PROVENANCE_DIR = "provenance"  # provenance/<stage>.json: what a stage's artifacts were made from
 SUMMARY_FILE = "run_summary.json"  # the last run: what ran, what came from cache, why
 RUNS_DIR = "runs"  # the run history: runs/<UTC stamp>.json and .log
 CACHE_DIR = ".cache"  # Prefect's cache records

@@ -36,6 +36,12 @@ def labels_oc_command(
         labeling = config.labeling.model_copy(update={"sequential": mode})
         rule = StoppingRule.from_config(config.model_copy(update={"labeling": labeling}))
         tables[mode] = operating_characteristic(rule, p)
+    typer.echo(
+        f"Each row is a team whose trials succeed with probability p: `accept` is the chance the "
+        f"labeling rule ({config.labeling.rule}, P >= {config.labeling.min_probability:g}, at most "
+        f"{config.sim.trials} trials) labels it valid, `E[trials]` the trials it runs on average, per "
+        "stopping mode (none runs them all; curtail and sprt stop once the label is decided).\n"
+    )
     header = " | ".join(f"{m} accept | {m} E[trials]" for m in tables)
     typer.echo(f"| p | {header} |\n|---|" + "---|---|" * len(tables))
     for i, value in enumerate(p):

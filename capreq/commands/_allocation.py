@@ -17,6 +17,7 @@ import typer
 
 from capreq.artifacts import artifact_path
 from capreq.commands._options import SET_OPTION, load_with_overrides
+from capreq.commands._writing import ALLOW_STALE_OPTION, check_fresh
 from capreq.errors import ConfigError
 
 
@@ -37,16 +38,23 @@ def allocate_command(
     seed: int = typer.Option(
         None, help="Seed of the plan's search and of the execution (default: the config's, as the pipeline)."
     ),
+    allow_stale: bool = ALLOW_STALE_OPTION,
     sets: list[str] = SET_OPTION,
 ) -> None:
-    """Plan teams, routes and a schedule with the learned (or the paper's) model and print them."""
+    """Plan teams, routes and a schedule with the learned (or the paper's) model and print them.
+
+    The experiment's model is refused when it was learned from trials or labels that changed since
+    (naming the stage to rerun), unless --allow-stale.
+    """
     from rich.console import Console
 
     from capreq.experiment import execute_plan
 
     console = Console()
     options = _option_overrides(solver, time_limit, formulation, seed)
-    config, problem, result, model_source = _plan(config_path, sets, options, model, paper_tables)
+    config, problem, result, model_source = _plan(
+        config_path, sets, options, model, paper_tables, allow_stale=allow_stale
+    )
     _print_plan(console, problem, result, model_source)
     if not result.has_plan:
         raise typer.Exit(1)
@@ -92,6 +100,8 @@ def _plan(
     options: dict[str, Any],
     model_path: Path | None,
     paper_tables: bool,
+    *,
+    allow_stale: bool = False,
 ) -> tuple[Any, Any, Any, str]:
     """The config with --set and the options, the model, then the allocate stage's plan of them.
 
@@ -118,6 +128,10 @@ def _plan(
                 f"{path}: no learned model (run `capreq run {config_path}` first, "
                 f"or pass --model / --paper-tables)"
             )
+        # the model of an experiment folder (the default, or one given with --model) is checked
+        check_fresh(
+            Path(path).parent, ("model",), allow_stale=allow_stale, config=config_path, reads=Path(path)
+        )
         model, source = CapabilityModel.from_json(path), str(path)
     # allocation.teams: the team policy, with the experiment's labels and bootstrap refits
     labels, bootstrap = policy_inputs(config)
@@ -139,11 +153,34 @@ def _print_plan(console: Any, problem: Any, result: Any, source: str) -> None:
         plan, routes = plan_tables(result, problem)
         _print_frame(console, "Teams", plan)
         _print_frame(console, "Schedule", schedule_table(result, problem))
-        _print_frame(console, "Routes", routes)
+        _print_frame(console, "Routes (every agent leaves the depot and returns to it)", named_depot(routes))
         issues = check_plan(problem, result)
         console.print(f"plan check: {'ok' if not issues else '; '.join(issues)}")
     for line in status_lines(result):
         console.print(line, soft_wrap=True)  # one line each, however narrow the console
+
+
+def named_depot(routes: Any) -> Any:
+    """The routes table with the depot called "depot" where the planner's graph calls it s and u.
+
+    Every agent's first leg leaves the start node s and its last leg reaches the end node u, both
+    the one depot (``allocation.depot``); a task named "s" elsewhere in a route keeps its name.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> routes = pd.DataFrame(
+    ...     {"agent": ["scout#1", "scout#1"], "leg": [0, 1], "from": ["s", "look"], "to": ["look", "u"]}
+    ... )
+    >>> named_depot(routes)[["from", "to"]].values.tolist()
+    [['depot', 'look'], ['look', 'depot']]
+    """
+    routes = routes.copy()
+    first = (routes["leg"] == 0) & (routes["from"] == "s")
+    last = (routes["leg"] == routes.groupby("agent")["leg"].transform("max")) & (routes["to"] == "u")
+    routes.loc[first, "from"] = "depot"
+    routes.loc[last, "to"] = "depot"
+    return routes
 
 
 def status_lines(result: Any) -> list[str]:

@@ -1,4 +1,4 @@
-"""`capreq doctor`: check an experiment folder (artifacts open, digests match the cache, no leftovers).
+"""`capreq doctor`: check an experiment folder (artifacts open, digests match, fresh, no leftovers).
 
 The checks are plain functions (`check_experiment` returns the rows the command prints), so a
 notebook can run them too. Nothing here writes: the doctor only reads and reports. The library
@@ -31,7 +31,7 @@ from capreq.errors import CapreqError, ConfigError
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 MCAP_MAGIC = b"\x89MCAP0\r\n"  # an MCAP file starts and ends with it; a truncated one lacks the end
-OK, PROBLEM, ABSENT = "ok", "PROBLEM", "not made"
+OK, PROBLEM, ABSENT, UNKNOWN = "ok", "PROBLEM", "not made", "unknown"
 
 
 @dataclass(frozen=True)
@@ -40,7 +40,7 @@ class DoctorRow:
 
     check: str
     target: str
-    status: str  # "ok", "PROBLEM" or "not made"
+    status: str  # "ok", "PROBLEM", "not made" or "unknown" (a provenance no longer known)
     detail: str = ""
 
 
@@ -52,19 +52,23 @@ class _PlainUnpickler(pickle.Unpickler):
         raise pickle.UnpicklingError(f"refusing to load {module}.{name} from a cache record")
 
 
-def check_experiment(exp_dir: Path) -> list[DoctorRow]:
-    """Every check of an experiment folder, in order: artifacts, cache digests, leftovers, trials source.
+def check_experiment(exp_dir: Path, config: str = "CONFIG") -> list[DoctorRow]:
+    """Every check of an experiment folder, in order: artifacts, cache digests, freshness, leftovers, source.
 
     Parameters
     ----------
     exp_dir : Path
         The experiment's folder (``data_dir / experiment``).
+    config : str, default "CONFIG"
+        Its config as the user named it, for the command a stale stage's row suggests.
 
     Returns
     -------
     list of DoctorRow
-        One row per artifact, per stage with a cache record, for temporaries and for the trials'
-        source; a row's status is "ok", "PROBLEM" or "not made" (an artifact no stage wrote yet).
+        One row per artifact, per stage with a cache record, per stage with a provenance record
+        (fresh, or stale: made from inputs that changed since), for temporaries and for the trials'
+        source; a row's status is "ok", "PROBLEM", "not made" (an artifact no stage wrote yet) or
+        "unknown" (a stage's artifacts rewritten by something that records nothing).
 
     Raises
     ------
@@ -90,6 +94,7 @@ def check_experiment(exp_dir: Path) -> list[DoctorRow]:
     rows = [_opens(exp_dir, name, rel) for name, rel in ARTIFACTS.items()]
     rows += _extra_logs(exp_dir)
     rows += _cache_rows(exp_dir)
+    rows += _freshness_rows(exp_dir, config)
     rows += _temporaries(exp_dir)
     rows.append(_trials_source(exp_dir))
     return rows
@@ -164,7 +169,17 @@ def _cache_rows(exp_dir: Path) -> list[DoctorRow]:
     )
     for stage, (_, record) in sorted(newest.items(), key=lambda item: _stage_order(STAGES, item[0])):
         changed = stale_outputs(exp_dir, record.get("digests", {}))
-        if changed:
+        rewriter = _recorded_rewriter(exp_dir, stage) if changed else ""
+        if rewriter:  # a capreq command rewrote them (and recorded it): no damage, the cache is behind
+            rows.append(
+                DoctorRow(
+                    "digests",
+                    stage,
+                    OK,
+                    f"rewritten by {rewriter} after the cached run (the next run remakes the stage)",
+                )
+            )
+        elif changed:
             rows.append(
                 DoctorRow(
                     "digests", stage, PROBLEM, f"changed since the stage wrote them: {', '.join(changed)}"
@@ -172,6 +187,47 @@ def _cache_rows(exp_dir: Path) -> list[DoctorRow]:
             )
         else:
             rows.append(DoctorRow("digests", stage, OK, f"{len(record.get('digests', {}))} artifacts match"))
+    return rows
+
+
+def _recorded_rewriter(exp_dir: Path, stage: str) -> str:
+    """The command other than a run that wrote a stage's artifacts as they are on disk ("" if none)."""
+    from capreq.pipeline import STAGES, describes_disk, read_provenance
+
+    if stage not in STAGES:
+        return ""
+    record = read_provenance(exp_dir, stage)
+    if record is None or record.get("by") == "capreq run" or not describes_disk(exp_dir, record):
+        return ""
+    return str(record.get("by", ""))
+
+
+def _freshness_rows(exp_dir: Path, config: str) -> list[DoctorRow]:
+    """Per stage with a provenance record: made from the artifacts now on disk, or stale (what to rerun)."""
+    from capreq.pipeline import describes_disk, recorded_stages, stale_stages
+
+    stale = {entry.stage: entry for entry in stale_stages(exp_dir)}
+    first = next(iter(stale.values()), None)
+    rows = []
+    for stage, record in recorded_stages(exp_dir):
+        if record is None:
+            continue
+        by = str(record.get("by", "?"))
+        if stage in stale:
+            entry = stale[stage]
+            changed = ", ".join(ARTIFACTS[name] for name in entry.changed)
+            since = f" ({entry.changed_by} has replaced it since)" if entry.changed_by else ""
+            rerun = f"capreq run {config} --from {first.stage}" if first is not None else ""
+            detail = f"stale: {by} made them from an earlier {changed}{since}; rerun {rerun}"
+            rows.append(DoctorRow("fresh", stage, PROBLEM, detail))
+        elif not describes_disk(exp_dir, record):
+            detail = f"its artifacts changed since {by} wrote them (by a command that records nothing)"
+            rows.append(DoctorRow("fresh", stage, UNKNOWN, detail))
+        else:
+            made_from = ", ".join(ARTIFACTS[name] for name in record["inputs"] if name in ARTIFACTS)
+            rows.append(
+                DoctorRow("fresh", stage, OK, f"{by}, from the {made_from} on disk" if made_from else by)
+            )
     return rows
 
 
@@ -207,7 +263,7 @@ def _temporaries(exp_dir: Path) -> list[DoctorRow]:
 def _trials_source(exp_dir: Path) -> DoctorRow:
     """Whether trials.parquet says where it came from, and still is what was recorded."""
     from capreq.io import file_digest
-    from capreq.trials import read_trials_source
+    from capreq.trials import describe_trials_source, read_trials_source
 
     trials = artifact_path(exp_dir, "trials")
     if not trials.exists():
@@ -226,9 +282,7 @@ def _trials_source(exp_dir: Path) -> DoctorRow:
             "not recorded: `capreq run CONFIG --only simulate` records it (every finished trial is reused), "
             "or import the trials again (capreq import-trials --force)",
         )
-    origin = record["source"] + (
-        f" from {Path(record.get('file', '?')).name}" if record["source"] == "imported" else ""
-    )
+    origin = describe_trials_source(record)
     if file_digest(trials) != record.get("trials_digest"):
         return DoctorRow(
             "trials source", TRIALS_SOURCE_FILE, PROBLEM, f"{origin}, but trials.parquet changed since"
@@ -283,17 +337,17 @@ def doctor_command(
     ),
     sets: list[str] = SET_OPTION,
 ) -> None:
-    """Check an experiment folder: artifacts open, digests match the cache, no leftovers, trials source."""
+    """Check an experiment folder: artifacts open, digests match, stages fresh, no leftovers, source."""
     from rich.console import Console
     from rich.table import Table
     from rich.text import Text
 
     exp_dir = experiment_folder(target, sets)
-    rows = check_experiment(exp_dir)
+    rows = check_experiment(exp_dir, str(target) if target.suffix in (".yaml", ".yml") else "CONFIG")
     table = Table(title=f"capreq doctor: {exp_dir}", title_justify="left")
     for column in ("check", "what", "status", "detail"):
         table.add_column(column)
-    style = {OK: "green", PROBLEM: "bold red", ABSENT: "dim"}
+    style = {OK: "green", PROBLEM: "bold red", ABSENT: "dim", UNKNOWN: "yellow"}
     for row in rows:
         # Text cells: a detail such as "requirement_mask[pick_heavy]" is printed literally
         table.add_row(

@@ -13,6 +13,7 @@ from typing import Any
 import typer
 
 from capreq.commands._options import SET_OPTION, load_with_overrides
+from capreq.commands._writing import ALLOW_STALE_OPTION, check_fresh
 
 
 def execute_command(
@@ -25,11 +26,13 @@ def execute_command(
     time_limit: float = typer.Option(
         None, "--time-limit", help="Seconds for the solve (default: the config's)."
     ),
+    allow_stale: bool = ALLOW_STALE_OPTION,
 ) -> None:
     """Plan with the learned model and the config's team policy, then run the plan under many seeds.
 
     Prints the plan's teams with their evidence, each task's success rate with a 95 % interval,
-    and last `all thresholds met in X of N runs`.
+    and last `all thresholds met in X of N runs`. A model learned from trials or labels that changed
+    since is refused (naming the stage to rerun), unless --allow-stale.
     """
     from rich.console import Console
 
@@ -37,6 +40,7 @@ def execute_command(
 
     console = Console()
     config = load_with_overrides(config_path, sets)
+    check_fresh(config.experiment_dir(), ("model",), allow_stale=allow_stale, config=config_path)
     model, labels, bootstrap = experiment_inputs(config)
     problem, result, report = plan_with_policy(
         config, model, labels=labels, bootstrap=bootstrap, time_limit_s=time_limit

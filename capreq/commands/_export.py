@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import typer
 
 from capreq.commands._options import SET_OPTION, load_with_overrides
+from capreq.commands._writing import ALLOW_STALE_OPTION, check_fresh
 from capreq.errors import DataError
 
 if TYPE_CHECKING:
@@ -37,6 +38,7 @@ def export_command(
         None, "--plan", help="An allocation_report.json: the agents its routes use go in as the fleet."
     ),
     sets: list[str] = SET_OPTION,
+    allow_stale: bool = ALLOW_STALE_OPTION,
 ) -> None:
     """Write the learned A, b (and the fleet) in a format another planner reads."""
     from capreq.export import (
@@ -58,6 +60,7 @@ def export_command(
         )
     if sets and config is None:
         raise typer.BadParameter("overrides fields of the --config: give --config too", param_hint="--set")
+    check_fresh(model_json.parent, ("model",), allow_stale=allow_stale, reads=model_json)
     problem = PlannerProblem(_load_model(model_json))
     if config is not None:
         fleet = fleet_from_config(load_with_overrides(config, sets), problem.model)

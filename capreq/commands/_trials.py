@@ -17,13 +17,12 @@ import typer
 
 from capreq.artifacts import ARTIFACTS, TRIAL_ROWS_DIR, artifact_path
 from capreq.commands._options import SET_OPTION, load_with_overrides
-from capreq.commands._writing import experiment_writer
+from capreq.commands._writing import check_out, experiment_writer
 from capreq.errors import DataError
 
 if TYPE_CHECKING:  # annotations only; the command imports them when it runs
-    import pandas as pd
-
     from capreq.config import ExperimentConfig
+    from capreq.experiment import Learned
 
 CONFIG_ARG = typer.Argument(..., metavar="CONFIG", help="Experiment config (YAML).")
 
@@ -169,7 +168,9 @@ def bench_sim_command(
 def import_trials_command(
     file: Path = typer.Argument(..., help="CSV/TSV or Parquet table of real trials."),
     config_path: Path = CONFIG_ARG,
-    out: Path | None = typer.Option(None, help="Output (default data/<experiment>/trials.parquet)."),
+    out: Path | None = typer.Option(
+        None, help="Output, a .parquet file (default data/<experiment>/trials.parquet)."
+    ),
     keep: list[str] = typer.Option([], "--keep", help="Extra input column to carry (repeatable)."),
     force: bool = typer.Option(False, "--force", help="Overwrite an existing trials table."),
     append: bool = typer.Option(
@@ -184,45 +185,74 @@ def import_trials_command(
     ),
     sets: list[str] = SET_OPTION,
 ) -> None:
-    """Import real trial results as the experiment's trials table (optionally label and learn)."""
-    from capreq.io import write_parquet
-    from capreq.trials import import_trials, record_trials_source
+    """Import real trial results as the experiment's trials table (optionally label and learn).
+
+    Everything is checked, and with --learn labelled and learned, before the first file is written:
+    a refusal leaves the experiment folder as it was.
+    """
+    from capreq.experiment import learn_from_trials, write_learned
+    from capreq.io import read_parquet, write_parquet
+    from capreq.pipeline import record_provenance
+    from capreq.trials import (
+        append_trials,
+        import_trials,
+        read_trials_source,
+        record_trials_source,
+        trials_origins,
+    )
 
     config = load_with_overrides(config_path, sets)
-    table = import_trials(file, config, extra_columns=keep)
     target = out or artifact_path(config.experiment_dir(), "trials")
+    others = tuple(name for key, name in ARTIFACTS.items() if key != "trials")
+    check_out(target, (".parquet",), "a Parquet trials table", not_named=others)
+    table = import_trials(file, config, extra_columns=keep)
+    in_experiment = target.name == ARTIFACTS["trials"]  # a folder whose runs keep these, never simulate
     with experiment_writer(config.experiment_dir(), target=target):
+        origins = None
         if append and target.exists():
-            from capreq.io import read_parquet
-            from capreq.trials import append_trials
-
-            table = append_trials(read_parquet(target), table, file)
+            before = read_parquet(target)
+            previous = read_trials_source(target.parent) if in_experiment else None
+            table = append_trials(before, table, file)
+            origins = trials_origins(previous, len(before), file, len(table) - len(before))
         elif target.exists() and not force:
             raise DataError(f"{target}: already exists (pass --append to add to it, --force to replace it)")
+        learned = learn_from_trials(table, config) if learn else None  # refuses before anything is written
         write_parquet(table, target)
-        if target.name == ARTIFACTS["trials"]:  # an experiment folder: runs keep these, never simulate
-            record_trials_source(target.parent, "imported", config=config, input_file=file)
+        if in_experiment:
+            record_trials_source(target.parent, "imported", config=config, input_file=file, origins=origins)
+            record_provenance(target.parent, "simulate", by="capreq import-trials", inputs={})
         summary = table.groupby("task", sort=False).agg(
             teams=("team_id", "nunique"), trials=("trial", "size"), completed=("completed", "sum")
         )
         typer.echo(summary.to_string())
         typer.echo(f"wrote {len(table)} trials to {target}")
-        if learn:
-            _learn_and_print(table, config, target.parent)
+        if learned is not None:
+            write_learned(learned, target.parent, by="capreq import-trials --learn")
+            _print_learned(learned, config, target.parent)
+        elif in_experiment:
+            _say_if_stale(target.parent, config_path)
 
 
-def _learn_and_print(trials: pd.DataFrame, config: ExperimentConfig, exp_dir: Path) -> None:
-    """Label and learn from imported trials; print the label table, A and b."""
+def _say_if_stale(exp_dir: Path, config_path: Path) -> None:
+    """After an import without --learn: say that the model learned from the earlier trials is stale."""
+    from capreq.pipeline import stale_message, stale_stages
+
+    stale = stale_stages(exp_dir, ["model"])
+    if stale:
+        line = stale_message(exp_dir, ["model"], stale, str(config_path))
+        typer.secho(f"note: {line}", fg=typer.colors.YELLOW)
+
+
+def _print_learned(learned: Learned, config: ExperimentConfig, exp_dir: Path) -> None:
+    """The label table, A and b of imported trials, and what was written."""
     import pandas as pd
 
-    from capreq.experiment import label_and_learn
-
-    labels, model, report, table = label_and_learn(trials, config, exp_dir)
+    labels, model, report = learned.labels, learned.model, learned.report
     typer.echo(
         f"\nlabels: {int(labels['valid'].sum())} of {len(labels)} teams valid "
         f"({config.labeling.rule}, P >= {config.labeling.min_probability})"
     )
-    typer.echo(table.round(3).to_string(index=False))
+    typer.echo(learned.label_table.round(3).to_string(index=False))
     typer.echo("\nA (capability x agent type)")
     typer.echo(
         pd.DataFrame(model.A, index=model.capabilities, columns=model.agent_types).round(3).to_string()
@@ -230,7 +260,7 @@ def _learn_and_print(trials: pd.DataFrame, config: ExperimentConfig, exp_dir: Pa
     typer.echo("\nb (capability x task)")
     typer.echo(pd.DataFrame(model.b, index=model.capabilities, columns=model.tasks).round(3).to_string())
     typer.echo(
-        f"\nwrote labels, model.json, learn_report.json and label_table.parquet to {exp_dir} "
+        f"\nwrote labels, model.json, learn_report.json, label_table.parquet and bootstrap.json to {exp_dir} "
         f"(fit {report['fit_seconds']:.3f} s, backend {report['backend']})"
     )
 

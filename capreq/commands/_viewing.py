@@ -17,6 +17,7 @@ import typer
 from capreq.artifacts import TRACES_DIR
 from capreq.commands._boundary import report_error
 from capreq.commands._options import SET_OPTION, load_with_overrides
+from capreq.commands._writing import ALLOW_STALE_OPTION, check_fresh
 from capreq.errors import DataError
 
 DEFAULT_CONFIG = Path("configs/paper_case_study.yaml")
@@ -151,11 +152,13 @@ def view_model(
     web_port: int = WEB_PORT_OPTION,
     grpc_port: int = GRPC_PORT_OPTION,
     sets: list[str] = SET_OPTION,
+    allow_stale: bool = ALLOW_STALE_OPTION,
 ) -> None:
     """See the learned A and b, and which labelled teams the model accepts, per task."""
     from capreq.viz import record_model, views_dir
 
     cfg = load_with_overrides(config, sets)
+    check_fresh(cfg.experiment_dir(), ("model",), allow_stale=allow_stale, config=config)
     _run(lambda: record_model(cfg, out, folder=views_dir(cfg)), spawn, web, web_port, grpc_port)
 
 
@@ -168,11 +171,13 @@ def view_plan(
     web_port: int = WEB_PORT_OPTION,
     grpc_port: int = GRPC_PORT_OPTION,
     sets: list[str] = SET_OPTION,
+    allow_stale: bool = ALLOW_STALE_OPTION,
 ) -> None:
     """Follow the plan on the map: routes, agents on mission_time, execution against thresholds."""
     from capreq.viz import record_plan, views_dir
 
     cfg = load_with_overrides(config, sets)
+    check_fresh(cfg.experiment_dir(), ("plan",), allow_stale=allow_stale, config=config)
     _run(lambda: record_plan(cfg, out, folder=views_dir(cfg)), spawn, web, web_port, grpc_port)
 
 
@@ -208,11 +213,13 @@ def figures_command(
         None, "--evaluation", help="An evaluation.parquet (or folder) to draw the error figure from."
     ),
     sets: list[str] = SET_OPTION,
+    allow_stale: bool = ALLOW_STALE_OPTION,
 ) -> None:
     """Draw the paper's figures from an experiment's artifacts into <EXPERIMENT_DIR>/report/."""
     from capreq.viz import write_figures
 
     cfg = _figures_config(experiment_dir, config, sets)
+    check_fresh(experiment_dir, ("model", "plan"), allow_stale=allow_stale, config=config or "CONFIG")
     written = _unless_os_error(lambda: write_figures(experiment_dir, cfg, evaluation))
     for name, path in written.items():
         typer.echo(f"{name}: {path}")

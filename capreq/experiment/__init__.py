@@ -7,11 +7,14 @@ from __future__ import annotations
 from capreq.experiment._calibrate import Calibration, calibrate
 from capreq.experiment._casestudy import (
     CaseStudy,
+    Learned,
     label_and_learn,
+    learn_from_trials,
     matrix_tables,
     run_case_study,
     sample_and_simulate,
     story_checks,
+    write_learned,
 )
 from capreq.experiment._evaluate import (
     METHODS,
@@ -45,6 +48,7 @@ __all__ = [
     "CaseSpec",
     "CaseStudy",
     "GroundTruth",
+    "Learned",
     "calibrate",
     "case_data",
     "config_policy",
@@ -56,6 +60,7 @@ __all__ = [
     "experiment_inputs",
     "flip_pattern",
     "label_and_learn",
+    "learn_from_trials",
     "make_ground_truth",
     "matrix_tables",
     "plan_with_policy",
@@ -71,4 +76,5 @@ __all__ = [
     "story_checks",
     "timing_markdown",
     "wilson_interval",
+    "write_learned",
 ]

@@ -1,4 +1,11 @@
-"""The paper's case study without Prefect: sample -> simulate -> label -> learn, plus its story checks."""
+"""The paper's case study without Prefect: sample -> simulate -> label -> learn, plus its story checks.
+
+What these functions write is what the stages write, with each stage's provenance
+(`capreq.pipeline.record_provenance`, by the command named in `by`): `capreq doctor` then knows
+who rewrote the learn artifacts of a folder a run made, and a command reading the model knows
+which trials it came from. Labelling and learning are computed before anything is written
+(`learn_from_trials`, then `write_learned`), so a refusal leaves the folder as it was.
+"""
 
 from __future__ import annotations
 
@@ -12,8 +19,9 @@ import pandas as pd
 from capreq.artifacts import artifact_path
 from capreq.config import ExperimentConfig
 from capreq.io import write_bytes_atomic, write_json, write_parquet
-from capreq.learn import learn_from_labels
+from capreq.learn import bootstrap_from_labels, learn_from_labels
 from capreq.model import CapabilityModel
+from capreq.pipeline import record_provenance
 from capreq.sim import Progress, can_lift, run_sweep
 from capreq.trials import label_table, label_trials, record_trials_source, refuse_imported, sample_teams
 
@@ -49,11 +57,38 @@ class CaseStudy:
     story: dict[str, bool] = field(default_factory=dict)
 
 
+@dataclass
+class Learned:
+    """The label and learn stages' results, computed before any is written (`learn_from_trials`).
+
+    Attributes
+    ----------
+    labels : DataFrame
+        The validity labels (labels.parquet).
+    model : CapabilityModel
+        The learned A and b (model.json, capabilities.parquet, requirements.parquet).
+    report : dict
+        The learn report (learn_report.json).
+    label_table : DataFrame
+        The paper's Table III (label_table.parquet).
+    bootstrap : dict
+        The ``learning.bootstrap`` refits (bootstrap.json; n_boot 0 without them).
+    """
+
+    labels: pd.DataFrame
+    model: CapabilityModel
+    report: dict[str, Any]
+    label_table: pd.DataFrame
+    bootstrap: dict[str, Any]
+
+
 def sample_and_simulate(
     config: ExperimentConfig,
     out_dir: Path | None = None,
     workers: int | None = None,
     progress: Progress | None = None,
+    *,
+    by: str = "capreq simulate",
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The sample and simulate stages: teams.parquet and trials.parquet (+ trials.d/, traces/).
 
@@ -67,6 +102,8 @@ def sample_and_simulate(
         Worker processes of the sweep (default ``sim.workers``).
     progress : callable, optional
         ``progress(done, total)`` after every trial.
+    by : str, default "capreq simulate"
+        The command recorded as the writer of the teams and trials (their provenance).
 
     Returns
     -------
@@ -90,9 +127,11 @@ def sample_and_simulate(
     refuse_imported(out_dir, "sampling and simulating")
     teams = sample_teams(config, np.random.default_rng(config.seed))
     write_parquet(teams, artifact_path(out_dir, "teams"))
+    record_provenance(out_dir, "sample", by=by)
     trials = run_sweep(config, teams, out_dir, workers=workers, progress=progress)
     write_parquet(trials, artifact_path(out_dir, "trials"))
     record_trials_source(out_dir, "simulated", config=config)
+    record_provenance(out_dir, "simulate", by=by)
     return teams, trials
 
 
@@ -107,7 +146,8 @@ def run_case_study(
 
     Every stage's artifact is written under `out_dir`: teams.parquet, trials.parquet (with
     trials.d/ and, with ``sim.log_traces``, traces/), labels.parquet, capabilities.parquet,
-    requirements.parquet, model.json, learn_report.json and label_table.parquet.
+    requirements.parquet, model.json, learn_report.json, label_table.parquet and bootstrap.json,
+    with each stage's provenance (by "capreq casestudy").
 
     Parameters
     ----------
@@ -145,22 +185,18 @@ def run_case_study(
     >>> study.model.A.tolist(), study.model.b.tolist(), study.story
     ([[1.0, 0.0], [0.0, 1.0]], [[1.0, 0.0], [0.0, 2.0]], {'perception': True})
     >>> written  # doctest: +NORMALIZE_WHITESPACE
-    ['capabilities.parquet', 'label_table.parquet', 'labels.parquet', 'learn_report.json',
-     'model.json', 'requirements.parquet', 'teams.parquet', 'trials.d', 'trials.parquet',
-     'trials_source.json']
+    ['bootstrap.json', 'capabilities.parquet', 'label_table.parquet', 'labels.parquet',
+     'learn_report.json', 'model.json', 'provenance', 'requirements.parquet', 'teams.parquet',
+     'trials.d', 'trials.parquet', 'trials_source.json']
     """
     out_dir = Path(out_dir) if out_dir is not None else config.experiment_dir()
-    teams, trials = sample_and_simulate(config, out_dir, workers, progress)
-    labels = label_trials(trials, config)
-    write_parquet(labels, artifact_path(out_dir, "labels"))
-    model, report = learn_from_labels(labels, config)
-    table = label_table(trials, labels, config, model)
-    write_parquet(model.capability_table(), artifact_path(out_dir, "capabilities"))
-    write_parquet(model.requirement_table(), artifact_path(out_dir, "requirements"))
-    model.to_json(artifact_path(out_dir, "model"))
-    write_json(report, artifact_path(out_dir, "learn_report"))
-    write_parquet(table, artifact_path(out_dir, "label_table"))
-    return CaseStudy(teams, trials, labels, model, report, table, story_checks(model, config))
+    teams, trials = sample_and_simulate(config, out_dir, workers, progress, by="capreq casestudy")
+    learned = learn_from_trials(trials, config)
+    write_learned(learned, out_dir, by="capreq casestudy")
+    model = learned.model
+    return CaseStudy(
+        teams, trials, learned.labels, model, learned.report, learned.label_table, story_checks(model, config)
+    )
 
 
 def story_checks(
@@ -250,10 +286,8 @@ def matrix_tables(model: CapabilityModel) -> tuple[pd.DataFrame, pd.DataFrame]:
     return a_table, b_table
 
 
-def label_and_learn(
-    trials: pd.DataFrame, config: ExperimentConfig, exp_dir: str | Path
-) -> tuple[pd.DataFrame, CapabilityModel, dict[str, Any], pd.DataFrame]:
-    """The label and learn stages without Prefect, writing their artifacts under exp_dir (atomically).
+def learn_from_trials(trials: pd.DataFrame, config: ExperimentConfig) -> Learned:
+    """The label and learn stages' results from a trials table, computed without writing anything.
 
     Parameters
     ----------
@@ -261,9 +295,75 @@ def label_and_learn(
         The trials table (simulated or imported).
     config : ExperimentConfig
         The experiment config.
+
+    Returns
+    -------
+    Learned
+        The labels, the model, the learn report, the label table and the bootstrap refits.
+
+    Raises
+    ------
+    DataError, ConfigError, UnboundedError
+        From labelling and learning (a task that requires a capability but has no valid team, ...).
+    """
+    labels = label_trials(trials, config)
+    model, report = learn_from_labels(labels, config)
+    table = label_table(trials, labels, config, model)
+    # learning.bootstrap refits on the runner's worker count, as the learn stage (n_boot 0 when unset)
+    boot = bootstrap_from_labels(labels, config, workers=config.runner.workers)
+    return Learned(labels, model, report, table, boot)
+
+
+def write_learned(learned: Learned, exp_dir: str | Path, *, by: str) -> None:
+    """Write the label and learn stages' artifacts (atomically) and record their provenance.
+
+    The trials they came from are the experiment's trials.parquet as it is on disk: write it first.
+
+    Parameters
+    ----------
+    learned : Learned
+        What `learn_from_trials` computed.
+    exp_dir : str or Path
+        The experiment's folder.
+    by : str
+        The command recorded as their writer ("capreq import-trials --learn", ...).
+    """
+    model = learned.model
+    write_parquet(learned.labels, artifact_path(exp_dir, "labels"))
+    record_provenance(exp_dir, "label", by=by)
+    write_parquet(model.capability_table(), artifact_path(exp_dir, "capabilities"))
+    write_parquet(model.requirement_table(), artifact_path(exp_dir, "requirements"))
+    write_bytes_atomic(artifact_path(exp_dir, "model"), model.to_json().encode())
+    write_json(learned.report, artifact_path(exp_dir, "learn_report"))
+    write_parquet(learned.label_table, artifact_path(exp_dir, "label_table"))
+    write_json(learned.bootstrap, artifact_path(exp_dir, "bootstrap"))
+    record_provenance(exp_dir, "learn", by=by)
+
+
+def label_and_learn(
+    trials: pd.DataFrame,
+    config: ExperimentConfig,
+    exp_dir: str | Path,
+    *,
+    by: str = "capreq.experiment.label_and_learn",
+) -> tuple[pd.DataFrame, CapabilityModel, dict[str, Any], pd.DataFrame]:
+    """The label and learn stages without Prefect, writing their artifacts under exp_dir (atomically).
+
+    Everything is computed before the first file is written: a refusal (a task with no valid
+    team, ...) leaves `exp_dir` as it was.
+
+    Parameters
+    ----------
+    trials : DataFrame
+        The trials table (simulated or imported); the experiment's trials.parquet, when it has one,
+        is recorded as what the labels came from.
+    config : ExperimentConfig
+        The experiment config.
     exp_dir : str or Path
         The experiment's folder: labels.parquet, capabilities.parquet, requirements.parquet,
-        model.json, learn_report.json and label_table.parquet are written there.
+        model.json, learn_report.json, label_table.parquet and bootstrap.json are written there.
+    by : str, optional
+        The command recorded as their writer.
 
     Returns
     -------
@@ -304,13 +404,6 @@ def label_and_learn(
     >>> model.A.tolist(), table["n_valid"].tolist()
     ([[1.0, 0.0], [0.0, 1.0]], [1, 1])
     """
-    labels = label_trials(trials, config)
-    write_parquet(labels, artifact_path(exp_dir, "labels"))
-    model, report = learn_from_labels(labels, config)
-    table = label_table(trials, labels, config, model)
-    write_parquet(model.capability_table(), artifact_path(exp_dir, "capabilities"))
-    write_parquet(model.requirement_table(), artifact_path(exp_dir, "requirements"))
-    write_bytes_atomic(artifact_path(exp_dir, "model"), model.to_json().encode())
-    write_json(report, artifact_path(exp_dir, "learn_report"))
-    write_parquet(table, artifact_path(exp_dir, "label_table"))
-    return labels, model, report, table
+    learned = learn_from_trials(trials, config)
+    write_learned(learned, exp_dir, by=by)
+    return learned.labels, learned.model, learned.report, learned.label_table

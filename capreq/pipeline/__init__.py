@@ -1,8 +1,8 @@
 """Pipeline bookkeeping without Prefect: the stages and their artifacts, digests and cache keys,
-run plans (--from / --only), the run summary and the tables a run publishes, the experiment lock and
-the Ctrl-C handling of the commands that write into an experiment. docs/architecture.md has the
-stage/artifact table; the artifacts' names are `capreq.artifacts` (ARTIFACTS and artifact_path are
-re-exported here).
+each stage's provenance and whether it is stale, run plans (--from / --only), the run summary and
+the tables a run publishes, the experiment lock and the Ctrl-C handling of the commands that write
+into an experiment. docs/architecture.md has the stage/artifact table; the artifacts' names are
+`capreq.artifacts` (ARTIFACTS and artifact_path are re-exported here).
 """
 
 from __future__ import annotations
@@ -12,10 +12,23 @@ from capreq.pipeline._digests import (
     artifact_digest,
     code_digest,
     current_digests,
+    provenance_path,
+    record_provenance,
     stage_config,
     stage_key_parts,
     stage_outputs,
     stale_outputs,
+)
+from capreq.pipeline._freshness import (
+    StaleArtifactError,
+    StaleStage,
+    describes_disk,
+    read_provenance,
+    recorded_stages,
+    require_fresh,
+    stale_message,
+    stale_stages,
+    upstream_stages,
 )
 from capreq.pipeline._lock import LOCK_FILE, experiment_lock
 from capreq.pipeline._plan import StagePlan, plan_run, team_batches
@@ -65,6 +78,8 @@ __all__ = [
     "StagePlan",
     "StageRecord",
     "StageSpec",
+    "StaleArtifactError",
+    "StaleStage",
     "StopOnSignal",
     "artifact_digest",
     "artifact_key",
@@ -72,6 +87,7 @@ __all__ = [
     "child_processes",
     "code_digest",
     "current_digests",
+    "describes_disk",
     "experiment_lock",
     "finished_trials",
     "fmt_number",
@@ -86,7 +102,12 @@ __all__ = [
     "plan_run",
     "process_running",
     "producer",
+    "provenance_path",
     "read_history",
+    "read_provenance",
+    "record_provenance",
+    "recorded_stages",
+    "require_fresh",
     "required_inputs",
     "resolve_run",
     "run_name",
@@ -94,9 +115,12 @@ __all__ = [
     "stage_key_parts",
     "stage_outputs",
     "stage_spec",
+    "stale_message",
     "stale_outputs",
+    "stale_stages",
     "table_rows",
     "team_batches",
+    "upstream_stages",
     "utc_stamp",
     "write_history",
 ]

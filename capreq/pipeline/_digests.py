@@ -1,4 +1,10 @@
-"""Content digests of artifacts and library code, and the cache-key parts of each stage."""
+"""Content digests of artifacts and library code, the cache-key parts of each stage, and its provenance.
+
+A stage's provenance, ``provenance/<stage>.json``, is what its artifacts were made from: the digests
+of the artifacts it read and of those it wrote, and which command wrote them. Every writer of a
+stage's artifacts records it (the pipeline's tasks through `stage_outputs`, the commands that label
+and learn without Prefect through `record_provenance`); `capreq.pipeline.stale_stages` reads it.
+"""
 
 from __future__ import annotations
 
@@ -8,8 +14,9 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from capreq.artifacts import PROVENANCE_DIR
 from capreq.config import ExperimentConfig
-from capreq.io import file_digest, object_digest
+from capreq.io import file_digest, object_digest, write_json
 from capreq.pipeline._stages import artifact_path, stage_spec
 
 
@@ -41,10 +48,73 @@ def stale_outputs(exp_dir: str | Path, recorded: Mapping[str, str | None]) -> li
 
 
 def stage_outputs(exp_dir: str | Path, stage: str) -> dict[str, Any]:
-    """What a stage task returns: its artifact paths and their content digests."""
+    """What a stage task returns: its artifact paths and their content digests.
+
+    It also records the stage's provenance (`record_provenance`, by "capreq run"): every task calls
+    it last, once its artifacts are written. The provenance is kept apart from what is returned, so
+    the cache keys of the stages that follow are what they were.
+    """
     spec = stage_spec(stage)
     paths = {name: str(artifact_path(exp_dir, name)) for name in spec.writes}
-    return {"stage": stage, "paths": paths, "digests": current_digests(exp_dir, spec.writes)}
+    digests = current_digests(exp_dir, spec.writes)
+    record_provenance(exp_dir, stage, by="capreq run", outputs=digests)
+    return {"stage": stage, "paths": paths, "digests": digests}
+
+
+def provenance_path(exp_dir: str | Path, stage: str) -> Path:
+    """Where a stage's provenance record lives: ``<exp_dir>/provenance/<stage>.json``."""
+    return Path(exp_dir) / PROVENANCE_DIR / f"{stage_spec(stage).name}.json"
+
+
+def record_provenance(
+    exp_dir: str | Path,
+    stage: str,
+    *,
+    by: str,
+    inputs: Mapping[str, str | None] | None = None,
+    outputs: Mapping[str, str | None] | None = None,
+) -> dict[str, Any]:
+    """Record what a stage's artifacts, just written, were made from (atomically).
+
+    Parameters
+    ----------
+    exp_dir : str or Path
+        The experiment's folder.
+    stage : str
+        The stage whose artifacts were written.
+    by : str
+        The command that wrote them ("capreq run", "capreq import-trials", ...).
+    inputs : mapping, optional
+        The digests of what they were made from (default: the stage's inputs as they are on disk,
+        which a writer holding the experiment's lock read); ``{}`` for trials imported from a file.
+    outputs : mapping, optional
+        The digests of the artifacts written (default: as they are on disk).
+
+    Returns
+    -------
+    dict
+        The record: stage, by, inputs, outputs.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     _ = (Path(tmp) / "trials.parquet").write_bytes(b"trials")
+    ...     record = record_provenance(tmp, "label", by="capreq casestudy")
+    ...     stored = provenance_path(tmp, "label").is_file()
+    ...     read = record["inputs"] == {"trials": file_digest(Path(tmp) / "trials.parquet")}
+    >>> read, record["outputs"], stored  # labels.parquet was not written here
+    (True, {'labels': None}, True)
+    """
+    spec = stage_spec(stage)
+    record = {
+        "stage": spec.name,
+        "by": by,
+        "inputs": dict(current_digests(exp_dir, spec.reads) if inputs is None else inputs),
+        "outputs": dict(current_digests(exp_dir, spec.writes) if outputs is None else outputs),
+    }
+    write_json(record, provenance_path(exp_dir, stage))
+    return record
 
 
 def stage_config(config: ExperimentConfig, stage: str) -> dict[str, Any]:

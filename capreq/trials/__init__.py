@@ -26,10 +26,12 @@ from capreq.trials._sequential import (
     sequential_decision,
 )
 from capreq.trials._source import (
+    describe_trials_source,
     kept_imported_trials,
     read_trials_source,
     record_trials_source,
     refuse_imported,
+    trials_origins,
 )
 
 __all__ = [
@@ -39,6 +41,7 @@ __all__ = [
     "TrialEvent",
     "TrialRecord",
     "append_trials",
+    "describe_trials_source",
     "import_trials",
     "kept_imported_trials",
     "label_table",
@@ -58,4 +61,5 @@ __all__ = [
     "success_lower_bound",
     "task_space",
     "task_thresholds",
+    "trials_origins",
 ]

@@ -2,9 +2,12 @@
 
 The experiment folder keeps ``trials_source.json`` beside ``trials.parquet``: ``{"source":
 "simulated"}``, or ``"imported"`` with the input file, its digest and the digest of the trials
-table written from it. `kept_imported_trials` is what the simulate stage asks before it runs: an
-imported experiment is never simulated over; it is labelled, learned and planned from its table, or
-refused with a named error when the table or the config no longer fit the import.
+table written from it. A table that grew by ``import-trials --append`` also lists its ``origins``,
+one per part in the table's order (``simulated``, or ``imported`` with its file), each with its
+count of trials (`trials_origins`, `describe_trials_source`). `kept_imported_trials` is what the
+simulate stage asks before it runs: an experiment holding imported trials is never simulated over;
+it is labelled, learned and planned from its table, or refused with a named error when the table
+or the config no longer fit the import.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ def record_trials_source(
     *,
     config: ExperimentConfig,
     input_file: str | Path | None = None,
+    origins: list[dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
     """Write ``trials_source.json`` for the trials table now in `exp_dir` (atomically).
 
@@ -39,6 +43,8 @@ def record_trials_source(
         Its agent types and tasks are recorded (an imported table is checked against them later).
     input_file : str or Path, optional
         The imported file (required for "imported"); its path and digest are recorded.
+    origins : list of dict, optional
+        The parts of a table that grew by appending (`trials_origins`), recorded as given.
 
     Returns
     -------
@@ -70,8 +76,77 @@ def record_trials_source(
             raise ValueError("an imported trials source needs its input_file")
         record["file"] = str(Path(input_file).resolve())
         record["file_digest"] = file_digest(input_file)
+    if origins is not None:
+        record["origins"] = origins
     write_json(record, exp_dir / TRIALS_SOURCE_FILE)
     return record
+
+
+def trials_origins(
+    previous: dict[str, Any] | None, kept: int, input_file: str | Path, added: int
+) -> list[dict[str, Any]]:
+    """The parts of a trials table that `added` rows of `input_file` were appended to.
+
+    Parameters
+    ----------
+    previous : dict or None
+        The table's source record before the append (None: not recorded).
+    kept : int
+        The rows the table held before.
+    input_file : str or Path
+        The appended file (its path and digest are recorded).
+    added : int
+        Its rows.
+
+    Returns
+    -------
+    list of dict
+        The previous parts (its own origins, or the previous record as one part: "simulated",
+        "imported" with its file, or "unrecorded"), then the appended file's.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     more = Path(tmp) / "results.csv"
+    ...     _ = more.write_text("task,team,trial,completion_s\\n")
+    ...     origins = trials_origins({"source": "simulated"}, 365, more, 10)
+    >>> [(o["source"], o["trials"]) for o in origins]
+    [('simulated', 365), ('imported', 10)]
+    >>> describe_trials_source({"source": "imported", "origins": origins})
+    'simulated (365 trials) and imported from results.csv (10 trials)'
+    """
+    if previous is not None and isinstance(previous.get("origins"), list):
+        parts = [dict(part) for part in previous["origins"]]
+    elif previous is None:
+        parts = [{"source": "unrecorded", "trials": kept}]
+    else:
+        part = {"source": previous["source"], "trials": kept}
+        part.update({key: previous[key] for key in ("file", "file_digest") if key in previous})
+        parts = [part]
+    new = {"source": "imported", "trials": added}
+    new.update({"file": str(Path(input_file).resolve()), "file_digest": file_digest(input_file)})
+    return [*parts, new]
+
+
+def describe_trials_source(record: dict[str, Any]) -> str:
+    """Where a table's trials came from, in words ("simulated", "imported from rig.csv", or its parts).
+
+    Examples
+    --------
+    >>> describe_trials_source({"source": "imported", "file": "/rig/rig.csv"})
+    'imported from rig.csv'
+    """
+    parts = record.get("origins")
+    if not isinstance(parts, list):
+        return _describe_part(record)
+    return " and ".join(f"{_describe_part(part)} ({part.get('trials', '?')} trials)" for part in parts)
+
+
+def _describe_part(part: dict[str, Any]) -> str:
+    """One origin in words."""
+    source = str(part.get("source", "?"))
+    return f"{source} from {Path(part.get('file', '?')).name}" if source == "imported" else source
 
 
 def read_trials_source(exp_dir: str | Path) -> dict[str, Any] | None:
@@ -106,7 +181,7 @@ def refuse_imported(exp_dir: str | Path, command: str) -> None:
     record = read_trials_source(exp_dir)
     if record is not None and record["source"] == "imported":
         raise DataError(
-            f"{artifact_path(exp_dir, 'trials')}: imported from {Path(record.get('file', '?')).name}; "
+            f"{artifact_path(exp_dir, 'trials')}: {describe_trials_source(record)}; "
             f"{command} never simulates over imported trials: use another experiment name "
             "(--set experiment=NAME), or `capreq run CONFIG` to label, learn and plan from them"
         )
@@ -165,7 +240,7 @@ def kept_imported_trials(config: ExperimentConfig, exp_dir: str | Path) -> pd.Da
     record = read_trials_source(exp_dir)
     if record is None or record["source"] != "imported":
         return None
-    origin = f"the experiment's trials were imported from {Path(record.get('file', '?')).name}"
+    origin = f"the experiment's trials were {describe_trials_source(record)}"
     advice = "import again (capreq import-trials FILE CONFIG --force) or use another experiment name"
     path = artifact_path(exp_dir, "trials")
     if not path.exists():

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from capreq.allocate import paper_model
 from capreq.cli import app
-from capreq.commands._allocation import status_lines
+from capreq.commands._allocation import named_depot, status_lines
 from capreq.config import load_config
 from tasks.allocate import allocate
 from tests.helpers import CASE_STUDY
@@ -92,10 +92,11 @@ def test_capreq_allocate_prints_the_allocate_stages_plan(
     assert printed_table(result.output, "Teams", "Schedule") == cells(
         pd.read_parquet(exp_dir / "plan.parquet")
     )
-    # every agent's name whole, however narrow the console
-    assert printed_table(result.output, "Routes", "plan check") == cells(
-        pd.read_parquet(exp_dir / "routes.parquet")
-    )
+    # every agent's name whole, however narrow the console; the depot named as such, not s and u
+    routes = printed_table(result.output, "Routes", "plan check")
+    assert routes == cells(named_depot(pd.read_parquet(exp_dir / "routes.parquet")))
+    assert {row[3] for row in routes if row[2] == "0"} == {"depot"}
+    assert not {"s", "u"} & {cell for row in routes for cell in row[3:5]}
     assert f"objective {report['objective']:.2f}, bound {report['bound']:.2f}" in result.output
     assert f"the {report['formulation']}/{report['solver']} solve" in result.output
 
