@@ -74,3 +74,42 @@ def test_bad_input_exits_2(tmp_path: Path) -> None:
         result = CliRunner().invoke(app, ["doctor", str(target)])
         assert result.exit_code == 2, result.output
         assert "error:" in result.output
+
+
+def cache_record(exp_dir: Path, key: str, result: dict) -> None:
+    """A stage's result stored as Prefect stores it in .cache/ (a pickled dict in base64 JSON)."""
+    import base64
+    import json
+    import pickle
+
+    (exp_dir / ".cache").mkdir(exist_ok=True)
+    blob = base64.b64encode(pickle.dumps(result)).decode()
+    (exp_dir / ".cache" / key).write_text(json.dumps({"metadata": {}, "result": blob}))
+
+
+def test_casestudy_after_a_run_leaves_no_digest_problem(tmp_path: Path) -> None:
+    from capreq.config import load_config
+    from tasks.label import label
+    from tasks.learn import learn
+    from tests.commands.test_trials import tiny_config
+
+    path = tiny_config(tmp_path)
+    assert CliRunner().invoke(app, ["simulate", str(path), "--no-logs"]).exit_code == 0
+    config = load_config(path)
+    exp_dir = config.experiment_dir()
+    for stage in (label, learn):  # the pipeline's stages, their results cached as a run caches them
+        cache_record(exp_dir, stage.name, stage.fn(config, str(exp_dir), {}))
+    assert CliRunner().invoke(app, ["doctor", str(exp_dir)]).exit_code == 0
+    study = CliRunner().invoke(app, ["casestudy", str(path), "--set", "learning.alpha_a=0.5"])
+    assert study.exit_code == 0, study.output
+    rows = {(r.check, r.target): r for r in check_experiment(exp_dir)}
+    assert rows[("digests", "learn")].status == "ok"
+    assert rows[("digests", "learn")].detail.startswith("rewritten by capreq casestudy after the cached run")
+    assert rows[("fresh", "learn")].status == "ok"
+    result = CliRunner().invoke(app, ["doctor", str(exp_dir)])
+    assert result.exit_code == 0, result.output
+    # a change no capreq command recorded is still a problem
+    (exp_dir / "model.json").write_text((exp_dir / "model.json").read_text().replace("1.0", "2.0"))
+    rows = {(r.check, r.target): r for r in check_experiment(exp_dir)}
+    assert rows[("digests", "learn")].status == "PROBLEM"
+    assert rows[("fresh", "learn")].status == "unknown"
