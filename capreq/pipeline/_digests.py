@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import json
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from capreq.artifacts import PROVENANCE_DIR
+from capreq.artifacts import PROVENANCE_DIR, TRIALS_SOURCE_FILE
 from capreq.config import ExperimentConfig
 from capreq.io import file_digest, object_digest, write_json
 from capreq.pipeline._stages import artifact_path, stage_spec
@@ -57,8 +58,19 @@ def stage_outputs(exp_dir: str | Path, stage: str) -> dict[str, Any]:
     spec = stage_spec(stage)
     paths = {name: str(artifact_path(exp_dir, name)) for name in spec.writes}
     digests = current_digests(exp_dir, spec.writes)
-    record_provenance(exp_dir, stage, by="capreq run", outputs=digests)
+    # kept imported trials were made from their file, not from the sampled teams
+    inputs = {} if stage == "simulate" and _imported(exp_dir) else None
+    record_provenance(exp_dir, stage, by="capreq run", inputs=inputs, outputs=digests)
     return {"stage": stage, "paths": paths, "digests": digests}
+
+
+def _imported(exp_dir: str | Path) -> bool:
+    """Whether the folder's trials_source.json says its trials were imported."""
+    try:
+        record = json.loads((Path(exp_dir) / TRIALS_SOURCE_FILE).read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(record, dict) and record.get("source") == "imported"
 
 
 def provenance_path(exp_dir: str | Path, stage: str) -> Path:

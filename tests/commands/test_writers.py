@@ -65,6 +65,7 @@ def folder(exp_dir: Path) -> dict[str, bytes]:
     [
         ["import-trials", "{csv}", "{config}", "--force"],
         ["import-trials", "{csv}", "{config}", "--append"],
+        ["import-trials", "{csv}", "{config}", "--force", "--learn"],
         ["casestudy", "{config}"],
         ["simulate", "{config}"],
         ["calibrate", "{config}"],

@@ -99,3 +99,14 @@ def test_an_artifact_rewritten_by_something_that_records_nothing_has_no_known_pr
 def test_upstream_stages_follow_what_each_stage_reads() -> None:
     assert upstream_stages(["labels"]) == ["sample", "simulate", "label"]
     assert upstream_stages(["execution"]) == ["sample", "simulate", "label", "learn", "allocate", "execute"]
+
+
+def test_kept_imported_trials_are_recorded_as_made_from_their_file_not_the_teams(tmp_path: Path) -> None:
+    (tmp_path / "teams.parquet").write_bytes(b"teams")
+    (tmp_path / "trials.parquet").write_bytes(b"imported trials")
+    (tmp_path / "trials_source.json").write_text('{"source": "imported"}')
+    stage_outputs(tmp_path, "simulate")
+    record = read_provenance(tmp_path, "simulate")
+    assert record is not None and record["inputs"] == {}
+    (tmp_path / "teams.parquet").write_bytes(b"teams sampled again")
+    assert stale_stages(tmp_path, ["trials"]) == []
