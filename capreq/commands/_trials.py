@@ -21,6 +21,8 @@ from capreq.commands._writing import check_out, experiment_writer
 from capreq.errors import DataError
 
 if TYPE_CHECKING:  # annotations only; the command imports them when it runs
+    import pandas as pd
+
     from capreq.config import ExperimentConfig
     from capreq.experiment import Learned
 
@@ -191,15 +193,9 @@ def import_trials_command(
     a refusal leaves the experiment folder as it was.
     """
     from capreq.experiment import learn_from_trials, write_learned
-    from capreq.io import read_parquet, write_parquet
+    from capreq.io import write_parquet
     from capreq.pipeline import record_provenance
-    from capreq.trials import (
-        append_trials,
-        import_trials,
-        read_trials_source,
-        record_trials_source,
-        trials_origins,
-    )
+    from capreq.trials import import_trials, record_trials_source
 
     config = load_with_overrides(config_path, sets)
     target = out or artifact_path(config.experiment_dir(), "trials")
@@ -208,14 +204,7 @@ def import_trials_command(
     table = import_trials(file, config, extra_columns=keep)
     in_experiment = target.name == ARTIFACTS["trials"]  # a folder whose runs keep these, never simulate
     with experiment_writer(config.experiment_dir(), target=target):
-        origins = None
-        if append and target.exists():
-            before = read_parquet(target)
-            previous = read_trials_source(target.parent) if in_experiment else None
-            table = append_trials(before, table, file)
-            origins = trials_origins(previous, len(before), file, len(table) - len(before))
-        elif target.exists() and not force:
-            raise DataError(f"{target}: already exists (pass --append to add to it, --force to replace it)")
+        table, origins = _with_existing(table, target, file, append=append, force=force)
         learned = learn_from_trials(table, config) if learn else None  # refuses before anything is written
         write_parquet(table, target)
         if in_experiment:
@@ -231,6 +220,25 @@ def import_trials_command(
             _print_learned(learned, config, target.parent)
         elif in_experiment:
             _say_if_stale(target.parent, config_path)
+
+
+def _with_existing(
+    table: pd.DataFrame, target: Path, file: Path, *, append: bool, force: bool
+) -> tuple[pd.DataFrame, list[dict[str, Any]] | None]:
+    """The table to write over `target` and, after --append, its origins; refused without a flag."""
+    from capreq.io import read_parquet
+    from capreq.trials import append_trials, read_trials_source, trials_origins
+
+    if not target.exists():
+        return table, None
+    if append:
+        before = read_parquet(target)
+        previous = read_trials_source(target.parent) if target.name == ARTIFACTS["trials"] else None
+        combined = append_trials(before, table, file)
+        return combined, trials_origins(previous, len(before), file, len(table))
+    if not force:
+        raise DataError(f"{target}: already exists (pass --append to add to it, --force to replace it)")
+    return table, None
 
 
 def _say_if_stale(exp_dir: Path, config_path: Path) -> None:

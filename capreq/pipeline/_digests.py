@@ -59,7 +59,7 @@ def stage_outputs(exp_dir: str | Path, stage: str) -> dict[str, Any]:
     paths = {name: str(artifact_path(exp_dir, name)) for name in spec.writes}
     digests = current_digests(exp_dir, spec.writes)
     # kept imported trials were made from their file, not from the sampled teams
-    inputs = {} if stage == "simulate" and _imported(exp_dir) else None
+    inputs: dict[str, str | None] | None = {} if stage == "simulate" and _imported(exp_dir) else None
     record_provenance(exp_dir, stage, by="capreq run", inputs=inputs, outputs=digests)
     return {"stage": stage, "paths": paths, "digests": digests}
 
