@@ -224,9 +224,10 @@ def _freshness_rows(exp_dir: Path, config: str) -> list[DoctorRow]:
             detail = f"its artifacts changed since {by} wrote them (by a command that records nothing)"
             rows.append(DoctorRow("fresh", stage, UNKNOWN, detail))
         else:
-            made_from = ", ".join(ARTIFACTS[name] for name in record["inputs"] if name in ARTIFACTS)
+            inputs = [ARTIFACTS[name] for name in record["inputs"] if name in ARTIFACTS]
+            made_from = ", ".join(inputs) if len(inputs) <= 3 else f"{len(inputs)} artifacts it read"
             rows.append(
-                DoctorRow("fresh", stage, OK, f"{by}, from the {made_from} on disk" if made_from else by)
+                DoctorRow("fresh", stage, OK, f"{by}, from the {made_from} on disk" if inputs else by)
             )
     return rows
 
