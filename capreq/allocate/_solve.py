@@ -24,6 +24,7 @@ from capreq.allocate._exact import (
     note_build,
     set_start,
 )
+from capreq.allocate._feasibility import prove_or_bound, undecided
 from capreq.allocate._plans import Route, Schedule, over_energy, schedule
 from capreq.allocate._problem import TOL, AllocationProblem, AllocationResult, relative_gap
 from capreq.allocate._pulp import import_pulp
@@ -39,6 +40,9 @@ DEFAULT_FORMULATION: Formulation = "strong"
 HEURISTIC_SHARE = 0.1  # of the time limit the greedy and annealing may use (small plans stop earlier)
 LOCAL_SHARE = 0.7  # one agent per task: the plan search runs until this share of the limit has passed
 TEAM_LOCAL_SHARE = 0.3  # synchronised teams: the exact side proves more there, so the search stops sooner
+SEARCH_ON_SHARE = 0.9  # without an exact model the plan search may run until this share of the limit
+SEARCH_ON_ROUNDS = 8  # rounds of it at most (each from the best plan, with its own seed)
+DIAGNOSIS_SHARE = 0.05  # naming the binding limit of an infeasible problem may run this far past the limit
 
 
 def solve_allocation(
@@ -130,6 +134,19 @@ def solve_allocation(
     preprocess_seconds = time.perf_counter() - began
     info = SolveInfo(preprocess_seconds=preprocess_seconds, threads=threads)
     calibrate(info)
+    proof = prove_or_bound(problem, pre, time_limit_s, threads, info)
+    if proof is not None:  # no plan exists: say why at once instead of searching for one
+        seconds = time.perf_counter() - began
+        return _empty(
+            problem,
+            SolverStatus.INFEASIBLE,
+            np.inf,
+            seconds,
+            proof,
+            formulation=formulation,
+            solver=solver,
+            info=info,
+        )
     budget = heuristic_seconds if heuristic_seconds is not None else HEURISTIC_SHARE * time_limit_s
     heur = heuristic_plan(problem, pre, seconds=budget, rng=np.random.default_rng(seed))
     if heur is None:  # tight batteries: keep drawing orders until the plan search's share is spent
@@ -144,9 +161,10 @@ def solve_allocation(
     floor_bound = problem.energy_weight * floor_energy + problem.time_weight * floor_makespan
     info.floor_energy, info.floor_makespan, info.floor_bound = floor_energy, floor_makespan, floor_bound
     incumbent = best[1].objective if best else None
-    if not _fits(problem, pre, began, time_limit_s, info):
+    if not _fits(problem, pre, began, time_limit_s, info):  # no exact model: the search gets the time
+        best = _search_on(problem, pre, best, began + SEARCH_ON_SHARE * time_limit_s, seed, info)
         outcome = SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), floor_bound, 0.0)
-        return _result(problem, solver, formulation, outcome, None, best, began, info)
+        return _result(problem, solver, formulation, outcome, None, best, began, info, time_limit_s)
     if formulation == "strong":
         swept = solve_strong(
             problem,
@@ -159,10 +177,10 @@ def solve_allocation(
             rng=np.random.default_rng([seed, 1]),
         )
         if swept is not None:
-            return _result(problem, solver, formulation, *swept, best, began, info)
+            return _result(problem, solver, formulation, *swept, best, began, info, time_limit_s)
     if not _fits(problem, pre, began, time_limit_s, info):
         outcome = SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), float("nan"), 0.0)
-        return _result(problem, solver, formulation, outcome, None, best, began, info)
+        return _result(problem, solver, formulation, outcome, None, best, began, info, time_limit_s)
     agent_layer = formulation == "paper" and problem.energy_model == "agent"
     outcome, milp_plan = _solve_once(
         problem,
@@ -197,7 +215,7 @@ def solve_allocation(
             _left(began, time_limit_s),
             info,
         )
-    return _result(problem, solver, formulation, outcome, milp_plan, best, began, info)
+    return _result(problem, solver, formulation, outcome, milp_plan, best, began, info, time_limit_s)
 
 
 def _local_search(
@@ -216,6 +234,32 @@ def _local_search(
         best = found
     info.local_objective = best[1].objective if best else None
     info.local_seconds = time.perf_counter() - began
+    return best
+
+
+def _search_on(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    best: tuple[list[Route], Schedule] | None,
+    deadline: float,
+    seed: int,
+    info: SolveInfo,
+) -> tuple[list[Route], Schedule] | None:
+    """More rounds of the plan search from the best plan (each its own seed) while they improve it."""
+    began = time.perf_counter()
+    rounds = 0
+    for rounds in range(1, SEARCH_ON_ROUNDS + 1):
+        if best is None or time.perf_counter() > deadline:
+            break
+        rng = np.random.default_rng([seed, 2, rounds])
+        found = improve(problem, pre, best[0], deadline, rng)
+        found = _admissible(problem, *found) if found is not None else None
+        if found is None or found[1].objective >= best[1].objective - 1e-9:
+            break
+        best = found
+    info.search_rounds = rounds
+    info.local_objective = best[1].objective if best else None
+    info.local_seconds = (info.local_seconds or 0.0) + time.perf_counter() - began
     return best
 
 
@@ -305,6 +349,7 @@ def _result(
     heuristic: tuple | None,
     began: float,
     info: SolveInfo,
+    time_limit: float,
 ) -> AllocationResult:
     """Pick the better plan, name the status and the gap."""
     base: dict[str, Any] = {"formulation": formulation, "solver": solver, "info": info}
@@ -318,17 +363,14 @@ def _result(
         if outcome.state != SolverStatus.INFEASIBLE:
             outcome = dataclasses.replace(outcome, bound=_floor_or(outcome.bound, problem, info))
         if outcome.state == SolverStatus.INFEASIBLE:
-            return _empty(
-                problem, SolverStatus.INFEASIBLE, outcome.bound, seconds, binding_limit(problem), **base
-            )
+            info.feasibility = "infeasible"
+            message = binding_limit(problem, began + (1 + DIAGNOSIS_SHARE) * time_limit)
+            seconds = time.perf_counter() - began
+            return _empty(problem, SolverStatus.INFEASIBLE, outcome.bound, seconds, message, **base)
         return _empty(
-            problem,
-            SolverStatus.NO_SOLUTION,
-            outcome.bound,
-            seconds,
-            f"no plan found within the time limit (solver state {outcome.state})",
-            **base,
+            problem, SolverStatus.NO_SOLUTION, outcome.bound, seconds, undecided(outcome.state, info), **base
         )
+    info.feasibility = "feasible"
     # a tie goes to the heuristic: the solver then only confirmed (or restated) its plan
     (routes, plan), source = min(candidates, key=lambda c: (round(c[0][1].objective, 9), c[1] == "milp"))
     floor = _floor(problem, info)
@@ -362,7 +404,8 @@ def _floor(problem: AllocationProblem, info: SolveInfo) -> float:
     floor_energy = info.floor_energy if info.floor_energy is not None else 0.0
     floor_makespan = info.floor_makespan if info.floor_makespan is not None else 0.0
     energy = max(floor_energy, info.energy_lower_bound or 0.0)
-    return problem.energy_weight * energy + problem.time_weight * floor_makespan
+    floor = problem.energy_weight * energy + problem.time_weight * floor_makespan
+    return max(floor, info.assignment_bound or -np.inf)
 
 
 def _floor_or(bound: float, problem: AllocationProblem, info: SolveInfo) -> float:

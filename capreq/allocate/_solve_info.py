@@ -39,8 +39,18 @@ class SolveInfo:
     local_objective, local_seconds : float
         The plan-level large-neighbourhood search: the best plan's objective after it (None: still
         no plan) and its time.
+    search_rounds : int
+        Rounds of the plan search run after it because no exact model fitted the time left.
     floor_energy, floor_makespan, floor_bound : float
         The visit floor: least energy and makespan of any plan, and C_d * energy + C_t * makespan.
+    assignment_bound, assignment_seconds : float
+        The team-assignment bound (team choices under per-type energy and work budgets) and its time.
+    feasibility : str
+        "feasible" (a plan is returned), "infeasible" (proved: no plan exists) or "undecided" (the
+        time ran out with neither a plan nor a proof that none exists).
+    diagnosis : list of str
+        With an infeasibility proof, what it asks for (a battery, a fleet, a deadline): necessary
+        changes, not sufficient ones.
     exact : str
         Why no exact model was built (there was no time left to build it).
     energy_bound : str
@@ -98,9 +108,14 @@ class SolveInfo:
     heuristic_seconds: float | None = None
     local_objective: float | None = None
     local_seconds: float | None = None
+    search_rounds: int | None = None
     floor_energy: float | None = None
     floor_makespan: float | None = None
     floor_bound: float | None = None
+    assignment_bound: float | None = None
+    assignment_seconds: float | None = None
+    feasibility: str | None = None
+    diagnosis: list[str] | None = None
     exact: str | None = None
     energy_bound: str | None = None
     energy_bound_seconds: float | None = None

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TypedDict
 
@@ -20,6 +22,7 @@ from capreq.allocate import (
     check_plan,
     solve_allocation,
 )
+from capreq.bench._fleet import cut_deadline, with_known_batteries
 from capreq.bench._record import write_result
 from capreq.status import SolverStatus
 
@@ -76,10 +79,41 @@ def random_instance(n_tasks: int, seed: int) -> AllocationProblem:
     return layout_problem(points, CASE_LAYOUT["depot"], rng.integers(0, 5, size=n_tasks))
 
 
-def instances(sizes: list[int], seeds: int) -> list[tuple[str, AllocationProblem]]:
-    """The case study then `seeds` random instances of each size."""
-    out = [("case_study", case_study())]
-    out += [(f"random{m}_s{s}", random_instance(m, s)) for m in sizes for s in range(seeds)]
+FAMILIES = ("random", "fleet")
+
+
+@dataclass
+class Instance:
+    """A bench instance: its name, problem, what is known of it (feasible or not, a plan's objective)."""
+
+    name: str
+    problem: AllocationProblem
+    expected: str = ""  # "feasible" or "infeasible" when known by construction
+    known_objective: float = float("nan")  # a checked plan built without a solver (an upper bound)
+    note: str = ""  # why an infeasible instance is infeasible
+
+
+def instances(sizes: list[int], seeds: int, family: str = "random") -> list[Instance]:
+    """The case study, then `seeds` instances of each size of the family.
+
+    "random": tasks of uniform kinds and places, batteries of 150 (feasibility unknown). "fleet":
+    the same tasks with batteries from a plan built without a solver, plus its margin (feasible by
+    construction, `capreq.bench._fleet`), and per size one instance with a deadline its forced work
+    cannot keep (infeasible by construction; left out when a single task would need longer).
+    """
+    if family not in FAMILIES:
+        raise ValueError(f"unknown instance family {family!r}; choose from {FAMILIES}")
+    out = [Instance("case_study", case_study(), "feasible")]
+    for m in sizes:
+        for s in range(seeds):
+            if family == "random":
+                out.append(Instance(f"random{m}_s{s}", random_instance(m, s)))
+                continue
+            problem, plan = with_known_batteries(random_instance(m, s))
+            out.append(Instance(f"fleet{m}_s{s}", problem, "feasible", plan.objective))
+            cut = cut_deadline(problem) if s == 0 else None
+            if cut is not None:  # small instances force too little work for a deadline proof
+                out.append(Instance(f"deadline{m}_s{s}", cut[0], "infeasible", note=cut[1]))
     return out
 
 
@@ -90,11 +124,13 @@ def run_bench(
     solvers: list[str],
     formulations: Sequence[Formulation] | None = None,
     progress: Callable[[str], None] | None = None,
+    family: str = "random",
 ) -> pd.DataFrame:
     """Solve every instance with every formulation and solver; one row per solve.
 
-    The instances are the paper's case study (5 tasks, one of each kind) and `seeds` seeded random
-    instances of each size, all on the paper's learned model with the case study's agents.
+    The instances are the paper's case study (5 tasks, one of each kind) and `seeds` seeded
+    instances of each size of the family (see `instances`), all on the paper's learned model with
+    the case study's agents.
 
     Parameters
     ----------
@@ -110,18 +146,23 @@ def run_bench(
         Default: the paper's model and capreq's default ("strong").
     progress : callable, optional
         Called with one line per solve.
+    family : {"random", "fleet"}, default "random"
+        The instance family (`instances`).
 
     Returns
     -------
     DataFrame
         One row per instance, solver and formulation: tasks, status, source, objective, bound, gap,
-        seconds, the MILP's own state, the heuristic's objective, and whether `check_plan` passed.
+        seconds and seconds over the limit, the machine's load before the solve, the MILP's own
+        state, the heuristic's objective, the floor and assignment bounds, the feasibility the solve
+        decided and the one known by construction, the known plan's objective, the message, and
+        whether `check_plan` passed.
 
     Examples
     --------
     A few seconds per instance and formulation, so the whole run is skipped here:
 
-    >>> [name for name, _ in instances([5], seeds=2)]
+    >>> [case.name for case in instances([5], seeds=2)]
     ['case_study', 'random5_s0', 'random5_s1']
     >>> table = run_bench([5], 1, 20.0, ["highs"])  # doctest: +SKIP
     >>> table[["instance", "formulation", "status"]].values.tolist()  # doctest: +SKIP
@@ -130,37 +171,51 @@ def run_bench(
     formulations = formulations or ["paper", DEFAULT_FORMULATION]
     _load_solvers()
     rows = []
-    for name, problem in instances(sizes, seeds):
+    for case in instances(sizes, seeds, family):
         for solver in solvers:
             for formulation in formulations:
-                began = time.perf_counter()
-                result = solve_allocation(
-                    problem, solver=solver, time_limit_s=time_limit_s, formulation=formulation
-                )
-                rows.append(
-                    {
-                        "instance": name,
-                        "tasks": problem.n_tasks,
-                        "solver": solver,
-                        "formulation": formulation,
-                        "status": result.status,
-                        "source": result.source,
-                        "objective": result.objective,
-                        "bound": result.bound,
-                        "gap": result.gap,
-                        "seconds": time.perf_counter() - began,
-                        "milp_state": result.info.milp_state or "",
-                        "heuristic_objective": result.info.heuristic_objective,
-                        "checked": not check_plan(problem, result) if result.has_plan else False,
-                    }
-                )
+                rows.append(_solve_row(case, solver, formulation, time_limit_s))
                 if progress:
                     row = rows[-1]
                     progress(
-                        f"{name:>14} {solver:5} {formulation:6} {row['status']:9} "
-                        f"obj {row['objective']:9.2f} gap {row['gap']:.4f} {row['seconds']:6.1f} s"
+                        f"{case.name:>14} {solver:5} {formulation:6} {row['status']:11} "
+                        f"obj {row['objective']:9.2f} gap {row['gap']:.4f} {row['seconds']:6.1f} s "
+                        f"load {row['load']:.1f}"
+                        + (f" | {row['message'][:90]}" if not row["checked"] else "")
                     )
     return pd.DataFrame(rows)
+
+
+def _solve_row(case: Instance, solver: str, formulation: Formulation, time_limit_s: float) -> dict:
+    """One timed solve of one instance, as a bench row."""
+    problem, load = case.problem, os.getloadavg()[0]
+    began = time.perf_counter()
+    result = solve_allocation(problem, solver=solver, time_limit_s=time_limit_s, formulation=formulation)
+    seconds = time.perf_counter() - began
+    info = result.info
+    return {
+        "instance": case.name,
+        "tasks": problem.n_tasks,
+        "solver": solver,
+        "formulation": formulation,
+        "status": result.status,
+        "source": result.source,
+        "objective": result.objective,
+        "bound": result.bound,
+        "gap": result.gap,
+        "seconds": seconds,
+        "over_limit": seconds / time_limit_s,
+        "load": load,
+        "milp_state": info.milp_state or "",
+        "heuristic_objective": info.heuristic_objective,
+        "floor_bound": info.floor_bound,
+        "assignment_bound": info.assignment_bound,
+        "feasibility": info.feasibility or "",
+        "expected": case.expected,
+        "known_objective": case.known_objective,
+        "message": result.message,
+        "checked": not check_plan(problem, result) if result.has_plan else False,
+    }
 
 
 def _load_solvers() -> None:
@@ -170,8 +225,14 @@ def _load_solvers() -> None:
 
 
 def summary(df: pd.DataFrame) -> pd.DataFrame:
-    """Per (set, tasks, solver, formulation): optimal count, median seconds, mean/max gap, plans checked."""
-    df = df.assign(set=np.where(df["instance"] == "case_study", "case study", "random"))
+    """Per (set, tasks, solver, formulation): optimal count, seconds, gaps, decided feasibility, checks.
+
+    The set is the instance name without its size and seed (case_study, random, fleet, deadline).
+    """
+    df = df.assign(set=df["instance"].str.extract(r"^([a-z_]+?)(?:\d+_s\d+)?$", expand=False))
+    for col, default in (("feasibility", ""), ("over_limit", np.nan), ("load", np.nan)):
+        if col not in df:  # records written before these columns
+            df = df.assign(**{col: default})
     grouped = df.groupby(["set", "tasks", "solver", "formulation"], sort=True)
     out = grouped.agg(
         instances=("instance", "count"),
@@ -185,6 +246,10 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
         mean_gap=("gap", "mean"),
         max_gap=("gap", "max"),
         checked=("checked", "sum"),
+        infeasible=("feasibility", lambda s: int((s == "infeasible").sum())),
+        undecided=("feasibility", lambda s: int((s == "undecided").sum())),
+        max_over_limit=("over_limit", "max"),
+        max_load=("load", "max"),
     ).reset_index()
     return out
 

@@ -154,7 +154,14 @@ def status_lines(result: Any) -> list[str]:
     """
     who = f"{result.formulation}/{result.solver}"
     if not result.has_plan:
-        return [f"status {result.status} ({who}): no plan", *([result.message] if result.message else [])]
+        decided = {
+            "infeasible": "infeasible: no plan exists",
+            "undecided": "undecided: no plan found, and none proved impossible, within the time limit",
+        }
+        info = getattr(result, "info", None)  # a report read back without its info says "no plan"
+        verdict = decided.get(getattr(info, "feasibility", None) or "", "no plan")
+        lines = [f"status {result.status} ({who}): {verdict}", *([result.message] if result.message else [])]
+        return lines + [f"would need: {need}" for need in getattr(info, "diagnosis", None) or []]
     if result.status == "optimal":
         origin = (
             f"the heuristic's plan; the {who} solve proved it optimal"
@@ -199,6 +206,11 @@ def bench_allocate_command(
     quick: bool = typer.Option(False, help="1 seed per size, 20 s limit, sizes 5 and 10 (a few minutes)."),
     seeds: int = typer.Option(2, min=1, help="Random instances per size (2: about 15 min)."),
     sizes: str = typer.Option("5,10,15,20", help="Task counts of the random instances."),
+    family: str = typer.Option(
+        "random",
+        help="random (batteries 150) | fleet (batteries from a plan built without a solver: feasible by "
+        "construction, plus one deadline instance per size that is infeasible by construction).",
+    ),
     time_limit: float = typer.Option(60.0, "--time-limit", help="Seconds per solve."),
     solvers: str = typer.Option("highs", help="Comma-separated: cbc, highs."),
     formulations: str = typer.Option(
@@ -221,7 +233,15 @@ def bench_allocate_command(
     from rich.console import Console
 
     from capreq.allocate import FORMULATIONS
-    from capreq.bench.allocate import peer_summary, run_bench, run_peers, summary, to_markdown, write_bench
+    from capreq.bench.allocate import (
+        FAMILIES,
+        peer_summary,
+        run_bench,
+        run_peers,
+        summary,
+        to_markdown,
+        write_bench,
+    )
 
     console = Console()
     size_list = [int(s) for s in sizes.split(",") if s.strip()]
@@ -239,7 +259,12 @@ def bench_allocate_command(
     family_list = [f.strip() for f in peer_families.split(",") if f.strip()]
     if peer_list:
         _check_peers(peer_list, family_list)
-    df = run_bench(size_list, seeds, time_limit, solver_list, chosen, progress=console.print)
+    if family not in FAMILIES:
+        raise typer.BadParameter(
+            f"unknown family {family!r}; choose from {list(FAMILIES)}", param_hint="--family"
+        )
+    load_before = os.getloadavg()
+    df = run_bench(size_list, seeds, time_limit, solver_list, chosen, progress=console.print, family=family)
     table = summary(df)
     console.print(to_markdown(table))
     if peer_list:
@@ -255,6 +280,9 @@ def bench_allocate_command(
             "sizes": size_list,
             "solvers": solver_list,
             "formulations": form_list,
+            "family": family,
+            "load_before": list(load_before),
+            "load_after": list(os.getloadavg()),
             "cpus": os.cpu_count(),
             "machine": platform.platform(),
             "note": "shared machine: absolute times are noisy",

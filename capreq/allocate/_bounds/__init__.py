@@ -2,12 +2,15 @@
 
 One module per bound: the chain floor (tasks that must share agents run in sequence), the makespan
 floor (earliest start plus tail, and the chain floor), the single-task energy floor, and the visit
-floor (visit-by-visit energy and work, always finite). The energy bound proved by an energy-only
-solve of the arc model is an exact model's result and lives with them (capreq.allocate._exact).
+floor (visit-by-visit energy and work, always finite), and the team-assignment bound (team choices
+under per-type energy and work budgets, which also proves that no plan exists). The energy bound
+proved by an energy-only solve of the arc model is an exact model's result and lives with them
+(capreq.allocate._exact).
 """
 
 from __future__ import annotations
 
+from capreq.allocate._bounds._assignment import AssignmentBound, assignment_bound
 from capreq.allocate._bounds._chain import chain_floor, conflicts
 from capreq.allocate._bounds._energy_floor import energy_floor
 from capreq.allocate._bounds._horizon import EPS_S, Bounds, make_bounds, serial_horizon
@@ -16,7 +19,9 @@ from capreq.allocate._bounds._visit_floor import floor_parts
 
 __all__ = [
     "EPS_S",
+    "AssignmentBound",
     "Bounds",
+    "assignment_bound",
     "chain_floor",
     "conflicts",
     "energy_floor",
