@@ -61,6 +61,9 @@ def heuristic_plan(
         found = cost(order)
         if found is not None and (best is None or found[0] < best[0] - TOL):
             best = (found[0], list(order), found[1], found[2])
+    swept = _swept(problem, pre)  # the sweep algorithm: a plan where tight batteries defeat the greedy
+    if swept is not None and (best is None or swept[0] < best[0] - TOL):
+        best = swept
     current, current_cost = (best[1], best[0]) if best is not None else (None, np.inf)
     start, moves = ANNEAL_START * abs(current_cost) if best is not None else 0.0, 0
     while moves < cap and time.perf_counter() < deadline:
@@ -97,7 +100,41 @@ def _seed_orders(problem: AllocationProblem, pre: Preprocessed) -> list[list[int
     back = np.where(pre.reach, pre.time_sp[:, : problem.n_tasks, u], np.inf).min(axis=0)
     length = np.where(pre.reach, problem.task_time, 0).max(axis=0)
     keys = [reach, -reach, -(reach + length + back), back - reach, -length, tasks]
+    bearing = _bearing(problem)
+    keys += [bearing, -bearing]  # the sweep algorithm's order: around the depot, both ways
     return [list(np.argsort(key, kind="stable")) for key in keys]
+
+
+def _swept(
+    problem: AllocationProblem, pre: Preprocessed
+) -> tuple[float, list[int], list[Route], Schedule] | None:
+    """The balanced greedy (`Greedy(balanced=True)`) around the depot both ways: the better plan."""
+    balanced, bearing, best = Greedy(problem, pre, balanced=True), _bearing(problem), None
+    for key in (bearing, -bearing):
+        order = [int(i) for i in np.argsort(key, kind="stable")]
+        routes = balanced.plan(order)
+        if routes is not None:
+            plan = schedule(problem, routes)
+            if best is None or plan.objective < best[0] - TOL:
+                best = (plan.objective, order, routes, plan)
+    return best
+
+
+def _bearing(problem: AllocationProblem) -> np.ndarray:
+    """(M,) each task's angle around the depot in a plane fitted to the travel times.
+
+    Classical multidimensional scaling of the least travel time over the types (the depot s and the
+    tasks) gives places up to a rotation; with Euclidean legs they are the tasks' own places.
+    """
+    m, s = problem.n_tasks, problem.start
+    nodes = [*range(m), s]
+    legs = problem.travel_time.min(axis=0)[np.ix_(nodes, nodes)]
+    sq = (0.5 * (legs + legs.T)) ** 2
+    centre = np.eye(m + 1) - 1.0 / (m + 1)
+    values, vectors = np.linalg.eigh(-0.5 * centre @ sq @ centre)
+    plane = vectors[:, -2:] * np.sqrt(np.maximum(values[-2:], 0.0))
+    rel = plane[:m] - plane[m]
+    return np.round(np.arctan2(rel[:, 1], rel[:, 0]), 9)  # rounded: ties break by index on every machine
 
 
 def neighbour_order(order: list[int], rng: np.random.Generator) -> list[int]:

@@ -1,7 +1,8 @@
 """Greedy insertion in a given task order, on plain Python lists: the annealing calls it thousands of times.
 
 Each task in turn gets the minimal valid team, and the agents for it, that add the least to
-C_d * energy + C_t * makespan so far. Numpy indexing costs about a microsecond per scalar, which made
+C_d * energy + C_t * makespan so far (agents picked by earliest arrival, least extra energy or least
+spent battery, whichever scores best). Numpy indexing costs about a microsecond per scalar, which made
 one 20-task plan take 5 ms; the tables here are nested lists built once per problem.
 """
 
@@ -25,11 +26,24 @@ class _Agent:
     path: list[int] = field(default_factory=list)
 
 
+_RULES = (
+    lambda f: (f[0], f[1]),
+    lambda f: (f[1], f[0]),
+    lambda f: (f[2].energy, f[0]),
+)
+
+
 class Greedy:
     """Greedy plans of one problem; `plan(order)` serves the tasks in that order."""
 
-    def __init__(self, problem: AllocationProblem, pre: Preprocessed) -> None:
-        """Copy the tables the insertion reads into nested lists."""
+    def __init__(self, problem: AllocationProblem, pre: Preprocessed, balanced: bool = False) -> None:
+        """Copy the tables the insertion reads into nested lists.
+
+        `balanced`: the sweep algorithm's rule instead of the scores: each task gets its cheapest team
+        (least energy per metre, summed over members) that still fits the batteries, each member the
+        agent of its type with the least spent battery. It spreads the load where batteries are tight.
+        """
+        self.balanced = balanced
         self.start, self.terminal = problem.start, problem.terminal
         self.fleet = [int(n) for n in problem.fleet]
         self.travel = problem.travel_time.tolist()
@@ -46,6 +60,12 @@ class Greedy:
             else None
             for i in range(problem.n_tasks)
         ]
+        if balanced:  # cheapest teams first: energy of one metre for the team, from the depot's legs
+            per_m = problem.travel_energy[:, problem.start, :].sum(axis=1).tolist()
+            self.teams = [
+                None if teams is None else sorted(teams, key=lambda t: sum(per_m[k] * c for k, c in t))
+                for teams in self.teams
+            ]
 
     def plan(self, order: list[int]) -> list[Route] | None:
         """Routes serving the tasks in `order`; None when some task finds no team."""
@@ -63,6 +83,8 @@ class Greedy:
                 pick = self._pick(by_type, team, task, makespan, type_energy)
                 if pick is not None and (best is None or pick[0] < best[0]):
                     best = pick
+                if best is not None and self.balanced:
+                    break  # the cheapest team that fits
             if best is None:
                 return None
             _, begin, chosen = best
@@ -109,10 +131,11 @@ class Greedy:
                 return None
             options.append((fits, count))
         best = None
-        for rule in (0, 1):  # 0: earliest arrival first, 1: least extra energy first
+        # 0: earliest arrival first, 1: least extra energy first, 2: least spent battery first (spreads
+        # the load over a type's agents, which finds plans where the batteries are tight)
+        for key in _RULES[2:] if self.balanced else _RULES:
             chosen: list[tuple[float, float, _Agent]] = []
             for fits, count in options:
-                key = (lambda f: (f[0], f[1])) if rule == 0 else (lambda f: (f[1], f[0]))
                 chosen.extend(sorted(fits, key=key)[:count])
             begin = max(arrive for arrive, _, _ in chosen)
             finish = max(begin + self.stay[a.kind][task] + self.travel[a.kind][task][u] for _, _, a in chosen)
