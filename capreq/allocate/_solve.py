@@ -25,10 +25,11 @@ from capreq.allocate._exact import (
     set_start,
 )
 from capreq.allocate._feasibility import prove_or_bound, undecided
+from capreq.allocate._local import admissible, local_search, search_on
 from capreq.allocate._plans import Route, Schedule, over_energy, schedule
-from capreq.allocate._problem import TOL, AllocationProblem, AllocationResult, relative_gap
+from capreq.allocate._problem import AllocationProblem, AllocationResult, relative_gap
 from capreq.allocate._pulp import import_pulp
-from capreq.allocate._search import heuristic_plan, improve, solo_types
+from capreq.allocate._search import heuristic_plan, solo_types
 from capreq.allocate._solve_info import SolveInfo
 from capreq.allocate._solvers import SOLVERS, SolveOutcome, run
 from capreq.allocate._teams import Preprocessed, preprocess
@@ -41,7 +42,6 @@ HEURISTIC_SHARE = 0.1  # of the time limit the greedy and annealing may use (sma
 LOCAL_SHARE = 0.7  # one agent per task: the plan search runs until this share of the limit has passed
 TEAM_LOCAL_SHARE = 0.3  # synchronised teams: the exact side proves more there, so the search stops sooner
 SEARCH_ON_SHARE = 0.9  # without an exact model the plan search may run until this share of the limit
-SEARCH_ON_ROUNDS = 8  # rounds of it at most (each from the best plan, with its own seed)
 DIAGNOSIS_SHARE = 0.05  # naming the binding limit of an infeasible problem may run this far past the limit
 
 
@@ -152,17 +152,17 @@ def solve_allocation(
     if heur is None:  # tight batteries: keep drawing orders until the plan search's share is spent
         more = TEAM_LOCAL_SHARE * time_limit_s - (time.perf_counter() - began)
         heur = heuristic_plan(problem, pre, seconds=more, rng=np.random.default_rng([seed, 3]))
-    best = _admissible(problem, heur.routes, heur.plan) if heur is not None else None
+    best = admissible(problem, heur.routes, heur.plan) if heur is not None else None
     info.heuristic_objective = best[1].objective if best else None
     info.heuristic_seconds = time.perf_counter() - began - preprocess_seconds
     share = LOCAL_SHARE if solo_types(problem, pre) is not None else TEAM_LOCAL_SHARE
-    best = _local_search(problem, pre, best, began + share * time_limit_s, seed, info)
+    best = local_search(problem, pre, best, began + share * time_limit_s, seed, info)
     floor_energy, floor_makespan = floor_parts(problem, pre)
     floor_bound = problem.energy_weight * floor_energy + problem.time_weight * floor_makespan
     info.floor_energy, info.floor_makespan, info.floor_bound = floor_energy, floor_makespan, floor_bound
     incumbent = best[1].objective if best else None
     if not _fits(problem, pre, began, time_limit_s, info):  # no exact model: the search gets the time
-        best = _search_on(problem, pre, best, began + SEARCH_ON_SHARE * time_limit_s, seed, info)
+        best = search_on(problem, pre, best, began + SEARCH_ON_SHARE * time_limit_s, seed, info)
         outcome = SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), floor_bound, 0.0)
         return _result(problem, solver, formulation, outcome, None, best, began, info, time_limit_s)
     if formulation == "strong":
@@ -178,7 +178,8 @@ def solve_allocation(
         )
         if swept is not None:
             return _result(problem, solver, formulation, *swept, best, began, info, time_limit_s)
-    if not _fits(problem, pre, began, time_limit_s, info):
+    if not _fits(problem, pre, began, time_limit_s, info):  # the sweep did not apply: as above
+        best = search_on(problem, pre, best, began + SEARCH_ON_SHARE * time_limit_s, seed, info)
         outcome = SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), float("nan"), 0.0)
         return _result(problem, solver, formulation, outcome, None, best, began, info, time_limit_s)
     agent_layer = formulation == "paper" and problem.energy_model == "agent"
@@ -218,51 +219,6 @@ def solve_allocation(
     return _result(problem, solver, formulation, outcome, milp_plan, best, began, info, time_limit_s)
 
 
-def _local_search(
-    problem: AllocationProblem,
-    pre: Preprocessed,
-    best: tuple[list[Route], Schedule] | None,
-    deadline: float,
-    seed: int,
-    info: SolveInfo,
-) -> tuple[list[Route], Schedule] | None:
-    """The heuristic plan improved by ruin and recreate (capreq.allocate._search), when it is better."""
-    began = time.perf_counter()
-    found = improve(problem, pre, best[0] if best else [], deadline, np.random.default_rng([seed, 2]))
-    found = _admissible(problem, *found) if found is not None else None
-    if found is not None and (best is None or found[1].objective < best[1].objective):
-        best = found
-    info.local_objective = best[1].objective if best else None
-    info.local_seconds = time.perf_counter() - began
-    return best
-
-
-def _search_on(
-    problem: AllocationProblem,
-    pre: Preprocessed,
-    best: tuple[list[Route], Schedule] | None,
-    deadline: float,
-    seed: int,
-    info: SolveInfo,
-) -> tuple[list[Route], Schedule] | None:
-    """More rounds of the plan search from the best plan (each its own seed) while they improve it."""
-    began = time.perf_counter()
-    rounds = 0
-    for rounds in range(1, SEARCH_ON_ROUNDS + 1):
-        if best is None or time.perf_counter() > deadline:
-            break
-        rng = np.random.default_rng([seed, 2, rounds])
-        found = improve(problem, pre, best[0], deadline, rng)
-        found = _admissible(problem, *found) if found is not None else None
-        if found is None or found[1].objective >= best[1].objective - 1e-9:
-            break
-        best = found
-    info.search_rounds = rounds
-    info.local_objective = best[1].objective if best else None
-    info.local_seconds = (info.local_seconds or 0.0) + time.perf_counter() - began
-    return best
-
-
 def _fits(problem: AllocationProblem, pre: Preprocessed, began: float, limit: float, info: SolveInfo) -> bool:
     """Is there time left to build an exact model at all (else the plan stands, with the floor bound)?"""
     arcs = model_arcs(pre)
@@ -277,22 +233,6 @@ def _fits(problem: AllocationProblem, pre: Preprocessed, began: float, limit: fl
 def _left(began: float, limit: float) -> float:
     """Seconds of the time limit still available (at least one)."""
     return max(1.0, limit - (time.perf_counter() - began))
-
-
-def _admissible(
-    problem: AllocationProblem, routes: list[Route], plan: Schedule
-) -> tuple[list[Route], Schedule] | None:
-    """The plan if it keeps a user deadline and the energy limits, else None."""
-    if problem.horizon_s is not None and plan.makespan > problem.horizon_s * (1 + TOL) + TOL:
-        return None
-    if problem.energy_model == "type":  # the greedy's per-type tally can run over: check the sum
-        totals = np.zeros(problem.n_types)
-        np.add.at(totals, plan.route_types, plan.agent_energy)
-        if np.any(totals > problem.energy_limit * (1 + TOL) + TOL):
-            return None
-    elif over_energy(problem, plan):
-        return None
-    return routes, plan
 
 
 def _solve_once(

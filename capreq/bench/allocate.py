@@ -215,6 +215,7 @@ def _solve_row(case: Instance, solver: str, formulation: Formulation, time_limit
         "known_objective": case.known_objective,
         "message": result.message,
         "checked": not check_plan(problem, result) if result.has_plan else False,
+        "info": info.to_dict(),  # every phase's time: where a solve over its limit spent it
     }
 
 
