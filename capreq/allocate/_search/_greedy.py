@@ -1,9 +1,11 @@
 """Greedy insertion in a given task order, on plain Python lists: the annealing calls it thousands of times.
 
 Each task in turn gets the minimal valid team, and the agents for it, that add the least to
-C_d * energy + C_t * makespan so far (agents picked by earliest arrival, least extra energy or least
-spent battery, whichever scores best). Numpy indexing costs about a microsecond per scalar, which made
-one 20-task plan take 5 ms; the tables here are nested lists built once per problem.
+C_d * energy + C_t * makespan so far (agents picked by earliest arrival or least extra energy,
+whichever scores best); the balanced variant (the sweep algorithm's rule) takes the cheapest team
+that fits and the agents with the least spent battery. Numpy indexing costs about a microsecond per
+scalar, which made one 20-task plan take 5 ms; the tables here are nested lists built once per
+problem.
 """
 
 from __future__ import annotations
@@ -131,9 +133,9 @@ class Greedy:
                 return None
             options.append((fits, count))
         best = None
-        # 0: earliest arrival first, 1: least extra energy first, 2: least spent battery first (spreads
-        # the load over a type's agents, which finds plans where the batteries are tight)
-        for key in _RULES[2:] if self.balanced else _RULES:
+        # scored: 0 earliest arrival first, 1 least extra energy first; balanced: 2 least spent battery
+        # first (spreads the load over a type's agents, which finds plans where batteries are tight)
+        for key in _RULES[2:] if self.balanced else _RULES[:2]:
             chosen: list[tuple[float, float, _Agent]] = []
             for fits, count in options:
                 chosen.extend(sorted(fits, key=key)[:count])
