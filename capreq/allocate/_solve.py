@@ -13,6 +13,7 @@ from capreq.allocate._bounds import floor_parts, make_bounds
 from capreq.allocate._decompose import solve_strong
 from capreq.allocate._diagnose import binding_limit
 from capreq.allocate._exact import (
+    BuildTimeout,
     add_subtour_cuts,
     build_arc,
     build_estimate,
@@ -259,7 +260,13 @@ def _solve_once(
             info.exact = "skipped: the arc model would take longer to build than the time left"
             return SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), float("nan"), 0.0), None
         building = time.perf_counter()
-        m = build_arc(problem, pre, make_bounds(problem, pre, incumbent, energy_lb), agent_layer)
+        try:  # the build may take half of the time left, however the machine's speed changes meanwhile
+            bounds = make_bounds(problem, pre, incumbent, energy_lb)
+            m = build_arc(problem, pre, bounds, agent_layer, building + 0.5 * left)
+        except BuildTimeout:
+            note_build(pre, time.perf_counter() - building, info)
+            info.exact = "stopped: the arc model took longer to build than half of the time left"
+            return SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), float("nan"), 0.0), None
         note_build(pre, time.perf_counter() - building, info)
         cuts = add_subtour_cuts(problem, m, threads, min(0.15 * seconds, 10.0))
         info.subtour_cuts, info.cut_rounds, info.root_lp_bound = cuts.added, cuts.rounds, cuts.root_lp_bound

@@ -16,7 +16,7 @@ import numpy as np
 from capreq.allocate._bounds import make_bounds
 from capreq.allocate._decompose._columns import add_route_columns
 from capreq.allocate._decompose._makespan_sweep import Interval
-from capreq.allocate._exact import Milp, add_subtour_cuts, build_arc, milp_routes, set_start
+from capreq.allocate._exact import BuildTimeout, Milp, add_subtour_cuts, build_arc, milp_routes, set_start
 from capreq.allocate._plans import Route, Schedule, over_energy, schedule
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._solvers import SolveOutcome, run
@@ -75,7 +75,10 @@ def _solve_window(
         window.bound = max(window.bound, value if value is not None else np.inf)
         window.solved = True
         return None
-    m = build_arc(narrow, pre, bounds, agent_layer=False)
+    try:  # a window's build may take half of its time
+        m = build_arc(narrow, pre, bounds, False, built + 0.5 * seconds)
+    except BuildTimeout:
+        return None
     u = problem.terminal
     m.t[u].lowBound = max(m.t[u].lowBound or 0.0, window.low)
     if not add_route_columns(narrow, pre, m, bounds.horizon, bounds.earliest, bounds.tail):

@@ -11,6 +11,7 @@ from __future__ import annotations
 from capreq.allocate._exact._arc import build_arc
 from capreq.allocate._exact._clock import (
     BUILD_SECONDS_PER_ARC,
+    BuildTimeout,
     build_estimate,
     calibrate,
     model_arcs,
@@ -24,6 +25,7 @@ from capreq.allocate._exact._solution import milp_routes, set_start
 
 __all__ = [
     "BUILD_SECONDS_PER_ARC",
+    "BuildTimeout",
     "CutRounds",
     "Milp",
     "add_agent_layer",

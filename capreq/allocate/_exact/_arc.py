@@ -20,39 +20,54 @@ What it adds (each row is valid for at least one optimal plan, so the optimum is
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from capreq.allocate._bounds import Bounds, makespan_floor
+from capreq.allocate._exact._clock import on_time
 from capreq.allocate._exact._model import Milp, add_agent_layer, core, edges, energy_type_rows, step
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._pulp import import_pulp
 from capreq.allocate._teams import Preprocessed
 
 
-def build_arc(problem: AllocationProblem, pre: Preprocessed, bounds: Bounds, agent_layer: bool) -> Milp:
-    """Build the tightened model; agent_layer adds exact per-agent routes and energy."""
+def build_arc(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    bounds: Bounds,
+    agent_layer: bool,
+    deadline: float = math.inf,
+) -> Milp:
+    """Build the tightened model; agent_layer adds exact per-agent routes and energy.
+
+    Raises BuildTimeout between two parts of the build once `deadline` has passed.
+    """
     pulp = import_pulp()
     m = Milp(pulp.LpProblem("allocation_arc", pulp.LpMinimize), bounds=bounds)
     all_edges = [edges(problem, pre, bounds, k) for k in range(problem.n_types)]
     core(problem, m, all_edges, ub_team=pre.team_ub, horizon=bounds.horizon)
-    _time_bounds(problem, m, bounds)
-    _linking_and_time(problem, m, bounds)
-    if pre.team_set:
-        _team_choice(problem, pre, m, bounds)
-    else:
-        _tails_without_teams(problem, m, bounds)
-    _tail_via_successor(problem, m, bounds)
-    _workload(problem, m)
-    _agents_and_order(problem, m)
-    _energy_floor(problem, pre, m)
-    if problem.energy_model == "type":
-        energy_type_rows(problem, m)
-    else:
-        _energy_per_agent_relaxed(problem, m)
+    parts: list[Callable[[], None]] = [
+        lambda: _time_bounds(problem, m, bounds),
+        lambda: _linking_and_time(problem, m, bounds),
+        (lambda: _team_choice(problem, pre, m, bounds))
+        if pre.team_set
+        else (lambda: _tails_without_teams(problem, m, bounds)),
+        lambda: _tail_via_successor(problem, m, bounds),
+        lambda: _workload(problem, m),
+        lambda: _agents_and_order(problem, m),
+        lambda: _energy_floor(problem, pre, m),
+        (lambda: energy_type_rows(problem, m))
+        if problem.energy_model == "type"
+        else (lambda: _energy_per_agent_relaxed(problem, m)),
+    ]
     if agent_layer:
-        add_agent_layer(problem, m, all_edges, symmetry=True)
+        parts.append(lambda: add_agent_layer(problem, m, all_edges, symmetry=True))
+    for part in parts:
+        on_time(deadline)
+        part()
     return m
 
 

@@ -3,7 +3,9 @@
 PuLP builds models in Python, row by row, so on a 50-task fleet building the arc model alone can take
 longer than the whole time limit. Before a build the solve compares its expected seconds with the
 time left; a probe at the start of the call measures the machine's current speed, and after a
-build the measured rate replaces the estimate when it is slower.
+build the measured rate replaces the estimate when it is slower. A build also stops between its
+parts once its deadline has passed (`BuildTimeout`), so a machine that slows down during the build
+costs at most one part's time.
 """
 
 from __future__ import annotations
@@ -17,6 +19,16 @@ from capreq.allocate._teams import Preprocessed
 BUILD_SECONDS_PER_ARC = 2e-3  # a prior: 30 tasks and 1,000 arcs took 2-6 s on a loaded 2-core machine
 PROBE_SHARE = 0.1  # seconds per arc of a build / seconds of the calibration probe
 MIN_SECONDS_PER_ARC = 3e-4  # no faster than this, whatever the probe says
+
+
+class BuildTimeout(Exception):
+    """A model build passed its deadline between two of its parts; the caller goes on without it."""
+
+
+def on_time(deadline: float) -> None:
+    """Raise BuildTimeout once `deadline` (a `time.perf_counter()` value) has passed."""
+    if time.perf_counter() > deadline:
+        raise BuildTimeout
 
 
 def model_arcs(pre: Preprocessed) -> int:

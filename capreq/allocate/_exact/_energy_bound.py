@@ -9,7 +9,7 @@ import numpy as np
 
 from capreq.allocate._bounds import make_bounds
 from capreq.allocate._exact._arc import build_arc
-from capreq.allocate._exact._clock import build_estimate, note_build
+from capreq.allocate._exact._clock import BuildTimeout, build_estimate, note_build
 from capreq.allocate._exact._cuts import add_subtour_cuts
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._solve_info import SolveInfo
@@ -36,7 +36,13 @@ def energy_lower_bound(
         info.energy_bound = "skipped: the model would take too long to build"
         return None
     energy_only = dataclasses.replace(problem, time_weight=0.0)
-    m = build_arc(energy_only, pre, make_bounds(energy_only, pre, None), agent_layer=False)
+    try:  # the build may take half of the time given, however the machine's speed changes meanwhile
+        m = build_arc(energy_only, pre, make_bounds(energy_only, pre, None), False, began + 0.5 * seconds)
+    except BuildTimeout:
+        note_build(pre, time.perf_counter() - began, info)  # a lower bound on the rate: later builds see it
+        info.energy_bound = "stopped: the model took longer to build than half of its time"
+        info.energy_bound_seconds = time.perf_counter() - began
+        return None
     note_build(pre, time.perf_counter() - began, info)
     budget = min(0.1 * seconds, 6.0)
     add_subtour_cuts(energy_only, m, threads, 0.3 * budget)
