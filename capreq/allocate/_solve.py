@@ -42,7 +42,7 @@ DEFAULT_FORMULATION: Formulation = "strong"
 HEURISTIC_SHARE = 0.1  # of the time limit the greedy and annealing may use (small plans stop earlier)
 LOCAL_SHARE = 0.7  # one agent per task: the plan search runs until this share of the limit has passed
 TEAM_LOCAL_SHARE = 0.3  # synchronised teams: the exact side proves more there, so the search stops sooner
-SEARCH_ON_SHARE = 0.9  # without an exact model the plan search may run until this share of the limit
+SEARCH_ON_SHARE = 0.85  # without an exact model the plan search may run until this share of the limit
 DIAGNOSIS_SHARE = 0.05  # naming the binding limit of an infeasible problem may run this far past the limit
 
 
@@ -135,6 +135,10 @@ def solve_allocation(
     preprocess_seconds = time.perf_counter() - began
     info = SolveInfo(preprocess_seconds=preprocess_seconds, threads=threads)
     calibrate(info)
+    # the floor needs no plan: computed before the search, whose deadline then covers what follows it
+    floor_energy, floor_makespan = floor_parts(problem, pre)
+    floor_bound = problem.energy_weight * floor_energy + problem.time_weight * floor_makespan
+    info.floor_energy, info.floor_makespan, info.floor_bound = floor_energy, floor_makespan, floor_bound
     proof = prove_or_bound(problem, pre, time_limit_s, threads, info)
     if proof is not None:  # no plan exists: say why at once instead of searching for one
         seconds = time.perf_counter() - began
@@ -158,9 +162,6 @@ def solve_allocation(
     info.heuristic_seconds = time.perf_counter() - began - preprocess_seconds
     share = LOCAL_SHARE if solo_types(problem, pre) is not None else TEAM_LOCAL_SHARE
     best = local_search(problem, pre, best, began + share * time_limit_s, seed, info)
-    floor_energy, floor_makespan = floor_parts(problem, pre)
-    floor_bound = problem.energy_weight * floor_energy + problem.time_weight * floor_makespan
-    info.floor_energy, info.floor_makespan, info.floor_bound = floor_energy, floor_makespan, floor_bound
     incumbent = best[1].objective if best else None
     if not _fits(problem, pre, began, time_limit_s, info):  # no exact model: the search gets the time
         best = search_on(problem, pre, best, began + SEARCH_ON_SHARE * time_limit_s, seed, info)
