@@ -122,11 +122,14 @@ def _joint_proof(
     roomy = np.full(problem.n_types, float(problem.travel_energy.sum()) + 1.0)  # finite: a row coefficient
     head = "infeasible, proved; binding:"
     if problem.horizon_s is not None and solvable(dataclasses.replace(problem, horizon_s=None)):
+        fastest = dataclasses.replace(problem, horizon_s=None, energy_weight=0.0, time_weight=1.0)
+        least = _solve(fastest, pre, tasks, rates, seconds, threads)[1]  # the least t_u it allows
+        later = f"a deadline of at least {least:.1f} s" if np.isfinite(least) else "a later deadline"
         return (
             f"{head} the mission deadline horizon_s = {problem.horizon_s:g} s (no choice of minimal teams "
             "fits it: each team's earliest start plus the least time to the depot, the chains of tasks "
             "that share agents, or a type's work)",
-            ["a later deadline (necessary, not sufficient)"],
+            [f"{later} (necessary, not sufficient)"],
         )
     if not solvable(dataclasses.replace(problem, energy_limit=roomy)):
         limit = f"horizon_s = {problem.horizon_s:g} s" if problem.horizon_s is not None else "the fleet"
