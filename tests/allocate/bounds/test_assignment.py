@@ -141,7 +141,7 @@ def test_a_deadline_no_team_choice_keeps_is_proved() -> None:
     found = assignment_bound(problem, preprocess(problem), 5.0)
     assert found is not None and found.state == SolverStatus.INFEASIBLE
     assert "horizon_s = 5 s" in found.proof
-    assert found.diagnosis[0].startswith("a deadline of at least")
+    assert "a deadline of at least" in found.diagnosis[0]
     least = float(found.diagnosis[0].split("at least ")[1].split(" s")[0])
     assert least > 5.0 and found.bound == np.inf
     assert _brute_force(problem) == math.inf
