@@ -166,8 +166,10 @@ def _routes_of_type(
             return None
         layers.append(_extend(problem, k, layers[-1], edge, state.horizon, budget, earliest, tail, home))
         while state.held(layers) > state.limit:
-            if not state.lower(layers):
+            if time.perf_counter() > state.deadline or not state.lower(layers):
                 return None
+    if time.perf_counter() > state.deadline:  # closing the routes is one more pass over every label
+        return None
     state.needs.append(np.concatenate([x.need for x in layers]))
     return _close(problem, k, layers, edge, state.horizon, budget)
 
