@@ -32,8 +32,7 @@ def minimal_teams(problem: AllocationProblem, task: int) -> np.ndarray:
     cap = int(problem.max_team_size or int(problem.fleet.sum()))
     grid = np.array(list(itertools.product(*[range(min(int(n), cap) + 1) for n in problem.fleet])))
     grid = grid[grid.sum(axis=1) <= cap]
-    ok = np.all(grid @ problem.capabilities.T >= problem.requirements[:, task] - problem.tol, axis=1)
-    valid = grid[ok]
+    valid = grid[[problem.team_valid(team, task) for team in grid]]  # the problem's own test of a team
     below = np.all(valid[:, None, :] <= valid[None, :, :], axis=-1)  # below[j, i]: team j <= team i
     np.fill_diagonal(below, False)  # rows are distinct, so <= and different is a proper sub-team
     return valid[~below.any(axis=0)].astype(np.int64).reshape(-1, problem.n_types)
