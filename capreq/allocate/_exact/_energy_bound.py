@@ -17,6 +17,9 @@ from capreq.allocate._solvers import run
 from capreq.allocate._teams import Preprocessed
 from capreq.status import SolverStatus
 
+TRANSFER_SHARE = 0.25  # a build that took more than this share of the time given is not solved: PuLP
+# hands the model to the solver row by row again, which takes about as long as the build
+
 
 def energy_lower_bound(
     problem: AllocationProblem, pre: Preprocessed, solver: str, threads: int, seconds: float, info: SolveInfo
@@ -44,6 +47,10 @@ def energy_lower_bound(
         info.energy_bound_seconds = time.perf_counter() - began
         return None
     note_build(pre, time.perf_counter() - began, info)
+    if time.perf_counter() - began > TRANSFER_SHARE * seconds:  # handing it to the solver costs a build
+        info.energy_bound = "stopped: no time left to hand the built model to the solver"
+        info.energy_bound_seconds = time.perf_counter() - began
+        return None
     budget = min(0.1 * seconds, 6.0)
     add_subtour_cuts(energy_only, m, threads, 0.3 * budget)
     outcome = run(m.lp, solver, max(1.0, budget - (time.perf_counter() - began)), threads, warm=False)
