@@ -13,6 +13,7 @@ from capreq.allocate._bounds import floor_parts, make_bounds
 from capreq.allocate._decompose import solve_strong
 from capreq.allocate._diagnose import binding_limit
 from capreq.allocate._exact import (
+    BuildTimeout,
     add_subtour_cuts,
     build_arc,
     build_estimate,
@@ -24,10 +25,12 @@ from capreq.allocate._exact import (
     note_build,
     set_start,
 )
+from capreq.allocate._feasibility import prove_or_bound, undecided
+from capreq.allocate._local import admissible, local_search, search_on
 from capreq.allocate._plans import Route, Schedule, over_energy, schedule
-from capreq.allocate._problem import TOL, AllocationProblem, AllocationResult, relative_gap
+from capreq.allocate._problem import AllocationProblem, AllocationResult, relative_gap
 from capreq.allocate._pulp import import_pulp
-from capreq.allocate._search import heuristic_plan, improve, solo_types
+from capreq.allocate._search import heuristic_plan, solo_types
 from capreq.allocate._solve_info import SolveInfo
 from capreq.allocate._solvers import SOLVERS, SolveOutcome, run
 from capreq.allocate._teams import Preprocessed, preprocess
@@ -39,6 +42,8 @@ DEFAULT_FORMULATION: Formulation = "strong"
 HEURISTIC_SHARE = 0.1  # of the time limit the greedy and annealing may use (small plans stop earlier)
 LOCAL_SHARE = 0.7  # one agent per task: the plan search runs until this share of the limit has passed
 TEAM_LOCAL_SHARE = 0.3  # synchronised teams: the exact side proves more there, so the search stops sooner
+SEARCH_ON_SHARE = 0.85  # without an exact model the plan search may run until this share of the limit
+DIAGNOSIS_SHARE = 0.05  # naming the binding limit of an infeasible problem may run this far past the limit
 
 
 def solve_allocation(
@@ -130,23 +135,38 @@ def solve_allocation(
     preprocess_seconds = time.perf_counter() - began
     info = SolveInfo(preprocess_seconds=preprocess_seconds, threads=threads)
     calibrate(info)
+    # the floor needs no plan: computed before the search, whose deadline then covers what follows it
+    floor_energy, floor_makespan = floor_parts(problem, pre)
+    floor_bound = problem.energy_weight * floor_energy + problem.time_weight * floor_makespan
+    info.floor_energy, info.floor_makespan, info.floor_bound = floor_energy, floor_makespan, floor_bound
+    proof = prove_or_bound(problem, pre, time_limit_s, threads, info)
+    if proof is not None:  # no plan exists: say why at once instead of searching for one
+        seconds = time.perf_counter() - began
+        return _empty(
+            problem,
+            SolverStatus.INFEASIBLE,
+            np.inf,
+            seconds,
+            proof,
+            formulation=formulation,
+            solver=solver,
+            info=info,
+        )
     budget = heuristic_seconds if heuristic_seconds is not None else HEURISTIC_SHARE * time_limit_s
     heur = heuristic_plan(problem, pre, seconds=budget, rng=np.random.default_rng(seed))
     if heur is None:  # tight batteries: keep drawing orders until the plan search's share is spent
         more = TEAM_LOCAL_SHARE * time_limit_s - (time.perf_counter() - began)
         heur = heuristic_plan(problem, pre, seconds=more, rng=np.random.default_rng([seed, 3]))
-    best = _admissible(problem, heur.routes, heur.plan) if heur is not None else None
+    best = admissible(problem, heur.routes, heur.plan) if heur is not None else None
     info.heuristic_objective = best[1].objective if best else None
     info.heuristic_seconds = time.perf_counter() - began - preprocess_seconds
     share = LOCAL_SHARE if solo_types(problem, pre) is not None else TEAM_LOCAL_SHARE
-    best = _local_search(problem, pre, best, began + share * time_limit_s, seed, info)
-    floor_energy, floor_makespan = floor_parts(problem, pre)
-    floor_bound = problem.energy_weight * floor_energy + problem.time_weight * floor_makespan
-    info.floor_energy, info.floor_makespan, info.floor_bound = floor_energy, floor_makespan, floor_bound
+    best = local_search(problem, pre, best, began + share * time_limit_s, seed, info)
     incumbent = best[1].objective if best else None
-    if not _fits(problem, pre, began, time_limit_s, info):
+    if not _fits(problem, pre, began, time_limit_s, info):  # no exact model: the search gets the time
+        best = search_on(problem, pre, best, began + SEARCH_ON_SHARE * time_limit_s, seed, info)
         outcome = SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), floor_bound, 0.0)
-        return _result(problem, solver, formulation, outcome, None, best, began, info)
+        return _result(problem, solver, formulation, outcome, None, best, began, info, time_limit_s)
     if formulation == "strong":
         swept = solve_strong(
             problem,
@@ -159,10 +179,11 @@ def solve_allocation(
             rng=np.random.default_rng([seed, 1]),
         )
         if swept is not None:
-            return _result(problem, solver, formulation, *swept, best, began, info)
-    if not _fits(problem, pre, began, time_limit_s, info):
+            return _result(problem, solver, formulation, *swept, best, began, info, time_limit_s)
+    if not _fits(problem, pre, began, time_limit_s, info):  # the sweep did not apply: as above
+        best = search_on(problem, pre, best, began + SEARCH_ON_SHARE * time_limit_s, seed, info)
         outcome = SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), float("nan"), 0.0)
-        return _result(problem, solver, formulation, outcome, None, best, began, info)
+        return _result(problem, solver, formulation, outcome, None, best, began, info, time_limit_s)
     agent_layer = formulation == "paper" and problem.energy_model == "agent"
     outcome, milp_plan = _solve_once(
         problem,
@@ -197,26 +218,7 @@ def solve_allocation(
             _left(began, time_limit_s),
             info,
         )
-    return _result(problem, solver, formulation, outcome, milp_plan, best, began, info)
-
-
-def _local_search(
-    problem: AllocationProblem,
-    pre: Preprocessed,
-    best: tuple[list[Route], Schedule] | None,
-    deadline: float,
-    seed: int,
-    info: SolveInfo,
-) -> tuple[list[Route], Schedule] | None:
-    """The heuristic plan improved by ruin and recreate (capreq.allocate._search), when it is better."""
-    began = time.perf_counter()
-    found = improve(problem, pre, best[0] if best else [], deadline, np.random.default_rng([seed, 2]))
-    found = _admissible(problem, *found) if found is not None else None
-    if found is not None and (best is None or found[1].objective < best[1].objective):
-        best = found
-    info.local_objective = best[1].objective if best else None
-    info.local_seconds = time.perf_counter() - began
-    return best
+    return _result(problem, solver, formulation, outcome, milp_plan, best, began, info, time_limit_s)
 
 
 def _fits(problem: AllocationProblem, pre: Preprocessed, began: float, limit: float, info: SolveInfo) -> bool:
@@ -233,22 +235,6 @@ def _fits(problem: AllocationProblem, pre: Preprocessed, began: float, limit: fl
 def _left(began: float, limit: float) -> float:
     """Seconds of the time limit still available (at least one)."""
     return max(1.0, limit - (time.perf_counter() - began))
-
-
-def _admissible(
-    problem: AllocationProblem, routes: list[Route], plan: Schedule
-) -> tuple[list[Route], Schedule] | None:
-    """The plan if it keeps a user deadline and the energy limits, else None."""
-    if problem.horizon_s is not None and plan.makespan > problem.horizon_s * (1 + TOL) + TOL:
-        return None
-    if problem.energy_model == "type":  # the greedy's per-type tally can run over: check the sum
-        totals = np.zeros(problem.n_types)
-        np.add.at(totals, plan.route_types, plan.agent_energy)
-        if np.any(totals > problem.energy_limit * (1 + TOL) + TOL):
-            return None
-    elif over_energy(problem, plan):
-        return None
-    return routes, plan
 
 
 def _solve_once(
@@ -275,7 +261,13 @@ def _solve_once(
             info.exact = "skipped: the arc model would take longer to build than the time left"
             return SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), float("nan"), 0.0), None
         building = time.perf_counter()
-        m = build_arc(problem, pre, make_bounds(problem, pre, incumbent, energy_lb), agent_layer)
+        try:  # the build may take half of the time left, however the machine's speed changes meanwhile
+            bounds = make_bounds(problem, pre, incumbent, energy_lb)
+            m = build_arc(problem, pre, bounds, agent_layer, building + 0.5 * left)
+        except BuildTimeout:
+            note_build(pre, time.perf_counter() - building, info)
+            info.exact = "stopped: the arc model took longer to build than half of the time left"
+            return SolveOutcome(SolverStatus.NO_SOLUTION, float("nan"), float("nan"), 0.0), None
         note_build(pre, time.perf_counter() - building, info)
         cuts = add_subtour_cuts(problem, m, threads, min(0.15 * seconds, 10.0))
         info.subtour_cuts, info.cut_rounds, info.root_lp_bound = cuts.added, cuts.rounds, cuts.root_lp_bound
@@ -305,6 +297,7 @@ def _result(
     heuristic: tuple | None,
     began: float,
     info: SolveInfo,
+    time_limit: float,
 ) -> AllocationResult:
     """Pick the better plan, name the status and the gap."""
     base: dict[str, Any] = {"formulation": formulation, "solver": solver, "info": info}
@@ -318,17 +311,14 @@ def _result(
         if outcome.state != SolverStatus.INFEASIBLE:
             outcome = dataclasses.replace(outcome, bound=_floor_or(outcome.bound, problem, info))
         if outcome.state == SolverStatus.INFEASIBLE:
-            return _empty(
-                problem, SolverStatus.INFEASIBLE, outcome.bound, seconds, binding_limit(problem), **base
-            )
+            info.feasibility = "infeasible"
+            message = binding_limit(problem, began + (1 + DIAGNOSIS_SHARE) * time_limit)
+            seconds = time.perf_counter() - began
+            return _empty(problem, SolverStatus.INFEASIBLE, outcome.bound, seconds, message, **base)
         return _empty(
-            problem,
-            SolverStatus.NO_SOLUTION,
-            outcome.bound,
-            seconds,
-            f"no plan found within the time limit (solver state {outcome.state})",
-            **base,
+            problem, SolverStatus.NO_SOLUTION, outcome.bound, seconds, undecided(outcome.state, info), **base
         )
+    info.feasibility = "feasible"
     # a tie goes to the heuristic: the solver then only confirmed (or restated) its plan
     (routes, plan), source = min(candidates, key=lambda c: (round(c[0][1].objective, 9), c[1] == "milp"))
     floor = _floor(problem, info)
@@ -362,7 +352,8 @@ def _floor(problem: AllocationProblem, info: SolveInfo) -> float:
     floor_energy = info.floor_energy if info.floor_energy is not None else 0.0
     floor_makespan = info.floor_makespan if info.floor_makespan is not None else 0.0
     energy = max(floor_energy, info.energy_lower_bound or 0.0)
-    return problem.energy_weight * energy + problem.time_weight * floor_makespan
+    floor = problem.energy_weight * energy + problem.time_weight * floor_makespan
+    return max(floor, info.assignment_bound or -np.inf)
 
 
 def _floor_or(bound: float, problem: AllocationProblem, info: SolveInfo) -> float:

@@ -9,13 +9,16 @@ import numpy as np
 
 from capreq.allocate._bounds import make_bounds
 from capreq.allocate._exact._arc import build_arc
-from capreq.allocate._exact._clock import build_estimate, note_build
+from capreq.allocate._exact._clock import BuildTimeout, build_estimate, note_build
 from capreq.allocate._exact._cuts import add_subtour_cuts
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._solve_info import SolveInfo
 from capreq.allocate._solvers import run
 from capreq.allocate._teams import Preprocessed
 from capreq.status import SolverStatus
+
+TRANSFER_SHARE = 0.25  # a build that took more than this share of the time given is not solved: PuLP
+# hands the model to the solver row by row again, which takes about as long as the build
 
 
 def energy_lower_bound(
@@ -36,8 +39,18 @@ def energy_lower_bound(
         info.energy_bound = "skipped: the model would take too long to build"
         return None
     energy_only = dataclasses.replace(problem, time_weight=0.0)
-    m = build_arc(energy_only, pre, make_bounds(energy_only, pre, None), agent_layer=False)
+    try:  # the build may take half of the time given, however the machine's speed changes meanwhile
+        m = build_arc(energy_only, pre, make_bounds(energy_only, pre, None), False, began + 0.5 * seconds)
+    except BuildTimeout:
+        note_build(pre, time.perf_counter() - began, info)  # a lower bound on the rate: later builds see it
+        info.energy_bound = "stopped: the model took longer to build than half of its time"
+        info.energy_bound_seconds = time.perf_counter() - began
+        return None
     note_build(pre, time.perf_counter() - began, info)
+    if time.perf_counter() - began > TRANSFER_SHARE * seconds:  # handing it to the solver costs a build
+        info.energy_bound = "stopped: no time left to hand the built model to the solver"
+        info.energy_bound_seconds = time.perf_counter() - began
+        return None
     budget = min(0.1 * seconds, 6.0)
     add_subtour_cuts(energy_only, m, threads, 0.3 * budget)
     outcome = run(m.lp, solver, max(1.0, budget - (time.perf_counter() - began)), threads, warm=False)
