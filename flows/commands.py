@@ -19,6 +19,9 @@ import typer
 from capreq.commands import SET_OPTION
 from capreq.environment import prefect_environment
 
+# Set once `capreq run` has printed its summary: the console script may then end the process at once.
+RUN_FINISHED = False
+
 
 def run_command(
     config: Path = typer.Argument(..., help="Experiment config (YAML), e.g. configs/paper_case_study.yaml."),
@@ -32,12 +35,11 @@ def run_command(
     prefect_environment(verbose)
     from capreq.config import parse_assignments
     from capreq.pipeline import resolve_run
-    from capreq.sim import check_simulation
     from flows.console import print_summary, run_with_progress
 
-    # The run is resolved once, here: a bad config, --set or stage name fails before Prefect starts.
+    # The run is resolved once, here: a bad config, --set or stage name fails before Prefect starts
+    # (and what the simulator cannot run, before the trials: run_with_progress).
     plan = resolve_run(config, from_stage, only, parse_assignments(set_))
-    check_simulation(plan.config, exp_dir=plan.experiment_dir)  # so does what the config shows (rc 2)
     try:
         summary = run_with_progress(plan, show_progress=not no_progress, verbose=verbose)
     except KeyboardInterrupt:  # before any stage started (while Prefect's server was starting)
@@ -48,6 +50,8 @@ def run_command(
         )
         raise typer.Exit(130) from None
     print_summary(summary)
+    global RUN_FINISHED
+    RUN_FINISHED = True
     if summary.interrupted:
         raise typer.Exit(130)
     if summary.error or any(record.status == "failed" for record in summary.records):

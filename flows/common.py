@@ -9,7 +9,6 @@ from typing import Any
 from capreq.config import ExperimentConfig
 from capreq.errors import DataError
 from capreq.pipeline import (
-    ARTIFACTS,
     StagePlan,
     StageRecord,
     artifact_path,
@@ -21,9 +20,10 @@ from capreq.pipeline import (
     stage_spec,
     stale_outputs,
 )
-from flows.logs import run_logger
+from flows.logs import listing, outcome_line, run_logger
 from tasks import stage_task
-from tasks.common import configured, report_progress
+from tasks.cache_keys import CacheCheck
+from tasks.common import cached_stage_task, configured, report_progress
 
 
 def check_inputs(config: ExperimentConfig, exp_dir: Path, stage: str) -> None:
@@ -36,20 +36,34 @@ def check_inputs(config: ExperimentConfig, exp_dir: Path, stage: str) -> None:
             )
 
 
-def run_stage(config: ExperimentConfig, exp_dir: Path, plan: StagePlan) -> tuple[StageRecord, dict]:
-    """Run (or fetch from cache) one stage; rerun it when an artifact it made is missing or changed."""
+def run_stage(
+    config: ExperimentConfig,
+    exp_dir: Path,
+    plan: StagePlan,
+    check: CacheCheck | None = None,
+    record_only: bool = False,
+) -> tuple[StageRecord, dict]:
+    """Run (or fetch from cache) one stage; rerun it when an artifact it made is missing or changed.
+
+    `check` is what `tasks.cache_keys.check_cache` found before the flow started: a hit is fetched
+    through a stand-in of the stage's task (the same key, so the same Cached task run), which
+    imports nothing of the stage's own code. `record_only` (the Prefect record of a run answered
+    from the cache, outside the experiment's lock) never runs or remakes the stage.
+    """
     stage = plan.stage
-    missing = missing_outputs(exp_dir, stage)
+    hit = check is not None and check.hit and check.key is not None
+    missing = [] if hit else missing_outputs(exp_dir, stage)
     force = plan.action == "force" or bool(missing)
     note = plan.reason if plan.action == "force" else _missing_note(stage, missing)
     report_progress(stage, 0, 0)
     logger = run_logger()
-    inputs = current_digests(exp_dir, stage_spec(stage).reads)
-    logger.info(f"{stage}: reads {_listing(inputs) or 'the config only'}")
+    inputs = check.inputs if check is not None else current_digests(exp_dir, stage_spec(stage).reads)
+    logger.info(f"{stage}: reads {listing(inputs) or 'the config only'}")
     started = time.perf_counter()
-    state = _call(config, exp_dir, stage, force, inputs)
+    key = check.key if hit and check is not None else None
+    state = _call(config, exp_dir, stage, force, inputs, key=key, fallback=not record_only)
     result = state.result()
-    if state.name == "Cached":
+    if state.name == "Cached" and not hit and not record_only:  # a hit was compared just before
         changed = stale_outputs(exp_dir, result["digests"])
         if changed:  # someone edited or replaced an artifact: make it again from its inputs
             note = f"changed {', '.join(changed)}"
@@ -60,20 +74,8 @@ def run_stage(config: ExperimentConfig, exp_dir: Path, plan: StagePlan) -> tuple
     if status == "ran" and not note:
         note = "config, inputs or code changed"
     record = StageRecord(stage, status, time.perf_counter() - started, main_artifact(exp_dir, stage), note)
-    why = f" ({note})" if note else " (config, inputs and code unchanged)"
-    logger.info(
-        f"{stage}: {status}{why} in {record.seconds:.1f} s; "
-        f"{'wrote' if status == 'ran' else 'kept'} {_listing(result.get('digests', {}))}"
-    )
+    logger.info(outcome_line(record, result.get("digests", {})))
     return record, result
-
-
-def _listing(digests: dict[str, str | None]) -> str:
-    """Artifacts as 'trials.parquet (3f2a9c1b), ...' with the first digits of their digests."""
-    return ", ".join(
-        ARTIFACTS.get(name, name) + (f" ({digest[:8]})" if digest else " (not on disk)")
-        for name, digest in digests.items()
-    )
 
 
 def _missing_note(stage: str, missing: list[str]) -> str:
@@ -92,13 +94,19 @@ def _call(
     force: bool,
     inputs: dict[str, str | None],
     remake: bool = False,
+    key: str | None = None,
+    fallback: bool = True,
 ) -> Any:
     """Call the stage's task with its input digests; returns its final Prefect state.
 
+    With `key` (a cache record found before the flow), the stage's stand-in task is called instead.
     A remake (the cached result's artifacts were changed on disk) is a second task run of the same
     stage; its name, `<stage>-remake`, tells the two apart in the UI's task graph.
     """
-    task = configured(stage_task(stage), exp_dir, force)
+    real = key is None or force or remake
+    task = configured(
+        stage_task(stage) if real else cached_stage_task(stage, key or "", fallback), exp_dir, force
+    )
     if remake:
         task = task.with_options(task_run_name=f"{stage}-remake")
     return task(config, str(exp_dir), inputs, return_state=True)

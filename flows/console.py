@@ -34,7 +34,9 @@ from capreq.pipeline import (
     fmt_number,
     interrupted,
 )
-from flows.local_server import LocalServer
+from flows.cached import nothing_to_run, run_from_cache
+from flows.server import ProjectServer
+from tasks.cache_keys import CacheCheck, check_cache
 
 STATUS_STYLE = {
     "ran": "green",
@@ -105,15 +107,38 @@ class StageProgress:
 def run_with_progress(plan: RunPlan, show_progress: bool = True, verbose: bool = False) -> RunSummary:
     """Run a resolved run's pipeline flow under the experiment's lock, with a live display; its summary.
 
-    A second run on the same experiment fails here (ExperimentBusyError, before Prefect starts). Ctrl-C
-    stops the workers and the server; the summary then says where the run stopped (`interrupted`).
+    A second run on the same experiment fails here (ExperimentBusyError, before Prefect starts). The
+    cache records are checked first: when nothing needs to run, the answer comes without Prefect
+    (flows.cached). Otherwise the project server is found or started (flows.server) while the flow's
+    imports load. Ctrl-C stops the workers (never the shared server); the summary then says where the
+    run stopped (`interrupted`).
     """
-    # The server starts now (the imports in _run overlap its start-up); it is stopped first on exit.
-    with experiment_lock(plan.experiment_dir), StopOnSignal(), LocalServer() as server:
-        return _run(plan, server, show_progress, verbose)
+    with experiment_lock(plan.experiment_dir), StopOnSignal():
+        checks = check_cache(plan.config, plan.experiment_dir, list(plan.stages))
+        if nothing_to_run(plan, checks):
+            return run_from_cache(plan, checks)
+        with ProjectServer() as server:
+            simulate = checks.get("simulate")
+            if _may_run(plan, "simulate") and not (simulate is not None and simulate.hit):
+                # The simulator (imported only when the trials may run) refuses a config it cannot run.
+                from capreq.sim import check_simulation
+
+                check_simulation(plan.config, exp_dir=plan.experiment_dir)
+            return _run(plan, checks, server, show_progress, verbose)
 
 
-def _run(plan: RunPlan, server: LocalServer, show_progress: bool, verbose: bool) -> RunSummary:
+def _may_run(plan: RunPlan, stage: str) -> bool:
+    """Whether the run plans the stage at all (not skipped)."""
+    return any(p.stage == stage and p.action != "skip" for p in plan.stages)
+
+
+def _run(
+    plan: RunPlan,
+    checks: dict[str, CacheCheck],
+    server: ProjectServer,
+    show_progress: bool,
+    verbose: bool,
+) -> RunSummary:
     """Import Prefect and the flows, wait for the server, run the pipeline; the run summary."""
     from flows.logs import quiet_console
     from flows.pipeline import planned_pipeline
@@ -131,7 +156,7 @@ def _run(plan: RunPlan, server: LocalServer, show_progress: bool, verbose: bool)
     error: BaseException | None = None
     try:
         with display:
-            planned_pipeline(summary)(plan)
+            planned_pipeline(summary, checks)(plan)
     except (Exception, KeyboardInterrupt) as exc:  # the summary names the stage; the error follows it
         error = exc
     finally:

@@ -13,6 +13,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from capreq.pipeline import ARTIFACTS, StageRecord
+
 RUN_LOGGERS = ("prefect.flow_runs", "prefect.task_runs")
 FORMAT = "%(asctime)s %(levelname)-7s %(run)s: %(message)s"
 
@@ -75,3 +77,18 @@ def run_logger() -> logging.Logger | logging.LoggerAdapter:
         return get_run_logger()
     except Exception:  # outside a run context Prefect raises MissingContextError
         return logging.getLogger("capreq.flows")
+
+
+def listing(digests: dict[str, str | None]) -> str:
+    """Artifacts as 'trials.parquet (3f2a9c1b), ...' with the first digits of their digests."""
+    return ", ".join(
+        ARTIFACTS.get(name, name) + (f" ({digest[:8]})" if digest else " (not on disk)")
+        for name, digest in digests.items()
+    )
+
+
+def outcome_line(record: StageRecord, digests: dict[str, str | None]) -> str:
+    """The log line of a stage's end: 'learn: ran (--only learn) in 1.2 s; wrote ...'."""
+    why = f" ({record.note})" if record.note else " (config, inputs and code unchanged)"
+    verb = "wrote" if record.status == "ran" else "kept"
+    return f"{record.stage}: {record.status}{why} in {record.seconds:.1f} s; {verb} {listing(digests)}"

@@ -29,6 +29,7 @@ from capreq.pipeline import (
 from flows.common import run_stage
 from flows.logs import run_log, run_logger
 from flows.publish import publish_stage
+from tasks.cache_keys import CacheCheck, check_cache
 
 FLOW_NAME = "capreq-pipeline"
 
@@ -67,7 +68,9 @@ def capreq_pipeline(
     return summary.rows()
 
 
-def planned_pipeline(summary: RunSummary) -> Flow[[RunPlan], RunSummary]:
+def planned_pipeline(
+    summary: RunSummary, checks: dict[str, CacheCheck] | None = None
+) -> Flow[[RunPlan], RunSummary]:
     """The pipeline flow of a run resolved before Prefect started (`capreq run`); it fills `summary`.
 
     Call the result with the `RunPlan`, holding the experiment's lock. The caller makes `summary`
@@ -75,33 +78,60 @@ def planned_pipeline(summary: RunSummary) -> Flow[[RunPlan], RunSummary]:
     ends: when a stage fails or Ctrl-C stops the run, the exception leaves the flow unchanged (Prefect
     marks the flow run Failed or Crashed, as for any flow) and `summary` holds every stage up to the
     one that stopped. That is also why the summary is not a parameter: Prefect would validate a copy
-    and send it to the API.
+    and send it to the API. `checks` is what `tasks.cache_keys.check_cache` found under the lock.
     """
 
     @flow(name=FLOW_NAME, flow_run_name=pipeline_run_name)
     def capreq_pipeline_planned(plan: RunPlan) -> RunSummary:
         """Run the stages of a resolved run (see planned_pipeline)."""
-        return run_plan(plan, summary)
+        return run_plan(plan, summary, checks)
 
     return capreq_pipeline_planned
 
 
-def run_plan(plan: RunPlan, summary: RunSummary) -> RunSummary:
+def recorded_pipeline(checks: dict[str, CacheCheck]) -> Flow[[RunPlan], None]:
+    """The pipeline flow of a run `capreq run` answered from the cache alone (flows.cached), to record it.
+
+    Each planned stage is its Cached task run (read from the record the check found), with the same
+    log lines and UI artifacts as any run; nothing runs or is written in the experiment folder.
+    """
+
+    @flow(name=FLOW_NAME, flow_run_name=pipeline_run_name)
+    def capreq_pipeline_cached(plan: RunPlan) -> None:
+        """Record the Cached stages of a run answered from the cache (see recorded_pipeline)."""
+        run_logger().info("every stage came from its cache: `capreq run` answered without Prefect")
+        for stage_plan in plan.stages:
+            if stage_plan.action == "skip":
+                continue
+            run_stage(
+                plan.config, plan.experiment_dir, stage_plan, checks[stage_plan.stage], record_only=True
+            )
+            publish_stage(plan.config.experiment, plan.experiment_dir, stage_plan.stage)
+
+    return capreq_pipeline_cached
+
+
+def run_plan(plan: RunPlan, summary: RunSummary, checks: dict[str, CacheCheck] | None = None) -> RunSummary:
     """The pipeline's body (inside a flow run, under the experiment's lock): run the planned stages into
-    `summary`, log to runs/<stamp>.log, write run_summary.json and keep it as runs/<stamp>.json."""
+    `summary`, log to runs/<stamp>.log, write run_summary.json and keep it as runs/<stamp>.json.
+
+    `checks` (`tasks.cache_keys.check_cache`, computed here when not given) names the stages that
+    come from their cache before anything runs."""
     exp_dir = plan.experiment_dir
+    if checks is None:
+        checks = check_cache(plan.config, exp_dir, list(plan.stages))
     summary.begin()
     with run_log(exp_dir / RUNS_DIR / f"{summary.stamp}.log") as log_path:
         summary.log = str(log_path)
         try:
-            _run_stages(plan, summary)
+            _run_stages(plan, summary, checks)
         finally:
             summary.finish(exp_dir)
             summary.write(exp_dir)
     return summary
 
 
-def _run_stages(plan: RunPlan, summary: RunSummary) -> None:
+def _run_stages(plan: RunPlan, summary: RunSummary, checks: dict[str, CacheCheck]) -> None:
     """Run the planned stages into `summary`; a failure or Ctrl-C is recorded against its stage."""
     exp_dir = plan.experiment_dir
     stage = ""
@@ -111,7 +141,9 @@ def _run_stages(plan: RunPlan, summary: RunSummary) -> None:
             if stage_plan.action == "skip":
                 summary.add(StageRecord(stage, "skipped", note=stage_plan.reason))
                 continue
-            record, result = run_stage(plan.config, exp_dir, stage_plan)
+            record, result = run_stage(plan.config, exp_dir, stage_plan, checks.get(stage))
+            if record.status == "ran":  # what follows reads what this stage just wrote
+                checks = {}
             summary.add(record)
             if record.status == "ran" and result.get("runner"):
                 summary.runner = result["runner"]

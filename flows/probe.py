@@ -1,19 +1,19 @@
-"""`python -m flows.probe`: the smallest flow (one task) on a temporary server, as `capreq run` starts one.
+"""`python -m flows.probe`: the smallest flow (one task) on the project server, as `capreq run` uses it.
 
 `capreq bench pipeline` times this process beside the pipeline's runs: Prefect's fixed cost on this
-machine (imports, server start-up, one flow run, shutdown).
+machine (imports, one flow run, shutdown; the server's start when none is running).
 """
 
 from __future__ import annotations
 
 from capreq.environment import prefect_environment
-from flows.local_server import LocalServer
+from flows.server import ProjectServer
 
 
 def main() -> None:
-    """Start the server, import Prefect meanwhile, run a one-task flow once."""
+    """Find or start the server, import Prefect meanwhile, run a one-task flow once."""
     prefect_environment()
-    with LocalServer() as server:
+    with ProjectServer() as server:
         from prefect import flow, task
 
         @task

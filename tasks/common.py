@@ -18,6 +18,7 @@ from capreq.artifacts import CACHE_DIR
 from capreq.config import ExperimentConfig
 from capreq.io import file_digest
 from capreq.pipeline import stage_key_parts
+from tasks import stage_task
 
 ProgressHook = Callable[[str, int, int], None]  # (stage, done, total)
 _progress_hooks: list[ProgressHook] = []
@@ -54,6 +55,24 @@ def stage_policy(stage: str) -> CachePolicy:
     The whole config is excluded from INPUTS, so changing the learning weights leaves the trials' key alone.
     """
     return StageConfigKey(stage=stage) + (INPUTS - "config") + TASK_SOURCE
+
+
+def cached_stage_task(stage: str, key: str, fallback: bool = True) -> Task[..., dict[str, Any]]:
+    """A stand-in of a stage's task that Prefect answers from the cache record `key` (a Cached run).
+
+    `key` is the stage task's own key (`tasks.cache_keys.stage_cache_key`), so the task run reads the
+    record the real task wrote, without importing the stage's module or the library code it calls.
+    Should the record be gone by the time Prefect looks, the stand-in runs the real stage (which
+    stores its result under that same key), or, with `fallback=False`, fails.
+    """
+
+    def run_stage_code(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> dict[str, Any]:
+        if not fallback:
+            raise RuntimeError(f"the cache record {key} of stage {stage!r} is gone")
+        return stage_task(stage).fn(config, exp_dir, inputs)
+
+    run_stage_code.__qualname__ = f"{stage}_from_cache"
+    return Task(fn=run_stage_code, name=stage, cache_key_fn=lambda *_: key, persist_result=True)
 
 
 def configured(task: Task[P, R], exp_dir: str | Path, force: bool = False) -> Task[P, R]:

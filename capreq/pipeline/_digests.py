@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import importlib.machinery
 import importlib.util
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
@@ -104,10 +105,27 @@ def code_digest(modules: Sequence[str]) -> str:
     return digest.hexdigest()
 
 
+def _find_spec(name: str) -> importlib.machinery.ModuleSpec | None:
+    """A module's spec found package by package on the file system, importing none of them.
+
+    `importlib.util.find_spec("a.b.c")` imports `a.b` first: for `capreq.experiment._plans` that is
+    the whole experiment package (the simulator, the solvers), which a cached stage never needs.
+    """
+    top, *rest = name.split(".")
+    spec = importlib.util.find_spec(top)
+    for part in rest:
+        if spec is None or not spec.submodule_search_locations:
+            return None
+        spec = importlib.machinery.PathFinder.find_spec(
+            f"{spec.name}.{part}", list(spec.submodule_search_locations)
+        )
+    return spec
+
+
 def _module_sources(name: str) -> list[Path]:
     """The .py files of a module or package, found without importing it; [] when it does not exist."""
     try:
-        spec = importlib.util.find_spec(name)
+        spec = _find_spec(name)
     except (ImportError, ValueError):
         return []
     if spec is None or spec.origin is None:
