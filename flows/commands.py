@@ -16,7 +16,7 @@ from pathlib import Path
 
 import typer
 
-from capreq.commands import SET_OPTION
+from capreq.commands import SET_OPTION, CommandGroup
 from capreq.environment import prefect_environment
 
 # Set once `capreq run` has printed its summary: the console script may then end the process at once.
@@ -94,9 +94,64 @@ def serve_command(
     serve_all(configs, data_root, limit)
 
 
+server_app = typer.Typer(
+    cls=CommandGroup,
+    help="The project's Prefect server, which `capreq run` starts and later runs share.",
+    no_args_is_help=True,
+)
+
+
+@server_app.command("status")
+def server_status_command() -> None:
+    """Say whether the project's Prefect server runs, where, and when it stops by itself."""
+    prefect_environment()
+    from flows.server import prefect_home, server_status
+
+    if os.environ.get("PREFECT_API_URL"):
+        url = os.environ["PREFECT_API_URL"]
+        typer.echo(f"PREFECT_API_URL is set: capreq runs use {url} and start nothing")
+    status, state = server_status()
+    if state is None:
+        typer.echo(f"stopped (PREFECT_HOME {prefect_home()}); the next `capreq run` starts it")
+        return
+    typer.echo(
+        f"{status}: {state.url} (pid {state.pid}, PREFECT_HOME {state.home}); "
+        f"stops after {state.idle_minutes:g} min without a run"
+    )
+
+
+@server_app.command("start")
+def server_start_command() -> None:
+    """Start the project's Prefect server in the background (the first `capreq run` does it anyway)."""
+    prefect_environment()
+    from flows.server import ProjectServer
+
+    with ProjectServer() as server:
+        server.wait_ready()
+        state = server.state
+        assert state is not None
+        typer.echo(f"running: {state.url} (pid {state.pid}); stops after {state.idle_minutes:g} min idle")
+
+
+@server_app.command("stop")
+def server_stop_command(
+    timeout: float = typer.Option(60.0, help="Seconds to wait for the runs still using it."),
+) -> None:
+    """Stop the project's Prefect server once no run uses it (runs in progress finish first)."""
+    prefect_environment()
+    from flows.server import stop_server
+
+    state = stop_server(timeout_s=timeout)
+    if state is None:
+        typer.echo("no server was running")
+    else:
+        typer.echo(f"stopped the server at {state.url} (pid {state.pid})")
+
+
 # What the Prefect layer adds to the command line (read by capreq.commands.register).
 COMMANDS: dict[str, Callable[..., None]] = {
     "run": run_command,
     "ui": ui_command,
     "serve": serve_command,
 }
+GROUPS: dict[str, typer.Typer] = {"server": server_app}
