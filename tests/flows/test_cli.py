@@ -100,7 +100,7 @@ def test_results_show_learned_matrices_and_the_executed_plan(tmp_path: Path) -> 
 
 
 @pytest.mark.integration
-def test_capreq_run_end_to_end_with_its_own_temporary_server(tmp_path: Path) -> None:
+def test_capreq_run_end_to_end_starts_the_project_server(tmp_path: Path, project_home: Path) -> None:
 
     config = tmp_path / "tiny.yaml"
     config.write_text(yaml.safe_dump(raw_config(data_dir="data")))
@@ -122,7 +122,7 @@ def test_capreq_run_end_to_end_with_its_own_temporary_server(tmp_path: Path) -> 
             if line.count("│") > 2
         ), stage
     assert "learned A (capability x agent type) and b (capability x task)" in out
-    assert (tmp_path / ".prefect").is_dir()  # PREFECT_HOME defaults to the working directory
+    assert (project_home / "capreq-server.json").is_file()  # PREFECT_HOME defaults to the working dir
     assert (tmp_path / "data" / "tiny" / "recordings" / "model.rrd").is_file()
 
 

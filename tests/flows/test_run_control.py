@@ -26,6 +26,7 @@ from capreq.pipeline import (
     resolve_run,
 )
 from flows.cli import app
+from flows.server import answers, read_state
 from flows.console import print_summary
 from tests.helpers import raw_config
 
@@ -34,7 +35,9 @@ BIN = Path(sys.executable).parent
 
 @pytest.mark.integration
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_ctrl_c_stops_workers_and_server_keeps_trials_and_a_second_run_is_refused(tmp_path: Path) -> None:
+def test_ctrl_c_stops_workers_not_the_server_keeps_trials_and_a_second_run_is_refused(
+    tmp_path: Path, project_home: Path
+) -> None:
     raw = raw_config(data_dir="scratch")
     raw["sim"].update(trials=60, workers=2, region_m=6.0)  # long enough to be stopped mid-sweep
     (tmp_path / "tiny.yaml").write_text(yaml.safe_dump(raw))
@@ -57,8 +60,10 @@ def test_ctrl_c_stops_workers_and_server_keeps_trials_and_a_second_run_is_refuse
             assert run.poll() is None, run.communicate()
             assert time.monotonic() < deadline, "simulate never started"
             time.sleep(0.2)
-        spawned = child_processes(run.pid)  # the pool workers (this group) and the server (its own session)
-        assert len(spawned) >= 3
+        server = read_state(project_home)  # started by this run, in a session of its own
+        assert server is not None
+        spawned = [pid for pid in child_processes(run.pid) if pid != server.pid]  # the pool workers
+        assert len(spawned) >= 2
 
         second = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
         assert second.returncode == 2
@@ -73,7 +78,8 @@ def test_ctrl_c_stops_workers_and_server_keeps_trials_and_a_second_run_is_refuse
     assert run.returncode == 130, out + err
     assert "Traceback" not in out + err
     assert "interrupted during simulate" in out and "run the same command to resume" in out
-    assert not [pid for pid in spawned if process_running(pid)]  # workers and the server are gone
+    assert not [pid for pid in spawned if process_running(pid)]  # the workers are gone
+    assert process_running(server.pid) and answers(server.url)  # the shared server is not
     kept = len(list(rows.rglob("*.json")))
     summary = json.loads((tmp_path / "scratch" / "tiny" / "run_summary.json").read_text())
     assert [(r["stage"], r["status"]) for r in summary["stages"]][-1] == ("simulate", "interrupted")
