@@ -26,8 +26,8 @@ from capreq.pipeline import (
     resolve_run,
 )
 from flows.cli import app
-from flows.server import answers, read_state
 from flows.console import print_summary
+from flows.server import answers, read_state
 from tests.helpers import raw_config
 
 BIN = Path(sys.executable).parent

@@ -98,7 +98,7 @@ def test_concurrent_starts_share_one_server_a_stop_waits_for_its_runs_and_idle_s
 ) -> None:
     env = _env(CAPREQ_SERVER_IDLE_MINUTES="0.05")  # 3 s without a run
     starts = [
-        subprocess.Popen([CAPREQ, "server", "start"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, text=True)
+        subprocess.Popen([CAPREQ, "server", "start"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, text=1)
         for _ in "ab"
     ]
     outputs = [proc.communicate(timeout=600)[0] for proc in starts]
