@@ -61,6 +61,7 @@ class ServerState:
     idle_minutes: float
     started: float
     ready: bool = False
+    ready_at: float = 0.0  # time.time() when it first answered: ready_at - started is its start-up
 
 
 def prefect_home() -> Path:
@@ -304,7 +305,7 @@ class _IdleWatch:
             if self.server.started and not marked:
                 state = read_state(self.home)  # written by the run that started this process
                 if state is not None and state.pid == os.getpid():
-                    state.ready = True
+                    state.ready, state.ready_at = True, time.time()
                     write_state(self.home, state)
                     marked = True
             if marked and self._idle_for(idle_since) is None:

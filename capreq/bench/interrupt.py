@@ -3,12 +3,14 @@
 Each repeat starts `capreq run` on a small experiment (`capreq.config.example_config`, 100 trials per team,
 two sweep workers) in its own process group, waits until trials are being written, sends SIGINT to the
 group as a terminal's Ctrl-C does, and measures the seconds until the run has exited and until every
-process it had started (the pool workers, the temporary Prefect server) is gone. The target is 5 s;
+process it had started (the pool workers; not the shared project Prefect server, which stays up and is
+stopped afterwards) is gone. The target is 5 s;
 the result reports the median against it as a ratio.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import statistics
@@ -59,17 +61,23 @@ def _one(folder: Path) -> dict[str, Any]:
             _, err = run.communicate()
             raise CapreqError(f"the run ended before it could be stopped: {err[-1500:]!r}")
         time.sleep(0.1)
-    spawned = child_processes(run.pid)
+    # The project Prefect server this run started is shared and outlives it by design (flows/server.py).
+    state = folder / ".prefect" / "capreq-server.json"
+    server = json.loads(state.read_text())["pid"] if state.exists() else None
+    spawned = [pid for pid in child_processes(run.pid) if pid != server]
     started = time.perf_counter()
     os.killpg(run.pid, signal.SIGINT)
     code = run.wait(timeout=120)
     exited = time.perf_counter() - started
     while any(process_running(pid) for pid in spawned) and time.perf_counter() - started < 60:
         time.sleep(0.05)
+    all_stopped = time.perf_counter() - started
+    capreq = str(Path(sys.executable).parent / "capreq")
+    subprocess.run([capreq, "server", "stop"], cwd=folder, env=env, capture_output=True, timeout=120)
     return {
         "exit_code": code,
         "exit_s": exited,
-        "all_stopped_s": time.perf_counter() - started,
+        "all_stopped_s": all_stopped,
         "processes": len(spawned),
         "trials_kept": finished_trials(rows),
     }

@@ -1,10 +1,14 @@
-"""`capreq bench pipeline`: cold pipeline run vs warm reruns from cache, each a fresh `capreq run` process.
+"""`capreq bench pipeline`: reruns from cache against the library call, each a fresh process.
 
-Wall times include everything a user waits for: Python and Prefect imports, Prefect's temporary server,
-the flow, shutdown. The cold run (empty data dir) is the baseline the warm reruns are compared with; a
-trivial one-task flow (`python -m flows.probe`) measures Prefect's fixed cost on this machine in the same
-run. The benchmark only starts and times processes, so it imports no Prefect: the runs, the probe and
-the server the "server running" runs talk to (`python -m flows.local_server`) are processes of their own.
+Wall times include everything a user waits for: Python and Prefect imports, the project server when
+it has to start, the flow, shutdown. The headline is the rerun ratio: a warm `capreq run CONFIG
+--only learn` against `capreq casestudy CONFIG` (the same stages without Prefect, on the same cached
+experiment), medians of alternated fresh processes with the server up; and the same ratio for the
+first run of a session (the server stopped before it, so its start-up counts). In the same run it
+says where a rerun's time goes: the server's start-up (from its state file), the imports
+(`python -X importtime` of one rerun, by top-level package) and the flow (the run summary's own
+clock). The runs use a Prefect home of their own beside `out`, so the benchmark neither stops nor
+fills the project's server; it imports no Prefect itself.
 """
 
 from __future__ import annotations
@@ -12,13 +16,13 @@ from __future__ import annotations
 import json
 import os
 import platform
+import re
 import shutil
 import statistics
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -30,13 +34,16 @@ from capreq.bench._record import write_result
 from capreq.config import load_config
 from capreq.errors import CapreqError
 
-TARGET_WARM_ONLY_LEARN_S = 15.0
-PROBE = [sys.executable, "-m", "flows.probe"]  # a one-task flow on a temporary server
-SERVER = [sys.executable, "-m", "flows.local_server"]  # a temporary server until its stdin closes
+TARGET_RERUN_RATIO = 2.0  # warm --only learn / casestudy, server up
+TARGET_FIRST_RUN_RATIO = 3.0  # the same with the server's start-up
+CLI = [sys.executable, "-m", "flows.cli"]
+PROBE = [sys.executable, "-m", "flows.probe"]  # a one-task flow on the project server
+SERVER_STATE = "capreq-server.json"  # flows.server's state file in PREFECT_HOME
+IMPORT_LINE = re.compile(r"import time:\s+(\d+) \|\s+(\d+) \|(\s*)(\S+)")
 
 
-def _timed(args: list[str], env: dict[str, str]) -> float:
-    """Wall seconds of one subprocess; CapreqError with its output when it fails."""
+def _timed(args: list[str], env: dict[str, str]) -> tuple[float, str]:
+    """Wall seconds of one subprocess and its stderr; CapreqError with its output when it fails."""
     started = time.perf_counter()
     proc = subprocess.run(args, env=env, capture_output=True, text=True)
     seconds = time.perf_counter() - started
@@ -44,96 +51,105 @@ def _timed(args: list[str], env: dict[str, str]) -> float:
         raise CapreqError(
             f"{' '.join(args[2:])} failed ({proc.returncode}):\n{proc.stdout[-1500:]}\n{proc.stderr[-1500:]}"
         )
-    return seconds
+    return seconds, proc.stderr
 
 
-def _run(config: Path, data_dir: Path, env: dict[str, str], *flags: str) -> dict[str, Any]:
-    """One `capreq run` in a fresh process: its wall time and the flow's own stage summary."""
-    args = [
-        sys.executable,
-        "-m",
-        "flows.cli",
-        "run",
-        str(config),
-        "--no-progress",
-        "--set",
-        f"data_dir={data_dir}",
-        *flags,
-    ]
-    wall = _timed(args, env)
-    experiment = load_config(config).experiment
-    summary = json.loads((data_dir / experiment / SUMMARY_FILE).read_text())
-    return {
-        "wall_s": wall,
-        "flow_s": summary["total_s"],
-        "stages": {r["stage"]: [r["status"], round(r["seconds"], 3)] for r in summary["stages"]},
-    }
+class _Runs:
+    """Starts `capreq run` and `capreq casestudy` processes on one config and data dir."""
+
+    def __init__(self, config: Path, data_dir: Path, env: dict[str, str]) -> None:
+        self.config, self.data_dir, self.env = config, data_dir, env
+        self.experiment_dir = data_dir / load_config(config).experiment
+
+    def run(self, *flags: str, python: tuple[str, ...] = ()) -> dict[str, Any]:
+        """One `capreq run` in a fresh process: its wall time and the flow's own stage summary."""
+        args = [sys.executable, *python, *CLI[1:], "run", str(self.config), "--no-progress"]
+        wall, stderr = _timed([*args, "--set", f"data_dir={self.data_dir}", *flags], self.env)
+        summary = json.loads((self.experiment_dir / SUMMARY_FILE).read_text())
+        return {
+            "wall_s": wall,
+            "flow_s": summary["total_s"],
+            "stages": {r["stage"]: [r["status"], round(r["seconds"], 3)] for r in summary["stages"]},
+            "stderr": stderr if python else "",
+        }
+
+    def casestudy(self) -> dict[str, Any]:
+        """One `capreq casestudy` (the library call) in a fresh process on the same cached experiment."""
+        args = [*CLI, "casestudy", str(self.config), "--set", f"data_dir={self.data_dir}"]
+        return {"wall_s": _timed(args, self.env)[0]}
+
+    def server(self, command: str) -> None:
+        """`capreq server start|stop` on the bench's Prefect home."""
+        _timed([*CLI, "server", command], self.env)
 
 
-@contextmanager
-def _running_server(env: dict[str, str]) -> Iterator[dict[str, str]]:
-    """A temporary Prefect server for the block, in its own process; yields `env` pointed at it.
-
-    The process prints the API's URL once the server answers and stops it when its stdin closes.
-    """
-    server = subprocess.Popen(SERVER, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-    assert server.stdin is not None and server.stdout is not None
-    try:
-        api_url = server.stdout.readline().strip()
-        if not api_url:
-            raise CapreqError(f"the temporary Prefect server did not start ({server.wait()})")
-        yield {**env, "PREFECT_API_URL": api_url}
-    finally:
-        server.stdin.close()
-        try:
-            server.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            server.kill()
-            server.wait()
-
-
-def run_pipeline_bench(config: Path, out: Path, repeats: int = 2) -> dict[str, Any]:
+def run_pipeline_bench(config: Path, out: Path, repeats: int = 3) -> dict[str, Any]:
     """Measure, print the table, write `out` (JSON)."""
     load_at_start = [round(x, 2) for x in os.getloadavg()]
     data_dir = (out.parent / "pipeline_data").resolve()
+    home = (out.parent / "pipeline_prefect").resolve()  # its own server and history
     shutil.rmtree(data_dir, ignore_errors=True)
-    env = {**os.environ, "PREFECT_LOGGING_LEVEL": "ERROR"}
+    shutil.rmtree(home, ignore_errors=True)
+    env = {k: v for k, v in os.environ.items() if k != "PREFECT_API_URL"}
+    env.update(PREFECT_HOME=str(home), PREFECT_LOGGING_LEVEL="ERROR")
     console = Console()
-    console.print(f"cold run of {config} into {data_dir} ...")
-    runs: dict[str, list[dict[str, Any]]] = {"cold run": [_run(config, data_dir, env)]}
-    kinds = {
-        "warm --only learn": ("--only", "learn"),
-        "warm, all cached": (),
-        "warm --from learn": ("--from", "learn"),
-    }
-    for name, flags in kinds.items():
-        console.print(f"{name} x{repeats} ...")
-        runs[name] = [_run(config, data_dir, env, *flags) for _ in range(repeats)]
-    console.print(f"warm --only learn against a running server x{repeats} ...")
-    with _running_server(env) as served:
-        runs["warm --only learn, server running"] = [
-            _run(config, data_dir, served, "--only", "learn") for _ in range(repeats)
-        ]
-    probe = [_timed(PROBE, env) for _ in range(repeats)]
-    result = _result(config, runs, probe)
+    runs = _Runs(config, data_dir, env)
+    measured: dict[str, list[dict[str, Any]]] = {}
+    try:
+        console.print(f"cold run of {config} into {data_dir} (starts the server) ...")
+        measured["cold run"] = [runs.run()]
+        console.print(f"warm, all cached x{repeats}; warm --from learn ...")
+        measured["warm, all cached"] = [runs.run() for _ in range(repeats)]
+        measured["warm --from learn"] = [runs.run("--from", "learn")]
+        runs.server("stop")
+        console.print("first --only learn of a session (server stopped) ...")
+        measured["first --only learn (server start)"] = [runs.run("--only", "learn")]
+        state = json.loads((home / SERVER_STATE).read_text())
+        server_start_s = state["ready_at"] - state["started"]
+        console.print(f"casestudy and warm --only learn, alternated x{repeats} ...")
+        measured["casestudy (no Prefect)"], measured["warm --only learn"] = [], []
+        for _ in range(repeats):
+            measured["casestudy (no Prefect)"].append(runs.casestudy())
+            measured["warm --only learn"].append(runs.run("--only", "learn"))
+        console.print("one warm --only learn under python -X importtime ...")
+        traced = runs.run("--only", "learn", python=("-X", "importtime"))
+        probe = [_timed(PROBE, env)[0] for _ in range(repeats)]
+    finally:
+        runs.server("stop")
+    result = _result(config, measured, probe, server_start_s, _imports(traced.pop("stderr")))
     result["machine"]["load_average_at_start"] = load_at_start
     write_result(result, out)
     console.print(_table(result))
+    console.print(_ratios(result), markup=False, highlight=False)
     machine = result["machine"]
     console.print(
         f"wrote {out}; machine: {machine['cpus']} cores, load average {load_at_start} at start, "
-        f"{machine['load_average_at_end']} at end (a busy machine makes absolute times noisy)"
+        f"{machine['load_average_at_end']} at end (times are a record only at load < 1.5)"
     )
     return result
 
 
+def _imports(stderr: str) -> dict[str, Any]:
+    """`-X importtime` output: total seconds and the top-level packages that take most of it."""
+    per_package: Counter[str] = Counter()
+    total_us = 0
+    for line in stderr.splitlines():
+        match = IMPORT_LINE.match(line)
+        if match:
+            self_us = int(match.group(1))
+            total_us += self_us
+            per_package[match.group(4).split(".")[0]] += self_us
+    top = {name: round(us / 1e6, 3) for name, us in per_package.most_common(10)}
+    return {"total_s": round(total_us / 1e6, 3), "by_package_s": top}
+
+
 # Stages each kind of run is expected to run (the rest come from cache or are skipped).
-EXPECTED_RAN = {
+EXPECTED_RAN: dict[str, set[str] | None] = {
     "cold run": None,
-    "warm --only learn": {"learn"},
     "warm, all cached": set(),
     "warm --from learn": {"learn", "allocate", "execute", "visualize"},
-    "warm --only learn, server running": {"learn"},
+    "first --only learn (server start)": {"learn"},
+    "warm --only learn": {"learn"},
 }
 
 
@@ -142,46 +158,60 @@ def _unexpected(name: str, rs: list[dict[str, Any]]) -> str:
     expected = EXPECTED_RAN.get(name)
     if expected is None:
         return ""
-    counts: dict[str, int] = {}
-    for run in rs:
-        for stage, (status, _) in run["stages"].items():
-            if status == "ran" and stage not in expected:
-                counts[stage] = counts.get(stage, 0) + 1
+    counts: Counter[str] = Counter(
+        stage
+        for run in rs
+        for stage, (status, _) in run.get("stages", {}).items()
+        if status == "ran" and stage not in expected
+    )
     return ", ".join(f"{stage} x{n}" for stage, n in counts.items())
 
 
-def _result(config: Path, runs: dict[str, list[dict[str, Any]]], probe: list[float]) -> dict[str, Any]:
-    """The JSON document: median wall per kind, its ratio to the cold run, every raw run."""
-    cold = runs["cold run"][0]["wall_s"]
+def _result(
+    config: Path,
+    runs: dict[str, list[dict[str, Any]]],
+    probe: list[float],
+    server_start_s: float,
+    imports: dict[str, Any],
+) -> dict[str, Any]:
+    """The JSON document: median wall per kind, the rerun ratios, the shares, every raw run."""
     rows = [
         {
             "run": name,
             "wall_s": statistics.median(r["wall_s"] for r in rs),
-            "flow_s": statistics.median(r["flow_s"] for r in rs),
+            "flow_s": statistics.median(r["flow_s"] for r in rs) if "flow_s" in rs[0] else None,
             "n": len(rs),
             "unexpected_reruns": _unexpected(name, rs),
         }
         for name, rs in runs.items()
     ]
     rows.append(
-        {
-            "run": "prefect floor (1-task flow)",
-            "wall_s": statistics.median(probe),
-            "flow_s": None,
-            "n": len(probe),
-            "unexpected_reruns": "",
-        }
+        {"run": "prefect floor (1-task flow)", "wall_s": statistics.median(probe), "flow_s": None}
+        | {"n": len(probe), "unexpected_reruns": ""}
     )
-    for row in rows:
-        row["vs_cold"] = row["wall_s"] / cold
-    warm = next(r for r in rows if r["run"] == "warm --only learn")["wall_s"]
+    wall = {row["run"]: row["wall_s"] for row in rows}
+    library = wall["casestudy (no Prefect)"]
+    warm, first = wall["warm --only learn"], wall["first --only learn (server start)"]
+    flow = next(row["flow_s"] for row in rows if row["run"] == "warm --only learn")
     return {
         "config": str(config),
         "rows": rows,
+        "rerun_ratio": warm / library,
+        "first_run_ratio": first / library,
+        "target_rerun_ratio": TARGET_RERUN_RATIO,
+        "target_first_run_ratio": TARGET_FIRST_RUN_RATIO,
+        "meets_targets": warm / library <= TARGET_RERUN_RATIO and first / library <= TARGET_FIRST_RUN_RATIO,
+        "shares": {
+            "server_start_s": server_start_s,
+            "server_start_of_first_run": server_start_s / first,
+            "imports_s": imports["total_s"],
+            "imports_of_warm_run": imports["total_s"] / warm,
+            "flow_s": flow,
+            "flow_of_warm_run": flow / warm,
+        },
+        "imports_by_package_s": imports["by_package_s"],
         "runs": runs,
         "probe_s": probe,
-        "target_warm_only_learn_s": TARGET_WARM_ONLY_LEARN_S,
-        "warm_only_learn_meets_target": warm <= TARGET_WARM_ONLY_LEARN_S,
         "machine": {
             "cpus": os.cpu_count(),
             "load_average_at_end": [round(x, 2) for x in os.getloadavg()],
@@ -190,18 +220,34 @@ def _result(config: Path, runs: dict[str, list[dict[str, Any]]], probe: list[flo
     }
 
 
+def _ratios(result: dict[str, Any]) -> str:
+    """The lines under the table: the two ratios against their targets, and the shares."""
+    shares = result["shares"]
+    packages = ", ".join(f"{name} {s:.2f}" for name, s in list(result["imports_by_package_s"].items())[:6])
+    return (
+        f"rerun ratio (warm --only learn / casestudy): {result['rerun_ratio']:.2f}x "
+        f"(target <= {result['target_rerun_ratio']:g}x); first run of a session: "
+        f"{result['first_run_ratio']:.2f}x (target <= {result['target_first_run_ratio']:g}x)\n"
+        f"server start {shares['server_start_s']:.1f} s ({shares['server_start_of_first_run']:.0%} of the "
+        f"first run); imports {shares['imports_s']:.1f} s under -X importtime "
+        f"({shares['imports_of_warm_run']:.0%} of a warm run: {packages}); "
+        f"flow {shares['flow_s']:.1f} s ({shares['flow_of_warm_run']:.0%})"
+    )
+
+
 def _table(result: dict[str, Any]) -> Table:
     """The rows as a rich table."""
     table = Table(title=f"capreq bench pipeline: {result['config']}", title_justify="left")
-    for column in ("run", "wall s (median)", "in flow s", "vs cold run", "n", "unexpected reruns"):
+    for column in ("run", "wall s (median)", "in flow s", "vs casestudy", "n", "unexpected reruns"):
         table.add_column(column, justify="left" if column in ("run", "unexpected reruns") else "right")
+    library = next(row["wall_s"] for row in result["rows"] if row["run"] == "casestudy (no Prefect)")
     for row in result["rows"]:
         flow_s = "" if row["flow_s"] is None else f"{row['flow_s']:.1f}"
         table.add_row(
             row["run"],
             f"{row['wall_s']:.1f}",
             flow_s,
-            f"{row['vs_cold']:.2f}x",
+            f"{row['wall_s'] / library:.2f}x",
             str(row["n"]),
             row["unexpected_reruns"],
         )

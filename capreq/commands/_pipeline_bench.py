@@ -1,8 +1,8 @@
 """Benchmarks of the Prefect pipeline: `capreq bench pipeline` and `capreq bench interrupt`.
 
-Both start `capreq run` (and, for the pipeline bench, a one-task flow and a temporary server) as
-processes of their own and time them, so neither imports Prefect: they are the library's benches
-(capreq/bench/pipeline.py, capreq/bench/interrupt.py) of what flows/ runs.
+Both start `capreq run` (and, for the pipeline bench, `capreq casestudy`, a one-task flow and
+`capreq server`) as processes of their own and time them, so neither imports Prefect: they are the
+library's benches (capreq/bench/pipeline.py, capreq/bench/interrupt.py) of what flows/ runs.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ DEFAULT_CONFIG = Path("configs/paper_case_study.yaml")
 def bench_pipeline_command(
     config: Path = typer.Option(DEFAULT_CONFIG, help="Config to benchmark (the case study)."),
     out: Path = typer.Option(Path("data/bench/pipeline.json"), help="Where to write the numbers."),
-    repeats: int = typer.Option(2, min=1, help="Warm reruns of each kind (median is reported)."),
+    repeats: int = typer.Option(3, min=1, help="Reruns of each kind, alternated with the library call."),
 ) -> None:
-    """Cold pipeline run, then warm reruns from cache (`--only learn`, all cached), each a fresh process."""
+    """Reruns from cache against `capreq casestudy` (the rerun ratio), and where their time goes."""
     prefect_environment()  # the runs' environment: PREFECT_HOME here, offline
     from capreq.bench.pipeline import run_pipeline_bench
 

@@ -97,10 +97,8 @@ def test_concurrent_starts_share_one_server_a_stop_waits_for_its_runs_and_idle_s
     tmp_path: Path, project_home: Path
 ) -> None:
     env = _env(CAPREQ_SERVER_IDLE_MINUTES="0.05")  # 3 s without a run
-    starts = [
-        subprocess.Popen([CAPREQ, "server", "start"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, text=1)
-        for _ in "ab"
-    ]
+    start = [CAPREQ, "server", "start"]
+    starts = [subprocess.Popen(start, cwd=tmp_path, env=env, stdout=subprocess.PIPE, text=True) for _ in "ab"]
     outputs = [proc.communicate(timeout=600)[0] for proc in starts]
     assert all(proc.returncode == 0 for proc in starts), outputs
     state = read_state(project_home)
