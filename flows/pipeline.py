@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 from prefect import Flow, flow
+from pydantic_core import to_jsonable_python
 
 from capreq.artifacts import RUNS_DIR
 from capreq.config import ExperimentConfig
@@ -45,6 +46,24 @@ def pipeline_run_name() -> str:
     config = params.get("config")
     name = getattr(config, "experiment", None) or (config or {}).get("experiment", "capreq")
     return run_name(str(name), params.get("from_stage"), params.get("only"), params.get("overrides"))
+
+
+class _PlannedFlow(Flow[[RunPlan], Any]):
+    """A flow called with a `RunPlan`: its parameter made JSON for the API by pydantic.
+
+    Prefect's own `serialize_parameters` imports FastAPI for its encoder, which costs a rerun a good
+    part of a second; for a pydantic model both give the same JSON.
+    """
+
+    def serialize_parameters(self, parameters: dict[str, Any]) -> dict[str, Any]:
+        """The parameters as JSON-ready values (a placeholder for one pydantic cannot encode)."""
+        serialized: dict[str, Any] = {}
+        for key, value in parameters.items():
+            try:
+                serialized[key] = to_jsonable_python(value)
+            except Exception:  # as Prefect does: the run goes on, the API shows the type
+                serialized[key] = f"<{type(value).__name__}>"
+        return serialized
 
 
 @flow(name=FLOW_NAME, flow_run_name=pipeline_run_name)
@@ -81,12 +100,11 @@ def planned_pipeline(
     and send it to the API. `checks` is what `tasks.cache_keys.check_cache` found under the lock.
     """
 
-    @flow(name=FLOW_NAME, flow_run_name=pipeline_run_name)
     def capreq_pipeline_planned(plan: RunPlan) -> RunSummary:
         """Run the stages of a resolved run (see planned_pipeline)."""
         return run_plan(plan, summary, checks)
 
-    return capreq_pipeline_planned
+    return _PlannedFlow(capreq_pipeline_planned, name=FLOW_NAME, flow_run_name=pipeline_run_name)
 
 
 def recorded_pipeline(checks: dict[str, CacheCheck]) -> Flow[[RunPlan], None]:
@@ -96,7 +114,6 @@ def recorded_pipeline(checks: dict[str, CacheCheck]) -> Flow[[RunPlan], None]:
     log lines and UI artifacts as any run; nothing runs or is written in the experiment folder.
     """
 
-    @flow(name=FLOW_NAME, flow_run_name=pipeline_run_name)
     def capreq_pipeline_cached(plan: RunPlan) -> None:
         """Record the Cached stages of a run answered from the cache (see recorded_pipeline)."""
         run_logger().info("every stage came from its cache: `capreq run` answered without Prefect")
@@ -108,7 +125,7 @@ def recorded_pipeline(checks: dict[str, CacheCheck]) -> Flow[[RunPlan], None]:
             )
             publish_stage(plan.config.experiment, plan.experiment_dir, stage_plan.stage)
 
-    return capreq_pipeline_cached
+    return _PlannedFlow(capreq_pipeline_cached, name=FLOW_NAME, flow_run_name=pipeline_run_name)
 
 
 def run_plan(plan: RunPlan, summary: RunSummary, checks: dict[str, CacheCheck] | None = None) -> RunSummary:
