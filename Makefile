@@ -15,7 +15,7 @@ export PREFECT_LOGGING_LEVEL ?= WARNING
 export RERUN_ANALYTICS := 0
 export MPLBACKEND := Agg
 
-.PHONY: run test lint format bench bench-full ui picture clean mutation
+.PHONY: run test lint format bench bench-full ui picture clean mutation server-status server-stop
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -75,5 +75,14 @@ picture: $(STAMP)
 	$(BIN)/capreq figures data/paper_case_study --config $(CONFIG)
 	cp data/paper_case_study/report/plan_map.png docs/img/plan_map.png
 
+# The project's Prefect server (started by the first `capreq run`, stopped after 30 idle minutes).
+server-status: $(STAMP)
+	$(BIN)/capreq server status
+
+server-stop: $(STAMP)
+	$(BIN)/capreq server stop
+
+# The server goes first: its database is in .prefect.
 clean:
+	if test -x $(BIN)/capreq; then $(BIN)/capreq server stop; fi
 	rm -rf $(VENV) .prefect .pytest_cache .mypy_cache

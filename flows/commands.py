@@ -36,10 +36,14 @@ def run_command(
     from capreq.config import parse_assignments
     from capreq.pipeline import resolve_run
     from flows.console import print_summary, run_with_progress
+    from flows.server import start_in_background
 
     # The run is resolved once, here: a bad config, --set or stage name fails before Prefect starts
     # (and what the simulator cannot run, before the trials: run_with_progress).
     plan = resolve_run(config, from_stage, only, parse_assignments(set_))
+    # The server (if none runs) starts now, so its start-up overlaps the cache check and the imports;
+    # a run with nothing to run needs it too, to be recorded.
+    start_in_background()
     try:
         summary = run_with_progress(plan, show_progress=not no_progress, verbose=verbose)
     except KeyboardInterrupt:  # before any stage started (while Prefect's server was starting)

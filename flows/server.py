@@ -196,6 +196,36 @@ def _replace(home: Path, state: ServerState | None) -> ServerState:
     return new
 
 
+def _start_lock(home: Path) -> Path:
+    """The start lock's path (PREFECT_HOME made if needed)."""
+    home.mkdir(parents=True, exist_ok=True)
+    return home / LOCK_FILE
+
+
+def _find_or_start(home: Path) -> tuple[ServerState, bool]:
+    """The server that runs (or is starting), else a new one; whether it is new. Hold the start lock."""
+    state = read_state(home)
+    usable = state is not None and process_alive(state.pid)
+    if usable and state is not None and state.ready and not _answers_soon(state.url):
+        usable = False  # up but deaf (crashed inside, or hung): replaced
+    if usable and state is not None:
+        return state, False
+    return _replace(home, state), True
+
+
+def start_in_background() -> None:
+    """Start the project server now if none runs, without waiting for it (nothing with PREFECT_API_URL).
+
+    `capreq run` calls it first thing, so the server's start-up overlaps reading the config and the
+    cache; the run then finds it as any later run does.
+    """
+    if os.environ.get("PREFECT_API_URL"):
+        return
+    home = prefect_home()
+    with _flocked(_start_lock(home), fcntl.LOCK_EX):
+        _find_or_start(home)
+
+
 class ProjectServer:
     """Context manager of a run: the project server's URL in PREFECT_API_URL, held in use for the block.
 
@@ -218,16 +248,8 @@ class ProjectServer:
         """Use (or start) the project server and point this process's Prefect at it."""
         if os.environ.get("PREFECT_API_URL"):
             return self
-        self.home.mkdir(parents=True, exist_ok=True)
-        with _flocked(self.home / LOCK_FILE, fcntl.LOCK_EX):
-            state = read_state(self.home)
-            usable = state is not None and process_alive(state.pid)
-            if usable and state is not None and state.ready and not _answers_soon(state.url):
-                usable = False  # up but deaf (crashed inside, or hung): replaced below
-            if not usable:
-                state = _replace(self.home, state)
-                self.started = True
-            assert state is not None
+        with _flocked(_start_lock(self.home), fcntl.LOCK_EX):
+            state, self.started = _find_or_start(self.home)
             self._lease = (self.home / LEASE_FILE).open("ab")
             fcntl.flock(self._lease, fcntl.LOCK_SH)  # in use: the server will not stop under this run
         self.state = state
