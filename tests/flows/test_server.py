@@ -26,7 +26,6 @@ from flows.server import (
     server_status,
     stop_server,
 )
-from tests.flows.conftest import stop_project_server
 from tests.helpers import raw_config
 
 CAPREQ = str(Path(sys.executable).parent / "capreq")
@@ -96,7 +95,7 @@ def test_runs_share_one_server_which_survives_ctrl_c_and_a_dead_one_is_replaced(
 def test_concurrent_starts_share_one_server_a_stop_waits_for_its_runs_and_idle_stops_it(
     tmp_path: Path, project_home: Path
 ) -> None:
-    env = _env(CAPREQ_SERVER_IDLE_MINUTES="0.05")  # 3 s without a run
+    env = _env(CAPREQ_SERVER_IDLE_MINUTES="10")
     start = [CAPREQ, "server", "start"]
     starts = [subprocess.Popen(start, cwd=tmp_path, env=env, stdout=subprocess.PIPE, text=True) for _ in "ab"]
     outputs = [proc.communicate(timeout=600)[0] for proc in starts]
@@ -109,11 +108,21 @@ def test_concurrent_starts_share_one_server_a_stop_waits_for_its_runs_and_idle_s
         with pytest.raises(CapreqError, match="still in use by a run"):
             stop_server(project_home, timeout_s=5)
         assert answers(state.url)
-    deadline = time.monotonic() + 120  # the run is gone: the stop asked for (or the idle period) ends it
-    while process_alive(state.pid):
-        assert time.monotonic() < deadline, "the server did not stop once idle"
-        time.sleep(0.2)
+    _gone(state.pid)  # the run is gone: the stop asked for ends it
     assert not (project_home / STATE_FILE).exists() and server_status(project_home)[0] == "stopped"
     with pytest.raises(urllib.error.URLError):
         urllib.request.urlopen(f"{state.url}/health", timeout=2)
-    stop_project_server(project_home)
+
+    _capreq(tmp_path, "server", "start", CAPREQ_SERVER_IDLE_MINUTES="0.1")  # 6 s without a run
+    idle = read_state(project_home)
+    assert idle is not None and idle.idle_minutes == 0.1
+    _gone(idle.pid)  # by itself
+    assert server_status(project_home)[0] == "stopped"
+
+
+def _gone(pid: int, timeout_s: float = 120) -> None:
+    """Wait until the process has exited."""
+    deadline = time.monotonic() + timeout_s
+    while process_alive(pid):
+        assert time.monotonic() < deadline, f"pid {pid} still runs"
+        time.sleep(0.2)
