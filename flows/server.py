@@ -41,6 +41,7 @@ from typing import IO, Any
 from capreq.environment import prefect_environment
 from capreq.errors import CapreqError
 from capreq.io import write_json
+from capreq.pipeline import interrupted
 
 HOST = "127.0.0.1"
 IDLE_ENV = "CAPREQ_SERVER_IDLE_MINUTES"
@@ -279,8 +280,6 @@ class ProjectServer:
         """Send what Prefect still queues, then release the server (it keeps running)."""
         if self.state is None:
             return
-        from capreq.pipeline import interrupted
-
         flush_prefect(timeout_s=1.0 if interrupted() else 5.0)
         if os.environ.get("PREFECT_API_URL") == self.state.url:
             del os.environ["PREFECT_API_URL"]
