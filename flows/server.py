@@ -329,6 +329,7 @@ class _IdleWatch:
                     state.ready, state.ready_at = True, time.time()
                     write_state(self.home, state)
                     marked = True
+                    idle_since = time.monotonic()  # idle from when it could first be used
             if marked and self._idle_for(idle_since) is None:
                 idle_since = time.monotonic()
             if marked and self._should_stop(idle_since):
