@@ -1,0 +1,40 @@
+"""The pipeline bench's arithmetic: import times by package, the rerun ratios and the shares."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from capreq.bench.pipeline import _imports, _ratios, _result, _unexpected
+
+
+def test_import_times_are_summed_by_top_level_package() -> None:
+    stderr = (
+        "import time: self [us] | cumulative | imported package\n"
+        "import time:   1000000 |    1000000 |     prefect.settings\n"
+        "import time:   2000000 |    3000000 |   prefect\n"
+        "import time:    500000 |     500000 | scipy.optimize\n"
+        "some other line\n"
+    )
+    found = _imports(stderr)
+    assert found == {"total_s": 3.5, "by_package_s": {"prefect": 3.0, "scipy": 0.5}}
+
+
+def test_the_ratios_are_against_the_library_call_and_the_shares_of_the_runs_own_times() -> None:
+    def run(wall: float, flow: float, **stages: str) -> dict:
+        return {"wall_s": wall, "flow_s": flow, "stages": {s: [status, 0.1] for s, status in stages.items()}}
+
+    runs = {
+        "cold run": [run(80, 70)],
+        "first --only learn (server start)": [run(6.0, 1.0, learn="ran")],
+        "casestudy (no Prefect)": [{"wall_s": 2.0}, {"wall_s": 2.2}, {"wall_s": 1.8}],
+        "warm --only learn": [run(3.5, 1.0, learn="ran"), run(4.5, 1.2, learn="ran", simulate="ran")],
+    }
+    result = _result(Path("c.yaml"), runs, [3.0], 3.0, {"total_s": 2.0, "by_package_s": {"prefect": 1.5}})
+    assert result["rerun_ratio"] == 4.0 / 2.0 and result["first_run_ratio"] == 3.0
+    assert result["meets_targets"]  # 2.0 <= 2 and 3.0 <= 3
+    assert (
+        result["shares"]["server_start_of_first_run"] == 0.5
+        and result["shares"]["imports_of_warm_run"] == 0.5
+    )
+    assert _unexpected("warm --only learn", runs["warm --only learn"]) == "simulate x1"
+    assert "rerun ratio (warm --only learn / casestudy): 2.00x" in _ratios(result)
