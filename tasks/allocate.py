@@ -13,13 +13,15 @@ from capreq.allocate import (
 from capreq.config import ExperimentConfig
 from capreq.experiment import experiment_inputs, plan_with_policy
 from capreq.io import write_json, write_parquet
-from capreq.pipeline import artifact_path, stage_outputs
+from capreq.pipeline import artifact_path, require_fresh, stage_outputs
 from tasks.common import log, stage_policy
 
 
 @task(name="allocate", cache_policy=stage_policy("allocate"), persist_result=True)
 def allocate(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]) -> dict[str, Any]:
     """Plan teams, routes and a schedule with the learned model; write the plan, routes and report."""
+    # `--only allocate` after new trials or labels: plan with no model older than what it came from
+    require_fresh(exp_dir, ["model"])
     # allocation.teams: the team policy, with the labels and bootstrap refits it needs
     model, labels, bootstrap = experiment_inputs(config, exp_dir)
     problem, result, _ = plan_with_policy(config, model, labels=labels, bootstrap=bootstrap)
