@@ -3,8 +3,8 @@
 Without this, SIGINT reaches the sweep's pool workers too; a worker catches it as a job's exception and
 takes the next job, and the pool's shutdown waits for every queued trial. Here the first SIGINT (or
 SIGTERM) kills the direct children that share this process's group (the pool workers, a local Dask
-cluster; the temporary Prefect server has its own session and is stopped by `LocalServer` after its
-last logs), then raises KeyboardInterrupt in the main thread. Forked workers inherit the handler and
+cluster; the project's Prefect server has its own session, outlives the run and is never signalled),
+then raises KeyboardInterrupt in the main thread. Forked workers inherit the handler and
 exit quietly, so no worker prints a traceback. A second signal exits at once.
 """
 
