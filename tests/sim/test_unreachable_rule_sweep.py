@@ -11,7 +11,6 @@ from capreq.config import example_config
 from capreq.sim import run_sweep
 from capreq.trials import label_trials, sample_teams
 
-
 CURTAIL_BUG = pytest.mark.xfail(
     strict=True,
     raises=(AssertionError, TypeError),
