@@ -4,6 +4,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+BENCH_STAMP := $(VENV)/.installed-bench
 CONFIG ?= configs/paper_case_study.yaml
 
 # Everything Prefect, rerun and Dask need to stay local and offline.
@@ -23,12 +24,18 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+# The suite and the full benchmarks also need the routing peers (OR-Tools, PyVRP): the [bench] extra.
+$(BENCH_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
+	touch $(BENCH_STAMP)
+
 # The case study end to end: trials, labels, A and b, the plan, its execution, recordings, figures.
 run: $(STAMP)
 	$(BIN)/capreq run $(CONFIG)
 
-# The lint (ruff and mypy), then the whole suite; CI runs exactly this.
-test: lint
+# The lint (ruff and mypy), then the whole suite with the [bench] extra (the peer test needs it);
+# CI runs exactly this. -ra (pyproject's addopts) names every skipped test and its reason.
+test: lint $(BENCH_STAMP)
 	$(BIN)/python -m pytest -q
 
 lint: $(STAMP)
@@ -50,8 +57,8 @@ bench: $(STAMP)
 	$(BIN)/capreq bench allocate --seeds 1 --sizes 5 --time-limit 5 --out $(SMOKE)/allocate.json
 
 # Every benchmark as recorded, each printing its table and writing data/bench/<name>.json
-# (docs/benchmarks.md; about an hour on a quiet 2-core machine; the peers need `pip install -e '.[bench]'`).
-bench-full: $(STAMP)
+# (docs/benchmarks.md; about an hour on a quiet 2-core machine; the peers are the [bench] extra).
+bench-full: $(BENCH_STAMP)
 	$(BIN)/capreq bench learn
 	$(BIN)/capreq bench sim
 	$(BIN)/capreq bench allocate --sizes 10,20,50 --seeds 1 --time-limit 30 --formulations strong --peers ortools,pyvrp --peer-sizes 20,50
@@ -59,11 +66,13 @@ bench-full: $(STAMP)
 	$(BIN)/capreq bench active --cases 0-7 --seeds 1 --max-per-task 250
 	$(BIN)/capreq bench uncertainty
 
-# Mutation testing of the checker, labels, the reduction, execution and the stage keys, one module at
-# a time (CPU-heavy: tens of minutes); kill rates to data/bench/mutation.json (docs/development.md).
+# Mutation testing of every module that decides a result (tests/mutation.py MODULES), one module at
+# a time (CPU-heavy: hours for all of them; `make mutation MUTATE="labels rules"` runs some); kill
+# rates and survivors to data/bench/mutation.json (docs/development.md).
+MUTATE ?=
 mutation: $(STAMP)
 	rm -rf mutants
-	$(BIN)/python -m tests.mutation
+	$(BIN)/python -m tests.mutation $(MUTATE)
 
 # The Prefect UI on this project's runs (.prefect/), offline, at http://127.0.0.1:4200.
 ui: $(STAMP)

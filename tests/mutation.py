@@ -25,14 +25,33 @@ REPO = Path(__file__).resolve().parents[1]
 MUTANTS = REPO / "mutants"
 REPORT = REPO / "data" / "bench" / "mutation.json"
 EQUIVALENT = Path(__file__).with_name("mutation_equivalent.json")
-# name -> source file; mutant names are the dotted module path plus the function.
+# name -> source file or package folder; mutant names are the dotted module path plus the function.
+# Every module that decides a result: what the labels, the learner, the plan and the caches say.
 MODULES = {
     "checker": "capreq/allocate/_plans/_check.py",
+    "decode": "capreq/allocate/_plans/_decode.py",
+    "policy": "capreq/allocate/_policy.py",
+    "teams": "capreq/allocate/_teams.py",
+    "bounds": "capreq/allocate/_bounds",
     "labels": "capreq/trials/_labels.py",
+    "rules": "capreq/trials/_rules.py",
+    "sequential": "capreq/trials/_sequential.py",
+    "import": "capreq/trials/_import.py",
+    "learner": "capreq/learn/_learner.py",
     "reduce": "capreq/learn/_reduce.py",
+    "negatives": "capreq/learn/negatives",
+    "pattern": "capreq/learn/_pattern.py",
+    "pattern_search": "capreq/learn/_pattern_search.py",
+    "active": "capreq/learn/_active.py",
+    "bootstrap": "capreq/learn/_bootstrap.py",
     "execute": "capreq/experiment/_execute.py",
     "stages": "capreq/pipeline/_stages.py",
     "digests": "capreq/pipeline/_digests.py",
+    "plan": "capreq/pipeline/_plan.py",
+    "export": "capreq/export",
+    "sweep": "capreq/sim/_sweep.py",
+    "rounds": "capreq/sim/_rounds.py",  # the sweep's resume: which stored trials it reuses
+    "seeds": "capreq/sim/_worker.py",  # trial_seed and the per-trial run
 }
 # mutmut's last lines list each mutant it ran with an emoji for its verdict.
 VERDICTS = {"🎉": "killed", "⏰": "timeout", "🙁": "survived", "🫥": "no tests", "🤔": "suspicious"}
@@ -50,8 +69,8 @@ def run_module(source: str, children: int) -> dict[str, str]:
 
 
 def pattern_of(source: str) -> str:
-    """The mutant-name pattern of a source file (its dotted module path)."""
-    return source.removesuffix(".py").replace("/", ".") + ".*"
+    """The mutant-name pattern of a source file or package folder (its dotted module path)."""
+    return source.removesuffix(".py").rstrip("/").replace("/", ".") + ".*"
 
 
 def verdicts(output: str, source: str) -> dict[str, str]:
@@ -118,10 +137,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--report", action="store_true", help="only rewrite the report from mutation.json")
     parser.add_argument("--log", type=Path, help="read the verdicts from a saved mutmut output instead")
     parser.add_argument("--children", type=int, default=2, help="mutants tested at once (default 2)")
+    parser.add_argument("--list", action="store_true", help="print the modules and their sources, run nothing")
     args = parser.parse_args(argv)
     unknown = sorted(set(args.modules) - set(MODULES))
     if unknown:
         parser.error(f"unknown module(s) {', '.join(unknown)}; known: {', '.join(MODULES)}")
+    if args.list:
+        for name, source in MODULES.items():
+            print(f"{name:15} {source}")
+        return 0
     new: dict[str, dict[str, str]] = {}
     for name in args.modules or MODULES:
         if args.log:
@@ -130,13 +154,16 @@ def main(argv: list[str] | None = None) -> int:
             print(f"== {name}: {MODULES[name]}", flush=True)
             new[name] = run_module(MODULES[name], args.children)
     result = write_report({name: found for name, found in new.items() if found})
-    print(f"{'module':10} {'mutants':>8} {'killed':>7} {'survived':>9} {'equiv.':>7} {'kill rate':>10}")
+    print(
+        f"{'module':15} {'date':10} {'mutants':>8} {'killed':>7} {'survived':>9} {'equiv.':>7} "
+        f"{'kill rate':>10} {'w/o equiv.':>11}"
+    )
     for name, row in result["modules"].items():
-        rate = row.get("kill_rate")
-        shown = "-" if rate is None else f"{100 * rate:.1f} %"
+        rates = [row.get("kill_rate"), row.get("kill_rate_without_equivalent")]
+        shown = ["-" if rate is None else f"{100 * rate:.1f} %" for rate in rates]
         print(
-            f"{name:10} {row['mutants']:>8} {row['killed'] + row['timeout']:>7} {row['survived']:>9} "
-            f"{row['equivalent']:>7} {shown:>10}"
+            f"{name:15} {row.get('date', 'pending'):10} {row['mutants']:>8} {row['killed'] + row['timeout']:>7} "
+            f"{row['survived']:>9} {row['equivalent']:>7} {shown[0]:>10} {shown[1]:>11}"
         )
     print(f"wrote {REPORT.relative_to(REPO)}")
     return 0
