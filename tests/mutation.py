@@ -58,11 +58,19 @@ VERDICTS = {"🎉": "killed", "⏰": "timeout", "🙁": "survived", "🫥": "no 
 RESULT_LINE = re.compile(r"^(\S+) (capreq\.\S+__mutmut_\d+)$")
 
 
-def run_module(source: str, children: int) -> dict[str, str]:
-    """Run mutmut on one source file's mutants, echoing its output; mutant name -> verdict."""
+def run_module(source: str, children: int, names: list[str] | None = None) -> dict[str, str]:
+    """Run mutmut on one source's mutants (or only `names`), echoing its output; mutant name -> verdict."""
     env = {**os.environ, "DO_NOT_TRACK": "1", "RERUN_ANALYTICS": "0", "MPLBACKEND": "Agg"}
     env.pop("PYTHONPATH", None)  # mutmut puts mutants/ first; the source tree must not shadow it
-    command = [sys.executable, "-m", "mutmut", "run", "--max-children", str(children), pattern_of(source)]
+    command = [
+        sys.executable,
+        "-m",
+        "mutmut",
+        "run",
+        "--max-children",
+        str(children),
+        *(names or [pattern_of(source)]),
+    ]
     done = subprocess.run(command, cwd=REPO, env=env, check=False, capture_output=True, text=True)
     sys.stdout.write(done.stdout[-2000:])
     return verdicts(done.stdout, source)
@@ -137,7 +145,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--report", action="store_true", help="only rewrite the report from mutation.json")
     parser.add_argument("--log", type=Path, help="read the verdicts from a saved mutmut output instead")
     parser.add_argument("--children", type=int, default=2, help="mutants tested at once (default 2)")
-    parser.add_argument("--list", action="store_true", help="print the modules and their sources, run nothing")
+    parser.add_argument(
+        "--list", action="store_true", help="print the modules and their sources, run nothing"
+    )
+    parser.add_argument(
+        "--survivors",
+        action="store_true",
+        help="re-judge only each module's unexplained survivors in the report (after writing their tests)",
+    )
     args = parser.parse_args(argv)
     unknown = sorted(set(args.modules) - set(MODULES))
     if unknown:
@@ -147,9 +162,16 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name:15} {source}")
         return 0
     new: dict[str, dict[str, str]] = {}
+    old = json.loads(REPORT.read_text())["modules"] if REPORT.exists() else {}
     for name in args.modules or MODULES:
         if args.log:
             new[name] = verdicts(args.log.read_text(), MODULES[name])
+        elif args.survivors:
+            before = old.get(name, {})
+            if before.get("unexplained_survivors"):
+                print(f"== {name}: {len(before['unexplained_survivors'])} survivors", flush=True)
+                again = run_module(MODULES[name], args.children, before["unexplained_survivors"])
+                new[name] = {**before["verdicts"], **again}
         elif not args.report:
             print(f"== {name}: {MODULES[name]}", flush=True)
             new[name] = run_module(MODULES[name], args.children)
@@ -161,8 +183,9 @@ def main(argv: list[str] | None = None) -> int:
     for name, row in result["modules"].items():
         rates = [row.get("kill_rate"), row.get("kill_rate_without_equivalent")]
         shown = ["-" if rate is None else f"{100 * rate:.1f} %" for rate in rates]
+        killed = row["killed"] + row["timeout"]
         print(
-            f"{name:15} {row.get('date', 'pending'):10} {row['mutants']:>8} {row['killed'] + row['timeout']:>7} "
+            f"{name:15} {row.get('date', 'pending'):10} {row['mutants']:>8} {killed:>7} "
             f"{row['survived']:>9} {row['equivalent']:>7} {shown[0]:>10} {shown[1]:>11}"
         )
     print(f"wrote {REPORT.relative_to(REPO)}")
