@@ -55,6 +55,11 @@ MODULES = {
 }
 # mutmut's last lines list each mutant it ran with an emoji for its verdict.
 VERDICTS = {"🎉": "killed", "⏰": "timeout", "🙁": "survived", "🫥": "no tests", "🤔": "suspicious"}
+# mutmut's exit codes in mutants/<file>.meta (mutmut.stats.status_by_exit_code); a crash or a kill
+# at the CPU-time limit is the tests noticing, as a timeout is.
+EXIT_CODES = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped"}
+EXIT_CODES |= {36: "timeout", -24: "timeout", 24: "timeout", 152: "timeout", 255: "timeout", -11: "timeout"}
+EXIT_CODES |= {-9: "timeout", 37: "caught by type check", None: "not checked"}
 RESULT_LINE = re.compile(r"^(\S+) (capreq\.\S+__mutmut_\d+)$")
 
 
@@ -89,6 +94,18 @@ def verdicts(output: str, source: str) -> dict[str, str]:
         match = RESULT_LINE.match(line.strip())
         if match and match.group(2).startswith(prefix):
             found[match.group(2)] = VERDICTS.get(match.group(1), "other")
+    return found
+
+
+def meta_verdicts(source: str) -> dict[str, str]:
+    """The verdicts mutmut stored in mutants/ for one source file or folder (also of a stopped run)."""
+    path = MUTANTS / source
+    metas = sorted(path.rglob("*.py.meta")) if path.is_dir() else [path.with_name(path.name + ".meta")]
+    found = {}
+    for meta in metas:
+        if meta.exists():
+            for name, code in json.loads(meta.read_text())["exit_code_by_key"].items():
+                found[name] = EXIT_CODES.get(code, "suspicious")
     return found
 
 
@@ -144,6 +161,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("modules", nargs="*", help=f"some of {', '.join(MODULES)} (default: all)")
     parser.add_argument("--report", action="store_true", help="only rewrite the report from mutation.json")
     parser.add_argument("--log", type=Path, help="read the verdicts from a saved mutmut output instead")
+    parser.add_argument(
+        "--from-mutants",
+        action="store_true",
+        help="read the verdicts mutmut stored in mutants/ (a stopped run's too) instead of running",
+    )
     parser.add_argument("--children", type=int, default=2, help="mutants tested at once (default 2)")
     parser.add_argument(
         "--list", action="store_true", help="print the modules and their sources, run nothing"
@@ -166,6 +188,10 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.modules or MODULES:
         if args.log:
             new[name] = verdicts(args.log.read_text(), MODULES[name])
+        elif args.from_mutants:
+            found = meta_verdicts(MODULES[name])
+            if any(v in ("killed", "timeout", "survived") for v in found.values()):
+                new[name] = found
         elif args.survivors:
             before = old.get(name, {})
             if before.get("unexplained_survivors"):

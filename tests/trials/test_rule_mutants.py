@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
 import pytest
 
-from capreq.trials import success_lower_bound
+from capreq.config import example_config
+from capreq.errors import ConfigError
+from capreq.trials import StoppingRule, operating_characteristic, required_successes, success_lower_bound
 
 RULES = ["k_of_n", "wilson", "clopper_pearson"]
 
@@ -22,3 +25,77 @@ def test_a_team_without_trials_has_bound_zero_without_a_warning(rule: str) -> No
             bounds = success_lower_bound(k, n, rule, 0.9)
         assert bounds.dtype == float and np.all(bounds[::2] == 0.0)
         assert np.all(bounds[1::2] > 0) and np.all(bounds[1::2] <= 0.6)
+
+
+@pytest.mark.parametrize(
+    ("fields", "match"),
+    [
+        ({"mode": "wald"}, "labeling.sequential: unknown mode 'wald'"),
+        ({"max_trials": 0}, r"sim.trials: must be >= 1, got 0"),
+        ({"p0": 0.0}, "sprt_p0 < sprt_p1"),
+        ({"p1": 1.0}, "sprt_p0 < sprt_p1"),
+        ({"p0": 0.7, "p1": 0.7}, "sprt_p0 < sprt_p1"),
+        ({"alpha": 0.0}, r"labeling.sprt_alpha: must be in \(0, 0.5\), got 0.0"),
+        ({"alpha": 0.5}, "labeling.sprt_alpha"),
+        ({"beta": 0.0}, r"labeling.sprt_beta: must be in \(0, 0.5\), got 0.0"),
+        ({"beta": 0.5}, "labeling.sprt_beta"),
+    ],
+)
+def test_each_bad_stopping_rule_field_is_named(fields: dict, match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        StoppingRule(**{"mode": "sprt", "max_trials": 10, "required": 0, **fields})
+
+
+def test_the_edges_of_the_valid_stopping_rules() -> None:
+    StoppingRule("sprt", 1, 0, p0=0.01, p1=0.99, alpha=0.49, beta=0.01)
+    StoppingRule("curtail", 1, 1, p0=0.9, p1=0.1, alpha=0.7)  # sprt's fields matter to sprt only
+    StoppingRule("none", 1, 1, alpha=0.0, beta=0.9)
+
+
+def test_from_config_takes_each_sprt_field_from_its_own_key() -> None:
+    config = example_config(
+        sim={"trials": 7},
+        labeling={"sequential": "sprt", "sprt_p0": 0.3, "sprt_p1": 0.8, "sprt_alpha": 0.05, "sprt_beta": 0.2},
+    )
+    rule = StoppingRule.from_config(config)
+    assert (rule.mode, rule.max_trials, rule.required) == ("sprt", 7, 6)  # ceil(0.8 * 7)
+    assert (rule.p0, rule.p1, rule.alpha, rule.beta) == (0.3, 0.8, 0.05, 0.2)
+    wilson = example_config(sim={"trials": 7}, labeling={"rule": "wilson", "sequential": "sprt"})
+    with pytest.raises(ConfigError, match=r"labeling.sequential: sprt .* rule 'wilson'"):
+        StoppingRule.from_config(wilson)
+    curtail = StoppingRule.from_config(example_config(sim={"trials": 7}, labeling={"rule": "wilson"}))
+    assert curtail.required == required_successes(7, "wilson", 0.8, 0.9)
+
+
+def test_no_trials_decide_nothing_and_label_invalid() -> None:
+    for rule in (StoppingRule("none", 3, 2), StoppingRule("curtail", 3, 2), StoppingRule("sprt", 3, 0)):
+        assert rule.decide(0, 0) is None and rule.final_label(0, 0) is False
+    assert StoppingRule("none", 5, 4).trials_to_decide(0, 0) == 5
+    assert StoppingRule("none", 5, 4).trials_to_decide(2, 3) == 2
+    assert StoppingRule("none", 5, 4).decide(3, 4) is None and StoppingRule("none", 5, 4).decide(4, 5) is True
+    assert StoppingRule("none", 5, 4).decide(3, 5) is False
+
+
+def test_the_sprt_steps_and_bounds_are_walds() -> None:
+    rule = StoppingRule("sprt", 50, 0, p0=0.5, p1=0.8, alpha=0.05, beta=0.2)
+    up, down = math.log(0.8 / 0.5), math.log(0.5 / 0.2)
+    upper, lower = math.log(0.8 / 0.05), math.log(0.2 / 0.95)
+    # the first k successes reaching upper: ceil(upper / up); failures: ceil(-lower / down)
+    need_up, need_down = math.ceil(upper / up), math.ceil(-lower / down)
+    assert rule.decide(need_up, need_up) is True and rule.decide(need_up - 1, need_up - 1) is None
+    assert rule.decide(0, need_down) is False and rule.decide(0, need_down - 1) is None
+    assert rule.trials_to_decide(0, 0) == min(need_up, need_down)
+    assert rule.trials_to_decide(1, 2) == math.ceil(min((upper - up + down) / up, (up - down - lower) / down))
+
+
+@pytest.mark.parametrize("p", [[-0.1], [1.1], [[0.5]], [0.2, 2.0]])
+def test_operating_characteristic_names_a_bad_probability(p: list) -> None:
+    with pytest.raises(ConfigError, match=r"operating_characteristic: p must be a 1-D array in \[0, 1\]"):
+        operating_characteristic(StoppingRule("none", 3, 2), p)
+
+
+def test_operating_characteristic_at_the_certain_ends() -> None:
+    oc = operating_characteristic(StoppingRule("curtail", 5, 4), [0.0, 1.0])
+    assert oc["accept"].tolist() == [0.0, 1.0] and oc["expected_trials"].tolist() == [2.0, 4.0]
+    oc = operating_characteristic(StoppingRule("none", 4, 4), np.array([0.5]))
+    assert oc["accept"].tolist() == [1 / 16] and oc["expected_trials"].tolist() == [4.0]
