@@ -99,3 +99,18 @@ def test_operating_characteristic_at_the_certain_ends() -> None:
     assert oc["accept"].tolist() == [0.0, 1.0] and oc["expected_trials"].tolist() == [2.0, 4.0]
     oc = operating_characteristic(StoppingRule("none", 4, 4), np.array([0.5]))
     assert oc["accept"].tolist() == [1 / 16] and oc["expected_trials"].tolist() == [4.0]
+
+
+def test_one_trial_bounds_are_the_closed_forms() -> None:
+    z2 = 1.2815515655446004**2  # norm.ppf(0.9) squared
+    # Wilson with 1 of 1: (1 + z^2/2 - z^2/2) / (1 + z^2); Clopper-Pearson with k of n = k: alpha^(1/n)
+    wilson = success_lower_bound(np.array([1, 0]), np.array([1, 1]), "wilson", 0.9)
+    assert wilson[0] == pytest.approx(1 / (1 + z2)) and wilson[1] == 0.0
+    exact = success_lower_bound(np.array([1, 1, 2]), np.array([1, 5, 2]), "clopper_pearson", 0.9)
+    # one success of five: P(X >= 1 | p) = 1 - (1 - p)^5 = 0.1
+    assert exact.tolist() == pytest.approx([0.1, 1 - 0.9 ** (1 / 5), 0.1**0.5])
+
+
+def test_an_unknown_rule_is_named() -> None:
+    with pytest.raises(ConfigError, match=r"labeling.rule: unknown rule 'majority'; use k_of_n, wilson"):
+        success_lower_bound(np.array([1]), np.array([2]), "majority", 0.9)
