@@ -114,3 +114,14 @@ def test_one_trial_bounds_are_the_closed_forms() -> None:
 def test_an_unknown_rule_is_named() -> None:
     with pytest.raises(ConfigError, match=r"labeling.rule: unknown rule 'majority'; use k_of_n, wilson"):
         success_lower_bound(np.array([1]), np.array([2]), "majority", 0.9)
+
+
+def test_a_bound_equal_to_min_probability_within_eps_reaches_it() -> None:
+    bound = float(success_lower_bound(np.array([5]), np.array([5]), "clopper_pearson", 0.9)[0])  # 0.1 ** 0.2
+    assert required_successes(5, "clopper_pearson", bound, 0.9) == 5
+    # the largest min_probability whose slack of 1e-9 still reaches the bound: it is reached too
+    p_min = bound + 1e-9
+    while p_min - 1e-9 != bound:
+        p_min = float(np.nextafter(p_min, 2.0 if p_min - 1e-9 < bound else 0.0))
+    assert required_successes(5, "clopper_pearson", p_min, 0.9) == 5
+    assert required_successes(5, "clopper_pearson", bound + 2e-9, 0.9) == 6
