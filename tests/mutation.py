@@ -149,6 +149,25 @@ def write_report(new: dict[str, dict[str, str]]) -> dict:
     return result
 
 
+def markdown_table(modules: dict[str, dict]) -> str:
+    """The per-module table of docs/development.md: measured modules with their date, the rest pending."""
+    lines = [
+        "| module | file | date | mutants | not run | killed | survived | equivalent | killed of non-equivalent |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, row in modules.items():
+        if "date" not in row:
+            lines.append(f"| {name} | `{row['source']}` | pending | | | | | | |")
+            continue
+        rate = row["kill_rate_without_equivalent"]
+        shown = "-" if rate is None else f"{100 * rate:.1f} %"
+        lines.append(
+            f"| {name} | `{row['source']}` | {row['date']} | {row['mutants']} | {row['unjudged']} | "
+            f"{row['killed'] + row['timeout']} | {row['survived']} | {row['equivalent']} | {shown} |"
+        )
+    return "\n".join(lines)
+
+
 def _mutmut_version() -> str:
     from importlib.metadata import version
 
@@ -168,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--children", type=int, default=2, help="mutants tested at once (default 2)")
     parser.add_argument(
+        "--markdown", action="store_true", help="print the report as docs/development.md's table"
+    )
+    parser.add_argument(
         "--list", action="store_true", help="print the modules and their sources, run nothing"
     )
     parser.add_argument(
@@ -179,6 +201,12 @@ def main(argv: list[str] | None = None) -> int:
     unknown = sorted(set(args.modules) - set(MODULES))
     if unknown:
         parser.error(f"unknown module(s) {', '.join(unknown)}; known: {', '.join(MODULES)}")
+    if args.markdown:
+        print(markdown_table(json.loads(REPORT.read_text())["modules"]))
+        return 0
+    if args.markdown:
+        print(markdown_table(json.loads(REPORT.read_text())["modules"]))
+        return 0
     if args.list:
         for name, source in MODULES.items():
             print(f"{name:15} {source}")
