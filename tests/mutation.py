@@ -152,7 +152,7 @@ def write_report(new: dict[str, dict[str, str]]) -> dict:
 def markdown_table(modules: dict[str, dict]) -> str:
     """The per-module table of docs/development.md: measured modules with their date, the rest pending."""
     lines = [
-        "| module | file | date | mutants | not run | killed | survived | equivalent | killed of non-equivalent |",
+        "| module | file | date | mutants | not run | killed | survived | equiv. | kill rate w/o equiv. |",
         "|---|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for name, row in modules.items():
