@@ -125,3 +125,10 @@ def test_a_bound_equal_to_min_probability_within_eps_reaches_it() -> None:
         p_min = float(np.nextafter(p_min, 2.0 if p_min - 1e-9 < bound else 0.0))
     assert required_successes(5, "clopper_pearson", p_min, 0.9) == 5
     assert required_successes(5, "clopper_pearson", bound + 2e-9, 0.9) == 6
+
+
+def test_operating_characteristic_takes_integer_probabilities_and_names_its_columns() -> None:
+    oc = operating_characteristic(StoppingRule("curtail", 3, 2), [0, 1])
+    assert list(oc.columns) == ["p", "accept", "expected_trials"]
+    assert oc["p"].tolist() == [0.0, 1.0] and oc["p"].dtype == float
+    assert oc["accept"].tolist() == [0.0, 1.0] and oc["expected_trials"].tolist() == [2.0, 2.0]
