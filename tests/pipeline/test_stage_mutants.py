@@ -6,7 +6,8 @@ import pytest
 
 from capreq.config import parse_config
 from capreq.errors import ConfigError
-from capreq.pipeline import STAGE_SPECS, STAGES, plan_run, stage_spec
+from capreq.artifacts import artifact_path
+from capreq.pipeline import STAGE_SPECS, STAGES, main_artifact, plan_run, stage_spec
 from capreq.pipeline._stages import producer, skip_reason
 from tests.helpers import raw_config
 
@@ -52,3 +53,19 @@ def test_a_rigs_config_skips_only_the_execution(missing: dict) -> None:
     assert {name for name, reason in reasons.items() if reason} == {"execute"}
     plans = {plan.stage: (plan.action, plan.reason) for plan in plan_run(config)}
     assert plans["execute"] == ("skip", "no simulator fields (a rig's config)")
+
+
+def test_each_stages_main_artifact_is_its_first_output() -> None:
+    shown = {spec.name: main_artifact("data/demo", spec.name) for spec in STAGE_SPECS}
+    assert shown == {
+        "sample": "data/demo/teams.parquet",
+        "simulate": "data/demo/trials.parquet",
+        "label": "data/demo/labels.parquet",
+        "learn": "data/demo/capabilities.parquet",
+        "allocate": "data/demo/plan.parquet",
+        "execute": "data/demo/execution.parquet",
+        "visualize": "data/demo/recordings",
+    }
+    assert all(
+        shown[stage] == str(artifact_path("data/demo", stage_spec(stage).writes[0])) for stage in STAGES
+    )
