@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
+from capreq.artifacts import artifact_path
 from capreq.config import parse_config
 from capreq.errors import ConfigError
-from capreq.artifacts import artifact_path
 from capreq.pipeline import STAGE_SPECS, STAGES, main_artifact, plan_run, stage_spec
 from capreq.pipeline._stages import producer, skip_reason
 from tests.helpers import raw_config
