@@ -6,11 +6,19 @@ import math
 import warnings
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from capreq.config import example_config
 from capreq.errors import ConfigError
-from capreq.trials import StoppingRule, operating_characteristic, required_successes, success_lower_bound
+from capreq.trials import (
+    StoppingRule,
+    label_trials,
+    operating_characteristic,
+    required_successes,
+    success_lower_bound,
+)
+from capreq.trials._sequential import team_decisions
 
 RULES = ["k_of_n", "wilson", "clopper_pearson"]
 
@@ -61,7 +69,11 @@ def test_from_config_takes_each_sprt_field_from_its_own_key() -> None:
     assert (rule.mode, rule.max_trials, rule.required) == ("sprt", 7, 6)  # ceil(0.8 * 7)
     assert (rule.p0, rule.p1, rule.alpha, rule.beta) == (0.3, 0.8, 0.05, 0.2)
     wilson = example_config(sim={"trials": 7}, labeling={"rule": "wilson", "sequential": "sprt"})
-    with pytest.raises(ConfigError, match=r"labeling.sequential: sprt .* rule 'wilson'"):
+    with pytest.raises(
+        ConfigError,
+        match=r"labeling.sequential: sprt .* rule 'wilson' .*use sequential: curtail with that rule, "
+        r"or rule: k_of_n with sprt$",
+    ):
         StoppingRule.from_config(wilson)
     curtail = StoppingRule.from_config(example_config(sim={"trials": 7}, labeling={"rule": "wilson"}))
     assert curtail.required == required_successes(7, "wilson", 0.8, 0.9)
@@ -132,3 +144,60 @@ def test_operating_characteristic_takes_integer_probabilities_and_names_its_colu
     assert list(oc.columns) == ["p", "accept", "expected_trials"]
     assert oc["p"].tolist() == [0.0, 1.0] and oc["p"].dtype == float
     assert oc["accept"].tolist() == [0.0, 1.0] and oc["expected_trials"].tolist() == [2.0, 2.0]
+
+
+SYMMETRIC = {"p0": 0.25, "p1": 0.75, "alpha": 0.1, "beta": 0.1}  # steps log 3, bounds +-2 log 3
+
+
+def test_trials_to_decide_is_exact_when_the_bound_is_a_whole_number_of_steps() -> None:
+    rule = StoppingRule("sprt", 10, 0, **SYMMETRIC)
+    assert rule.trials_to_decide(0, 0) == 2  # two successes or two failures decide
+    assert rule.trials_to_decide(1, 1) == 1 and rule.trials_to_decide(0, 1) == 1
+    assert rule.trials_to_decide(1, 2) == 2
+
+
+def short_config(sequential: str, trials: int = 4, **labeling: object):
+    """example_config with N = trials and the labeling overrides."""
+    return example_config(sim={"trials": trials}, labeling={"sequential": sequential, **labeling})
+
+
+def rows(team: str, outcomes: list[bool]) -> pd.DataFrame:
+    """One look-task team's trials: 1 s succeeds (threshold 3.5 s), no time fails."""
+    return pd.DataFrame(
+        {
+            "task": "look",
+            "team_id": team,
+            "trial": range(len(outcomes)),
+            "completion_s": [1.0 if ok else np.nan for ok in outcomes],
+        }
+    )
+
+
+def test_a_full_team_before_short_ones_leaves_them_to_the_sequential_rule() -> None:
+    # curtail, N = 4, r = ceil(0.8 * 4) = 4: the full team keeps the fixed label, the next ones
+    # are undecided (3 of 3 and 2 of 2 still open) and take the share fallback
+    trials = pd.concat(
+        [rows("1-0", [True] * 4), rows("2-0", [True] * 3), rows("0-1", [True, True])], ignore_index=True
+    )
+    labels = label_trials(trials, short_config("curtail")).set_index("team_id")
+    assert labels.loc["1-0", ["valid", "decided"]].tolist() == [True, True]
+    assert labels.loc["2-0", ["valid", "decided"]].tolist() == [True, False]
+    assert labels.loc["0-1", ["valid", "decided"]].tolist() == [True, False]
+
+
+def test_the_sprt_keeps_the_label_of_its_first_crossing_not_of_the_totals() -> None:
+    # two successes cross log 9 at trial 2; the eight failures after them (a replayed full run)
+    # would say invalid by the totals, but the sweep stopped at trial 2
+    outcomes = [True, True] + [False] * 8
+    config = short_config("sprt", trials=10, **{f"sprt_{k}": v for k, v in SYMMETRIC.items()})
+    row = label_trials(rows("1-0", outcomes), config).iloc[0]
+    assert bool(row["valid"]) and bool(row["decided"])
+    down = [False, False] + [True] * 8
+    row = label_trials(rows("1-0", down), config).iloc[0]
+    assert not bool(row["valid"]) and bool(row["decided"])
+
+
+def test_team_decisions_returns_bool_labels_for_any_fixed_labels() -> None:
+    table = pd.DataFrame({"task": "look", "team_id": ["1-0", "2-0"], "trial": 0, "success": [1, 0]})
+    valid, decided = team_decisions(table, ["task", "team_id"], StoppingRule("none", 1, 1), [1, 0])
+    assert valid.dtype == bool and valid.tolist() == [True, False] and decided.tolist() == [True, True]
