@@ -16,6 +16,7 @@ from capreq.trials import (
     label_trials,
     operating_characteristic,
     required_successes,
+    sequential_decision,
     success_lower_bound,
 )
 from capreq.trials._sequential import team_decisions
@@ -201,3 +202,12 @@ def test_team_decisions_returns_bool_labels_for_any_fixed_labels() -> None:
     table = pd.DataFrame({"task": "look", "team_id": ["1-0", "2-0"], "trial": 0, "success": [1, 0]})
     valid, decided = team_decisions(table, ["task", "team_id"], StoppingRule("none", 1, 1), [1, 0])
     assert valid.dtype == bool and valid.tolist() == [True, False] and decided.tolist() == [True, True]
+
+
+def test_the_truncated_sprt_labels_by_the_llr_sign_at_the_cap_ties_valid() -> None:
+    for n in (3, 4):
+        rule = StoppingRule("sprt", n, 0, **SYMMETRIC)
+        # alternating outcomes never lead by 2, so only the cap decides
+        assert sequential_decision(rule, np.array([True, False] * 2)[:n]) == (True, n)  # lead 1 or a tie
+        assert sequential_decision(rule, np.array([False, True] * 2)[:n]) == (n == 4, n)  # lead -1 or a tie
+    assert StoppingRule("sprt", 4, 0, **SYMMETRIC).decide(2, 4) is True  # LLR exactly 0
