@@ -180,7 +180,8 @@ class StoppingRule:
         if self.mode == "none":
             return left
         if self.mode == "curtail":
-            return min(self.required - k, self.max_trials - self.required + 1 - (n - k), left)
+            # undecided below the cap: one trial at least, also when N trials can never reach r
+            return max(1, min(self.required - k, self.max_trials - self.required + 1 - (n - k), left))
         up, down, upper, lower = self._steps()
         llr = self._llr(k, n - k)
         to_upper = math.ceil((upper - llr) / up - 1e-12)

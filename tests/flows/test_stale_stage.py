@@ -21,6 +21,6 @@ def test_the_allocate_stage_refuses_a_stale_model_before_planning(tmp_path: Path
     (tmp_path / "trials.parquet").write_bytes(b"trials imported again, not learned from")
     record_provenance(tmp_path, "simulate", by="capreq import-trials", inputs={})
     config = load_config("configs/paper_case_study.yaml")
-    with pytest.raises(StaleArtifactError, match="model.json is stale"):
+    with pytest.raises(StaleArtifactError, match=r"model\.json is stale"):
         allocate.fn(config, str(tmp_path), {})
     assert not (tmp_path / "plan.parquet").exists()

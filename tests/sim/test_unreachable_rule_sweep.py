@@ -11,15 +11,8 @@ from capreq.config import example_config
 from capreq.sim import run_sweep
 from capreq.trials import label_trials, sample_teams
 
-CURTAIL_BUG = pytest.mark.xfail(
-    strict=True,
-    raises=(AssertionError, TypeError),
-    reason="bug: curtail's trials_to_decide(0, 0) is 0 when required_successes(N) > N, so run_sweep "
-    "returns an empty trials table (and label_trials then raises a TypeError)",
-)
 
-
-@pytest.mark.parametrize("sequential", ["none", pytest.param("curtail", marks=CURTAIL_BUG)])
+@pytest.mark.parametrize("sequential", ["none", "curtail"])
 def test_every_sampled_team_gets_a_trial_and_an_invalid_label_under_an_unreachable_rule(
     tmp_path: Path, sequential: str
 ) -> None:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -143,11 +142,6 @@ def test_lower_bounds_and_fixed_labels_are_monotone_in_successes(
     assert valid.tolist() == (k >= r).tolist()  # "at least r of n", r = n + 1 when unreachable
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: StoppingRule.trials_to_decide returns 0 before any trial when curtail's r > N "
-    "(a wilson/clopper_pearson rule N trials cannot satisfy), so the sweep runs no trial at all",
-)
 def test_an_unreachable_rule_still_runs_one_trial() -> None:
     r = required_successes(5, "wilson", 0.8, 0.9)
     assert r == 6  # 5 trials cannot show P >= 0.8 at 90 %: every team is invalid, after one trial
