@@ -17,10 +17,12 @@ import numpy as np
 from capreq.errors import DataError, NotFittedError
 from capreq.learn._learner import CapabilityLearner
 from capreq.learn._samples import bool_matrix
+from capreq.learn._version_space import VersionSpace
 from capreq.learn.negatives._dominance import dominates_any
 from capreq.space import TeamSpace
 
 UNKNOWN, TOLD, IMPLIED, TENTATIVE = 0, 1, 2, 3  # a team's state in its task's space
+QUERIES = ("range", "centre")  # ActiveSampler(query=...)
 
 
 class _TaskLattice:
@@ -81,9 +83,11 @@ class ActiveSampler:
         Which capabilities each task may require.
     seed : int, default 0
         Breaks ties between equally good queries (a `numpy.random.Generator` is made from it).
-    boundary_share : float, default 0.5
-        Share of each batch spent on teams nearest the learned boundary once a model exists; the
-        rest splits the undecided lattice.
+    query : {"range", "centre"}, default "range"
+        How a task's undecided teams are ranked. "range": by how evenly the consistent models split
+        on the team (per open requirement, the share of the range of ``a_c . y - b_c`` above 0,
+        multiplied over requirements, closest to 1/2 first); "centre": smallest margin under the
+        centre model (the Chebyshev centre of each requirement's version space).
     use_negatives : bool, default True
         Fit the learner with the invalid teams too (`CapabilityLearner(use_negatives=...)`).
     learner_options : dict, optional
@@ -121,7 +125,7 @@ class ActiveSampler:
         requirement_mask: np.ndarray,
         *,
         seed: int = 0,
-        boundary_share: float = 0.5,
+        query: str = "range",
         use_negatives: bool = True,
         learner_options: dict | None = None,
     ) -> None:
@@ -130,7 +134,7 @@ class ActiveSampler:
         self.capability_mask = capability_mask
         self.requirement_mask = requirement_mask
         self.seed = seed
-        self.boundary_share = boundary_share
+        self.query = query
         self.use_negatives = use_negatives
         self.learner_options = learner_options
 
@@ -147,12 +151,14 @@ class ActiveSampler:
                 )
             if any(space.n_types != cap.shape[1] for space in self.spaces):
                 raise DataError(f"every space must have {cap.shape[1]} agent types (capability_mask columns)")
-            if not 0 <= self.boundary_share <= 1:
-                raise DataError(f"boundary_share must be in [0, 1], got {self.boundary_share}")
+            if self.query not in QUERIES:
+                raise DataError(f"query must be one of {', '.join(QUERIES)}, got {self.query!r}")
             self._cap, self._req = cap, req
             self._tasks = [_TaskLattice(space) for space in self.spaces]
             self._rng = np.random.default_rng(self.seed)
             self._learner: CapabilityLearner | None = None
+            self._space = VersionSpace([t.teams for t in self._tasks], cap, req)
+            self._space.update([t.state == TOLD for t in self._tasks], [t.label for t in self._tasks])
         return self._tasks
 
     @property
@@ -180,9 +186,10 @@ class ActiveSampler:
     def ask(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """The next teams to try: (n,) task indices and (n, K) counts (fewer when few are left).
 
-        Tentative teams come first (they need more trials); then, per task in turn (most undecided
-        first), a team nearest the learned boundary or the one that best splits the undecided
-        lattice. Never a team told with certainty or implied, never twice in a batch, and no two
+        Tentative teams come first (they need more trials). The rest go to the tasks in proportion
+        to how undecided their version space still is (the summed uncertainty of their undecided
+        teams), and within a task to the undecided team the consistent models disagree on most
+        (`query`). Never a team told with certainty or implied, never twice in a batch, and no two
         comparable teams of a task in one batch (one's label could decide the other).
         """
         tasks = self._lattices()
@@ -192,19 +199,21 @@ class ActiveSampler:
         for task, lattice in enumerate(tasks):
             for i in np.flatnonzero(lattice.state == TENTATIVE)[: n - len(chosen)]:
                 chosen.append((task, int(i)))
-        scores = [lattice.split_scores().astype(float) for lattice in tasks]
-        margins = self._margins()
+        scores = [self._scores(task) for task in range(len(tasks))]
+        weights = np.array([float(np.sum(s[lat.undecided()])) for s, lat in zip(scores, tasks, strict=True)])
+        picks = np.zeros(len(tasks))
         blocked = [np.zeros(len(lattice.teams), dtype=bool) for lattice in tasks]
         for task, i in chosen:
             blocked[task][i] = True
         while len(chosen) < n:
-            open_counts = [int(np.sum(lattice.undecided() & ~blocked[t])) for t, lattice in enumerate(tasks)]
-            if not any(open_counts):
+            open_ = [lat.undecided() & ~blocked[t] for t, lat in enumerate(tasks)]
+            share = np.where([o.any() for o in open_], weights / (picks + 1), -np.inf)
+            if not np.isfinite(share).any():
                 break
-            task = int(np.argmax(open_counts))
-            boundary = margins[task] is not None and self._rng.random() < self.boundary_share
-            pick = self._pick(tasks[task], scores[task], margins[task] if boundary else None, blocked[task])
+            task = int(np.argmax(share))
+            pick = self._pick(scores[task], tasks[task].split_scores(), open_[task])
             chosen.append((task, pick))
+            picks[task] += 1
             lattice = tasks[task]
             team = lattice.teams[pick]
             comparable = np.all(lattice.teams >= team, axis=1) | np.all(lattice.teams <= team, axis=1)
@@ -216,35 +225,22 @@ class ActiveSampler:
         teams = np.array([tasks[t].teams[i] for t, i in chosen], dtype=np.int64).reshape(len(chosen), -1)
         return task_idx, teams
 
-    def _pick(
-        self, lattice: _TaskLattice, split: np.ndarray, margin: np.ndarray | None, blocked: np.ndarray
-    ) -> int:
-        """The best open team of one task: smallest |margin| (boundary) or largest split score."""
-        open_ = lattice.undecided() & ~blocked
-        if margin is not None:
-            key = np.where(open_, np.abs(margin), np.inf)
-            best = np.flatnonzero(key == key.min())
-            best = best[split[best] == split[best].max()]  # among equals, the better split
-        else:
-            key = np.where(open_, split, -1.0)
-            best = np.flatnonzero(key == key.max())
-        return int(self._rng.choice(best))
+    def _scores(self, task: int) -> np.ndarray:
+        """How much the consistent models disagree on each team of a task (higher: ask sooner)."""
+        space = self._space
+        if self.query == "centre":
+            margin = space.centre_margin(task)
+            scale = float(np.nanmax(np.abs(margin[np.isfinite(margin)]), initial=1.0)) or 1.0
+            return np.where(np.isfinite(margin), 1.0 - np.minimum(np.abs(margin) / scale, 1.0), 0.5)
+        p = space.p_valid(task)
+        return np.minimum(p, 1.0 - p)
 
-    def _margins(self) -> list[np.ndarray | None]:
-        """Per task, the learned model's relative slack min_c (A_c y - b_ci) / b_ci (None: no model)."""
-        if self._learner is None:
-            return [None] * len(self._tasks)
-        a, b = self._learner.capabilities_, self._learner.requirements_
-        out: list[np.ndarray | None] = []
-        for task, lattice in enumerate(self._tasks):
-            caps = np.flatnonzero(self._fit_mask[:, task])
-            if len(caps) == 0:
-                out.append(None)
-                continue
-            need = b[caps, task]
-            slack = (lattice.teams @ a[caps].T - need) / np.maximum(need, 1e-9)
-            out.append(slack.min(axis=1))
-        return out
+    def _pick(self, score: np.ndarray, split: np.ndarray, open_: np.ndarray) -> int:
+        """The open team with the highest score (ties: the better lattice split, then at random)."""
+        key = np.where(open_, score, -np.inf)
+        best = np.flatnonzero(key >= key.max() - 1e-12)
+        best = best[split[best] == split[best].max()]
+        return int(self._rng.choice(best))
 
     # ---------------------------------------------------------------- tell
     def tell(
@@ -292,8 +288,20 @@ class ActiveSampler:
             lattice.label[i] = label
         for touched in set(tasks.tolist()):
             lattices[touched].imply()
+        self._imply_by_version_space()
         self._fit()
         return self
+
+    def _imply_by_version_space(self) -> None:
+        """Label every undecided team that all models consistent with the certain labels agree on."""
+        lattices = self._tasks
+        self._space.update([t.state == TOLD for t in lattices], [t.label for t in lattices])
+        surely_valid, surely_invalid = self._space.implied()
+        for lattice, valid, invalid in zip(lattices, surely_valid, surely_invalid, strict=True):
+            free = lattice.state != TOLD
+            for mask, value in ((valid, True), (invalid, False)):
+                hit = free & mask
+                lattice.state[hit], lattice.label[hit] = IMPLIED, value
 
     def _fit(self) -> None:
         """Refit the learner on every told label (tasks without a valid team: no requirements yet)."""

@@ -1,0 +1,331 @@
+"""The version space of A, b given labelled teams: what every consistent model agrees on.
+
+A model (A, b) is consistent with the certain labels when every valid team y of task i has
+``a_c . y >= b_ci`` for every capability c the task requires, and every invalid team fails at least
+one of them (rows of A are non-negative on their pattern and sum to 1, b >= 0). The "fails at least
+one" is a disjunction; dropping it where it cannot be resolved gives a *relaxation*: a convex set per
+capability that contains every consistent model. What holds on the relaxation holds on the version
+space, so labels read off it are sound (never wrong for a model of this form).
+
+Per capability c (support S, the types that may hold it), the relaxation keeps:
+
+- every valid team of every task requiring c: ``b_ci <= a_c . y``;
+- an invalid team of task i only when c is the one requirement it can fail: the task requires c
+  alone, or every other requirement of the task is already certain to hold for that team (found by
+  the previous pass; passes repeat until no invalid team becomes usable);
+- per task i, the projection onto a: ``a_c . y- <= a_c . y+`` for each usable invalid y- and valid
+  y+ of task i (the b_ci between them must exist).
+
+For one (c, task m) that set, projected onto (a_c, b_cm), is a polytope of dimension |S| (a_c lives
+on a simplex). Its vertices give the exact range [lo, hi] of ``a_c . y - b_cm`` over the relaxation
+for every team y of the task at once: lo >= 0 means y surely holds c, hi < 0 that y surely fails it.
+A team that surely holds every requirement of its task is implied valid; one that surely fails one
+is implied invalid. For a single-capability task with no other task sharing the capability, the
+relaxation is the version space itself, so these labels are exactly the implied ones.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from capreq.learn.negatives._dominance import dominates_any
+
+EPS = 1e-9  # numerical slack of "surely holds" / "surely fails" (vertex coordinates from Qhull)
+MAX_PASSES = 6  # passes that make further invalid teams of multi-capability tasks usable
+
+
+@dataclass
+class CapabilityRange:
+    """The range of ``a_c . y - b_cm`` over the relaxation, for every team of task m.
+
+    Attributes
+    ----------
+    lo, hi : (n,) float arrays
+        Smallest and largest value over the relaxation (NaN when the polytope is empty or flat:
+        then nothing is known).
+    centre : (n,) float array
+        The value at the polytope's Chebyshev centre (the centre model of (c, m)).
+    """
+
+    lo: np.ndarray
+    hi: np.ndarray
+    centre: np.ndarray
+
+
+def _project(teams: np.ndarray, support: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(g, y_last): with a = (â, 1 - sum â) on the support, ``a . y = y_last + g . â``."""
+    y = teams[:, support].astype(float)
+    return y[:, :-1] - y[:, -1:], y[:, -1]
+
+
+def _pareto(teams: np.ndarray, minimal: bool) -> np.ndarray:
+    """The distinct Pareto-minimal (or maximal) rows."""
+    if len(teams) == 0:
+        return teams
+    rows = np.unique(teams, axis=0)
+    signed = rows if minimal else -rows
+    keep = [i for i in range(len(rows)) if not _strictly_dominated(signed[i], signed)]
+    return rows[keep]
+
+
+def _strictly_dominated(row: np.ndarray, rows: np.ndarray) -> bool:
+    """Whether another row is <= `row` everywhere and < somewhere."""
+    below = np.all(rows <= row, axis=1) & np.any(rows < row, axis=1)
+    return bool(below.any())
+
+
+def _chebyshev(halfspaces: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """Centre and radius of the largest ball in {x: H[:, :-1] x + H[:, -1] <= 0} (None: empty)."""
+    # scipy.optimize costs a noticeable part of a second to import; only the version space needs it
+    from scipy.optimize import linprog
+
+    normal, offset = halfspaces[:, :-1], halfspaces[:, -1]
+    d = normal.shape[1]
+    norms = np.linalg.norm(normal, axis=1)
+    res = linprog(
+        np.r_[np.zeros(d), -1.0],
+        A_ub=np.c_[normal, norms],
+        b_ub=-offset,
+        bounds=[(None, None)] * d + [(0.0, None)],
+        method="highs",
+    )
+    if res.status != 0 or res.x[-1] <= EPS:
+        return None
+    return res.x[:d], float(res.x[-1])
+
+
+def _vertices(halfspaces: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The vertices of a bounded polytope and its Chebyshev centre (None: empty or flat)."""
+    # scipy.spatial (Qhull) is heavy to import and only the version space needs it
+    from scipy.spatial import HalfspaceIntersection
+    from scipy.spatial import QhullError
+
+    found = _chebyshev(halfspaces)
+    if found is None:
+        return None
+    centre, _ = found
+    if halfspaces.shape[1] == 2:  # one dimension: an interval
+        h, off = halfspaces[:, 0], halfspaces[:, 1]
+        lo = np.max(-off[h < 0] / h[h < 0])
+        hi = np.min(-off[h > 0] / h[h > 0])
+        return np.array([[lo], [hi]]), centre
+    try:
+        return HalfspaceIntersection(halfspaces, centre).intersections, centre
+    except QhullError:  # degenerate numerics: claim nothing (sound)
+        return None
+
+
+def _unique_rows(halfspaces: np.ndarray) -> np.ndarray:
+    """Halfspaces scaled to unit normals, duplicates dropped."""
+    norms = np.linalg.norm(halfspaces[:, :-1], axis=1)
+    keep = norms > 1e-12
+    scaled = halfspaces[keep] / norms[keep, None]
+    return np.unique(np.round(scaled, 12), axis=0)
+
+
+def _a_polytope(support_size: int, pairs: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """Halfspaces in â (|S| - 1 dims) of the simplex and of every (invalid, valid) pair of a task."""
+    d = support_size - 1
+    rows = [np.c_[-np.eye(d), np.zeros(d)], np.r_[np.ones(d), -1.0][None, :]]
+    for valid, invalid in pairs:
+        gv, lv = valid
+        gi, li = invalid
+        # a . y- <= a . y+  <=>  (g- - g+) . â + (l- - l+) <= 0
+        normal = gi[:, None, :] - gv[None, :, :]
+        offset = li[:, None] - lv[None, :]
+        rows.append(np.c_[normal.reshape(-1, d), offset.reshape(-1)])
+    return _unique_rows(np.concatenate(rows))
+
+
+def _facets(halfspaces: np.ndarray) -> np.ndarray:
+    """The non-redundant halfspaces of a polytope (all of them when it cannot be built)."""
+    if halfspaces.shape[1] < 3 or len(halfspaces) <= 3 * halfspaces.shape[1]:
+        return halfspaces
+    # scipy.spatial (Qhull) is heavy to import and only the version space needs it
+    from scipy.spatial import HalfspaceIntersection
+    from scipy.spatial import QhullError
+
+    found = _chebyshev(halfspaces)
+    if found is None:
+        return halfspaces
+    try:
+        hull = HalfspaceIntersection(halfspaces, found[0])
+    except QhullError:
+        return halfspaces
+    return halfspaces[np.unique(np.concatenate([np.asarray(v) for v in hull.dual_facets]))]
+
+
+class VersionSpace:
+    """Sound implied labels and per-team uncertainty from the certain labels, task by task.
+
+    Parameters
+    ----------
+    task_teams : sequence of (n_m, K) int arrays
+        Every team of each task's space.
+    capability_mask : (C, K) bool array
+    requirement_mask : (C, M) bool array
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> teams = np.array([[a, b] for a in range(4) for b in range(4)][1:])
+    >>> vs = VersionSpace([teams], np.ones((1, 2), bool), np.ones((1, 1), bool))
+    >>> valid = teams.sum(axis=1) >= 3  # a team needs 3 robots (equal capabilities)
+    >>> told = np.isin(np.arange(len(teams)), [2, 5, 7, 8, 10])  # [0 3] [1 2] [2 0] [2 1] [3 0]
+    >>> vs.update([told], [valid])
+    >>> implied_valid, implied_invalid = vs.implied()
+    >>> teams[implied_valid[0] & ~told].tolist()[:3], teams[implied_invalid[0] & ~told].tolist()
+    ([[1, 3], [2, 2], [2, 3]], [[0, 1], [0, 2], [1, 0], [1, 1]])
+    """
+
+    def __init__(
+        self, task_teams: Sequence[np.ndarray], capability_mask: np.ndarray, requirement_mask: np.ndarray
+    ) -> None:
+        """Store the spaces and patterns."""
+        self.task_teams = [np.asarray(t, dtype=np.int64) for t in task_teams]
+        self.capability_mask = np.asarray(capability_mask, dtype=bool)
+        self.requirement_mask = np.asarray(requirement_mask, dtype=bool)
+        self.ranges: dict[tuple[int, int], CapabilityRange] = {}
+
+    def update(self, told: Sequence[np.ndarray], valid: Sequence[np.ndarray]) -> None:
+        """Recompute every range from the certain labels: per task, a told mask and its labels."""
+        n_tasks = len(self.task_teams)
+        usable = [np.zeros((len(t), self.capability_mask.shape[0]), dtype=bool) for t in self.task_teams]
+        for m in range(n_tasks):
+            caps = np.flatnonzero(self.requirement_mask[:, m])
+            if len(caps) == 1:
+                usable[m][told[m] & ~valid[m], caps[0]] = True
+        for _ in range(MAX_PASSES):
+            self.ranges = {}
+            for c in range(self.capability_mask.shape[0]):
+                self._capability(c, told, valid, usable)
+            if not self._more_usable(told, valid, usable):
+                break
+
+    def _more_usable(self, told: Sequence[np.ndarray], valid: Sequence[np.ndarray], usable: list) -> bool:
+        """Mark invalid teams whose other requirements surely hold as usable; True when any changed."""
+        changed = False
+        for m, teams in enumerate(self.task_teams):
+            caps = np.flatnonzero(self.requirement_mask[:, m])
+            if len(caps) < 2:
+                continue
+            invalid = told[m] & ~valid[m] & ~usable[m].any(axis=1)
+            if not invalid.any():
+                continue
+            holds = np.stack([self.surely_holds(c, m) for c in caps], axis=1)[invalid]
+            rows = np.flatnonzero(invalid)
+            for j, row in enumerate(rows):
+                open_ = np.flatnonzero(~holds[j])
+                if len(open_) == 1:
+                    usable[m][row, caps[open_[0]]] = True
+                    changed = True
+        return changed
+
+    def _capability(self, c: int, told: Sequence[np.ndarray], valid: Sequence[np.ndarray], usable: list) -> None:
+        """The ranges of capability c for every task that requires it."""
+        support = np.flatnonzero(self.capability_mask[c])
+        tasks = np.flatnonzero(self.requirement_mask[c])
+        if len(support) == 0:
+            return
+        sides = {}
+        for m in tasks:
+            teams = self.task_teams[m]
+            positive = _pareto(teams[told[m] & valid[m]][:, support], minimal=True)
+            negative = _pareto(teams[usable[m][:, c]][:, support], minimal=False)
+            sides[m] = (positive, negative)
+        d = len(support) - 1
+        if d > 0:
+            pairs = [
+                (_project_full(p), _project_full(n)) for p, n in sides.values() if len(p) and len(n)
+            ]
+            a_side = _facets(_a_polytope(len(support), pairs))
+        for m in tasks:
+            positive, negative = sides[m]
+            top = float(self.task_teams[m][:, support].max(initial=0)) + 1.0
+            rows = [np.r_[np.zeros(d), -1.0, 0.0][None, :], np.r_[np.zeros(d), 1.0, -top][None, :]]
+            if d > 0:
+                rows.append(np.c_[a_side[:, :-1], np.zeros(len(a_side)), a_side[:, -1]])
+            if len(positive):  # b <= a . y+  <=>  -g . â + b - l <= 0
+                g, last = _project_full(positive)
+                rows.append(np.c_[-g, np.ones(len(g)), -last])
+            if len(negative):  # b >= a . y-  <=>  g . â - b + l <= 0
+                g, last = _project_full(negative)
+                rows.append(np.c_[g, -np.ones(len(g)), last])
+            found = _vertices(_unique_rows(np.concatenate(rows)))
+            n = len(self.task_teams[m])
+            if found is None:
+                nan = np.full(n, np.nan)
+                self.ranges[(c, int(m))] = CapabilityRange(nan, nan, nan)
+                continue
+            vertices, centre = found
+            g, last = _project(self.task_teams[m], support)
+            values = last[:, None] + g @ vertices[:, :d].T - vertices[None, :, d]
+            self.ranges[(c, int(m))] = CapabilityRange(
+                values.min(axis=1), values.max(axis=1), last + g @ centre[:d] - centre[d]
+            )
+        self._positives = getattr(self, "_positives", {})
+        for m in tasks:
+            self._positives[(c, int(m))] = sides[m][0]
+
+    def surely_holds(self, c: int, m: int) -> np.ndarray:
+        """(n_m,) bool: teams of task m that meet requirement c in every model of the relaxation."""
+        teams = self.task_teams[m][:, self.capability_mask[c]]
+        positives = getattr(self, "_positives", {}).get((c, m))
+        above = dominates_any(teams, positives) if positives is not None and len(positives) else False
+        found = self.ranges.get((c, m))
+        lo = found.lo if found is not None else np.full(len(teams), np.nan)
+        return np.asarray(above | (lo >= -EPS))
+
+    def surely_fails(self, c: int, m: int) -> np.ndarray:
+        """(n_m,) bool: teams of task m that miss requirement c in every model of the relaxation."""
+        found = self.ranges.get((c, m))
+        if found is None:
+            return np.zeros(len(self.task_teams[m]), dtype=bool)
+        return np.asarray(found.hi < -EPS)
+
+    def implied(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Per task, (surely valid, surely invalid) masks over its teams (told teams included)."""
+        valid, invalid = [], []
+        for m, teams in enumerate(self.task_teams):
+            caps = np.flatnonzero(self.requirement_mask[:, m])
+            holds = np.ones(len(teams), dtype=bool)
+            fails = np.zeros(len(teams), dtype=bool)
+            for c in caps:
+                holds &= self.surely_holds(int(c), m)
+                fails |= self.surely_fails(int(c), m)
+            valid.append(holds & ~fails)
+            invalid.append(fails & ~holds)
+        return valid, invalid
+
+    def p_valid(self, m: int) -> np.ndarray:
+        """(n_m,) a rough chance each team of task m is valid: per open requirement hi / (hi - lo)."""
+        teams = self.task_teams[m]
+        p = np.ones(len(teams))
+        for c in np.flatnonzero(self.requirement_mask[:, m]):
+            found = self.ranges.get((int(c), m))
+            if found is None or np.isnan(found.lo).all():
+                p *= 0.5
+                continue
+            width = np.maximum(found.hi - found.lo, 1e-12)
+            share = np.clip(found.hi / width, 0.0, 1.0)
+            p *= np.where(self.surely_holds(int(c), m), 1.0, share)
+        return p
+
+    def centre_margin(self, m: int) -> np.ndarray:
+        """(n_m,) the centre models' margin min_c (a_c . y - b_cm) over task m's requirements."""
+        teams = self.task_teams[m]
+        margin = np.full(len(teams), np.inf)
+        for c in np.flatnonzero(self.requirement_mask[:, m]):
+            found = self.ranges.get((int(c), m))
+            if found is not None and not np.isnan(found.centre).all():
+                margin = np.minimum(margin, found.centre)
+        return margin
+
+
+def _project_full(teams: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(g, y_last) of teams already restricted to a capability's support."""
+    y = teams.astype(float)
+    return y[:, :-1] - y[:, -1:], y[:, -1]
