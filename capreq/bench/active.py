@@ -22,30 +22,35 @@ import numpy as np
 
 from capreq.bench._record import write_result
 from capreq.experiment import GroundTruth, case_data
-from capreq.experiment._sampling import fit_random, model_error
+from capreq.experiment._sampling import active_error, fit_random, model_error
 from capreq.learn import ActiveSampler, CapabilityLearner
 
 RANDOM_SIZES = (10, 20, 30, 40, 50, 60, 75, 100, 125, 150, 200, 250, 300, 400, 500, 600, 800, 1000)
 
 
 def active_needed(
-    truth: GroundTruth, seed: int, target: float, batch: int, max_per_task: int
-) -> tuple[float, list[tuple[float, float]]]:
-    """Labelled teams per task the active sampler needs (inf: not within max_per_task) and its curve."""
+    truth: GroundTruth, seed: int, target: float, batch: int, max_per_task: int, query: str = "range"
+) -> tuple[float, list[tuple[float, float]], dict[str, int]]:
+    """Labelled teams per task the active sampler needs (inf: not within max_per_task), its curve and
+    its implied labels (how many, how many wrong against the truth) when it stopped."""
     test = truth.dataset()
     n_tasks = len(truth.spaces)
-    sampler = ActiveSampler(truth.spaces, truth.capability_mask, truth.requirement_mask, seed=seed)
+    sampler = ActiveSampler(
+        truth.spaces, truth.capability_mask, truth.requirement_mask, seed=seed, query=query
+    )
     curve: list[tuple[float, float]] = []
+    needed = float("inf")
     while not sampler.done_ and sampler.n_told_ < max_per_task * n_tasks:
         tasks, teams = sampler.ask(batch * n_tasks)
         sampler.tell(tasks, teams, truth.labels(teams, tasks))
-        learner = sampler.learner_
-        has_valid = getattr(sampler, "_has_valid", np.zeros(n_tasks, dtype=bool))
-        error = model_error(learner, has_valid, test)
+        error = active_error(sampler, test)
         curve.append((sampler.n_told_ / n_tasks, error))
         if error <= target:
-            return sampler.n_told_ / n_tasks, curve
-    return float("inf"), curve
+            needed = sampler.n_told_ / n_tasks
+            break
+    implied_teams, implied_tasks, implied_valid = sampler.implied_labels()
+    wrong = int(np.sum(truth.labels(implied_teams, implied_tasks) != implied_valid))
+    return needed, curve, {"implied": len(implied_valid), "implied_wrong": wrong}
 
 
 def random_needed(
@@ -72,6 +77,8 @@ def run(
     batch: int = 5,
     max_per_task: int = 300,
     out: str | Path = "data/bench/active.json",
+    seed_start: int = 0,
+    query: str = "range",
 ) -> dict[str, Any]:
     """Run the benchmark, print its table and write `out`; returns the result.
 
@@ -90,19 +97,24 @@ def run(
         to 1000 per task, or the whole space).
     out : str or Path
         The JSON file.
+    seed_start : int, default 0
+        The first seed (seeds ``seed_start, ..., seed_start + seeds - 1``).
+    query : {"range", "centre"}, default "range"
+        The sampler's query (`ActiveSampler(query=...)`).
 
     Returns
     -------
     dict
-        rows (case, seed, active, random, ratio, seconds) and the mean ratio.
+        rows (case, seed, active, random, ratio, seconds, implied labels and how many are wrong)
+        and the mean ratio.
     """
     rows = []
     print(table_header())
     for case in cases:
-        for seed in range(seeds):
+        for seed in range(seed_start, seed_start + seeds):
             truth, _ = case_data(case, seed)
             start = time.perf_counter()
-            active, active_curve = active_needed(truth, seed, target, batch, max_per_task)
+            active, active_curve, implied = active_needed(truth, seed, target, batch, max_per_task, query)
             active_s = time.perf_counter() - start
             start = time.perf_counter()
             rand, random_curve = random_needed(truth, seed, target, RANDOM_SIZES[-1])
@@ -116,6 +128,7 @@ def run(
                     "ratio": active / rand if np.isfinite(rand) else None,
                     "active_s": round(active_s, 1),
                     "random_s": round(random_s, 1),
+                    **implied,
                     "active_curve": active_curve,
                     "random_curve": random_curve,
                 }
@@ -126,6 +139,7 @@ def run(
         "target_error": target,
         "batch_per_task": batch,
         "max_per_task": max_per_task,
+        "query": query,
         "rows": [{k: _finite(v) for k, v in r.items()} for r in rows],
         "mean_ratio": float(np.mean(ratios)) if ratios else None,
     }
@@ -142,8 +156,9 @@ def _finite(value: Any) -> Any:
 def table_header() -> str:
     """The markdown table's header lines."""
     return (
-        "| case | seed | active (teams/task) | random (teams/task) | ratio | active s | random s |\n"
-        "|---|---|---|---|---|---|---|"
+        "| case | seed | active (teams/task) | random (teams/task) | ratio | implied | wrong "
+        "| active s | random s |\n"
+        "|---|---|---|---|---|---|---|---|---|"
     )
 
 
@@ -156,7 +171,8 @@ def _row_text(row: dict[str, Any], cap: int) -> str:
     ratio = "" if row["ratio"] is None else f"{row['ratio']:.2f}"
     return (
         f"| {row['case']} | {row['seed']} | {count(row['active_per_task'])} "
-        f"| {count(row['random_per_task'])} | {ratio} | {row['active_s']} | {row['random_s']} |"
+        f"| {count(row['random_per_task'])} | {ratio} | {row['implied']} | {row['implied_wrong']} "
+        f"| {row['active_s']} | {row['random_s']} |"
     )
 
 

@@ -54,6 +54,8 @@ def bench_active_command(
     batch: int = typer.Option(5, min=1, help="Teams per task the active sampler asks per round."),
     max_per_task: int = typer.Option(300, min=10, help="Labelled teams per task at which active gives up."),
     out: Path = typer.Option(Path("data/bench/active.json"), help="Output JSON."),
+    seed_start: int = typer.Option(0, min=0, help="The first seed."),
+    query: str = typer.Option("range", help="The sampler's query: range or centre."),
     case_study: Path | None = typer.Option(
         None, "--case-study", help="Instead: this config's paper scheme vs active + curtail, on every team."
     ),
@@ -70,6 +72,8 @@ def bench_active_command(
         batch=batch,
         max_per_task=max_per_task,
         out=out,
+        seed_start=seed_start,
+        query=query,
     )
     typer.echo(f"wrote {out} (mean ratio {result['mean_ratio']})")
 

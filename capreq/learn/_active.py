@@ -330,6 +330,23 @@ class ActiveSampler:
             np.concatenate([b[2] for b in blocks]),
         )
 
+    def implied_labels(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(teams, tasks, valid) of every implied team, task by task."""
+        lattices = self._lattices()
+        blocks = [
+            (
+                lat.teams[lat.state == IMPLIED],
+                np.full(int(np.sum(lat.state == IMPLIED)), task),
+                lat.label[lat.state == IMPLIED],
+            )
+            for task, lat in enumerate(lattices)
+        ]
+        return (
+            np.concatenate([b[0] for b in blocks]).reshape(-1, self._cap.shape[1]),
+            np.concatenate([b[1] for b in blocks]).astype(np.int64),
+            np.concatenate([b[2] for b in blocks]).astype(bool),
+        )
+
     # ---------------------------------------------------------------- predict
     def predict(self, teams: np.ndarray, tasks: np.ndarray) -> np.ndarray:
         """(n,) bool: the told label, else the label implied by dominance, else the learned model's.

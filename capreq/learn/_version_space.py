@@ -33,6 +33,7 @@ import numpy as np
 
 from capreq.learn.negatives._dominance import dominates_any
 
+TIE = 1e-7  # a team this close to its largest value 0 is checked for strict feasibility (an LP)
 EPS = 1e-9  # numerical slack of "surely holds" / "surely fails" (vertex coordinates from Qhull)
 MAX_PASSES = 6  # passes that make further invalid teams of multi-capability tasks usable
 
@@ -100,8 +101,7 @@ def _chebyshev(halfspaces: np.ndarray) -> tuple[np.ndarray, float] | None:
 def _vertices(halfspaces: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """The vertices of a bounded polytope and its Chebyshev centre (None: empty or flat)."""
     # scipy.spatial (Qhull) is heavy to import and only the version space needs it
-    from scipy.spatial import HalfspaceIntersection
-    from scipy.spatial import QhullError
+    from scipy.spatial import HalfspaceIntersection, QhullError
 
     found = _chebyshev(halfspaces)
     if found is None:
@@ -116,6 +116,24 @@ def _vertices(halfspaces: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         return HalfspaceIntersection(halfspaces, centre).intersections, centre
     except QhullError:  # degenerate numerics: claim nothing (sound)
         return None
+
+
+def _strictly_valid(rows: np.ndarray, strict: np.ndarray, g: np.ndarray, last: float) -> bool:
+    """Whether a point of {rows <= 0} has ``last + g . â - b >= 0`` with the `strict` rows < 0."""
+    # scipy.optimize costs a noticeable part of a second to import; only the version space needs it
+    from scipy.optimize import linprog
+
+    d = rows.shape[1] - 1
+    a_ub = np.r_[np.c_[rows[:, :-1], strict], np.r_[-g, 1.0, 0.0][None, :]]
+    b_ub = np.r_[-rows[:, -1], last]
+    res = linprog(
+        np.r_[np.zeros(d), -1.0],
+        A_ub=a_ub,
+        b_ub=b_ub,
+        bounds=[(None, None)] * d + [(None, 1.0)],
+        method="highs",
+    )
+    return bool(res.status == 0 and res.x[-1] > EPS)
 
 
 def _unique_rows(halfspaces: np.ndarray) -> np.ndarray:
@@ -145,8 +163,7 @@ def _facets(halfspaces: np.ndarray) -> np.ndarray:
     if halfspaces.shape[1] < 3 or len(halfspaces) <= 3 * halfspaces.shape[1]:
         return halfspaces
     # scipy.spatial (Qhull) is heavy to import and only the version space needs it
-    from scipy.spatial import HalfspaceIntersection
-    from scipy.spatial import QhullError
+    from scipy.spatial import HalfspaceIntersection, QhullError
 
     found = _chebyshev(halfspaces)
     if found is None:
@@ -208,7 +225,7 @@ class VersionSpace:
     def _more_usable(self, told: Sequence[np.ndarray], valid: Sequence[np.ndarray], usable: list) -> bool:
         """Mark invalid teams whose other requirements surely hold as usable; True when any changed."""
         changed = False
-        for m, teams in enumerate(self.task_teams):
+        for m in range(len(self.task_teams)):
             caps = np.flatnonzero(self.requirement_mask[:, m])
             if len(caps) < 2:
                 continue
@@ -224,7 +241,9 @@ class VersionSpace:
                     changed = True
         return changed
 
-    def _capability(self, c: int, told: Sequence[np.ndarray], valid: Sequence[np.ndarray], usable: list) -> None:
+    def _capability(
+        self, c: int, told: Sequence[np.ndarray], valid: Sequence[np.ndarray], usable: list
+    ) -> None:
         """The ranges of capability c for every task that requires it."""
         support = np.flatnonzero(self.capability_mask[c])
         tasks = np.flatnonzero(self.requirement_mask[c])
@@ -238,9 +257,7 @@ class VersionSpace:
             sides[m] = (positive, negative)
         d = len(support) - 1
         if d > 0:
-            pairs = [
-                (_project_full(p), _project_full(n)) for p, n in sides.values() if len(p) and len(n)
-            ]
+            pairs = [(_project_full(p), _project_full(n)) for p, n in sides.values() if len(p) and len(n)]
             a_side = _facets(_a_polytope(len(support), pairs))
         for m in tasks:
             positive, negative = sides[m]
@@ -263,8 +280,17 @@ class VersionSpace:
             vertices, centre = found
             g, last = _project(self.task_teams[m], support)
             values = last[:, None] + g @ vertices[:, :d].T - vertices[None, :, d]
+            hi = values.max(axis=1)
+            strict = np.r_[
+                np.zeros(2 + (len(a_side) if d > 0 else 0) + len(positive)), np.ones(len(negative))
+            ]
+            for i in np.flatnonzero((np.abs(hi) <= TIE) & (values.min(axis=1) < -EPS) & ~told[m]):
+                # valid only on the relaxation's boundary, where some invalid team would be tight
+                # too: whether it can be valid with every invalid team strictly below its b decides
+                if not _strictly_valid(np.concatenate(rows), strict, g[i], last[i]):
+                    hi[i] = -np.inf
             self.ranges[(c, int(m))] = CapabilityRange(
-                values.min(axis=1), values.max(axis=1), last + g @ centre[:d] - centre[d]
+                values.min(axis=1), hi, last + g @ centre[:d] - centre[d]
             )
         self._positives = getattr(self, "_positives", {})
         for m in tasks:

@@ -25,7 +25,7 @@ def sampler_for(spaces: list[TeamSpace], n_caps: int = 1) -> ActiveSampler:
     return ActiveSampler(spaces, np.ones((n_caps, k), bool), np.ones((n_caps, len(spaces)), bool), seed=1)
 
 
-def test_implied_labels_are_exactly_brute_force_dominance() -> None:
+def test_implied_labels_cover_dominance_and_agree_with_the_truth() -> None:
     rng = np.random.default_rng(0)
     teams = SPACE.enumerate()
     for _ in range(5):
@@ -41,8 +41,8 @@ def test_implied_labels_are_exactly_brute_force_dominance() -> None:
                 assert lattice.state[i] == TOLD
             elif above or below:
                 assert lattice.state[i] == IMPLIED and lattice.label[i] == above
-            else:
-                assert lattice.state[i] == 0
+            if lattice.state[i] == IMPLIED:  # beyond dominance: the version space (never wrong)
+                assert lattice.label[i] == monotone_truth(team[None, :])[0]
         assert sampler.n_implied_ == int(np.sum(lattice.state == IMPLIED))
         assert sampler.n_told_ == 6
 
