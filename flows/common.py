@@ -23,6 +23,7 @@ from capreq.pipeline import (
 )
 from flows.logs import run_logger
 from tasks import stage_task
+from tasks.active import active_sample
 from tasks.common import configured, report_progress
 
 
@@ -98,7 +99,10 @@ def _call(
     A remake (the cached result's artifacts were changed on disk) is a second task run of the same
     stage; its name, `<stage>-remake`, tells the two apart in the UI's task graph.
     """
-    task = configured(stage_task(stage), exp_dir, force)
+    chosen = stage_task(stage)
+    if stage == "sample" and config.sampling.strategy == "active":  # rounds, not one draw
+        chosen = active_sample
+    task = configured(chosen, exp_dir, force)
     if remake:
         task = task.with_options(task_run_name=f"{stage}-remake")
     return task(config, str(exp_dir), inputs, return_state=True)

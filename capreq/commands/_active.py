@@ -95,9 +95,7 @@ def propose_command(
         trials = read_parquet(trials_path) if trials_path.exists() else None
         proposal = propose_trials(config, trials, n)
         if proposal.empty:
-            typer.echo(
-                "nothing is left to learn: every team of every task is labelled or implied by dominance"
-            )
+            typer.echo("nothing is left to learn: every team of every task is labelled or implied")
             return
         write_with(target, lambda handle: handle.write(proposal.to_csv(index=False).encode()))
     typer.echo(proposal.groupby("task", sort=False)["team"].nunique().to_string())

@@ -5,7 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializerFunctionWrapHandler,
+    model_serializer,
+    model_validator,
+)
 
 from capreq.config._allocation import AllocationConfig
 from capreq.config._written import WrittenSection
@@ -85,12 +92,37 @@ class TaskConfig(BaseModel):
 
 
 class SamplingConfig(BaseModel):
-    """How team configurations are drawn."""
+    """How team configurations are drawn.
+
+    ``strategy: random`` draws each task's ``n_samples`` teams at once; ``strategy: active`` runs
+    rounds instead (ask ``batch`` teams per task, simulate, label, tell; docs/active.md) until every
+    team is labelled or implied, or ``max_trials`` trials have run. The active fields dump only when
+    they differ from their defaults, so configs without them keep their stages' cache keys.
+
+    Examples
+    --------
+    >>> SamplingConfig().model_dump()
+    {'max_per_type': 4, 'max_team_size': 4}
+    >>> SamplingConfig(strategy="active", max_trials=100).model_dump()["max_trials"]
+    100
+    """
 
     model_config = ConfigDict(extra="forbid")
 
     max_per_type: int = Field(default=4, ge=1)
     max_team_size: int | None = Field(default=4, ge=1)
+    strategy: Literal["random", "active"] = "random"
+    max_trials: int | None = Field(default=None, ge=1)  # active: stop once this many trials ran
+    batch: int = Field(default=2, ge=1)  # active: teams per task per round
+
+    @model_serializer(mode="wrap")
+    def _dump_without_defaults(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        """The dump without the active fields at their defaults (the cache keys of older configs)."""
+        dump = handler(self)
+        for name in ("strategy", "max_trials", "batch"):
+            if getattr(self, name) == SamplingConfig.model_fields[name].default:
+                dump.pop(name, None)
+        return dump
 
 
 class LabelConfig(BaseModel):

@@ -1,9 +1,11 @@
 """Propose the next teams to try on a real rig: the experiment's trials so far -> an ActiveSampler -> a CSV.
 
 The state is the experiment's own trials table (``data/<experiment>/trials.parquet``): each
-`propose_trials` call labels it, tells an `ActiveSampler` every label (an undecided one as uncertain),
-and asks for the next teams; the rig's results come back with ``capreq import-trials FILE CONFIG
---append``. So the loop survives restarts, and nothing but the trials table needs keeping.
+`propose_trials` call labels it, tells an `ActiveSampler` every label (an undecided one as uncertain;
+`capreq.experiment._rounds.sampler_from_trials`, as the pipeline's active rounds do), and asks for
+the next teams, which are never a team already labelled with certainty or implied; the rig's
+results come back with ``capreq import-trials FILE CONFIG --append``. So the loop survives
+restarts, and nothing but the trials table needs keeping.
 """
 
 from __future__ import annotations
@@ -12,9 +14,9 @@ import numpy as np
 import pandas as pd
 
 from capreq.config import ExperimentConfig
-from capreq.learn import ActiveSampler, masks_from_config
+from capreq.experiment._rounds import sampler_from_trials
 from capreq.space import team_id
-from capreq.trials import StoppingRule, label_trials, task_space
+from capreq.trials import StoppingRule, label_trials
 
 PROPOSAL_COLUMNS = ("task", "team", "trial", "completed", "completion_s", "failure")
 UNFILLED = "?"  # the import refuses it (blank would read as "not completed", a silent failure)
@@ -38,7 +40,7 @@ def propose_trials(config: ExperimentConfig, trials: pd.DataFrame | None, n: int
         `PROPOSAL_COLUMNS`, one row per trial to run, ``completion_s`` and ``failure`` left blank
         for the rig's results and ``completed`` set to `UNFILLED` ("?"), which the import refuses,
         so a row nobody filled in cannot pass as a failed trial. Empty when nothing is left to learn: every
-        team of every task is labelled with certainty or implied by dominance.
+        team of every task is labelled with certainty or implied by the labels so far.
 
     Raises
     ------
@@ -54,18 +56,13 @@ def propose_trials(config: ExperimentConfig, trials: pd.DataFrame | None, n: int
     >>> first.columns.tolist(), len(first) >= 2
     (['task', 'team', 'trial', 'completed', 'completion_s', 'failure'], True)
     """
-    spaces = [task_space(config, task) for task in config.tasks]
-    capability_mask, requirement_mask = masks_from_config(config)
-    sampler = ActiveSampler(spaces, capability_mask, requirement_mask, seed=config.seed)
+    sampler = sampler_from_trials(config, trials, seed=config.seed)
     progress: dict[tuple[int, str], tuple[int, int]] = {}
     if trials is not None and len(trials):
         labels = label_trials(trials, config)
         index = {name: i for i, name in enumerate(config.task_names)}
-        tasks = labels["task"].map(index).to_numpy()
-        counts = labels[config.agent_type_names].to_numpy()
-        sampler.tell(tasks, counts, labels["valid"].to_numpy(), certain=labels["decided"].to_numpy())
         for task, team, k, m in zip(
-            tasks, labels["team_id"], labels["n_success"], labels["n_trials"], strict=True
+            labels["task"].map(index), labels["team_id"], labels["n_success"], labels["n_trials"], strict=True
         ):
             progress[(int(task), str(team))] = (int(k), int(m))
     if sampler.done_:

@@ -1,12 +1,13 @@
 """Active team selection in the ask/tell style: which teams to try next, and what their labels imply.
 
 Validity is monotone in agent counts (capabilities are non-negative and add up), so within a task a
-team at or above a valid team is valid and one at or below an invalid team is invalid: those teams
-are *implied* and never asked. The sampler asks for teams that split the undecided part of each
-task's lattice (labelling one decides many others either way) and for undecided teams nearest the
-boundary the learner (with negatives) currently draws. A label told as uncertain (few trials, a
-split vote) trains the learner but implies nothing, and is asked again first.
-"""
+team at or above a valid team is valid and one at or below an invalid team is invalid. Beyond that,
+the version space (capreq.learn._version_space: the models consistent with the certain labels, per
+capability) decides more teams: every consistent model gives them the same label. Such teams are
+*implied* and never asked. The sampler asks for the undecided teams the consistent models split on
+most evenly, in antichain batches spread over the tasks by how undecided each still is. A label
+told as uncertain (few trials, a split vote) trains the learner but implies nothing, and is asked
+again first."""
 
 from __future__ import annotations
 
@@ -103,7 +104,7 @@ class ActiveSampler:
         The learner fitted on the told labels (None before any task has a valid team); tasks with no
         valid team yet are fitted without requirements and predicted by dominance only.
     n_implied_ : int
-        Teams labelled by dominance alone.
+        Teams whose label the certain labels imply (dominance or the version space).
 
     Examples
     --------
@@ -168,7 +169,7 @@ class ActiveSampler:
 
     @property
     def n_implied_(self) -> int:
-        """Teams labelled by dominance alone."""
+        """Teams whose label the certain labels imply (dominance or the version space)."""
         return int(sum(np.sum(t.state == IMPLIED) for t in self._lattices()))
 
     @property
@@ -246,7 +247,7 @@ class ActiveSampler:
     def tell(
         self, tasks: np.ndarray, teams: np.ndarray, valid: np.ndarray, certain: np.ndarray | None = None
     ) -> ActiveSampler:
-        """Record labels, imply what dominance implies, refit the learner; returns self.
+        """Record labels, imply what they imply (dominance, the version space), refit the learner.
 
         Parameters
         ----------
@@ -349,7 +350,7 @@ class ActiveSampler:
 
     # ---------------------------------------------------------------- predict
     def predict(self, teams: np.ndarray, tasks: np.ndarray) -> np.ndarray:
-        """(n,) bool: the told label, else the label implied by dominance, else the learned model's.
+        """(n,) bool: the told label, else the implied label, else the learned model's.
 
         A team of a task with no valid team told yet, and not implied, is predicted invalid.
         """

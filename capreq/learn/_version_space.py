@@ -144,7 +144,10 @@ def _unique_rows(halfspaces: np.ndarray) -> np.ndarray:
     return np.unique(np.round(scaled, 12), axis=0)
 
 
-def _a_polytope(support_size: int, pairs: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+Projected = tuple[np.ndarray, np.ndarray]  # (g, y_last) of teams on a capability's support
+
+
+def _a_polytope(support_size: int, pairs: list[tuple[Projected, Projected]]) -> np.ndarray:
     """Halfspaces in â (|S| - 1 dims) of the simplex and of every (invalid, valid) pair of a task."""
     d = support_size - 1
     rows = [np.c_[-np.eye(d), np.zeros(d)], np.r_[np.ones(d), -1.0][None, :]]
@@ -232,7 +235,7 @@ class VersionSpace:
             invalid = told[m] & ~valid[m] & ~usable[m].any(axis=1)
             if not invalid.any():
                 continue
-            holds = np.stack([self.surely_holds(c, m) for c in caps], axis=1)[invalid]
+            holds = np.stack([self.surely_holds(int(c), m) for c in caps], axis=1)[invalid]
             rows = np.flatnonzero(invalid)
             for j, row in enumerate(rows):
                 open_ = np.flatnonzero(~holds[j])
@@ -246,7 +249,7 @@ class VersionSpace:
     ) -> None:
         """The ranges of capability c for every task that requires it."""
         support = np.flatnonzero(self.capability_mask[c])
-        tasks = np.flatnonzero(self.requirement_mask[c])
+        tasks = [int(m) for m in np.flatnonzero(self.requirement_mask[c])]
         if len(support) == 0:
             return
         sides = {}

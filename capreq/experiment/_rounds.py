@@ -1,0 +1,117 @@
+"""Active sampling in the pipeline: rounds of ask -> simulate -> label -> tell on one experiment's trials.
+
+With ``sampling.strategy: active`` the sample stage does not draw its teams at once: each round
+rebuilds an `ActiveSampler` from the trials so far (labelled as the label stage labels them, a team
+its sequential rule has not decided yet told as uncertain), asks ``sampling.batch`` teams per task,
+runs their trials with the simulate stage's own sweep (each finished trial lands in ``trials.d/``, so
+a killed round loses none) and stops when every team of every task is labelled or implied, or
+``sampling.max_trials`` trials have run. The state between rounds is the trials alone, so a round
+is a pure function of the config and the rounds before it (what `tasks/active.py` caches).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from capreq.config import ExperimentConfig
+from capreq.learn import ActiveSampler, masks_from_config
+from capreq.sim import run_sweep
+from capreq.space import team_id
+from capreq.trials import label_trials, task_space
+
+ROUNDS_FILE = "active_rounds.parquet"  # round, task, team_id, the team's counts, trials, valid, label
+ROUND_COLUMNS = ("round", "task", "team_id")
+
+
+def sampler_from_trials(config: ExperimentConfig, trials: pd.DataFrame | None, seed: int) -> ActiveSampler:
+    """An `ActiveSampler` over the config's task spaces told every label the trials give.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        Tasks, spaces, learning masks and options, the labeling rule.
+    trials : DataFrame or None
+        Trials so far (None or empty: a fresh sampler).
+    seed : int
+        The sampler's seed (ties between equally good queries).
+
+    Returns
+    -------
+    ActiveSampler
+    """
+    spaces = [task_space(config, task) for task in config.tasks]
+    capability_mask, requirement_mask = masks_from_config(config)
+    options = {"alpha_b": config.learning.alpha_b, "alpha_a": config.learning.alpha_a}
+    sampler = ActiveSampler(spaces, capability_mask, requirement_mask, seed=seed, learner_options=options)
+    if trials is not None and len(trials):
+        labels = label_trials(trials, config)
+        index = {name: i for i, name in enumerate(config.task_names)}
+        sampler.tell(
+            labels["task"].map(index).to_numpy(),
+            labels[config.agent_type_names].to_numpy(),
+            labels["valid"].to_numpy(),
+            certain=labels["decided"].to_numpy(),
+        )
+    return sampler
+
+
+def teams_table(config: ExperimentConfig, tasks: np.ndarray, teams: np.ndarray) -> pd.DataFrame:
+    """A teams table (task, team_id, one count column per agent type) of asked teams."""
+    frame = pd.DataFrame(np.asarray(teams, dtype=np.int64), columns=config.agent_type_names)
+    frame.insert(0, "team_id", [team_id(t) for t in frame.to_numpy()])
+    frame.insert(0, "task", [config.task_names[int(t)] for t in tasks])
+    return frame
+
+
+def next_round(config: ExperimentConfig, trials: pd.DataFrame | None, round_index: int) -> pd.DataFrame:
+    """The teams of the next round (a teams table; empty when nothing is left or the budget is spent)."""
+    budget = config.sampling.max_trials
+    if budget is not None and trials is not None and len(trials) >= budget:
+        return teams_table(config, np.zeros(0, int), np.zeros((0, len(config.agent_types)), int))
+    sampler = sampler_from_trials(config, trials, seed=config.seed + round_index)
+    if sampler.done_:
+        return teams_table(config, np.zeros(0, int), np.zeros((0, len(config.agent_types)), int))
+    tasks, teams = sampler.ask(config.sampling.batch * len(config.tasks))
+    return teams_table(config, tasks, teams)
+
+
+def run_round(
+    config: ExperimentConfig, exp_dir: str | Path, trials: pd.DataFrame | None, round_index: int
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """One round: ask, run the asked teams' trials (resumably, in ``trials.d/``), return both.
+
+    Returns
+    -------
+    (teams, trials) : DataFrames
+        The round's teams table (empty: the rounds are over) and its trials.
+    """
+    teams = next_round(config, trials, round_index)
+    if teams.empty:
+        return teams, pd.DataFrame()
+    return teams, run_sweep(config, teams, Path(exp_dir), workers=config.sim.workers)
+
+
+def rounds_table(config: ExperimentConfig, rounds: list[pd.DataFrame], trials: pd.DataFrame) -> pd.DataFrame:
+    """Each round's teams with their trials and labels, then every implied team (round -1).
+
+    Columns: round, task, team_id, one count column per agent type, n_trials, valid, label ("told":
+    from the team's own trials; "implied": every model consistent with the told labels agrees).
+    """
+    sampler = sampler_from_trials(config, trials, seed=config.seed)
+    labels = label_trials(trials, config) if len(trials) else pd.DataFrame(columns=["task", "team_id"])
+    told = pd.concat([r.assign(round=i) for i, r in enumerate(rounds)], ignore_index=True)
+    told = told.drop_duplicates(["task", "team_id"], keep="first")
+    if len(labels):
+        told = told.merge(
+            labels[["task", "team_id", "n_trials", "valid"]], on=["task", "team_id"], how="left"
+        )
+    told["label"] = "told"
+    implied_teams, implied_tasks, implied_valid = sampler.implied_labels()
+    implied = teams_table(config, implied_tasks, implied_teams).assign(
+        round=-1, n_trials=0, valid=implied_valid, label="implied"
+    )
+    columns = [*ROUND_COLUMNS, *config.agent_type_names, "n_trials", "valid", "label"]
+    return pd.concat([told, implied], ignore_index=True)[columns]

@@ -1,0 +1,73 @@
+"""Active rounds on the example experiment: ask -> simulate -> label -> tell until nothing is left."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from capreq.config import example_config
+from capreq.config._schema import SamplingConfig
+from capreq.experiment._rounds import next_round, rounds_table, run_round, sampler_from_trials
+from capreq.trials import label_trials
+
+
+def active_config(tmp_path: Path, **sampling: object):
+    config = example_config(data_dir=str(tmp_path / "data"))
+    update = config.sampling.model_copy(update={"strategy": "active", **sampling})
+    return config.model_copy(update={"sampling": update})
+
+
+def run_all(config, exp_dir: Path) -> tuple[list[pd.DataFrame], pd.DataFrame]:
+    rounds: list[pd.DataFrame] = []
+    trials = pd.DataFrame()
+    while True:
+        teams, new = run_round(config, exp_dir, trials if len(trials) else None, len(rounds))
+        if teams.empty:
+            return rounds, trials
+        rounds.append(teams)
+        trials = pd.concat([trials, new], ignore_index=True)
+
+
+def test_rounds_run_until_every_team_is_told_or_implied(tmp_path: Path) -> None:
+    config = active_config(tmp_path)
+    exp_dir = config.experiment_dir()
+    rounds, trials = run_all(config, exp_dir)
+    assert rounds and sampler_from_trials(config, trials, seed=0).done_
+    asked = pd.concat(rounds)
+    assert not asked.duplicated(["task", "team_id"]).any()  # never a team told before
+    assert all(len(r) <= config.sampling.batch * len(config.tasks) for r in rounds)
+    table = rounds_table(config, rounds, trials)
+    told = table[table["label"] == "told"]
+    labels = label_trials(trials, config).set_index(["task", "team_id"])["valid"]
+    assert told.set_index(["task", "team_id"])["valid"].equals(
+        labels.loc[told.set_index(["task", "team_id"]).index]
+    )
+    spaces = sum(len(s.enumerate()) for s in sampler_from_trials(config, None, 0).spaces)
+    assert len(table) == spaces  # every team: told in a round or implied
+    # the same config gives the same rounds (the state is the trials alone)
+    again, _ = run_all(config, exp_dir)
+    assert all(a.equals(b) for a, b in zip(rounds, again, strict=True))
+
+
+def test_the_trial_budget_stops_the_rounds(tmp_path: Path) -> None:
+    config = active_config(tmp_path, max_trials=3, batch=1)
+    rounds, trials = run_all(config, config.experiment_dir())
+    assert len(trials) >= 3
+    before_last = sum(len(r) for r in rounds[:-1])
+    assert before_last == 0 or len(trials) - len(rounds[-1]) * config.sim.trials < 3
+    assert next_round(config, trials, len(rounds)).empty
+
+
+def test_active_fields_keep_older_cache_keys() -> None:
+    assert SamplingConfig().model_dump() == {"max_per_type": 4, "max_team_size": 4}
+    assert SamplingConfig(strategy="active", batch=3).model_dump() == {
+        "max_per_type": 4,
+        "max_team_size": 4,
+        "strategy": "active",
+        "batch": 3,
+    }
+    assert np.all(
+        SamplingConfig.model_validate(SamplingConfig(strategy="active").model_dump()).strategy == "active"
+    )
