@@ -180,7 +180,7 @@ def run_case_study(
     config_path: str | Path,
     store: str | Path = "data/active_case_study",
     out: str | Path = "data/bench/active_case_study.json",
-    batch: int = 2,
+    batch: int = 1,
 ) -> dict[str, Any]:
     """The case study: the paper's scheme vs active selection with curtailed labels, on one trial store.
 
@@ -259,6 +259,7 @@ def run_case_study(
     matched = next((point for point in curve if point["error"] <= paper_error), None)
     result = {
         "config": str(config_path),
+        "batch_per_task": batch,
         "teams_in_spaces": len(reference),
         "reference_trials": len(trials),
         "paper": {"teams": len(paper), "trials": len(paper) * config.sim.trials, "error": paper_error},

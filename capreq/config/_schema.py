@@ -113,7 +113,7 @@ class SamplingConfig(BaseModel):
     max_team_size: int | None = Field(default=4, ge=1)
     strategy: Literal["random", "active"] = "random"
     max_trials: int | None = Field(default=None, ge=1)  # active: stop once this many trials ran
-    batch: int = Field(default=2, ge=1)  # active: teams per task per round
+    batch: int = Field(default=1, ge=1)  # active: teams per task per round
 
     @model_serializer(mode="wrap")
     def _dump_without_defaults(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
