@@ -190,15 +190,19 @@ class VersionSpace:
 
     Examples
     --------
+    One task, one capability both types may hold; [0, 3] and [3, 0] are valid, [1, 1] is not. No
+    told valid team lies below [1, 2], [2, 1] or [2, 2], yet every consistent model makes them valid:
+
     >>> import numpy as np
     >>> teams = np.array([[a, b] for a in range(4) for b in range(4)][1:])
     >>> vs = VersionSpace([teams], np.ones((1, 2), bool), np.ones((1, 1), bool))
-    >>> valid = teams.sum(axis=1) >= 3  # a team needs 3 robots (equal capabilities)
-    >>> told = np.isin(np.arange(len(teams)), [2, 5, 7, 8, 10])  # [0 3] [1 2] [2 0] [2 1] [3 0]
+    >>> told = np.array([t in ([0, 3], [3, 0], [1, 1]) for t in teams.tolist()])
+    >>> valid = np.array([t != [1, 1] for t in teams.tolist()])
     >>> vs.update([told], [valid])
-    >>> implied_valid, implied_invalid = vs.implied()
-    >>> teams[implied_valid[0] & ~told].tolist()[:3], teams[implied_invalid[0] & ~told].tolist()
-    ([[1, 3], [2, 2], [2, 3]], [[0, 1], [0, 2], [1, 0], [1, 1]])
+    >>> surely_valid, surely_invalid = vs.implied()
+    >>> above = (teams[:, None, :] >= np.array([[0, 3], [3, 0]])[None]).all(axis=2).any(axis=1)
+    >>> teams[surely_valid[0] & ~above].tolist(), teams[surely_invalid[0] & ~told].tolist()
+    ([[1, 2], [2, 1], [2, 2]], [[0, 1], [1, 0]])
     """
 
     def __init__(
