@@ -103,10 +103,17 @@ def _call(
     A remake (the cached result's artifacts were changed on disk) is a second task run of the same
     stage; its name, `<stage>-remake`, tells the two apart in the UI's task graph.
     """
-    real = key is None or force or remake
-    task = configured(
-        stage_task(stage) if real else cached_stage_task(stage, key or "", fallback), exp_dir, force
-    )
+    active = stage == "sample" and config.sampling.strategy == "active"  # rounds, not one draw
+    if active:
+        # imported only when rounds run: they load the learner and the simulator, which a cached
+        # rerun must not (tests/flows/test_cached_path.py)
+        from tasks.active import active_sample
+
+        chosen = active_sample
+    else:
+        real = key is None or force or remake
+        chosen = stage_task(stage) if real else cached_stage_task(stage, key or "", fallback)
+    task = configured(chosen, exp_dir, force)
     if remake:
         task = task.with_options(task_run_name=f"{stage}-remake")
     return task(config, str(exp_dir), inputs, return_state=True)

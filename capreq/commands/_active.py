@@ -60,6 +60,8 @@ def bench_active_command(
     batch: int = typer.Option(5, min=1, help="Teams per task the active sampler asks per round."),
     max_per_task: int = typer.Option(300, min=10, help="Labelled teams per task at which active gives up."),
     out: Path = typer.Option(Path("data/bench/active.json"), help="Output JSON."),
+    seed_start: int = typer.Option(0, min=0, help="The first seed."),
+    query: str = typer.Option("range", help="The sampler's query: range or centre."),
     case_study: Path | None = typer.Option(
         None, "--case-study", help="Instead: this config's paper scheme vs active + curtail, on every team."
     ),
@@ -76,6 +78,8 @@ def bench_active_command(
         batch=batch,
         max_per_task=max_per_task,
         out=out,
+        seed_start=seed_start,
+        query=query,
     )
     typer.echo(f"wrote {out} (mean ratio {result['mean_ratio']})")
 
@@ -97,9 +101,7 @@ def propose_command(
         trials = read_parquet(trials_path) if trials_path.exists() else None
         proposal = propose_trials(config, trials, n)
         if proposal.empty:
-            typer.echo(
-                "nothing is left to learn: every team of every task is labelled or implied by dominance"
-            )
+            typer.echo("nothing is left to learn: every team of every task is labelled or implied")
             return
         write_with(target, lambda handle: handle.write(proposal.to_csv(index=False).encode()))
     typer.echo(proposal.groupby("task", sort=False)["team"].nunique().to_string())
