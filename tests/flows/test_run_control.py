@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -205,7 +206,7 @@ def test_failed_stage_one_line_traceback_in_log_logs_in_api_and_history(
 
     listing = CliRunner().invoke(app, ["runs", str(good)], env={"COLUMNS": "220"})
     assert listing.exit_code == 0, listing.output
-    lines = [line for line in listing.output.splitlines() if "│" in line]
+    lines = [line for line in listing.output.splitlines() if re.match(r"\s*\d{8}T\d{6}Z ", line)]
     assert len(lines) == 2
     assert "--set learning.alpha_a=0.375" in lines[0] and " ok " in lines[0]
     assert "failed" in lines[1] and "sample" not in lines[1]  # sample and simulate came from cache
