@@ -334,7 +334,8 @@ class _IdleWatch:
                 idle_since = time.monotonic()
             if marked and self._should_stop(idle_since):
                 return
-            self.stop_requested.wait(min(5.0, max(0.2, self.idle_s / 4)))
+            # until marked, poll often: a run that waited for the first answer may be over in a second
+            self.stop_requested.wait(min(5.0, max(0.2, self.idle_s / 4)) if marked else 0.05)
 
     def _idle_for(self, idle_since: float) -> float | None:
         """Seconds without a run, or None while a run holds the lease."""

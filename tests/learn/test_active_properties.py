@@ -45,7 +45,9 @@ def dominance(teams: np.ndarray, told: np.ndarray, labels: np.ndarray) -> tuple[
 
 @FAST
 @given(case=cases(), data=st.data())
-def test_implied_labels_are_brute_force_dominance(case: tuple, data: st.DataObject) -> None:
+def test_implied_labels_cover_brute_force_dominance_and_agree_with_the_truth(
+    case: tuple, data: st.DataObject
+) -> None:
     space, weights, threshold = case
     teams = space.enumerate()
     truth = teams @ weights >= threshold
@@ -55,7 +57,12 @@ def test_implied_labels_are_brute_force_dominance(case: tuple, data: st.DataObje
     above, below = dominance(teams, teams[told], truth[told])
     assert not np.any(above & below)  # a monotone truth never puts a team between the two
     implied = (above | below) & ~np.isin(np.arange(len(teams)), told)
-    assert sampler.n_implied_ == int(implied.sum())
+    # the version space implies at least what dominance does, and (the truth being one of its
+    # models) never a label the truth contradicts
+    assert sampler.n_implied_ >= int(implied.sum())
+    implied_teams, _, implied_valid = sampler.implied_labels()
+    assert len(implied_teams) == sampler.n_implied_
+    assert implied_valid.tolist() == (implied_teams @ weights >= threshold).tolist()
     assert sampler.n_told_ == len(told)
     predicted = sampler.predict(teams, np.zeros(len(teams), int))
     assert predicted[told].tolist() == truth[told].tolist()
