@@ -125,21 +125,25 @@ def test_implied_labels_beyond_dominance_pass_brute_force(instance: int) -> None
     assert sampler.n_implied_ == sum(int(np.sum(t.state == IMPLIED)) for t in sampler._tasks)
 
 
-def test_version_space_implies_more_than_dominance_and_nothing_wrong_on_case_spaces() -> None:
-    for case in (0, 1):
-        truth, _ = case_data(case, 3)
-        teams = [space.enumerate() for space in truth.spaces]
-        labels = [truth.labels(t, np.full(len(t), m)) for m, t in enumerate(teams)]
-        rng = np.random.default_rng(case)
-        told = [np.isin(np.arange(len(t)), rng.choice(len(t), 40, replace=False)) for t in teams]
-        space = VersionSpace(teams, truth.capability_mask, truth.requirement_mask)
-        space.update(told, labels)
-        surely_valid, surely_invalid = space.implied()
-        for m in range(len(teams)):
-            assert not np.any(surely_valid[m] & ~labels[m]), (case, m)
-            assert not np.any(surely_invalid[m] & labels[m]), (case, m)
-        implied = sum(int(np.sum(v | i)) for v, i in zip(surely_valid, surely_invalid, strict=True))
-        assert implied > 0.3 * sum(len(t) for t in teams)
+@pytest.mark.parametrize(("case", "tasks"), [(0, [0, 1, 2]), (1, [1, 5])])
+def test_version_space_implies_more_than_dominance_and_nothing_wrong_on_case_spaces(
+    case: int, tasks: list[int]
+) -> None:
+    # some tasks of each case (every task of both: about a minute; `capreq bench active` counts
+    # the wrong implied labels of whole cases)
+    truth, _ = case_data(case, 3)
+    teams = [truth.spaces[m].enumerate() for m in tasks]
+    labels = [truth.labels(t, np.full(len(t), m)) for m, t in zip(tasks, teams, strict=True)]
+    rng = np.random.default_rng(case)
+    told = [np.isin(np.arange(len(t)), rng.choice(len(t), 40, replace=False)) for t in teams]
+    space = VersionSpace(teams, truth.capability_mask, truth.requirement_mask[:, tasks])
+    space.update(told, labels)
+    surely_valid, surely_invalid = space.implied()
+    for m in range(len(teams)):
+        assert not np.any(surely_valid[m] & ~labels[m]), (case, m)
+        assert not np.any(surely_invalid[m] & labels[m]), (case, m)
+    implied = sum(int(np.sum(v | i)) for v, i in zip(surely_valid, surely_invalid, strict=True))
+    assert implied > 0.3 * sum(len(t) for t in teams)
 
 
 def test_single_capability_task_is_exact() -> None:
