@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from capreq.commands import CommandGroup, register
+from capreq.commands import PANEL_OF, CommandGroup, register
 from capreq.environment import offline_environment
 
 app = typer.Typer(
@@ -16,7 +16,7 @@ app = typer.Typer(
 bench_app = typer.Typer(
     cls=CommandGroup, help="Benchmarks: print a table and write their numbers.", no_args_is_help=True
 )
-app.add_typer(bench_app, name="bench")
+app.add_typer(bench_app, name="bench", rich_help_panel=PANEL_OF["bench"])
 register(app, bench_app)
 
 

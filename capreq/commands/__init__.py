@@ -43,23 +43,40 @@ AREAS: tuple[ModuleType, ...] = (
 )
 
 
+# `capreq --help` shows the commands in these panels, in this order, as a newcomer meets them.
+PANELS: dict[str, tuple[str, ...]] = {
+    "Run the pipeline": ("run", "runs", "server", "ui", "serve"),
+    "Trials": ("simulate", "casestudy", "calibrate", "import-trials", "propose", "labels-oc"),
+    "Learn, plan and hand over": ("allocate", "execute", "evaluate", "export"),
+    "Look and check": ("view", "figures", "doctor", "bench"),
+}
+PANEL_OF = {name: panel for panel, names in PANELS.items() for name in names}
+HELP_ORDER = {name: i for i, name in enumerate(PANEL_OF)}
+
+
 def register(app: typer.Typer, bench_app: typer.Typer, areas: Iterable[ModuleType] = AREAS) -> None:
     """Add each area's tables to the CLI: `COMMANDS` and `GROUPS` to `app`, `BENCH_COMMANDS` to `bench_app`.
 
     An area is a module with any of those three tables (name -> command function or typer group);
-    flows/cli.py passes flows/commands.py, the Prefect commands, the same way.
+    flows/cli.py passes flows/commands.py, the Prefect commands, the same way. Each command goes into
+    its panel of `PANELS`, and the list is kept in that order whatever the order of registration.
     """
     for area in areas:
         for name, command in getattr(area, "COMMANDS", {}).items():
-            app.command(name)(command)
+            app.command(name, rich_help_panel=PANEL_OF.get(name))(command)
         for name, group in getattr(area, "GROUPS", {}).items():
-            app.add_typer(group, name=name)
+            app.add_typer(group, name=name, rich_help_panel=PANEL_OF.get(name))
         for name, command in getattr(area, "BENCH_COMMANDS", {}).items():
             bench_app.command(name)(command)
+    last = len(HELP_ORDER)
+    app.registered_commands.sort(key=lambda info: HELP_ORDER.get(info.name or "", last))
+    app.registered_groups.sort(key=lambda info: HELP_ORDER.get(info.name or "", last))
 
 
 __all__ = [
     "BAD_INPUT",
+    "PANELS",
+    "PANEL_OF",
     "SET_OPTION",
     "CommandGroup",
     "load_with_overrides",
