@@ -21,6 +21,7 @@ BIN = Path(sys.executable).parent
 @pytest.mark.integration
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.usefixtures("project_home")  # the run starts the project server in tmp_path: stop it after
 def test_a_stopped_dask_run_exits_130_naming_simulate_without_tracebacks(tmp_path: Path, sig: int) -> None:
     raw = raw_config(data_dir="scratch", runner={"kind": "dask", "workers": 2})
     raw["sim"].update(trials=60, region_m=6.0)  # long enough to be stopped mid-sweep
