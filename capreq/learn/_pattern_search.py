@@ -41,6 +41,7 @@ from capreq.learn._pattern import (
     row_lp,
     sparsify,
 )
+from capreq.learn._pattern_prune import consolidate
 from capreq.learn._samples import predict_sparse
 from capreq.status import SolverStatus
 
@@ -172,6 +173,7 @@ def infer_patterns(
     rows_arr = np.array(rows).reshape(-1, n_types)
     required = np.asarray(requirement).astype(bool).reshape(-1, n_tasks)
     rows_arr, required = merge(data, rows_arr, required, margin / 4)  # now share what one row can do
+    rows_arr, required = consolidate(data, rows_arr, required, margin / 4)
     no_positive = [i for i in range(n_tasks) if len(data.positives[i]) == 0 and np.any(tasks == i)]
     if no_positive:  # the data says no team does these tasks: one full row with b = inf says so too
         rows_arr = np.vstack([rows_arr, np.full(n_types, 1.0 / n_types)])

@@ -12,6 +12,9 @@ from capreq.experiment import evaluate
 from capreq.experiment._pattern_eval import pattern_f1, pattern_masks, projected_f1
 from capreq.experiment._synthetic import flip_pattern
 from capreq.learn import CapabilityLearner, NoPositiveTeamError, PatternNotLearnableError, predict_sparse
+from capreq.learn._pattern import SEARCH_MARGIN, cuts, reduce_samples
+from capreq.learn._pattern_prune import consolidate
+from capreq.learn._pattern_search import infer_patterns
 
 # Four agent types, three capabilities of two types each, three tasks needing two capabilities each.
 TRUE_A = np.array([[0.5, 0.5, 0.0, 0.0], [0.0, 0.0, 0.4, 0.6], [0.3, 0.0, 0.0, 0.7]])
@@ -137,3 +140,43 @@ def test_evaluation_pattern_modes_hand_the_learner_what_they_say():
     assert runs == [("given", 0.0), ("given", 0.2), ("unknown", 0.0), ("flipped", 0.1)]
     with pytest.raises(DataError, match="unknown pattern"):
         evaluate(cases=[0], seeds=[0], patterns=["guessed"])
+
+
+def _two_views() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One capability on types 0, 1, 2; task 0 involves types 0 and 1 only, task 1 types 1 and 2 only."""
+    true_a, true_b = np.array([[0.3, 0.3, 0.4]]), np.array([[1.2, 1.5]])
+    pairs = [p for p in itertools.product(range(4), repeat=2) if any(p)]
+    teams = np.array([(x, y, 0) for x, y in pairs] + [(0, x, y) for x, y in pairs])
+    tasks = np.repeat([0, 1], len(pairs))
+    return teams, tasks, predict_sparse(true_a, true_b, teams, tasks)
+
+
+def test_one_capability_seen_by_two_tasks_on_different_types_is_learned_as_one_row():
+    teams, tasks, valid = _two_views()
+    result = infer_patterns(teams, tasks, valid, np.ones((2, 3), bool), np.ones((2, 2), bool))
+    # the search finds one row per task ({0, 1} and {1, 2}); the union row does both jobs
+    assert [entry["support"] for entry in result.log] == [[0, 1], [1, 2]]
+    assert result.capability_mask.tolist() == [[True, True, True]]
+    assert result.requirement_mask.tolist() == [[True, True]]
+
+
+def test_consolidation_shrinks_a_redundant_pattern_and_keeps_every_cut():
+    teams, tasks, valid = _space(2)
+    data = reduce_samples(teams, tasks, valid, 3)
+    # a redundant pattern: the true rows, each also required by every task, plus a blend of two
+    rows = np.vstack([TRUE_A, [0.25, 0.25, 0.25, 0.25]])
+    required = np.ones((4, 3), bool)
+    before = [c.copy() for c in _cut_by(data, rows, required)]
+    small_rows, small_required = consolidate(data, rows, required, SEARCH_MARGIN / 4)
+    after = _cut_by(data, small_rows, small_required)
+    assert small_required.sum() + (small_rows > 0).sum() < required.sum() + (rows > 0).sum()
+    assert all(np.all(a[b]) for a, b in zip(after, before, strict=True))
+
+
+def _cut_by(data, rows: np.ndarray, required: np.ndarray) -> list[np.ndarray]:
+    """Per task, the negatives some row the task requires cuts (thresholds tight at the positives)."""
+    out = [np.zeros(len(n), bool) for n in data.negatives]
+    for row, req in zip(rows, required, strict=True):
+        for task, cut in enumerate(cuts(data, row, SEARCH_MARGIN / 4)):
+            out[task] |= cut & req[task]
+    return out
