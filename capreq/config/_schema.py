@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
@@ -203,6 +203,8 @@ class LearnConfig(BaseModel):
     features: Literal["counts", "levels"] = "counts"
     # learn the sparsity patterns from the labels, the masks above being a starting guess
     infer_pattern: bool = False
+    # with infer_pattern: the most capabilities to learn, or "auto" (chosen by held-out error)
+    n_capabilities: Literal["auto"] | Annotated[int, Field(ge=1)] | None = None
 
     @model_validator(mode="after")
     def _bootstrap_fits_counts(self) -> LearnConfig:
@@ -214,11 +216,21 @@ class LearnConfig(BaseModel):
             )
         return self
 
+    @model_validator(mode="after")
+    def _n_capabilities_needs_inference(self) -> LearnConfig:
+        """Without infer_pattern the configured capabilities are the ones learned."""
+        if self.n_capabilities is not None and not self.infer_pattern:
+            raise ValueError(
+                "learning.n_capabilities chooses how many capabilities the pattern search keeps: "
+                "set learning.infer_pattern: true, or drop n_capabilities (the capabilities list gives them)"
+            )
+        return self
+
     @model_serializer(mode="wrap")
     def _dump(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
-        """Leave `features` and `infer_pattern` out of the dump at their defaults: cache keys stay."""
+        """Leave the newer learning fields out of the dump at their defaults: cache keys stay."""
         dump = handler(self)
-        for name in ("features", "infer_pattern"):
+        for name in ("features", "infer_pattern", "n_capabilities"):
             if getattr(self, name) == type(self).model_fields[name].default:
                 dump.pop(name, None)
         return dump

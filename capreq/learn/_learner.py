@@ -20,8 +20,9 @@ import numpy as np
 
 from capreq.errors import CapreqError, DataError, InfeasibleError, NotFittedError, UnboundedError
 from capreq.learn._cvxpy import solve_capability_naive
-from capreq.learn._levels import LevelColumns, cumulative_levels
+from capreq.learn._levels import FitShape, LevelColumns, cumulative_levels
 from capreq.learn._pattern_search import choose_fit, infer_patterns
+from capreq.learn._pattern_select import check_n_capabilities, limit_rows
 from capreq.learn._reduce import reduced_block, solve_blocks
 from capreq.learn._samples import bool_matrix, check_samples, group_positives, predict_sparse
 from capreq.learn.negatives import fit_with_negatives
@@ -92,6 +93,13 @@ class CapabilityLearner:
     level_penalty : float, default 0.01
         With "levels", the cost per unit of difference between consecutive level weights of a
         type: the model stays cumulative unless the labels say otherwise (>= 0).
+    n_capabilities : int or "auto", optional
+        With `infer_pattern`, the most capabilities to learn: the search's rows that cut fewest
+        invalid teams go first; "auto" chooses the number by held-out error
+        (capreq.learn._pattern_select, recorded in ``info_["pattern"]["selection"]``). None: as
+        many as the search finds.
+    selection_rng : numpy.random.Generator, optional
+        Draws the held-out teams of ``n_capabilities="auto"`` (default ``default_rng(0)``).
 
     Attributes
     ----------
@@ -146,6 +154,8 @@ class CapabilityLearner:
         infer_pattern: bool = False,
         features: str = "counts",
         level_penalty: float = DEFAULT_LEVEL_PENALTY,
+        n_capabilities: int | str | None = None,
+        selection_rng: np.random.Generator | None = None,
     ) -> None:
         """Store the sparsity patterns and options (checked by `fit`)."""
         self.capability_mask = capability_mask
@@ -161,6 +171,8 @@ class CapabilityLearner:
         self.infer_pattern = infer_pattern
         self.features = features
         self.level_penalty = level_penalty
+        self.n_capabilities = n_capabilities
+        self.selection_rng = selection_rng
 
     # ------------------------------------------------------------------ fitting
     def fit(self, teams: np.ndarray, tasks: np.ndarray, valid: np.ndarray) -> CapabilityLearner:
@@ -179,7 +191,7 @@ class CapabilityLearner:
         if self.features == "levels" and not self.infer_pattern:  # the refit expands on its own masks
             columns = LevelColumns.from_teams(teams)
             self.info_["n_levels"] = columns.n_levels.tolist()
-        shape = _Shape(columns, self.level_penalty)
+        shape = FitShape(columns, self.level_penalty)
         fit_teams, fit_mask = shape.teams(teams), shape.mask(cap_mask)
         if self.infer_pattern:
             self._fit_inferred(teams, tasks, valid, cap_mask, req_mask)
@@ -202,7 +214,7 @@ class CapabilityLearner:
         valid: np.ndarray,
         cap_mask: np.ndarray,
         req_mask: np.ndarray,
-        shape: _Shape,
+        shape: FitShape,
     ) -> None:
         """The paper's LP, one per capability (degenerate inputs checked before solving)."""
         n_caps, n_types = cap_mask.shape
@@ -240,7 +252,7 @@ class CapabilityLearner:
         positives: list[np.ndarray],
         pos_teams: np.ndarray,
         pos_tasks: np.ndarray,
-        shape: _Shape,
+        shape: FitShape,
     ) -> list[tuple[np.ndarray, SolverStatus, int]]:
         """Solve the LPs of `caps` with the chosen backend; (a, status, sample rows) per capability."""
         n_types, n_tasks = cap_mask.shape[1], len(positives)
@@ -322,7 +334,19 @@ class CapabilityLearner:
         search = infer_patterns(
             teams, tasks, valid, cap_mask, req_mask, raise_errors=self.on_degenerate == "raise"
         )
-        options = {**self._options(), "infer_pattern": False, "on_degenerate": "report"}
+        selection = None
+        if self.n_capabilities is not None:
+            rng = self.selection_rng if self.selection_rng is not None else np.random.default_rng(0)
+            guesses = (cap_mask, req_mask)
+            search, selection = limit_rows(
+                search, teams, tasks, valid, guesses, self.n_capabilities, rng, self.tol
+            )
+        options = {
+            **self._options(),
+            "infer_pattern": False,
+            "on_degenerate": "report",
+            "n_capabilities": None,
+        }
         refit = CapabilityLearner(search.capability_mask, search.requirement_mask, **options)
         refit.fit(teams, tasks, valid)
         chosen = choose_fit(search, refit, teams, tasks, valid, self.tol)
@@ -333,7 +357,7 @@ class CapabilityLearner:
         )
         self.objective_, self.status_ = chosen.objective, chosen.status
         self.info_.update(refit.info_)
-        self.info_["pattern"] = chosen.info
+        self.info_["pattern"] = {**chosen.info, "selection": selection}
 
     def _options(self) -> dict[str, Any]:
         """The constructor's options (all but the masks; learned attributes end in _)."""
@@ -347,7 +371,7 @@ class CapabilityLearner:
         valid: np.ndarray,
         cap_mask: np.ndarray,
         req_mask: np.ndarray,
-        shape: _Shape,
+        shape: FitShape,
     ) -> None:
         """Delegate to capreq.learn.negatives and copy its result onto the learner."""
         for cap in range(cap_mask.shape[0]):
@@ -454,6 +478,9 @@ class CapabilityLearner:
             raise DataError("features='levels' needs backend='highs' (the cvxpy reference fits counts only)")
         if not (np.isfinite(self.level_penalty) and self.level_penalty >= 0):
             raise DataError(f"level_penalty must be a non-negative number, got {self.level_penalty!r}")
+        check_n_capabilities(self.n_capabilities)
+        if self.n_capabilities is not None and not self.infer_pattern:
+            raise DataError("n_capabilities needs infer_pattern=True (else the masks give the capabilities)")
 
     # ------------------------------------------------------------------ using the fit
     def _check_fitted(self) -> None:
@@ -507,32 +534,3 @@ def _no_type_message(cap: int) -> str:
         f"capability {cap} is held by no agent type (its capability_mask row is all False), so "
         "sum_k a_ck = 1 is infeasible; give it at least one agent type or drop the capability"
     )
-
-
-class _Shape:
-    """How the fit's columns relate to agent types: one per type (counts) or per (type, level)."""
-
-    def __init__(self, columns: LevelColumns | None, level_penalty: float) -> None:
-        """`columns` None: the counts model (every hook is the identity)."""
-        self.columns = columns
-        self.floor = None if columns is None else columns.cumulative
-        self.column_cost = None if columns is None else columns.column_cost(level_penalty)
-
-    def negative_options(self) -> dict[str, Any]:
-        """The shape's keywords of fit_with_negatives (none for counts)."""
-        if self.columns is None:
-            return {}
-        # the cumulative columns y_k also determine the min(y_k, l) ones: the dominance key
-        return {"floor": self.floor, "column_cost": self.column_cost, "dominance_key": self.floor}
-
-    def teams(self, teams: np.ndarray) -> np.ndarray:
-        """The fit's feature matrix."""
-        return teams if self.columns is None else self.columns.features(teams)
-
-    def mask(self, capability_mask: np.ndarray) -> np.ndarray:
-        """The capability mask over the fit's columns."""
-        return capability_mask if self.columns is None else self.columns.mask(capability_mask)
-
-    def weights(self, fitted: np.ndarray) -> np.ndarray:
-        """(C, K, L) level weights of the fitted columns."""
-        return cumulative_levels(fitted) if self.columns is None else self.columns.weights(fitted)

@@ -18,6 +18,7 @@ alpha_a's min runs over each type's first level w_ck1 = sum_l d_ckl through its 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -81,3 +82,32 @@ class LevelColumns:
 def cumulative_levels(capabilities: np.ndarray) -> np.ndarray:
     """(C, K, 1) the level weights of a cumulative model A (every agent adds a_ck)."""
     return np.asarray(capabilities, dtype=float)[:, :, None]
+
+
+class FitShape:
+    """How the fit's columns relate to agent types: one per type (counts) or per (type, level)."""
+
+    def __init__(self, columns: LevelColumns | None, level_penalty: float) -> None:
+        """`columns` None: the counts model (every hook is the identity)."""
+        self.columns = columns
+        self.floor = None if columns is None else columns.cumulative
+        self.column_cost = None if columns is None else columns.column_cost(level_penalty)
+
+    def negative_options(self) -> dict[str, Any]:
+        """The shape's keywords of fit_with_negatives (none for counts)."""
+        if self.columns is None:
+            return {}
+        # the cumulative columns y_k also determine the min(y_k, l) ones: the dominance key
+        return {"floor": self.floor, "column_cost": self.column_cost, "dominance_key": self.floor}
+
+    def teams(self, teams: np.ndarray) -> np.ndarray:
+        """The fit's feature matrix."""
+        return teams if self.columns is None else self.columns.features(teams)
+
+    def mask(self, capability_mask: np.ndarray) -> np.ndarray:
+        """The capability mask over the fit's columns."""
+        return capability_mask if self.columns is None else self.columns.mask(capability_mask)
+
+    def weights(self, fitted: np.ndarray) -> np.ndarray:
+        """(C, K, L) level weights of the fitted columns."""
+        return cumulative_levels(fitted) if self.columns is None else self.columns.weights(fitted)

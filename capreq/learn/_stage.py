@@ -212,6 +212,7 @@ def learn_from_labels(
         negative_options=learning.negative_options.options() or None,
         features=learning.features,
         infer_pattern=learning.infer_pattern,
+        n_capabilities=learning.n_capabilities,
     )
     learner.fit(teams, tasks, valid)
     model = learner.to_model(
@@ -396,6 +397,8 @@ def _report(
         "alpha_a": learning.alpha_a,
         "features": learning.features,
         "infer_pattern": learning.infer_pattern,
+        "n_capabilities": learning.n_capabilities,
+        "capability_selection": learner.info_.get("pattern", {}).get("selection"),
         "pattern": _patterns(model, config),
         "fit_seconds": float(learner.fit_seconds_),
         "n_labels": len(valid),

@@ -180,3 +180,73 @@ def _cut_by(data, rows: np.ndarray, required: np.ndarray) -> list[np.ndarray]:
         for task, cut in enumerate(cuts(data, row, SEARCH_MARGIN / 4)):
             out[task] |= cut & req[task]
     return out
+
+
+def test_n_capabilities_keeps_the_rows_that_cut_most(space):
+    teams, tasks, valid = space
+    guess = (np.ones((5, 4), bool), np.ones((5, 3), bool))
+    full = CapabilityLearner(*guess, infer_pattern=True).fit(teams, tasks, valid)
+    two = CapabilityLearner(*guess, infer_pattern=True, n_capabilities=2).fit(teams, tasks, valid)
+    assert full.capabilities_.shape[0] == 3 and two.capabilities_.shape[0] == 2
+    # the two rows kept are true rows; the dropped one's invalid teams are now accepted
+    assert _rows(two.capabilities_ > 0, two.requirements_ > 0) < _rows(TRUE_A > 0, TRUE_B > 0)
+    assert two.negatives_accepted_ > full.negatives_accepted_ == 0
+    assert two.info_["pattern"]["selection"] == {"requested": 2, "searched": 3, "chosen": 2}
+
+
+def test_n_capabilities_auto_chooses_the_true_number_by_held_out_error(space):
+    teams, tasks, valid = space
+    guess = (np.ones((5, 4), bool), np.ones((5, 3), bool))
+    learner = CapabilityLearner(
+        *guess, infer_pattern=True, n_capabilities="auto", selection_rng=np.random.default_rng(1)
+    ).fit(teams, tasks, valid)
+    selection = learner.info_["pattern"]["selection"]
+    assert selection["chosen"] == 3 == learner.capabilities_.shape[0]
+    errors = selection["heldout_error"]
+    assert errors[3] < errors[2] < errors[1]  # each true row removed costs held-out teams
+    assert selection["n_heldout"] == round(0.25 * len(teams) / 3) * 3
+
+
+@pytest.mark.parametrize("value", [0, -1, 2.5, "many", True])
+def test_n_capabilities_must_be_a_positive_int_or_auto(space, value):
+    teams, tasks, valid = space
+    learner = CapabilityLearner(
+        np.ones((2, 4), bool), np.ones((2, 3), bool), infer_pattern=True, n_capabilities=value
+    )
+    with pytest.raises(DataError, match="n_capabilities"):
+        learner.fit(teams, tasks, valid)
+
+
+def test_n_capabilities_without_pattern_inference_is_refused(space):
+    teams, tasks, valid = space
+    learner = CapabilityLearner(TRUE_A > 0, TRUE_B > 0, n_capabilities=2)
+    with pytest.raises(DataError, match="infer_pattern"):
+        learner.fit(teams, tasks, valid)
+
+
+def test_config_n_capabilities_reaches_the_stage_and_needs_pattern_inference():
+    import pandas as pd
+
+    from capreq.config import example_config, parse_config
+    from capreq.errors import ConfigError
+    from capreq.learn import learn_from_labels
+
+    raw = example_config().model_dump(mode="json")
+    raw["learning"].update(n_capabilities="auto")
+    with pytest.raises(ConfigError, match=r"learning\.n_capabilities"):
+        parse_config(raw)
+    config = example_config()
+    labels = pd.DataFrame(
+        {
+            "task": ["look"] * 4 + ["fetch"] * 3,
+            "scout": [1, 0, 2, 0, 0, 0, 1],
+            "lifter": [0, 1, 0, 0, 1, 2, 0],
+            "valid": [True, True, True, False, False, True, False],
+        }
+    )
+    update = {"infer_pattern": True, "use_negatives": True, "n_capabilities": 1}
+    limited = config.model_copy(update={"learning": config.learning.model_copy(update=update)})
+    assert limited.section_dump("learning")["learning"]["n_capabilities"] == 1
+    model, report = learn_from_labels(labels, limited)
+    assert len(model.capabilities) == 1 and report["capability_selection"]["chosen"] == 1
+    assert report["n_capabilities"] == 1
