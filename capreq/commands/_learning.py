@@ -224,6 +224,20 @@ def bench_levels_command(
     typer.echo(f"wrote {out}")
 
 
+def bench_pattern_command(
+    cases: list[str] = typer.Option(None, help="Cases of the paper's Table: '0-3' (default 0-3)."),
+    seeds: list[str] = typer.Option(None, help="Seeds: '0-3' (default; 0 and 1 are the ones tuned on)."),
+    out: Path = typer.Option(Path("data/bench/pattern_recovery.json"), help="JSON output."),
+) -> None:
+    """Patterns learned from nothing: error, pattern F1, rows searched and chosen by held-out error."""
+    from capreq.bench.pattern import format_table, run_bench
+
+    chosen_cases = parse_int_list(cases, "--cases") or [0, 1, 2, 3]
+    chosen_seeds = parse_int_list(seeds, "--seeds") or [0, 1, 2, 3]
+    typer.echo(format_table(run_bench(tuple(chosen_cases), tuple(chosen_seeds), out=out)))
+    typer.echo(f"wrote {out}")
+
+
 # What this area adds to the command line (capreq.commands.register reads these tables).
 COMMANDS: dict[str, Callable[..., None]] = {
     "evaluate": evaluate_command,
@@ -232,4 +246,5 @@ BENCH_COMMANDS: dict[str, Callable[..., None]] = {
     "learn": bench_learn_command,
     "negatives": bench_negatives_command,
     "levels": bench_levels_command,
+    "pattern": bench_pattern_command,
 }
