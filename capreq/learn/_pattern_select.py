@@ -11,7 +11,9 @@ teams uncut, so the k-row model keeps what matters most), and `choose_n_capabili
    search's own model (thresholds mid-gap, `place_thresholds`);
 3. take the smallest k whose held-out error is within `tolerance` of the best one.
 
-The learner then searches all its labelled teams and keeps the first k rows of that search's path.
+The learner then searches all its labelled teams and keeps the first k rows of that search's path;
+when k is the last row of the held-out search (the error fell up to its end), the search on all the
+teams, which sees more invalid teams and so may need more rows, keeps all of its own.
 """
 
 from __future__ import annotations
@@ -156,6 +158,8 @@ def limit_rows(
         selection = choose_n_capabilities(teams, tasks, valid, *guesses, rng, tol=tol)
         k = selection.n_capabilities
         info.update(heldout_error=selection.heldout_error, n_heldout=selection.n_heldout)
+        if k >= len(selection.heldout_error):  # still falling at the last row: all data may need more rows
+            k = len(search.rows)
     data = reduce_samples(teams, tasks, valid, guesses[1].shape[1])
     limited = first_rows(search, data, int(k))
     info["chosen"] = len(limited.rows)
