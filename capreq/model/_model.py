@@ -1,4 +1,4 @@
-"""The capability model: agent capabilities A (C x K), task requirements b (C x M), and predict()."""
+"""The capability model class: named A (C x K) and b (C x M), predict(), its tables and its JSON."""
 
 from __future__ import annotations
 
@@ -10,36 +10,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from capreq.artifacts import artifact_path
 from capreq.errors import DataError
 from capreq.io import write_bytes_atomic
-
-DEFAULT_TOL = 1e-7
-FEATURES = ("counts", "levels")  # CapabilityModel.features: A @ y, or level weights per agent count
-
-
-def level_features(teams: np.ndarray, n_levels: int) -> np.ndarray:
-    """(n, K, L) per type and level j, the share of level j a team's count reaches.
-
-    Level j < L counts once when ``y_k >= j`` (``clip(y_k - j + 1, 0, 1)``, which interpolates
-    between whole counts); the last level counts every agent from the L-th on (``max(y_k - L + 1,
-    0)``), so a model keeps adding its last weight beyond the counts it has seen.
-    """
-    teams = np.asarray(teams, dtype=float)
-    steps = teams[:, :, None] - np.arange(n_levels)[None, None, :]
-    features = np.clip(steps, 0.0, 1.0)
-    features[:, :, -1] = np.maximum(steps[:, :, -1], 0.0)
-    return features
-
-
-def level_capability(levels: np.ndarray, teams: np.ndarray) -> np.ndarray:
-    """(n, C) capability of each team under level weights `levels` (C, K, L).
-
-    Agent type k adds ``levels[c, k, j - 1]`` for its j-th agent, and the last weight for every
-    agent beyond L: ``levels[c, k, 0] = a_ck`` alone with equal weights is the cumulative ``A @ y``.
-    """
-    levels = np.asarray(levels, dtype=float)
-    return np.einsum("nkl,ckl->nc", level_features(teams, levels.shape[2]), levels)
+from capreq.model._features import DEFAULT_TOL, level_capability
+from capreq.model._json import model_fields, read_model_json
 
 
 @dataclass(frozen=True)
@@ -309,36 +283,9 @@ class CapabilityModel:
     @classmethod
     def from_dict(cls, data: object, source: str = "capability model JSON") -> CapabilityModel:
         """Inverse of to_dict; a missing or wrongly typed field is a DataError naming `source` and it."""
-        if not isinstance(data, dict):
-            raise DataError(f"{source}: expected a JSON object, got {type(data).__name__}")
-        missing = [key for key in ("agent_types", "capabilities", "tasks", "A", "b") if key not in data]
-        if missing:
-            raise DataError(f"{source}: missing field {missing[0]!r}")
-        names = {key: _name_list(data[key], source, key) for key in ("agent_types", "capabilities", "tasks")}
-        features = data.get("features", "counts")
-        if features not in FEATURES:
-            raise DataError(f"{source}: field 'features' must be one of {FEATURES}, got {features!r}")
-        if features == "levels" and "levels" not in data:
-            raise DataError(f"{source}: missing field 'levels' (the model's features are 'levels')")
-        meta = data.get("meta", {})
-        if not isinstance(meta, dict):
-            raise DataError(f"{source}: field 'meta' must be an object, got {type(meta).__name__}")
-        levels = _numeric(data["levels"], source, "levels") if features == "levels" else None
-        arrays = [_numeric(data[key], source, key) for key in ("A", "b")]
-        tol = _numeric(data.get("tol", DEFAULT_TOL), source, "tol")
-        if tol.ndim:
-            raise DataError(f"{source}: field 'tol' must be a number")
+        args = model_fields(data, source)
         try:
-            return cls(
-                names["agent_types"],
-                names["capabilities"],
-                names["tasks"],
-                arrays[0],
-                arrays[1],
-                float(tol),
-                dict(meta),
-                levels,
-            )
+            return cls(*args)
         except (DataError, TypeError) as exc:
             raise DataError(f"{source}: {exc}") from None
 
@@ -352,99 +299,5 @@ class CapabilityModel:
     @classmethod
     def from_json(cls, text_or_path: str | Path) -> CapabilityModel:
         """Load from a JSON string or file path; unreadable or malformed JSON is a DataError naming it."""
-        is_text = isinstance(text_or_path, str) and text_or_path.lstrip().startswith("{")
-        source = "capability model JSON" if is_text else str(text_or_path)
-        if is_text:
-            text = str(text_or_path)
-        else:
-            try:
-                text = Path(text_or_path).read_bytes().decode("utf-8")
-            except OSError as exc:
-                raise DataError(f"{source}: cannot read the model ({exc.strerror or exc})") from None
-            except UnicodeDecodeError:
-                raise DataError(f"{source}: not a text file (a model is JSON)") from None
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            what = "empty" if not text.strip() else f"not valid JSON (line {exc.lineno}: {exc.msg})"
-            raise DataError(f"{source}: {what}; rerun the learn stage to rewrite it") from None
+        data, source = read_model_json(text_or_path)
         return cls.from_dict(data, source)
-
-
-def _name_list(value: object, source: str, key: str) -> tuple[str, ...]:
-    """A field that must be a list of strings."""
-    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-        raise DataError(f"{source}: field {key!r} must be a list of names")
-    return tuple(value)
-
-
-def _numeric(value: object, source: str, key: str) -> np.ndarray:
-    """A field that must hold numbers (a number or a nested list of one shape)."""
-    try:
-        array = np.asarray(value)
-        if array.dtype.kind not in "biuf":
-            raise TypeError
-        return array.astype(float)
-    except (TypeError, ValueError):
-        raise DataError(f"{source}: field {key!r} must hold numbers (a nested list, one shape)") from None
-
-
-def predict_valid(
-    capability_matrix: np.ndarray,
-    requirement_matrix: np.ndarray,
-    teams: np.ndarray,
-    task_idx: np.ndarray,
-    tol: float = DEFAULT_TOL,
-) -> np.ndarray:
-    """(n,) bool, team n valid for task task_idx[n] iff A @ y >= b[:, task] - tol on every row."""
-    totals = np.asarray(teams, dtype=float) @ np.asarray(capability_matrix, dtype=float).T
-    needed = np.asarray(requirement_matrix, dtype=float)[:, np.asarray(task_idx)].T
-    return np.all(totals >= needed - tol, axis=1)
-
-
-def has_model(exp_dir: str | Path) -> bool:
-    """Whether an experiment folder holds a learned model (model.json or its capability table)."""
-    return artifact_path(exp_dir, "model").exists() or artifact_path(exp_dir, "capabilities").exists()
-
-
-def load_model(exp_dir: str | Path) -> CapabilityModel:
-    """The learned model of an experiment: model.json, else the capability and requirement tables.
-
-    Parameters
-    ----------
-    exp_dir : str or Path
-        The experiment's folder.
-
-    Returns
-    -------
-    CapabilityModel
-
-    Raises
-    ------
-    DataError
-        When the folder holds neither model.json nor both tables.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from capreq.artifacts import artifact_path
-    >>> model = CapabilityModel(("scout",), ("P",), ("look",), [[1.0]], [[2.0]])
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     _ = artifact_path(tmp, "model").write_text(model.to_json())
-    ...     load_model(tmp).b.tolist()
-    [[2.0]]
-    >>> load_model("no/such/experiment")  # doctest: +ELLIPSIS
-    Traceback (most recent call last):
-    ...
-    capreq.errors.DataError: no/such/experiment: no learned model (...); run the learn stage first
-    """
-    exp_dir = Path(exp_dir)
-    if artifact_path(exp_dir, "model").exists():
-        return CapabilityModel.from_json(artifact_path(exp_dir, "model"))
-    caps, reqs = artifact_path(exp_dir, "capabilities"), artifact_path(exp_dir, "requirements")
-    if caps.exists() and reqs.exists():
-        return CapabilityModel.from_tables(pd.read_parquet(caps), pd.read_parquet(reqs))
-    raise DataError(
-        f"{exp_dir}: no learned model (model.json or capabilities/requirements.parquet); "
-        "run the learn stage first"
-    )
