@@ -14,7 +14,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from capreq.errors import DataError
 from capreq.trials._record import Block, TrialEvent, TrialRecord
-from capreq.trials.trace import _write as trace_write
+from capreq.trials.trace import _messages as trace_messages
 from capreq.trials.trace._read import read_trial_mcap, read_trial_metadata
 from capreq.trials.trace._write import write_trial_mcap
 from tests.helpers import REPO
@@ -133,7 +133,7 @@ def test_failed_trial_without_trajectory_round_trips(tmp_path: Path) -> None:
 def test_exception_mid_write_leaves_no_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
 
     calls = {"n": 0}
-    original = trace_write._Channels._pose
+    original = trace_messages._Channels._pose
 
     def flaky(self, *args):
         calls["n"] += 1
@@ -141,7 +141,7 @@ def test_exception_mid_write_leaves_no_file(tmp_path: Path, monkeypatch: pytest.
             raise RuntimeError("disk on fire")
         return original(self, *args)
 
-    monkeypatch.setattr(trace_write._Channels, "_pose", flaky)
+    monkeypatch.setattr(trace_messages._Channels, "_pose", flaky)
     target = tmp_path / "traces" / "trial.mcap"
     with pytest.raises(RuntimeError, match="disk on fire"):
         write_trial_mcap(make_record(), target, {})
