@@ -1,4 +1,8 @@
-"""One seeded trial: robots of the given types run the greedy strategy on a task until done or the cap."""
+"""One seeded trial: robots of the given types run the greedy strategy on a task until done or the cap.
+
+This module holds the entry point, the main loop, the physics (motion, perception, picking) and
+the packing of the result; the trial's state is in `_state.py`, the team's strategy in `_strategy.py`.
+"""
 
 from __future__ import annotations
 
@@ -6,17 +10,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from capreq.config import AgentTypeConfig, SimConfig, TaskConfig, TaskKind
-from capreq.errors import ConfigError
+from capreq.config import AgentTypeConfig, SimConfig, TaskConfig
 from capreq.sim import _behaviours as bh
-from capreq.sim._world import CoverageGrid, block_kinds, can_lift, in_view, place_blocks, start_poses
+from capreq.sim._state import DEFAULT_PICK_S, IDLE, MOVING, PICKING
+from capreq.sim._strategy import _TeamStrategy
+from capreq.sim._world import in_view
 from capreq.trials import Block, TrialEvent, TrialRecord
 
-DEFAULT_PICK_S = 10.0  # pick time of a block kind the type's pick_time_s does not list
 REACH_M = 0.15  # a manipulator picks when its estimate is this close to the block
 LOCALIZATION_MEMORY = 0.9  # AR(1) coefficient of the pose-estimate error (drift, then correction)
 CROWD_GAP_M = 0.15  # bodies closer than their radii plus this gap slow down to pass each other
-IDLE, MOVING, PICKING = 0, 1, 2
 
 
 def simulate_trial(
@@ -85,90 +88,8 @@ def simulate_trial(
     return _Trial(robots, task, tuple(int(c) for c in team_counts), seed, sim, trial).run()
 
 
-def _simulated_kind(task: TaskConfig, robots: list[AgentTypeConfig]) -> TaskKind:
-    """The task's kind, once the fields a real rig's config may leave out are known to be set."""
-    # run_sweep names every missing field before the first trial; this guards direct calls
-    for robot in robots:
-        if robot.speed_mps is None or robot.perception_range_m is None:
-            raise ConfigError(
-                f"agent_types[{robot.name}]: the simulator needs speed_mps and perception_range_m"
-            )
-    if task.kind is None:
-        raise ConfigError(f"tasks[{task.name}].kind: the simulator needs the task's kind")
-    return task.kind
-
-
-class _Trial:
-    """Mutable state of one running trial (arrays over robots; Python loops only where R is tiny)."""
-
-    def __init__(
-        self,
-        robots: list[AgentTypeConfig],
-        task: TaskConfig,
-        counts: tuple[int, ...],
-        seed: int,
-        sim: SimConfig,
-        trial: int,
-    ) -> None:
-        """Place blocks and robots; everything random comes from one Generator seeded by `seed`."""
-        self.task, self.sim, self.counts, self.seed, self.trial = task, sim, counts, seed, trial
-        self.kind = _simulated_kind(task, robots)
-        self.rng = np.random.default_rng(seed)
-        self.robots = robots
-        n = self.n = len(robots)
-        self.speed = np.array([r.speed_mps for r in robots])
-        self.range = np.array([r.perception_range_m for r in robots])
-        self.footprint = np.array([r.footprint_m for r in robots])
-        self.speed_noise = np.array([r.speed_noise for r in robots])
-        self.heading_noise = np.array([r.heading_noise_rad for r in robots])
-        self.loc_noise = np.array([r.localization_noise_m for r in robots])
-        self.energy_per_m = np.array([r.energy_per_m for r in robots])
-        dwell = np.array([r.perception_dwell_s for r in robots])
-        self.gain = np.where(dwell > 0, sim.dt_s / np.maximum(dwell, 1e-12), np.inf)
-        poses = start_poses(n, sim.region_m)
-        self.pos, self.yaw = poses[:, :2].copy(), poses[:, 2].copy()
-        self.err = np.zeros((n, 2))
-        self.distance = np.zeros(n)
-        self.grid = CoverageGrid.over(sim.region_m, sim.cell_m)
-        self.explores = self.kind in ("explore", "find_and_pick")
-        kinds = block_kinds(self.kind, sim.n_blocks)
-        hidden = self.kind == "find_and_pick"
-        self.block_xy = place_blocks(
-            kinds, sim, self.rng, avoid=self.pos if hidden else None, avoid_m=sim.hidden_min_dist_m
-        )
-        self.block_kind = kinds
-        self.hidden = hidden
-        nb = len(kinds)
-        self.picked = np.zeros(nb, dtype=bool)
-        self.picking_by = np.full(nb, -1)
-        self.found = np.full(nb, not hidden)
-        self.block_evidence = np.zeros(nb)
-        self.knows_picked = np.zeros((n, nb), dtype=bool)
-        self.knows_found = np.tile(self.found, (n, 1))
-        self.lifts = np.array([[can_lift(r, k) for k in kinds] for r in robots], dtype=bool).reshape(n, nb)
-        self.pick_s = np.array(
-            [
-                [
-                    r.pick_time_s.get(k, r.pick_time_s.get("default", DEFAULT_PICK_S)) if lift else np.inf
-                    for k, lift in zip(kinds, row, strict=True)
-                ]
-                for r, row in zip(robots, self.lifts, strict=True)
-            ]
-        ).reshape(n, nb)
-        self.mode = np.full(n, IDLE)
-        self.goal_type = np.zeros(n, dtype=int)
-        self.goal_index = np.full(n, -1)
-        self.goal_xy = self.pos.copy()
-        self.stamp = np.zeros(n)
-        self.pick_left = np.zeros(n)
-        self.attempt_ok = np.zeros(n, dtype=bool)
-        self.needs_plan = np.ones(n, dtype=bool)
-        self.next_heartbeat = np.zeros(n)
-        self.beliefs = bh.Beliefs.empty(self.pos)
-        self.radio = bh.Radio(n, sim.message_delay_s, sim.message_loss, self.rng)
-        self.events: list[TrialEvent] = []
-        self.attempts = 0
-        self.now = 0.0
+class _Trial(_TeamStrategy):
+    """One running trial: the main loop, the physics and the result, on the state and strategy."""
 
     # ---- the main loop -------------------------------------------------------------------------
     def run(self) -> TrialRecord:
@@ -230,118 +151,6 @@ class _Trial:
         if self.task.kind == "explore":
             return f"coverage {self.grid.share:.0%}"
         return f"{int(self.picked.sum())} of {len(self.picked)} blocks picked"
-
-    # ---- radio ---------------------------------------------------------------------------------
-    def _broadcast(self, i: int) -> None:
-        """Robot i tells its teammates its claim, its position and what it knows about the blocks."""
-        est = self.pos[i] + self.err[i]
-        self.radio.broadcast(
-            self.now,
-            i,
-            int(self.goal_type[i]),
-            int(self.goal_index[i]),
-            (float(self.goal_xy[i, 0]), float(self.goal_xy[i, 1])),
-            float(self.stamp[i]),
-            (float(est[0]), float(est[1])),
-            self.knows_picked[i],
-            self.knows_found[i],
-        )
-        self.next_heartbeat[i] = self.now + self.sim.heartbeat_s
-
-    def _deliver(self) -> None:
-        """Hand out due messages; a robot whose claim clashes with an earlier one yields and replans."""
-        for msg in self.radio.due(self.now):
-            i = msg.receiver
-            self.knows_picked[i] |= msg.picked
-            self.knows_found[i] |= msg.found
-            if self.mode[i] == IDLE:
-                self.needs_plan[i] = True
-            if not self.beliefs.hear(msg) or self.mode[i] == PICKING:
-                continue
-            if self.goal_type[i] == bh.BLOCK_GOAL and self.knows_picked[i, self.goal_index[i]]:
-                self.needs_plan[i] = True
-            elif self._clashes(i, msg) and bh.loses_conflict(self.stamp[i], i, msg.stamp, msg.sender):
-                self.needs_plan[i] = True
-                if msg.goal_type == bh.BLOCK_GOAL:
-                    self.events.append(
-                        TrialEvent(self.now, i, "yielded", f"block {msg.goal_index} to robot {msg.sender}")
-                    )
-
-    def _clashes(self, i: int, msg: bh.Message) -> bool:
-        """Whether robot i's current goal is the one the message claims (or near it, for cells)."""
-        if msg.goal_type != self.goal_type[i] or msg.goal_type == bh.NO_GOAL:
-            return False
-        if msg.goal_type == bh.BLOCK_GOAL:
-            return msg.goal_index == self.goal_index[i]
-        radius = bh.CLAIM_RADIUS_FACTOR * self.range[msg.sender]
-        return float(np.hypot(*(self.goal_xy[i] - np.asarray(msg.goal_xy)))) < radius
-
-    # ---- planning ------------------------------------------------------------------------------
-    def _plan(self) -> None:
-        """Replan robots whose goal is gone; heartbeat the others' claims."""
-        for i in range(self.n):
-            if self.mode[i] == PICKING:
-                continue
-            if self.goal_type[i] == bh.CELL_GOAL and self.grid.seen[self.goal_index[i]]:
-                self.needs_plan[i] = True
-            if self.needs_plan[i]:
-                self.needs_plan[i] = False
-                if self._choose(i):
-                    self._broadcast(i)
-                    continue
-            if self.now >= self.next_heartbeat[i]:
-                self._broadcast(i)
-
-    def _choose(self, i: int) -> bool:
-        """Pick robot i's next goal by the greedy rule; True when its claim changed."""
-        old = (int(self.goal_type[i]), int(self.goal_index[i]))
-        kind, index, xy = self._greedy_goal(i)
-        self.goal_type[i], self.goal_index[i] = kind, index
-        self.mode[i] = MOVING if kind != bh.NO_GOAL else IDLE
-        if kind != bh.NO_GOAL:
-            self.goal_xy[i] = xy
-        if (kind, index) == old:
-            return False
-        self.stamp[i] = self.now
-        if kind == bh.BLOCK_GOAL:
-            self.events.append(
-                TrialEvent(self.now, i, "claimed", f"block {index} ({self.block_kind[index]})")
-            )
-        return True
-
-    def _greedy_goal(self, i: int) -> tuple[int, int, np.ndarray]:
-        """A block if the team plan gives robot i one; else the nearest free frontier cell; else idle."""
-        est = self.pos[i] + self.err[i]
-        known = self.knows_found[i] & ~self.knows_picked[i]
-        taken = self.beliefs.others_blocks(i)
-        free = [b for b in np.flatnonzero(known & self.lifts[i]).tolist() if b not in taken]
-        me = bh.Worker(i, self.now, est, float(self.speed[i]), self.pick_s[i])
-        workers = [me, *self._teammates(i, known)]
-        b = bh.plan_blocks(i, workers, self.block_xy, free) if free else -1
-        if b >= 0:
-            return bh.BLOCK_GOAL, b, self.block_xy[b]
-        if self.explores and not (self.knows_found[i] & ~self.knows_picked[i]).any():
-            claimed_xy, claimers = self.beliefs.others_cells(i)
-            radius = bh.CLAIM_RADIUS_FACTOR * self.range[claimers]
-            c = bh.frontier_goal(est, self.grid.centres, self.grid.seen, claimed_xy, radius)
-            if c >= 0:
-                return bh.CELL_GOAL, c, self.grid.centres[c]
-        return bh.NO_GOAL, -1, self.pos[i]
-
-    def _teammates(self, i: int, known: np.ndarray) -> list[bh.Worker]:
-        """Robot i's view of its manipulating teammates: when and where each will next be free."""
-        beliefs, out = self.beliefs, []
-        for j in range(self.n):
-            if j == i or not self.lifts[j].any():
-                continue
-            xy, free_s = beliefs.pos_xy[i, j], self.now
-            c = int(beliefs.goal_index[i, j])
-            if beliefs.goal_type[i, j] == bh.BLOCK_GOAL and known[c]:
-                travel = float(np.hypot(*(self.block_xy[c] - xy))) / self.speed[j]
-                free_s = max(self.now, beliefs.heard_s[i, j] + travel + float(self.pick_s[j, c]))
-                xy = self.block_xy[c]
-            out.append(bh.Worker(j, free_s, xy, float(self.speed[j]), self.pick_s[j]))
-        return out
 
     # ---- physics -------------------------------------------------------------------------------
     def _move(self) -> None:

@@ -24,7 +24,7 @@ from capreq.space import team_id as make_team_id
 
 SIM_VERSION = "1"  # bump when trial semantics change outside the physics modules
 # Their code is in the digest (the settings are in it as values: see sim_digest).
-PHYSICS_MODULES = ("_engine.py", "_behaviours.py", "_world.py")
+PHYSICS_MODULES = ("_engine.py", "_state.py", "_strategy.py", "_behaviours.py", "_world.py")
 # The trials table's columns (the agent-type count columns follow team_id).
 TRIAL_COLUMNS = ("task", "team_id", "trial", "seed", "completion_s", "completed", "failure", "trace")
 Progress = Callable[[int, int], None]  # progress(trials done, trials in total)
