@@ -19,13 +19,9 @@ from capreq.learn._learner import (
 )
 from capreq.learn._pattern_search import PatternNotLearnableError, PatternResult, infer_patterns
 from capreq.learn._samples import predict_sparse
-from capreq.learn._stage import (
-    bootstrap_from_labels,
-    bootstrap_samples,
-    labelled_samples,
-    learn_from_labels,
-    masks_from_config,
-)
+from capreq.learn._stage import learn_from_labels
+from capreq.learn._stage_bootstrap import bootstrap_from_labels, bootstrap_samples
+from capreq.learn._stage_inputs import labelled_samples, masks_from_config
 from capreq.learn.negatives import NegativeFit, fit_with_negatives
 
 __all__ = [

@@ -10,7 +10,8 @@ import pytest
 
 from capreq.config import ExperimentConfig, parse_config
 from capreq.errors import ConfigError, DataError
-from capreq.learn._stage import learn_from_labels, masks_from_config
+from capreq.learn._stage import learn_from_labels
+from capreq.learn._stage_inputs import masks_from_config
 from capreq.space import team_id
 from capreq.trials._labels import label_table
 from capreq.trials._sampling import task_space
