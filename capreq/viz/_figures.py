@@ -19,7 +19,7 @@ from capreq.viz._bootstrap import bootstrap_figure
 from capreq.viz._draw import _figure, _heatmap, _save
 from capreq.viz._experiment import plan_inputs
 from capreq.viz._levels import level_curves, pattern_figure_given_learned
-from capreq.viz._model import TEAM_SIZE_AXIS, task_plot, teams_from_labels
+from capreq.viz._model_scene import TEAM_SIZE_AXIS, task_plot, teams_from_labels
 from capreq.viz._plan_scene import lane_offsets, map_extent, plan_scene, team_labels
 from capreq.viz._style import mpl_color, series_color, type_colors
 
