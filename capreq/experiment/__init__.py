@@ -5,17 +5,7 @@ computational evaluation on synthetic cases, and the execution of a plan in the 
 from __future__ import annotations
 
 from capreq.experiment._calibrate import Calibration, calibrate
-from capreq.experiment._casestudy import (
-    CaseStudy,
-    Learned,
-    label_and_learn,
-    learn_from_trials,
-    matrix_tables,
-    run_case_study,
-    sample_and_simulate,
-    story_checks,
-    write_learned,
-)
+from capreq.experiment._casestudy import CaseStudy, run_case_study, sample_and_simulate
 from capreq.experiment._evaluate import (
     METHODS,
     MODES,
@@ -33,10 +23,12 @@ from capreq.experiment._execute import (
     rate_table,
     wilson_interval,
 )
+from capreq.experiment._learned import Learned, label_and_learn, learn_from_trials, write_learned
 from capreq.experiment._plans import config_policy, experiment_inputs, plan_with_policy, policy_inputs
 from capreq.experiment._propose import PROPOSAL_COLUMNS, propose_trials
 from capreq.experiment._sampling import run_sampling_evaluation, sampling_curves, sampling_markdown
 from capreq.experiment._shaped import make_shaped_truth
+from capreq.experiment._story import matrix_tables, story_checks
 from capreq.experiment._synthetic import CASES, CaseSpec, GroundTruth, flip_pattern, make_ground_truth
 
 __all__ = [

@@ -8,7 +8,7 @@ import numpy as np
 
 from capreq.config import ExperimentConfig, TaskConfig, parse_config
 from capreq.experiment._calibrate import calibrate, space_teams
-from capreq.experiment._casestudy import story_checks
+from capreq.experiment._story import story_checks
 from capreq.model import CapabilityModel
 
 

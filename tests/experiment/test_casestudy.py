@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 from capreq.config import load_config
-from capreq.experiment._casestudy import matrix_tables, run_case_study
+from capreq.experiment._casestudy import run_case_study
+from capreq.experiment._story import matrix_tables
 from tests.helpers import CASE_STUDY
 
 CONFIG = CASE_STUDY
