@@ -263,11 +263,18 @@ def bench_allocate_command(
         "--peer-families",
         help="Routing families to run the peers on.",
     ),
+    background_load: int = typer.Option(
+        0,
+        "--background-load",
+        min=0,
+        help="CPU-burning processes to run beside the whole bench, stopped after it (a known load).",
+    ),
 ) -> None:
     """Time to optimal / gap at the limit: the plain paper model vs capreq's default, same run."""
     from rich.console import Console
 
     from capreq.allocate import FORMULATIONS
+    from capreq.bench._load import background_load as load_of
     from capreq.bench.allocate import (
         FAMILIES,
         peer_summary,
@@ -299,12 +306,16 @@ def bench_allocate_command(
             f"unknown family {family!r}; choose from {list(FAMILIES)}", param_hint="--family"
         )
     load_before = os.getloadavg()
-    df = run_bench(size_list, seeds, time_limit, solver_list, chosen, progress=console.print, family=family)
-    table = summary(df)
-    console.print(to_markdown(table))
-    if peer_list:
-        peer_size_list = [int(s) for s in peer_sizes.split(",") if s.strip()]
-        peer_table = run_peers(family_list, peer_size_list, seeds, time_limit, peer_list, console.print)
+    with load_of(background_load):
+        df = run_bench(
+            size_list, seeds, time_limit, solver_list, chosen, progress=console.print, family=family
+        )
+        if peer_list:
+            peer_size_list = [int(s) for s in peer_sizes.split(",") if s.strip()]
+            peer_table = run_peers(family_list, peer_size_list, seeds, time_limit, peer_list, console.print)
+        load_after = os.getloadavg()
+    console.print(to_markdown(summary(df)))
+    if peer_table is not None:
         console.print(to_markdown(peer_summary(peer_table, peer_list)))
     write_bench(
         df,
@@ -317,7 +328,8 @@ def bench_allocate_command(
             "formulations": form_list,
             "family": family,
             "load_before": list(load_before),
-            "load_after": list(os.getloadavg()),
+            "load_after": list(load_after),
+            "background_load": background_load,
             "cpus": os.cpu_count(),
             "machine": platform.platform(),
             "note": "shared machine: absolute times are noisy",

@@ -170,15 +170,19 @@ def test_bench_command_writes_every_formulation_it_was_asked_for(tmp_path) -> No
         "10",
         "--formulations",
         "arc,strong",
+        "--background-load",
+        "1",
         "--out",
         str(out),
     ]
     done = CliRunner().invoke(app, args)
     assert done.exit_code == 0, done.output
-    runs = json.loads(out.read_text())["runs"]
+    written = json.loads(out.read_text())
+    assert written["meta"]["background_load"] == 1  # the load it ran under is on record
+    runs = written["runs"]
     assert {(r["instance"], r["formulation"]) for r in runs} == {
         (name, form) for name in ("case_study", "random3_s0") for form in ("arc", "strong")
     }
     assert all(r["checked"] and r["status"] == "optimal" for r in runs)
-    bad = CliRunner().invoke(app, [*args[:-4], "--formulations", "fast", "--out", str(out)])
+    bad = CliRunner().invoke(app, [*args[:-6], "--formulations", "fast", "--out", str(out)])
     assert bad.exit_code != 0 and "--formulations" in bad.output and "'fast'" in bad.output
