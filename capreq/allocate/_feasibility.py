@@ -3,14 +3,15 @@
 The team-assignment bound (capreq.allocate._bounds._assignment) runs first, in a small share of the
 time limit: when it has no solution no plan exists, and the call returns at once with the proof
 (the agent type, its battery and the tasks that force it) and what the proof asks for. Otherwise its
-bound joins the floor bound. A call that ends with neither a plan nor a proof says "undecided".
+bound joins the floor bound, and so does the type-flow LP's (capreq.allocate._bounds._flow).
+A call that ends with neither a plan nor a proof says "undecided".
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from capreq.allocate._bounds import assignment_bound
+from capreq.allocate._bounds import assignment_bound, flow_bound
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._solve_info import SolveInfo
 from capreq.allocate._teams import Preprocessed
@@ -37,6 +38,9 @@ def prove_or_bound(
         return found.proof
     if np.isfinite(found.bound):
         info.assignment_bound = found.bound
+    flow = flow_bound(problem, pre, info.floor_makespan or 0.0, seconds, threads)
+    if flow is not None:  # the type-flow LP: every leg charged, where the others charge half legs
+        info.flow_bound, info.flow_seconds = flow.bound, flow.seconds
     return None
 
 

@@ -353,7 +353,7 @@ def _floor(problem: AllocationProblem, info: SolveInfo) -> float:
     floor_makespan = info.floor_makespan if info.floor_makespan is not None else 0.0
     energy = max(floor_energy, info.energy_lower_bound or 0.0)
     floor = problem.energy_weight * energy + problem.time_weight * floor_makespan
-    return max(floor, info.assignment_bound or -np.inf)
+    return max(floor, info.assignment_bound or -np.inf, info.flow_bound or -np.inf)
 
 
 def _floor_or(bound: float, problem: AllocationProblem, info: SolveInfo) -> float:

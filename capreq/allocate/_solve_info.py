@@ -45,6 +45,8 @@ class SolveInfo:
         The visit floor: least energy and makespan of any plan, and C_d * energy + C_t * makespan.
     assignment_bound, assignment_seconds : float
         The team-assignment bound (team choices under per-type energy and work budgets) and its time.
+    flow_bound, flow_seconds : float
+        The type-flow LP's bound (each type's visits as an arc flow, its work and batteries) and its time.
     feasibility : str
         "feasible" (a plan is returned), "infeasible" (proved: no plan exists) or "undecided" (the
         time ran out with neither a plan nor a proof that none exists).
@@ -114,6 +116,8 @@ class SolveInfo:
     floor_bound: float | None = None
     assignment_bound: float | None = None
     assignment_seconds: float | None = None
+    flow_bound: float | None = None
+    flow_seconds: float | None = None
     feasibility: str | None = None
     diagnosis: list[str] | None = None
     exact: str | None = None

@@ -18,7 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from capreq.allocate import AllocationProblem, check_plan, solve_allocation
-from capreq.allocate._bounds import energy_floor, floor_parts, make_bounds, makespan_floor
+from capreq.allocate._bounds import energy_floor, floor_parts, flow_bound, make_bounds, makespan_floor
 from capreq.allocate._plans import over_energy, schedule
 from capreq.allocate._teams import preprocess
 
@@ -88,6 +88,9 @@ def test_the_floors_never_exceed_the_brute_force_optimum(problem: AllocationProb
     assert at_most(makespan_floor(problem, make_bounds(problem, pre, None)), makespan)
     weighted = problem.energy_weight * floor_energy + problem.time_weight * floor_makespan
     assert at_most(weighted, objective)
+    flow = flow_bound(problem, pre, floor_makespan, 5.0)
+    assert flow is not None and at_most(flow.bound, objective)
+    assert at_most(flow.energy * problem.energy_weight, objective)
 
 
 @settings(max_examples=8, deadline=None)

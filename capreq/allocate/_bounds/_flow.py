@@ -1,0 +1,230 @@
+"""The type-flow bound: each type's visits as an arc flow from s to u, teams chosen fractionally.
+
+Every agent of type k enters each task it visits along one leg and leaves it along another, and its
+route starts at s and ends at u. Summed over a type's agents, the legs form a flow x_kij with, at
+each task, inflow = outflow = the agents of type k its team holds; at most n_k units leave s. So
+any plan's energy is at least the least-cost such flow (an LP: the team of each task a convex
+combination of its minimal teams). Three rows tie it to the makespan: a type's legs and task times
+fit n_k * t_u, its legs' energy fits its routes' batteries (each unit leaving s is one route), and
+t_u is at least each chosen team's earliest start plus its tail. The objective C_d * energy + C_t *
+t_u of that LP bounds every plan's from below (of minimal teams, which hold an optimum). Where the
+visit floor charges half the cheapest legs in and out of each visit, the flow pays for every leg and
+for each route's depot legs; it solves in a fraction of a second at 50 tasks.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from capreq.allocate._bounds._horizon import make_bounds
+from capreq.allocate._problem import AllocationProblem
+from capreq.allocate._solvers import highs_threads, quiet_banner
+from capreq.allocate._teams import Preprocessed
+
+MAX_ARCS = 200_000  # flow columns beyond which the LP is not built (the other bounds stand)
+
+
+@dataclass
+class FlowBound:
+    """The LP's proved lower bound on C_d * energy + C_t * t_u and its parts at the optimum."""
+
+    bound: float
+    energy: float
+    makespan: float
+    seconds: float
+
+
+def flow_bound(
+    problem: AllocationProblem, pre: Preprocessed, floor_makespan: float, seconds: float, threads: int = 1
+) -> FlowBound | None:
+    """Solve the type-flow LP within `seconds`; None when it does not apply or did not finish.
+
+    Parameters
+    ----------
+    problem, pre : AllocationProblem, Preprocessed
+        The problem and its minimal teams (every minimal team listed, triangle inequality).
+    floor_makespan : float
+        A proved lower bound on t_u.
+    seconds : float
+        Time limit of the LP.
+    threads : int, default 1
+        HiGHS threads.
+
+    Returns
+    -------
+    FlowBound or None
+        None without a listed team set, with too many arcs, or when the LP stops unsolved.
+
+    Examples
+    --------
+    One task 10 m from the depot that needs two agents: both go out and back (40 energy) and the
+    task starts at 10 s, lasts 5 s and its agents are back at 25 s, so the bound is the optimum, 65:
+
+    >>> import numpy as np
+    >>> from capreq.allocate import AllocationProblem
+    >>> from capreq.allocate._teams import preprocess
+    >>> legs = np.array([[[0.0, 10.0, 10.0], [10.0, 0.0, 0.0], [10.0, 0.0, 0.0]]])
+    >>> problem = AllocationProblem([[1.0]], [[2.0]], [3], legs, [[5.0]], legs, [100.0])
+    >>> found = flow_bound(problem, preprocess(problem), 0.0, 5.0)
+    >>> round(found.bound, 3), round(found.energy, 3), round(found.makespan, 3)
+    (65.0, 40.0, 25.0)
+    """
+    began = time.perf_counter()
+    tasks = [int(i) for i in np.flatnonzero(problem.needs_team())]
+    if not (pre.team_set and pre.exact_minimal and tasks):
+        return None
+    lp = _Layout(problem, pre, tasks)
+    if lp.n_arcs > MAX_ARCS:
+        return None
+    solved = _solve(problem, pre, lp, floor_makespan, seconds, threads)
+    if solved is None:
+        return None
+    bound, energy, makespan = solved
+    return FlowBound(bound, energy, makespan, time.perf_counter() - began)
+
+
+class _Layout:
+    """Columns: arcs (k, i, j) between s, the tasks type k may serve and u; team choices; t_u."""
+
+    def __init__(self, problem: AllocationProblem, pre: Preprocessed, tasks: list[int]) -> None:
+        s, u = problem.start, problem.terminal
+        self.serves = np.zeros((problem.n_types, problem.n_tasks), bool)
+        for i in tasks:
+            self.serves[:, i] = pre.teams[i].max(axis=0) > 0
+        arcs = []
+        for k in range(problem.n_types):
+            mine = [int(i) for i in np.flatnonzero(self.serves[k])]
+            arcs += [(k, i, j) for i in [s, *mine] for j in [*mine, u] if i != j and not (i == s and j == u)]
+        self.arcs = np.array(arcs, dtype=np.int64).reshape(-1, 3)
+        self.n_arcs = len(self.arcs)
+        self.choices = [(i, n) for i in tasks for n in range(len(pre.teams[i]))]
+        self.t_col = self.n_arcs + len(self.choices)
+
+
+def _solve(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    lp: _Layout,
+    floor_makespan: float,
+    seconds: float,
+    threads: int,
+) -> tuple[float, float, float] | None:
+    """(bound, energy, t_u) of the LP by HiGHS, or None when it did not solve to optimality."""
+    import highspy  # the solver stack loads on first use, not with capreq.allocate
+
+    inf = highspy.kHighsInf
+    k_of, i_of, j_of = lp.arcs[:, 0], lp.arcs[:, 1], lp.arcs[:, 2]
+    energy = problem.travel_energy[k_of, i_of, j_of].astype(float)
+    travel = problem.travel_time[k_of, i_of, j_of].astype(float)
+    n_cols = lp.t_col + 1
+    cost = np.zeros(n_cols)
+    cost[: lp.n_arcs] = problem.energy_weight * energy
+    cost[lp.t_col] = problem.time_weight
+    upper = np.full(n_cols, inf)
+    upper[lp.n_arcs : lp.t_col] = 1.0
+    lower = np.zeros(n_cols)
+    lower[lp.t_col] = max(floor_makespan, 0.0)
+    if problem.horizon_s is not None:
+        upper[lp.t_col] = problem.horizon_s
+    rows = _rows(problem, pre, lp, energy, travel, inf)
+    with quiet_banner():
+        h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("threads", highs_threads(threads))
+    h.setOptionValue("time_limit", max(0.05, seconds))
+    h.addVars(n_cols, lower, upper)
+    h.changeColsCost(n_cols, np.arange(n_cols, dtype=np.int32), cost)
+    rows.into(h)
+    h.run()
+    if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+        return None
+    x = np.asarray(h.getSolution().col_value)
+    # the LP's value is its optimum up to the solver's tolerances: shave a hair off to stay below
+    value = float(h.getInfo().objective_function_value)
+    return value - 1e-7 * (1.0 + abs(value)), float(energy @ x[: lp.n_arcs]), float(x[lp.t_col])
+
+
+def _rows(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    lp: _Layout,
+    energy: np.ndarray,
+    travel: np.ndarray,
+    inf: float,
+) -> _Rows:
+    """Flow conservation per type and task, routes, batteries, work, one team per task, t_u's reach."""
+    s = problem.start
+    k_of, i_of, j_of = lp.arcs[:, 0], lp.arcs[:, 1], lp.arcs[:, 2]
+    rows = _Rows()
+    choice_of: dict[int, list[int]] = {}
+    for c, (i, _) in enumerate(lp.choices):
+        choice_of.setdefault(i, []).append(lp.n_arcs + c)
+    bounds = make_bounds(problem, pre, None)
+    for k, i in zip(*np.nonzero(lp.serves), strict=True):  # inflow = outflow = the team's agents of type k
+        members = pre.teams[i][:, k]  # agents of type k in each of the task's minimal teams
+        team = [(col, -float(c)) for col, c in zip(choice_of[i], members, strict=True) if c > 0]
+        rows.add([*((a, 1.0) for a in np.flatnonzero((k_of == k) & (j_of == i))), *team], 0.0, 0.0)
+        rows.add([*((a, 1.0) for a in np.flatnonzero((k_of == k) & (i_of == i))), *team], 0.0, 0.0)
+    for k in range(problem.n_types):
+        mine = np.flatnonzero(k_of == k)
+        if not len(mine):
+            continue
+        leaving = mine[i_of[mine] == s]
+        rows.add([(a, 1.0) for a in leaving], -inf, float(problem.fleet[k]))  # at most n_k routes
+        if problem.energy_model == "agent":  # each route within one battery
+            battery = float(problem.energy_limit[k])
+            rows.add([*((a, energy[a]) for a in mine), *((a, -battery) for a in leaving)], -inf, 0.0)
+        else:
+            rows.add([(a, energy[a]) for a in mine], -inf, float(problem.energy_limit[k]))
+        work: list[tuple[Any, Any]] = [(a, travel[a]) for a in mine]
+        work += [
+            (lp.n_arcs + c, float(pre.teams[i][n][k] * problem.task_time[k, i]))
+            for c, (i, n) in enumerate(lp.choices)
+            if pre.teams[i][n][k] > 0
+        ]
+        rows.add([*work, (lp.t_col, -float(problem.fleet[k]))], -inf, 0.0)  # the work fits n_k * t_u
+    for i, cols in choice_of.items():
+        rows.add([(col, 1.0) for col in cols], 1.0, 1.0)  # one team (a convex combination)
+        reach = bounds.team_start[i] + bounds.team_tail[i]
+        rows.add([*((col, -float(r)) for col, r in zip(cols, reach, strict=True)), (lp.t_col, 1.0)], 0.0, inf)
+    return rows
+
+
+class _Rows:
+    """Rows gathered as sparse entries, added to HiGHS in one call."""
+
+    def __init__(self) -> None:
+        self.starts: list[int] = []
+        self.index: list[int] = []
+        self.value: list[float] = []
+        self.lower: list[float] = []
+        self.upper: list[float] = []
+
+    def add(self, entries: list[tuple[Any, Any]], lower: float, upper: float) -> None:
+        """One row lower <= sum value * column <= upper (entries of one column are summed)."""
+        merged: dict[int, float] = {}
+        for col, v in entries:
+            merged[int(col)] = merged.get(int(col), 0.0) + float(v)
+        self.starts.append(len(self.index))
+        self.index += list(merged)
+        self.value += list(merged.values())
+        self.lower.append(lower)
+        self.upper.append(upper)
+
+    def into(self, h: object) -> None:
+        """Add every row to the HiGHS model."""
+        status = h.addRows(  # type: ignore[attr-defined]
+            len(self.lower),
+            np.array(self.lower),
+            np.array(self.upper),
+            len(self.index),
+            np.array(self.starts, dtype=np.int32),
+            np.array(self.index, dtype=np.int32),
+            np.array(self.value),
+        )
+        if status.name != "kOk":  # a refused row would leave an LP that proves nothing
+            raise RuntimeError(f"HiGHS refused the type-flow rows: {status}")
