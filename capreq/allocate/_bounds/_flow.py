@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy import sparse
+from scipy.sparse import csgraph
 
 from capreq.allocate._bounds._horizon import make_bounds
 from capreq.allocate._problem import AllocationProblem
@@ -26,6 +28,9 @@ from capreq.allocate._solvers import highs_threads, quiet_banner
 from capreq.allocate._teams import Preprocessed
 
 MAX_ARCS = 200_000  # flow columns beyond which the LP is not built (the other bounds stand)
+CUT_ROUNDS = 30  # LP rounds with island cuts added between them
+SUPPORT = 1e-6  # flow on an arc above this joins its tasks in the support graph
+CUT_EPS = 1e-6  # an island is cut when its inflow falls this far short
 
 
 @dataclass
@@ -135,17 +140,59 @@ def _solve(
         h = highspy.Highs()
     h.setOptionValue("output_flag", False)
     h.setOptionValue("threads", highs_threads(threads))
-    h.setOptionValue("time_limit", max(0.05, seconds))
     h.addVars(n_cols, lower, upper)
     h.changeColsCost(n_cols, np.arange(n_cols, dtype=np.int32), cost)
     rows.into(h)
-    h.run()
-    if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-        return None
-    x = np.asarray(h.getSolution().col_value)
-    # the LP's value is its optimum up to the solver's tolerances: shave a hair off to stay below
-    value = float(h.getInfo().objective_function_value)
-    return value - 1e-7 * (1.0 + abs(value)), float(energy @ x[: lp.n_arcs]), float(x[lp.t_col])
+    ends = time.perf_counter() + seconds
+    found = None
+    for _ in range(CUT_ROUNDS):
+        # HiGHS holds an LP to its time limit on the model's total run time, over every run
+        h.setOptionValue("time_limit", h.getRunTime() + max(0.05, ends - time.perf_counter()))
+        h.run()
+        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            break  # the last optimum (fewer cuts, a relaxation of this LP) stands
+        x = np.asarray(h.getSolution().col_value)
+        # the LP's value is its optimum up to the solver's tolerances: shave a hair off to stay below
+        value = float(h.getInfo().objective_function_value)
+        found = value - 1e-7 * (1.0 + abs(value)), float(energy @ x[: lp.n_arcs]), float(x[lp.t_col])
+        cuts = _island_cuts(problem, pre, lp, x)
+        if not cuts.lower or time.perf_counter() >= ends:
+            break
+        cuts.into(h)
+    return found
+
+
+def _island_cuts(problem: AllocationProblem, pre: Preprocessed, lp: _Layout, x: np.ndarray) -> _Rows:
+    """Rows cutting off islands: task sets a type's flow circles in without enough of it from s.
+
+    Every agent of type k that visits a task of a set S enters S from outside, so the flow into S is
+    at least the agents of type k any one task of S holds. In the LP's support, per type, a
+    connected set of tasks joined only by flow among themselves gets only what comes from s; where
+    that is less than its busiest task's visits, the row flow into S >= that task's visits is added.
+    """
+    k_of, i_of, j_of = lp.arcs[:, 0], lp.arcs[:, 1], lp.arcs[:, 2]
+    m, cuts = problem.n_tasks, _Rows()
+    flow, visits = x[: lp.n_arcs], np.zeros((problem.n_types, m))
+    for c, (i, n) in enumerate(lp.choices):
+        visits[:, i] += x[lp.n_arcs + c] * pre.teams[i][n]
+    for k in range(problem.n_types):
+        inner = np.flatnonzero((k_of == k) & (i_of < m) & (j_of < m) & (flow > SUPPORT))
+        graph = sparse.coo_matrix((np.ones(len(inner)), (i_of[inner], j_of[inner])), shape=(m, m))
+        _, label = csgraph.connected_components(graph, directed=True, connection="weak")
+        for part in np.unique(label[lp.serves[k]]):
+            members = np.flatnonzero((label == part) & lp.serves[k])
+            inside = np.zeros(m + 2, bool)
+            inside[members] = True
+            entering = np.flatnonzero((k_of == k) & ~inside[i_of] & inside[j_of])
+            busiest = int(members[np.argmax(visits[k, members])])
+            if flow[entering].sum() < visits[k, busiest] - CUT_EPS:
+                team = [
+                    (lp.n_arcs + c, -float(pre.teams[i][n][k]))
+                    for c, (i, n) in enumerate(lp.choices)
+                    if i == busiest and pre.teams[i][n][k] > 0
+                ]
+                cuts.add([*((a, 1.0) for a in entering), *team], 0.0, np.inf)
+    return cuts
 
 
 def _rows(

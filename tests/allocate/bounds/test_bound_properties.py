@@ -103,3 +103,16 @@ def test_the_reported_bound_never_exceeds_the_brute_force_optimum(problem: Alloc
     assert result.has_plan and check_plan(problem, result) == []
     assert at_most(result.bound, objective)
     assert result.objective >= objective * (1 - 1e-7) - 1e-7  # no plan beats the brute force
+
+
+@settings(max_examples=60, deadline=None)
+@given(problem=problems())
+def test_the_flow_bound_with_its_island_cuts_never_exceeds_the_brute_force_optimum(
+    problem: AllocationProblem,
+) -> None:
+    _, _, objective = brute_force(problem)
+    if not math.isfinite(objective):
+        return
+    pre = preprocess(problem)
+    found = flow_bound(problem, pre, floor_parts(problem, pre)[1], 5.0)
+    assert found is not None and at_most(found.bound, objective)
