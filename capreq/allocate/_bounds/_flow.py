@@ -9,7 +9,8 @@ fit n_k * t_u, its legs' energy fits its routes' batteries (each unit leaving s 
 t_u is at least each chosen team's earliest start plus its tail. The objective C_d * energy + C_t *
 t_u of that LP bounds every plan's from below (of minimal teams, which hold an optimum). Where the
 visit floor charges half the cheapest legs in and out of each visit, the flow pays for every leg and
-for each route's depot legs; it solves in a fraction of a second at 50 tasks.
+for each route's depot legs. Flow that circles among a few tasks without coming from s is cut off
+between LP rounds (`_island_cuts`); at 50 tasks the rounds take a second or two.
 """
 
 from __future__ import annotations
