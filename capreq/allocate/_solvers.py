@@ -16,6 +16,7 @@ from capreq.allocate._pulp import import_pulp
 from capreq.status import SolverStatus
 
 SOLVERS = ("cbc", "highs")
+MIN_RUN_S = 1.0  # every MILP run gets at least this long, whatever its build took
 # HiGHS fixes its thread pool per process: a later solve asking for another `threads` value silently
 # returns nothing. The first value any solve used is remembered here and passed to every later one.
 _HIGHS_THREADS: int | None = None
@@ -158,15 +159,24 @@ class _HighsWithStart:
             msg=False, timeLimit=max(1.0, time_limit_s), threads=highs_threads(threads), gapRel=gap_rel
         )
         self.warm = warm
+        self.time_limit_s = time_limit_s
 
     def solve(self, lp: Any) -> tuple[Any, Any]:
-        """Build, start, run and read back; returns (highspy model status, info)."""
+        """Build, start, run and read back; returns (highspy model status, info).
+
+        Passing a large model to HiGHS takes seconds (more under load) that HiGHS's own clock does
+        not see: the run gets what is left of the limit after it (at least MIN_RUN_S).
+        """
+        began = time.perf_counter()
         inner = self.inner
         with quiet_banner():
             inner.createAndConfigureSolver(lp)
         inner.buildSolverModel(lp)
         if self.warm:
             self._set_start(lp)
+        left = max(MIN_RUN_S, self.time_limit_s - (time.perf_counter() - began))
+        lp.solverModel.setOptionValue("time_limit", left)
+        _interrupt_at(lp.solverModel, time.perf_counter() + left)
         inner.callSolver(lp)
         status, sol_status = inner.findSolutionValues(lp)
         for var in lp.variables():
@@ -184,6 +194,29 @@ class _HighsWithStart:
         solution.col_value = [float(v.varValue) if v.varValue is not None else 0.0 for v in variables]
         solution.value_valid = True
         lp.solverModel.setSolution(solution)
+
+
+def _interrupt_at(h: Any, deadline: float) -> None:
+    """Interrupt HiGHS once the wall clock passes `deadline`, wherever it is.
+
+    HiGHS checks its own time limit between phases: on a loaded machine a MIP root over 50,000
+    route columns ran 7 s past a 4 s limit. Its interrupt callbacks run inside the simplex, IPM and
+    MIP loops, so a wall-clock check there stops it within moments; an interrupted MIP keeps its
+    incumbent and dual bound.
+    """
+    import highspy  # the solver stack loads on first use, not with capreq.allocate
+
+    def check(_kind: int, _message: str, _out: Any, into: Any, _data: Any) -> None:
+        if time.perf_counter() > deadline:
+            into.user_interrupt = True
+
+    h.setCallback(check, None)
+    for kind in (
+        highspy.cb.HighsCallbackType.kCallbackSimplexInterrupt,
+        highspy.cb.HighsCallbackType.kCallbackIpmInterrupt,
+        highspy.cb.HighsCallbackType.kCallbackMipInterrupt,
+    ):
+        h.startCallback(kind)
 
 
 def _run_highs(lp: Any, time_limit_s: float, threads: int, warm: bool, gap_rel: float) -> SolveOutcome:

@@ -59,5 +59,6 @@ def test_no_plan_and_no_proof_is_undecided(monkeypatch) -> None:
     result = solve_allocation(problem, time_limit_s=2)
     assert result.status == SolverStatus.NO_SOLUTION and result.info.feasibility == "undecided"
     assert result.message.startswith("undecided: no plan found within the time limit")
-    assert np.isfinite(result.bound) and result.bound == result.info.assignment_bound
+    proved = max(result.info.assignment_bound, result.info.flow_bound)  # the best bound run before the search
+    assert np.isfinite(result.bound) and result.bound == proved
     assert "undecided" in status_lines(result)[0]
