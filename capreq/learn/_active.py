@@ -203,6 +203,7 @@ class ActiveSampler:
         scores = [self._scores(task) for task in range(len(tasks))]
         weights = np.array([float(np.sum(s[lat.undecided()])) for s, lat in zip(scores, tasks, strict=True)])
         picks = np.zeros(len(tasks))
+        splits: dict[int, np.ndarray] = {}  # the undecided teams do not change within a batch
         blocked = [np.zeros(len(lattice.teams), dtype=bool) for lattice in tasks]
         for task, i in chosen:
             blocked[task][i] = True
@@ -212,7 +213,9 @@ class ActiveSampler:
             if not np.isfinite(share).any():
                 break
             task = int(np.argmax(share))
-            pick = self._pick(scores[task], tasks[task].split_scores(), open_[task])
+            if task not in splits:
+                splits[task] = tasks[task].split_scores()
+            pick = self._pick(scores[task], splits[task], open_[task])
             chosen.append((task, pick))
             picks[task] += 1
             lattice = tasks[task]
@@ -223,7 +226,9 @@ class ActiveSampler:
                 blocked[task] = np.zeros_like(blocked[task])
                 blocked[task][[i for t, i in chosen if t == task]] = True
         task_idx = np.array([t for t, _ in chosen], dtype=np.int64)
-        teams = np.array([tasks[t].teams[i] for t, i in chosen], dtype=np.int64).reshape(len(chosen), -1)
+        teams = np.array([tasks[t].teams[i] for t, i in chosen], dtype=np.int64).reshape(
+            len(chosen), self._cap.shape[1]
+        )
         return task_idx, teams
 
     def _scores(self, task: int) -> np.ndarray:

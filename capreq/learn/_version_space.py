@@ -33,9 +33,11 @@ import numpy as np
 
 from capreq.learn.negatives._dominance import dominates_any
 
-TIE = 1e-7  # a team this close to its largest value 0 is checked for strict feasibility (an LP)
+TIE = 1e-7  # a team this close to its largest value 0 is checked for strict feasibility
 EPS = 1e-9  # numerical slack of "surely holds" / "surely fails" (vertex coordinates from Qhull)
 MAX_PASSES = 6  # passes that make further invalid teams of multi-capability tasks usable
+
+Projected = tuple[np.ndarray, np.ndarray]  # (g, y_last) of teams on a capability's support
 
 
 @dataclass
@@ -54,12 +56,6 @@ class CapabilityRange:
     lo: np.ndarray
     hi: np.ndarray
     centre: np.ndarray
-
-
-def _project(teams: np.ndarray, support: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(g, y_last): with a = (â, 1 - sum â) on the support, ``a . y = y_last + g . â``."""
-    y = teams[:, support].astype(float)
-    return y[:, :-1] - y[:, -1:], y[:, -1]
 
 
 def _pareto(teams: np.ndarray, minimal: bool) -> np.ndarray:
@@ -118,22 +114,43 @@ def _vertices(halfspaces: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         return None
 
 
-def _strictly_valid(rows: np.ndarray, strict: np.ndarray, g: np.ndarray, last: float) -> bool:
-    """Whether a point of {rows <= 0} has ``last + g . â - b >= 0`` with the `strict` rows < 0."""
-    # scipy.optimize costs a noticeable part of a second to import; only the version space needs it
-    from scipy.optimize import linprog
+def _fail_strictly(
+    values: np.ndarray, vertices: np.ndarray, negative: Projected, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
+    """Teams whose largest value 0 is reached only where some invalid team is tight too.
 
-    d = rows.shape[1] - 1
-    a_ub = np.r_[np.c_[rows[:, :-1], strict], np.r_[-g, 1.0, 0.0][None, :]]
-    b_ub = np.r_[-rows[:, -1], last]
-    res = linprog(
-        np.r_[np.zeros(d), -1.0],
-        A_ub=a_ub,
-        b_ub=b_ub,
-        bounds=[(None, None)] * d + [(None, 1.0)],
-        method="highs",
-    )
-    return bool(res.status == 0 and res.x[-1] > EPS)
+    The relaxation is closed (``b >= a . y-``) but an invalid team y- needs ``a . y- < b``. A team y
+    with largest value 0 holds c only on the face F = {value(y) = 0}, the hull of the vertices where
+    its value is 0. F has a point with every invalid team strictly below b exactly when, for each
+    invalid team alone, some vertex of F has it strictly below (F is convex: the mean of those
+    vertices has them all strictly below). So y surely fails when one invalid team is tight on every
+    vertex of F.
+
+    Parameters
+    ----------
+    values : (n, V) float array
+        Each team's value ``a . y - b`` at each vertex.
+    vertices : (V, d + 1) float array
+        The polytope's vertices (â, b).
+    negative : (g, y_last) of the usable invalid teams
+    lo, hi : (n,) float arrays
+        Each team's smallest and largest value.
+
+    Returns
+    -------
+    (n,) bool array
+    """
+    d = vertices.shape[1] - 1
+    g, last = negative
+    slack = last[:, None] + g @ vertices[:, :d].T - vertices[None, :, d]  # (n_neg, V), <= 0
+    loose = (slack < -EPS).astype(float)
+    ties = np.flatnonzero((np.abs(hi) <= TIE) & (lo < -EPS))
+    out = np.zeros(len(values), dtype=bool)
+    if len(ties) == 0:
+        return out
+    face = (values[ties] >= -TIE).astype(float)  # (n_ties, V): the vertices of each team's face F
+    out[ties] = np.any(loose @ face.T < 0.5, axis=0)  # some invalid team tight on all of F
+    return out
 
 
 def _unique_rows(halfspaces: np.ndarray) -> np.ndarray:
@@ -142,9 +159,6 @@ def _unique_rows(halfspaces: np.ndarray) -> np.ndarray:
     keep = norms > 1e-12
     scaled = halfspaces[keep] / norms[keep, None]
     return np.unique(np.round(scaled, 12), axis=0)
-
-
-Projected = tuple[np.ndarray, np.ndarray]  # (g, y_last) of teams on a capability's support
 
 
 def _a_polytope(support_size: int, pairs: list[tuple[Projected, Projected]]) -> np.ndarray:
@@ -213,6 +227,16 @@ class VersionSpace:
         self.capability_mask = np.asarray(capability_mask, dtype=bool)
         self.requirement_mask = np.asarray(requirement_mask, dtype=bool)
         self.ranges: dict[tuple[int, int], CapabilityRange] = {}
+        self._distinct: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+        self._cache: dict[tuple[int, int], tuple[tuple, CapabilityRange]] = {}
+
+    def _on_support(self, c: int, m: int, support: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Task m's distinct teams on capability c's support and each team's row among them (cached:
+        teams agreeing on the support share their values, so each distinct one is computed once)."""
+        if (c, m) not in self._distinct:
+            distinct, back = np.unique(self.task_teams[m][:, support], axis=0, return_inverse=True)
+            self._distinct[(c, m)] = (distinct, back.reshape(-1))
+        return self._distinct[(c, m)]
 
     def update(self, told: Sequence[np.ndarray], valid: Sequence[np.ndarray]) -> None:
         """Recompute every range from the certain labels: per task, a told mask and its labels."""
@@ -278,30 +302,27 @@ class VersionSpace:
             if len(negative):  # b >= a . y-  <=>  g . â - b + l <= 0
                 g, last = _project_full(negative)
                 rows.append(np.c_[g, -np.ones(len(g)), last])
-            found = _vertices(_unique_rows(np.concatenate(rows)))
-            n = len(self.task_teams[m])
-            if found is None:
-                nan = np.full(n, np.nan)
-                self.ranges[(c, int(m))] = CapabilityRange(nan, nan, nan)
-                continue
-            vertices, centre = found
-            g, last = _project(self.task_teams[m], support)
-            values = last[:, None] + g @ vertices[:, :d].T - vertices[None, :, d]
-            hi = values.max(axis=1)
-            strict = np.r_[
-                np.zeros(2 + (len(a_side) if d > 0 else 0) + len(positive)), np.ones(len(negative))
-            ]
-            for i in np.flatnonzero((np.abs(hi) <= TIE) & (values.min(axis=1) < -EPS) & ~told[m]):
-                # valid only on the relaxation's boundary, where some invalid team would be tight
-                # too: whether it can be valid with every invalid team strictly below its b decides
-                if not _strictly_valid(np.concatenate(rows), strict, g[i], last[i]):
-                    hi[i] = -np.inf
-            self.ranges[(c, int(m))] = CapabilityRange(
-                values.min(axis=1), hi, last + g @ centre[:d] - centre[d]
+            self.ranges[(c, m)] = self._cached_range(
+                c, m, support, _unique_rows(np.concatenate(rows)), negative
             )
         self._positives = getattr(self, "_positives", {})
         for m in tasks:
             self._positives[(c, int(m))] = sides[m][0]
+
+    def _cached_range(
+        self, c: int, m: int, support: np.ndarray, halfspaces: np.ndarray, negative: np.ndarray
+    ) -> CapabilityRange:
+        """The range of (c, m), recomputed only when its polytope or usable invalid teams changed
+        (most do not between passes, nor between rounds for tasks whose told teams did not change)."""
+        key = (halfspaces.shape, halfspaces.tobytes(), negative.shape, negative.tobytes())
+        cached = self._cache.get((c, m))
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        distinct, back = self._on_support(c, m, support)
+        found = _range(halfspaces, distinct, negative)
+        result = CapabilityRange(found.lo[back], found.hi[back], found.centre[back])
+        self._cache[(c, m)] = (key, result)
+        return result
 
     def surely_holds(self, c: int, m: int) -> np.ndarray:
         """(n_m,) bool: teams of task m that meet requirement c in every model of the relaxation."""
@@ -356,6 +377,23 @@ class VersionSpace:
             if found is not None and not np.isnan(found.centre).all():
                 margin = np.minimum(margin, found.centre)
         return margin
+
+
+def _range(halfspaces: np.ndarray, teams: np.ndarray, negative: np.ndarray) -> CapabilityRange:
+    """The range of ``a . y - b`` over the polytope `halfspaces` in (â, b) for each of `teams` (on
+    the support), `negative` the usable invalid teams (all NaN when the polytope is empty or flat)."""
+    found = _vertices(halfspaces)
+    if found is None:
+        nan = np.full(len(teams), np.nan)
+        return CapabilityRange(nan, nan, nan)
+    vertices, centre = found
+    d = vertices.shape[1] - 1
+    g, last = _project_full(teams)
+    values = last[:, None] + g @ vertices[:, :d].T - vertices[None, :, d]  # one product for all teams
+    lo, hi = values.min(axis=1), values.max(axis=1)
+    if len(negative):
+        hi[_fail_strictly(values, vertices, _project_full(negative), lo, hi)] = -np.inf
+    return CapabilityRange(lo, hi, last + g @ centre[:d] - centre[d])
 
 
 def _project_full(teams: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -125,13 +125,10 @@ def test_implied_labels_beyond_dominance_pass_brute_force(instance: int) -> None
     assert sampler.n_implied_ == sum(int(np.sum(t.state == IMPLIED)) for t in sampler._tasks)
 
 
-@pytest.mark.parametrize(("case", "tasks"), [(0, [0, 1, 2]), (1, [1, 5])])
-def test_version_space_implies_more_than_dominance_and_nothing_wrong_on_case_spaces(
-    case: int, tasks: list[int]
-) -> None:
-    # some tasks of each case (every task of both: about a minute; `capreq bench active` counts
-    # the wrong implied labels of whole cases)
+@pytest.mark.parametrize("case", [0, 1])
+def test_version_space_implies_more_than_dominance_and_nothing_wrong_on_case_spaces(case: int) -> None:
     truth, _ = case_data(case, 3)
+    tasks = list(range(len(truth.spaces)))
     teams = [truth.spaces[m].enumerate() for m in tasks]
     labels = [truth.labels(t, np.full(len(t), m)) for m, t in zip(tasks, teams, strict=True)]
     rng = np.random.default_rng(case)
@@ -146,13 +143,18 @@ def test_version_space_implies_more_than_dominance_and_nothing_wrong_on_case_spa
     assert implied > 0.3 * sum(len(t) for t in teams)
 
 
-def test_single_capability_task_is_exact() -> None:
-    """One task, one capability: the relaxation is the version space, so a team left open can flip."""
+@pytest.mark.parametrize(
+    ("weights", "need", "seed"), [((0.3, 0.7), 1.9, 1), ((0.5, 0.5), 1.5, 2), ((0.5, 0.5), 2.0, 3)]
+)
+def test_single_capability_task_is_exact(weights: tuple[float, float], need: float, seed: int) -> None:
+    """One task, one capability: the relaxation is the version space, so a team left open can flip.
+
+    Equal weights put several teams exactly on the boundary (ties the strictness check decides)."""
     space = TeamSpace((4, 4))
     teams = space.enumerate()
-    truth = teams @ np.array([0.3, 0.7]) >= 1.9
+    truth = teams @ np.array(weights) >= need - 1e-9
     sampler = ActiveSampler([space], np.ones((1, 2), bool), np.ones((1, 1), bool), seed=0)
-    pick = np.random.default_rng(1).choice(len(teams), size=6, replace=False)
+    pick = np.random.default_rng(seed).choice(len(teams), size=6, replace=False)
     sampler.tell(np.zeros(6, int), teams[pick], truth[pick])
     lattice = sampler._tasks[0]
     labelled = [(t.astype(float), 0, bool(ok)) for t, ok in zip(teams[pick], truth[pick], strict=True)]
