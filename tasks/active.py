@@ -3,7 +3,8 @@
 Each round is its own cached Prefect task (`active_round`), keyed by what a round depends on (the
 config sections of the sample, simulate and label stages, the code of the sampler and of the round)
 and by the teams every earlier round asked; so a killed run resumes at its last finished round, and
-the round that was running loses none of its finished trials (they are in ``trials.d/``). The stage
+the round that was running loses none of its finished trials (they are in ``trials.d/``); each round
+commits its cache record when it finishes, not when the stage does. The stage
 task `active_sample` runs rounds until the sampler is done or ``sampling.max_trials`` is spent, and
 writes ``teams.parquet`` (every asked team, for the simulate stage, which then only reads the trials
 back) and ``active_rounds.parquet`` (each round's teams, then the implied labels).
@@ -20,6 +21,7 @@ import pandas as pd
 from prefect import task
 from prefect.cache_policies import INPUTS, TASK_SOURCE, CachePolicy
 from prefect.context import TaskRunContext
+from prefect.transactions import CommitMode, transaction
 from prefect.utilities.hashing import hash_objects
 
 from capreq.artifacts import CACHE_DIR
@@ -73,10 +75,14 @@ def active_sample(config: ExperimentConfig, exp_dir: str, inputs: dict[str, Any]
     trials: list[dict] = []
     digest = hashlib.sha256()
     while True:
-        state = active_round.with_options(
-            task_run_name=f"active-round-{len(rounds)}",
-            result_storage=Path(exp_dir) / CACHE_DIR,  # beside every stage's cache records
-        )(config, exp_dir, len(rounds), digest.hexdigest(), [*trials], return_state=True)
+        # A task's transaction nested in this one would commit (write its cache record) only when
+        # this stage task commits: a killed stage would lose every finished round. Eager commits
+        # write each round's record as it finishes.
+        with transaction(commit_mode=CommitMode.EAGER):
+            state = active_round.with_options(
+                task_run_name=f"active-round-{len(rounds)}",
+                result_storage=Path(exp_dir) / CACHE_DIR,  # beside every stage's cache records
+            )(config, exp_dir, len(rounds), digest.hexdigest(), [*trials], return_state=True)
         result = state.result()
         if not result["teams"]:
             break
