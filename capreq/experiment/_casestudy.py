@@ -19,11 +19,18 @@ import pandas as pd
 from capreq.artifacts import artifact_path
 from capreq.config import ExperimentConfig
 from capreq.io import write_bytes_atomic, write_json, write_parquet
-from capreq.learn import bootstrap_from_labels, learn_from_labels
+from capreq.learn import bootstrap_from_labels, implied_counts, learn_from_labels
 from capreq.model import CapabilityModel
 from capreq.pipeline import record_provenance
 from capreq.sim import Progress, can_lift, run_sweep
-from capreq.trials import label_table, label_trials, record_trials_source, refuse_imported, sample_teams
+from capreq.trials import (
+    label_table,
+    label_trials,
+    record_trials_source,
+    refuse_imported,
+    sample_teams,
+    task_space,
+)
 
 
 @dataclass
@@ -308,7 +315,8 @@ def learn_from_trials(trials: pd.DataFrame, config: ExperimentConfig) -> Learned
     """
     labels = label_trials(trials, config)
     model, report = learn_from_labels(labels, config)
-    table = label_table(trials, labels, config, model)
+    implied = implied_counts(config, [task_space(config, t) for t in config.tasks], labels)
+    table = label_table(trials, labels, config, model).merge(implied, on="task", how="left")
     # learning.bootstrap refits on the runner's worker count, as the learn stage (n_boot 0 when unset)
     boot = bootstrap_from_labels(labels, config, workers=config.runner.workers)
     return Learned(labels, model, report, table, boot)

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from capreq.config import ExperimentConfig
-from capreq.learn import ActiveSampler, masks_from_config
+from capreq.learn import ActiveSampler, sampler_from_labels
 from capreq.sim import run_sweep
 from capreq.space import team_id
 from capreq.trials import label_trials, task_space
@@ -43,19 +43,8 @@ def sampler_from_trials(config: ExperimentConfig, trials: pd.DataFrame | None, s
     ActiveSampler
     """
     spaces = [task_space(config, task) for task in config.tasks]
-    capability_mask, requirement_mask = masks_from_config(config)
-    options = {"alpha_b": config.learning.alpha_b, "alpha_a": config.learning.alpha_a}
-    sampler = ActiveSampler(spaces, capability_mask, requirement_mask, seed=seed, learner_options=options)
-    if trials is not None and len(trials):
-        labels = label_trials(trials, config)
-        index = {name: i for i, name in enumerate(config.task_names)}
-        sampler.tell(
-            labels["task"].map(index).to_numpy(),
-            labels[config.agent_type_names].to_numpy(),
-            labels["valid"].to_numpy(),
-            certain=labels["decided"].to_numpy(),
-        )
-    return sampler
+    labels = label_trials(trials, config) if trials is not None and len(trials) else None
+    return sampler_from_labels(config, spaces, labels, seed)
 
 
 def teams_table(config: ExperimentConfig, tasks: np.ndarray, teams: np.ndarray) -> pd.DataFrame:

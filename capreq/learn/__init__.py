@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from capreq.learn._active import ActiveSampler
 from capreq.learn._bootstrap import ModelBootstrap, acceptance, agents_alone, bootstrap_tables
+from capreq.learn._implied import IMPLIED_COLUMNS, implied_counts, sampler_from_labels
 from capreq.learn._learner import (
     BACKENDS,
     CapabilityLearner,
@@ -30,6 +31,7 @@ from capreq.learn.negatives import NegativeFit, fit_with_negatives
 
 __all__ = [
     "BACKENDS",
+    "IMPLIED_COLUMNS",
     "ActiveSampler",
     "CapabilityLearner",
     "ModelBootstrap",
@@ -44,9 +46,11 @@ __all__ = [
     "bootstrap_samples",
     "bootstrap_tables",
     "fit_with_negatives",
+    "implied_counts",
     "infer_patterns",
     "labelled_samples",
     "learn_from_labels",
     "masks_from_config",
     "predict_sparse",
+    "sampler_from_labels",
 ]

@@ -10,7 +10,8 @@ import pandas as pd
 from capreq.config import example_config
 from capreq.config._schema import SamplingConfig
 from capreq.experiment._rounds import next_round, rounds_table, run_round, sampler_from_trials
-from capreq.trials import label_trials
+from capreq.learn import implied_counts
+from capreq.trials import label_trials, task_space
 
 
 def active_config(tmp_path: Path, **sampling: object):
@@ -71,3 +72,23 @@ def test_active_fields_keep_older_cache_keys() -> None:
     assert np.all(
         SamplingConfig.model_validate(SamplingConfig(strategy="active").model_dump()).strategy == "active"
     )
+
+
+def test_the_label_table_counts_told_and_implied_teams_per_task(tmp_path: Path) -> None:
+    config = active_config(tmp_path)
+    rounds, trials = run_all(config, config.experiment_dir())
+    labels = label_trials(trials, config)
+    spaces = [task_space(config, t) for t in config.tasks]
+    counts = implied_counts(config, spaces, labels).set_index("task")
+    table = rounds_table(config, rounds, trials)
+    implied = table[table["label"] == "implied"]
+    for task, space in zip(config.task_names, spaces, strict=True):
+        row = counts.loc[task]
+        assert row["n_implied"] == int((implied["task"] == task).sum())
+        assert row["n_implied_valid"] == int(implied.loc[implied["task"] == task, "valid"].sum())
+        assert row["n_told"] + row["n_implied"] == len(space.enumerate())  # the rounds ran to done
+    # a valid team below an invalid one: no monotone model fits, nothing is implied with certainty
+    first = labels[labels["task"] == config.task_names[0]].sort_values(config.agent_type_names)
+    flipped = labels.copy()
+    flipped.loc[first.index[0], "valid"], flipped.loc[first.index[-1], "valid"] = True, False
+    assert implied_counts(config, spaces, flipped)["n_implied"].isna().all()
