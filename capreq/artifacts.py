@@ -41,6 +41,7 @@ PROVENANCE_DIR = "provenance"  # provenance/<stage>.json: what a stage's artifac
 SUMMARY_FILE = "run_summary.json"  # the last run: what ran, what came from cache, why
 RUNS_DIR = "runs"  # the run history: runs/<UTC stamp>.json and .log
 CACHE_DIR = ".cache"  # Prefect's cache records
+ACTIVE_ROUNDS_FILE = "active_rounds.parquet"  # sampling.strategy active: each round's teams, implied ones
 LOCK_FILE = ".capreq.lock"  # one pipeline run per experiment folder at a time
 VIEWS_DIR = "views"  # `capreq view` writes here, apart from the visualize stage's recordings/
 # The visualize stage's recordings, in recordings/ (a trial's own: trial_<task>_<team>[_<trial>].rrd).

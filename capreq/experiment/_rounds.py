@@ -16,13 +16,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from capreq.artifacts import ACTIVE_ROUNDS_FILE
 from capreq.config import ExperimentConfig
 from capreq.learn import ActiveSampler, sampler_from_labels
 from capreq.sim import run_sweep
 from capreq.space import team_id
 from capreq.trials import label_trials, task_space
 
-ROUNDS_FILE = "active_rounds.parquet"  # round, task, team_id, the team's counts, trials, valid, label
+ROUNDS_FILE = ACTIVE_ROUNDS_FILE  # round, task, team_id, the team's counts, trials, valid, label
 ROUND_COLUMNS = ("round", "task", "team_id")
 
 
@@ -84,23 +85,42 @@ def run_round(
 
 
 def rounds_table(config: ExperimentConfig, rounds: list[pd.DataFrame], trials: pd.DataFrame) -> pd.DataFrame:
-    """Each round's teams with their trials and labels, then every implied team (round -1).
+    """Each round's teams with their trials and labels, then every implied team and when it was.
+
+    The rounds are replayed on one sampler, each told its teams' labels from all the trials (a team
+    asked again after an undecided label is told once, in its first round), so an implied team's
+    round is the one whose labels first implied it: how the boundary moved, round by round.
 
     Columns: round, task, team_id, one count column per agent type, n_trials, valid, label ("told":
     from the team's own trials; "implied": every model consistent with the told labels agrees).
     """
-    sampler = sampler_from_trials(config, trials, seed=config.seed)
     labels = label_trials(trials, config) if len(trials) else pd.DataFrame(columns=["task", "team_id"])
     told = pd.concat([r.assign(round=i) for i, r in enumerate(rounds)], ignore_index=True)
     told = told.drop_duplicates(["task", "team_id"], keep="first")
     if len(labels):
         told = told.merge(
-            labels[["task", "team_id", "n_trials", "valid"]], on=["task", "team_id"], how="left"
+            labels[["task", "team_id", "n_trials", "valid", "decided"]], on=["task", "team_id"], how="left"
         )
     told["label"] = "told"
-    implied_teams, implied_tasks, implied_valid = sampler.implied_labels()
-    implied = teams_table(config, implied_tasks, implied_teams).assign(
-        round=-1, n_trials=0, valid=implied_valid, label="implied"
-    )
+    implied = _implied_by_round(config, told)
     columns = [*ROUND_COLUMNS, *config.agent_type_names, "n_trials", "valid", "label"]
     return pd.concat([told, implied], ignore_index=True)[columns]
+
+
+def _implied_by_round(config: ExperimentConfig, told: pd.DataFrame) -> pd.DataFrame:
+    """The implied teams (a teams table with round, n_trials 0, valid, label) of replayed rounds."""
+    sampler = sampler_from_trials(config, None, seed=config.seed)
+    index = {name: i for i, name in enumerate(config.task_names)}
+    first = [np.full(len(space.enumerate()), -1) for space in sampler.spaces]
+    for round_index, group in told[told["valid"].notna()].groupby("round", sort=True):
+        sampler.tell(
+            group["task"].map(index).to_numpy(),
+            group[config.agent_type_names].to_numpy(),
+            group["valid"].astype(bool).to_numpy(),
+            certain=group["decided"].astype(bool).to_numpy(),
+        )
+        for when, mask in zip(first, sampler.implied_masks(), strict=True):
+            when[mask & (when < 0)] = int(round_index)
+    teams, tasks, valid = sampler.implied_labels()
+    when = np.concatenate([w[m] for w, m in zip(first, sampler.implied_masks(), strict=True)])
+    return teams_table(config, tasks, teams).assign(round=when, n_trials=0, valid=valid, label="implied")

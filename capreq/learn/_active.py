@@ -336,6 +336,10 @@ class ActiveSampler:
             np.concatenate([b[2] for b in blocks]),
         )
 
+    def implied_masks(self) -> list[np.ndarray]:
+        """Per task, which teams of its space (in ``space.enumerate()`` order) are implied."""
+        return [lat.state == IMPLIED for lat in self._lattices()]
+
     def implied_labels(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(teams, tasks, valid) of every implied team, task by task."""
         lattices = self._lattices()

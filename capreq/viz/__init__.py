@@ -6,6 +6,7 @@ rerun.RecordingStream) and the report's matplotlib figures.
 - the plan: `plan_scene` (the scene as data) and `log_plan` (map, routes, agents moving on
   `mission_time`, schedule vs thresholds)
 - the evaluation: `log_evaluation` (error and fit time per case)
+- active sampling: `log_active_rounds` (each round's teams, the told and implied region growing), `rounds_tab`
 - an experiment's artifacts: `record_experiment` (every recording they allow), `record_model`,
   `record_plan`, `record_showcase` (a few trials per task), `record_trial`, `record_evaluation`
 - figures: `write_figures` (model heatmaps, learned boundaries, plan map, error distribution,
@@ -39,6 +40,7 @@ from capreq.viz._pattern import pattern_figure
 from capreq.viz._plan import log_plan, log_plan_scene, plan_blueprint
 from capreq.viz._plan_scene import PlanScene, plan_scene
 from capreq.viz._recording import analytics_off, read_recording, save_recording
+from capreq.viz._rounds import log_active_rounds, rounds_tab
 from capreq.viz._trial import log_trial, log_trial_mcap, log_trials, trial_blueprint
 from capreq.viz._viewer import ViewerError, WebViewer, serve_web, spawn_viewer
 
@@ -51,6 +53,7 @@ __all__ = [
     "bootstrap_tab",
     "error_distribution",
     "evaluation_blueprint",
+    "log_active_rounds",
     "log_bootstrap",
     "log_evaluation",
     "log_model",
@@ -75,6 +78,7 @@ __all__ = [
     "record_plan",
     "record_showcase",
     "record_trial",
+    "rounds_tab",
     "save_recording",
     "serve_web",
     "showcase_trials",

@@ -10,6 +10,7 @@ import pandas as pd
 
 from capreq.allocate import load_plan
 from capreq.artifacts import (
+    ACTIVE_ROUNDS_FILE,
     EVALUATION_FILES,
     RECORDING_FILES,
     TRACES_DIR,
@@ -27,6 +28,7 @@ from capreq.viz._model import log_model, model_blueprint
 from capreq.viz._plan import log_plan_scene, plan_blueprint
 from capreq.viz._plan_scene import plan_scene, playback_speed
 from capreq.viz._recording import save_recording
+from capreq.viz._rounds import log_active_rounds, rounds_tab
 from capreq.viz._style import type_colors
 from capreq.viz._trial import log_mcap_native, log_trial_mcap, log_trials, trial_blueprint
 
@@ -132,7 +134,8 @@ def _optional_parquet(path: Path) -> pd.DataFrame | None:
 def record_model(
     config: ExperimentConfig, out: str | Path | None = None, *, folder: str | Path | None = None
 ) -> Path:
-    """The learned model against the labels (teams per task, boundary, errors) and the label table."""
+    """The learned model against the labels (teams per task, boundary, errors) and the label table;
+    with active sampling, its rounds too (`log_active_rounds`)."""
     exp_dir = config.experiment_dir()
     model = load_model(exp_dir)
     labels = _optional_parquet(artifact_path(exp_dir, "labels"))
@@ -140,13 +143,18 @@ def record_model(
 
     boot = artifact_path(exp_dir, "bootstrap")  # the learn stage's bootstrap, when learning.bootstrap is set
     boot_report = read_json(boot) if boot.exists() else None
+    # the sample stage's rounds, when sampling.strategy is active
+    rounds = _optional_parquet(artifact_path(exp_dir, "teams").parent / ACTIVE_ROUNDS_FILE)
 
     def build(rec: Any) -> Any:
         plots = log_model(rec, model, labels, label_table=table)
+        tabs = []
         if boot_report and boot_report.get("n_boot"):
             log_bootstrap(rec, boot_report)
-            return model_blueprint(model, plots, extra_tabs=[bootstrap_tab(boot_report)])
-        return model_blueprint(model, plots)
+            tabs.append(bootstrap_tab(boot_report))
+        if rounds is not None and len(rounds):
+            tabs.append(rounds_tab(log_active_rounds(rec, model, rounds)))
+        return model_blueprint(model, plots, extra_tabs=tabs)
 
     return save_recording(
         Path(out) if out else Path(folder or recordings_dir(config)) / RECORDING_FILES["model"], build

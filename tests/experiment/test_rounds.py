@@ -7,11 +7,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from capreq.artifacts import ACTIVE_ROUNDS_FILE, artifact_path
 from capreq.config import example_config
 from capreq.config._schema import SamplingConfig
+from capreq.experiment import learn_from_trials, write_learned
 from capreq.experiment._rounds import next_round, rounds_table, run_round, sampler_from_trials
-from capreq.learn import implied_counts
+from capreq.io import write_parquet
+from capreq.learn import implied_counts, sampler_from_labels
 from capreq.trials import label_trials, task_space
+from capreq.viz import read_recording, record_model
 
 
 def active_config(tmp_path: Path, **sampling: object):
@@ -47,6 +51,14 @@ def test_rounds_run_until_every_team_is_told_or_implied(tmp_path: Path) -> None:
     )
     spaces = sum(len(s.enumerate()) for s in sampler_from_trials(config, None, 0).spaces)
     assert len(table) == spaces  # every team: told in a round or implied
+    # an implied team's round is the first whose labels imply it: told up to there, they do
+    implied = table[table["label"] == "implied"]
+    assert implied["round"].between(0, len(rounds) - 1).all()
+    r = int(implied["round"].max())
+    up_to = label_trials(trials, config).merge(told[told["round"] <= r][["task", "team_id"]])
+    again_implied = sampler_from_labels(config, sampler_from_trials(config, None, 0).spaces, up_to, 0)
+    _, tasks, _ = again_implied.implied_labels()
+    assert len(tasks) >= int((implied["round"] <= r).sum())
     # the same config gives the same rounds (the state is the trials alone)
     again, _ = run_all(config, exp_dir)
     assert all(a.equals(b) for a, b in zip(rounds, again, strict=True))
@@ -92,3 +104,17 @@ def test_the_label_table_counts_told_and_implied_teams_per_task(tmp_path: Path) 
     flipped = labels.copy()
     flipped.loc[first.index[0], "valid"], flipped.loc[first.index[-1], "valid"] = True, False
     assert implied_counts(config, spaces, flipped)["n_implied"].isna().all()
+
+
+def test_the_model_recording_shows_the_rounds_of_an_active_experiment(tmp_path: Path) -> None:
+    config = active_config(tmp_path)
+    exp_dir = config.experiment_dir()
+    rounds, trials = run_all(config, exp_dir)
+    write_parquet(trials, artifact_path(exp_dir, "trials"))
+    write_learned(learn_from_trials(trials, config), exp_dir, by="test")
+    write_parquet(rounds_table(config, rounds, trials), exp_dir / ACTIVE_ROUNDS_FILE)
+    table = pd.read_parquet(artifact_path(exp_dir, "label_table"))
+    assert {"n_told", "n_implied", "n_implied_valid"} <= set(table.columns)
+    rows = read_recording(record_model(config, tmp_path / "model.rrd"))
+    asked = [e for e in rows if e.startswith("/active/teams/") and e.endswith("/plane/asked")]
+    assert len(asked) == len(config.tasks)

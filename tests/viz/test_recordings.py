@@ -381,3 +381,37 @@ def test_a_trial_whose_arrays_disagree_is_named(tmp_path: Path) -> None:
     broken = TrialRecord(**{**record.__dict__, "coverage": record.coverage[:-2]})
     with pytest.raises(DataError, match="pick/0: coverage has 6 values for 8 time steps"):
         save_recording(tmp_path / "x.rrd", lambda rec: log_trial(rec, broken))
+
+
+def test_active_rounds_show_each_rounds_teams_and_the_implied_region_growing(tmp_path: Path) -> None:
+    from capreq.viz import log_active_rounds, rounds_tab
+
+    model = CapabilityModel(("scout",), ("P",), ("look",), [[1.0]], [[2.0]])
+    rounds = pd.DataFrame(
+        {
+            "round": [0, 0, 1, 0, 1],
+            "task": ["look"] * 5,
+            "team_id": ["1", "3", "2", "0", "4"],
+            "scout": [1, 3, 2, 0, 4],
+            "valid": [False, True, True, False, True],
+            "label": ["told", "told", "told", "implied", "implied"],
+        }
+    )
+    plots: list = []
+
+    def build(rec):
+        plots.extend(log_active_rounds(rec, model, rounds))
+        return rounds_tab(plots)
+
+    rows = read_recording(save_recording(tmp_path / "rounds.rrd", build))
+    plane = "/active/teams/look/plane"
+    told = timed(rows, f"{plane}/told", "Points2D:positions")
+    implied = timed(rows, f"{plane}/implied", "Points2D:positions")
+    asked = timed(rows, f"{plane}/asked", "Points2D:labels")
+    assert [len(p) for p in told] == [2, 3] and [len(p) for p in implied] == [1, 2]
+    assert [sorted(a) for a in asked] == [["1", "3"], ["2"]]
+    counts = timed(rows, "/active/teams/look/counts/implied", "Scalars:scalars")
+    assert [float(np.ravel(c)[0]) for c in counts] == [1.0, 2.0]
+    assert "| 1 | 1 | 1 | 1 |" in rows["/active/summary"][0].values["TextDocument:text"][0]
+    with pytest.raises(DataError, match="label"):
+        log_active_rounds(None, model, rounds.drop(columns="label"))
