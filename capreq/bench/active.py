@@ -32,17 +32,25 @@ def active_needed(
     truth: GroundTruth, seed: int, target: float, batch: int, max_per_task: int, query: str = "range"
 ) -> tuple[float, list[tuple[float, float]], dict[str, int]]:
     """Labelled teams per task the active sampler needs (inf: not within max_per_task), its curve and
-    its implied labels (how many, how many wrong against the truth) when it stopped."""
+    its implied labels (how many, how many wrong against the truth) when it stopped, and the
+    sampler's own seconds per round (ask + tell, the learner's refit included; not the truth's
+    labels nor the error measurement)."""
     test = truth.dataset()
     n_tasks = len(truth.spaces)
     sampler = ActiveSampler(
         truth.spaces, truth.capability_mask, truth.requirement_mask, seed=seed, query=query
     )
     curve: list[tuple[float, float]] = []
+    seconds: list[float] = []
     needed = float("inf")
     while not sampler.done_ and sampler.n_told_ < max_per_task * n_tasks:
+        start = time.perf_counter()
         tasks, teams = sampler.ask(batch * n_tasks)
-        sampler.tell(tasks, teams, truth.labels(teams, tasks))
+        asked = time.perf_counter() - start
+        labels = truth.labels(teams, tasks)
+        start = time.perf_counter()
+        sampler.tell(tasks, teams, labels)
+        seconds.append(asked + time.perf_counter() - start)
         error = active_error(sampler, test)
         curve.append((sampler.n_told_ / n_tasks, error))
         if error <= target:
@@ -50,7 +58,16 @@ def active_needed(
             break
     implied_teams, implied_tasks, implied_valid = sampler.implied_labels()
     wrong = int(np.sum(truth.labels(implied_teams, implied_tasks) != implied_valid))
-    return needed, curve, {"implied": len(implied_valid), "implied_wrong": wrong}
+    return (
+        needed,
+        curve,
+        {
+            "implied": len(implied_valid),
+            "implied_wrong": wrong,
+            "round_s_mean": round(float(np.mean(seconds)), 3) if seconds else None,
+            "round_s_max": round(float(np.max(seconds)), 3) if seconds else None,
+        },
+    )
 
 
 def random_needed(
@@ -105,8 +122,8 @@ def run(
     Returns
     -------
     dict
-        rows (case, seed, active, random, ratio, seconds, implied labels and how many are wrong)
-        and the mean ratio.
+        rows (case, seed, active, random, ratio, seconds, the sampler's seconds per round, implied
+        labels and how many are wrong) and the mean ratio.
     """
     rows = []
     print(table_header())
@@ -157,8 +174,8 @@ def table_header() -> str:
     """The markdown table's header lines."""
     return (
         "| case | seed | active (teams/task) | random (teams/task) | ratio | implied | wrong "
-        "| active s | random s |\n"
-        "|---|---|---|---|---|---|---|---|---|"
+        "| active s | round s (mean / max) | random s |\n"
+        "|---|---|---|---|---|---|---|---|---|---|"
     )
 
 
@@ -172,7 +189,7 @@ def _row_text(row: dict[str, Any], cap: int) -> str:
     return (
         f"| {row['case']} | {row['seed']} | {count(row['active_per_task'])} "
         f"| {count(row['random_per_task'])} | {ratio} | {row['implied']} | {row['implied_wrong']} "
-        f"| {row['active_s']} | {row['random_s']} |"
+        f"| {row['active_s']} | {row.get('round_s_mean')} / {row.get('round_s_max')} | {row['random_s']} |"
     )
 
 
