@@ -14,6 +14,7 @@ Prints a markdown table and writes data/bench/active.json.
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -30,7 +31,7 @@ RANDOM_SIZES = (10, 20, 30, 40, 50, 60, 75, 100, 125, 150, 200, 250, 300, 400, 5
 
 def active_needed(
     truth: GroundTruth, seed: int, target: float, batch: int, max_per_task: int, query: str = "range"
-) -> tuple[float, list[tuple[float, float]], dict[str, int]]:
+) -> tuple[float, list[tuple[float, float]], dict[str, float | None]]:
     """Labelled teams per task the active sampler needs (inf: not within max_per_task), its curve and
     its implied labels (how many, how many wrong against the truth) when it stopped, and the
     sampler's own seconds per round (ask + tell, the learner's refit included; not the truth's
@@ -126,6 +127,7 @@ def run(
         labels and how many are wrong) and the mean ratio.
     """
     rows = []
+    load_start = os.getloadavg()[0]  # the counts do not depend on it; the seconds do
     print(table_header())
     for case in cases:
         for seed in range(seed_start, seed_start + seeds):
@@ -159,6 +161,7 @@ def run(
         "query": query,
         "rows": [{k: _finite(v) for k, v in r.items()} for r in rows],
         "mean_ratio": float(np.mean(ratios)) if ratios else None,
+        "load_average": {"start": round(load_start, 2), "end": round(os.getloadavg()[0], 2)},
     }
     write_result(result, out)
     print(f"mean ratio active / random: {result['mean_ratio']}")
