@@ -201,18 +201,17 @@ class ActiveSampler:
             for i in np.flatnonzero(lattice.state == TENTATIVE)[: n - len(chosen)]:
                 chosen.append((task, int(i)))
         scores = [self._scores(task) for task in range(len(tasks))]
-        weights = np.array([float(np.sum(s[lat.undecided()])) for s, lat in zip(scores, tasks, strict=True)])
+        undecided = [lat.undecided() for lat in tasks]  # neither changes within a batch
+        weights = np.array([float(np.sum(s[u])) for s, u in zip(scores, undecided, strict=True)])
         picks = np.zeros(len(tasks))
-        splits: dict[int, np.ndarray] = {}  # the undecided teams do not change within a batch
+        splits: dict[int, np.ndarray] = {}
         blocked = [np.zeros(len(lattice.teams), dtype=bool) for lattice in tasks]
         for task, i in chosen:
             blocked[task][i] = True
-        while len(chosen) < n:
-            open_ = [lat.undecided() & ~blocked[t] for t, lat in enumerate(tasks)]
-            share = np.where([o.any() for o in open_], weights / (picks + 1), -np.inf)
-            if not np.isfinite(share).any():
-                break
-            task = int(np.argmax(share))
+        open_ = [u & ~b for u, b in zip(undecided, blocked, strict=True)]
+        has_open = np.array([o.any() for o in open_])
+        while len(chosen) < n and has_open.any():
+            task = int(np.argmax(np.where(has_open, weights / (picks + 1), -np.inf)))
             if task not in splits:
                 splits[task] = tasks[task].split_scores()
             pick = self._pick(scores[task], splits[task], open_[task])
@@ -222,9 +221,11 @@ class ActiveSampler:
             team = lattice.teams[pick]
             comparable = np.all(lattice.teams >= team, axis=1) | np.all(lattice.teams <= team, axis=1)
             blocked[task] |= comparable
-            if not (lattice.undecided() & ~blocked[task]).any():
+            if not (undecided[task] & ~blocked[task]).any():
                 blocked[task] = np.zeros_like(blocked[task])
                 blocked[task][[i for t, i in chosen if t == task]] = True
+            open_[task] = undecided[task] & ~blocked[task]  # only the picked task's open teams change
+            has_open[task] = open_[task].any()
         task_idx = np.array([t for t, _ in chosen], dtype=np.int64)
         teams = np.array([tasks[t].teams[i] for t, i in chosen], dtype=np.int64).reshape(
             len(chosen), self._cap.shape[1]
