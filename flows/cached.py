@@ -23,7 +23,8 @@ from capreq.environment import prefect_environment
 from capreq.io import write_json
 from capreq.pipeline import RunPlan, RunSummary, StageRecord, main_artifact
 from flows.logs import listing, outcome_line, run_log
-from flows.server import ProjectServer, prefect_home
+from flows.server import ProjectServer
+from flows.server_files import prefect_home, rotate_log
 from tasks.cache_keys import CacheCheck
 
 RECORDS_DIR = "capreq-records"  # in PREFECT_HOME: the runs still to record, one JSON each
@@ -79,6 +80,7 @@ def record_in_background(plan: RunPlan, checks: dict[str, CacheCheck], stamp: st
         },
         job,
     )
+    rotate_log(home / RECORD_LOG)
     with (home / RECORD_LOG).open("ab") as log:
         return subprocess.Popen(
             [sys.executable, "-m", "flows.cached", str(job)],

@@ -36,7 +36,7 @@ def run_command(
     from capreq.config import parse_assignments
     from capreq.pipeline import resolve_run
     from flows.console import print_summary, run_with_progress
-    from flows.server import start_in_background
+    from flows.server_process import start_in_background
 
     # The run is resolved once, here: a bad config, --set or stage name fails before Prefect starts
     # (and what the simulator cannot run, before the trials: run_with_progress).
@@ -109,7 +109,8 @@ server_app = typer.Typer(
 def server_status_command() -> None:
     """Say whether the project's Prefect server runs, where, and when it stops by itself."""
     prefect_environment()
-    from flows.server import prefect_home, server_status
+    from flows.server import server_status
+    from flows.server_files import prefect_home
 
     if os.environ.get("PREFECT_API_URL"):
         url = os.environ["PREFECT_API_URL"]
@@ -143,7 +144,7 @@ def server_stop_command(
 ) -> None:
     """Stop the project's Prefect server once no run uses it (runs in progress finish first)."""
     prefect_environment()
-    from flows.server import stop_server
+    from flows.server_process import stop_server
 
     state = stop_server(timeout_s=timeout)
     if state is None:

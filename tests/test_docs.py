@@ -14,7 +14,7 @@ import pytest
 import typer.main
 from typer.testing import CliRunner
 
-from flows.cli import app
+from flows.app import app
 from tests.helpers import REPO
 
 README = REPO / "README.md"

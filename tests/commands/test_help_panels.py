@@ -5,7 +5,7 @@ from __future__ import annotations
 from typer.testing import CliRunner
 
 from capreq.commands import PANEL_OF, PANELS
-from flows.cli import app
+from flows.app import app
 
 
 def test_every_command_has_a_panel() -> None:

@@ -8,7 +8,7 @@ import sys
 import pytest
 
 
-@pytest.mark.parametrize("module", ["capreq.cli", "flows.cli"])
+@pytest.mark.parametrize("module", ["capreq.cli", "flows.cli", "flows.app"])
 def test_building_the_command_line_loads_no_heavy_stack(module: str) -> None:
     heavy = ("pandas", "numpy", "scipy", "prefect", "rerun", "matplotlib", "cvxpy", "pulp")
     code = f"import sys, {module}; print(sorted(m for m in {heavy!r} if m in sys.modules))"

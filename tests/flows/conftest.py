@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from flows.server import process_alive, read_state
+from flows.server_files import process_alive, read_state
 
 
 def stop_project_server(home: Path) -> None:

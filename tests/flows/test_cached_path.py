@@ -18,7 +18,7 @@ from tests.helpers import raw_config
 # Run `capreq run ARGS` in this process and write its exit code and the modules it loaded to OUT.
 PROBE = """
 import json, sys
-from flows.cli import app
+from flows.app import app
 try:
     code = app(sys.argv[2:], standalone_mode=False)
 except SystemExit as exc:

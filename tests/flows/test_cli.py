@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 
 from capreq.io import write_json
 from capreq.pipeline import RunSummary, StageRecord
-from flows.cli import app
+from flows.app import app
 from flows.console import StageProgress, print_summary, print_where_to_look
 from tests.helpers import raw_config
 

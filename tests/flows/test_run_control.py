@@ -26,9 +26,9 @@ from capreq.pipeline import (
     process_running,
     resolve_run,
 )
-from flows.cli import app
+from flows.app import app
 from flows.console import print_summary
-from flows.server import answers, read_state
+from flows.server_files import answers, read_state
 from tests.helpers import raw_config
 
 BIN = Path(sys.executable).parent

@@ -16,16 +16,9 @@ import pytest
 import yaml
 
 from capreq.errors import CapreqError
-from flows.server import (
-    LEASE_FILE,
-    STATE_FILE,
-    ProjectServer,
-    answers,
-    process_alive,
-    read_state,
-    server_status,
-    stop_server,
-)
+from flows.server import ProjectServer, server_status
+from flows.server_files import LEASE_FILE, STATE_FILE, answers, process_alive, read_state
+from flows.server_process import stop_server
 from tests.helpers import raw_config
 
 CAPREQ = str(Path(sys.executable).parent / "capreq")
