@@ -4,8 +4,9 @@ Wall times include everything a user waits for: Python and Prefect imports, the 
 it has to start, the flow, shutdown. The headline is the rerun ratio: a warm `capreq run CONFIG
 --only learn` against `capreq casestudy CONFIG` (the same stages without Prefect, on the same cached
 experiment), medians of alternated fresh processes with the server up; and the same ratio for the
-first run of a session (the server stopped before it, so its start-up counts). In the same run it
-says where a rerun's time goes: the server's start-up (from its state file), the imports
+first run of a session (the server stopped before each one, so its start-up counts), alternated
+with them. In the same run it says where the time goes: the server's start-up and when, after the
+run's own start, the server was launched and first answered (from its state file), the imports
 (`python -X importtime` of one rerun, by top-level package) and the flow (the run summary's own
 clock). The runs use a Prefect home of their own beside `out`, so the benchmark neither stops nor
 fills the project's server; it imports no Prefect itself.
@@ -39,6 +40,10 @@ TARGET_FIRST_RUN_RATIO = 3.0  # the same with the server's start-up
 CLI = [sys.executable, "-m", "flows.cli"]
 PROBE = [sys.executable, "-m", "flows.probe"]  # a one-task flow on the project server
 SERVER_STATE = "capreq-server.json"  # flows.server's state file in PREFECT_HOME
+FIRST_RUN = "first --only learn (server start)"
+LIBRARY = "casestudy (no Prefect)"
+WARM = "warm --only learn"
+SERVER_KEYS = ("start_s", "launched_after_s", "ready_after_s")  # medians over the first runs
 IMPORT_LINE = re.compile(r"import time:\s+(\d+) \|\s+(\d+) \|(\s*)(\S+)")
 
 
@@ -64,6 +69,7 @@ class _Runs:
     def run(self, *flags: str, python: tuple[str, ...] = ()) -> dict[str, Any]:
         """One `capreq run` in a fresh process: its wall time and the flow's own stage summary."""
         args = [sys.executable, *python, *CLI[1:], "run", str(self.config), "--no-progress"]
+        launched = time.time()
         wall, stderr = _timed([*args, "--set", f"data_dir={self.data_dir}", *flags], self.env)
         summary = json.loads((self.experiment_dir / SUMMARY_FILE).read_text())
         return {
@@ -71,7 +77,21 @@ class _Runs:
             "flow_s": summary["total_s"],
             "stages": {r["stage"]: [r["status"], round(r["seconds"], 3)] for r in summary["stages"]},
             "stderr": stderr if python else "",
+            "launched": launched,
         }
+
+    def first_run(self, home: Path) -> dict[str, Any]:
+        """A `--only learn` that starts the server (stopped first); when it launched it and it answered."""
+        self.server("stop")
+        run = self.run("--only", "learn")
+        state = json.loads((home / SERVER_STATE).read_text())
+        launched = run.pop("launched")
+        run["server"] = {
+            "start_s": state["ready_at"] - state["started"],
+            "launched_after_s": state["started"] - launched,
+            "ready_after_s": state["ready_at"] - launched,
+        }
+        return run
 
     def casestudy(self) -> dict[str, Any]:
         """One `capreq casestudy` (the library call) in a fresh process on the same cached experiment."""
@@ -101,22 +121,25 @@ def run_pipeline_bench(config: Path, out: Path, repeats: int = 3) -> dict[str, A
         console.print(f"warm, all cached x{repeats}; warm --from learn ...")
         measured["warm, all cached"] = [runs.run() for _ in range(repeats)]
         measured["warm --from learn"] = [runs.run("--from", "learn")]
-        runs.server("stop")
-        console.print("first --only learn of a session (server stopped) ...")
-        measured["first --only learn (server start)"] = [runs.run("--only", "learn")]
-        state = json.loads((home / SERVER_STATE).read_text())
-        server_start_s = state["ready_at"] - state["started"]
-        console.print(f"casestudy and warm --only learn, alternated x{repeats} ...")
-        measured["casestudy (no Prefect)"], measured["warm --only learn"] = [], []
+        console.print(
+            f"first --only learn of a session (server stopped), casestudy, warm --only learn: "
+            f"alternated x{repeats} ..."
+        )
+        first, library, warm = FIRST_RUN, LIBRARY, WARM
+        measured[first], measured[library], measured[warm] = [], [], []
         for _ in range(repeats):
-            measured["casestudy (no Prefect)"].append(runs.casestudy())
-            measured["warm --only learn"].append(runs.run("--only", "learn"))
+            measured[first].append(runs.first_run(home))
+            measured[library].append(runs.casestudy())
+            measured[warm].append(runs.run("--only", "learn"))
         console.print("one warm --only learn under python -X importtime ...")
         traced = runs.run("--only", "learn", python=("-X", "importtime"))
         probe = [_timed(PROBE, env)[0] for _ in range(repeats)]
     finally:
         runs.server("stop")
-    result = _result(config, measured, probe, server_start_s, _imports(traced.pop("stderr")))
+    for rs in measured.values():
+        for run in rs:
+            run.pop("launched", None)
+    result = _result(config, measured, probe, _imports(traced.pop("stderr")))
     result["machine"]["load_average_at_start"] = load_at_start
     write_result(result, out)
     console.print(_table(result))
@@ -148,8 +171,8 @@ EXPECTED_RAN: dict[str, set[str] | None] = {
     "cold run": None,
     "warm, all cached": set(),
     "warm --from learn": {"learn", "allocate", "execute", "visualize"},
-    "first --only learn (server start)": {"learn"},
-    "warm --only learn": {"learn"},
+    FIRST_RUN: {"learn"},
+    WARM: {"learn"},
 }
 
 
@@ -171,7 +194,6 @@ def _result(
     config: Path,
     runs: dict[str, list[dict[str, Any]]],
     probe: list[float],
-    server_start_s: float,
     imports: dict[str, Any],
 ) -> dict[str, Any]:
     """The JSON document: median wall per kind, the rerun ratios, the shares, every raw run."""
@@ -190,9 +212,9 @@ def _result(
         | {"n": len(probe), "unexpected_reruns": ""}
     )
     wall = {row["run"]: row["wall_s"] for row in rows}
-    library = wall["casestudy (no Prefect)"]
-    warm, first = wall["warm --only learn"], wall["first --only learn (server start)"]
-    flow = next(row["flow_s"] for row in rows if row["run"] == "warm --only learn")
+    library, warm, first = wall[LIBRARY], wall[WARM], wall[FIRST_RUN]
+    flow = next(row["flow_s"] for row in rows if row["run"] == WARM)
+    server = {key: statistics.median(r["server"][key] for r in runs[FIRST_RUN]) for key in SERVER_KEYS}
     return {
         "config": str(config),
         "rows": rows,
@@ -202,8 +224,11 @@ def _result(
         "target_first_run_ratio": TARGET_FIRST_RUN_RATIO,
         "meets_targets": warm / library <= TARGET_RERUN_RATIO and first / library <= TARGET_FIRST_RUN_RATIO,
         "shares": {
-            "server_start_s": server_start_s,
-            "server_start_of_first_run": server_start_s / first,
+            "server_start_s": server["start_s"],
+            "server_start_of_first_run": server["start_s"] / first,
+            "server_launched_after_s": server["launched_after_s"],
+            "server_ready_after_s": server["ready_after_s"],
+            "first_run_after_server_ready_s": first - server["ready_after_s"],
             "imports_s": imports["total_s"],
             "imports_of_warm_run": imports["total_s"] / warm,
             "flow_s": flow,
@@ -228,8 +253,10 @@ def _ratios(result: dict[str, Any]) -> str:
         f"rerun ratio (warm --only learn / casestudy): {result['rerun_ratio']:.2f}x "
         f"(target <= {result['target_rerun_ratio']:g}x); first run of a session: "
         f"{result['first_run_ratio']:.2f}x (target <= {result['target_first_run_ratio']:g}x)\n"
-        f"server start {shares['server_start_s']:.1f} s ({shares['server_start_of_first_run']:.0%} of the "
-        f"first run); imports {shares['imports_s']:.1f} s under -X importtime "
+        f"first run: server launched {shares['server_launched_after_s']:.2f} s after the run started, "
+        f"up {shares['server_start_s']:.1f} s later ({shares['server_start_of_first_run']:.0%} of the "
+        f"first run), the run over {shares['first_run_after_server_ready_s']:.1f} s after that\n"
+        f"warm run: imports {shares['imports_s']:.1f} s under -X importtime "
         f"({shares['imports_of_warm_run']:.0%} of a warm run: {packages}); "
         f"flow {shares['flow_s']:.1f} s ({shares['flow_of_warm_run']:.0%})"
     )
@@ -240,7 +267,7 @@ def _table(result: dict[str, Any]) -> Table:
     table = Table(title=f"capreq bench pipeline: {result['config']}", title_justify="left")
     for column in ("run", "wall s (median)", "in flow s", "vs casestudy", "n", "unexpected reruns"):
         table.add_column(column, justify="left" if column in ("run", "unexpected reruns") else "right")
-    library = next(row["wall_s"] for row in result["rows"] if row["run"] == "casestudy (no Prefect)")
+    library = next(row["wall_s"] for row in result["rows"] if row["run"] == LIBRARY)
     for row in result["rows"]:
         flow_s = "" if row["flow_s"] is None else f"{row['flow_s']:.1f}"
         table.add_row(
