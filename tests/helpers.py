@@ -1,11 +1,15 @@
-"""Builders the test packages share: small experiment configs, free ports, stopping servers."""
+"""Builders the test packages share: small experiment configs, free ports, stopping servers, and
+`capreq` processes started as a terminal starts them."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import socket
 import subprocess
+import time
+from collections.abc import Iterator
 from pathlib import Path
 
 from capreq.config import ExperimentConfig, parse_config
@@ -66,3 +70,42 @@ def stop(proc: subprocess.Popen) -> None:
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+
+
+def user_env(**extra: str) -> dict[str, str]:
+    """A user's shell for a `capreq` process: no PREFECT_API_URL, and PREFECT_HOME left to default to
+    the working directory's .prefect (so a run starts that project's server: stop it with the
+    `project_home` fixture); wide output, and a long server start-up allowed on a loaded machine."""
+    env = {k: v for k, v in os.environ.items() if k not in ("PREFECT_API_URL", "PREFECT_HOME")}
+    return {**env, "COLUMNS": "160", "PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS": "600", **extra}
+
+
+@contextlib.contextmanager
+def own_session(command: list[str], cwd: Path, env: dict[str, str]) -> Iterator[subprocess.Popen[str]]:
+    """`command` started as a terminal's job: in a session of its own, so `os.killpg(run.pid, sig)`
+    reaches it and its workers as Ctrl-C does, its output captured; killed with its group if it still
+    runs when the block ends."""
+    run = subprocess.Popen(
+        command,
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        yield run
+    finally:
+        if run.poll() is None:
+            os.killpg(run.pid, signal.SIGKILL)
+            run.wait()
+
+
+def wait_for_trials(run: subprocess.Popen[str], rows: Path, n: int, timeout_s: float) -> None:
+    """Wait until `n` finished trials are under `rows` (trials.d) while `run` goes on; fail otherwise."""
+    deadline = time.monotonic() + timeout_s
+    while len(list(rows.rglob("*.json"))) < n:
+        assert run.poll() is None, run.communicate()
+        assert time.monotonic() < deadline, f"fewer than {n} trials finished in {timeout_s:.0f} s"
+        time.sleep(0.1)

@@ -10,7 +10,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -21,7 +20,7 @@ from typer.testing import CliRunner
 from capreq.cli import app
 from capreq.pipeline import child_processes, process_running
 from tests.commands.test_trials import tiny_config
-from tests.helpers import REPO
+from tests.helpers import REPO, own_session, wait_for_trials
 
 BIN = Path(sys.executable).parent
 HOLD = (
@@ -131,29 +130,13 @@ def test_ctrl_c_stops_simulate_and_its_workers_and_keeps_the_finished_trials(tmp
     raw["sim"].update(trials=40, workers=2, region_m=6.0)  # long enough to be stopped mid-sweep
     path.write_text(yaml.safe_dump(raw))
     rows = tmp_path / "data" / "tiny" / "trials.d"
-    run = subprocess.Popen(
-        [str(BIN / "capreq"), "simulate", str(path), "--no-logs"],
-        cwd=tmp_path,
-        env={**os.environ, "COLUMNS": "160"},
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    try:
-        deadline = time.monotonic() + 60
-        while len(list(rows.rglob("*.json"))) < 4:
-            assert run.poll() is None, run.communicate()
-            assert time.monotonic() < deadline, "no trial finished"
-            time.sleep(0.1)
+    command = [str(BIN / "capreq"), "simulate", str(path), "--no-logs"]
+    with own_session(command, tmp_path, {**os.environ, "COLUMNS": "160"}) as run:
+        wait_for_trials(run, rows, 4, timeout_s=60)
         workers = child_processes(run.pid)
         assert len(workers) >= 2
         os.killpg(run.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
         out, err = run.communicate(timeout=30)
-    finally:
-        if run.poll() is None:
-            os.killpg(run.pid, signal.SIGKILL)
-            run.wait()
     assert run.returncode == 130, out + err
     assert "Traceback" not in out + err
     kept = len(list(rows.rglob("*.json")))

@@ -5,15 +5,13 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 import yaml
 
-from tests.helpers import raw_config
+from tests.helpers import own_session, raw_config, user_env, wait_for_trials
 
 BIN = Path(sys.executable).parent
 
@@ -26,30 +24,11 @@ def test_a_stopped_dask_run_exits_130_naming_simulate_without_tracebacks(tmp_pat
     raw = raw_config(data_dir="scratch", runner={"kind": "dask", "workers": 2})
     raw["sim"].update(trials=60, region_m=6.0)  # long enough to be stopped mid-sweep
     (tmp_path / "tiny.yaml").write_text(yaml.safe_dump(raw))
-    env = {k: v for k, v in os.environ.items() if k not in ("PREFECT_API_URL", "PREFECT_HOME")}
-    env.update(COLUMNS="160", PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS="600")  # a loaded machine
-    run = subprocess.Popen(
-        [str(BIN / "capreq"), "run", "tiny.yaml", "--no-progress"],
-        cwd=tmp_path,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    rows = tmp_path / "scratch" / "tiny" / "trials.d"
-    try:
-        deadline = time.monotonic() + 600
-        while len(list(rows.rglob("*.json"))) < 3:
-            assert run.poll() is None, run.communicate()
-            assert time.monotonic() < deadline, "simulate never started"
-            time.sleep(0.2)
+    command = [str(BIN / "capreq"), "run", "tiny.yaml", "--no-progress"]
+    with own_session(command, tmp_path, user_env()) as run:
+        wait_for_trials(run, tmp_path / "scratch" / "tiny" / "trials.d", 3, timeout_s=600)
         os.killpg(run.pid, sig)
         out, err = run.communicate(timeout=120)
-    finally:
-        if run.poll() is None:
-            os.killpg(run.pid, signal.SIGKILL)
-            run.wait()
     assert run.returncode == 130, out + err
     assert "Traceback" not in out + err and "resource_tracker" not in err, err
     assert "interrupted during simulate" in " ".join(out.split())

@@ -29,7 +29,7 @@ from capreq.pipeline import (
 from flows.app import app
 from flows.console import print_summary
 from flows.server_files import answers, read_state
-from tests.helpers import raw_config
+from tests.helpers import own_session, raw_config, user_env, wait_for_trials
 
 BIN = Path(sys.executable).parent
 
@@ -42,25 +42,11 @@ def test_ctrl_c_stops_workers_not_the_server_keeps_trials_and_a_second_run_is_re
     raw = raw_config(data_dir="scratch")
     raw["sim"].update(trials=60, workers=2, region_m=6.0)  # long enough to be stopped mid-sweep
     (tmp_path / "tiny.yaml").write_text(yaml.safe_dump(raw))
-    env = {k: v for k, v in os.environ.items() if k not in ("PREFECT_API_URL", "PREFECT_HOME")}
-    env.update(COLUMNS="160", PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS="600")  # a loaded machine
+    env = user_env()
     command = [str(BIN / "capreq"), "run", "tiny.yaml", "--no-progress"]
-    run = subprocess.Popen(
-        command,
-        cwd=tmp_path,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
     rows = tmp_path / "scratch" / "tiny" / "trials.d"
-    try:
-        deadline = time.monotonic() + 600
-        while len(list(rows.rglob("*.json"))) < 4:
-            assert run.poll() is None, run.communicate()
-            assert time.monotonic() < deadline, "simulate never started"
-            time.sleep(0.2)
+    with own_session(command, tmp_path, env) as run:
+        wait_for_trials(run, rows, 4, timeout_s=600)
         server = read_state(project_home)  # started by this run, in a session of its own
         assert server is not None
         spawned = [pid for pid in child_processes(run.pid) if pid != server.pid]  # the pool workers
@@ -72,10 +58,6 @@ def test_ctrl_c_stops_workers_not_the_server_keeps_trials_and_a_second_run_is_re
 
         os.killpg(run.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
         out, err = run.communicate(timeout=60)
-    finally:
-        if run.poll() is None:
-            os.killpg(run.pid, signal.SIGKILL)
-            run.wait()
     assert run.returncode == 130, out + err
     assert "Traceback" not in out + err
     assert "interrupted during simulate" in out and "run the same command to resume" in out

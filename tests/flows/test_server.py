@@ -19,20 +19,14 @@ from capreq.errors import CapreqError
 from flows.server import ProjectServer, server_status
 from flows.server_files import LEASE_FILE, STATE_FILE, answers, process_alive, read_state
 from flows.server_process import stop_server
-from tests.helpers import raw_config
+from tests.helpers import raw_config, user_env
 
 CAPREQ = str(Path(sys.executable).parent / "capreq")
 
 
-def _env(**extra: str) -> dict[str, str]:
-    """A user's shell: no PREFECT_API_URL, PREFECT_HOME defaulting to the working directory's .prefect."""
-    env = {k: v for k, v in os.environ.items() if k not in ("PREFECT_API_URL", "PREFECT_HOME")}
-    return {**env, "COLUMNS": "160", "PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS": "600", **extra}
-
-
 def _capreq(cwd: Path, *args: str, **env: str) -> subprocess.CompletedProcess[str]:
     command = [CAPREQ, *args]
-    proc = subprocess.run(command, cwd=cwd, env=_env(**env), capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(command, cwd=cwd, env=user_env(**env), capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return proc
 
@@ -63,7 +57,7 @@ def test_runs_share_one_server_which_survives_ctrl_c_and_a_dead_one_is_replaced(
     run = subprocess.Popen(
         [CAPREQ, "run", "tiny.yaml", "--from", "learn", "--no-progress"],
         cwd=tmp_path,
-        env=_env(),
+        env=user_env(),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -88,7 +82,7 @@ def test_runs_share_one_server_which_survives_ctrl_c_and_a_dead_one_is_replaced(
 def test_concurrent_starts_share_one_server_a_stop_waits_for_its_runs_and_idle_stops_it(
     tmp_path: Path, project_home: Path
 ) -> None:
-    env = _env(CAPREQ_SERVER_IDLE_MINUTES="10")
+    env = user_env(CAPREQ_SERVER_IDLE_MINUTES="10")
     start = [CAPREQ, "server", "start"]
     starts = [subprocess.Popen(start, cwd=tmp_path, env=env, stdout=subprocess.PIPE, text=True) for _ in "ab"]
     outputs = [proc.communicate(timeout=600)[0] for proc in starts]

@@ -17,6 +17,7 @@ import pytest
 from flows import cli, server_process
 from flows.server_files import LOCK_FILE, LOG_FILE, STATE_FILE, process_alive, read_state, rotate_log
 from flows.server_process import DB_STAMP_FILE, FAST_START
+from tests.helpers import user_env
 
 
 def test_a_log_past_its_cap_moves_to_dot_1_replacing_the_older_one(tmp_path: Path) -> None:
@@ -94,9 +95,8 @@ def test_only_a_capreq_run_starts_the_server_before_the_command_line(
 
 @pytest.mark.integration
 def test_a_run_with_bad_input_stops_the_server_it_started(tmp_path: Path, project_home: Path) -> None:
-    env = {k: v for k, v in os.environ.items() if k not in ("PREFECT_API_URL", "PREFECT_HOME")}
     command = [sys.executable, "-m", "flows.cli", "run", "missing.yaml", "--no-progress"]
-    done = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    done = subprocess.run(command, cwd=tmp_path, env=user_env(), capture_output=True, text=True, timeout=120)
     assert done.returncode == 2 and "missing.yaml" in done.stderr and "Traceback" not in done.stderr
     assert (project_home / LOG_FILE).exists()  # a server was started, before the config was read
     deadline = time.monotonic() + 300
