@@ -6,12 +6,12 @@ never reaches it; it stops itself once no run has used it for `CAPREQ_SERVER_IDL
 (default 30), or on `capreq server stop`, and in both cases only when no run is using it.
 
 Its start-up is on the path of the first run of a session, so it loads only what serving needs:
-nothing of capreq beyond the standard library before Prefect, the garbage collector off until the
-app is up (importing Prefect's server builds hundreds of thousands of objects, none of them
-garbage), and, when this database was already migrated and given its block types by the same
-Prefect (`capreq-server-db.json`, written by the server that did it), neither step again: both
-would only check that and, for the block types, import every Prefect collection (prefect-dask
-brings Dask) to do so.
+before Prefect, only the standard library and capreq's environment defaults. The garbage collector
+is off until the app is up (importing Prefect's server builds hundreds of thousands of objects, none
+of them garbage). When this database was already migrated and given its block types by the same
+Prefect (`capreq-server-db.json`, written by the server that did it), neither step runs again: both
+would only find that out and, for the block types, import every Prefect collection to do so
+(prefect-dask brings Dask).
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ from flows.server_files import (
     HOST,
     LEASE_FILE,
     LOCK_FILE,
+    LOG_CAP_BYTES,
     LOG_FILE,
     STATE_FILE,
     ServerState,
@@ -213,7 +214,7 @@ class _IdleWatch:
             if (marked or self.stop_requested.is_set()) and self._should_stop(idle_since):
                 return
             if marked:
-                _cap_own_log(self.home / LOG_FILE)
+                cap_own_log(self.home / LOG_FILE)
             # until marked, poll often: a run that waited for the first answer may be over in a second
             self.stop_requested.wait(min(5.0, max(0.2, self.idle_s / 4)) if marked else 0.05)
 
@@ -251,10 +252,10 @@ class _IdleWatch:
         return True
 
 
-def _cap_own_log(log: Path) -> None:
-    """Rotate the log this process writes to once it passes the cap, and write on in a new one."""
+def cap_own_log(log: Path, cap_bytes: int = LOG_CAP_BYTES) -> None:
+    """Rotate the log this process writes to (stdout, stderr) past `cap_bytes`; write on in a new one."""
     with contextlib.suppress(OSError):
-        if os.fstat(1).st_ino != log.stat().st_ino or not rotate_log(log):
+        if os.fstat(1).st_ino != log.stat().st_ino or not rotate_log(log, cap_bytes):
             return  # not writing to it (started by hand), or small enough
         fresh = os.open(log, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         os.dup2(fresh, 1)

@@ -114,3 +114,21 @@ def _stopped(home: Path) -> bool:
             return False
         state = read_state(home)
         return state is None or not process_alive(state.pid)
+
+
+def test_the_server_writes_on_in_a_new_log_once_its_log_passes_the_cap(tmp_path: Path) -> None:
+    log = tmp_path / "capreq-server.log"
+    code = (
+        "import os, sys\n"
+        "from pathlib import Path\n"
+        "from flows.server_process import cap_own_log\n"
+        "log = Path(sys.argv[1])\n"
+        "print('x' * 200, flush=True)\n"
+        "cap_own_log(log, cap_bytes=100)\n"
+        "print('after', flush=True)\n"
+        "print('and its errors', file=sys.stderr, flush=True)\n"
+    )
+    with log.open("ab") as out:  # as flows.server_process.launch starts it: stdout and stderr in the log
+        subprocess.run([sys.executable, "-c", code, str(log)], stdout=out, stderr=out, check=True, timeout=60)
+    assert (tmp_path / "capreq-server.log.1").read_text() == "x" * 200 + "\n"
+    assert log.read_text() == "after\nand its errors\n"
