@@ -1,6 +1,6 @@
 """`capreq run`, `capreq ui` and `capreq serve`: the Prefect pipeline from the command line.
 
-These live beside the flows (not in capreq/) because they drive Prefect; flows/cli.py adds the tables
+These live beside the flows (not in capreq/) because they drive Prefect; flows/app.py adds the tables
 at the end of this module to the library's CLI, as `capreq.commands.register` does for the library's
 areas. A `CapreqError` raised here is reported by the CLI's one error boundary (capreq.commands).
 Prefect and the flows are imported inside the command functions, after the offline environment is

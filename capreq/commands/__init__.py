@@ -2,7 +2,7 @@
 
 An area is a module that ends with tables of what it adds (`COMMANDS`, `GROUPS`, `BENCH_COMMANDS`).
 The commands that drive Prefect (run, ui, serve) live beside the flows (flows/commands.py) and are
-added by the console script, flows/cli.py, the same way, so the library never imports Prefect.
+added by the console script's command line, flows/app.py, the same way, so the library never imports Prefect.
 Every command runs inside `CommandGroup`, the one error boundary (capreq/commands/_boundary.py), and
 every command that reads a config takes the shared `--set` (`SET_OPTION`, `load_with_overrides`).
 """
@@ -58,7 +58,7 @@ def register(app: typer.Typer, bench_app: typer.Typer, areas: Iterable[ModuleTyp
     """Add each area's tables to the CLI: `COMMANDS` and `GROUPS` to `app`, `BENCH_COMMANDS` to `bench_app`.
 
     An area is a module with any of those three tables (name -> command function or typer group);
-    flows/cli.py passes flows/commands.py, the Prefect commands, the same way. Each command goes into
+    flows/app.py passes flows/commands.py, the Prefect commands, the same way. Each command goes into
     its panel of `PANELS`, and the list is kept in that order whatever the order of registration.
     """
     for area in areas:
