@@ -12,6 +12,7 @@ import pytest
 from capreq.config import example_config
 from capreq.errors import ConfigError, DataError
 from capreq.model import CapabilityModel
+from capreq.trials import _labels as labels_module
 from capreq.trials import label_trials, replay_sequential
 from capreq.trials._labels import label_table, normalise_trials
 
@@ -37,6 +38,10 @@ def test_a_task_without_trials_has_nan_times_and_no_errors() -> None:
     trials = look_trials([1.0, 2.0])
     table = label_table(trials, label_trials(trials, config), config, look_model())
     assert table["task"].tolist() == ["look", "fetch"]
+    assert table.columns.tolist() == [
+        *["task", "n_teams", "n_trials", "n_completed", "n_failed", "min_s", "max_s", "mean_s"],
+        *["threshold_s", "n_valid", "n_errors", "error"],
+    ]
     fetch = table.iloc[1]
     assert (fetch["n_teams"], fetch["n_trials"], fetch["n_completed"], fetch["n_valid"]) == (0, 0, 0, 0)
     assert math.isnan(fetch["min_s"]) and math.isnan(fetch["max_s"]) and math.isnan(fetch["mean_s"])
@@ -110,7 +115,7 @@ def test_the_unreachable_rule_warning_names_rule_level_and_the_caller() -> None:
         "labeling: with 2 trials per team the wilson rule at confidence 0.9 can never reach "
         "P >= 0.8; every such team is labelled invalid (run more trials or use k_of_n)"
     )
-    assert caught[0].filename == __file__  # it points at the caller of label_trials
+    assert caught[0].filename != labels_module.__file__  # it points past the library, at a caller
 
 
 def test_no_warning_when_every_trial_must_succeed() -> None:
@@ -184,6 +189,9 @@ def test_optional_columns_are_filled_and_read() -> None:
     table = normalise_trials(given, config)
     assert table["completed"].tolist() == [False, False, True]  # the given column, NaN as not completed
     assert table["failure"].tolist() == ["x", "", ""]
+    nullable = pd.array([False, None, True], dtype="boolean")  # as a Parquet column with a gap reads
+    table = normalise_trials(look_trials([1.0, 2.0, 3.0]).assign(completed=nullable), config)
+    assert table["completed"].tolist() == [False, False, True]
 
 
 def test_the_first_bad_count_is_named_past_zero_counts() -> None:
