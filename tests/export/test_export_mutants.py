@@ -12,9 +12,11 @@ from capreq.config import example_config
 from capreq.errors import DataError
 from capreq.export import (
     PlannerProblem,
+    check_entries,
     export_problem,
     fleet_from_config,
     fleet_from_plan,
+    model_features,
     read_capreq,
     read_export,
     read_itags,
@@ -324,3 +326,93 @@ def test_an_unknown_format_lists_the_formats(tmp_path: Path) -> None:
         export_problem(PlannerProblem(demo_model()), tmp_path / "p.csv", "csv")
     with pytest.raises(DataError, match=message):
         read_export(tmp_path / "p.csv", "csv")
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("{not json", r"p\.json: not valid JSON \("),
+        ("[1, 2]", r"p\.json: expected a JSON object at the top level$"),
+    ],
+)
+def test_a_file_that_is_no_json_object_is_named(tmp_path: Path, text: str, match: str) -> None:
+    (tmp_path / "p.json").write_text(text)
+    with pytest.raises(DataError, match=match):
+        read_itags(tmp_path / "p.json")
+
+
+@pytest.mark.parametrize(
+    ("counts", "match"),
+    [
+        (["x", 1], r"p\.json: fleet counts must be whole numbers, got \['x', 1\]$"),
+        ([-1, 1], r"p\.json: fleet counts must be >= 0, got \(-1, 1\)$"),
+    ],
+)
+def test_a_fleet_count_that_is_no_count_is_named(tmp_path: Path, counts: list, match: str) -> None:
+    species = [{"name": "scout", "traits": [1, 0], "count": counts[0]}]
+    species.append({"name": "lifter", "traits": [0.5, 1], "count": counts[1]})
+    with pytest.raises(DataError, match=match):
+        read_itags(itags_doc(tmp_path, species=species))
+
+
+def test_a_given_fleet_is_kept_as_a_tuple_of_ints() -> None:
+    problem = PlannerProblem(demo_model(), [np.int64(2), 1.0])
+    assert problem.fleet == (2, 1) and all(type(n) is int for n in problem.fleet)
+
+
+def test_the_features_of_a_model_json() -> None:
+    assert model_features({}, "m.json") == "counts"
+    assert model_features({"features": "levels"}, "m.json") == "levels"
+
+
+def test_every_json_export_is_indented(tmp_path: Path) -> None:
+    path = write_itags(PlannerProblem(demo_model()), tmp_path / "p.json")
+    assert path.read_text().startswith('{\n  "format": "itags-traits",\n  "traits": [\n    "P"')
+
+
+def test_each_lp_format_is_written_as_its_suffix_says(tmp_path: Path) -> None:
+    problem = PlannerProblem(demo_model(), (2, 1))
+    assert write_lp(problem, tmp_path / "p.lp").read_text().startswith("\\ File written by HiGHS .lp file")
+    assert write_lp(problem, tmp_path / "p.mps").read_text().startswith("NAME")
+
+
+@pytest.mark.parametrize(
+    ("names", "match"),
+    [
+        (
+            {"capabilities": ("P x", "ML")},
+            r"^capability 'P x': an LP/MPS export needs names of letters, digits",
+        ),
+        ({"tasks": ("look", "fe-tch")}, r"^task 'fe-tch': .* \(use the itags, strata or json format\)$"),
+    ],
+)
+def test_an_lp_name_that_is_no_identifier_is_named(tmp_path: Path, names: dict, match: str) -> None:
+    fields = {"capabilities": ("P", "ML"), "tasks": ("look", "fetch"), **names}
+    model = CapabilityModel(
+        ("scout", "lifter"), fields["capabilities"], fields["tasks"], np.eye(2), np.eye(2)
+    )
+    with pytest.raises(DataError, match=match):
+        write_lp(PlannerProblem(model), tmp_path / "p.lp")
+
+
+@pytest.mark.parametrize(
+    ("matrix", "value", "match"),
+    [
+        (
+            "A",
+            np.nan,
+            r"^A\[P, scout\] = nan: not a finite capability \(capability 'P' of agent type 'scout'\)$",
+        ),
+        (
+            "A",
+            np.inf,
+            r"^A\[P, scout\] = inf: not a finite capability \(capability 'P' of agent type 'scout'\)$",
+        ),
+        ("b", np.nan, r"^b\[P, look\] = nan: not a finite requirement \(capability 'P' of task 'look'\)$"),
+    ],
+)
+def test_each_entry_no_planner_can_use_is_named(matrix: str, value: float, match: str) -> None:
+    A, b = np.array([[1.0, 0.5], [0.0, 1.0]]), np.array([[1.0, 0.0], [0.0, 2.0]])
+    (A if matrix == "A" else b)[0, 0] = value
+    with pytest.raises(DataError, match=match):
+        check_entries(CapabilityModel(("scout", "lifter"), ("P", "ML"), ("look", "fetch"), A, b))
