@@ -39,8 +39,8 @@ def demo_model(tol: float = 1e-3) -> CapabilityModel:
         ("scout", "lifter"),
         ("P", "ML"),
         ("look", "fetch"),
-        [[1.0, 0.5], [0.0, 1.0]],
-        [[1.0, 0.0], [0.0, 2.0]],
+        np.array([[1.0, 0.5], [0.0, 1.0]]),
+        np.array([[1.0, 0.0], [0.0, 2.0]]),
         tol,
     )
 
@@ -54,7 +54,7 @@ def test_the_fleet_of_a_config_in_the_models_type_order() -> None:
 def test_a_config_without_a_fleet_or_with_other_types_is_named() -> None:
     with pytest.raises(DataError, match=r"^config 'demo': no `allocation:` section, so no fleet$"):
         fleet_from_config(example_config(), demo_model())
-    other = CapabilityModel(("lifter", "scout"), ("P",), ("look", "fetch"), [[1.0, 1.0]], [[1.0, 1.0]])
+    other = CapabilityModel(("lifter", "scout"), ("P",), ("look", "fetch"), np.ones((1, 2)), np.ones((1, 2)))
     message = r"^config agent types \['scout', 'lifter'\] differ from the model's \['lifter', 'scout'\]$"
     with pytest.raises(DataError, match=message):
         fleet_from_config(example_config(allocation=PLACES), other)
@@ -129,8 +129,8 @@ def test_capreq_json_is_indented_says_its_format_and_writes_numpy_numbers(tmp_pa
         ("scout", "lifter"),
         ("P",),
         ("look", "fetch"),
-        [[1.0, 1.0]],
-        [[1.0, 2.0]],
+        np.array([[1.0, 1.0]]),
+        np.array([[1.0, 2.0]]),
         meta={"gap": np.float32(0.25)},
     )
     path = write_capreq(PlannerProblem(model, (2, 1)), tmp_path / "m.json")
@@ -356,7 +356,7 @@ def test_a_fleet_count_that_is_no_count_is_named(tmp_path: Path, counts: list, m
 
 
 def test_a_given_fleet_is_kept_as_a_tuple_of_ints() -> None:
-    problem = PlannerProblem(demo_model(), [np.int64(2), 1.0])
+    problem = PlannerProblem(demo_model(), [np.int64(2), 1.0])  # type: ignore[arg-type]  # as a file gives it
     assert problem.fleet == (2, 1) and all(type(n) is int for n in problem.fleet)
 
 

@@ -15,7 +15,7 @@ from capreq.cli import app
 from capreq.config import ExperimentConfig, parse_config
 from capreq.errors import DataError
 from capreq.model import CapabilityModel
-from capreq.trials._import import import_trials
+from capreq.trials._import import append_trials, import_trials, read_table
 from capreq.trials._labels import label_trials
 
 TYPES = ["scout", "carrier", "lifter"]
@@ -237,3 +237,205 @@ def test_seeds_are_kept_exactly(tmp_path: Path, config: ExperimentConfig) -> Non
     )
     frame.to_parquet(tmp_path / "t.parquet")
     assert import_trials(tmp_path / "t.parquet", config)["seed"].tolist() == [2**62 + 1]
+
+
+# Known answers the mutation run found missing.
+
+HEADER = "task,team,trial,completion_s"
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            HEADER + ",completed\nexplore,1-0-0,0,,true\n",
+            r"trials\.csv: row 1 \(line 2\), column completion_s: the trial is marked completed but has no "
+            r"completion time$",
+        ),
+        (
+            HEADER + ",completed\nexplore,1-0-0,0,3,maybe\n",
+            r"trials\.csv: row 1 \(line 2\), column completed: expected true/false, got 'maybe'$",
+        ),
+        (
+            HEADER + "\nexplore,1-0-0,0,3\nexplore,1-0-0,0,4\n",
+            r"trials\.csv: row 2 \(line 3\), column trial: trial 0 of team 1-0-0 at task 'explore' "
+            r"appears twice$",
+        ),
+        (
+            HEADER + "\npick,1-0-1,0,3\n",
+            r"trials\.csv: row 1 \(line 2\): team 1-0-1 \{'scout': 1, 'lifter': 1\} is not allowed at task "
+            r"'pick': agent type\(s\) \['scout'\] not in its allowed_types \['carrier', 'lifter'\]$",
+        ),
+        (HEADER + "\nexplore,0-0-0,0,3\n", r"is not allowed at task 'explore': the team is empty$"),
+        (HEADER + "\npick,0-4-1,0,3\n", r"more than sampling\.max_per_type = 3 of \['carrier'\]$"),
+        (HEADER + "\nexplore,3-1-1,0,3\n", r": 5 agents exceed sampling\.max_team_size = 4$"),
+        (
+            "task,trial\nexplore,0\nexplore,0,extra\n",
+            r"trials\.csv: cannot read the trial table: Error tokenizing data\. C error: Expected 2 fields "
+            r"in line 3, saw 3$",
+        ),
+    ],
+)
+def test_each_refusal_says_where_and_why_in_full(
+    tmp_path: Path, config: ExperimentConfig, text: str, message: str
+) -> None:
+    with pytest.raises(DataError, match=message):
+        import_trials(write(tmp_path, text), config)
+
+
+def test_blank_words_short_times_and_team_columns_beside_counts(
+    tmp_path: Path, config: ExperimentConfig
+) -> None:
+    text = (
+        "task,scout,carrier,lifter,team,trial,completion_s\n"
+        'explore,1,0,0,,0,nan\nexplore,1,0,0,"1,0,0",1,NaN\nexplore,1,0,0,1-0-0,2,NA\n'
+        "explore,1,0,0,,3,0\nexplore,1,0,0,,4,0.5\n"
+    )
+    trials = import_trials(write(tmp_path, text), config)
+    assert trials["completed"].tolist() == [False, False, False, True, True]
+    assert trials["completion_s"].tolist()[3:] == [0.0, 0.5]
+
+
+def test_parquet_outcomes_as_bools_or_numbers_with_a_stored_index(
+    tmp_path: Path, config: ExperimentConfig
+) -> None:
+    frame = pd.DataFrame(
+        {
+            "task": "explore",
+            "team": "1-0-0",
+            "trial": [0, 1, 2, 3],
+            "completion_s": [1.0, np.nan, 2.0, np.nan],
+        },
+        index=[10, 11, 12, 13],  # kept by Parquet, so the rows' labels are not 0..n-1
+    )
+    for completed in ([True, False, True, False], [1.0, 0.0, 1.0, 0.0], [1, 0, 1, 0]):
+        frame.assign(completed=completed).to_parquet(tmp_path / "rig.parquet")
+        trials = import_trials(tmp_path / "rig.parquet", config)
+        assert trials["completed"].tolist() == [True, False, True, False]
+        assert trials["completion_s"].tolist()[::2] == [1.0, 2.0]
+    frame.assign(completed=[2.0, 0.0, 1.0, 0.0]).to_parquet(tmp_path / "rig.parquet")
+    with pytest.raises(DataError, match=r"row 1, column completed: expected true/false, got 2\.0$"):
+        import_trials(tmp_path / "rig.parquet", config)
+
+
+def test_appended_trials_follow_the_old_ones_and_a_repeat_is_named() -> None:
+    old = pd.DataFrame({"task": ["look", "look"], "team_id": ["1-0", "2-0"], "trial": [0, 0], "x": [1, 2]})
+    new = pd.DataFrame({"task": ["look", "look"], "team_id": ["1-0", "1-0"], "trial": [1, 2], "x": [3, 4]})
+    both = append_trials(old, new, "more.csv")
+    assert both["x"].tolist() == [1, 2, 3, 4] and both.index.tolist() == [0, 1, 2, 3]
+    again = new.assign(trial=[3, 0], team_id=["1-0", "2-0"])
+    message = r"^more\.csv: row 2 \(line 3\): trial 0 of team 2-0 at task 'look' was imported before$"
+    with pytest.raises(DataError, match=message):
+        append_trials(old, again, "more.csv")
+    other_task = new.assign(task="fetch", trial=0)  # the same team and trial at another task is new
+    assert len(append_trials(old, other_task, "more.csv")) == 4
+
+
+def test_whole_numbers_from_parquet_floats_and_seeds_at_the_int64_edges(
+    tmp_path: Path, config: ExperimentConfig
+) -> None:
+    edge = 2**63 - 1
+    text = f"{HEADER},seed\nexplore,1-0-0,0,3,{edge}\nexplore,1-0-0,1,3,-{edge}\n"
+    assert import_trials(write(tmp_path, text), config)["seed"].tolist() == [edge, -edge]
+    with pytest.raises(DataError, match=r"row 1 \(line 2\), column seed: expected an integer, got 'x'$"):
+        import_trials(write(tmp_path, f"{HEADER},seed\nexplore,1-0-0,0,3,x\n"), config)
+    frame = pd.DataFrame(
+        {"task": "explore", "team": "1-0-0", "trial": [0.0, 1.0], "completion_s": [1.0, 2.0]}
+    )
+    frame.to_parquet(tmp_path / "rig.parquet")
+    assert import_trials(tmp_path / "rig.parquet", config)["trial"].tolist() == [0, 1]
+    for bad in (1.5, np.nan):
+        frame.assign(trial=[0.0, bad]).to_parquet(tmp_path / "rig.parquet")
+        with pytest.raises(DataError, match=r"row 2, column trial: expected a non-negative integer, got "):
+            import_trials(tmp_path / "rig.parquet", config)
+
+
+def test_a_time_beside_not_completed_is_refused_in_full(tmp_path: Path, config: ExperimentConfig) -> None:
+    message = (
+        r"trials\.csv: row 1 \(line 2\), column completion_s: 3 s, but the trial is marked not completed; "
+        r"leave completion_s empty for a trial that did not finish \(put the reason in failure\), or mark "
+        r"it completed$"
+    )
+    with pytest.raises(DataError, match=message):
+        import_trials(write(tmp_path, f"{HEADER},completed\nexplore,1-0-0,0,3,false\n"), config)
+
+
+def test_each_table_format_by_its_suffix(tmp_path: Path) -> None:
+    (tmp_path / "t.tsv").write_text("task\ttrial\tcompletion_s\nexplore\t0\t\n")
+    assert read_table(tmp_path / "t.tsv").to_dict("list") == {
+        "task": ["explore"],
+        "trial": ["0"],
+        "completion_s": [""],
+    }
+    pd.DataFrame({"task": ["explore"], "trial": [0]}).to_parquet(tmp_path / "t.pq")
+    assert read_table(tmp_path / "t.pq").to_dict("list") == {"task": ["explore"], "trial": [0]}
+    (tmp_path / "trials").write_text("task\n")
+    with pytest.raises(
+        DataError, match=r"unknown table format 'without a suffix'; use \.csv, \.tsv or \.parquet$"
+    ):
+        read_table(tmp_path / "trials")
+    (tmp_path / "folder.csv").mkdir()
+    with pytest.raises(DataError, match=r"folder\.csv: is a folder, not a trial table$"):
+        read_table(tmp_path / "folder.csv")
+
+
+def test_a_partial_set_of_count_columns_must_agree_with_the_team(
+    tmp_path: Path, config: ExperimentConfig
+) -> None:
+    text = "task,team,scout,trial,completion_s\nexplore,1-0-0,1,0,3\nexplore,1-0-0,1,1,3\n"
+    assert import_trials(write(tmp_path, text), config)["team_id"].tolist() == ["1-0-0", "1-0-0"]
+    text = "task,team,scout,trial,completion_s\nexplore,1-0-0,1,0,3\nexplore,1-0-0,2,1,3\n"
+    with pytest.raises(
+        DataError, match=r"trials\.csv: row 2 \(line 3\), column scout: 2 disagrees with team '1-0-0'$"
+    ):
+        import_trials(write(tmp_path, text), config)
+    with pytest.raises(
+        DataError, match=r"row 1 \(line 2\), column team: .* \(order \['scout', 'carrier', 'lifter'\]\)$"
+    ):
+        import_trials(write(tmp_path, f"{HEADER}\nexplore,1-x-0,0,3\n"), config)
+
+
+@pytest.mark.parametrize("cell", ["2.5", "inf"])
+def test_a_trial_number_in_text_must_be_whole(tmp_path: Path, config: ExperimentConfig, cell: str) -> None:
+    with pytest.raises(DataError, match=rf"column trial: expected a non-negative integer, got '{cell}'$"):
+        import_trials(write(tmp_path, f"{HEADER}\nexplore,1-0-0,{cell},3\n"), config)
+    assert import_trials(write(tmp_path, f"{HEADER}\nexplore,1-0-0,3.0,3\n"), config)["trial"].tolist() == [3]
+
+
+def test_a_team_outside_a_later_task_is_found_when_an_earlier_task_has_no_rows(
+    tmp_path: Path, config: ExperimentConfig
+) -> None:
+    with pytest.raises(DataError, match=r"not allowed at task 'pick'"):
+        import_trials(write(tmp_path, f"{HEADER}\npick,0-2-0,0,3\n"), config)
+
+
+def test_a_list_in_a_parquet_cell_is_read_as_its_text(tmp_path: Path, config: ExperimentConfig) -> None:
+    frame = pd.DataFrame({"task": ["explore"], "team": ["1-0-0"], "trial": [0], "completion_s": [np.nan]})
+    frame.assign(failure=[["stuck"]]).to_parquet(tmp_path / "rig.parquet")
+    assert import_trials(tmp_path / "rig.parquet", config)["failure"].tolist() == ["['stuck']"]
+
+
+def test_text_cells_are_kept_as_written(tmp_path: Path, config: ExperimentConfig) -> None:
+    for name, sep in (("t.csv", ", "), ("t.tsv", "\t")):
+        (tmp_path / name).write_text(
+            sep.join(["task", "trial", "failure"]) + "\n" + sep.join(["NA", "0", ""]) + "\n"
+        )
+        assert read_table(tmp_path / name).to_dict("list") == {
+            "task": ["NA"],
+            "trial": ["0"],
+            "failure": [""],
+        }
+    text = f"{HEADER},failure,trace\nexplore,1-0-0,0,, stuck ,traces/0.mcap\nexplore,1-0-0,1,3,,\n"
+    trials = import_trials(write(tmp_path, text), config)
+    assert trials["failure"].tolist() == ["stuck", ""] and trials["trace"].tolist() == ["traces/0.mcap", ""]
+    bare = import_trials(write(tmp_path, f"{HEADER}\nexplore,1-0-0,0,3\n"), config)
+    assert bare["failure"].tolist() == [""] and bare["trace"].tolist() == [""]
+
+
+def test_an_extra_column_the_table_has_is_refused_in_full(tmp_path: Path, config: ExperimentConfig) -> None:
+    message = (
+        r"^extra column\(s\) \['trial'\]: the trials table has them already \(its columns are read, not "
+        r"carried through\); keep only other columns$"
+    )
+    with pytest.raises(DataError, match=message):
+        import_trials(write(tmp_path, f"{HEADER}\nexplore,1-0-0,0,3\n"), config, extra_columns=["trial"])

@@ -28,8 +28,8 @@ def look_model() -> CapabilityModel:
         ("scout", "lifter"),
         ("P", "ML"),
         ("look", "fetch"),
-        [[1.0, 1.0], [0.0, 1.0]],
-        [[1.0, 0.0], [0.0, 1.0]],
+        np.array([[1.0, 1.0], [0.0, 1.0]]),
+        np.array([[1.0, 0.0], [0.0, 1.0]]),
     )
 
 
@@ -203,7 +203,7 @@ def test_the_first_bad_count_is_named_past_zero_counts() -> None:
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), "3.5", None])
 def test_a_threshold_that_is_no_finite_number_is_missing(value: object) -> None:
     config = example_config()
-    config.tasks[0].threshold_s = value  # past validation, as a config built in code can be
+    config.tasks[0].threshold_s = value  # type: ignore[assignment]  # past validation, as a config built in code can be
     message = (
         r"^tasks\[0\] \(look\)\.threshold_s: missing; every task needs a positive completion-time "
         r"threshold in seconds$"
