@@ -439,3 +439,18 @@ def test_an_extra_column_the_table_has_is_refused_in_full(tmp_path: Path, config
     )
     with pytest.raises(DataError, match=message):
         import_trials(write(tmp_path, f"{HEADER}\nexplore,1-0-0,0,3\n"), config, extra_columns=["trial"])
+
+
+def test_a_team_outside_a_later_task_is_found_after_an_earlier_task_passes(
+    tmp_path: Path, config: ExperimentConfig
+) -> None:
+    with pytest.raises(DataError, match=r"row 2 \(line 3\): team 0-2-0 .* not allowed at task 'pick'"):
+        import_trials(write(tmp_path, f"{HEADER}\nexplore,1-0-0,0,3\npick,0-2-0,0,3\n"), config)
+
+
+def test_a_bad_partial_count_beside_the_team_is_named(tmp_path: Path, config: ExperimentConfig) -> None:
+    text = "task,team,scout,trial,completion_s\nexplore,1-0-0,x,0,3\n"
+    with pytest.raises(
+        DataError, match=r"trials\.csv: row 1 \(line 2\), column scout: expected a non-negative"
+    ):
+        import_trials(write(tmp_path, text), config)
