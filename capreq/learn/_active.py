@@ -4,8 +4,9 @@ Validity is monotone in agent counts (capabilities are non-negative and add up),
 team at or above a valid team is valid and one at or below an invalid team is invalid. Beyond that,
 the version space (capreq.learn._version_space: the models consistent with the certain labels, per
 capability) decides more teams: every consistent model gives them the same label. Such teams are
-*implied* and never asked. The sampler asks for the undecided teams the consistent models split on
-most evenly, in antichain batches spread over the tasks by how undecided each still is. A label
+*implied* and never asked. The sampler asks for teams drawn uniformly from the more uncertain half
+of the undecided ones (the region where consistent models disagree), in antichain batches spread
+over the tasks by how undecided each still is. A label
 told as uncertain (few trials, a split vote) trains the learner but implies nothing, and is asked
 again first."""
 
@@ -23,7 +24,7 @@ from capreq.learn.negatives._dominance import dominates_any
 from capreq.space import TeamSpace
 
 UNKNOWN, TOLD, IMPLIED, TENTATIVE = 0, 1, 2, 3  # a team's state in its task's space
-QUERIES = ("range", "centre")  # ActiveSampler(query=...)
+QUERIES = ("disagreement", "range", "centre")  # ActiveSampler(query=...)
 
 
 class _TaskLattice:
@@ -84,8 +85,12 @@ class ActiveSampler:
         Which capabilities each task may require.
     seed : int, default 0
         Breaks ties between equally good queries (a `numpy.random.Generator` is made from it).
-    query : {"range", "centre"}, default "range"
-        How a task's undecided teams are ranked. "range": by how evenly the consistent models split
+    query : {"disagreement", "range", "centre"}, default "disagreement"
+        How a task's next team is chosen among its undecided ones. "disagreement": uniformly at
+        random among the more uncertain half of them by the "range" score (the learner sees the
+        whole region the consistent models disagree on, not only the teams where they split most
+        evenly, which cluster near one face of the boundary and leave the fit loose elsewhere);
+        "range": by how evenly the consistent models split
         on the team (per open requirement, the share of the range of ``a_c . y - b_c`` above 0,
         multiplied over requirements, closest to 1/2 first); "centre": smallest margin under the
         centre model (the Chebyshev centre of each requirement's version space).
@@ -126,7 +131,7 @@ class ActiveSampler:
         requirement_mask: np.ndarray,
         *,
         seed: int = 0,
-        query: str = "range",
+        query: str = "disagreement",
         use_negatives: bool = True,
         learner_options: dict | None = None,
     ) -> None:
@@ -189,9 +194,10 @@ class ActiveSampler:
 
         Tentative teams come first (they need more trials). The rest go to the tasks in proportion
         to how undecided their version space still is (the summed uncertainty of their undecided
-        teams), and within a task to the undecided team the consistent models disagree on most
-        (`query`). Never a team told with certainty or implied, never twice in a batch, and no two
-        comparable teams of a task in one batch (one's label could decide the other).
+        teams), and within a task to an undecided team chosen by `query` (by default at random among
+        the more uncertain half). Never a team told with certainty or implied, never twice in a
+        batch, and no two comparable teams of a task in one batch (one's label could decide the
+        other).
         """
         tasks = self._lattices()
         if n < 1:
@@ -243,8 +249,14 @@ class ActiveSampler:
         return np.minimum(p, 1.0 - p)
 
     def _pick(self, score: np.ndarray, split: np.ndarray, open_: np.ndarray) -> int:
-        """The open team with the highest score (ties: the better lattice split, then at random)."""
+        """The open team with the highest score (ties: the better lattice split, then at random).
+
+        With ``query="disagreement"`` an open team drawn uniformly from those scoring at least the
+        median of the open teams: the more uncertain half of the region the consistent models
+        disagree on, spread over it rather than stacked where they split most evenly."""
         key = np.where(open_, score, -np.inf)
+        if self.query == "disagreement":
+            return int(self._rng.choice(np.flatnonzero(key >= np.median(score[open_]))))
         best = np.flatnonzero(key >= key.max() - 1e-12)
         best = best[split[best] == split[best].max()]
         return int(self._rng.choice(best))

@@ -115,3 +115,23 @@ def test_sampling_curves_measure_both_strategies_on_the_same_truth() -> None:
     assert curves["error"].between(0, 1).all()
     with pytest.raises(DataError, match="unknown strateg"):
         sampling_curves([0], [0], ["greedy"])
+
+
+def test_the_disagreement_query_spreads_over_the_more_uncertain_half_of_the_undecided_teams() -> None:
+    space = TeamSpace((6, 6))
+    teams = space.enumerate()
+    told = np.array([[3, 3], [1, 1], [6, 0]])
+    picks: dict[str, set[tuple[int, ...]]] = {"range": set(), "disagreement": set()}
+    for query in picks:
+        for seed in range(12):
+            sampler = ActiveSampler(
+                [space], np.ones((1, 2), bool), np.ones((1, 1), bool), seed=seed, query=query
+            )
+            sampler.tell(np.zeros(3, int), told, told.sum(axis=1) >= 6)
+            _, team = sampler.ask(1)
+            undecided = sampler._tasks[0].undecided()
+            score = sampler._scores(0)
+            i = sampler._tasks[0].index[tuple(team[0].tolist())]
+            assert undecided[i] and score[i] >= np.median(score[undecided]) - 1e-12
+            picks[query].add(tuple(team[0].tolist()))
+    assert len(teams) > 20 and len(picks["disagreement"]) > len(picks["range"])
