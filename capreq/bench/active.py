@@ -30,7 +30,7 @@ RANDOM_SIZES = (10, 20, 30, 40, 50, 60, 75, 100, 125, 150, 200, 250, 300, 400, 5
 
 
 def active_needed(
-    truth: GroundTruth, seed: int, target: float, batch: int, max_per_task: int, query: str = "disagreement"
+    truth: GroundTruth, seed: int, target: float, batch: int, max_per_task: int, query: str = "range"
 ) -> tuple[float, list[tuple[float, float]], dict[str, float | None]]:
     """Labelled teams per task the active sampler needs (inf: not within max_per_task), its curve and
     its implied labels (how many, how many wrong against the truth) when it stopped, and the
@@ -96,7 +96,7 @@ def run(
     max_per_task: int = 300,
     out: str | Path = "data/bench/active.json",
     seed_start: int = 0,
-    query: str = "disagreement",
+    query: str = "range",
 ) -> dict[str, Any]:
     """Run the benchmark, print its table and write `out`; returns the result.
 
@@ -117,7 +117,7 @@ def run(
         The JSON file.
     seed_start : int, default 0
         The first seed (seeds ``seed_start, ..., seed_start + seeds - 1``).
-    query : {"disagreement", "range", "centre"}, default "disagreement"
+    query : {"disagreement", "range", "centre"}, default "range"
         The sampler's query (`ActiveSampler(query=...)`).
 
     Returns

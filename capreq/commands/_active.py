@@ -61,7 +61,7 @@ def bench_active_command(
     max_per_task: int = typer.Option(300, min=10, help="Labelled teams per task at which active gives up."),
     out: Path = typer.Option(Path("data/bench/active.json"), help="Output JSON."),
     seed_start: int = typer.Option(0, min=0, help="The first seed."),
-    query: str = typer.Option("disagreement", help="The sampler's query: disagreement, range or centre."),
+    query: str = typer.Option("range", help="The sampler's query: disagreement, range or centre."),
     case_study: Path | None = typer.Option(
         None, "--case-study", help="Instead: this config's paper scheme vs active + curtail, on every team."
     ),

@@ -4,9 +4,10 @@ Validity is monotone in agent counts (capabilities are non-negative and add up),
 team at or above a valid team is valid and one at or below an invalid team is invalid. Beyond that,
 the version space (capreq.learn._version_space: the models consistent with the certain labels, per
 capability) decides more teams: every consistent model gives them the same label. Such teams are
-*implied* and never asked. The sampler asks for teams drawn uniformly from the more uncertain half
-of the undecided ones (the region where consistent models disagree), in antichain batches spread
-over the tasks by how undecided each still is. A label
+*implied* and never asked. The sampler asks for the undecided teams the consistent models split on
+most evenly (or, with ``query="disagreement"``, for teams drawn uniformly from the more uncertain
+half of the undecided ones), in antichain batches spread over the tasks by how undecided each still
+is. A label
 told as uncertain (few trials, a split vote) trains the learner but implies nothing, and is asked
 again first."""
 
@@ -85,7 +86,7 @@ class ActiveSampler:
         Which capabilities each task may require.
     seed : int, default 0
         Breaks ties between equally good queries (a `numpy.random.Generator` is made from it).
-    query : {"disagreement", "range", "centre"}, default "disagreement"
+    query : {"disagreement", "range", "centre"}, default "range"
         How a task's next team is chosen among its undecided ones. "disagreement": uniformly at
         random among the more uncertain half of them by the "range" score (the learner sees the
         whole region the consistent models disagree on, not only the teams where they split most
@@ -131,7 +132,7 @@ class ActiveSampler:
         requirement_mask: np.ndarray,
         *,
         seed: int = 0,
-        query: str = "disagreement",
+        query: str = "range",
         use_negatives: bool = True,
         learner_options: dict | None = None,
     ) -> None:
@@ -194,8 +195,8 @@ class ActiveSampler:
 
         Tentative teams come first (they need more trials). The rest go to the tasks in proportion
         to how undecided their version space still is (the summed uncertainty of their undecided
-        teams), and within a task to an undecided team chosen by `query` (by default at random among
-        the more uncertain half). Never a team told with certainty or implied, never twice in a
+        teams), and within a task to an undecided team chosen by `query` (by default the one the
+        consistent models split on most evenly). Never a team told with certainty or implied, never twice in a
         batch, and no two comparable teams of a task in one batch (one's label could decide the
         other).
         """
