@@ -117,7 +117,7 @@ def run(
         The JSON file.
     seed_start : int, default 0
         The first seed (seeds ``seed_start, ..., seed_start + seeds - 1``).
-    query : {"range", "centre"}, default "range"
+    query : {"disagreement", "range", "centre"}, default "range"
         The sampler's query (`ActiveSampler(query=...)`).
 
     Returns
