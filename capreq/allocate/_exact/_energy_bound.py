@@ -51,7 +51,9 @@ def energy_lower_bound(
         info.energy_bound = "stopped: no time left to hand the built model to the solver"
         info.energy_bound_seconds = time.perf_counter() - began
         return None
-    budget = min(0.1 * seconds, 6.0)
+    # a fifth of the time: at a tenth, 20-task fleets' energy solves stopped just before their root
+    # bound (0 instead of ~480), and the makespan sweep built on it lost half its reach
+    budget = min(0.2 * seconds, 6.0)
     add_subtour_cuts(energy_only, m, threads, 0.3 * budget)
     outcome = run(m.lp, solver, max(1.0, budget - (time.perf_counter() - began)), threads, warm=False)
     info.energy_bound_seconds = time.perf_counter() - began
