@@ -74,11 +74,23 @@ def read_itags(path: str | Path) -> PlannerProblem:
         raise DataError(f"{path}: missing field {exc.args[0]!r}") from None
     except (TypeError, ValueError) as exc:
         raise DataError(f"{path}: traits must be one number per trait ({exc})") from None
+    _refuse_non_finite(path, model)
     if all(c is None for c in counts):
         return PlannerProblem(model)
     if any(c is None for c in counts):
         raise DataError(f"{path}: some species have a `count` and some do not")
     return _with_fleet(path, model, counts)
+
+
+def _refuse_non_finite(path: str | Path, model: CapabilityModel) -> None:
+    """A null or infinite trait (JSON null reads as NaN) would make every team meet or miss silently."""
+    for array, owners, field in ((model.A, model.agent_types, "species"), (model.b, model.tasks, "task")):
+        bad = np.argwhere(~np.isfinite(array))
+        if bad.size:
+            c, j = bad[0]
+            raise DataError(
+                f"{path}: {field} {owners[j]!r} has no finite value for trait {model.capabilities[c]!r}"
+            )
 
 
 def write_strata(problem: PlannerProblem, path: str | Path) -> Path:

@@ -222,6 +222,27 @@ def test_itags_refusals_name_the_file(tmp_path: Path, changes: dict, match: str)
         read_itags(itags_doc(tmp_path, **changes))
 
 
+@pytest.mark.parametrize("position", [0, 1])
+def test_itags_refuses_a_null_trait_naming_the_species_and_trait(tmp_path: Path, position: int) -> None:
+    traits = [1, 0]
+    traits[position] = None
+    species = [{"name": "scout", "traits": traits}, {"name": "lifter", "traits": [0.5, 1]}]
+    trait = json.loads(itags_doc(tmp_path).read_text())["traits"][position]
+    with pytest.raises(
+        DataError, match=rf"p\.json: species 'scout' has no finite value for trait '{trait}'$"
+    ):
+        read_itags(itags_doc(tmp_path, fleet=None, species=species))
+
+
+def test_itags_refuses_a_null_desired_trait_naming_the_task(tmp_path: Path) -> None:
+    doc = json.loads(itags_doc(tmp_path).read_text())
+    tasks = doc["tasks"]
+    tasks[1]["desired_traits"][0] = None
+    name, trait = tasks[1]["name"], doc["traits"][0]
+    with pytest.raises(DataError, match=rf"p\.json: task '{name}' has no finite value for trait '{trait}'$"):
+        read_itags(itags_doc(tmp_path, tasks=tasks))
+
+
 def lp_file(tmp_path: Path, rows: list[str], columns: list[str]) -> Path:
     """A hand-written CPLEX LP file: the rows (``name: expression >= rhs``) over integer columns."""
     lines = ["Minimize", " obj: " + " + ".join(columns), "Subject To", *[f" {row}" for row in rows]]
