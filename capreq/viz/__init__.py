@@ -41,7 +41,8 @@ from capreq.viz._plan import log_plan, log_plan_scene, plan_blueprint
 from capreq.viz._plan_scene import PlanScene, plan_scene
 from capreq.viz._recording import analytics_off, read_recording, save_recording
 from capreq.viz._rounds import log_active_rounds, rounds_tab
-from capreq.viz._trial import log_trial, log_trial_mcap, log_trials, trial_blueprint
+from capreq.viz._trial import log_trial, log_trials, trial_blueprint
+from capreq.viz._trial_mcap import log_trial_mcap
 from capreq.viz._viewer import ViewerError, WebViewer, serve_web, spawn_viewer
 
 __all__ = [

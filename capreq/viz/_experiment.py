@@ -30,7 +30,8 @@ from capreq.viz._plan_scene import plan_scene, playback_speed
 from capreq.viz._recording import save_recording
 from capreq.viz._rounds import log_active_rounds, rounds_tab
 from capreq.viz._style import type_colors
-from capreq.viz._trial import log_mcap_native, log_trial_mcap, log_trials, trial_blueprint
+from capreq.viz._trial import log_trials, trial_blueprint
+from capreq.viz._trial_mcap import log_mcap_native, log_trial_mcap
 
 
 def recordings_dir(config: ExperimentConfig) -> Path:
