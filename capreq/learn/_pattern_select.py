@@ -9,11 +9,15 @@ teams uncut, so the k-row model keeps what matters most), and `choose_n_capabili
    training; a task too small to split stays in training);
 2. search on the training part, walk its row path, and score each k by the held-out error of the
    search's own model (thresholds mid-gap, `place_thresholds`);
-3. take the smallest k whose held-out error is within `tolerance` of the best one.
+3. take the largest k whose held-out error is within `tolerance` of the best one: a row the training
+   labels need is dropped only when the held-out teams say it hurts. A tie keeps the row: a quarter
+   of the teams often holds none of the rare invalid teams a late row cuts, so a flat end of the
+   curve is no evidence against it.
 
-The learner then searches all its labelled teams and keeps the first k rows of that search's path;
-when k is the last row of the held-out search (the error fell up to its end), the search on all the
-teams, which sees more invalid teams and so may need more rows, keeps all of its own.
+The learner then searches all its labelled teams and drops as many rows from the end of that
+search's path as the held-out search dropped from its own: the search on all the teams sees more
+invalid teams and so may need more rows, and the rows it has beyond the held-out search's are of
+the kind the held-out curve kept.
 """
 
 from __future__ import annotations
@@ -39,6 +43,11 @@ class Selection:
     n_capabilities: int
     heldout_error: dict[int, float]
     n_heldout: int
+
+    @property
+    def dropped(self) -> int:
+        """Rows of the held-out search's path left out (0: all kept)."""
+        return len(self.heldout_error) - self.n_capabilities
 
 
 def check_n_capabilities(value: object) -> None:
@@ -125,7 +134,7 @@ def choose_n_capabilities(
     if not errors:  # the search found no row: nothing to choose
         return Selection(0, errors, int(held.sum()))
     best = min(errors.values())
-    chosen = min(k for k, e in errors.items() if e <= best + tolerance)
+    chosen = max(k for k, e in errors.items() if e <= best + tolerance)
     return Selection(chosen, errors, int(held.sum()))
 
 
@@ -156,10 +165,9 @@ def limit_rows(
     k = n_capabilities
     if n_capabilities == "auto":
         selection = choose_n_capabilities(teams, tasks, valid, *guesses, rng, tol=tol)
-        k = selection.n_capabilities
+        # the same number of rows off the end: the full search may need more rows than the held-out one
+        k = max(1, len(search.rows) - selection.dropped)
         info.update(heldout_error=selection.heldout_error, n_heldout=selection.n_heldout)
-        if k >= len(selection.heldout_error):  # still falling at the last row: all data may need more rows
-            k = len(search.rows)
     data = reduce_samples(teams, tasks, valid, guesses[1].shape[1])
     limited = first_rows(search, data, int(k))
     info["chosen"] = len(limited.rows)
