@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from capreq.learn._pattern import PatternData, cuts, row_lp
+from capreq.learn._pattern import PatternData, cuts, reduce_samples, row_lp
+
+EXACT_MARGIN = 1e-6  # exact_reduction: a true row cuts an invalid team this far below its threshold
 
 
 def consolidate(
@@ -147,3 +149,24 @@ def _drop_types(
             if _keeps(data, trial, requirement, target, margin):
                 return trial
     return None
+
+
+def exact_reduction(
+    teams: np.ndarray,
+    tasks: np.ndarray,
+    valid: np.ndarray,
+    rows: np.ndarray,
+    requirement: np.ndarray,
+    margin: float = EXACT_MARGIN,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A pattern no larger than (rows, requirement) that labels `teams` alike: `consolidate` on them.
+
+    Given a model's rows (C, K) and requirement mask (C, M) and labelled teams the model labels
+    right (a truth and every team of its space, say), the consolidation keeps every valid team
+    accepted and every invalid team the rows cut cut, so the returned pattern labels every one of
+    these teams as the model does: no labels on them can tell the two patterns apart. Rows no task
+    requires are left out. The moves are greedy, so the result is small, not provably smallest.
+    """
+    used = np.asarray(requirement, dtype=bool).any(axis=1)
+    data = reduce_samples(teams, tasks, valid, requirement.shape[1])
+    return consolidate(data, np.asarray(rows, dtype=float)[used], np.asarray(requirement, bool)[used], margin)

@@ -250,3 +250,14 @@ def test_config_n_capabilities_reaches_the_stage_and_needs_pattern_inference():
     model, report = learn_from_labels(labels, limited)
     assert len(model.capabilities) == 1 and report["capability_selection"]["chosen"] == 1
     assert report["n_capabilities"] == 1
+
+
+def test_an_invalid_team_no_row_can_cut_is_counted_as_uncut_not_hidden():
+    """The assumption: a greedy search on rows A y >= b. Two of a kind carry the task, one of each does
+    not: (1, 1) dominates no valid team, yet every row gives it the mean of (2, 0) and (0, 2)."""
+    teams = np.array([[2, 0], [0, 2], [1, 1]])
+    valid = np.array([True, True, False])
+    learner = CapabilityLearner(np.ones((2, 2), bool), np.ones((2, 1), bool), infer_pattern=True)
+    learner.fit(teams, np.zeros(3, int), valid)
+    assert learner.info_["pattern"]["hopeless"] == [0]
+    assert learner.info_["pattern"]["uncut"] == 1 == learner.negatives_accepted_
