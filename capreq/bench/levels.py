@@ -4,10 +4,15 @@ Three parts, each with 200 random teams per task for training and the entire con
 for the error, both learners with negatives (``use_negatives=True``):
 
 - **shaped**: truths with diminishing returns and "one is enough" capabilities
-  (`capreq.experiment.make_shaped_truth`, default parameters), cases 0, 1 and 3, seeds 0 and 1;
+  (`capreq.experiment.make_shaped_truth`, default parameters), cases 0, 1 and 3, seeds 0-5 (0-3
+  were looked at while the level fit and its centring were developed, 4 and 5 were not);
   the level model's error next to the cumulative model's on the same data;
-- **cumulative**: the paper's truths (`capreq.experiment.case_data`), cases 0-7, seed 0: the level
-  model must err no more than the counts model + 0.1 point;
+- **cumulative**: the paper's truths (`capreq.experiment.case_data`), cases 0-7, seeds 0 and 1
+  (seed 1 not looked at in development): the level model must err no more than the counts model +
+  0.1 point.
+
+Each level fit is also scored after `capreq.learn._levels.centre_levels` (`centred_error`, and the
+training teams it labels otherwise, `centred_training_errors`, 0 by construction).
 - **case study** (when an experiment folder with labels and a plan is given): the learn stage with
   ``learning.features: levels`` on the same labels, its training error next to the stored model's,
   and `check_plan` of the stored plan under the level model.
@@ -30,7 +35,8 @@ from capreq.config import ExperimentConfig, load_config
 from capreq.experiment import case_data, make_shaped_truth
 from capreq.io import read_parquet
 from capreq.learn import CapabilityLearner, learn_from_labels
-from capreq.model import load_model
+from capreq.learn._levels import centre_levels
+from capreq.model import DEFAULT_TOL, level_capability, load_model
 
 SHAPED_STREAM = 1  # the shaped truths' seeds: SeedSequence([seed, case, SHAPED_STREAM])
 TARGETS = {"shaped_error": 0.01, "cumulative_excess": 0.001, "fit_s": 5.0}
@@ -55,7 +61,18 @@ def compare(truth: Any, train: tuple, test: tuple) -> dict[str, Any]:
         row[f"{features}_error"] = float(np.mean(learner.predict(test[0], test[1]) != test[2]))
         row[f"{features}_fit_s"] = float(learner.fit_seconds_)
         row[f"{features}_negatives_accepted"] = int(learner.negatives_accepted_)
+        if features == "levels":
+            levels, b = centre_levels(
+                learner.levels_, learner.requirements_, *train, level_penalty=learner.level_penalty
+            )
+            row["centred_error"] = float(np.mean(_predict(levels, b, *test[:2]) != test[2]))
+            row["centred_training_errors"] = int(np.sum(_predict(levels, b, *train[:2]) != train[2]))
     return row
+
+
+def _predict(levels: np.ndarray, b: np.ndarray, teams: np.ndarray, tasks: np.ndarray) -> np.ndarray:
+    """Valid iff every capability's level total reaches its threshold (the learner's own rule)."""
+    return np.all(level_capability(levels, teams) >= b[:, tasks].T - DEFAULT_TOL, axis=1)
 
 
 def case_study(config_path: Path, exp_dir: Path) -> dict[str, Any]:
@@ -93,8 +110,9 @@ def _teams(labels: Any, config: ExperimentConfig) -> np.ndarray:
 
 def run_bench(
     shaped_cases: tuple[int, ...] = (0, 1, 3),
-    shaped_seeds: tuple[int, ...] = (0, 1),
+    shaped_seeds: tuple[int, ...] = tuple(range(6)),
     cumulative_cases: tuple[int, ...] = tuple(range(8)),
+    cumulative_seeds: tuple[int, ...] = (0, 1),
     experiment: tuple[Path, Path] | None = None,
     out: Path | None = None,
 ) -> dict[str, Any]:
@@ -106,8 +124,11 @@ def run_bench(
     ]
     cumulative = []
     for case in cumulative_cases:
-        truth, trains = case_data(case=case, seed=0)
-        cumulative.append({"case": case, "seed": 0, **compare(truth, trains["random"], trains["entire"])})
+        for seed in cumulative_seeds:
+            truth, trains = case_data(case=case, seed=seed)
+            cumulative.append(
+                {"case": case, "seed": seed, **compare(truth, trains["random"], trains["entire"])}
+            )
     load = list(os.getloadavg())
     timed = load[0] < TIMING_LOAD
     result: dict[str, Any] = {
@@ -131,15 +152,17 @@ def run_bench(
 
 def _passed(result: dict[str, Any]) -> dict[str, bool | None]:
     """Which targets hold (fit times only mean something at low load)."""
-    shaped_ok = all(r["levels_error"] <= TARGETS["shaped_error"] for r in result["shaped"])
-    cumulative_ok = all(
-        r["levels_error"] <= r["counts_error"] + TARGETS["cumulative_excess"] + 1e-12
-        for r in result["cumulative"]
-    )
+    passed: dict[str, bool | None] = {}
+    for model, key in (("levels", ""), ("centred", "_centred")):
+        passed[f"shaped_error{key}"] = all(
+            r[f"{model}_error"] <= TARGETS["shaped_error"] for r in result["shaped"]
+        )
+        passed[f"cumulative_excess{key}"] = all(
+            r[f"{model}_error"] <= r["counts_error"] + TARGETS["cumulative_excess"] + 1e-12
+            for r in result["cumulative"]
+        )
     fits = [r["levels_fit_s"] for part in ("shaped", "cumulative") for r in result[part]]
-    passed = {
-        "shaped_error": shaped_ok,
-        "cumulative_excess": cumulative_ok,
+    passed |= {
         "fit_s": max(fits) < TARGETS["fit_s"] if result["fit_times_recorded"] else None,
     }
     study = result.get("case_study")
@@ -153,15 +176,15 @@ def _passed(result: dict[str, Any]) -> dict[str, bool | None]:
 def format_table(result: dict[str, Any]) -> str:
     """The bench as Markdown tables (errors in %, median fit seconds)."""
     lines = [
-        "| truth | case | seed | counts error | levels error | counts fit s | levels fit s |",
-        "|---|---|---|---|---|---|---|",
+        "| truth | case | seed | counts error | levels error | centred | counts fit s | levels fit s |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for part in ("shaped", "cumulative"):
         for r in result[part]:
             times = " | ".join(_seconds(r[f"{features}_fit_s"]) for features in FEATURES)
             lines.append(
                 f"| {part} | {r['case']} | {r['seed']} | {100 * r['counts_error']:.2f}% | "
-                f"{100 * r['levels_error']:.2f}% | {times} |"
+                f"{100 * r['levels_error']:.2f}% | {100 * r['centred_error']:.2f}% | {times} |"
             )
     study = result.get("case_study")
     if study is not None:

@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from capreq.model import level_capability
+
 
 @dataclass(frozen=True)
 class LevelColumns:
@@ -111,3 +113,109 @@ class FitShape:
     def weights(self, fitted: np.ndarray) -> np.ndarray:
         """(C, K, L) level weights of the fitted columns."""
         return cumulative_levels(fitted) if self.columns is None else self.columns.weights(fitted)
+
+
+def centre_levels(
+    levels: np.ndarray,
+    requirements: np.ndarray,
+    teams: np.ndarray,
+    tasks: np.ndarray,
+    valid: np.ndarray,
+    *,
+    level_penalty: float,
+    tol: float = 1e-7,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A fitted level model moved to the middle of the room its training labels leave it.
+
+    The fit maximises the thresholds, so a level step lands at the lowest count the valid teams show
+    (say four agents) wherever the invalid teams would allow it lower. Per capability c, keeping the
+    fit's support and every label it explains (each valid team of a task requiring c at or above
+    b_ci, each invalid team c cuts below it), this LP maximises the smallest margin t between the
+    teams and the thresholds, less `level_penalty` per unit of difference between a type's level
+    weights (the fit's own tie-break towards cumulative weights):
+
+        max t - level_penalty * sum_{l < L} d_cl
+        s.t. f(y) . d - b_ci >= t  (valid y of task i),   b_ci - f(z) . d >= t  (z of task i c cuts),
+             sum d = 1,  d >= 0
+
+    with f the level columns of `LevelColumns`. A task whose invalid teams c cuts none keeps b_ci
+    at its lowest valid total (as the fit does); a row the LP cannot improve (t <= 0) stays as fitted.
+
+    Parameters
+    ----------
+    levels : (C, K, L) float array
+        The fitted level weights (``CapabilityLearner.levels_``).
+    requirements : (C, M) float array
+        The fitted thresholds (``requirements_``; 0: not required, inf: no valid team).
+    teams, tasks, valid : arrays
+        The training teams (n, K), task indices (n,) and labels (n,) of the fit.
+    level_penalty : float
+        Cost per unit of difference (the learner's ``level_penalty``).
+    tol : float, default 1e-7
+        A team is at or above a threshold when its total >= b - tol.
+
+    Returns
+    -------
+    (levels, requirements)
+        The centred model, same shapes; it labels every training team as the fitted one does.
+    """
+    columns = LevelColumns.from_teams(teams)
+    features = columns.features(teams).astype(float)
+    totals = level_capability(levels, teams)
+    out_levels, out_b = np.array(levels, dtype=float), np.array(requirements, dtype=float)
+    for cap in range(levels.shape[0]):
+        required = np.flatnonzero(np.isfinite(out_b[cap]) & (out_b[cap] > 0))
+        support = columns.mask((np.asarray(levels)[cap] > 0).any(axis=1)[None, :])[0]
+        if not len(required) or not support.any():
+            continue
+        groups = []
+        for task in required:
+            mine = np.asarray(tasks) == task
+            cut = mine & ~valid & (totals[:, cap] < requirements[cap, task] - tol)
+            groups.append((features[mine & valid][:, support], features[cut][:, support]))
+        solved = _margin_lp(groups, columns.column_cost(level_penalty)[support])
+        if solved is None:
+            continue
+        d = np.zeros(features.shape[1])
+        d[support] = solved[0]
+        weights = columns.weights(d[None, :])[0]
+        out_levels[cap] = np.pad(weights, ((0, 0), (0, levels.shape[2] - weights.shape[1])), mode="edge")
+        for j, task in enumerate(required):
+            positive = groups[j][0] @ d[support]
+            out_b[cap, task] = solved[1][j] if len(groups[j][1]) else positive.min()
+    return out_levels, out_b
+
+
+def _margin_lp(
+    groups: list[tuple[np.ndarray, np.ndarray]], cost: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """(d, b) of the margin LP of `centre_levels` over per-task (valid, cut) feature rows, or None."""
+    from scipy.optimize import linprog  # scipy loads slowly; only the centring needs it here
+
+    n_d, n_b = len(cost), len(groups)
+    blocks, rhs = [], []
+    for j, (positive, negative) in enumerate(groups):
+        for sign, points in ((-1.0, positive), (1.0, negative)):
+            block = np.zeros((len(points), n_d + n_b + 1))
+            block[:, :n_d] = sign * points  # -f.d + b + t <= 0 (valid), f.d - b + t <= 0 (cut)
+            block[:, n_d + j] = -sign
+            block[:, -1] = 1.0
+            blocks.append(block)
+            rhs.append(np.zeros(len(points)))
+    if not any(len(neg) for _, neg in groups):
+        return None  # nothing cut: the fit's tight thresholds are all the labels say
+    objective = np.concatenate([cost, np.zeros(n_b), [-1.0]])
+    simplex = np.concatenate([np.ones(n_d), np.zeros(n_b + 1)])[None, :]
+    bounds = [(0.0, None)] * (n_d + n_b) + [(None, None)]
+    res = linprog(
+        objective,
+        A_ub=np.vstack(blocks),
+        b_ub=np.concatenate(rhs),
+        A_eq=simplex,
+        b_eq=[1.0],
+        bounds=bounds,
+        method="highs",
+    )
+    if res.status != 0 or res.x[-1] <= 0:
+        return None
+    return np.clip(res.x[:n_d], 0.0, None), res.x[n_d : n_d + n_b]

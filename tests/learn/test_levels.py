@@ -325,3 +325,16 @@ def test_build_problem_carries_the_level_model() -> None:
         assert problem.meets(grid, task).tolist() == expected.tolist()
         capped = expected & (grid.sum(axis=1) <= (problem.max_team_size or np.inf))  # team_valid caps size
         assert [problem.team_valid(team, task) for team in grid] == capped.tolist()
+
+
+def test_a_large_level_penalty_forces_equal_weights_and_counts_what_it_costs() -> None:
+    """The assumption: the difference penalty only breaks ties. Made dearer than a cut, it wins."""
+    mask = np.ones((1, 2), bool)
+    teams = np.array([[1, 1], [4, 0], [1, 0], [0, 2]])  # the one-is-enough example above
+    tasks = np.array([0, 0, 1, 1])
+    valid = np.array([True, False, True, False])
+    dear = CapabilityLearner(
+        mask, np.ones((1, 2), bool), use_negatives=True, features="levels", level_penalty=100.0
+    ).fit(teams, tasks, valid)
+    assert np.ptp(dear.levels_[0], axis=1).max() < 1e-9  # cumulative against the data
+    assert dear.negatives_accepted_ >= 1  # and the invalid team it cannot cut is counted
