@@ -133,9 +133,19 @@ def choose_n_capabilities(
         errors[k] = float(np.mean(predicted != valid[held]))
     if not errors:  # the search found no row: nothing to choose
         return Selection(0, errors, int(held.sum()))
+    return Selection(pick_k(errors, tolerance), errors, int(held.sum()))
+
+
+def pick_k(errors: dict[int, float], tolerance: float) -> int:
+    """The largest k whose held-out error is within `tolerance` of the best (ties keep the row).
+
+    Examples
+    --------
+    >>> pick_k({1: 0.3, 2: 0.01, 3: 0.01, 4: 0.05}, 0.002)
+    3
+    """
     best = min(errors.values())
-    chosen = max(k for k, e in errors.items() if e <= best + tolerance)
-    return Selection(chosen, errors, int(held.sum()))
+    return max(k for k, e in errors.items() if e <= best + tolerance)
 
 
 def _holdout_mask(tasks: np.ndarray, n_tasks: int, share: float, rng: np.random.Generator) -> np.ndarray:

@@ -338,3 +338,16 @@ def test_a_large_level_penalty_forces_equal_weights_and_counts_what_it_costs() -
     ).fit(teams, tasks, valid)
     assert np.ptp(dear.levels_[0], axis=1).max() < 1e-9  # cumulative against the data
     assert dear.negatives_accepted_ >= 1  # and the invalid team it cannot cut is counted
+
+
+def test_types_that_work_in_pairs_are_counted_not_hidden() -> None:
+    """The assumption: a team's total is a sum over types. Pairs (0, 1) and (2, 3) carry the task, the
+    crossed pairs do not: g0 + g1 >= b and g2 + g3 >= b sum to what g0 + g2 < b and g1 + g3 < b forbid,
+    so with one capability some invalid team stays accepted, and the fit counts it."""
+    teams = np.array([[1, 1, 0, 0], [0, 0, 1, 1], [1, 0, 1, 0], [0, 1, 0, 1]])
+    valid = np.array([True, True, False, False])
+    learner = CapabilityLearner(
+        np.ones((1, 4), bool), np.ones((1, 1), bool), use_negatives=True, features="levels"
+    )
+    assert learner.fit(teams, np.zeros(4, int), valid).negatives_accepted_ >= 1
+    assert np.array_equal(learner.predict(teams[:2], np.zeros(2, int)), [True, True])  # valid stay valid

@@ -1,4 +1,4 @@
-"""What the labels can identify of a pattern: the learner reports no entry they cannot tell apart."""
+"""What the labels can identify of a pattern, and what "auto" takes as evidence against a row."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from capreq.learn import CapabilityLearner, predict_sparse
 from capreq.learn._pattern import SEARCH_MARGIN, reduce_samples
 from capreq.learn._pattern_prune import consolidate, exact_reduction
 from capreq.learn._pattern_search import infer_patterns
+from capreq.learn._pattern_select import Selection, pick_k
 
 # Two types, one task, 0-3 agents each. Capability 0 is held by both types, but type 1's share is too
 # small to matter on this space (0.9 y0 + 0.1 y1 >= 1.8 iff y0 >= 2 here); capability 1 (y0 + y1 >= 1)
@@ -62,3 +63,11 @@ def test_no_entry_of_a_learned_pattern_can_be_dropped_with_every_cut_kept() -> N
     data = reduce_samples(teams, tasks, valid, 3)
     rows, required = consolidate(data, result.rows, result.requirement_mask, SEARCH_MARGIN / 4)
     assert (rows > 0).sum() + required.sum() == result.capability_mask.sum() + result.requirement_mask.sum()
+
+
+def test_auto_drops_a_row_only_when_the_held_out_teams_say_it_hurts() -> None:
+    """The assumption of "auto": a flat end of the held-out curve is no evidence against a row."""
+    assert pick_k({1: 0.30, 2: 0.005, 3: 0.005}, 0.002) == 3  # a tie keeps the row
+    assert pick_k({1: 0.30, 2: 0.005, 3: 0.006}, 0.002) == 3  # within the tolerance
+    assert pick_k({1: 0.30, 2: 0.005, 3: 0.020}, 0.002) == 2  # the third row rejects held-out teams
+    assert Selection(2, {1: 0.3, 2: 0.0, 3: 0.1}, 10).dropped == 1
