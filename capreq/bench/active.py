@@ -30,12 +30,13 @@ RANDOM_SIZES = (10, 20, 30, 40, 50, 60, 75, 100, 125, 150, 200, 250, 300, 400, 5
 
 
 def active_needed(
-    truth: GroundTruth, seed: int, target: float, batch: int, max_per_task: int, query: str = "range"
+    truth: GroundTruth, seed: int, target: float, batch: int, max_per_task: int, query: str = "proportional"
 ) -> tuple[float, list[tuple[float, float]], dict[str, float | None]]:
-    """Labelled teams per task the active sampler needs (inf: not within max_per_task), its curve and
-    its implied labels (how many, how many wrong against the truth) when it stopped, and the
-    sampler's own seconds per round (ask + tell, the learner's refit included; not the truth's
-    labels nor the error measurement)."""
+    """Labelled teams per task the active sampler needs (inf: censored), its curve and what it did:
+    why it stopped ("target"; "max_per_task"; "done": every team told or implied, yet the model
+    fitted on the told labels still errs above the target), its implied labels (how many, how many
+    wrong against the truth) and the sampler's own seconds per round (ask + tell, the learner's
+    refit included; not the truth's labels nor the error measurement)."""
     test = truth.dataset()
     n_tasks = len(truth.spaces)
     sampler = ActiveSampler(
@@ -51,6 +52,7 @@ def active_needed(
         labels = truth.labels(teams, tasks)
         start = time.perf_counter()
         sampler.tell(tasks, teams, labels)
+        _ = sampler.learner_  # the learner refits when first used: its time is the round's too
         seconds.append(asked + time.perf_counter() - start)
         error = active_error(sampler, test)
         curve.append((sampler.n_told_ / n_tasks, error))
@@ -59,10 +61,14 @@ def active_needed(
             break
     implied_teams, implied_tasks, implied_valid = sampler.implied_labels()
     wrong = int(np.sum(truth.labels(implied_teams, implied_tasks) != implied_valid))
+    stopped = "target" if np.isfinite(needed) else "done" if sampler.done_ else "max_per_task"
     return (
         needed,
         curve,
         {
+            "stopped": stopped,
+            "told_per_task_at_stop": sampler.n_told_ / n_tasks,
+            "error_at_stop": curve[-1][1] if curve else None,
             "implied": len(implied_valid),
             "implied_wrong": wrong,
             "round_s_mean": round(float(np.mean(seconds)), 3) if seconds else None,
@@ -96,7 +102,7 @@ def run(
     max_per_task: int = 300,
     out: str | Path = "data/bench/active.json",
     seed_start: int = 0,
-    query: str = "range",
+    query: str = "proportional",
 ) -> dict[str, Any]:
     """Run the benchmark, print its table and write `out`; returns the result.
 
@@ -117,7 +123,7 @@ def run(
         The JSON file.
     seed_start : int, default 0
         The first seed (seeds ``seed_start, ..., seed_start + seeds - 1``).
-    query : {"disagreement", "range", "centre"}, default "range"
+    query : {"proportional", "disagreement", "range", "centre"}, default "proportional"
         The sampler's query (`ActiveSampler(query=...)`).
 
     Returns
@@ -144,7 +150,8 @@ def run(
                     "seed": seed,
                     "active_per_task": active,
                     "random_per_task": rand,
-                    "ratio": active / rand if np.isfinite(rand) else None,
+                    "ratio": active / rand if np.isfinite(active) and np.isfinite(rand) else None,
+                    **_ratio_bounds(active, rand, implied["told_per_task_at_stop"], RANDOM_SIZES[-1]),
                     "active_s": round(active_s, 1),
                     "random_s": round(random_s, 1),
                     **implied,
@@ -153,19 +160,35 @@ def run(
                 }
             )
             print(_row_text(rows[-1], max_per_task), flush=True)
-    ratios = [r["ratio"] for r in rows if r["ratio"] is not None and np.isfinite(r["ratio"])]
+    ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
+    censored = [f"case {r['case']} seed {r['seed']}: {r['stopped']}" for r in rows if r["ratio"] is None]
     result = {
         "target_error": target,
         "batch_per_task": batch,
         "max_per_task": max_per_task,
         "query": query,
         "rows": [{k: _finite(v) for k, v in r.items()} for r in rows],
-        "mean_ratio": float(np.mean(ratios)) if ratios else None,
+        "mean_ratio": float(np.mean(ratios)) if ratios else None,  # over the uncensored rows
+        "max_ratio": float(np.max(ratios)) if ratios else None,
+        "censored": censored,
         "load_average": {"start": round(load_start, 2), "end": round(os.getloadavg()[0], 2)},
     }
     write_result(result, out)
-    print(f"mean ratio active / random: {result['mean_ratio']}")
+    print(
+        f"mean ratio active / random: {result['mean_ratio']} over {len(ratios)} of {len(rows)} runs"
+        + (f"; censored (no ratio, bounds in the table): {'; '.join(censored)}" if censored else "")
+    )
     return result
+
+
+def _ratio_bounds(active: float, rand: float, told: float, random_cap: int) -> dict[str, float]:
+    """A censored run's ratio as a bound: active did not get there with `told` teams per task (the
+    ratio is above told / random), or random did not within `random_cap` (below active / cap)."""
+    if not np.isfinite(active) and np.isfinite(rand):
+        return {"ratio_above": told / rand}
+    if np.isfinite(active) and not np.isfinite(rand):
+        return {"ratio_below": active / random_cap}
+    return {}
 
 
 def _finite(value: Any) -> Any:
@@ -189,6 +212,10 @@ def _row_text(row: dict[str, Any], cap: int) -> str:
         return f"{value:.0f}" if np.isfinite(value) else f">{cap}"
 
     ratio = "" if row["ratio"] is None else f"{row['ratio']:.2f}"
+    if "ratio_above" in row:
+        ratio = f">{row['ratio_above']:.2f} ({row['stopped']})"
+    elif "ratio_below" in row:
+        ratio = f"<{row['ratio_below']:.2f}"
     return (
         f"| {row['case']} | {row['seed']} | {count(row['active_per_task'])} "
         f"| {count(row['random_per_task'])} | {ratio} | {row['implied']} | {row['implied_wrong']} "
@@ -201,6 +228,8 @@ def run_case_study(
     store: str | Path = "data/active_case_study",
     out: str | Path = "data/bench/active_case_study.json",
     batch: int = 1,
+    query: str = "proportional",
+    seeds: int = 1,
 ) -> dict[str, Any]:
     """The case study: the paper's scheme vs active selection with curtailed labels, on one trial store.
 
@@ -253,42 +282,72 @@ def run_case_study(
         .apply(np.array)
         .to_dict()
     )
-    sampler = ActiveSampler(spaces, cap_mask, req_mask, seed=config.seed, learner_options=options)
-    used, curve = 0, []
-    while not sampler.done_:
-        tasks, teams = sampler.ask(batch * len(spaces))
-        labels = []
-        for task, team in zip(tasks, teams, strict=True):
-            label, n = sequential_decision(
+    runs = []
+    for seed in range(config.seed, config.seed + seeds):
+        sampler = ActiveSampler(spaces, cap_mask, req_mask, seed=seed, query=query, learner_options=options)
+        curve = _curtailed_rounds(
+            sampler,
+            batch,
+            lambda task, team: sequential_decision(
                 curtail, success[(config.task_names[task], "-".join(map(str, team)))]
-            )
-            labels.append(bool(label))
-            used += n
-        sampler.tell(tasks, teams, np.array(labels))
-        error = (
-            float(
-                np.mean(
-                    sampler.learner_.predict(ref_teams, ref_tasks) & sampler._has_valid[ref_tasks]
-                    != ref_valid
-                )
-            )
-            if sampler.learner_ is not None
-            else 1.0
+            ),
+            (ref_teams, ref_tasks, ref_valid),
         )
-        curve.append({"trials": used, "teams": sampler.n_told_, "error": error})
-    matched = next((point for point in curve if point["error"] <= paper_error), None)
+        matched = next((point for point in curve if point["error"] <= paper_error), None)
+        runs.append({"seed": seed, "final": curve[-1], "first_at_paper_error": matched, "curve": curve})
+        print(f"seed {seed}: first round with error <= paper's:", matched, "final:", curve[-1], flush=True)
+    reached = [run["first_at_paper_error"]["trials"] for run in runs if run["first_at_paper_error"]]
     result = {
         "config": str(config_path),
         "batch_per_task": batch,
+        "query": query,
         "teams_in_spaces": len(reference),
         "reference_trials": len(trials),
         "paper": {"teams": len(paper), "trials": len(paper) * config.sim.trials, "error": paper_error},
-        "active_curtail": {"final": curve[-1], "first_at_paper_error": matched, "curve": curve},
+        "active_curtail": runs[0],
+        "trials_at_paper_error": {
+            "per_seed": [
+                run["first_at_paper_error"] and run["first_at_paper_error"]["trials"] for run in runs
+            ],
+            "mean": float(np.mean(reached)) if reached else None,
+            "max": max(reached) if reached else None,
+            "not_reached": len(runs) - len(reached),
+        },
+        "final_trials_mean": float(np.mean([run["final"]["trials"] for run in runs])),
+        "final_error_mean": float(np.mean([run["final"]["error"] for run in runs])),
+        "runs": [{k: v for k, v in run.items() if k != "curve"} for run in runs[1:]],
+        "load_average": os.getloadavg()[0],  # nothing here is timed: the counts do not depend on it
     }
     write_result(result, out)
-    print(json.dumps({k: v for k, v in result.items() if k != "active_curtail"}, indent=1))
-    print("active + curtail, first round with error <= paper's:", matched, "final:", curve[-1])
+    print(json.dumps({k: v for k, v in result.items() if k not in ("active_curtail", "runs")}, indent=1))
     return result
+
+
+def _curtailed_rounds(
+    sampler: ActiveSampler,
+    batch: int,
+    decide: Any,
+    reference: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> list[dict[str, Any]]:
+    """Rounds of `batch` teams per task until every team is told or implied: per round the trials
+    used so far, the teams told and the learned model's error against the reference labels.
+    `decide(task, team)` is the (label, trials used) of a team's curtailed trials."""
+    ref_teams, ref_tasks, ref_valid = reference
+    used, curve = 0, []
+    while not sampler.done_:
+        tasks, teams = sampler.ask(batch * len(sampler.spaces))
+        labels = []
+        for task, team in zip(tasks, teams, strict=True):
+            label, n = decide(int(task), team)
+            labels.append(bool(label))
+            used += n
+        sampler.tell(tasks, teams, np.array(labels))
+        error = 1.0
+        if sampler.learner_ is not None:
+            predicted = sampler.learner_.predict(ref_teams, ref_tasks) & sampler._has_valid[ref_tasks]
+            error = float(np.mean(predicted != ref_valid))
+        curve.append({"trials": used, "teams": sampler.n_told_, "error": error})
+    return curve
 
 
 def _teams_table(config: Any, spaces: list[Any]) -> Any:

@@ -61,7 +61,12 @@ def bench_active_command(
     max_per_task: int = typer.Option(300, min=10, help="Labelled teams per task at which active gives up."),
     out: Path = typer.Option(Path("data/bench/active.json"), help="Output JSON."),
     seed_start: int = typer.Option(0, min=0, help="The first seed."),
-    query: str = typer.Option("range", help="The sampler's query: disagreement, range or centre."),
+    query: str = typer.Option(
+        "proportional", help="The sampler's query: proportional, disagreement, range or centre."
+    ),
+    sampler_seeds: int = typer.Option(
+        1, min=1, help="With --case-study: sampler seeds (the config's seed, +1, ...) to run."
+    ),
     case_study: Path | None = typer.Option(
         None, "--case-study", help="Instead: this config's paper scheme vs active + curtail, on every team."
     ),
@@ -70,7 +75,7 @@ def bench_active_command(
     from capreq.bench import active
 
     if case_study is not None:
-        active.run_case_study(case_study)
+        active.run_case_study(case_study, query=query, seeds=sampler_seeds)
         return
     result = active.run(
         parse_int_list(cases, "--cases") or list(range(8)),

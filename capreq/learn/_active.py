@@ -4,12 +4,10 @@ Validity is monotone in agent counts (capabilities are non-negative and add up),
 team at or above a valid team is valid and one at or below an invalid team is invalid. Beyond that,
 the version space (capreq.learn._version_space: the models consistent with the certain labels, per
 capability) decides more teams: every consistent model gives them the same label. Such teams are
-*implied* and never asked. The sampler asks for the undecided teams the consistent models split on
-most evenly (or, with ``query="disagreement"``, for teams drawn uniformly from the more uncertain
-half of the undecided ones), in antichain batches spread over the tasks by how undecided each still
-is. A label
-told as uncertain (few trials, a split vote) trains the learner but implies nothing, and is asked
-again first."""
+*implied* and never asked. The sampler draws undecided teams with probability proportional to how
+evenly the consistent models split on them (other queries: ``ActiveSampler(query=...)``), in
+antichain batches spread over the tasks by how undecided each still is. A label told as uncertain
+(few trials, a split vote) trains the learner but implies nothing, and is asked again first."""
 
 from __future__ import annotations
 
@@ -25,7 +23,8 @@ from capreq.learn.negatives._dominance import dominates_any
 from capreq.space import TeamSpace
 
 UNKNOWN, TOLD, IMPLIED, TENTATIVE = 0, 1, 2, 3  # a team's state in its task's space
-QUERIES = ("disagreement", "range", "centre")  # ActiveSampler(query=...)
+QUERIES = ("proportional", "disagreement", "range", "centre")  # ActiveSampler(query=...)
+SPLIT_QUERIES = ("range", "centre")  # the queries whose ties go to the better lattice split
 
 
 class _TaskLattice:
@@ -86,14 +85,15 @@ class ActiveSampler:
         Which capabilities each task may require.
     seed : int, default 0
         Breaks ties between equally good queries (a `numpy.random.Generator` is made from it).
-    query : {"disagreement", "range", "centre"}, default "range"
-        How a task's next team is chosen among its undecided ones. "disagreement": uniformly at
-        random among the more uncertain half of them by the "range" score (the learner sees the
-        whole region the consistent models disagree on, not only the teams where they split most
-        evenly, which cluster near one face of the boundary and leave the fit loose elsewhere);
-        "range": by how evenly the consistent models split
-        on the team (per open requirement, the share of the range of ``a_c . y - b_c`` above 0,
-        multiplied over requirements, closest to 1/2 first); "centre": smallest margin under the
+    query : {"proportional", "disagreement", "range", "centre"}, default "proportional"
+        How a task's next team is chosen among its undecided ones, all by the "range" score: per
+        open requirement the share of the range of ``a_c . y - b_c`` above 0 over the consistent
+        models, multiplied over requirements (p), and ``min(p, 1 - p)``. "proportional": drawn with
+        probability proportional to that score, so the most evenly split teams are the likeliest
+        picks yet the whole uncertain region gets some (a learner fitted only on the most evenly
+        split teams, which cluster near one face of the boundary, stays loose elsewhere);
+        "disagreement": uniformly among the more uncertain half; "range": the highest score (ties
+        to the team whose label decides most of the lattice); "centre": smallest margin under the
         centre model (the Chebyshev centre of each requirement's version space).
     use_negatives : bool, default True
         Fit the learner with the invalid teams too (`CapabilityLearner(use_negatives=...)`).
@@ -132,7 +132,7 @@ class ActiveSampler:
         requirement_mask: np.ndarray,
         *,
         seed: int = 0,
-        query: str = "range",
+        query: str = "proportional",
         use_negatives: bool = True,
         learner_options: dict | None = None,
     ) -> None:
@@ -164,6 +164,7 @@ class ActiveSampler:
             self._tasks = [_TaskLattice(space) for space in self.spaces]
             self._rng = np.random.default_rng(self.seed)
             self._learner: CapabilityLearner | None = None
+            self._stale = False  # labels told since the learner was last fitted
             self._space = VersionSpace([t.teams for t in self._tasks], cap, req)
             self._space.update([t.state == TOLD for t in self._tasks], [t.label for t in self._tasks])
         return self._tasks
@@ -185,8 +186,14 @@ class ActiveSampler:
 
     @property
     def learner_(self) -> CapabilityLearner | None:
-        """The learner fitted on the told labels (None before any task has a valid team)."""
+        """The learner fitted on the told labels (None before any task has a valid team).
+
+        Fitted here, when first used after a `tell`: asking and implying do not need it (the
+        pipeline's rounds and the label table's implied counts never read it)."""
         self._lattices()
+        if self._stale:
+            self._fit()
+            self._stale = False
         return self._learner
 
     # ---------------------------------------------------------------- ask
@@ -195,10 +202,10 @@ class ActiveSampler:
 
         Tentative teams come first (they need more trials). The rest go to the tasks in proportion
         to how undecided their version space still is (the summed uncertainty of their undecided
-        teams), and within a task to an undecided team chosen by `query` (by default the one the
-        consistent models split on most evenly). Never a team told with certainty or implied, never twice in a
-        batch, and no two comparable teams of a task in one batch (one's label could decide the
-        other).
+        teams), and within a task to an undecided team chosen by `query` (by default drawn with
+        probability proportional to how evenly the consistent models split on it). Never a team
+        told with certainty or implied, never twice in a batch, and no two comparable teams of a
+        task in one batch (one's label could decide the other).
         """
         tasks = self._lattices()
         if n < 1:
@@ -219,9 +226,9 @@ class ActiveSampler:
         has_open = np.array([o.any() for o in open_])
         while len(chosen) < n and has_open.any():
             task = int(np.argmax(np.where(has_open, weights / (picks + 1), -np.inf)))
-            if task not in splits:
+            if task not in splits and self.query in SPLIT_QUERIES:  # only their ties need it
                 splits[task] = tasks[task].split_scores()
-            pick = self._pick(scores[task], splits[task], open_[task])
+            pick = self._pick(scores[task], splits.get(task), open_[task])
             chosen.append((task, pick))
             picks[task] += 1
             lattice = tasks[task]
@@ -249,24 +256,33 @@ class ActiveSampler:
         p = space.p_valid(task)
         return np.minimum(p, 1.0 - p)
 
-    def _pick(self, score: np.ndarray, split: np.ndarray, open_: np.ndarray) -> int:
-        """The open team with the highest score (ties: the better lattice split, then at random).
+    def _pick(self, score: np.ndarray, split: np.ndarray | None, open_: np.ndarray) -> int:
+        """One open team of a task, by `query`.
 
-        With ``query="disagreement"`` an open team drawn uniformly from those scoring at least the
-        median of the open teams: the more uncertain half of the region the consistent models
-        disagree on, spread over it rather than stacked where they split most evenly."""
+        "proportional": drawn with probability proportional to its score (the undecided teams the
+        consistent models split on evenly most often, every uncertain one sometimes); uniform when
+        no open team has a score. "disagreement": uniformly among the open teams scoring at least
+        their median. "range" and "centre": the highest score, ties to the better lattice `split`,
+        then at random."""
+        if self.query == "proportional":
+            weight = np.where(open_, score, 0.0)
+            if not weight.sum() > 0:
+                weight = open_.astype(float)
+            return int(self._rng.choice(len(weight), p=weight / weight.sum()))
         key = np.where(open_, score, -np.inf)
         if self.query == "disagreement":
             return int(self._rng.choice(np.flatnonzero(key >= np.median(score[open_]))))
         best = np.flatnonzero(key >= key.max() - 1e-12)
-        best = best[split[best] == split[best].max()]
+        if split is not None:
+            best = best[split[best] == split[best].max()]
         return int(self._rng.choice(best))
 
     # ---------------------------------------------------------------- tell
     def tell(
         self, tasks: np.ndarray, teams: np.ndarray, valid: np.ndarray, certain: np.ndarray | None = None
     ) -> ActiveSampler:
-        """Record labels, imply what they imply (dominance, the version space), refit the learner.
+        """Record labels and imply what they imply (dominance, the version space); the learner is
+        refitted when next used.
 
         Parameters
         ----------
@@ -309,7 +325,7 @@ class ActiveSampler:
         for touched in set(tasks.tolist()):
             lattices[touched].imply()
         self._imply_by_version_space()
-        self._fit()
+        self._stale = True
         return self
 
     def _imply_by_version_space(self) -> None:

@@ -135,3 +135,17 @@ def test_the_disagreement_query_spreads_over_the_more_uncertain_half_of_the_unde
             assert undecided[i] and score[i] >= np.median(score[undecided]) - 1e-12
             picks[query].add(tuple(team[0].tolist()))
     assert len(teams) > 20 and len(picks["disagreement"]) > len(picks["range"])
+
+
+def test_the_proportional_query_draws_teams_by_their_score() -> None:
+    sampler = ActiveSampler([TeamSpace((1, 1))], np.ones((1, 2), bool), np.ones((1, 1), bool), seed=3)
+    sampler._lattices()
+    score = np.array([0.0, 0.5, 0.25, 0.25])
+    counts = np.zeros(4, int)
+    for _ in range(400):
+        counts[sampler._pick(score, None, np.array([True, True, True, False]))] += 1
+    # index 3 is not open and index 0 has no score: never drawn; index 1 is twice as likely as 2
+    assert counts[0] == 0 and counts[3] == 0
+    assert 230 < counts[1] < 310 and 90 < counts[2] < 170
+    only_open = {sampler._pick(np.zeros(4), None, np.array([False, True, False, True])) for _ in range(40)}
+    assert only_open == {1, 3}  # no score anywhere: uniform over the open teams
