@@ -165,8 +165,11 @@ class ActiveSampler:
             self._rng = np.random.default_rng(self.seed)
             self._learner: CapabilityLearner | None = None
             self._stale = False  # labels told since the learner was last fitted
-            self._space = VersionSpace([t.teams for t in self._tasks], cap, req)
-            self._space.update([t.state == TOLD for t in self._tasks], [t.label for t in self._tasks])
+            # only the centre query reads the Chebyshev centres: the others skip most of their LPs
+            self._space = VersionSpace(
+                [t.teams for t in self._tasks], cap, req, chebyshev_centres=self.query == "centre"
+            )
+            self._space_stale = True  # no ranges yet: the first ask or tell computes them
         return self._tasks
 
     @property
@@ -214,6 +217,9 @@ class ActiveSampler:
         for task, lattice in enumerate(tasks):
             for i in np.flatnonzero(lattice.state == TENTATIVE)[: n - len(chosen)]:
                 chosen.append((task, int(i)))
+        if self._space_stale:  # a fresh sampler asked before any tell
+            self._space.update([t.state == TOLD for t in tasks], [t.label for t in tasks])
+            self._space_stale = False
         scores = [self._scores(task) for task in range(len(tasks))]
         undecided = [lat.undecided() for lat in tasks]  # neither changes within a batch
         weights = np.array([float(np.sum(s[u])) for s, u in zip(scores, undecided, strict=True)])
@@ -332,6 +338,7 @@ class ActiveSampler:
         """Label every undecided team that all models consistent with the certain labels agree on."""
         lattices = self._tasks
         self._space.update([t.state == TOLD for t in lattices], [t.label for t in lattices])
+        self._space_stale = False
         surely_valid, surely_invalid = self._space.implied()
         for lattice, valid, invalid in zip(lattices, surely_valid, surely_invalid, strict=True):
             free = lattice.state != TOLD

@@ -36,6 +36,7 @@ from capreq.learn.negatives._dominance import dominates_any
 TIE = 1e-7  # a team this close to its largest value 0 is checked for strict feasibility
 EPS = 1e-9  # numerical slack of "surely holds" / "surely fails" (vertex coordinates from Qhull)
 MAX_PASSES = 6  # passes that make further invalid teams of multi-capability tasks usable
+INTERIOR = 1e-4  # how far inside every halfspace an earlier polytope's point must be to serve again
 
 Projected = tuple[np.ndarray, np.ndarray]  # (g, y_last) of teams on a capability's support
 
@@ -50,7 +51,8 @@ class CapabilityRange:
         Smallest and largest value over the relaxation (NaN when the polytope is empty or flat:
         then nothing is known).
     centre : (n,) float array
-        The value at the polytope's Chebyshev centre (the centre model of (c, m)).
+        The value at the polytope's Chebyshev centre (the centre model of (c, m)); with
+        ``VersionSpace(chebyshev_centres=False)`` at an interior point.
     """
 
     lo: np.ndarray
@@ -59,19 +61,16 @@ class CapabilityRange:
 
 
 def _pareto(teams: np.ndarray, minimal: bool) -> np.ndarray:
-    """The distinct Pareto-minimal (or maximal) rows."""
+    """The distinct Pareto-minimal (or maximal) rows (one pairwise comparison: the told teams of a
+    task are few, at most some hundreds)."""
     if len(teams) == 0:
         return teams
     rows = np.unique(teams, axis=0)
     signed = rows if minimal else -rows
-    keep = [i for i in range(len(rows)) if not _strictly_dominated(signed[i], signed)]
-    return rows[keep]
-
-
-def _strictly_dominated(row: np.ndarray, rows: np.ndarray) -> bool:
-    """Whether another row is <= `row` everywhere and < somewhere."""
-    below = np.all(rows <= row, axis=1) & np.any(rows < row, axis=1)
-    return bool(below.any())
+    # below[j, i]: row j <= row i everywhere; distinct rows, so j != i is then < somewhere
+    below = np.all(signed[:, None, :] <= signed[None, :, :], axis=2)
+    np.fill_diagonal(below, False)
+    return rows[~below.any(axis=0)]
 
 
 def _chebyshev(halfspaces: np.ndarray) -> tuple[np.ndarray, float] | None:
@@ -94,15 +93,26 @@ def _chebyshev(halfspaces: np.ndarray) -> tuple[np.ndarray, float] | None:
     return res.x[:d], float(res.x[-1])
 
 
-def _vertices(halfspaces: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """The vertices of a bounded polytope and its Chebyshev centre (None: empty or flat)."""
+def _interior(halfspaces: np.ndarray, hint: np.ndarray | None) -> np.ndarray | None:
+    """A point strictly inside {x: H[:, :-1] x + H[:, -1] <= 0} (unit normals): `hint` when it lies
+    at least INTERIOR inside every halfspace (a ball that large fits, so the polytope is neither
+    empty nor flat; no LP), else the Chebyshev centre (None: empty or flat)."""
+    fits = hint is not None and len(hint) == halfspaces.shape[1] - 1
+    if fits and float(np.min(-(halfspaces[:, :-1] @ hint + halfspaces[:, -1]))) >= INTERIOR:
+        return hint
+    found = _chebyshev(halfspaces)
+    return None if found is None else found[0]
+
+
+def _vertices(halfspaces: np.ndarray, hint: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+    """The vertices of a bounded polytope and the interior point Qhull started from (None: empty or
+    flat): `hint` if it is well inside, else the Chebyshev centre."""
     # scipy.spatial (Qhull) is heavy to import and only the version space needs it
     from scipy.spatial import HalfspaceIntersection, QhullError
 
-    found = _chebyshev(halfspaces)
-    if found is None:
+    centre = _interior(halfspaces, hint)
+    if centre is None:
         return None
-    centre, _ = found
     if halfspaces.shape[1] == 2:  # one dimension: an interval
         h, off = halfspaces[:, 0], halfspaces[:, 1]
         lo = np.max(-off[h < 0] / h[h < 0])
@@ -201,6 +211,11 @@ class VersionSpace:
         Every team of each task's space.
     capability_mask : (C, K) bool array
     requirement_mask : (C, M) bool array
+    chebyshev_centres : bool, default True
+        Give every range its value at the polytope's Chebyshev centre (an LP per polytope). False:
+        the value at the interior point Qhull started from, which is the previous polytope's point
+        when that is still well inside (labels only cut the polytope), so most updates need no LP.
+        Only the centre query reads the centre.
 
     Examples
     --------
@@ -220,15 +235,20 @@ class VersionSpace:
     """
 
     def __init__(
-        self, task_teams: Sequence[np.ndarray], capability_mask: np.ndarray, requirement_mask: np.ndarray
+        self,
+        task_teams: Sequence[np.ndarray],
+        capability_mask: np.ndarray,
+        requirement_mask: np.ndarray,
+        chebyshev_centres: bool = True,
     ) -> None:
         """Store the spaces and patterns."""
+        self.chebyshev_centres = chebyshev_centres
         self.task_teams = [np.asarray(t, dtype=np.int64) for t in task_teams]
         self.capability_mask = np.asarray(capability_mask, dtype=bool)
         self.requirement_mask = np.asarray(requirement_mask, dtype=bool)
         self.ranges: dict[tuple[int, int], CapabilityRange] = {}
         self._distinct: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
-        self._cache: dict[tuple[int, int], tuple[tuple, CapabilityRange]] = {}
+        self._cache: dict[tuple[int, int], tuple[tuple, CapabilityRange, np.ndarray | None]] = {}
 
     def _on_support(self, c: int, m: int, support: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Task m's distinct teams on capability c's support and each team's row among them (cached:
@@ -319,9 +339,10 @@ class VersionSpace:
         if cached is not None and cached[0] == key:
             return cached[1]
         distinct, back = self._on_support(c, m, support)
-        found = _range(halfspaces, distinct, negative)
+        hint = None if cached is None or self.chebyshev_centres else cached[2]
+        found, point = _range(halfspaces, distinct, negative, hint)
         result = CapabilityRange(found.lo[back], found.hi[back], found.centre[back])
-        self._cache[(c, m)] = (key, result)
+        self._cache[(c, m)] = (key, result, point)
         return result
 
     def surely_holds(self, c: int, m: int) -> np.ndarray:
@@ -379,13 +400,16 @@ class VersionSpace:
         return margin
 
 
-def _range(halfspaces: np.ndarray, teams: np.ndarray, negative: np.ndarray) -> CapabilityRange:
+def _range(
+    halfspaces: np.ndarray, teams: np.ndarray, negative: np.ndarray, hint: np.ndarray | None = None
+) -> tuple[CapabilityRange, np.ndarray | None]:
     """The range of ``a . y - b`` over the polytope `halfspaces` in (â, b) for each of `teams` (on
-    the support), `negative` the usable invalid teams (all NaN when the polytope is empty or flat)."""
-    found = _vertices(halfspaces)
+    the support), `negative` the usable invalid teams (all NaN when the polytope is empty or flat),
+    and the interior point used (`hint` when it is well inside, else the Chebyshev centre)."""
+    found = _vertices(halfspaces, hint)
     if found is None:
         nan = np.full(len(teams), np.nan)
-        return CapabilityRange(nan, nan, nan)
+        return CapabilityRange(nan, nan, nan), None
     vertices, centre = found
     d = vertices.shape[1] - 1
     g, last = _project_full(teams)
@@ -393,7 +417,7 @@ def _range(halfspaces: np.ndarray, teams: np.ndarray, negative: np.ndarray) -> C
     lo, hi = values.min(axis=1), values.max(axis=1)
     if len(negative):
         hi[_fail_strictly(values, vertices, _project_full(negative), lo, hi)] = -np.inf
-    return CapabilityRange(lo, hi, last + g @ centre[:d] - centre[d])
+    return CapabilityRange(lo, hi, last + g @ centre[:d] - centre[d]), centre
 
 
 def _project_full(teams: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
