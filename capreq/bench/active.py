@@ -31,7 +31,7 @@ RANDOM_SIZES = (10, 20, 30, 40, 50, 60, 75, 100, 125, 150, 200, 250, 300, 400, 5
 
 def active_needed(
     truth: GroundTruth, seed: int, target: float, batch: int, max_per_task: int, query: str = "proportional"
-) -> tuple[float, list[tuple[float, float]], dict[str, float | None]]:
+) -> tuple[float, list[tuple[float, float]], dict[str, Any]]:
     """Labelled teams per task the active sampler needs (inf: censored), its curve and what it did:
     why it stopped ("target"; "max_per_task"; "done": every team told or implied, yet the model
     fitted on the told labels still errs above the target), its implied labels (how many, how many
@@ -282,7 +282,7 @@ def run_case_study(
         .apply(np.array)
         .to_dict()
     )
-    runs = []
+    runs: list[dict[str, Any]] = []
     for seed in range(config.seed, config.seed + seeds):
         sampler = ActiveSampler(spaces, cap_mask, req_mask, seed=seed, query=query, learner_options=options)
         curve = _curtailed_rounds(
