@@ -27,6 +27,42 @@ QUERIES = ("proportional", "disagreement", "range", "centre")  # ActiveSampler(q
 SPLIT_QUERIES = ("range", "centre")  # the queries whose ties go to the better lattice split
 
 
+class _GridIndex:
+    """A team's row in its task's enumeration, read off a dense grid over the allowed types (a dict
+    of every team's tuple costs about a second on 40 spaces of 7775 teams)."""
+
+    def __init__(self, teams: np.ndarray, axes: np.ndarray, shape: tuple[int, ...]) -> None:
+        """Number every team's cell."""
+        self.axes, self.n_types = axes, teams.shape[1]
+        self.row = np.full(int(np.prod(shape, dtype=np.int64)), -1, dtype=np.int64)
+        self.shape = np.asarray(shape, dtype=np.int64)
+        # row-major strides: (s1 * ... * sk, ..., sk, 1); none without allowed types
+        self.strides = np.r_[np.cumprod(self.shape[::-1])[::-1][1:], 1] if len(shape) else self.shape
+        self.row[self._cell(teams[:, axes])] = np.arange(len(teams))
+
+    def _cell(self, counts: np.ndarray) -> np.ndarray:
+        """Flat grid cells of (n, len(axes)) counts on the allowed types."""
+        return np.asarray(counts @ self.strides, dtype=np.int64).reshape(-1)
+
+    def get(self, team: Sequence[int]) -> int | None:
+        """The team's row, or None when it is not in the space."""
+        y = np.asarray(team, dtype=np.int64).reshape(-1)
+        if len(y) != self.n_types:
+            return None
+        on = y[self.axes]
+        if np.delete(y, self.axes).any() or (on < 0).any() or (on >= self.shape).any():
+            return None
+        i = int(self.row[self._cell(on[None, :])[0]])
+        return None if i < 0 else i
+
+    def __getitem__(self, team: Sequence[int]) -> int:
+        """The team's row (KeyError when it is not in the space)."""
+        i = self.get(team)
+        if i is None:
+            raise KeyError(tuple(team))
+        return i
+
+
 class _TaskLattice:
     """One task's space on a dense grid over its allowed types: states, labels and dominance counts."""
 
@@ -35,7 +71,7 @@ class _TaskLattice:
         self.axes = np.flatnonzero(np.asarray(space.max_per_type) > 0)
         self.shape = tuple(int(space.max_per_type[k]) + 1 for k in self.axes)
         self.cells = tuple(self.teams[:, self.axes].T)
-        self.index = {tuple(t): i for i, t in enumerate(self.teams.tolist())}
+        self.index = _GridIndex(self.teams, self.axes, self.shape)
         self.state = np.full(len(self.teams), UNKNOWN, dtype=np.int8)
         self.label = np.zeros(len(self.teams), dtype=bool)
 
