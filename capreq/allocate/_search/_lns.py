@@ -1,15 +1,17 @@
 """A plan-level large-neighbourhood search: ruin and recreate over the tasks, keeping teams in sync.
 
-Each step removes a few related tasks (a seed task and its nearest neighbours) from every route
-that visits them, then reinserts them one by one at their cheapest place, and accepts the result by
-simulated annealing on C_d * energy + C_t * makespan. Two engines share that loop:
+Each step removes a few related tasks from every route that visits them, then reinserts them one by
+one at their cheapest place, and accepts the result by simulated annealing on
+C_d * energy + C_t * makespan. Two engines share that loop:
 
-- solo (every minimal team is one agent, as in TSP and vehicle routing): no agent ever waits, so a
-  route's energy and duration are sums over its legs and an insertion is priced in O(1) from them;
-  a 2-opt and or-opt descent polishes each new best plan.
-- team (synchronised teams): a task goes back with one of its minimal teams, each member at the
-  place in its route that adds least energy and arrival time, and every candidate plan is scheduled
-  exactly (earliest starts, waiting for the last team member), so a precedence cycle is rejected.
+- solo (every minimal team is one agent, as in TSP and vehicle routing): a seed task and its nearest
+  neighbours are removed; no agent ever waits, so a route's energy and duration are sums over its
+  legs and an insertion is priced in O(1) from them; a 2-opt and or-opt descent polishes each new
+  best plan.
+- team (synchronised teams, `capreq.allocate._search._team`): tasks related by place, start time,
+  shared agents or one agent's stretch are removed; a task goes back with the minimal team and the
+  members' places that price cheapest at a common start, and the cheapest few are scheduled exactly
+  (earliest starts, waiting for the last team member), so a precedence cycle is rejected.
 
 The number of steps is fixed by the instance size and seed, so the same seed gives the same plan;
 the deadline only guards overloaded machines.
@@ -24,14 +26,13 @@ import numpy as np
 
 from capreq.allocate._plans import Route, Schedule, schedule
 from capreq.allocate._problem import TOL, AllocationProblem
+from capreq.allocate._search._engine import Engine, Tours
+from capreq.allocate._search._team import Team
 from capreq.allocate._teams import Preprocessed
 
 STEPS_PER_TASK = 400  # ruin-and-recreate steps per task (50 tasks: 20,000 steps)
 TEAM_STEPS_PER_TASK = 20  # the team engine schedules every candidate, so it takes fewer
-MAX_RUIN = 12  # most tasks removed in one step
 TEMPERATURE = 0.005  # starting temperature, a share of the start plan's cost, cooling to zero
-
-Tours = list[list[int]]  # per agent its tasks in order (no depots); agents in fleet order
 
 
 def improve(
@@ -47,7 +48,7 @@ def improve(
     solo = solo_types(problem, pre)
     if problem.n_tasks < 2 or (not routes and solo is None):
         return None
-    engine: _Engine = (_Solo if solo is not None else _Team)(problem, pre, types, solo)
+    engine: Engine = (_Solo if solo is not None else Team)(problem, pre, types, solo)
     tours = engine.assign(routes)
     if tours is None:
         return None
@@ -79,7 +80,7 @@ def solo_types(problem: AllocationProblem, pre: Preprocessed) -> list[set[int]] 
 
 
 def _search(
-    engine: _Engine, tours: Tours, steps: int, deadline: float, rng: np.random.Generator
+    engine: Engine, tours: Tours, steps: int, deadline: float, rng: np.random.Generator
 ) -> Tours | None:
     """Simulated annealing over ruin-and-recreate steps; the best plan seen, if it beats the start."""
     cost = engine.cost(tours)
@@ -109,63 +110,7 @@ def _search(
     return best if best_cost < start_cost - TOL * max(1.0, abs(start_cost)) else None
 
 
-class _Engine:
-    """What the search needs of an engine."""
-
-    def __init__(
-        self, problem: AllocationProblem, pre: Preprocessed, types: list[int], solo: list[set[int]] | None
-    ) -> None:
-        """Tables as nested lists (numpy scalar indexing costs a microsecond each)."""
-        self.problem, self.pre, self.types, self.solo = problem, pre, types, solo
-        self.s, self.u = problem.start, problem.terminal
-        self.travel = problem.travel_time.tolist()
-        self.spend = problem.travel_energy.tolist()
-        self.stay = problem.task_time.tolist()
-        self.limit = [float(x) * (1 + TOL) + TOL for x in problem.energy_limit]
-        self.cd, self.ct = problem.energy_weight, problem.time_weight
-        self.horizon = problem.horizon_s * (1 + TOL) + TOL if problem.horizon_s is not None else math.inf
-        closeness = pre.time_sp[:, : problem.n_tasks, : problem.n_tasks].min(axis=0)
-        self.near = np.argsort(closeness, axis=1, kind="stable").tolist()
-
-    def assign(self, routes: list[Route]) -> Tours | None:
-        """Routes onto the fleet's agents (each agent of a type takes one route of that type)."""
-        tours: Tours = [[] for _ in self.types]
-        free = {k: [a for a, t in enumerate(self.types) if t == k] for k in set(self.types)}
-        for k, path in routes:
-            if not free.get(k):
-                return None
-            tours[free[k].pop(0)] = [n for n in path if n not in (self.s, self.u)]
-        return tours
-
-    def served(self, tours: Tours) -> list[int]:
-        """The tasks the plan visits."""
-        return sorted({i for tour in tours for i in tour})
-
-    def ruin(self, tours: Tours, tasks: list[int], rng: np.random.Generator) -> list[int]:
-        """Remove a seed task and its nearest served neighbours from every tour; return them."""
-        size = int(rng.integers(1, min(MAX_RUIN, max(2, len(tasks) // 3)) + 1))
-        seed = tasks[int(rng.integers(len(tasks)))]
-        chosen = set(tasks)
-        removed = [j for j in self.near[seed] if j in chosen][:size]
-        gone = set(removed)
-        for tour in tours:
-            tour[:] = [i for i in tour if i not in gone]
-        return removed
-
-    def cost(self, tours: Tours) -> float | None:  # pragma: no cover - overridden
-        raise NotImplementedError
-
-    def recreate(
-        self, tours: Tours, removed: list[int], rng: np.random.Generator
-    ) -> bool:  # pragma: no cover
-        raise NotImplementedError
-
-    def polish(self, tours: Tours, deadline: float) -> Tours:
-        """A local descent on a new best plan (none by default)."""
-        return tours
-
-
-class _Solo(_Engine):
+class _Solo(Engine):
     """One agent per task: routes are independent, their energy and duration additive over legs."""
 
     def __init__(
@@ -296,112 +241,3 @@ class _Solo(_Engine):
                         tours[a] = (rest[:at] + seg + rest[at:])[1:-1]
                         return True
         return False
-
-
-class _Team(_Engine):
-    """Synchronised teams: each candidate plan is scheduled exactly."""
-
-    def cost(self, tours: Tours) -> float | None:
-        """C_d * energy + C_t * makespan of the earliest schedule; None on a cycle, battery or deadline."""
-        timed = self._times(tours)
-        return None if timed is None else timed[0]
-
-    def _times(self, tours: Tours) -> tuple[float, list[float]] | None:
-        """The objective and task starts: each task starts when its last agent arrives."""
-        n = self.problem.n_tasks
-        need = [0] * n
-        for tour in tours:
-            for i in tour:
-                need[i] += 1
-        arrived, latest, start = [0] * n, [0.0] * n, [0.0] * n
-        waiting: list[list[int]] = [[] for _ in range(n)]
-        pos, ready, node = [0] * len(tours), [0.0] * len(tours), [self.s] * len(tours)
-        stack, makespan, energy, done = list(range(len(tours))), 0.0, 0.0, 0
-        while stack:
-            a = stack.pop()
-            tour, k = tours[a], self.types[a]
-            if not tour:
-                done += 1
-                continue
-            if pos[a] == len(tour):
-                makespan = max(makespan, ready[a] + self.travel[k][node[a]][self.u])
-                done += 1
-                continue
-            task = tour[pos[a]]
-            latest[task] = max(latest[task], ready[a] + self.travel[k][node[a]][task])
-            arrived[task] += 1
-            waiting[task].append(a)
-            if arrived[task] == need[task]:
-                start[task] = latest[task]
-                for b in waiting[task]:
-                    ready[b] = start[task] + self.stay[self.types[b]][task]
-                    node[b], pos[b] = task, pos[b] + 1
-                    stack.append(b)
-        if done < len(tours) or makespan > self.horizon:
-            return None  # some agent waits on a task that waits on it: a precedence cycle
-        for a, tour in enumerate(tours):
-            k, here, e = self.types[a], self.s, 0.0
-            for nxt in [*tour, self.u] if tour else []:
-                e, here = e + self.spend[k][here][nxt], nxt
-            if e > self.limit[k]:
-                return None
-            energy += e
-        return self.cd * energy + self.ct * makespan, start
-
-    def recreate(self, tours: Tours, removed: list[int], rng: np.random.Generator) -> bool:
-        """Put each task back with the cheapest of its minimal teams (each member at its best place)."""
-        order = list(removed)
-        rng.shuffle(order)
-        for task in order:
-            timed = self._times(tours)
-            if timed is None:
-                return False
-            starts = timed[1]
-            best = None
-            for team in self.pre.teams[task]:
-                trial = self._place(tours, task, team, starts)
-                if trial is None:
-                    continue
-                value = self.cost(trial)
-                if value is not None and (best is None or value < best[0]):
-                    best = (value, trial)
-            if best is None:
-                return False
-            tours[:] = best[1]
-        return True
-
-    def _place(self, tours: Tours, task: int, team: np.ndarray, starts: list[float]) -> Tours | None:
-        """The tours with `team`'s agents added at `task`, each at its cheapest place by a local price."""
-        out = [list(t) for t in tours]
-        for k, count in enumerate(team):
-            options: list[tuple[float, int, int]] = []
-            for a, tour in enumerate(out):
-                if self.types[a] != k or task in tour:
-                    continue
-                place = self._best_place(a, tour, task, starts)
-                if place is not None:
-                    options.append(place)
-            if len(options) < count:
-                return None
-            options.sort()
-            for _, a, p in options[: int(count)]:
-                out[a].insert(p, task)
-        return out
-
-    def _best_place(
-        self, a: int, tour: list[int], task: int, starts: list[float]
-    ) -> tuple[float, int, int] | None:
-        """(price, agent, position): C_d * added energy + C_t * arrival time at the task."""
-        k, best = self.types[a], None
-        nodes = [self.s, *tour, self.u]
-        for p in range(len(nodes) - 1):
-            x, y = nodes[p], nodes[p + 1]
-            added = self.spend[k][x][task] + self.spend[k][task][y] - (self.spend[k][x][y] if tour else 0.0)
-            leave = 0.0 if x == self.s else starts[x] + self.stay[k][x]
-            arrive = leave + self.travel[k][x][task]
-            onward = arrive + self.stay[k][task] + self.travel[k][task][y]  # at y, if nobody waits here
-            was = starts[y] if y != self.u else onward  # a later start of y delays y's whole team
-            price = self.cd * added + self.ct * (arrive + 2.0 * max(0.0, onward - was))
-            if best is None or price < best[0]:
-                best = (price, a, p)
-        return best
