@@ -31,7 +31,7 @@ from capreq.allocate._search._team import Team
 from capreq.allocate._teams import Preprocessed
 
 STEPS_PER_TASK = 400  # ruin-and-recreate steps per task (50 tasks: 20,000 steps)
-TEAM_STEPS_PER_TASK = 20  # the team engine schedules every candidate, so it takes fewer
+TEAM_STEPS_PER_TASK = 40  # the team engine schedules a few candidates per task exactly, so it takes fewer
 TEMPERATURE = 0.005  # starting temperature, a share of the start plan's cost, cooling to zero
 
 
