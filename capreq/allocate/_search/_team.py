@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._search._engine import Engine, Tours
+from capreq.allocate._teams import Preprocessed
 
 TRIES = 3  # member choices per task scheduled exactly (the cheapest by their price)
 STARTS = 8  # common starts tried per team
@@ -36,6 +38,13 @@ class Timeline:
 
 class Team(Engine):
     """Synchronised teams: ruin by place, time or shared agents; insert a whole team at once."""
+
+    def __init__(
+        self, problem: AllocationProblem, pre: Preprocessed, types: list[int], solo: list[set[int]] | None
+    ) -> None:
+        """The shared tables, and per task the size of its smallest minimal team."""
+        super().__init__(problem, pre, types, solo)
+        self.team_size = [int(t.sum(axis=1).min()) if len(t) else 0 for t in pre.teams]
 
     def cost(self, tours: Tours) -> float | None:
         """C_d * energy + C_t * makespan of the earliest schedule; None on a cycle, battery or deadline."""
@@ -116,6 +125,9 @@ class Team(Engine):
     def recreate(self, tours: Tours, removed: list[int], rng: np.random.Generator) -> bool:
         """Put each task back with a whole minimal team, the team and its places priced together.
 
+        Tasks go back largest (smallest) team first, so a large team finds its agents free before
+        the small ones take their places; ties in random order.
+
         Every member of a team at a common start T: a member's place adds energy, and the plan's
         makespan grows to at least T plus the longest path from the task to the end through the
         member's next task. For a few values of T each type's cheapest members that arrive by T are
@@ -124,6 +136,7 @@ class Team(Engine):
         """
         order = list(removed)
         rng.shuffle(order)
+        order.sort(key=lambda i: -self.team_size[i])  # the largest teams first, ties in random order
         timed = self.timeline(tours)
         for task in order:
             if timed is None:
