@@ -29,8 +29,9 @@ def test_sweep_and_arc_model_prove_the_same_optimum(solver: str, tasks: int, see
 
 
 def test_sweep_beats_a_poor_start_with_a_window_plan() -> None:
-    """Started from the heuristic, the 7-task instance needs a window to reach the optimum."""
-    problem = random_instance(7, 0)
+    """Started from the heuristic, this 7-task instance needs a window to reach the optimum (on seed 0
+    the plan search alone now finds it)."""
+    problem = random_instance(7, 1)
     result = solve_allocation(problem, time_limit_s=60)
     assert result.status == "optimal" and result.source == "milp"
     assert result.info.heuristic_objective is not None

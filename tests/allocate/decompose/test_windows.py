@@ -12,7 +12,7 @@ from capreq.bench.allocate import random_instance
 def test_arc_only_window_decodes_its_flow(monkeypatch: pytest.MonkeyPatch) -> None:
     """With no listable routes a window is the arc model alone; its plan comes from the arc flow."""
     monkeypatch.setattr(windows, "add_route_columns", lambda *args, **kwargs: False)
-    problem = random_instance(7, 0)
+    problem = random_instance(7, 1)  # the plan search alone does not reach this one's optimum
     result = solve_allocation(problem, time_limit_s=60)
     assert result.source == "milp" and result.routes
     monkeypatch.undo()
