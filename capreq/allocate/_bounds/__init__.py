@@ -4,7 +4,8 @@ One module per bound: the chain floor (tasks that must share agents run in seque
 floor (earliest start plus tail, and the chain floor), the single-task energy floor, and the visit
 floor (visit-by-visit energy and work, always finite), and the team-assignment bound (team choices
 under per-type energy and work budgets, which also proves that no plan exists), and the type-flow
-LP (each type's visits as an arc flow from s to u, every leg charged). The energy bound
+LP (each type's visits as an arc flow from s to u, every leg charged, cut by exact minimum cuts,
+with the configurations of teams that can work at one moment priced in). The energy bound
 proved by an energy-only solve of the arc model is an exact model's result and lives with them
 (capreq.allocate._exact).
 """

@@ -4,13 +4,20 @@ Every agent of type k enters each task it visits along one leg and leaves it alo
 route starts at s and ends at u. Summed over a type's agents, the legs form a flow x_kij with, at
 each task, inflow = outflow = the agents of type k its team holds; at most n_k units leave s. So
 any plan's energy is at least the least-cost such flow (an LP: the team of each task a convex
-combination of its minimal teams). Three rows tie it to the makespan: a type's legs and task times
-fit n_k * t_u, its legs' energy fits its routes' batteries (each unit leaving s is one route), and
-t_u is at least each chosen team's earliest start plus its tail. The objective C_d * energy + C_t *
-t_u of that LP bounds every plan's from below (of minimal teams, which hold an optimum). Where the
-visit floor charges half the cheapest legs in and out of each visit, the flow pays for every leg and
-for each route's depot legs. Flow that circles among a few tasks without coming from s is cut off
-between LP rounds (`_island_cuts`); at 50 tasks the rounds take a second or two.
+combination of its minimal teams). Rows tie it to the makespan: a type's legs and task times fit
+r_k * t_u, r_k the routes leaving s (written n_k t_u - least_t (n_k - r_k): an agent that stays home
+works for none of it), its legs' energy fits its routes' batteries, and t_u is at least each chosen
+team's earliest start plus its tail. The objective C_d * energy + C_t * t_u of that LP bounds every
+plan's from below (of minimal teams, which hold an optimum). Where the visit floor charges half the
+cheapest legs in and out of each visit, the flow pays for every leg and for each route's depot legs.
+
+Between LP rounds, sets of tasks a type's flow reaches with less of it from s than a task of the set
+needs are cut off: islands of the support first (cheap), then every violated set, by a minimum cut
+per type and task (`_min_cut`). Then the configurations of `_configurations` join: the tasks in
+progress at one moment hold no more agents than the fleet has, which the per-type rows cannot see.
+Their columns are priced in among further cuts; until no column prices in, the LP's value less the
+horizon times the least reduced cost is what is proved (a Lagrangian bound), so the bound holds
+whenever the time runs out.
 """
 
 from __future__ import annotations
@@ -20,18 +27,16 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse import csgraph
 
+from capreq.allocate._bounds._configurations import ConfigurationColumns, idle_time, make_pricer
 from capreq.allocate._bounds._horizon import make_bounds
+from capreq.allocate._bounds._min_cut import islands, violated_sets
 from capreq.allocate._problem import AllocationProblem
 from capreq.allocate._solvers import highs_threads, quiet_banner
 from capreq.allocate._teams import Preprocessed
 
 MAX_ARCS = 200_000  # flow columns beyond which the LP is not built (the other bounds stand)
-CUT_ROUNDS = 30  # LP rounds with island cuts added between them
-SUPPORT = 1e-6  # flow on an arc above this joins its tasks in the support graph
-CUT_EPS = 1e-6  # an island is cut when its inflow falls this far short
+ROUNDS = 400  # LP rounds with island cuts and configuration columns added between them
 
 
 @dataclass
@@ -136,7 +141,7 @@ def _solve(
     lower[lp.t_col] = max(floor_makespan, 0.0)
     if problem.horizon_s is not None:
         upper[lp.t_col] = problem.horizon_s
-    rows = _rows(problem, pre, lp, energy, travel, inf)
+    rows = _rows(problem, pre, lp, energy, travel, max(floor_makespan, 0.0))
     with quiet_banner():
         h = highspy.Highs()
     h.setOptionValue("output_flag", False)
@@ -145,54 +150,95 @@ def _solve(
     h.changeColsCost(n_cols, np.arange(n_cols, dtype=np.int32), cost)
     rows.into(h)
     ends = time.perf_counter() + seconds
-    found = None
-    for _ in range(CUT_ROUNDS):
+    found = _rounds(problem, pre, lp, h, energy, None, ends)
+    if found is None:
+        return None
+    # the island cuts first, on the plain flow (its fractional support shows the islands best); then
+    # the configurations, priced in among further cuts
+    columns = _configurations(problem, pre, lp, h)
+    if columns is not None and time.perf_counter() < ends:
+        more = _rounds(problem, pre, lp, h, energy, columns, ends)
+        if more is not None and more[0] > found[0]:
+            found = more
+    return found
+
+
+def _rounds(
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    lp: _Layout,
+    h: Any,
+    energy: np.ndarray,
+    columns: ConfigurationColumns | None,
+    ends: float,
+) -> tuple[float, float, float] | None:
+    """LP rounds until nothing is cut off or priced in: the best proved (bound, energy, t_u)."""
+    import highspy  # the solver stack loads on first use, not with capreq.allocate
+
+    found: tuple[float, float, float] | None = None
+    for _ in range(ROUNDS):
         # HiGHS holds an LP to its time limit on the model's total run time, over every run
         h.setOptionValue("time_limit", h.getRunTime() + max(0.05, ends - time.perf_counter()))
         h.run()
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-            break  # the last optimum (fewer cuts, a relaxation of this LP) stands
+            break  # the last bound (fewer cuts or columns, a relaxation of this LP) stands
         x = np.asarray(h.getSolution().col_value)
         # the LP's value is its optimum up to the solver's tolerances: shave a hair off to stay below
         value = float(h.getInfo().objective_function_value)
-        found = value - 1e-7 * (1.0 + abs(value)), float(energy @ x[: lp.n_arcs]), float(x[lp.t_col])
         cuts = _island_cuts(problem, pre, lp, x)
-        if not cuts.lower or time.perf_counter() >= ends:
+        priced, short = columns.price(h) if columns is not None else (0, 0.0)
+        value += short  # below the LP over every configuration until none prices in
+        here = value - 1e-7 * (1.0 + abs(value)), float(energy @ x[: lp.n_arcs]), float(x[lp.t_col])
+        if found is None or here[0] > found[0]:
+            found = here
+        if not (cuts.lower or priced) or time.perf_counter() >= ends:
             break
-        cuts.into(h)
+        if cuts.lower:
+            cuts.into(h)
     return found
 
 
-def _island_cuts(problem: AllocationProblem, pre: Preprocessed, lp: _Layout, x: np.ndarray) -> _Rows:
-    """Rows cutting off islands: task sets a type's flow circles in without enough of it from s.
+def _configurations(
+    problem: AllocationProblem, pre: Preprocessed, lp: _Layout, h: object
+) -> ConfigurationColumns | None:
+    """The configuration rows and first columns in the LP (None when the fleet's lattice is too large)."""
+    pricer = make_pricer(problem, pre, lp.choices)
+    if pricer is None:
+        return None
+    bounds = make_bounds(problem, pre, None)
+    idle = idle_time(problem, pre, bounds.earliest)
+    return ConfigurationColumns(h, pricer, lp.n_arcs, lp.t_col, idle, bounds.horizon)
 
-    Every agent of type k that visits a task of a set S enters S from outside, so the flow into S is
-    at least the agents of type k any one task of S holds. In the LP's support, per type, a
-    connected set of tasks joined only by flow among themselves gets only what comes from s; where
-    that is less than its busiest task's visits, the row flow into S >= that task's visits is added.
+
+def _island_cuts(problem: AllocationProblem, pre: Preprocessed, lp: _Layout, x: np.ndarray) -> _Rows:
+    """Rows cutting off islands: task sets a type's flow reaches with less of it from s than it needs.
+
+    Every agent of type k that visits a task t of a set S enters S from outside, so the flow into S
+    is at least t's visits by type k. First the cheap test: per type, a connected set of tasks of
+    the LP's support joined only by flow among themselves gets only what comes from s. When that
+    finds nothing, the violated sets are found exactly, by a minimum s-t cut per type and task
+    (capreq.allocate._bounds._min_cut). Each set S gives the row flow into S >= t's visits.
     """
-    k_of, i_of, j_of = lp.arcs[:, 0], lp.arcs[:, 1], lp.arcs[:, 2]
-    m, cuts = problem.n_tasks, _Rows()
-    flow, visits = x[: lp.n_arcs], np.zeros((problem.n_types, m))
+    m = problem.n_tasks
+    visits = np.zeros((problem.n_types, m))
     for c, (i, n) in enumerate(lp.choices):
         visits[:, i] += x[lp.n_arcs + c] * pre.teams[i][n]
-    for k in range(problem.n_types):
-        inner = np.flatnonzero((k_of == k) & (i_of < m) & (j_of < m) & (flow > SUPPORT))
-        graph = sparse.coo_matrix((np.ones(len(inner)), (i_of[inner], j_of[inner])), shape=(m, m))
-        _, label = csgraph.connected_components(graph, directed=True, connection="weak")
-        for part in np.unique(label[lp.serves[k]]):
-            members = np.flatnonzero((label == part) & lp.serves[k])
-            inside = np.zeros(m + 2, bool)
-            inside[members] = True
-            entering = np.flatnonzero((k_of == k) & ~inside[i_of] & inside[j_of])
-            busiest = int(members[np.argmax(visits[k, members])])
-            if flow[entering].sum() < visits[k, busiest] - CUT_EPS:
-                team = [
-                    (lp.n_arcs + c, -float(pre.teams[i][n][k]))
-                    for c, (i, n) in enumerate(lp.choices)
-                    if i == busiest and pre.teams[i][n][k] > 0
-                ]
-                cuts.add([*((a, 1.0) for a in entering), *team], 0.0, np.inf)
+    flow = x[: lp.n_arcs]
+    found = islands(lp.arcs, flow, visits, lp.serves, m) or violated_sets(
+        lp.arcs, flow, visits, problem.start, m + 2
+    )
+    k_of, i_of, j_of = lp.arcs[:, 0], lp.arcs[:, 1], lp.arcs[:, 2]
+    cuts = _Rows()
+    for k, sink, members in found:
+        inside = np.zeros(m + 2, bool)
+        inside[members] = True
+        entering = np.flatnonzero((k_of == k) & ~inside[i_of] & inside[j_of])
+        team = [
+            (lp.n_arcs + c, -float(pre.teams[i][n][k]))
+            for c, (i, n) in enumerate(lp.choices)
+            if i == sink and pre.teams[i][n][k] > 0
+        ]
+        cuts.add([*((a, 1.0) for a in entering), *team], 0.0, np.inf)
     return cuts
 
 
@@ -202,9 +248,13 @@ def _rows(
     lp: _Layout,
     energy: np.ndarray,
     travel: np.ndarray,
-    inf: float,
+    least_t: float,
 ) -> _Rows:
-    """Flow conservation per type and task, routes, batteries, work, one team per task, t_u's reach."""
+    """Flow conservation per type and task, routes, batteries, work, one team per task, t_u's reach.
+
+    least_t is a proved lower bound on t_u (the work rows lean on it).
+    """
+    inf = np.inf
     s = problem.start
     k_of, i_of, j_of = lp.arcs[:, 0], lp.arcs[:, 1], lp.arcs[:, 2]
     rows = _Rows()
@@ -234,7 +284,11 @@ def _rows(
             for c, (i, n) in enumerate(lp.choices)
             if pre.teams[i][n][k] > 0
         ]
-        rows.add([*work, (lp.t_col, -float(problem.fleet[k]))], -inf, 0.0)  # the work fits n_k * t_u
+        # the work fits r_k * t_u, r_k the routes leaving s (an agent that stays home works for none of
+        # it); linear as n_k t_u - least_t (n_k - r_k), since t_u >= least_t and r_k <= n_k
+        n_k = float(problem.fleet[k])
+        idle = [(a, -least_t) for a in leaving]
+        rows.add([*work, *idle, (lp.t_col, -n_k)], -inf, -least_t * n_k)
     for i, cols in choice_of.items():
         rows.add([(col, 1.0) for col in cols], 1.0, 1.0)  # one team (a convex combination)
         reach = bounds.team_start[i] + bounds.team_tail[i]
