@@ -15,7 +15,7 @@ from __future__ import annotations
 from capreq.allocate._bounds._assignment import AssignmentBound, assignment_bound
 from capreq.allocate._bounds._chain import chain_floor, conflicts
 from capreq.allocate._bounds._energy_floor import energy_floor
-from capreq.allocate._bounds._flow import FlowBound, flow_bound
+from capreq.allocate._bounds._flow import FlowBound, FlowParts, flow_bound
 from capreq.allocate._bounds._horizon import EPS_S, Bounds, make_bounds, serial_horizon
 from capreq.allocate._bounds._makespan import makespan_floor
 from capreq.allocate._bounds._visit_floor import floor_parts
@@ -25,6 +25,7 @@ __all__ = [
     "AssignmentBound",
     "Bounds",
     "FlowBound",
+    "FlowParts",
     "assignment_bound",
     "chain_floor",
     "conflicts",

@@ -49,8 +49,22 @@ class FlowBound:
     seconds: float
 
 
+@dataclass(frozen=True)
+class FlowParts:
+    """Which strengthenings of the LP to use (all by default; the others measure what each adds)."""
+
+    min_cuts: bool = True  # exact cut separation after the islands
+    configurations: bool = True  # configuration columns
+    route_work: bool = True  # work rows that charge the agents left at home
+
+
 def flow_bound(
-    problem: AllocationProblem, pre: Preprocessed, floor_makespan: float, seconds: float, threads: int = 1
+    problem: AllocationProblem,
+    pre: Preprocessed,
+    floor_makespan: float,
+    seconds: float,
+    threads: int = 1,
+    parts: FlowParts = FlowParts(),  # frozen: one shared default is safe
 ) -> FlowBound | None:
     """Solve the type-flow LP within `seconds`; None when it does not apply or did not finish.
 
@@ -64,6 +78,8 @@ def flow_bound(
         Time limit of the LP.
     threads : int, default 1
         HiGHS threads.
+    parts : FlowParts, default all
+        The strengthenings to use (leaving some out measures what each adds).
 
     Returns
     -------
@@ -88,7 +104,7 @@ def flow_bound(
     tasks = [int(i) for i in np.flatnonzero(problem.needs_team())]
     if not (pre.team_set and pre.exact_minimal and tasks):
         return None
-    lp = _Layout(problem, pre, tasks)
+    lp = _Layout(problem, pre, tasks, parts)
     if lp.n_arcs > MAX_ARCS:
         return None
     solved = _solve(problem, pre, lp, floor_makespan, seconds, threads)
@@ -101,7 +117,10 @@ def flow_bound(
 class _Layout:
     """Columns: arcs (k, i, j) between s, the tasks type k may serve and u; team choices; t_u."""
 
-    def __init__(self, problem: AllocationProblem, pre: Preprocessed, tasks: list[int]) -> None:
+    def __init__(
+        self, problem: AllocationProblem, pre: Preprocessed, tasks: list[int], parts: FlowParts
+    ) -> None:
+        self.parts = parts
         s, u = problem.start, problem.terminal
         self.serves = np.zeros((problem.n_types, problem.n_tasks), bool)
         for i in tasks:
@@ -141,7 +160,8 @@ def _solve(
     lower[lp.t_col] = max(floor_makespan, 0.0)
     if problem.horizon_s is not None:
         upper[lp.t_col] = problem.horizon_s
-    rows = _rows(problem, pre, lp, energy, travel, max(floor_makespan, 0.0))
+    least_t = max(floor_makespan, 0.0) if lp.parts.route_work else 0.0
+    rows = _rows(problem, pre, lp, energy, travel, least_t)
     with quiet_banner():
         h = highspy.Highs()
     h.setOptionValue("output_flag", False)
@@ -202,7 +222,7 @@ def _configurations(
     problem: AllocationProblem, pre: Preprocessed, lp: _Layout, h: object
 ) -> ConfigurationColumns | None:
     """The configuration rows and first columns in the LP (None when the fleet's lattice is too large)."""
-    pricer = make_pricer(problem, pre, lp.choices)
+    pricer = make_pricer(problem, pre, lp.choices) if lp.parts.configurations else None
     if pricer is None:
         return None
     bounds = make_bounds(problem, pre, None)
@@ -224,9 +244,9 @@ def _island_cuts(problem: AllocationProblem, pre: Preprocessed, lp: _Layout, x: 
     for c, (i, n) in enumerate(lp.choices):
         visits[:, i] += x[lp.n_arcs + c] * pre.teams[i][n]
     flow = x[: lp.n_arcs]
-    found = islands(lp.arcs, flow, visits, lp.serves, m) or violated_sets(
-        lp.arcs, flow, visits, problem.start, m + 2
-    )
+    found = islands(lp.arcs, flow, visits, lp.serves, m)
+    if not found and lp.parts.min_cuts:
+        found = violated_sets(lp.arcs, flow, visits, problem.start, m + 2)
     k_of, i_of, j_of = lp.arcs[:, 0], lp.arcs[:, 1], lp.arcs[:, 2]
     cuts = _Rows()
     for k, sink, members in found:
