@@ -1,4 +1,4 @@
-"""What each part of the type-flow bound adds, on the fleet instances: `python -m capreq.bench.bounds`.
+"""What each part of the type-flow bound adds, on the fleet instances: `capreq bench bounds`.
 
 Per instance (`capreq.bench.allocate.instances`, family "fleet") the visit floor, the assignment
 bound and the type-flow LP with its strengthenings added one by one: the islands alone and the
@@ -10,14 +10,11 @@ says whether it did). The JSON records the load.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import os
 import platform
 from collections.abc import Sequence
 from typing import Any
-
-import numpy as np
 
 from capreq.allocate._bounds import FlowParts, assignment_bound, floor_parts, flow_bound
 from capreq.allocate._teams import preprocess
@@ -69,31 +66,22 @@ def _line(row: dict[str, Any]) -> str:
     return f"{row['instance']}: floor {row['floor']:.1f} assignment {row['assignment']:.1f} {steps}"
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    """Run the bound benchmark and write its JSON."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", default="20,30,50")
-    parser.add_argument("--seeds", default="0,1,2,3,4")
-    parser.add_argument("--seconds", type=float, default=3.0, help="per LP (the solver gives it 3 s at 60 s)")
-    parser.add_argument("--out", default="data/bench/allocate_bounds.json")
-    args = parser.parse_args(argv)
-    sizes = [int(v) for v in args.sizes.split(",")]
-    seeds = [int(v) for v in args.seeds.split(",")]
+def run_bench(
+    sizes: Sequence[int], seeds: Sequence[int], seconds: float, out: str | os.PathLike[str]
+) -> dict[str, Any]:
+    """Run the bound benchmark (printing a line per instance), write its JSON and return it."""
     before = list(os.getloadavg())
-    rows = bound_rows(sizes, seeds, args.seconds)
+    rows = bound_rows(sizes, seeds, seconds)
     meta = {
-        "seconds": args.seconds,
-        "sizes": sizes,
-        "seeds": seeds,
+        "seconds": seconds,
+        "sizes": list(sizes),
+        "seeds": list(seeds),
         "load_before": before,
         "load_after": list(os.getloadavg()),
         "cpus": os.cpu_count(),
         "machine": platform.platform(),
         "note": "bounds marked converged do not depend on the load; seconds do",
     }
-    write_result({"meta": meta, "runs": rows}, args.out)
-    print(f"wrote {args.out}; mean load {np.mean(before):.1f}")
-
-
-if __name__ == "__main__":
-    main()
+    result = {"meta": meta, "runs": rows}
+    write_result(result, out)
+    return result

@@ -16,6 +16,7 @@ from typing import Any
 import typer
 
 from capreq.artifacts import artifact_path
+from capreq.commands._learning import parse_int_list
 from capreq.commands._options import SET_OPTION, load_with_overrides, seed_option
 from capreq.commands._writing import ALLOW_STALE_OPTION, check_fresh
 from capreq.errors import ConfigError
@@ -363,10 +364,27 @@ def _check_peers(peer_list: list[str], family_list: list[str]) -> None:
         raise typer.BadParameter(f"{missing} not installed: pip install -e '.[bench]'", param_hint="--peers")
 
 
+def bench_bounds_command(
+    sizes: list[str] = typer.Option(None, help="Task counts of the fleet instances: '20,30,50' (default)."),
+    seeds: list[str] = typer.Option(None, help="Instance seeds: '0-4' (default; 3, 4 not tuned on)."),
+    seconds: float = typer.Option(3.0, help="Seconds per LP (a 60 s solve gives the flow bound 3 s)."),
+    out: Path = typer.Option(Path("data/bench/allocate_bounds.json"), help="JSON output."),
+) -> None:
+    """What each part of the type-flow bound adds on the fleet instances (bounds marked * ran out of time)."""
+    from capreq.bench.bounds import run_bench
+
+    chosen_sizes = parse_int_list(sizes, "--sizes") or [20, 30, 50]
+    chosen_seeds = parse_int_list(seeds, "--seeds") or [0, 1, 2, 3, 4]
+    result = run_bench(chosen_sizes, chosen_seeds, seconds, out)
+    load = sum(result["meta"]["load_before"]) / 3
+    typer.echo(f"wrote {out}; mean load before {load:.1f}")
+
+
 # What this area adds to the command line (capreq.commands.register reads these tables).
 COMMANDS: dict[str, Callable[..., None]] = {
     "allocate": allocate_command,
 }
 BENCH_COMMANDS: dict[str, Callable[..., None]] = {
     "allocate": bench_allocate_command,
+    "bounds": bench_bounds_command,
 }
