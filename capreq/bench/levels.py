@@ -56,7 +56,7 @@ def compare(truth: Any, train: tuple, test: tuple) -> dict[str, Any]:
     row: dict[str, Any] = {}
     for features in FEATURES:
         learner = CapabilityLearner(
-            truth.capability_mask, truth.requirement_mask, use_negatives=True, features=features
+            truth.capability_mask, truth.requirement_mask, use_negatives=True, features=features, centre=False
         ).fit(*train)
         row[f"{features}_error"] = float(np.mean(learner.predict(test[0], test[1]) != test[2]))
         row[f"{features}_fit_s"] = float(learner.fit_seconds_)

@@ -20,7 +20,7 @@ import numpy as np
 
 from capreq.errors import CapreqError, DataError, InfeasibleError, NotFittedError, UnboundedError
 from capreq.learn._cvxpy import solve_capability_naive
-from capreq.learn._levels import FitShape, LevelColumns, cumulative_levels
+from capreq.learn._levels import FitShape, LevelColumns, centre_levels, cumulative_levels
 from capreq.learn._pattern_search import choose_fit, infer_patterns
 from capreq.learn._pattern_select import check_n_capabilities, limit_rows
 from capreq.learn._reduce import reduced_block, solve_blocks
@@ -93,6 +93,10 @@ class CapabilityLearner:
     level_penalty : float, default 0.01
         With "levels", the cost per unit of difference between consecutive level weights of a
         type: the model stays cumulative unless the labels say otherwise (>= 0).
+    centre : bool, default True
+        With "levels" and `use_negatives`, move the fitted level weights and thresholds to the
+        middle of the room the labels leave (capreq.learn._levels.centre_levels; every training
+        label kept); ``objective_`` stays the fit's, before centring.
     n_capabilities : int or "auto", optional
         With `infer_pattern`, the most capabilities to learn: the search's rows that cut fewest
         invalid teams go first; "auto" chooses the number by held-out error
@@ -136,6 +140,7 @@ class CapabilityLearner:
     """
 
     capabilities_: np.ndarray  # set by fit (annotated here for the type checker)
+    requirements_: np.ndarray
     levels_: np.ndarray
 
     def __init__(
@@ -154,6 +159,7 @@ class CapabilityLearner:
         infer_pattern: bool = False,
         features: str = "counts",
         level_penalty: float = DEFAULT_LEVEL_PENALTY,
+        centre: bool = True,
         n_capabilities: int | str | None = None,
         selection_rng: np.random.Generator | None = None,
     ) -> None:
@@ -171,6 +177,7 @@ class CapabilityLearner:
         self.infer_pattern = infer_pattern
         self.features = features
         self.level_penalty = level_penalty
+        self.centre = centre
         self.n_capabilities = n_capabilities
         self.selection_rng = selection_rng
 
@@ -201,6 +208,18 @@ class CapabilityLearner:
             self._fit_paper(fit_teams, tasks, valid, fit_mask, req_mask, shape)
         if not self.infer_pattern:
             self.levels_ = shape.weights(self.capabilities_)
+            if columns is not None and self.use_negatives and self.centre:
+                # The fit maximises thresholds, so a level step lands at the lowest count a valid
+                # team shows; centring moves it between the labels (every training label kept).
+                self.levels_, self.requirements_ = centre_levels(
+                    self.levels_,
+                    self.requirements_,
+                    teams,
+                    tasks,
+                    valid,
+                    level_penalty=self.level_penalty,
+                    tol=self.tol,
+                )
             self.capabilities_ = self.levels_[:, :, 0].copy()
         negatives = ~valid
         self.negatives_accepted_ = int(np.sum(self._predict(teams[negatives], tasks[negatives])))

@@ -35,9 +35,8 @@ def test_one_is_enough_moves_to_the_middle_of_its_room() -> None:
     teams = np.array([[1, 1], [4, 0], [1, 0], [0, 2]])
     tasks = np.array([0, 0, 1, 1])
     valid = np.array([True, False, True, False])
-    fit = CapabilityLearner(
-        np.ones((1, 2), bool), np.ones((1, 2), bool), use_negatives=True, features="levels"
-    )
+    masks = np.ones((1, 2), bool), np.ones((1, 2), bool)
+    fit = CapabilityLearner(*masks, use_negatives=True, features="levels", centre=False)
     fit.fit(teams, tasks, valid)
     levels, b = centre_levels(fit.levels_, fit.requirements_, teams, tasks, valid, level_penalty=0.01)
     expected = np.zeros((1, 2, 4))
@@ -45,6 +44,11 @@ def test_one_is_enough_moves_to_the_middle_of_its_room() -> None:
     np.testing.assert_allclose(levels, expected, atol=1e-7)
     np.testing.assert_allclose(b, [[5 / 6, 1 / 2]], atol=1e-7)
     np.testing.assert_array_equal(_predict(levels, b, teams, tasks), valid)  # every label kept
+    assert fit.levels_[0, 0, 0] > 0.9  # the fit as solved: the relay all but alone, a margin of 0.001
+    default = CapabilityLearner(*masks, use_negatives=True, features="levels").fit(teams, tasks, valid)
+    np.testing.assert_allclose(default.levels_, expected, atol=1e-7)  # the learner centres by default
+    np.testing.assert_allclose(default.requirements_, [[5 / 6, 1 / 2]], atol=1e-7)
+    np.testing.assert_allclose(default.capabilities_, expected[:, :, 0], atol=1e-7)
 
 
 def test_what_the_fit_does_not_cut_stays_as_it_is() -> None:
