@@ -2,14 +2,27 @@
 
 from __future__ import annotations
 
+import dataclasses
 from types import SimpleNamespace
+from typing import ClassVar
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from capreq.allocate import AllocationProblem, AllocationResult, check_plan, solve_allocation
 from capreq.config import example_config, parse_config
-from capreq.experiment._execute import execute_plan
+from capreq.errors import DataError
+from capreq.experiment import _execute as execute_module
+from capreq.experiment._execute import (
+    COLUMNS,
+    execute_plan,
+    execute_seeds,
+    execution_seeds,
+    rate_table,
+    wilson_interval,
+)
+from capreq.sim import trial_seed
 
 
 def chain_setup():
@@ -154,3 +167,165 @@ def test_a_team_plan_on_the_real_simulator() -> None:
     assert fetch.finish_s == pytest.approx(fetch.start_s + fetch.duration_s)
     assert mission == pytest.approx(max(fetch.finish_s + 40.0, look.finish_s + 10.0))
     assert 0 < look.duration_s <= config.sim.time_cap_s and 0 < fetch.duration_s <= config.sim.time_cap_s
+
+
+# ---- each rule of the execution on its own (known answers a one-line bug would change) --------
+def recorder(durations: dict[str, object]):
+    """A simulate_trial stand-in that records every argument; a value may be a whole record."""
+    calls: list[tuple] = []
+
+    def simulate(agent_types, task, counts, seed, sim, trial):
+        calls.append((agent_types, task.name, counts, seed, sim, trial))
+        value = durations[task.name]
+        if isinstance(value, SimpleNamespace):
+            return value
+        return SimpleNamespace(completed=value is not None, completion_s=np.nan if value is None else value)
+
+    return simulate, calls
+
+
+def test_each_task_runs_trial_zero_of_its_teams_seed_with_the_configs_types_and_sim() -> None:
+    config, problem, plan = team_setup(slow_first=False)
+    simulate, calls = recorder({"look": 3.5, "fetch": 15.0})
+    table, _ = execute_plan(config, problem, plan, seed=7, simulate=simulate)
+    assert calls == [
+        (config.agent_types, "look", [1, 1], trial_seed(7, "look", "1-1", 0), config.sim, 0),
+        (config.agent_types, "fetch", [0, 1], trial_seed(7, "fetch", "0-1", 0), config.sim, 0),
+    ]
+    assert all(type(c) is int for call in calls for c in call[2])
+    # a duration equal to the threshold meets it
+    assert table["met"].tolist() == [True, True] and table["completed"].tolist() == [True, True]
+    assert table["threshold_s"].tolist() == [3.5, 15.0] and list(table.columns) == COLUMNS
+    assert table["duration_s"].tolist() == [3.5, 15.0]
+
+
+def test_a_trial_that_is_not_completed_or_not_finite_lasts_the_time_cap() -> None:
+    config, problem, plan = team_setup(slow_first=False)
+    cap = float(config.sim.time_cap_s)
+    for look in (
+        SimpleNamespace(completed=True, completion_s=np.inf),
+        SimpleNamespace(completed=False, completion_s=1.0),
+        SimpleNamespace(completion_s=1.0),  # no `completed`: not completed
+    ):
+        simulate, _ = recorder({"look": look, "fetch": 1.0})
+        table, mission = execute_plan(config, problem, plan, seed=0, simulate=simulate)
+        row = table.iloc[0]
+        assert row["duration_s"] == cap and row["finish_s"] == 20.0 + cap
+        assert not row["met"] and not row["completed"]
+        assert mission == 20.0 + cap + 20.0 + 1.0 + 40.0
+
+
+def test_an_agent_sent_straight_home_is_not_waited_for() -> None:
+    config, problem, plan = team_setup(slow_first=False)
+    idle = dataclasses.replace(plan, routes=[*plan.routes, (0, [2, 3])])
+    simulate, _ = recorder({"look": 2.5, "fetch": 18.5})
+    table, mission = execute_plan(config, problem, idle, seed=0, simulate=simulate)
+    assert table["start_s"].tolist() == [20.0, 42.5] and mission == 101.0
+
+
+def test_a_plan_without_a_plan_a_foreign_task_or_a_cycle_is_a_named_error() -> None:
+    config, problem, plan = team_setup(slow_first=False)
+    simulate, _ = recorder({"look": 1.0, "fetch": 1.0})
+    none = dataclasses.replace(plan, status="infeasible")
+    with pytest.raises(DataError, match=r"^cannot execute a result with status 'infeasible'$"):
+        execute_plan(config, problem, none, seed=0, simulate=simulate)
+    foreign = dataclasses.replace(problem, task_names=("look", "carry"))
+    with pytest.raises(DataError, match=r"^plan task 'carry' is not a task of config 'demo'$"):
+        execute_plan(config, foreign, plan, seed=0, simulate=simulate)
+    cycle = dataclasses.replace(plan, routes=[(0, [2, 0, 1, 3]), (1, [2, 1, 0, 3])])
+    with pytest.raises(DataError, match=r"^plan routes visit tasks \[0, 1\] in a cycle$"):
+        execute_plan(config, problem, cycle, seed=0, simulate=simulate)
+
+
+def test_the_route_order_puts_every_agents_earlier_task_first() -> None:
+    _, problem, _ = chain_setup()
+    routes = [(0, [2, 1, 0, 3])]  # far first, then near
+    assert execute_module._route_order(problem, routes) == [1, 0]
+    assert execute_module._route_order(problem, [(0, [2, 0, 1, 3])]) == [0, 1]
+
+
+def test_execution_seeds_follow_the_configs_seed() -> None:
+    config, _, _ = chain_setup()
+    assert execution_seeds(config, 0) == []
+    assert execution_seeds(config.model_copy(update={"seed": 10}), 2) == [11, 12]
+
+
+def seeded(agent_types, task, counts, seed, sim, trial):
+    """A picklable stand-in: look takes 2 s, fetch 10 s or 20 s by its seed's parity (threshold 15)."""
+    if task.name == "look":
+        return SimpleNamespace(completed=True, completion_s=2.0)
+    return SimpleNamespace(completed=True, completion_s=10.0 if seed % 2 == 0 else 20.0)
+
+
+class Pool:
+    """Stands in for a process pool: maps in this process, remembers its size."""
+
+    made: ClassVar[list[int]] = []  # the sizes asked for
+
+    def __init__(self, max_workers: int) -> None:
+        Pool.made.append(max_workers)
+
+    def __enter__(self) -> Pool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def map(self, fn, jobs):
+        return map(fn, jobs)
+
+
+def test_executions_run_in_a_pool_only_for_several_workers_and_seeds(monkeypatch) -> None:
+    config, problem, plan = team_setup(slow_first=False)
+    Pool.made = []
+    monkeypatch.setattr(execute_module, "ProcessPoolExecutor", Pool)
+    runs, rates = execute_seeds(config, problem, plan, [4, 5, 6], workers=3, simulate=seeded)
+    assert Pool.made == [3]
+    single, _ = execute_seeds(config, problem, plan, [4], workers=3, simulate=seeded)
+    serial, serial_rates = execute_seeds(config, problem, plan, [4, 5, 6], workers=1, simulate=seeded)
+    assert Pool.made == [3] and runs.equals(serial) and rates.equals(serial_rates)
+    assert list(runs.columns) == ["seed", *COLUMNS, "mission_s"]
+    assert runs["seed"].tolist() == [4, 4, 5, 5, 6, 6] and runs["seed"].dtype == np.int64
+    even = [trial_seed(s, "fetch", "0-1", 0) % 2 == 0 for s in (4, 5, 6)]
+    finish = [20.0 + 2.0 + 20.0 + (10.0 if e else 20.0) for e in even]
+    assert runs.loc[runs["task"] == "fetch", "finish_s"].tolist() == finish
+    assert runs["mission_s"].tolist() == [f + 40.0 for f in finish for _ in range(2)]
+    assert single["seed"].tolist() == [4, 4]
+
+
+def test_no_seeds_give_an_empty_table_and_an_all_row_of_no_runs() -> None:
+    config, problem, plan = team_setup(slow_first=False)
+    runs, rates = execute_seeds(config, problem, plan, [], simulate=seeded)
+    assert list(runs.columns) == ["seed", *COLUMNS] and len(runs) == 0
+    assert rates["task"].tolist() == ["all"] and rates["runs"].tolist() == [0]
+    assert np.isnan(rates["rate"].iloc[0])
+
+
+def test_the_rate_table_counts_runs_met_and_a_wilson_interval_at_the_confidence() -> None:
+    runs = pd.DataFrame(
+        {
+            "seed": [1, 1, 2, 2, 3, 3],
+            "task": ["b", "a", "b", "a", "b", "a"],
+            "team_id": ["0-1", "1-0"] * 3,
+            "met": [True, True, False, True, True, False],
+        }
+    )
+    table = rate_table(runs, confidence=0.9)
+    assert table[["task", "team_id", "runs", "met"]].values.tolist() == [
+        ["b", "0-1", 3, 2],
+        ["a", "1-0", 3, 2],
+        ["all", "", 3, 1],
+    ]
+    assert table["rate"].tolist() == pytest.approx([2 / 3, 2 / 3, 1 / 3])
+    low, high = wilson_interval(np.array([2, 2, 1]), np.array([3, 3, 3]), 0.9)
+    assert table["low"].tolist() == low.tolist() and table["high"].tolist() == high.tolist()
+    assert rate_table(runs)["low"].iloc[0] < table["low"].iloc[0]  # 95 % is wider than 90 %
+
+
+def test_wilson_intervals_at_ninety_per_cent_and_without_trials() -> None:
+    low, high = wilson_interval(np.array([25, 3, 0]), np.array([50, 10, 0]), 0.9)
+    assert low[:2].tolist() == pytest.approx([0.386716, 0.126877], abs=1e-6)
+    assert high[:2].tolist() == pytest.approx([0.613284, 0.558300], abs=1e-6)
+    assert np.isnan(low[2]) and np.isnan(high[2])
+    low, high = wilson_interval(np.array([3]), np.array([10]))
+    assert (low[0], high[0]) == pytest.approx((0.107791, 0.603222), abs=1e-6)
