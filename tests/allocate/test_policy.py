@@ -173,18 +173,19 @@ def test_team_policy_names_missing_columns_and_passes_the_refits_and_level() -> 
     labels = pd.DataFrame({"task": ["look"], "scout": [1], "valid": [1]})
     with pytest.raises(DataError, match=r"labels table: missing column\(s\) \['lifter'\]"):
         team_policy("evidence", ["scout", "lifter"], ["look"], labels=labels)
-    labels = labels.assign(lifter=[2], valid=[1])  # an integer valid column counts as bool
-    a, b = _samples([1.0, 2.0])
+    labels = labels.assign(lifter=[2.0], valid=[1])  # an integer valid column counts as bool
+    a, b = np.array([[[2, 1]]] * 2), np.array([[[3]], [[4]]])  # integer refits: read as float
     policy = team_policy(
         "robust", ["scout", "lifter"], ["look", "fetch"], robust_level=0.3, labels=labels, samples=(a, b, 0.5)
     )
     assert policy.name == "robust" and policy.robust_level == 0.3 and policy.tol == 0.5
     assert policy.evidence is not None and [e.shape for e in policy.evidence] == [(1, 2), (0, 2)]
     assert policy.evidence[0].tolist() == [[1, 2]] and policy.evidence[0].dtype == np.int64
-    assert (
-        policy.samples is not None and policy.samples[0].dtype == float and policy.samples[1].dtype == float
-    )
-    assert policy.acceptance(np.array([[1.5, 0]]), 0).tolist() == [1.0]  # 1.5 >= 2 - 0.5
+    assert policy.samples is not None
+    assert policy.samples[0].tolist() == a.tolist() and policy.samples[1].tolist() == b.tolist()
+    assert policy.samples[0].dtype == float and policy.samples[1].dtype == float
+    # A y = 3 meets 3 - 0.5 but not 4 - 0.5; A y = 4 meets both
+    assert policy.acceptance(np.array([[1.5, 0], [2, 0]]), 0).tolist() == [0.5, 1.0]
     plain = team_policy("nominal", ["scout", "lifter"], ["look"])
     assert plain.evidence is None and plain.samples is None and plain.tol == 1e-7
 

@@ -219,3 +219,58 @@ def test_minimal_rows_are_exactly_the_rows_no_other_row_lies_below(rows: set[tup
     ]
     assert sorted(kept.tolist()) == sorted(expected)
     assert list(kept.sum(axis=1)) == sorted(kept.sum(axis=1))  # smallest teams first
+
+
+def test_the_milp_keeps_each_type_within_its_cap_and_counts_whole_agents(monkeypatch) -> None:
+    monkeypatch.setattr(teams_module, "MAX_ENUMERATED", 0)  # every task goes to the MILP
+    # type 1 would serve alone but cannot reach the task: three agents of type 0 it is
+    far = _problem([[1.0, 3.0]], [[3.0]], fleet=[3, 1], per_m=[1.0, 10.0], limit=[100.0, 100.0])
+    assert [t.tolist() for t in preprocess(far).teams] == [[[3, 0]]]
+    # one agent holds 3 and the task needs 1: a third of an agent is no team
+    assert [t.tolist() for t in preprocess(_problem([[3.0, 0.0]], [[1.0]], fleet=[1, 1])).teams] == [[[1, 0]]]
+
+
+def test_the_milp_counts_the_levels_a_team_reaches(monkeypatch) -> None:
+    monkeypatch.setattr(teams_module, "MAX_ENUMERATED", 0)
+    # type 0's agents add 3, 1, 1; type 1's add 2, 2: two agents reach 5 only as one of each
+    levels = np.array([[[3.0, 1.0, 1.0], [2.0, 2.0, 2.0]]])
+    problem = _problem([[3.0, 2.0]], [[5.0]], fleet=[3, 2], levels=levels, max_team_size=2)
+    assert [t.tolist() for t in preprocess(problem).teams] == [[[1, 1]]]
+
+
+def test_a_shortfall_names_every_capability_short_within_the_size_cap() -> None:
+    # both capabilities need 3; a team of two reaches 2 of each (three types: C differs from K)
+    problem = _problem([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0]], [[3.0], [3.0]], fleet=[2, 2, 1], max_team_size=2)
+    with pytest.raises(InfeasibleError) as caught:
+        preprocess(problem)
+    assert str(caught.value) == (
+        "task 'task0': no team within the fleet and size cap 2 can serve it; it falls short on "
+        "capability0 (needs 3, best team reaches 2), capability1 (needs 3, best team reaches 2)"
+    )
+
+
+def test_a_need_met_within_tol_is_no_shortfall_and_only_agents_that_exist_are_named() -> None:
+    # capability 0: one agent reaches 1 = 1.5 - tol (met); capability 1: nobody reaches 2
+    problem = _problem(
+        [[1.0, 1.0, 1.0], [0.0, 0.0, 1.0]],
+        [[1.5], [2.0]],
+        fleet=[1, 0, 1],
+        per_m=[1.0, 1.0, 10.0],
+        limit=[100.0] * 3,
+        tol=0.5,
+        max_team_size=1,
+    )
+    with pytest.raises(InfeasibleError) as caught:
+        preprocess(problem)
+    assert str(caught.value) == (
+        "task 'task0': no team within the fleet and size cap 1 can serve it; it falls short on "
+        "capability1 (needs 2, best team reaches 0); types that cannot reach it within their "
+        "energy limit: ['type2']"
+    )
+
+
+def test_the_best_single_capability_follows_three_levels() -> None:
+    levels = np.array([[[4.0, 2.0, 1.0], [3.0, 3.0, 3.0]]])
+    problem = _problem([[4.0, 3.0]], [[1.0]], fleet=[3, 1], levels=levels)
+    assert _best_single(problem, 0, np.array([3, 1]), 2) == 7.0  # 4, then type 1's 3
+    assert _best_single(problem, 0, np.array([3, 1]), None) == 10.0  # 4 + 3 + 2 + 1

@@ -149,7 +149,7 @@ def test_a_job_writes_one_row_per_trial_with_its_seed(tmp_path: Path) -> None:
     assert [r["trial"] for r in rows] == [3, 5]
     first = rows[0]
     wall = first.pop("wall_s")
-    assert 0 <= wall <= spent + 1e-4
+    assert 0 <= wall <= spent + 1e-4 and round(wall, 4) == wall
     assert first == {
         "task": "look",
         "team_id": "2-0",
@@ -176,7 +176,7 @@ def test_a_crashing_trial_is_a_row_naming_the_error_and_its_line(tmp_path: Path)
     match = re.fullmatch(re.escape(CRASH_PREFIX) + r"RuntimeError: boom \((.+)\)", row["failure"])
     assert match is not None
     line = match.group(1)
-    assert not line.startswith(("File ", "Traceback", "RuntimeError")), line
+    assert not line.startswith(("File ", "Traceback", "RuntimeError")) and line == line.strip(), line
     assert json.loads(row_path(tmp_path, "look", "2-1", 0).read_text())["failure"] == row["failure"]
 
 
