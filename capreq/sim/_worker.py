@@ -133,9 +133,7 @@ def run_job(task_name: str, counts: tuple[int, ...], trials: list[int]) -> list[
             completion, failure, trace = _one_trial(config, task, counts, trial, seed)
         except Exception as exc:  # a crashing trial is a result, the sweep goes on
             completion, trace = None, ""
-            failure = f"{CRASH_PREFIX}{type(exc).__name__}: {exc}"
-            tb = traceback.format_exc(limit=3).strip().splitlines()
-            failure += f" ({tb[-2].strip()})" if len(tb) >= 2 else ""
+            failure = f"{CRASH_PREFIX}{type(exc).__name__}: {exc}" + _raising_line(exc)
         row = {
             "task": task_name,
             "team_id": team,
@@ -152,6 +150,17 @@ def run_job(task_name: str, counts: tuple[int, ...], trials: list[int]) -> list[
         write_json(row, row_path(_WORKER["out_dir"], task_name, team, trial))
         rows.append(row)
     return rows
+
+
+def _raising_line(exc: BaseException) -> str:
+    """The source line that raised, as " (line)", or "" when its source is unknown.
+
+    Read from the traceback's frames, not its text: Python >= 3.11 prints ``^^^`` markers under a
+    line that calls deeper code, and the text's second-last line would then be those markers.
+    """
+    frames = traceback.extract_tb(exc.__traceback__)
+    line = frames[-1].line if frames else None
+    return f" ({line.strip()})" if line else ""
 
 
 def _one_trial(

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 import subprocess
 import sys
 import time
@@ -169,15 +168,30 @@ def test_a_job_writes_one_row_per_trial_with_its_seed(tmp_path: Path) -> None:
     assert missed["failure"] == "evaluator: not completed"
 
 
-def test_a_crashing_trial_is_a_row_naming_the_error_and_its_line(tmp_path: Path) -> None:
+def _deep(seed: int) -> float:
+    raise ValueError(f"deep {seed % 1}")
+
+
+def nested(task: TaskConfig, team: dict[str, int], seed: int) -> float:
+    """An evaluator whose crash comes from a function it calls."""
+    return 1.0 + _deep(seed)
+
+
+def test_a_crashing_trial_is_a_row_naming_the_error_and_the_line_that_raised(tmp_path: Path) -> None:
     init_worker(_config().model_dump(mode="json"), str(tmp_path), "dig", False, halves)
     row = run_job("look", (2, 1), [0])[0]
     assert row["completed"] is False and row["completion_s"] is None and row["trace"] == ""
-    match = re.fullmatch(re.escape(CRASH_PREFIX) + r"RuntimeError: boom \((.+)\)", row["failure"])
-    assert match is not None
-    line = match.group(1)
-    assert not line.startswith(("File ", "Traceback", "RuntimeError")) and line == line.strip(), line
+    assert row["failure"] == CRASH_PREFIX + 'RuntimeError: boom (raise RuntimeError("boom"))'
     assert json.loads(row_path(tmp_path, "look", "2-1", 0).read_text())["failure"] == row["failure"]
+    # raised deeper down: still the raising line, not the ^^^ markers Python prints under a call
+    init_worker(_config().model_dump(mode="json"), str(tmp_path), "dig", False, nested)
+    row = run_job("look", (1, 0), [0])[0]
+    assert row["failure"] == CRASH_PREFIX + 'ValueError: deep 0 (raise ValueError(f"deep {seed % 1}"))'
+    # code without a source file: no line to show
+    scope: dict = {}
+    exec(compile("def blind(task, team, seed):\n    raise KeyError('x')\n", "<none>", "exec"), scope)
+    init_worker(_config().model_dump(mode="json"), str(tmp_path), "dig", False, scope["blind"])
+    assert run_job("look", (1, 0), [1])[0]["failure"] == CRASH_PREFIX + "KeyError: 'x'"
 
 
 def test_a_simulated_trial_writes_its_trace_with_the_digests(tmp_path: Path) -> None:
