@@ -148,7 +148,7 @@ def test_a_job_writes_one_row_per_trial_with_its_seed(tmp_path: Path) -> None:
     assert [r["trial"] for r in rows] == [3, 5]
     first = rows[0]
     wall = first.pop("wall_s")
-    assert 0 <= wall <= spent + 1e-4 and round(wall, 4) == wall
+    assert type(wall) is float and 0 <= wall <= spent + 1e-4 and round(wall, 4) == wall
     assert first == {
         "task": "look",
         "team_id": "2-0",
@@ -202,7 +202,7 @@ def test_a_simulated_trial_writes_its_trace_with_the_digests(tmp_path: Path) -> 
     assert row["trace"] == "traces/look/1-0/1.mcap" and row["completed"] and row["failure"] == ""
     assert math.isfinite(row["completion_s"]) and row["completion_s"] > 0
     meta = read_trial_metadata(tmp_path / row["trace"])
-    assert meta["experiment"] == "tiny" and meta["sim_digest"] == "simdig"
+    assert meta["experiment"] == "tiny" and meta["sim_digest"] == "simdig" and meta["trial"] == "1"
     assert meta["config_digest"] == object_digest(dump)
     init_worker(dump, str(tmp_path / "quiet"), "simdig", False, None)
     quiet = run_job("look", (1, 0), [1])[0]
