@@ -329,3 +329,36 @@ def test_wilson_intervals_at_ninety_per_cent_and_without_trials() -> None:
     assert np.isnan(low[2]) and np.isnan(high[2])
     low, high = wilson_interval(np.array([3]), np.array([10]))
     assert (low[0], high[0]) == pytest.approx((0.107791, 0.603222), abs=1e-6)
+
+
+def test_two_workers_and_two_seeds_are_enough_for_a_pool_and_one_is_the_default(monkeypatch) -> None:
+    config, problem, plan = team_setup(slow_first=False)
+    Pool.made = []
+    monkeypatch.setattr(execute_module, "ProcessPoolExecutor", Pool)
+    runs, _ = execute_seeds(config, problem, plan, [4, 5], simulate=seeded)
+    assert Pool.made == []  # one worker unless asked
+    pooled, _ = execute_seeds(config, problem, plan, [4, 5], workers=2, simulate=seeded)
+    assert Pool.made == [2] and pooled.equals(runs)
+    assert runs.index.tolist() == [0, 1, 2, 3]  # one index over all runs
+
+
+def test_the_wilson_bounds_stay_in_zero_one_and_zero_runs_warn_of_nothing() -> None:
+    import warnings
+
+    # unclipped, 0 of 21 gives a lower bound of -1.4e-17 and 9 of 9 an upper one of 1 + 2.2e-16
+    low, high = wilson_interval(np.array([0, 9]), np.array([21, 9]))
+    assert low[0] == 0.0 and high[1] == 1.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        low, high = wilson_interval(np.array([0]), np.array([0]))
+    assert np.isnan(low[0]) and np.isnan(high[0])
+
+
+def test_a_single_run_has_a_rate_and_a_plan_serving_nothing_ends_at_zero() -> None:
+    runs = pd.DataFrame({"seed": [1], "task": ["a"], "team_id": ["1-0"], "met": [True]})
+    assert rate_table(runs)["rate"].tolist() == [1.0, 1.0]
+    config, problem, plan = team_setup(slow_first=False)
+    idle = dataclasses.replace(problem, requirements=np.zeros_like(problem.requirements))
+    nothing = dataclasses.replace(plan, teams=np.zeros_like(plan.teams), routes=[])
+    table, mission = execute_plan(config, idle, nothing, seed=0, simulate=seeded)
+    assert len(table) == 0 and list(table.columns) == COLUMNS and mission == 0.0
