@@ -6,6 +6,7 @@ testing, docs/development.md). A plain-function evaluator stands in for the simu
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -15,6 +16,7 @@ import pytest
 from capreq.config import ExperimentConfig, TaskConfig, parse_config
 from capreq.errors import ConfigError, DataError
 from capreq.io import file_digest, object_digest
+from capreq.sim import _rounds as rounds
 from capreq.sim import _sweep as sweep
 from capreq.sim._sweep import run_sweep, sim_digest, trials_frame, validate_teams
 from capreq.sim._worker import trial_seed
@@ -215,3 +217,29 @@ def test_repeated_team_rows_run_once() -> None:
         ("grab", "0-1", (0, 1)),
         ("look", "0-1", (0, 1)),
     ]
+
+
+def test_rows_carry_the_digest_of_the_evaluator_that_ran_them(tmp_path: Path) -> None:
+    config = _config(trials=1)
+    run_sweep(config, teams_table([("look", (2, 0))]), tmp_path, evaluator=timed)
+    stored = json.loads((tmp_path / "trials.d/look/2-0/0.json").read_text())
+    assert stored["digest"] == sim_digest(config, timed) != sim_digest(config)
+
+
+def test_the_workers_argument_reaches_the_rounds(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    asked: list[int] = []
+    monkeypatch.setattr(rounds, "capped_workers", lambda n: asked.append(n) or 1)
+    run_sweep(
+        _config(trials=1, workers=1), teams_table([("look", (2, 0))]), tmp_path, workers=2, evaluator=timed
+    )
+    assert asked == [2]
+
+
+def test_team_rows_differing_only_in_other_columns_run_once() -> None:
+    teams = teams_table([("look", (1, 0)), ("look", (1, 0))]).assign(source=["sampled", "proposed"])
+    assert list(sweep._unique_teams(_config(), teams)) == [("look", "1-0", (1, 0))]
+
+
+def test_integer_count_columns_are_read_as_numbers_like_float_ones() -> None:
+    with pytest.raises(DataError, match=r"counts \[-1.0, 2.0\] must be"):
+        validate_teams(_config(), teams_table([("look", (-1, 2))]))
