@@ -223,6 +223,21 @@ def test_sparsify_respects_the_margin():
     assert sparsify(data, np.array([1.0, 0.0, 0.0]), cut, weights, 1.5).tolist() == [True, False, False]
 
 
+def test_sparsify_gives_each_cut_task_its_own_threshold():
+    # two tasks cut by type 0 alone, at thresholds 2 and 3: one type is enough for both
+    data = _data([[[2, 0]], [[3, 0]]], [[[1, 0]], [[1, 0]]], 2)
+    cut = [np.array([True]), np.array([True])]
+    assert sparsify(data, np.array([0.5, 0.5]), cut, np.ones(2), 0.25).tolist() == [True, False]
+
+
+def test_sparsify_thresholds_are_continuous():
+    # valid [1, 2] and [2, 1], invalid [2, 0] and [0, 2]: both types are needed and the threshold
+    # lies in [1 + margin, 1 + min(a)], which holds no integer; `a` is only the fallback
+    data = _data([[[1, 2], [2, 1]]], [[[2, 0], [0, 2]]], 2)
+    chosen = sparsify(data, np.array([1.0, 0.0]), [np.array([True, True])], np.ones(2), 0.25)
+    assert chosen.tolist() == [True, True]
+
+
 def test_sparsify_falls_back_to_the_row_support_when_infeasible():
     data = _data([[[1, 1]]], [[[2, 2]]], 2)
     a = np.array([0.7, 0.0])
@@ -307,3 +322,107 @@ def test_place_thresholds_margin_and_unrequired_rows():
     # task 1 required but without negatives: its tight total; task 2 without positives: 0
     both = np.array([[True, True, True]])
     assert place_thresholds(data, rows, both, 0.5).tolist() == [[3.75, 1.0, 0.0]]
+    # a task before the others that no row serves, or without valid teams, skips only itself
+    first = _data([[], [[4, 0]]], [[[1, 0]], [[3.5, 0]]], 2)
+    first.negatives[1] = np.array([[3.5, 0.0]])
+    assert place_thresholds(first, rows, np.array([[True, True]]), 0.5).tolist() == [[0.0, 3.75]]
+    assert place_thresholds(first, rows, np.array([[False, True]]), 0.5).tolist() == [[0.0, 3.75]]
+    skipped = _data([[[1, 0]], [[4, 0]]], [[[0, 0]], [[3.5, 0]]], 2)
+    skipped.negatives[1] = np.array([[3.5, 0.0]])
+    assert place_thresholds(skipped, rows, np.array([[False, True]]), 0.5).tolist() == [[0.0, 3.75]]
+
+
+def test_grow_counts_a_cut_at_half_the_margin_not_less():
+    # one type: valid total 2, invalid total 1 lies 1 below; margin 2.5: 1 < 1.25, not cut
+    data = _data([[[2, 0]]], [[[1, 0]]], 2)
+    assert grow(data, np.array([True, False]), [np.array([True])], [np.array([True])], 2.5) is None
+    # two types, the LP branch: [0, 4] is cut by a = (1, 0) with threshold 4; [3, 0] lies 1 below
+    # it, within half the margin 2.5, so it is not counted as cut
+    lp = _data([[[4, 0]]], [[[0, 4], [3, 0]]], 2)
+    found = grow(lp, np.array([True, True]), [np.array([True, False])], [np.array([True, True])], 2.5)
+    assert found is not None
+    np.testing.assert_allclose(found[0], [1.0, 0.0], atol=1e-9)
+    assert found[1][0].tolist() == [True, False]
+
+
+def _best_total_shortfall(data: PatternData, margin: float) -> float:
+    """The least total hinge max(0, a.z - min_pos a.y + margin) over a fine grid of a = (t, 1 - t)."""
+    best = np.inf
+    for t in np.linspace(0.0, 1.0, 2001):
+        a = np.array([t, 1.0 - t])
+        total = sum(
+            np.maximum(0.0, neg @ a - (pos @ a).min() + margin).sum()
+            for pos, neg in zip(data.positives, data.negatives, strict=True)
+            if len(pos) and len(neg)
+        )
+        best = min(best, total)
+    return float(best)
+
+
+@pytest.mark.parametrize(
+    "positives, negatives",
+    [
+        ([[[2, 0], [0, 2]]], [[[3, 0], [0, 3], [1, 1]]]),
+        ([[[3, 1]], [[1, 3]]], [[[0, 3], [3, 0]], [[3, 0], [2, 2]]]),
+        ([[[2, 2]]], [[[4, 0], [0, 1], [1, 3]]]),
+    ],
+)
+def test_row_lp_soft_reaches_the_least_total_shortfall(positives, negatives):
+    data = _data(positives, negatives, 2)
+    active = [np.arange(len(n)) for n in data.negatives]
+    a = row_lp(data, np.array([True, True]), active, 0.25)
+    assert a is not None and a.sum() == pytest.approx(1.0)
+    got = sum(
+        np.maximum(0.0, neg @ a - (pos @ a).min() + 0.25).sum()
+        for pos, neg in zip(data.positives, data.negatives, strict=True)
+    )
+    assert got == pytest.approx(_best_total_shortfall(data, 0.25), abs=2e-3)
+
+
+def _three_rows() -> tuple[PatternData, np.ndarray, np.ndarray]:
+    """Rows on {0} (task 0), {1, 2} (task 1) and {0, 1} (task 2); only {0} nests, in {0, 1}."""
+    data = _data(
+        [[[2, 0, 9]], [[0, 2, 2]], [[2, 2, 0]]],
+        [[[1, 0, 0]], [[0, 1, 1]], [[1, 1, 0]]],
+        3,
+    )
+    rows = np.array([[1.0, 0.0, 0.0], [0.0, 0.5, 0.5], [0.5, 0.5, 0.0]])
+    return data, rows, np.eye(3, dtype=bool)
+
+
+def test_merge_looks_past_a_larger_row_that_does_not_hold_the_support():
+    data, rows, requirement = _three_rows()
+    merged_rows, merged_req = merge(data, rows, requirement, 0.25)
+    # {0} goes into {0, 1} (past {1, 2}); {1, 2} and {0, 1} do not nest: two rows
+    assert merged_req.tolist() == [[False, True, False], [True, False, True]]
+    np.testing.assert_allclose(merged_rows[0], [0.0, 0.5, 0.5])
+    # the merged row stays on the larger row's support, though type 2 would raise task 0's threshold
+    assert merged_rows[1][2] == 0.0 and merged_rows[1].sum() == pytest.approx(1.0)
+
+
+def test_merge_must_keep_only_what_each_row_cut_for_its_tasks():
+    # task 0 also has an invalid team [2, 1, 0] that its row (1, 0, 0) does not cut; a row on
+    # {0, 1} could not cut it (it totals at least the valid [2, 0, 9]'s share on {0, 1}), yet
+    # the merge only has to keep the cuts already made
+    data, rows, requirement = _three_rows()
+    data.negatives[0] = np.array([[1, 0, 0], [2, 1, 0]])
+    _, merged_req = merge(data, rows, requirement, 0.25)
+    assert len(merged_req) == 2
+
+
+def test_merge_refuses_when_no_row_on_the_larger_support_does_both_jobs():
+    # task 0 needs a0 - a1 >= 1/4, task 1 needs a1 - a0 >= 1/8: no row on {0, 1} does both
+    data = _data([[[1, 0]], [[0, 2]]], [[[0, 1]], [[2, 0]]], 2)
+    rows = np.array([[1.0, 0.0], [0.2, 0.8]])
+    requirement = np.eye(2, dtype=bool)
+    assert cuts(data, rows[1], 0.25)[1].tolist() == [True]
+    kept_rows, kept_req = merge(data, rows, requirement, 0.25)
+    assert kept_rows.tolist() == rows.tolist() and kept_req.tolist() == requirement.tolist()
+
+
+def test_merge_takes_the_smallest_row_first_wherever_it_stands():
+    data = _data([[[2, 2]], [[2, 0]]], [[[1, 1]], [[1, 0]]], 2)
+    rows = np.array([[0.5, 0.5], [1.0, 0.0]])
+    merged_rows, merged_req = merge(data, rows, np.eye(2, dtype=bool), 0.25)
+    assert merged_req.tolist() == [[True, True]]
+    assert len(merged_rows) == 1
