@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from importlib import import_module
 from typing import Any
 
@@ -26,6 +28,21 @@ _EXPORTS = {
 }
 
 __all__ = ["__version__", *sorted(_EXPORTS)]
+
+
+def _reset_highs_after_fork() -> None:
+    """Give a forked child its own HiGHS thread pool, if this process loaded highspy.
+
+    HiGHS's global task scheduler does not survive fork: a child that solves a MIP after its parent
+    did spins in it forever (a process pool forked after a solve, mutmut's runs). Resetting it in
+    the child costs nothing and highspy is never imported here for it.
+    """
+    highspy = sys.modules.get("highspy")
+    if highspy is not None:
+        highspy.Highs.resetGlobalScheduler(True)
+
+
+os.register_at_fork(after_in_child=_reset_highs_after_fork)
 
 
 def __getattr__(name: str) -> Any:
