@@ -204,9 +204,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.markdown:
         print(markdown_table(json.loads(REPORT.read_text())["modules"]))
         return 0
-    if args.markdown:
-        print(markdown_table(json.loads(REPORT.read_text())["modules"]))
-        return 0
     if args.list:
         for name, source in MODULES.items():
             print(f"{name:15} {source}")
