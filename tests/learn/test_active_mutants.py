@@ -352,3 +352,19 @@ def test_tell_implies_by_the_version_space_beyond_dominance():
     # (1, 0): below (2, 0) valid, not implied by dominance; the version space may decide it only if
     # every consistent model agrees, which here they do not (a = (1, 0), b = 1 makes it valid)
     assert lattice.state[lattice.index[(1, 0)]] == UNKNOWN
+
+
+def test_predict_returns_bools_checks_lengths_and_takes_float_indices():
+    """The output is a bool array; teams and tasks of different lengths are refused; float task
+    indices and float counts (as a table read back may hold them) are read as integers."""
+    space = TeamSpace((3, 3))
+    sampler = _sampler([space, space])
+    with pytest.raises(NotFittedError, match=r"^ActiveSampler has no labels yet: call tell first$"):
+        sampler.predict(np.array([[1, 1]]), np.array([0]))
+    sampler.tell([0, 1], [[2, 2], [1, 1]], [False, False])
+    out = sampler.predict(np.array([[2, 2], [1, 1]]), np.array([0, 1]))
+    assert out.dtype == bool and out.tolist() == [False, False]
+    with pytest.raises(ValueError):
+        sampler.predict(np.array([[2, 2], [1, 1]]), np.array([0]))
+    floats = sampler.predict(np.array([[2.0, 2.0], [1.0, 1.0]]), np.array([0.0, 1.0]))
+    assert floats.dtype == bool and floats.tolist() == [False, False]
