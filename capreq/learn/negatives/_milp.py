@@ -72,6 +72,20 @@ class _Rows:
         self.index += index
         self.value += value
 
+    def into(self, solver: Any) -> None:
+        """Add every row to the HiGHS model in one call (none: nothing to add)."""
+        if not self.lower:
+            return
+        solver.addRows(
+            len(self.lower),
+            np.array(self.lower),
+            np.array(self.upper),
+            len(self.index),
+            np.array(self.starts, dtype=np.int32),
+            np.array(self.index, dtype=np.int32),
+            np.array(self.value),
+        )
+
 
 def _build(
     data: NegativeData,
@@ -159,16 +173,7 @@ def _solver(cols: _Columns, rows: _Rows, start: dict[int, float]) -> Any:
         highspy.HighsVarType.kInteger if flag else highspy.HighsVarType.kContinuous for flag in cols.integer
     ]
     solver.changeColsIntegrality(n_cols, all_cols, np.array(kinds))
-    if rows.lower:
-        solver.addRows(
-            len(rows.lower),
-            np.array(rows.lower),
-            np.array(rows.upper),
-            len(rows.index),
-            np.array(rows.starts, dtype=np.int32),
-            np.array(rows.index, dtype=np.int32),
-            np.array(rows.value),
-        )
+    rows.into(solver)
     solver.changeObjectiveSense(highspy.ObjSense.kMaximize)
     values = np.zeros(n_cols)
     for j, v in start.items():
@@ -261,15 +266,7 @@ def cuttable_alone(data: NegativeData, r: int, c: int, margin: float) -> bool:
     rows.add(1.0, 1.0, list(range(n_a)), [1.0] * n_a)
     for d in diffs:  # a . d - w >= 0
         rows.add(0.0, _INF, [*range(n_a), n_a], [*d.tolist(), -1.0])
-    solver.addRows(
-        len(rows.lower),
-        np.array(rows.lower),
-        np.array(rows.upper),
-        len(rows.index),
-        np.array(rows.starts, dtype=np.int32),
-        np.array(rows.index, dtype=np.int32),
-        np.array(rows.value),
-    )
+    rows.into(solver)
     solver.run()
     if solver.getModelStatus() != highspy.HighsModelStatus.kOptimal:
         return False
